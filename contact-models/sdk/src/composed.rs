@@ -1,0 +1,156 @@
+//! A contact law assembled from parts, evaluated in the one fixed order:
+//!
+//! 1. normal (elastic and adhesive force, contact state),
+//! 2. damping of the normal motion,
+//! 3. tangential (spring with history, damping, Coulomb limit on the repulsive normal force),
+//! 4. rolling resistance (on the same repulsive normal force).
+//!
+//! History layout per contact: `[normal | tangential | rolling]`, each part's slots in turn.
+
+use crate::ContactLaw;
+use crate::batch::{ContactBatch, ContactOutput};
+use crate::material::{MaterialTable, PairConstants};
+use crate::parts::{
+    DampingPart, NormalPart, RollingInput, RollingPart, TangentialInput, TangentialPart,
+};
+use crate::vec3::{self, Vec3};
+
+/// A law made of a normal part `N`, damping `D`, tangential part `T` and rolling part `R`.
+#[derive(Debug, Clone)]
+pub struct Composed<N, D, T, R> {
+    name: String,
+    /// The normal part.
+    pub normal: N,
+    /// The damping part (used for the normal and the tangential springs).
+    pub damping: D,
+    /// The tangential part.
+    pub tangential: T,
+    /// The rolling part.
+    pub rolling: R,
+    pairs: Vec<PairConstants>,
+    n_species: usize,
+}
+
+impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<N, D, T, R> {
+    /// Assembles a law named `name` over the species pairs of `materials`.
+    pub fn new(
+        name: &str,
+        materials: &MaterialTable,
+        normal: N,
+        damping: D,
+        tangential: T,
+        rolling: R,
+    ) -> Self {
+        Self {
+            name: name.to_string(),
+            normal,
+            damping,
+            tangential,
+            rolling,
+            pairs: materials.pair_constants(),
+            n_species: materials.len(),
+        }
+    }
+
+    /// The precomputed constants of every species pair.
+    pub fn pairs(&self) -> &[PairConstants] {
+        &self.pairs
+    }
+
+    const H_N: usize = N::HISTORY;
+    const H_T: usize = T::HISTORY;
+    const H: usize = N::HISTORY + T::HISTORY + R::HISTORY;
+
+    /// Evaluates one contact; returns (force on i, torque on i, torque on j, signed normal
+    /// force, active).
+    #[inline(always)]
+    fn one(&self, b: &ContactBatch<'_>, k: usize, h: &mut [f64]) -> (Vec3, Vec3, Vec3, f64, bool) {
+        let p = &self.pairs[b.pair[k] as usize];
+        let (h_n, rest) = h.split_at_mut(Self::H_N);
+        let (h_t, h_r) = rest.split_at_mut(Self::H_T);
+        let ns = self.normal.evaluate(p, b.delta[k], b.r_eff[k], h_n);
+        if !ns.active {
+            h_t.fill(0.0);
+            h_r.fill(0.0);
+            return (vec3::ZERO, vec3::ZERO, vec3::ZERO, 0.0, false);
+        }
+        let n = b.normal[k];
+        let v = b.v_rel[k];
+        let vn = vec3::dot(v, n);
+        let c_n = self.damping.coefficient(p, ns.k_damping, b.m_eff[k]);
+        // NOTE: the total normal force is not clipped at zero (VERIFICATION.md conventions):
+        // clipping would change the restitution with impact speed.
+        let f_n = ns.f_elastic - c_n * vn;
+        // The Coulomb and rolling limits use the repulsive part with its damping, so the
+        // friction impulse is μ times the normal impulse (Chung & Ooi 2011, test 4).
+        let f_limit_basis = (ns.f_repulsive - c_n * vn).max(0.0);
+        let v_t = vec3::axpy(v, -vn, n);
+        let ft = self.tangential.force(
+            &self.damping,
+            p,
+            &ns,
+            &TangentialInput {
+                normal: n,
+                v_t,
+                m_eff: b.m_eff[k],
+                f_limit: p.mu_s * f_limit_basis,
+                dt: b.dt,
+            },
+            h_t,
+        );
+        let (ti, tj) = self.rolling.torque(
+            p,
+            &RollingInput {
+                normal: n,
+                w_rel: b.w_rel[k],
+                f_normal: f_limit_basis,
+                arm_i: b.arm_i[k],
+                arm_j: b.arm_j[k],
+                inv_inertia_i: b.inv_inertia_i[k],
+                inv_inertia_j: b.inv_inertia_j[k],
+                dt: b.dt,
+            },
+            h_r,
+        );
+        (vec3::axpy(ft, f_n, n), ti, tj, f_n, true)
+    }
+}
+
+impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> ContactLaw
+    for Composed<N, D, T, R>
+{
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn history_len(&self) -> usize {
+        Self::H
+    }
+
+    fn reach(&self, r_eff_max: f64) -> f64 {
+        self.normal.reach(&self.pairs, r_eff_max)
+    }
+
+    fn species_count(&self) -> usize {
+        self.n_species
+    }
+
+    fn compute(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
+        let stride = Self::H;
+        debug_assert_eq!(history.len(), b.len() * stride);
+        for k in 0..b.len() {
+            let h = &mut history[k * stride..(k + 1) * stride];
+            let (f, ti, tj, fn_, active) = self.one(b, k, h);
+            out.force[k] = f;
+            out.torque_i[k] = ti;
+            out.torque_j[k] = tj;
+            out.f_normal[k] = fn_;
+            out.keep[k] = active as u8;
+        }
+    }
+
+    fn contact_time(&self, pair: u32, r_eff: f64, m_eff: f64, speed: f64) -> Option<f64> {
+        self.normal
+            .contact_time(&self.pairs[pair as usize], r_eff, m_eff, speed)
+    }
+}

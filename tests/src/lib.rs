@@ -1,0 +1,1 @@
+//! Cross-crate tests of feedtwin; the tests live in tests/.
