@@ -1,1 +1,132 @@
-//! placeholder
+//! Hertz–Mindlin with JKR cohesion in the EDEM form (seed Eq. 6, 8, 9): the Hertz normal part is
+//! replaced by [`normal::Jkr`]; damping, Mindlin friction and rolling resistance are those of
+//! `feedtwin-hertz-mindlin` and `feedtwin-rolling`, acting on the repulsive (Hertz) part only.
+//!
+//! | part | type | force |
+//! |---|---|---|
+//! | normal | [`normal::Jkr`] | F(a) = 4E*a³/(3R*) − 4√(πγE*) a^{3/2} |
+//! | damping | [`Restitution`] | −2√(5/6) β √(S m*) v, S = 2E*a or 8G*a |
+//! | tangential | [`Mindlin`] | −8G*a ξ, \|Ft\| ≤ μs · 4E*a³/(3R*) |
+//! | rolling | [`NoRolling`] or [`ConstantTorque`] | −μr F Ri ω̂ |
+//!
+//! Parameters per species pair from the [`MaterialTable`]: E (Pa), ν (–), e (–), μs (–), μr (–)
+//! and the surface energy γ (J/m², per surface: the work of adhesion is 2γ).
+//!
+//! References: Johnson, Kendall & Roberts (1971), Proc. R. Soc. A 324:301-313; EDEM Theory
+//! Reference Guide (JKR cohesion); VERIFICATION.md "JKR (EDEM form)".
+
+pub mod normal;
+
+pub use feedtwin_contact_sdk::parts::NoRolling;
+pub use feedtwin_contact_sdk::{Composed, MaterialTable};
+pub use feedtwin_hertz_mindlin::damping::Restitution;
+pub use feedtwin_hertz_mindlin::tangential::Mindlin;
+pub use feedtwin_rolling::ConstantTorque;
+
+use normal::Jkr;
+
+/// Hertz–Mindlin with JKR cohesion and rolling part `R` (none by default).
+pub type HmJkr<R = NoRolling> = Composed<Jkr, Restitution, Mindlin, R>;
+
+/// Hertz–Mindlin with JKR cohesion, without rolling resistance, named `hm_jkr`.
+pub fn hm_jkr(materials: &MaterialTable) -> HmJkr {
+    Composed::new("hm_jkr", materials, Jkr, Restitution, Mindlin, NoRolling)
+}
+
+/// Hertz–Mindlin with JKR cohesion and constant directional rolling resistance, named
+/// `hm_jkr+rolling`.
+pub fn hm_jkr_rolling(materials: &MaterialTable) -> HmJkr<ConstantTorque> {
+    Composed::new(
+        "hm_jkr+rolling",
+        materials,
+        Jkr,
+        Restitution,
+        Mindlin,
+        ConstantTorque,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use feedtwin_contact_sdk::parts::NormalPart;
+    use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, Species};
+
+    #[test]
+    fn compute_on_a_two_contact_batch_in_a_gap() {
+        // Two glass contacts (VERIFICATION.md materials, γ = 0.5 J/m², e = 1, μs = 0.5) at the
+        // same gap δ = δc/2 < 0, sliding at 1 m/s: contact 0 was formed earlier (flag set),
+        // contact 1 never touched. Expected: contact 0 keeps, attracts with the stable-branch
+        // JKR force F(a(δ)) (Eq. 6, 1e-12 relative) and gets friction capped at μs times the
+        // repulsive part 4E*a³/(3R*); contact 1 gets nothing and keep = 0.
+        let glass = Species {
+            name: "glass".into(),
+            youngs_modulus: 4.8e10,
+            poisson_ratio: 0.2,
+            density: 2800.0,
+        };
+        let t = MaterialTable::single(
+            glass,
+            Interaction {
+                restitution: 1.0,
+                sliding_friction: 0.5,
+                surface_energy: 0.5,
+                ..Interaction::default()
+            },
+        )
+        .unwrap();
+        let law = hm_jkr(&t);
+        assert_eq!(law.name(), "hm_jkr");
+        assert_eq!(hm_jkr_rolling(&t).name(), "hm_jkr+rolling");
+        assert_eq!(law.history_len(), 4);
+        let p = law.pairs()[0];
+        let r_eff = 5e-3;
+        let dc = normal::critical_overlap(p.e_star, p.gamma, r_eff);
+        assert_relative_eq!(law.reach(r_eff), -dc, max_relative = 1e-15);
+        let delta = 0.5 * dc;
+        let n = [0.0, 0.0, 1.0];
+        let batch = ContactBatch {
+            delta: &[delta; 2],
+            normal: &[n; 2],
+            v_rel: &[[1.0, 0.0, 0.0]; 2],
+            w_rel: &[[0.0; 3]; 2],
+            r_eff: &[r_eff; 2],
+            m_eff: &[1e-2; 2],
+            arm_i: &[0.01; 2],
+            arm_j: &[0.01; 2],
+            inv_inertia_i: &[1.0; 2],
+            inv_inertia_j: &[1.0; 2],
+            pair: &[0, 0],
+            dt: 1e-3,
+        };
+        let mut history = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let (mut force, mut ti, mut tj) = ([[0.0; 3]; 2], [[0.0; 3]; 2], [[0.0; 3]; 2]);
+        let (mut f_normal, mut keep) = ([0.0; 2], [9u8; 2]);
+        law.compute(
+            &batch,
+            &mut history,
+            &mut ContactOutput {
+                force: &mut force,
+                torque_i: &mut ti,
+                torque_j: &mut tj,
+                f_normal: &mut f_normal,
+                keep: &mut keep,
+            },
+        );
+        let a = normal::contact_radius(p.e_star, p.gamma, r_eff, delta);
+        let f = 4.0 * p.e_star * a.powi(3) / (3.0 * r_eff)
+            - 4.0 * (std::f64::consts::PI * p.gamma * p.e_star).sqrt() * a.powf(1.5);
+        assert_eq!(keep, [1, 0]);
+        assert!(f < 0.0);
+        assert_relative_eq!(f_normal[0], f, max_relative = 1e-12);
+        assert_relative_eq!(force[0][2], f, max_relative = 1e-12);
+        let f_rep = normal::Jkr
+            .evaluate(&p, delta, r_eff, &mut [1.0])
+            .f_repulsive;
+        assert_relative_eq!(force[0][0], -0.5 * f_rep, max_relative = 1e-12);
+        assert_eq!(history[0], 1.0);
+        assert_eq!((force[1], f_normal[1]), ([0.0; 3], 0.0));
+        assert_eq!(&history[4..], &[0.0; 4]);
+    }
+}
