@@ -1,1 +1,63 @@
-//! placeholder
+//! feedtwin-core: the soft-sphere DEM engine.
+//!
+//! Particles (spheres and rigid multi-sphere clumps) live in a structure-of-arrays store with
+//! stable ids ([`particles`]); a cell grid and a half Verlet list with a skin find contacts
+//! ([`neighbors`]); a batched contact law from `feedtwin-contact-sdk` turns contact geometry into
+//! forces written once per pair into a buffer, reduced per particle in a fixed order
+//! ([`contacts`]), so results are bit-identical on any number of threads; walls are planes,
+//! cylinders and triangle meshes on static or moving bodies ([`walls`]); factories insert,
+//! sinks remove and log ([`factory`], [`sink`]). [`Simulation::step`] documents the stages.
+
+pub mod checkpoint;
+pub mod clumps;
+pub mod contacts;
+pub mod error;
+pub mod factory;
+pub mod guards;
+pub mod neighbors;
+pub mod particles;
+pub mod rng;
+pub mod sim;
+pub mod sink;
+pub mod sort;
+pub mod vtk;
+pub mod walls;
+
+pub use error::{CoreError, StepError};
+pub use factory::{Factory, ParticleTemplate};
+pub use feedtwin_contact_sdk as sdk;
+pub use feedtwin_contact_sdk::vec3::Vec3;
+pub use particles::{ParticleId, ParticleStore, SphereSpec};
+pub use sim::{Simulation, SimulationBuilder, StepStats};
+pub use sink::{Sink, SinkRecord};
+pub use walls::{Body, BodyHandle, Motion, Shape};
+
+/// An axis-aligned box (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// Lower corner.
+    pub min: Vec3,
+    /// Upper corner.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The box from `min` to `max`.
+    pub fn new(min: Vec3, max: Vec3) -> Self {
+        Self { min, max }
+    }
+    /// True when `p` lies inside or on the boundary.
+    #[inline]
+    pub fn contains(&self, p: Vec3) -> bool {
+        (0..3).all(|k| p[k] >= self.min[k] && p[k] <= self.max[k])
+    }
+    /// Edge lengths.
+    pub fn extent(&self) -> Vec3 {
+        feedtwin_contact_sdk::vec3::sub(self.max, self.min)
+    }
+    /// Volume (m³).
+    pub fn volume(&self) -> f64 {
+        let e = self.extent();
+        e[0] * e[1] * e[2]
+    }
+}

@@ -1,0 +1,717 @@
+//! The simulation: state, set-up ([`SimulationBuilder`]) and the time step.
+
+use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
+use crate::contacts::{self, ForceBuffer, WallList};
+use crate::error::{CoreError, StepError};
+use crate::guards::{self, Limits};
+use crate::neighbors::{CellGrid, NeighborList};
+use crate::particles::{NO_CLUMP, ParticleId, ParticleStore, SphereSpec};
+use crate::sink::{Sink, SinkRecord};
+use crate::walls::{Body, BodyHandle, Motion};
+use crate::{Aabb, sort};
+use feedtwin_contact_sdk::vec3::{self, Vec3};
+use feedtwin_contact_sdk::{ContactLaw, MaterialTable};
+use nalgebra::UnitQuaternion;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Set-up of a [`Simulation`].
+pub struct SimulationBuilder {
+    materials: MaterialTable,
+    law: Arc<dyn ContactLaw>,
+    domain: Aabb,
+    dt: f64,
+    gravity: Vec3,
+    skin: f64,
+    threads: usize,
+    sort_every: u32,
+    limits: Limits,
+}
+
+impl SimulationBuilder {
+    /// A builder for a run of `law` over `materials` in `domain` with time step `dt` (s).
+    /// Defaults: gravity (0, 0, −9.81) m/s², skin 0.4 × the first particle's radius (set it
+    /// explicitly for production), all of rayon's threads, spatial sort every 10th rebuild.
+    pub fn new(materials: MaterialTable, law: Arc<dyn ContactLaw>, domain: Aabb, dt: f64) -> Self {
+        Self {
+            materials,
+            law,
+            domain,
+            dt,
+            gravity: [0.0, 0.0, -9.81],
+            skin: 0.0,
+            threads: 0,
+            sort_every: 10,
+            limits: Limits::default(),
+        }
+    }
+    /// Gravity (m/s²).
+    pub fn gravity(mut self, g: Vec3) -> Self {
+        self.gravity = g;
+        self
+    }
+    /// Neighbour-list skin (m).
+    pub fn skin(mut self, skin: f64) -> Self {
+        self.skin = skin;
+        self
+    }
+    /// Worker threads (0 = rayon's default).
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = n;
+        self
+    }
+    /// Spatially sort every `n`-th list rebuild (0 = never).
+    pub fn sort_every(mut self, n: u32) -> Self {
+        self.sort_every = n;
+        self
+    }
+    /// Largest allowed dt / Rayleigh time (default [`guards::DEFAULT_MAX_RAYLEIGH_FRACTION`]).
+    pub fn max_rayleigh_fraction(mut self, f: f64) -> Self {
+        self.limits.max_rayleigh_fraction = f;
+        self
+    }
+    /// Largest allowed |v| dt / R (default [`guards::DEFAULT_RUNAWAY_FRACTION`]).
+    pub fn runaway_fraction(mut self, f: f64) -> Self {
+        self.limits.runaway_fraction = f;
+        self
+    }
+
+    /// Checks the set-up and builds the simulation.
+    pub fn build(self) -> Result<Simulation, CoreError> {
+        let positive = |key: &str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(CoreError::OutOfRange { key: key.into(), value: v, allowed: "> 0".into() })
+            }
+        };
+        positive("dt", self.dt)?;
+        positive("max_rayleigh_fraction", self.limits.max_rayleigh_fraction)?;
+        positive("runaway_fraction", self.limits.runaway_fraction)?;
+        if self.skin < 0.0 || !self.skin.is_finite() {
+            return Err(CoreError::OutOfRange { key: "skin".into(), value: self.skin, allowed: ">= 0 m".into() });
+        }
+        let ext = self.domain.extent();
+        if ext.iter().any(|&e| e <= 0.0 || !e.is_finite()) {
+            return Err(CoreError::OutOfRange {
+                key: "domain".into(),
+                value: ext.iter().cloned().fold(f64::INFINITY, f64::min),
+                allowed: "max > min along every axis".into(),
+            });
+        }
+        if self.law.species_count() != self.materials.len() {
+            return Err(CoreError::OutOfRange {
+                key: "law species".into(),
+                value: self.law.species_count() as f64,
+                allowed: format!("{} (the material table's species)", self.materials.len()),
+            });
+        }
+        let pool = if self.threads > 0 {
+            Some(Arc::new(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(self.threads)
+                    .build()
+                    .map_err(|e| CoreError::OutOfRange { key: format!("threads ({e})"), value: self.threads as f64, allowed: ">= 1".into() })?,
+            ))
+        } else {
+            None
+        };
+        Ok(Simulation {
+            store: ParticleStore::default(),
+            clumps: ClumpSet::default(),
+            bodies: Vec::new(),
+            law: self.law,
+            materials: self.materials,
+            list: NeighborList::default(),
+            rows: Vec::new(),
+            pairs: ForceBuffer::default(),
+            walls: WallList::default(),
+            domain: self.domain,
+            gravity: self.gravity,
+            dt: self.dt,
+            skin: self.skin,
+            reach: 0.0,
+            time: 0.0,
+            step: 0,
+            rebuilds: 0,
+            sort_every: self.sort_every,
+            need_rebuild: true,
+            forces_valid: false,
+            dt_checked: false,
+            sinks: Vec::new(),
+            sink_log: Vec::new(),
+            limits: self.limits,
+            t_build: 0.0,
+            pool,
+            templates: Vec::new(),
+        })
+    }
+}
+
+/// Figures of the run so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepStats {
+    /// Steps taken.
+    pub steps: u64,
+    /// Neighbour-list builds.
+    pub rebuilds: u64,
+    /// Pairs in the list.
+    pub pairs: usize,
+    /// Pairs in contact.
+    pub contacts: usize,
+    /// Particle–wall entries in contact.
+    pub wall_contacts: usize,
+    /// Alive spheres.
+    pub particles: usize,
+    /// Bytes held by the particle store, lists and buffers.
+    pub bytes: usize,
+}
+
+/// A DEM simulation.
+pub struct Simulation {
+    pub(crate) store: ParticleStore,
+    pub(crate) clumps: ClumpSet,
+    pub(crate) bodies: Vec<Body>,
+    law: Arc<dyn ContactLaw>,
+    materials: MaterialTable,
+    pub(crate) list: NeighborList,
+    rows: Vec<u32>,
+    pairs: ForceBuffer,
+    pub(crate) walls: WallList,
+    domain: Aabb,
+    gravity: Vec3,
+    dt: f64,
+    skin: f64,
+    reach: f64,
+    pub(crate) time: f64,
+    pub(crate) step: u64,
+    pub(crate) rebuilds: u64,
+    sort_every: u32,
+    pub(crate) need_rebuild: bool,
+    pub(crate) forces_valid: bool,
+    dt_checked: bool,
+    sinks: Vec<Sink>,
+    pub(crate) sink_log: Vec<SinkRecord>,
+    limits: Limits,
+    pub(crate) t_build: f64,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    templates: Vec<(ClumpTemplate, MassProperties)>,
+}
+
+impl Simulation {
+    /// The particle columns.
+    pub fn particles(&self) -> &ParticleStore {
+        &self.store
+    }
+    /// The clumps.
+    pub fn clumps(&self) -> &ClumpSet {
+        &self.clumps
+    }
+    /// The wall bodies.
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+    /// A body by handle.
+    pub fn body_mut(&mut self, h: BodyHandle) -> &mut Body {
+        &mut self.bodies[h.0 as usize]
+    }
+    /// The material table.
+    pub fn materials(&self) -> &MaterialTable {
+        &self.materials
+    }
+    /// The contact law.
+    pub fn law(&self) -> &dyn ContactLaw {
+        &*self.law
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Time step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// The domain.
+    pub fn domain(&self) -> &Aabb {
+        &self.domain
+    }
+    /// Gravity (m/s²).
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+    /// Everything sinks have taken, in order of removal.
+    pub fn sink_log(&self) -> &[SinkRecord] {
+        &self.sink_log
+    }
+
+    /// Adds a wall body.
+    pub fn add_body(&mut self, mut body: Body) -> Result<BodyHandle, CoreError> {
+        if body.species as usize >= self.materials.len() {
+            return Err(CoreError::UnknownSpecies { index: body.species as usize, count: self.materials.len() });
+        }
+        body.prepare(&self.domain);
+        let a = body.angle;
+        body.set_angle(a);
+        self.bodies.push(body);
+        self.need_rebuild = true;
+        self.forces_valid = false;
+        Ok(BodyHandle(self.bodies.len() as u16 - 1))
+    }
+
+    /// Sets the angular speed of a rotating body (rad/s).
+    pub fn set_body_speed(&mut self, h: BodyHandle, omega: f64) {
+        if let Motion::Rotating { omega: w, .. } = &mut self.bodies[h.0 as usize].motion {
+            *w = omega;
+        }
+    }
+
+    /// Adds a sink; returns its index.
+    pub fn add_sink(&mut self, sink: Sink) -> usize {
+        self.sinks.push(sink);
+        self.sinks.len() - 1
+    }
+
+    /// Inserts a sphere; returns its id.
+    pub fn add_sphere(&mut self, s: &SphereSpec) -> Result<ParticleId, CoreError> {
+        self.check_insert(s.position, s.radius, s.density, s.species)?;
+        let id = self.store.push_sphere(s);
+        self.inserted();
+        Ok(id)
+    }
+
+    /// Registers a clump template (mass properties computed once); returns its index.
+    pub fn add_clump_template(&mut self, t: ClumpTemplate) -> usize {
+        let props = t.mass_properties(96);
+        self.templates.push((t, props));
+        self.templates.len() - 1
+    }
+
+    /// Mass properties of a registered template.
+    pub fn clump_template(&self, k: usize) -> &(ClumpTemplate, MassProperties) {
+        &self.templates[k]
+    }
+
+    /// Inserts a clump of template `k` with its centre of mass at `x` and orientation `q`
+    /// (template frame to world); returns the clump index.
+    pub fn add_clump(
+        &mut self,
+        k: usize,
+        x: Vec3,
+        q: UnitQuaternion<f64>,
+        v: Vec3,
+        omega: Vec3,
+        species: u16,
+        tag: u32,
+    ) -> Result<usize, CoreError> {
+        let (t, p) = &self.templates[k];
+        let com = crate::factory::centre_of(t, p);
+        for (off, r) in &t.spheres {
+            let w = q * nalgebra::Vector3::from(vec3::sub(*off, com));
+            self.check_insert(vec3::add(x, [w.x, w.y, w.z]), *r, t.density, species)?;
+        }
+        let c = self.clumps.insert(&mut self.store, p, t, x, q, v, omega, species, tag);
+        self.inserted();
+        Ok(c)
+    }
+
+    fn check_insert(&self, p: Vec3, r: f64, rho: f64, species: u16) -> Result<(), CoreError> {
+        if species as usize >= self.materials.len() {
+            return Err(CoreError::UnknownSpecies { index: species as usize, count: self.materials.len() });
+        }
+        for (key, v) in [("radius", r), ("density", rho)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(CoreError::OutOfRange { key: key.into(), value: v, allowed: "> 0".into() });
+            }
+        }
+        if !self.domain.contains(p) {
+            return Err(CoreError::OutsideDomain { position: p });
+        }
+        Ok(())
+    }
+
+    fn inserted(&mut self) {
+        self.need_rebuild = true;
+        self.forces_valid = false;
+        self.dt_checked = false;
+    }
+
+    /// Checks the time step against the Rayleigh time of every species present.
+    pub fn check_time_step(&mut self) -> Result<(), CoreError> {
+        let n = self.materials.len();
+        let mut rmin = vec![f64::INFINITY; n];
+        for k in 0..self.store.len() {
+            if self.store.alive[k] != 0 {
+                let s = self.store.species[k] as usize;
+                rmin[s] = rmin[s].min(self.store.radius[k]);
+            }
+        }
+        for (s, &r) in rmin.iter().enumerate() {
+            if !r.is_finite() {
+                continue;
+            }
+            let sp = &self.materials.species()[s];
+            let tr = guards::rayleigh_time(sp, r);
+            let f = self.dt / tr;
+            if f > self.limits.max_rayleigh_fraction {
+                return Err(CoreError::TimeStepTooLarge {
+                    dt: self.dt,
+                    rayleigh: tr,
+                    fraction: f,
+                    limit: self.limits.max_rayleigh_fraction,
+                    species: sp.name.clone(),
+                    radius: r,
+                });
+            }
+        }
+        self.dt_checked = true;
+        Ok(())
+    }
+
+    fn max_radius(&self) -> f64 {
+        (0..self.store.len())
+            .filter(|&k| self.store.alive[k] != 0)
+            .map(|k| self.store.radius[k])
+            .fold(0.0, f64::max)
+    }
+
+    fn effective_skin(&self) -> f64 {
+        if self.skin > 0.0 { self.skin } else { 0.4 * self.max_radius() }
+    }
+
+    fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
+        match self.pool.clone() {
+            Some(p) => p.install(|| f(self)),
+            None => f(self),
+        }
+    }
+
+    /// Advances `n` steps; stops at the first guard that trips.
+    pub fn run(&mut self, n: u64) -> Result<(), StepError> {
+        self.with_pool(|s| {
+            for _ in 0..n {
+                s.step_inner()?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Advances one step. The stages, in order:
+    ///
+    /// 1. first half of velocity Verlet: half kick with last step's forces, drift, free
+    ///    rotation of clumps;
+    /// 2. bodies advance their angles; time advances;
+    /// 3. sinks take the particles that entered them (logged, removed at the next build);
+    /// 4. guards: particles outside the domain; rebuild the neighbour and wall lists (with
+    ///    spatial sorting from time to time) if anything moved more than half the skin;
+    /// 5. contact forces: pair stage into the pair buffer, wall stage, fixed-order reduction
+    ///    with gravity, clump totals;
+    /// 6. second half kick;
+    /// 7. guards: non-finite and runaway states.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        self.with_pool(|s| s.step_inner())
+    }
+
+    /// Makes sure forces for the current state exist (the first half kick needs them).
+    fn prime(&mut self) -> Result<(), StepError> {
+        if !self.dt_checked {
+            // NOTE: a set-up error surfaces here as a panic-free StepError would lose its
+            // message; callers check the time step before stepping (studies and tests do),
+            // and step() re-checks so a forgotten call cannot run an unresolved step.
+            if let Err(e) = self.check_time_step() {
+                return Err(StepError::Setup(e.to_string()));
+            }
+        }
+        if !self.forces_valid {
+            self.check_domain()?;
+            self.rebuild();
+            self.compute_forces();
+            self.forces_valid = true;
+        }
+        Ok(())
+    }
+
+    fn step_inner(&mut self) -> Result<(), StepError> {
+        self.prime()?;
+        let dt = self.dt;
+        // 1. half kick + drift.
+        first_half(&mut self.store, dt);
+        self.clumps.first_half(&mut self.store, dt);
+        // 2. bodies and time.
+        for b in &mut self.bodies {
+            if let Motion::Rotating { omega, .. } = b.motion {
+                let a = b.angle + omega * dt;
+                b.set_angle(a);
+            }
+        }
+        self.step += 1;
+        self.time = self.step as f64 * dt;
+        // 3. sinks.
+        self.apply_sinks();
+        // 4. domain and rebuild.
+        self.check_domain()?;
+        if self.need_rebuild || self.displacement_exceeded() {
+            self.rebuild();
+        }
+        // 5. forces.
+        self.compute_forces();
+        // 6. second half kick.
+        second_half(&mut self.store, dt);
+        self.clumps.second_half(&mut self.store, dt);
+        // 7. guards.
+        self.check_state()
+    }
+
+    fn apply_sinks(&mut self) {
+        if self.sinks.is_empty() {
+            return;
+        }
+        let mut taken = Vec::new();
+        for k in 0..self.store.len() {
+            if self.store.alive[k] == 0 {
+                continue;
+            }
+            if let Some(s) = self.sinks.iter().position(|s| s.region.contains(self.store.x[k])) {
+                taken.push((k, s));
+            }
+        }
+        for (k, s) in taken {
+            let c = self.store.clump[k];
+            let rows: Vec<usize> = if c == NO_CLUMP {
+                vec![k]
+            } else {
+                let cl = &mut self.clumps.clumps[c as usize];
+                cl.removed = true;
+                cl.members.iter().filter_map(|&id| self.store.row(id)).collect()
+            };
+            for r in rows {
+                if self.store.alive[r] == 0 {
+                    continue;
+                }
+                self.store.alive[r] = 0;
+                self.sink_log.push(SinkRecord {
+                    id: self.store.id[r],
+                    mass: self.store.own_mass[r],
+                    time: self.time,
+                    tag: self.store.tag[r],
+                    sink: s as u16,
+                });
+                self.need_rebuild = true;
+            }
+        }
+    }
+
+    fn check_domain(&self) -> Result<(), StepError> {
+        let d = self.domain;
+        let st = &self.store;
+        let bad = (0..st.len()).into_par_iter().find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
+        match bad {
+            None => Ok(()),
+            Some(k) => Err(StepError::OutsideDomain {
+                id: st.id[k],
+                position: st.x[k],
+                time: self.time,
+                step: self.step,
+                domain_min: d.min,
+                domain_max: d.max,
+            }),
+        }
+    }
+
+    fn displacement_exceeded(&self) -> bool {
+        let st = &self.store;
+        let max2 = (0..st.len())
+            .into_par_iter()
+            .map(|k| if st.alive[k] != 0 { vec3::norm2(vec3::sub(st.x[k], st.x_build[k])) } else { 0.0 })
+            .reduce(|| 0.0, f64::max);
+        let elapsed = self.time - self.t_build;
+        let wall = self
+            .bodies
+            .iter()
+            .map(|b| match b.motion {
+                Motion::Rotating { omega, .. } => b.bound_radius * omega.abs() * elapsed,
+                _ => 0.0,
+            })
+            .fold(0.0, f64::max);
+        max2.sqrt() + wall > 0.5 * self.effective_skin()
+    }
+
+    /// Rebuilds the neighbour and wall lists now (sorting if due).
+    pub(crate) fn rebuild(&mut self) {
+        let skin = self.effective_skin();
+        let rmax = self.max_radius();
+        self.reach = self.law.reach(rmax);
+        let range = self.reach + skin;
+        let cell = 2.0 * rmax + range;
+        let mut grid = CellGrid::build(&self.store, &self.domain, cell.max(1e-12));
+        let any_dead = self.store.alive.iter().any(|&a| a == 0);
+        let sort_due = self.sort_every > 0 && self.rebuilds % self.sort_every as u64 == 0;
+        if any_dead || sort_due {
+            sort::by_cells(&mut self.store, &grid);
+            grid = CellGrid::build(&self.store, &self.domain, cell.max(1e-12));
+        }
+        let stride = self.law.history_len();
+        self.list.rebuild(&self.store, &grid, range, stride);
+        self.rows = contacts::pair_rows(&self.list);
+        self.pairs.resize(self.list.len());
+        self.walls.rebuild(&self.store, &self.bodies, range, stride);
+        self.store.x_build.copy_from_slice(&self.store.x);
+        self.t_build = self.time;
+        self.rebuilds += 1;
+        self.need_rebuild = false;
+    }
+
+    fn compute_forces(&mut self) {
+        let ns = self.materials.len();
+        contacts::pair_stage(&self.store, &mut self.list, &self.rows, &*self.law, ns, self.reach, self.dt, &mut self.pairs);
+        contacts::wall_stage(&self.store, &self.bodies, &mut self.walls, &*self.law, ns, self.reach, self.dt);
+        contacts::reduce(&mut self.store, &self.list, &self.pairs, &self.walls, self.gravity);
+        self.clumps.gather(&self.store);
+    }
+
+    fn check_state(&self) -> Result<(), StepError> {
+        let st = &self.store;
+        let dt = self.dt;
+        let lim = self.limits.runaway_fraction;
+        let bad = (0..st.len()).into_par_iter().find_first(|&k| {
+            if st.alive[k] == 0 {
+                return false;
+            }
+            let (x, v) = (st.x[k], st.v[k]);
+            let finite = x.iter().chain(v.iter()).all(|c| c.is_finite());
+            !finite || vec3::norm(v) * dt > lim * st.radius[k]
+        });
+        let Some(k) = bad else { return Ok(()) };
+        let (x, v) = (st.x[k], st.v[k]);
+        if !x.iter().chain(v.iter()).all(|c| c.is_finite()) {
+            return Err(StepError::NonFinite { id: st.id[k], time: self.time, step: self.step, position: x, velocity: v });
+        }
+        let speed = vec3::norm(v);
+        Err(StepError::Runaway {
+            id: st.id[k],
+            speed,
+            fraction: speed * dt / st.radius[k],
+            limit: lim,
+            time: self.time,
+            step: self.step,
+        })
+    }
+
+    /// Figures of the run so far.
+    pub fn stats(&self) -> StepStats {
+        let st = &self.store;
+        let store_bytes = st.len() * (4 * 3 + 8 * 3 * 8 + 8 * 6 + 2 + 4 + 4 + 1) + 4 * st.index_of.len();
+        StepStats {
+            steps: self.step,
+            rebuilds: self.rebuilds,
+            pairs: self.list.len(),
+            contacts: self.pairs.active(),
+            wall_contacts: self.walls.out.active(),
+            particles: st.alive_count(),
+            bytes: store_bytes + self.list.bytes() + self.pairs.bytes() + 4 * self.rows.len() + self.walls.bytes(),
+        }
+    }
+
+    /// Kinetic energy of all particles and clumps (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.store.kinetic_energy_free() + self.clumps.kinetic_energy()
+    }
+
+    /// Sets the velocity of particle `id` (free spheres only) and invalidates nothing else.
+    pub fn set_velocity(&mut self, id: ParticleId, v: Vec3, omega: Vec3) {
+        if let Some(r) = self.store.row(id) {
+            self.store.v[r] = v;
+            self.store.omega[r] = omega;
+        }
+    }
+
+    /// Removes every particle for which `f(position)` is true (e.g. to trim a settled bed);
+    /// they are not logged by any sink.
+    pub fn remove_where(&mut self, f: impl Fn(Vec3) -> bool) -> usize {
+        let mut n = 0;
+        for k in 0..self.store.len() {
+            if self.store.alive[k] != 0 && self.store.clump[k] == NO_CLUMP && f(self.store.x[k]) {
+                self.store.alive[k] = 0;
+                n += 1;
+            }
+        }
+        if n > 0 {
+            self.need_rebuild = true;
+            self.forces_valid = false;
+        }
+        n
+    }
+
+    /// Recomputes what a checkpoint does not store (pair rows and buffers, the reach).
+    pub(crate) fn after_restore(&mut self) {
+        self.rows = contacts::pair_rows(&self.list);
+        self.pairs.resize(self.list.len());
+        self.reach = self.law.reach(self.max_radius());
+        self.dt_checked = false;
+    }
+
+    /// The pairs (rows i < j) whose surface gap is below `range`, found from the current
+    /// neighbour list (for testing the list against a brute-force search; `range` must not
+    /// exceed the skin).
+    pub fn neighbor_pairs_now(&self, range: f64) -> Vec<(u32, u32)> {
+        let st = &self.store;
+        let mut out = Vec::new();
+        for i in 0..st.len() {
+            if st.alive[i] == 0 {
+                continue;
+            }
+            for p in self.list.start[i] as usize..self.list.start[i + 1] as usize {
+                let j = self.list.j[p] as usize;
+                let cut = st.radius[i] + st.radius[j] + range;
+                if st.alive[j] != 0 && vec3::norm2(vec3::sub(st.x[i], st.x[j])) < cut * cut {
+                    out.push((i as u32, j as u32));
+                }
+            }
+        }
+        out
+    }
+
+    /// The history stride of the law (slots per contact).
+    pub fn history_len(&self) -> usize {
+        self.law.history_len()
+    }
+
+    /// Signed normal force (N) of every wall entry and its row, this step (for sensors).
+    pub fn wall_contacts(&self) -> impl Iterator<Item = (usize, u16, f64)> + '_ {
+        (0..self.walls.len())
+            .filter(|&e| self.walls.out.keep[e] != 0)
+            .map(|e| (self.walls.row[e] as usize, self.walls.body[e], self.walls.out.f_normal[e]))
+    }
+}
+
+fn first_half(st: &mut ParticleStore, dt: f64) {
+    let h = 0.5 * dt;
+    let ParticleStore { x, v, omega, force, torque, inv_mass, inv_inertia, clump, alive, .. } = st;
+    x.par_iter_mut()
+        .zip(v.par_iter_mut())
+        .zip(omega.par_iter_mut())
+        .enumerate()
+        .for_each(|(k, ((x, v), w))| {
+            if alive[k] == 0 || clump[k] != NO_CLUMP {
+                return;
+            }
+            *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
+            *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
+            *x = vec3::axpy(*x, dt, *v);
+        });
+}
+
+fn second_half(st: &mut ParticleStore, dt: f64) {
+    let h = 0.5 * dt;
+    let ParticleStore { v, omega, force, torque, inv_mass, inv_inertia, clump, alive, .. } = st;
+    v.par_iter_mut().zip(omega.par_iter_mut()).enumerate().for_each(|(k, (v, w))| {
+        if alive[k] == 0 || clump[k] != NO_CLUMP {
+            return;
+        }
+        *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
+        *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
+    });
+}

@@ -1,0 +1,334 @@
+//! Walls: analytic planes and cylinders and triangle meshes, each on a body that is static,
+//! rotating about an axis, or static with a moving surface (a belt).
+//!
+//! Geometry is stored in the body frame; a rotating body's frame turns by its angle about its
+//! axis, so a particle is brought into the body frame (a rotation) before the query. Each body
+//! reports at most one contact per particle per feature set: planes and cylinders have one
+//! feature, meshes deduplicate contacts at shared edges and vertices ([`mesh`]).
+
+pub mod mesh;
+
+use crate::Aabb;
+use feedtwin_contact_sdk::vec3::{self, Vec3};
+pub use mesh::TriMeshWall;
+use std::sync::Arc;
+
+/// Handle of a body in a simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct BodyHandle(pub u16);
+
+/// A wall surface in its body frame.
+#[derive(Debug, Clone)]
+pub enum Shape {
+    /// An infinite plane; particles live on the side `normal` points to.
+    Plane {
+        /// A point on the plane (m).
+        point: Vec3,
+        /// Unit normal towards the particles.
+        normal: Vec3,
+    },
+    /// The lateral surface of a finite cylinder, from `base` along `axis` for `length`.
+    Cylinder {
+        /// Centre of the base circle (m).
+        base: Vec3,
+        /// Unit axis.
+        axis: Vec3,
+        /// Radius (m).
+        radius: f64,
+        /// Length along the axis (m).
+        length: f64,
+        /// True when particles are inside (a bin or barrel), false when outside (a shaft).
+        inside: bool,
+    },
+    /// A triangle mesh.
+    Mesh(Arc<TriMeshWall>),
+}
+
+/// How a body moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Motion {
+    /// At rest.
+    Static,
+    /// Rotation about the axis through `origin` along unit `axis` at `omega` rad/s
+    /// (right-handed; set it to change speed during a run).
+    Rotating {
+        /// A point on the axis (m).
+        origin: Vec3,
+        /// Unit axis.
+        axis: Vec3,
+        /// Angular speed (rad/s).
+        omega: f64,
+    },
+    /// The geometry is at rest but its surface moves with `velocity` (a conveyor belt; the
+    /// LIGGGHTS `shear` option).
+    SurfaceVelocity {
+        /// Surface velocity (m/s).
+        velocity: Vec3,
+    },
+}
+
+/// A wall body: one shape, its material and its motion.
+#[derive(Debug, Clone)]
+pub struct Body {
+    /// Name for messages and output files.
+    pub name: String,
+    /// The surface.
+    pub shape: Shape,
+    /// Species index of the wall material.
+    pub species: u16,
+    /// Motion.
+    pub motion: Motion,
+    /// Rotation angle so far (rad), for rotating bodies.
+    pub angle: f64,
+    /// Largest distance of the surface from the rotation axis (m), for the rebuild criterion.
+    pub(crate) bound_radius: f64,
+    pub(crate) cos_sin: (f64, f64),
+}
+
+impl Body {
+    /// A static body.
+    pub fn new(name: &str, shape: Shape, species: u16) -> Self {
+        Self {
+            name: name.to_string(),
+            shape,
+            species,
+            motion: Motion::Static,
+            angle: 0.0,
+            bound_radius: 0.0,
+            cos_sin: (1.0, 0.0),
+        }
+    }
+
+    /// The same body with a motion.
+    pub fn with_motion(mut self, motion: Motion) -> Self {
+        self.motion = motion;
+        self
+    }
+
+    /// Sets the rotation angle (rad).
+    pub fn set_angle(&mut self, angle: f64) {
+        self.angle = angle;
+        self.cos_sin = (angle.cos(), angle.sin());
+    }
+
+    /// Prepares cached bounds; `domain` bounds unbounded shapes.
+    pub(crate) fn prepare(&mut self, domain: &Aabb) {
+        self.bound_radius = match (&self.shape, self.motion) {
+            (_, Motion::Static | Motion::SurfaceVelocity { .. }) => 0.0,
+            (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.bound_radius(origin, axis),
+            (Shape::Cylinder { base, axis: ca, .. }, Motion::Rotating { origin, axis, .. }) => {
+                // A cylinder turning about its own axis does not move.
+                let off = vec3::sub(*base, origin);
+                let on_axis = vec3::norm(vec3::cross(off, axis)) < 1e-12 && vec3::norm(vec3::cross(*ca, axis)) < 1e-12;
+                if on_axis { 0.0 } else { vec3::norm(domain.extent()) }
+            }
+            (Shape::Plane { .. }, Motion::Rotating { .. }) => vec3::norm(domain.extent()),
+        };
+    }
+
+    /// Rotates a body-frame vector into the world frame.
+    #[inline]
+    pub(crate) fn to_world_dir(&self, d: Vec3) -> Vec3 {
+        match self.motion {
+            Motion::Rotating { axis, .. } => rotate(d, axis, self.cos_sin.0, self.cos_sin.1),
+            _ => d,
+        }
+    }
+
+    /// Maps a world point into the body frame.
+    #[inline]
+    pub fn to_body(&self, p: Vec3) -> Vec3 {
+        match self.motion {
+            Motion::Rotating { origin, axis, .. } => {
+                vec3::add(origin, rotate(vec3::sub(p, origin), axis, self.cos_sin.0, -self.cos_sin.1))
+            }
+            _ => p,
+        }
+    }
+
+    /// Maps a body-frame point into the world frame.
+    #[inline]
+    pub fn to_world(&self, p: Vec3) -> Vec3 {
+        match self.motion {
+            Motion::Rotating { origin, axis, .. } => {
+                vec3::add(origin, rotate(vec3::sub(p, origin), axis, self.cos_sin.0, self.cos_sin.1))
+            }
+            _ => p,
+        }
+    }
+
+    /// Velocity of the surface at world point `p` (m/s).
+    #[inline]
+    pub fn surface_velocity(&self, p: Vec3) -> Vec3 {
+        match self.motion {
+            Motion::Static => [0.0; 3],
+            Motion::Rotating { origin, axis, omega } => vec3::scale(vec3::cross(axis, vec3::sub(p, origin)), omega),
+            Motion::SurfaceVelocity { velocity } => velocity,
+        }
+    }
+
+    /// Angular velocity of the body (rad/s).
+    #[inline]
+    pub fn angular_velocity(&self) -> Vec3 {
+        match self.motion {
+            Motion::Rotating { axis, omega, .. } => vec3::scale(axis, omega),
+            _ => [0.0; 3],
+        }
+    }
+
+    /// Appends to `out` the features of this body within `range` of the surface of a sphere at
+    /// world point `p` with radius `r`.
+    pub(crate) fn candidates(&self, p: Vec3, r: f64, range: f64, out: &mut Vec<u32>) {
+        let q = self.to_body(p);
+        match &self.shape {
+            Shape::Plane { point, normal } => {
+                if vec3::dot(vec3::sub(q, *point), *normal) < r + range {
+                    out.push(0);
+                }
+            }
+            Shape::Cylinder { .. } => {
+                if let Some((gap, _, _)) = cylinder_gap(&self.shape, q) {
+                    if gap < r + range {
+                        out.push(0);
+                    }
+                }
+            }
+            Shape::Mesh(m) => m.candidates(q, r + range, out),
+        }
+    }
+}
+
+/// Rodrigues' rotation of `v` about unit `k` by the angle with cosine `c` and sine `s`.
+#[inline]
+pub fn rotate(v: Vec3, k: Vec3, c: f64, s: f64) -> Vec3 {
+    let kxv = vec3::cross(k, v);
+    let kv = vec3::dot(k, v);
+    [
+        v[0] * c + kxv[0] * s + k[0] * kv * (1.0 - c),
+        v[1] * c + kxv[1] * s + k[1] * kv * (1.0 - c),
+        v[2] * c + kxv[2] * s + k[2] * kv * (1.0 - c),
+    ]
+}
+
+/// Distance from body-frame point `q` to a cylinder's lateral surface, with the unit normal
+/// pointing to the particle side and the closest surface point; `None` beyond its ends.
+#[inline]
+pub(crate) fn cylinder_gap(shape: &Shape, q: Vec3) -> Option<(f64, Vec3, Vec3)> {
+    let Shape::Cylinder { base, axis, radius, length, inside } = shape else {
+        return None;
+    };
+    let d = vec3::sub(q, *base);
+    let h = vec3::dot(d, *axis);
+    if h < 0.0 || h > *length {
+        return None;
+    }
+    let radial = vec3::axpy(d, -h, *axis);
+    let rho = vec3::norm(radial);
+    if rho < 1e-300 {
+        return None;
+    }
+    let e = vec3::scale(radial, 1.0 / rho);
+    let surface = vec3::axpy(vec3::axpy(*base, h, *axis), *radius, e);
+    if *inside {
+        Some((radius - rho, vec3::neg(e), surface))
+    } else {
+        Some((rho - radius, e, surface))
+    }
+}
+
+/// One particle–wall contact in world coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallContact {
+    /// Overlap (m), > 0 when interpenetrating.
+    pub delta: f64,
+    /// Unit normal from the wall to the particle.
+    pub normal: Vec3,
+    /// Contact point on the wall surface (m).
+    pub point: Vec3,
+}
+
+impl Body {
+    /// The contact of feature `feature` with a sphere at world `p`, radius `r`, if its gap is
+    /// below `range` (the law's reach). Mesh contacts still need deduplication.
+    #[inline]
+    pub(crate) fn contact(&self, feature: u32, p: Vec3, r: f64, range: f64) -> Option<(WallContact, mesh::Feature)> {
+        let q = self.to_body(p);
+        let (gap, n_body, pt_body, feat) = match &self.shape {
+            Shape::Plane { point, normal } => {
+                let g = vec3::dot(vec3::sub(q, *point), *normal);
+                (g, *normal, vec3::axpy(q, -g, *normal), mesh::Feature::Face(0))
+            }
+            Shape::Cylinder { .. } => {
+                let (g, n, s) = cylinder_gap(&self.shape, q)?;
+                (g, n, s, mesh::Feature::Face(0))
+            }
+            Shape::Mesh(m) => {
+                let c = m.closest(feature, q)?;
+                let d = vec3::sub(q, c.point);
+                let dist = vec3::norm(d);
+                if dist < 1e-300 {
+                    return None;
+                }
+                (dist, vec3::scale(d, 1.0 / dist), c.point, c.feature)
+            }
+        };
+        if gap - r >= range {
+            return None;
+        }
+        Some((
+            WallContact {
+                delta: r - gap,
+                normal: self.to_world_dir(n_body),
+                point: self.to_world(pt_body),
+            },
+            feat,
+        ))
+    }
+}
+
+/// VTK/STL export needs a triangle soup of every shape: planes and cylinders are tessellated
+/// within `domain`.
+pub fn tessellate(body: &Body, domain: &Aabb) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let (v, t) = match &body.shape {
+        Shape::Mesh(m) => (m.vertices().to_vec(), m.triangles().to_vec()),
+        Shape::Plane { point, normal } => {
+            // A square of the domain's diagonal size, centred at the projection of the domain
+            // centre.
+            let c = vec3::scale(vec3::add(domain.min, domain.max), 0.5);
+            let g = vec3::dot(vec3::sub(c, *point), *normal);
+            let centre = vec3::axpy(c, -g, *normal);
+            let a = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+            let u = vec3::scale(vec3::cross(*normal, a), 1.0 / vec3::norm(vec3::cross(*normal, a)));
+            let w = vec3::cross(*normal, u);
+            let h = 0.5 * vec3::norm(domain.extent());
+            let v = vec![
+                vec3::add(centre, vec3::add(vec3::scale(u, -h), vec3::scale(w, -h))),
+                vec3::add(centre, vec3::add(vec3::scale(u, h), vec3::scale(w, -h))),
+                vec3::add(centre, vec3::add(vec3::scale(u, h), vec3::scale(w, h))),
+                vec3::add(centre, vec3::add(vec3::scale(u, -h), vec3::scale(w, h))),
+            ];
+            (v, vec![[0, 1, 2], [0, 2, 3]])
+        }
+        Shape::Cylinder { base, axis, radius, length, .. } => {
+            let a = if axis[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+            let u = vec3::scale(vec3::cross(*axis, a), 1.0 / vec3::norm(vec3::cross(*axis, a)));
+            let w = vec3::cross(*axis, u);
+            let n = 48;
+            let mut v = Vec::with_capacity(2 * n);
+            for k in 0..n {
+                let t = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                let e = vec3::add(vec3::scale(u, radius * t.cos()), vec3::scale(w, radius * t.sin()));
+                v.push(vec3::add(*base, e));
+                v.push(vec3::add(vec3::axpy(*base, *length, *axis), e));
+            }
+            let mut t = Vec::with_capacity(2 * n);
+            for k in 0..n as u32 {
+                let k2 = (k + 1) % n as u32;
+                t.push([2 * k, 2 * k2, 2 * k2 + 1]);
+                t.push([2 * k, 2 * k2 + 1, 2 * k + 1]);
+            }
+            (v, t)
+        }
+    };
+    (v.into_iter().map(|p| body.to_world(p)).collect(), t)
+}

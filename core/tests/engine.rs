@@ -1,0 +1,135 @@
+//! Engine integration tests: collisions through the full step, neighbour search against brute
+//! force, determinism across thread counts, and checkpoint/restart.
+
+use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
+use feedtwin_core::neighbors::brute_force_pairs;
+use feedtwin_core::{Aabb, Body, Shape, Simulation, SimulationBuilder, SphereSpec};
+use std::sync::Arc;
+
+fn glass() -> MaterialTable {
+    MaterialTable::single(
+        Species { name: "glass".into(), youngs_modulus: 4.8e10, poisson_ratio: 0.2, density: 2800.0 },
+        Interaction { restitution: 1.0, sliding_friction: 0.0, ..Default::default() },
+    )
+    .unwrap()
+}
+
+/// Chung & Ooi (2011) test 1, glass: two spheres R = 0.01 m at ±10 m/s, e = 1: rebound speed
+/// equals impact speed and the peak overlap is 2.741e-4 m (δmax formula, 1 %).
+#[test]
+fn head_on_glass_rebounds_elastically() {
+    let m = glass();
+    let law = Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(&m));
+    let mut sim = SimulationBuilder::new(m, law, Aabb::new([-0.1; 3], [0.1; 3]), 4.0e-7)
+        .gravity([0.0; 3])
+        .skin(1e-3)
+        .build()
+        .unwrap();
+    let mut a = SphereSpec::at_rest([-0.0101, 0.0, 0.0], 0.01, 2800.0, 0);
+    a.velocity = [10.0, 0.0, 0.0];
+    let mut b = SphereSpec::at_rest([0.0101, 0.0, 0.0], 0.01, 2800.0, 0);
+    b.velocity = [-10.0, 0.0, 0.0];
+    let ia = sim.add_sphere(&a).unwrap();
+    let ib = sim.add_sphere(&b).unwrap();
+    let mut max_overlap: f64 = 0.0;
+    for _ in 0..400 {
+        sim.step().unwrap();
+        let st = sim.particles();
+        let (ra, rb) = (st.row(ia).unwrap(), st.row(ib).unwrap());
+        let d = st.x[rb][0] - st.x[ra][0];
+        max_overlap = max_overlap.max(0.02 - d);
+    }
+    let st = sim.particles();
+    let va = st.v[st.row(ia).unwrap()][0];
+    assert!((va + 10.0).abs() < 1e-3, "rebound velocity {va}");
+    assert!((max_overlap - 2.741e-4).abs() / 2.741e-4 < 0.01, "max overlap {max_overlap}");
+}
+
+fn random_bed(threads: usize, n_side: usize) -> Simulation {
+    let m = MaterialTable::single(
+        Species { name: "p".into(), youngs_modulus: 5.0e6, poisson_ratio: 0.3, density: 1500.0 },
+        Interaction { restitution: 0.5, sliding_friction: 0.5, rolling_friction: 0.1, ..Default::default() },
+    )
+    .unwrap();
+    let law = Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&m));
+    let l = 0.0024 * n_side as f64 + 0.001;
+    let mut sim = SimulationBuilder::new(m, law, Aabb::new([0.0; 3], [l, l, 0.1]), 1e-5)
+        .skin(0.4e-3)
+        .threads(threads)
+        .build()
+        .unwrap();
+    for (name, p, n) in [
+        ("floor", [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ("x0", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ("x1", [l, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        ("y0", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ("y1", [0.0, l, 0.0], [0.0, -1.0, 0.0]),
+    ] {
+        sim.add_body(Body::new(name, Shape::Plane { point: p, normal: n }, 0)).unwrap();
+    }
+    let mut f = feedtwin_core::Factory::new(
+        Aabb::new([0.0011; 3], [l - 0.0011, l - 0.0011, 0.06]),
+        feedtwin_core::ParticleTemplate::Sphere { radius: 0.001, spread: 0.1, density: 1500.0 },
+        0,
+        7,
+    );
+    let n = n_side * n_side * 8;
+    let made = f.insert(&mut sim, n, |p| (p[2] * 1000.0) as u32).unwrap();
+    assert_eq!(made, n);
+    sim
+}
+
+/// The half list built from the cell grid holds exactly the pairs a brute-force search finds.
+#[test]
+fn neighbor_list_matches_brute_force() {
+    let mut sim = random_bed(1, 6);
+    sim.run(300).unwrap();
+    let st = sim.particles().clone();
+    let range = 0.4e-3;
+    let mut brute = brute_force_pairs(&st, range);
+    let list = sim.neighbor_pairs_now(range);
+    let mut got = list;
+    brute.sort_unstable();
+    got.sort_unstable();
+    assert_eq!(got, brute);
+}
+
+/// 1 and 2 threads give bit-identical positions after 10⁴ steps (VERIFICATION.md, engine
+/// invariants): the bed falls, lands and settles, so contacts form, slide and break.
+#[test]
+fn one_and_two_threads_are_bit_identical() {
+    let mut a = random_bed(1, 5);
+    let mut b = random_bed(2, 5);
+    a.run(10_000).unwrap();
+    b.run(10_000).unwrap();
+    assert!(a.stats().contacts > 100, "the bed should be in contact: {:?}", a.stats());
+    let (pa, pb) = (a.particles(), b.particles());
+    assert_eq!(pa.id, pb.id);
+    for k in 0..pa.len() {
+        for c in 0..3 {
+            assert_eq!(pa.x[k][c].to_bits(), pb.x[k][c].to_bits(), "row {k}");
+        }
+    }
+}
+
+/// A run checkpointed at step k and resumed in a fresh simulation matches the uninterrupted run
+/// bit for bit.
+#[test]
+fn restart_is_bit_identical() {
+    let mut a = random_bed(1, 4);
+    a.run(5_000).unwrap();
+    let bytes = a.checkpoint_bytes();
+    a.run(3_000).unwrap();
+    assert!(a.stats().contacts > 50, "the bed should be in contact: {:?}", a.stats());
+    let mut b = random_bed(1, 4);
+    b.restore_bytes(&bytes).unwrap();
+    b.run(3_000).unwrap();
+    let (pa, pb) = (a.particles(), b.particles());
+    assert_eq!(pa.id, pb.id);
+    for k in 0..pa.len() {
+        for c in 0..3 {
+            assert_eq!(pa.x[k][c].to_bits(), pb.x[k][c].to_bits(), "row {k}");
+            assert_eq!(pa.omega[k][c].to_bits(), pb.omega[k][c].to_bits(), "row {k}");
+        }
+    }
+}
