@@ -57,7 +57,10 @@ struct R<'a> {
 impl R<'_> {
     fn take(&mut self, n: usize) -> Result<&[u8], CoreError> {
         if self.at + n > self.b.len() {
-            return Err(CoreError::Checkpoint(format!("truncated at byte {}", self.at)));
+            return Err(CoreError::Checkpoint(format!(
+                "truncated at byte {}",
+                self.at
+            )));
         }
         let s = &self.b[self.at..self.at + n];
         self.at += n;
@@ -67,16 +70,24 @@ impl R<'_> {
         Ok(self.take(1)?[0])
     }
     fn u16(&mut self) -> Result<u16, CoreError> {
-        Ok(u16::from_le_bytes(self.take(2)?.try_into().unwrap_or_default()))
+        Ok(u16::from_le_bytes(
+            self.take(2)?.try_into().unwrap_or_default(),
+        ))
     }
     fn u32(&mut self) -> Result<u32, CoreError> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap_or_default()))
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().unwrap_or_default(),
+        ))
     }
     fn u64(&mut self) -> Result<u64, CoreError> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
     }
     fn f64(&mut self) -> Result<f64, CoreError> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap_or_default()))
+        Ok(f64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or_default(),
+        ))
     }
     fn v3(&mut self) -> Result<[f64; 3], CoreError> {
         Ok([self.f64()?, self.f64()?, self.f64()?])
@@ -84,11 +95,17 @@ impl R<'_> {
     fn len(&mut self) -> Result<usize, CoreError> {
         let n = self.u64()? as usize;
         if n > self.b.len() {
-            return Err(CoreError::Checkpoint(format!("implausible length {n} at byte {}", self.at)));
+            return Err(CoreError::Checkpoint(format!(
+                "implausible length {n} at byte {}",
+                self.at
+            )));
         }
         Ok(n)
     }
-    fn vec<T>(&mut self, f: impl Fn(&mut Self) -> Result<T, CoreError>) -> Result<Vec<T>, CoreError> {
+    fn vec<T>(
+        &mut self,
+        f: impl Fn(&mut Self) -> Result<T, CoreError>,
+    ) -> Result<Vec<T>, CoreError> {
         let n = self.len()?;
         (0..n).map(|_| f(self)).collect()
     }
@@ -122,10 +139,25 @@ impl Simulation {
         // Particles.
         let s = &self.store;
         w.vec(&s.id, W::u32);
-        for col in [&s.x, &s.v, &s.omega, &s.force, &s.torque, &s.x_build, &s.x_initial] {
+        for col in [
+            &s.x,
+            &s.v,
+            &s.omega,
+            &s.force,
+            &s.torque,
+            &s.x_build,
+            &s.x_initial,
+        ] {
             w.vec(col, W::v3);
         }
-        for col in [&s.radius, &s.mass, &s.inv_mass, &s.inv_inertia, &s.own_mass, &s.f_normal_sum] {
+        for col in [
+            &s.radius,
+            &s.mass,
+            &s.inv_mass,
+            &s.inv_inertia,
+            &s.own_mass,
+            &s.f_normal_sum,
+        ] {
             w.vec(col, W::f64);
         }
         w.vec(&s.species, W::u16);
@@ -193,7 +225,10 @@ impl Simulation {
     /// Restores the state saved by [`Simulation::write_checkpoint`] into a simulation built
     /// with the same configuration.
     pub fn restore(&mut self, path: &Path) -> Result<(), CoreError> {
-        let bytes = std::fs::read(path).map_err(|e| CoreError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let bytes = std::fs::read(path).map_err(|e| CoreError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         self.restore_bytes(&bytes).map_err(|e| match e {
             CoreError::Checkpoint(m) => CoreError::Checkpoint(format!("{}: {m}", path.display())),
             e => e,
@@ -204,26 +239,42 @@ impl Simulation {
     pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<(), CoreError> {
         let mut r = R { b: bytes, at: 0 };
         if r.take(8)? != MAGIC {
-            return Err(CoreError::Checkpoint("not a feedtwin checkpoint (bad magic)".into()));
+            return Err(CoreError::Checkpoint(
+                "not a feedtwin checkpoint (bad magic)".into(),
+            ));
         }
         let dt = r.f64()?;
         let ns = r.u32()? as usize;
         let nb = r.u32()? as usize;
         let stride = r.u32()? as usize;
         let mismatch = |what: &str, file: String, here: String| {
-            Err(CoreError::Checkpoint(format!("{what} differs: checkpoint has {file}, this simulation has {here}")))
+            Err(CoreError::Checkpoint(format!(
+                "{what} differs: checkpoint has {file}, this simulation has {here}"
+            )))
         };
         if dt.to_bits() != self.dt().to_bits() {
-            return mismatch("time step", format!("{dt:e} s"), format!("{:e} s", self.dt()));
+            return mismatch(
+                "time step",
+                format!("{dt:e} s"),
+                format!("{:e} s", self.dt()),
+            );
         }
         if ns != self.materials().len() {
-            return mismatch("species count", ns.to_string(), self.materials().len().to_string());
+            return mismatch(
+                "species count",
+                ns.to_string(),
+                self.materials().len().to_string(),
+            );
         }
         if nb != self.bodies.len() {
             return mismatch("body count", nb.to_string(), self.bodies.len().to_string());
         }
         if stride != self.history_len() {
-            return mismatch("contact history length", stride.to_string(), self.history_len().to_string());
+            return mismatch(
+                "contact history length",
+                stride.to_string(),
+                self.history_len().to_string(),
+            );
         }
         self.time = r.f64()?;
         self.step = r.u64()?;
@@ -319,11 +370,20 @@ impl Simulation {
         let nl = r.len()?;
         let mut log = Vec::with_capacity(nl);
         for _ in 0..nl {
-            log.push(SinkRecord { id: r.u32()?, mass: r.f64()?, time: r.f64()?, tag: r.u32()?, sink: r.u16()? });
+            log.push(SinkRecord {
+                id: r.u32()?,
+                mass: r.f64()?,
+                time: r.f64()?,
+                tag: r.u32()?,
+                sink: r.u16()?,
+            });
         }
         self.sink_log = log;
         if r.at != bytes.len() {
-            return Err(CoreError::Checkpoint(format!("{} trailing bytes", bytes.len() - r.at)));
+            return Err(CoreError::Checkpoint(format!(
+                "{} trailing bytes",
+                bytes.len() - r.at
+            )));
         }
         self.after_restore();
         Ok(())

@@ -58,8 +58,18 @@ impl ClumpTemplate {
     /// by midpoint-rule integration on an `n`³ grid over the bounding box; `n` = 96 gives the
     /// moments of a bi-sphere within 0.1 % of the exact lens-corrected values.
     pub fn mass_properties(&self, n: usize) -> MassProperties {
-        let lo = [0, 1, 2].map(|k| self.spheres.iter().map(|(c, r)| c[k] - r).fold(f64::INFINITY, f64::min));
-        let hi = [0, 1, 2].map(|k| self.spheres.iter().map(|(c, r)| c[k] + r).fold(f64::NEG_INFINITY, f64::max));
+        let lo = [0, 1, 2].map(|k| {
+            self.spheres
+                .iter()
+                .map(|(c, r)| c[k] - r)
+                .fold(f64::INFINITY, f64::min)
+        });
+        let hi = [0, 1, 2].map(|k| {
+            self.spheres
+                .iter()
+                .map(|(c, r)| c[k] + r)
+                .fold(f64::NEG_INFINITY, f64::max)
+        });
         let h = [0, 1, 2].map(|k| (hi[k] - lo[k]) / n as f64);
         let dv = h[0] * h[1] * h[2];
         let mut m0 = 0.0;
@@ -151,7 +161,12 @@ impl Clump {
     /// World angular velocity ω = q I⁻¹ qᵀ L.
     pub fn omega(&self) -> Vec3 {
         let pi = self.q.inverse() * Vector3::from(self.l);
-        let w = self.q * Vector3::new(pi.x * self.inv_principal[0], pi.y * self.inv_principal[1], pi.z * self.inv_principal[2]);
+        let w = self.q
+            * Vector3::new(
+                pi.x * self.inv_principal[0],
+                pi.y * self.inv_principal[1],
+                pi.z * self.inv_principal[2],
+            );
         [w.x, w.y, w.z]
     }
 
@@ -159,7 +174,10 @@ impl Clump {
     pub fn kinetic_energy(&self) -> f64 {
         let pi = self.q.inverse() * Vector3::from(self.l);
         0.5 * self.mass * vec3::norm2(self.v)
-            + 0.5 * (pi.x * pi.x * self.inv_principal[0] + pi.y * pi.y * self.inv_principal[1] + pi.z * pi.z * self.inv_principal[2])
+            + 0.5
+                * (pi.x * pi.x * self.inv_principal[0]
+                    + pi.y * pi.y * self.inv_principal[1]
+                    + pi.z * pi.z * self.inv_principal[2])
     }
 
     /// Free rotation for `h` seconds by the DLM splitting.
@@ -221,10 +239,21 @@ impl ClumpSet {
                 species,
                 tag,
             };
-            members.push(store.push_row(&spec, props.mass, props.mass * props.shares[k], inv_i_max, idx as u32));
+            members.push(store.push_row(
+                &spec,
+                props.mass,
+                props.mass * props.shares[k],
+                inv_i_max,
+                idx as u32,
+            ));
         }
         let wb = qp.inverse() * Vector3::from(omega);
-        let l = qp * Vector3::new(wb.x * props.principal[0], wb.y * props.principal[1], wb.z * props.principal[2]);
+        let l = qp
+            * Vector3::new(
+                wb.x * props.principal[0],
+                wb.y * props.principal[1],
+                wb.z * props.principal[2],
+            );
         self.clumps.push(Clump {
             members,
             offsets: props.offsets.clone(),
@@ -294,6 +323,10 @@ impl ClumpSet {
 
     /// Total kinetic energy of the clumps (J).
     pub fn kinetic_energy(&self) -> f64 {
-        self.clumps.iter().filter(|c| !c.removed).map(Clump::kinetic_energy).sum()
+        self.clumps
+            .iter()
+            .filter(|c| !c.removed)
+            .map(Clump::kinetic_energy)
+            .sum()
     }
 }

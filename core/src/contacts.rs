@@ -8,7 +8,7 @@
 
 use crate::neighbors::NeighborList;
 use crate::particles::ParticleStore;
-use crate::walls::{mesh::Feature, Body, Shape};
+use crate::walls::{Body, Shape, mesh::Feature};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput};
 use rayon::prelude::*;
@@ -143,10 +143,19 @@ pub fn pair_stage(
     let stride = list.stride;
     let js = &list.j;
     let hist = &mut list.history;
-    let ForceBuffer { force, torque_i, torque_j, f_normal, keep } = buf;
+    let ForceBuffer {
+        force,
+        torque_i,
+        torque_j,
+        f_normal,
+        keep,
+    } = buf;
     let task = |t: usize,
                 (((((fo, ti), tj), fnn), kp), h): (
-        ((((&mut [Vec3], &mut [Vec3]), &mut [Vec3]), &mut [f64]), &mut [u8]),
+        (
+            (((&mut [Vec3], &mut [Vec3]), &mut [Vec3]), &mut [f64]),
+            &mut [u8],
+        ),
         &mut [f64],
     )| {
         let base = t * TASK;
@@ -195,7 +204,8 @@ pub fn pair_stage(
                 g.arm_j[k] = aj;
                 g.inv_i[k] = store.inv_inertia[i];
                 g.inv_j[k] = store.inv_inertia[j];
-                g.pair[k] = (store.species[i] as usize * n_species + store.species[j] as usize) as u32;
+                g.pair[k] =
+                    (store.species[i] as usize * n_species + store.species[j] as usize) as u32;
             }
             let r = s..s + n;
             let mut out = ContactOutput {
@@ -205,7 +215,11 @@ pub fn pair_stage(
                 f_normal: &mut fnn[r.clone()],
                 keep: &mut kp[r.clone()],
             };
-            law.compute(&g.batch(n, dt), &mut h[s * stride..(s + n) * stride], &mut out);
+            law.compute(
+                &g.batch(n, dt),
+                &mut h[s * stride..(s + n) * stride],
+                &mut out,
+            );
             for k in 0..n {
                 if kp[s + k] == 0 {
                     continue;
@@ -224,7 +238,9 @@ pub fn pair_stage(
         .zip(f_normal.par_chunks_mut(TASK))
         .zip(keep.par_chunks_mut(TASK));
     if stride > 0 {
-        it.zip(hist.par_chunks_mut(TASK * stride)).enumerate().for_each(|(t, c)| task(t, c));
+        it.zip(hist.par_chunks_mut(TASK * stride))
+            .enumerate()
+            .for_each(|(t, c)| task(t, c));
     } else {
         // A law without history still gets a (empty) history slice per task.
         it.enumerate().for_each(|(t, c)| task(t, (c, &mut [][..])));
@@ -363,7 +379,10 @@ impl WallList {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.row.len() * (4 + 2 + 4 + 4 + 8 + 48) + self.out.bytes() + 8 * self.history.len() + 4 * self.start.len()
+        self.row.len() * (4 + 2 + 4 + 4 + 8 + 48)
+            + self.out.bytes()
+            + 8 * self.history.len()
+            + 4 * self.start.len()
     }
 }
 
@@ -382,10 +401,19 @@ pub fn wall_stage(
     }
     // Geometry, per row so mesh contacts of one particle can be deduplicated together.
     {
-        let WallList { start, body, feature, delta, normal, point, .. } = walls;
+        let WallList {
+            start,
+            body,
+            feature,
+            delta,
+            normal,
+            point,
+            ..
+        } = walls;
         let starts = &start[..];
         let mut slices: Vec<(usize, &mut [f64], &mut [Vec3], &mut [Vec3])> = Vec::new();
-        let (mut d_rest, mut n_rest, mut p_rest) = (&mut delta[..], &mut normal[..], &mut point[..]);
+        let (mut d_rest, mut n_rest, mut p_rest) =
+            (&mut delta[..], &mut normal[..], &mut point[..]);
         for i in 0..starts.len() - 1 {
             let len = (starts[i + 1] - starts[i]) as usize;
             if len == 0 {
@@ -407,7 +435,10 @@ pub fn wall_stage(
             let mut any_mesh = false;
             for k in 0..len {
                 let b = &bodies[body[s + k] as usize];
-                match (store.alive[i] != 0).then(|| b.contact(feature[s + k], store.x[i], store.radius[i], reach)).flatten() {
+                match (store.alive[i] != 0)
+                    .then(|| b.contact(feature[s + k], store.x[i], store.radius[i], reach))
+                    .flatten()
+                {
                     Some((c, f)) => {
                         d[k] = c.delta;
                         nn[k] = c.normal;
@@ -445,8 +476,23 @@ pub fn wall_stage(
     }
     // Forces, in batches over entries.
     let stride = walls.stride;
-    let WallList { row, body, delta, normal, point, history, out, .. } = walls;
-    let ForceBuffer { force, torque_i, torque_j, f_normal, keep } = out;
+    let WallList {
+        row,
+        body,
+        delta,
+        normal,
+        point,
+        history,
+        out,
+        ..
+    } = walls;
+    let ForceBuffer {
+        force,
+        torque_i,
+        torque_j,
+        f_normal,
+        keep,
+    } = out;
     let m = row.len();
     let nchunks = m.div_ceil(BATCH);
     let mut chunks: Vec<_> = force
@@ -455,54 +501,61 @@ pub fn wall_stage(
         .zip(torque_j.chunks_mut(BATCH))
         .zip(f_normal.chunks_mut(BATCH))
         .zip(keep.chunks_mut(BATCH))
-        .zip(history.chunks_mut((BATCH * stride).max(1)).chain(std::iter::repeat_with(|| &mut [][..])))
+        .zip(
+            history
+                .chunks_mut((BATCH * stride).max(1))
+                .chain(std::iter::repeat_with(|| &mut [][..])),
+        )
         .take(nchunks)
         .collect();
-    chunks.par_iter_mut().enumerate().for_each(|(c, (((((fo, ti), tj), fnn), kp), h))| {
-        let base = c * BATCH;
-        let n = fo.len();
-        let mut g = Gather::new();
-        for k in 0..n {
-            let e = base + k;
-            let dl = delta[e];
-            if !dl.is_finite() {
-                g.skip(k);
-                continue;
+    chunks
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(c, (((((fo, ti), tj), fnn), kp), h))| {
+            let base = c * BATCH;
+            let n = fo.len();
+            let mut g = Gather::new();
+            for k in 0..n {
+                let e = base + k;
+                let dl = delta[e];
+                if !dl.is_finite() {
+                    g.skip(k);
+                    continue;
+                }
+                let i = row[e] as usize;
+                let b = &bodies[body[e] as usize];
+                let xi = store.x[i];
+                let rc = vec3::sub(point[e], xi);
+                let vi = vec3::add(store.v[i], vec3::cross(store.omega[i], rc));
+                g.delta[k] = dl;
+                g.normal[k] = normal[e];
+                g.v_rel[k] = vec3::sub(vi, b.surface_velocity(point[e]));
+                g.w_rel[k] = vec3::sub(store.omega[i], b.angular_velocity());
+                g.r_eff[k] = store.radius[i];
+                g.m_eff[k] = store.mass[i];
+                g.arm_i[k] = vec3::norm(rc);
+                g.arm_j[k] = 0.0;
+                g.inv_i[k] = store.inv_inertia[i];
+                g.inv_j[k] = 0.0;
+                g.pair[k] = (store.species[i] as usize * n_species + b.species as usize) as u32;
             }
-            let i = row[e] as usize;
-            let b = &bodies[body[e] as usize];
-            let xi = store.x[i];
-            let rc = vec3::sub(point[e], xi);
-            let vi = vec3::add(store.v[i], vec3::cross(store.omega[i], rc));
-            g.delta[k] = dl;
-            g.normal[k] = normal[e];
-            g.v_rel[k] = vec3::sub(vi, b.surface_velocity(point[e]));
-            g.w_rel[k] = vec3::sub(store.omega[i], b.angular_velocity());
-            g.r_eff[k] = store.radius[i];
-            g.m_eff[k] = store.mass[i];
-            g.arm_i[k] = vec3::norm(rc);
-            g.arm_j[k] = 0.0;
-            g.inv_i[k] = store.inv_inertia[i];
-            g.inv_j[k] = 0.0;
-            g.pair[k] = (store.species[i] as usize * n_species + b.species as usize) as u32;
-        }
-        let mut o = ContactOutput {
-            force: fo,
-            torque_i: ti,
-            torque_j: tj,
-            f_normal: fnn,
-            keep: kp,
-        };
-        law.compute(&g.batch(n, dt), &mut h[..n * stride], &mut o);
-        for k in 0..n {
-            if o.keep[k] == 0 {
-                continue;
+            let mut o = ContactOutput {
+                force: fo,
+                torque_i: ti,
+                torque_j: tj,
+                f_normal: fnn,
+                keep: kp,
+            };
+            law.compute(&g.batch(n, dt), &mut h[..n * stride], &mut o);
+            for k in 0..n {
+                if o.keep[k] == 0 {
+                    continue;
+                }
+                let e = base + k;
+                let rc = vec3::sub(point[e], store.x[row[e] as usize]);
+                o.torque_i[k] = vec3::add(o.torque_i[k], vec3::cross(rc, o.force[k]));
             }
-            let e = base + k;
-            let rc = vec3::sub(point[e], store.x[row[e] as usize]);
-            o.torque_i[k] = vec3::add(o.torque_i[k], vec3::cross(rc, o.force[k]));
-        }
-    });
+        });
 }
 
 /// Sums every contribution into each particle's force, torque and normal-force sum, in list
@@ -514,7 +567,16 @@ pub fn reduce(
     walls: &WallList,
     gravity: Vec3,
 ) {
-    let ParticleStore { force, torque, f_normal_sum, mass, own_mass, clump, alive, .. } = store;
+    let ParticleStore {
+        force,
+        torque,
+        f_normal_sum,
+        mass,
+        own_mass,
+        clump,
+        alive,
+        ..
+    } = store;
     force
         .par_iter_mut()
         .zip(torque.par_iter_mut())
@@ -527,7 +589,11 @@ pub fn reduce(
                 *fs = 0.0;
                 return;
             }
-            let m = if clump[i] == crate::particles::NO_CLUMP { mass[i] } else { own_mass[i] };
+            let m = if clump[i] == crate::particles::NO_CLUMP {
+                mass[i]
+            } else {
+                own_mass[i]
+            };
             let mut ff = vec3::scale(gravity, m);
             let mut tt = [0.0; 3];
             let mut sum = 0.0;

@@ -70,7 +70,9 @@ pub enum CoreError {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum StepError {
     /// A position or velocity became NaN or infinite.
-    #[error("particle id {id} has a non-finite state at t = {time:.6e} s (step {step}): position {position:?}, velocity {velocity:?}")]
+    #[error(
+        "particle id {id} has a non-finite state at t = {time:.6e} s (step {step}): position {position:?}, velocity {velocity:?}"
+    )]
     NonFinite {
         /// Stable particle id.
         id: u32,

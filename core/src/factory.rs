@@ -49,7 +49,15 @@ pub struct Factory {
 impl Factory {
     /// A factory with seed `seed`.
     pub fn new(region: Aabb, template: ParticleTemplate, species: u16, seed: u64) -> Self {
-        Self { region, template, species, velocity: [0.0; 3], gap: 0.0, attempts: 200, rng: SplitMix64::new(seed) }
+        Self {
+            region,
+            template,
+            species,
+            velocity: [0.0; 3],
+            gap: 0.0,
+            attempts: 200,
+            rng: SplitMix64::new(seed),
+        }
     }
 
     /// The generator state, for checkpoints.
@@ -64,18 +72,26 @@ impl Factory {
 
     /// Inserts up to `count` particles, each tagged by `tag(position)`; returns how many fit.
     /// Stops early when `attempts` successive tries fail (the region is full).
-    pub fn insert(&mut self, sim: &mut Simulation, count: usize, tag: impl Fn(Vec3) -> u32) -> Result<usize, CoreError> {
+    pub fn insert(
+        &mut self,
+        sim: &mut Simulation,
+        count: usize,
+        tag: impl Fn(Vec3) -> u32,
+    ) -> Result<usize, CoreError> {
         // Existing spheres near the region, and the new ones, in a coarse hash grid.
         let (shape, rmax) = self.shape(sim);
         let cell = 2.0 * rmax + self.gap;
         let lo = vec3::sub(self.region.min, [cell; 3]);
-        let mut grid: std::collections::HashMap<[i64; 3], Vec<(Vec3, f64)>> = std::collections::HashMap::new();
+        let mut grid: std::collections::HashMap<[i64; 3], Vec<(Vec3, f64)>> =
+            std::collections::HashMap::new();
         let key = |p: Vec3| [0, 1, 2].map(|k| ((p[k] - lo[k]) / cell).floor() as i64);
         let st = sim.particles();
         let inflated = Aabb::new(lo, vec3::add(self.region.max, [cell; 3]));
         for k in 0..st.len() {
             if st.alive[k] != 0 && inflated.contains(st.x[k]) {
-                grid.entry(key(st.x[k])).or_default().push((st.x[k], st.radius[k]));
+                grid.entry(key(st.x[k]))
+                    .or_default()
+                    .push((st.x[k], st.radius[k]));
             }
         }
         let mut made = 0;
@@ -85,7 +101,10 @@ impl Factory {
                 let q = self.random_rotation();
                 let spheres: Vec<(Vec3, f64)> = match &self.template {
                     ParticleTemplate::Sphere { radius, spread, .. } => {
-                        vec![(c, radius * (1.0 + spread * (2.0 * self.rng.uniform() - 1.0)))]
+                        vec![(
+                            c,
+                            radius * (1.0 + spread * (2.0 * self.rng.uniform() - 1.0)),
+                        )]
                     }
                     ParticleTemplate::Clump { .. } => shape
                         .iter()
@@ -95,7 +114,9 @@ impl Factory {
                         })
                         .collect(),
                 };
-                if !spheres.iter().all(|(p, r)| (0..3).all(|k| p[k] - r >= self.region.min[k] && p[k] + r <= self.region.max[k])) {
+                if !spheres.iter().all(|(p, r)| {
+                    (0..3).all(|k| p[k] - r >= self.region.min[k] && p[k] + r <= self.region.max[k])
+                }) {
                     continue;
                 }
                 let free = spheres.iter().all(|&(p, r)| {
@@ -129,7 +150,15 @@ impl Factory {
                     }
                     ParticleTemplate::Clump { template } => {
                         // Clump templates are centred on their centre of mass by the offsets.
-                        sim.add_clump(*template, c, q, self.velocity, [0.0; 3], self.species, tag(c))?;
+                        sim.add_clump(
+                            *template,
+                            c,
+                            q,
+                            self.velocity,
+                            [0.0; 3],
+                            self.species,
+                            tag(c),
+                        )?;
                     }
                 }
                 for (p, r) in spheres {
@@ -146,13 +175,22 @@ impl Factory {
     /// Member offsets (template frame, about the centre of mass) and the largest radius.
     fn shape(&self, sim: &Simulation) -> (Vec<(Vec3, f64)>, f64) {
         match &self.template {
-            ParticleTemplate::Sphere { radius, spread, .. } => (vec![([0.0; 3], *radius)], radius * (1.0 + spread)),
+            ParticleTemplate::Sphere { radius, spread, .. } => {
+                (vec![([0.0; 3], *radius)], radius * (1.0 + spread))
+            }
             ParticleTemplate::Clump { template } => {
                 let (t, p): &(ClumpTemplate, _) = sim.clump_template(*template);
                 // Offsets relative to the centre of mass, in the template frame.
                 let com = centre_of(t, p);
-                let v: Vec<(Vec3, f64)> = t.spheres.iter().map(|(o, r)| (vec3::sub(*o, com), *r)).collect();
-                let ext = v.iter().map(|(o, r)| vec3::norm(*o) + r).fold(0.0, f64::max);
+                let v: Vec<(Vec3, f64)> = t
+                    .spheres
+                    .iter()
+                    .map(|(o, r)| (vec3::sub(*o, com), *r))
+                    .collect();
+                let ext = v
+                    .iter()
+                    .map(|(o, r)| vec3::norm(*o) + r)
+                    .fold(0.0, f64::max);
                 (v, ext)
             }
         }

@@ -8,8 +8,8 @@
 //! survives rebuilds and spatial sorting. A transposed index (pairs by their j row) lets the
 //! force reduction visit every pair of a particle in a fixed order.
 
-use crate::particles::{NO_CLUMP, ParticleStore};
 use crate::Aabb;
+use crate::particles::{NO_CLUMP, ParticleStore};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use rayon::prelude::*;
 
@@ -30,7 +30,9 @@ impl CellGrid {
     pub fn build(store: &ParticleStore, domain: &Aabb, cell: f64) -> Self {
         let ext = domain.extent();
         let dims = [0, 1, 2].map(|k| ((ext[k] / cell).floor() as usize).clamp(1, 1 << 10));
-        let cell_size = (0..3).map(|k| ext[k] / dims[k] as f64).fold(f64::INFINITY, f64::min);
+        let cell_size = (0..3)
+            .map(|k| ext[k] / dims[k] as f64)
+            .fold(f64::INFINITY, f64::min);
         let mut g = CellGrid {
             origin: domain.min,
             inv_cell: 1.0 / cell_size.max(cell),

@@ -118,7 +118,14 @@ impl ParticleStore {
     }
 
     /// Appends a row with explicit body mass, inverse inertia and clump.
-    pub(crate) fn push_row(&mut self, s: &SphereSpec, body_mass: f64, own_mass: f64, inv_inertia: f64, clump: u32) -> ParticleId {
+    pub(crate) fn push_row(
+        &mut self,
+        s: &SphereSpec,
+        body_mass: f64,
+        own_mass: f64,
+        inv_inertia: f64,
+        clump: u32,
+    ) -> ParticleId {
         let id = self.index_of.len() as ParticleId;
         self.index_of.push(self.x.len() as u32);
         self.id.push(id);

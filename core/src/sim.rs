@@ -82,14 +82,22 @@ impl SimulationBuilder {
             if v > 0.0 && v.is_finite() {
                 Ok(())
             } else {
-                Err(CoreError::OutOfRange { key: key.into(), value: v, allowed: "> 0".into() })
+                Err(CoreError::OutOfRange {
+                    key: key.into(),
+                    value: v,
+                    allowed: "> 0".into(),
+                })
             }
         };
         positive("dt", self.dt)?;
         positive("max_rayleigh_fraction", self.limits.max_rayleigh_fraction)?;
         positive("runaway_fraction", self.limits.runaway_fraction)?;
         if self.skin < 0.0 || !self.skin.is_finite() {
-            return Err(CoreError::OutOfRange { key: "skin".into(), value: self.skin, allowed: ">= 0 m".into() });
+            return Err(CoreError::OutOfRange {
+                key: "skin".into(),
+                value: self.skin,
+                allowed: ">= 0 m".into(),
+            });
         }
         let ext = self.domain.extent();
         if ext.iter().any(|&e| e <= 0.0 || !e.is_finite()) {
@@ -111,7 +119,11 @@ impl SimulationBuilder {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(self.threads)
                     .build()
-                    .map_err(|e| CoreError::OutOfRange { key: format!("threads ({e})"), value: self.threads as f64, allowed: ">= 1".into() })?,
+                    .map_err(|e| CoreError::OutOfRange {
+                        key: format!("threads ({e})"),
+                        value: self.threads as f64,
+                        allowed: ">= 1".into(),
+                    })?,
             ))
         } else {
             None
@@ -251,7 +263,10 @@ impl Simulation {
     /// Adds a wall body.
     pub fn add_body(&mut self, mut body: Body) -> Result<BodyHandle, CoreError> {
         if body.species as usize >= self.materials.len() {
-            return Err(CoreError::UnknownSpecies { index: body.species as usize, count: self.materials.len() });
+            return Err(CoreError::UnknownSpecies {
+                index: body.species as usize,
+                count: self.materials.len(),
+            });
         }
         body.prepare(&self.domain);
         let a = body.angle;
@@ -313,18 +328,27 @@ impl Simulation {
             let w = q * nalgebra::Vector3::from(vec3::sub(*off, com));
             self.check_insert(vec3::add(x, [w.x, w.y, w.z]), *r, t.density, species)?;
         }
-        let c = self.clumps.insert(&mut self.store, p, t, x, q, v, omega, species, tag);
+        let c = self
+            .clumps
+            .insert(&mut self.store, p, t, x, q, v, omega, species, tag);
         self.inserted();
         Ok(c)
     }
 
     fn check_insert(&self, p: Vec3, r: f64, rho: f64, species: u16) -> Result<(), CoreError> {
         if species as usize >= self.materials.len() {
-            return Err(CoreError::UnknownSpecies { index: species as usize, count: self.materials.len() });
+            return Err(CoreError::UnknownSpecies {
+                index: species as usize,
+                count: self.materials.len(),
+            });
         }
         for (key, v) in [("radius", r), ("density", rho)] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(CoreError::OutOfRange { key: key.into(), value: v, allowed: "> 0".into() });
+                return Err(CoreError::OutOfRange {
+                    key: key.into(),
+                    value: v,
+                    allowed: "> 0".into(),
+                });
             }
         }
         if !self.domain.contains(p) {
@@ -379,7 +403,11 @@ impl Simulation {
     }
 
     fn effective_skin(&self) -> f64 {
-        if self.skin > 0.0 { self.skin } else { 0.4 * self.max_radius() }
+        if self.skin > 0.0 {
+            self.skin
+        } else {
+            0.4 * self.max_radius()
+        }
     }
 
     fn with_pool<R: Send>(&mut self, f: impl FnOnce(&mut Self) -> R + Send) -> R {
@@ -474,7 +502,11 @@ impl Simulation {
             if self.store.alive[k] == 0 {
                 continue;
             }
-            if let Some(s) = self.sinks.iter().position(|s| s.region.contains(self.store.x[k])) {
+            if let Some(s) = self
+                .sinks
+                .iter()
+                .position(|s| s.region.contains(self.store.x[k]))
+            {
                 taken.push((k, s));
             }
         }
@@ -485,7 +517,10 @@ impl Simulation {
             } else {
                 let cl = &mut self.clumps.clumps[c as usize];
                 cl.removed = true;
-                cl.members.iter().filter_map(|&id| self.store.row(id)).collect()
+                cl.members
+                    .iter()
+                    .filter_map(|&id| self.store.row(id))
+                    .collect()
             };
             for r in rows {
                 if self.store.alive[r] == 0 {
@@ -507,7 +542,9 @@ impl Simulation {
     fn check_domain(&self) -> Result<(), StepError> {
         let d = self.domain;
         let st = &self.store;
-        let bad = (0..st.len()).into_par_iter().find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
+        let bad = (0..st.len())
+            .into_par_iter()
+            .find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
         match bad {
             None => Ok(()),
             Some(k) => Err(StepError::OutsideDomain {
@@ -525,7 +562,13 @@ impl Simulation {
         let st = &self.store;
         let max2 = (0..st.len())
             .into_par_iter()
-            .map(|k| if st.alive[k] != 0 { vec3::norm2(vec3::sub(st.x[k], st.x_build[k])) } else { 0.0 })
+            .map(|k| {
+                if st.alive[k] != 0 {
+                    vec3::norm2(vec3::sub(st.x[k], st.x_build[k]))
+                } else {
+                    0.0
+                }
+            })
             .reduce(|| 0.0, f64::max);
         let elapsed = self.time - self.t_build;
         let wall = self
@@ -566,9 +609,32 @@ impl Simulation {
 
     fn compute_forces(&mut self) {
         let ns = self.materials.len();
-        contacts::pair_stage(&self.store, &mut self.list, &self.rows, &*self.law, ns, self.reach, self.dt, &mut self.pairs);
-        contacts::wall_stage(&self.store, &self.bodies, &mut self.walls, &*self.law, ns, self.reach, self.dt);
-        contacts::reduce(&mut self.store, &self.list, &self.pairs, &self.walls, self.gravity);
+        contacts::pair_stage(
+            &self.store,
+            &mut self.list,
+            &self.rows,
+            &*self.law,
+            ns,
+            self.reach,
+            self.dt,
+            &mut self.pairs,
+        );
+        contacts::wall_stage(
+            &self.store,
+            &self.bodies,
+            &mut self.walls,
+            &*self.law,
+            ns,
+            self.reach,
+            self.dt,
+        );
+        contacts::reduce(
+            &mut self.store,
+            &self.list,
+            &self.pairs,
+            &self.walls,
+            self.gravity,
+        );
         self.clumps.gather(&self.store);
     }
 
@@ -587,7 +653,13 @@ impl Simulation {
         let Some(k) = bad else { return Ok(()) };
         let (x, v) = (st.x[k], st.v[k]);
         if !x.iter().chain(v.iter()).all(|c| c.is_finite()) {
-            return Err(StepError::NonFinite { id: st.id[k], time: self.time, step: self.step, position: x, velocity: v });
+            return Err(StepError::NonFinite {
+                id: st.id[k],
+                time: self.time,
+                step: self.step,
+                position: x,
+                velocity: v,
+            });
         }
         let speed = vec3::norm(v);
         Err(StepError::Runaway {
@@ -603,7 +675,8 @@ impl Simulation {
     /// Figures of the run so far.
     pub fn stats(&self) -> StepStats {
         let st = &self.store;
-        let store_bytes = st.len() * (4 * 3 + 8 * 3 * 8 + 8 * 6 + 2 + 4 + 4 + 1) + 4 * st.index_of.len();
+        let store_bytes =
+            st.len() * (4 * 3 + 8 * 3 * 8 + 8 * 6 + 2 + 4 + 4 + 1) + 4 * st.index_of.len();
         StepStats {
             steps: self.step,
             rebuilds: self.rebuilds,
@@ -611,7 +684,11 @@ impl Simulation {
             contacts: self.pairs.active(),
             wall_contacts: self.walls.out.active(),
             particles: st.alive_count(),
-            bytes: store_bytes + self.list.bytes() + self.pairs.bytes() + 4 * self.rows.len() + self.walls.bytes(),
+            bytes: store_bytes
+                + self.list.bytes()
+                + self.pairs.bytes()
+                + 4 * self.rows.len()
+                + self.walls.bytes(),
         }
     }
 
@@ -683,13 +760,30 @@ impl Simulation {
     pub fn wall_contacts(&self) -> impl Iterator<Item = (usize, u16, f64)> + '_ {
         (0..self.walls.len())
             .filter(|&e| self.walls.out.keep[e] != 0)
-            .map(|e| (self.walls.row[e] as usize, self.walls.body[e], self.walls.out.f_normal[e]))
+            .map(|e| {
+                (
+                    self.walls.row[e] as usize,
+                    self.walls.body[e],
+                    self.walls.out.f_normal[e],
+                )
+            })
     }
 }
 
 fn first_half(st: &mut ParticleStore, dt: f64) {
     let h = 0.5 * dt;
-    let ParticleStore { x, v, omega, force, torque, inv_mass, inv_inertia, clump, alive, .. } = st;
+    let ParticleStore {
+        x,
+        v,
+        omega,
+        force,
+        torque,
+        inv_mass,
+        inv_inertia,
+        clump,
+        alive,
+        ..
+    } = st;
     x.par_iter_mut()
         .zip(v.par_iter_mut())
         .zip(omega.par_iter_mut())
@@ -706,12 +800,25 @@ fn first_half(st: &mut ParticleStore, dt: f64) {
 
 fn second_half(st: &mut ParticleStore, dt: f64) {
     let h = 0.5 * dt;
-    let ParticleStore { v, omega, force, torque, inv_mass, inv_inertia, clump, alive, .. } = st;
-    v.par_iter_mut().zip(omega.par_iter_mut()).enumerate().for_each(|(k, (v, w))| {
-        if alive[k] == 0 || clump[k] != NO_CLUMP {
-            return;
-        }
-        *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
-        *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
-    });
+    let ParticleStore {
+        v,
+        omega,
+        force,
+        torque,
+        inv_mass,
+        inv_inertia,
+        clump,
+        alive,
+        ..
+    } = st;
+    v.par_iter_mut()
+        .zip(omega.par_iter_mut())
+        .enumerate()
+        .for_each(|(k, (v, w))| {
+            if alive[k] == 0 || clump[k] != NO_CLUMP {
+                return;
+            }
+            *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
+            *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
+        });
 }

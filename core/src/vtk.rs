@@ -2,14 +2,17 @@
 //! velocity, angular velocity, species and tag; walls as triangle polydata. Files are written
 //! to a temporary name and renamed, so a reader never sees a partial file.
 
+use crate::CoreError;
 use crate::sim::Simulation;
 use crate::walls::tessellate;
-use crate::CoreError;
 use std::fmt::Write as _;
 use std::path::Path;
 
 fn io_err(path: &Path, e: std::io::Error) -> CoreError {
-    CoreError::Io { path: path.display().to_string(), message: e.to_string() }
+    CoreError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Writes `text` to `path` atomically (temporary file, then rename).
@@ -28,7 +31,11 @@ pub fn write_particles(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
     let rows: Vec<usize> = (0..st.len()).filter(|&k| st.alive[k] != 0).collect();
     let n = rows.len();
     let mut s = String::with_capacity(n * 160 + 512);
-    let _ = writeln!(s, "# vtk DataFile Version 3.0\nfeedtwin particles t={:.9e}\nASCII\nDATASET POLYDATA", sim.time());
+    let _ = writeln!(
+        s,
+        "# vtk DataFile Version 3.0\nfeedtwin particles t={:.9e}\nASCII\nDATASET POLYDATA",
+        sim.time()
+    );
     let _ = writeln!(s, "POINTS {n} double");
     for &k in &rows {
         let p = st.x[k];
@@ -85,7 +92,11 @@ pub fn write_walls(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
         }
     }
     let mut s = String::new();
-    let _ = writeln!(s, "# vtk DataFile Version 3.0\nfeedtwin walls t={:.9e}\nASCII\nDATASET POLYDATA", sim.time());
+    let _ = writeln!(
+        s,
+        "# vtk DataFile Version 3.0\nfeedtwin walls t={:.9e}\nASCII\nDATASET POLYDATA",
+        sim.time()
+    );
     let _ = writeln!(s, "POINTS {} double", pts.len());
     for p in &pts {
         let _ = writeln!(s, "{:e} {:e} {:e}", p[0], p[1], p[2]);
@@ -94,7 +105,11 @@ pub fn write_walls(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
     for t in &tris {
         let _ = writeln!(s, "3 {} {} {}", t[0], t[1], t[2]);
     }
-    let _ = writeln!(s, "CELL_DATA {}\nSCALARS body int 1\nLOOKUP_TABLE default", tris.len());
+    let _ = writeln!(
+        s,
+        "CELL_DATA {}\nSCALARS body int 1\nLOOKUP_TABLE default",
+        tris.len()
+    );
     for b in &body_of {
         let _ = writeln!(s, "{b}");
     }

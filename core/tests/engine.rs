@@ -8,8 +8,17 @@ use std::sync::Arc;
 
 fn glass() -> MaterialTable {
     MaterialTable::single(
-        Species { name: "glass".into(), youngs_modulus: 4.8e10, poisson_ratio: 0.2, density: 2800.0 },
-        Interaction { restitution: 1.0, sliding_friction: 0.0, ..Default::default() },
+        Species {
+            name: "glass".into(),
+            youngs_modulus: 4.8e10,
+            poisson_ratio: 0.2,
+            density: 2800.0,
+        },
+        Interaction {
+            restitution: 1.0,
+            sliding_friction: 0.0,
+            ..Default::default()
+        },
     )
     .unwrap()
 }
@@ -42,13 +51,26 @@ fn head_on_glass_rebounds_elastically() {
     let st = sim.particles();
     let va = st.v[st.row(ia).unwrap()][0];
     assert!((va + 10.0).abs() < 1e-3, "rebound velocity {va}");
-    assert!((max_overlap - 2.741e-4).abs() / 2.741e-4 < 0.01, "max overlap {max_overlap}");
+    assert!(
+        (max_overlap - 2.741e-4).abs() / 2.741e-4 < 0.01,
+        "max overlap {max_overlap}"
+    );
 }
 
 fn random_bed(threads: usize, n_side: usize) -> Simulation {
     let m = MaterialTable::single(
-        Species { name: "p".into(), youngs_modulus: 5.0e6, poisson_ratio: 0.3, density: 1500.0 },
-        Interaction { restitution: 0.5, sliding_friction: 0.5, rolling_friction: 0.1, ..Default::default() },
+        Species {
+            name: "p".into(),
+            youngs_modulus: 5.0e6,
+            poisson_ratio: 0.3,
+            density: 1500.0,
+        },
+        Interaction {
+            restitution: 0.5,
+            sliding_friction: 0.5,
+            rolling_friction: 0.1,
+            ..Default::default()
+        },
     )
     .unwrap();
     let law = Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&m));
@@ -65,15 +87,27 @@ fn random_bed(threads: usize, n_side: usize) -> Simulation {
         ("y0", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
         ("y1", [0.0, l, 0.0], [0.0, -1.0, 0.0]),
     ] {
-        sim.add_body(Body::new(name, Shape::Plane { point: p, normal: n }, 0)).unwrap();
+        sim.add_body(Body::new(
+            name,
+            Shape::Plane {
+                point: p,
+                normal: n,
+            },
+            0,
+        ))
+        .unwrap();
     }
     let mut f = feedtwin_core::Factory::new(
-        Aabb::new([0.0011; 3], [l - 0.0011, l - 0.0011, 0.06]),
-        feedtwin_core::ParticleTemplate::Sphere { radius: 0.001, spread: 0.1, density: 1500.0 },
+        Aabb::new([0.0011; 3], [l - 0.0011, l - 0.0011, 0.04]),
+        feedtwin_core::ParticleTemplate::Sphere {
+            radius: 0.001,
+            spread: 0.1,
+            density: 1500.0,
+        },
         0,
         7,
     );
-    let n = n_side * n_side * 8;
+    let n = n_side * n_side * 5;
     let made = f.insert(&mut sim, n, |p| (p[2] * 1000.0) as u32).unwrap();
     assert_eq!(made, n);
     sim
@@ -98,11 +132,15 @@ fn neighbor_list_matches_brute_force() {
 /// invariants): the bed falls, lands and settles, so contacts form, slide and break.
 #[test]
 fn one_and_two_threads_are_bit_identical() {
-    let mut a = random_bed(1, 5);
-    let mut b = random_bed(2, 5);
-    a.run(10_000).unwrap();
-    b.run(10_000).unwrap();
-    assert!(a.stats().contacts > 100, "the bed should be in contact: {:?}", a.stats());
+    let mut a = random_bed(1, 6);
+    let mut b = random_bed(2, 6);
+    a.run(12_000).unwrap();
+    b.run(12_000).unwrap();
+    assert!(
+        a.stats().contacts > 100,
+        "the bed should be in contact: {:?}",
+        a.stats()
+    );
     let (pa, pb) = (a.particles(), b.particles());
     assert_eq!(pa.id, pb.id);
     for k in 0..pa.len() {
@@ -117,19 +155,27 @@ fn one_and_two_threads_are_bit_identical() {
 #[test]
 fn restart_is_bit_identical() {
     let mut a = random_bed(1, 4);
-    a.run(5_000).unwrap();
+    a.run(9_000).unwrap();
     let bytes = a.checkpoint_bytes();
-    a.run(3_000).unwrap();
-    assert!(a.stats().contacts > 50, "the bed should be in contact: {:?}", a.stats());
+    a.run(4_000).unwrap();
+    assert!(
+        a.stats().contacts > 50,
+        "the bed should be in contact: {:?}",
+        a.stats()
+    );
     let mut b = random_bed(1, 4);
     b.restore_bytes(&bytes).unwrap();
-    b.run(3_000).unwrap();
+    b.run(4_000).unwrap();
     let (pa, pb) = (a.particles(), b.particles());
     assert_eq!(pa.id, pb.id);
     for k in 0..pa.len() {
         for c in 0..3 {
             assert_eq!(pa.x[k][c].to_bits(), pb.x[k][c].to_bits(), "row {k}");
-            assert_eq!(pa.omega[k][c].to_bits(), pb.omega[k][c].to_bits(), "row {k}");
+            assert_eq!(
+                pa.omega[k][c].to_bits(),
+                pb.omega[k][c].to_bits(),
+                "row {k}"
+            );
         }
     }
 }

@@ -46,12 +46,19 @@ impl TriMeshWall {
         let nv = vertices.len() as u32;
         for (t, tri) in triangles.iter().enumerate() {
             if tri.iter().any(|&v| v >= nv) {
-                return Err(CoreError::Mesh(format!("triangle {t} refers to a vertex beyond the {nv} given")));
+                return Err(CoreError::Mesh(format!(
+                    "triangle {t} refers to a vertex beyond the {nv} given"
+                )));
             }
             let a = vertices[tri[0] as usize];
-            let n = vec3::cross(vec3::sub(vertices[tri[1] as usize], a), vec3::sub(vertices[tri[2] as usize], a));
+            let n = vec3::cross(
+                vec3::sub(vertices[tri[1] as usize], a),
+                vec3::sub(vertices[tri[2] as usize], a),
+            );
             if vec3::norm(n) == 0.0 {
-                return Err(CoreError::Mesh(format!("triangle {t} is degenerate (zero area)")));
+                return Err(CoreError::Mesh(format!(
+                    "triangle {t} is degenerate (zero area)"
+                )));
             }
         }
         let mut map = std::collections::HashMap::new();
@@ -137,41 +144,63 @@ impl TriMeshWall {
     pub fn closest(&self, tri: u32, q: Vec3) -> Option<Closest> {
         let t = self.triangles.get(tri as usize)?;
         let e = self.tri_edges[tri as usize];
-        let (a, b, c) = (self.vertices[t[0] as usize], self.vertices[t[1] as usize], self.vertices[t[2] as usize]);
+        let (a, b, c) = (
+            self.vertices[t[0] as usize],
+            self.vertices[t[1] as usize],
+            self.vertices[t[2] as usize],
+        );
         let ab = vec3::sub(b, a);
         let ac = vec3::sub(c, a);
         let ap = vec3::sub(q, a);
         let d1 = vec3::dot(ab, ap);
         let d2 = vec3::dot(ac, ap);
         if d1 <= 0.0 && d2 <= 0.0 {
-            return Some(Closest { point: a, feature: Feature::Vertex(t[0]) });
+            return Some(Closest {
+                point: a,
+                feature: Feature::Vertex(t[0]),
+            });
         }
         let bp = vec3::sub(q, b);
         let d3 = vec3::dot(ab, bp);
         let d4 = vec3::dot(ac, bp);
         if d3 >= 0.0 && d4 <= d3 {
-            return Some(Closest { point: b, feature: Feature::Vertex(t[1]) });
+            return Some(Closest {
+                point: b,
+                feature: Feature::Vertex(t[1]),
+            });
         }
         let vc = d1 * d4 - d3 * d2;
         if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
             let v = d1 / (d1 - d3);
-            return Some(Closest { point: vec3::axpy(a, v, ab), feature: Feature::Edge(e[0]) });
+            return Some(Closest {
+                point: vec3::axpy(a, v, ab),
+                feature: Feature::Edge(e[0]),
+            });
         }
         let cp = vec3::sub(q, c);
         let d5 = vec3::dot(ab, cp);
         let d6 = vec3::dot(ac, cp);
         if d6 >= 0.0 && d5 <= d6 {
-            return Some(Closest { point: c, feature: Feature::Vertex(t[2]) });
+            return Some(Closest {
+                point: c,
+                feature: Feature::Vertex(t[2]),
+            });
         }
         let vb = d5 * d2 - d1 * d6;
         if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
             let w = d2 / (d2 - d6);
-            return Some(Closest { point: vec3::axpy(a, w, ac), feature: Feature::Edge(e[2]) });
+            return Some(Closest {
+                point: vec3::axpy(a, w, ac),
+                feature: Feature::Edge(e[2]),
+            });
         }
         let va = d3 * d6 - d5 * d4;
         if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
             let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-            return Some(Closest { point: vec3::axpy(b, w, vec3::sub(c, b)), feature: Feature::Edge(e[1]) });
+            return Some(Closest {
+                point: vec3::axpy(b, w, vec3::sub(c, b)),
+                feature: Feature::Edge(e[1]),
+            });
         }
         let denom = 1.0 / (va + vb + vc);
         let v = vb * denom;

@@ -119,8 +119,13 @@ impl Body {
             (Shape::Cylinder { base, axis: ca, .. }, Motion::Rotating { origin, axis, .. }) => {
                 // A cylinder turning about its own axis does not move.
                 let off = vec3::sub(*base, origin);
-                let on_axis = vec3::norm(vec3::cross(off, axis)) < 1e-12 && vec3::norm(vec3::cross(*ca, axis)) < 1e-12;
-                if on_axis { 0.0 } else { vec3::norm(domain.extent()) }
+                let on_axis = vec3::norm(vec3::cross(off, axis)) < 1e-12
+                    && vec3::norm(vec3::cross(*ca, axis)) < 1e-12;
+                if on_axis {
+                    0.0
+                } else {
+                    vec3::norm(domain.extent())
+                }
             }
             (Shape::Plane { .. }, Motion::Rotating { .. }) => vec3::norm(domain.extent()),
         };
@@ -139,9 +144,10 @@ impl Body {
     #[inline]
     pub fn to_body(&self, p: Vec3) -> Vec3 {
         match self.motion {
-            Motion::Rotating { origin, axis, .. } => {
-                vec3::add(origin, rotate(vec3::sub(p, origin), axis, self.cos_sin.0, -self.cos_sin.1))
-            }
+            Motion::Rotating { origin, axis, .. } => vec3::add(
+                origin,
+                rotate(vec3::sub(p, origin), axis, self.cos_sin.0, -self.cos_sin.1),
+            ),
             _ => p,
         }
     }
@@ -150,9 +156,10 @@ impl Body {
     #[inline]
     pub fn to_world(&self, p: Vec3) -> Vec3 {
         match self.motion {
-            Motion::Rotating { origin, axis, .. } => {
-                vec3::add(origin, rotate(vec3::sub(p, origin), axis, self.cos_sin.0, self.cos_sin.1))
-            }
+            Motion::Rotating { origin, axis, .. } => vec3::add(
+                origin,
+                rotate(vec3::sub(p, origin), axis, self.cos_sin.0, self.cos_sin.1),
+            ),
             _ => p,
         }
     }
@@ -162,7 +169,11 @@ impl Body {
     pub fn surface_velocity(&self, p: Vec3) -> Vec3 {
         match self.motion {
             Motion::Static => [0.0; 3],
-            Motion::Rotating { origin, axis, omega } => vec3::scale(vec3::cross(axis, vec3::sub(p, origin)), omega),
+            Motion::Rotating {
+                origin,
+                axis,
+                omega,
+            } => vec3::scale(vec3::cross(axis, vec3::sub(p, origin)), omega),
             Motion::SurfaceVelocity { velocity } => velocity,
         }
     }
@@ -214,7 +225,14 @@ pub fn rotate(v: Vec3, k: Vec3, c: f64, s: f64) -> Vec3 {
 /// pointing to the particle side and the closest surface point; `None` beyond its ends.
 #[inline]
 pub(crate) fn cylinder_gap(shape: &Shape, q: Vec3) -> Option<(f64, Vec3, Vec3)> {
-    let Shape::Cylinder { base, axis, radius, length, inside } = shape else {
+    let Shape::Cylinder {
+        base,
+        axis,
+        radius,
+        length,
+        inside,
+    } = shape
+    else {
         return None;
     };
     let d = vec3::sub(q, *base);
@@ -251,12 +269,23 @@ impl Body {
     /// The contact of feature `feature` with a sphere at world `p`, radius `r`, if its gap is
     /// below `range` (the law's reach). Mesh contacts still need deduplication.
     #[inline]
-    pub(crate) fn contact(&self, feature: u32, p: Vec3, r: f64, range: f64) -> Option<(WallContact, mesh::Feature)> {
+    pub(crate) fn contact(
+        &self,
+        feature: u32,
+        p: Vec3,
+        r: f64,
+        range: f64,
+    ) -> Option<(WallContact, mesh::Feature)> {
         let q = self.to_body(p);
         let (gap, n_body, pt_body, feat) = match &self.shape {
             Shape::Plane { point, normal } => {
                 let g = vec3::dot(vec3::sub(q, *point), *normal);
-                (g, *normal, vec3::axpy(q, -g, *normal), mesh::Feature::Face(0))
+                (
+                    g,
+                    *normal,
+                    vec3::axpy(q, -g, *normal),
+                    mesh::Feature::Face(0),
+                )
             }
             Shape::Cylinder { .. } => {
                 let (g, n, s) = cylinder_gap(&self.shape, q)?;
@@ -297,8 +326,15 @@ pub fn tessellate(body: &Body, domain: &Aabb) -> (Vec<Vec3>, Vec<[u32; 3]>) {
             let c = vec3::scale(vec3::add(domain.min, domain.max), 0.5);
             let g = vec3::dot(vec3::sub(c, *point), *normal);
             let centre = vec3::axpy(c, -g, *normal);
-            let a = if normal[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-            let u = vec3::scale(vec3::cross(*normal, a), 1.0 / vec3::norm(vec3::cross(*normal, a)));
+            let a = if normal[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let u = vec3::scale(
+                vec3::cross(*normal, a),
+                1.0 / vec3::norm(vec3::cross(*normal, a)),
+            );
             let w = vec3::cross(*normal, u);
             let h = 0.5 * vec3::norm(domain.extent());
             let v = vec![
@@ -309,15 +345,31 @@ pub fn tessellate(body: &Body, domain: &Aabb) -> (Vec<Vec3>, Vec<[u32; 3]>) {
             ];
             (v, vec![[0, 1, 2], [0, 2, 3]])
         }
-        Shape::Cylinder { base, axis, radius, length, .. } => {
-            let a = if axis[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
-            let u = vec3::scale(vec3::cross(*axis, a), 1.0 / vec3::norm(vec3::cross(*axis, a)));
+        Shape::Cylinder {
+            base,
+            axis,
+            radius,
+            length,
+            ..
+        } => {
+            let a = if axis[0].abs() < 0.9 {
+                [1.0, 0.0, 0.0]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let u = vec3::scale(
+                vec3::cross(*axis, a),
+                1.0 / vec3::norm(vec3::cross(*axis, a)),
+            );
             let w = vec3::cross(*axis, u);
             let n = 48;
             let mut v = Vec::with_capacity(2 * n);
             for k in 0..n {
                 let t = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-                let e = vec3::add(vec3::scale(u, radius * t.cos()), vec3::scale(w, radius * t.sin()));
+                let e = vec3::add(
+                    vec3::scale(u, radius * t.cos()),
+                    vec3::scale(w, radius * t.sin()),
+                );
                 v.push(vec3::add(*base, e));
                 v.push(vec3::add(vec3::axpy(*base, *length, *axis), e));
             }
