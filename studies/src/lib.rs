@@ -1,1 +1,6 @@
-//! placeholder
+//! feedtwin-studies: what the `studies` binary runs, without any terminal code: the physics
+//! verification checks ([`verify`]) and the benchmark cases ([`bench`]).
+
+pub mod bench;
+pub mod laws;
+pub mod verify;

@@ -1,1 +1,110 @@
-fn main() {}
+//! `studies`: feedtwin's command-line entry point.
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "studies", version, about = "feedtwin: DEM studies of twin-screw feeders")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the analytical physics checks of VERIFICATION.md and print a table.
+    ///
+    /// Example: `studies verify` or `studies verify --only chung-ooi-1`
+    Verify {
+        /// Run only the checks whose name contains this text.
+        #[arg(long)]
+        only: Option<String>,
+        /// List the checks without running them.
+        #[arg(long)]
+        list: bool,
+    },
+    /// Time a benchmark case (the last lines are key=value figures).
+    ///
+    /// Example: `studies bench --case sheared-box --variant a --threads 1`
+    Bench {
+        /// The case: `sheared-box` (BENCH_CASE.md).
+        #[arg(long, default_value = "sheared-box")]
+        case: String,
+        /// Contact-model variant: a (HM + rolling), b (a + JKR cohesion), c (HM).
+        #[arg(long, default_value = "a")]
+        variant: String,
+        /// Worker threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Timed steps.
+        #[arg(long, default_value_t = 3000)]
+        steps: u64,
+        /// Settling steps before the timed phase (untimed).
+        #[arg(long, default_value_t = 20000)]
+        settle_steps: u64,
+    },
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Verify { only, list } => verify(only.as_deref(), list),
+        Command::Bench { case, variant, threads, steps, settle_steps } => {
+            if case != "sheared-box" {
+                bail!("unknown bench case `{case}`; known: sheared-box");
+            }
+            let v = feedtwin_studies::bench::Variant::parse(&variant).map_err(anyhow::Error::msg).context("--variant")?;
+            let r = feedtwin_studies::bench::sheared_box(v, threads, settle_steps, steps, &mut |m| eprintln!("{m}"))?;
+            println!("variant={variant}");
+            println!("particles={}", r.particles);
+            println!("steps={}", r.steps);
+            println!("threads={}", r.threads);
+            println!("loop_time_s={:.4}", r.seconds);
+            println!("contacts={}", r.contacts);
+            println!("engine_bytes_per_particle={:.0}", r.bytes_per_particle);
+            println!("particle_steps_per_s={:.0}", r.particle_steps_per_s());
+            println!("peak_rss_mb={:.1}", r.peak_rss_mb);
+            Ok(())
+        }
+    }
+}
+
+fn verify(only: Option<&str>, list: bool) -> Result<()> {
+    let checks: Vec<_> = feedtwin_studies::verify::all()
+        .into_iter()
+        .filter(|c| only.is_none_or(|o| c.name.contains(o)))
+        .collect();
+    if checks.is_empty() {
+        bail!("no check matches `{}`", only.unwrap_or(""));
+    }
+    if list {
+        for c in &checks {
+            println!("{:<22} {}", c.name, c.about);
+        }
+        return Ok(());
+    }
+    println!("{}", feedtwin_studies::verify::header());
+    let mut failed = 0;
+    let mut total = 0;
+    for c in &checks {
+        let t = std::time::Instant::now();
+        let rows = (c.run)();
+        if rows.is_empty() {
+            println!("{:<22} produced no rows: FAIL", c.name);
+            failed += 1;
+        }
+        for r in &rows {
+            println!("{r}");
+            total += 1;
+            if !r.pass() {
+                failed += 1;
+            }
+        }
+        eprintln!("  {} done in {:.1} s", c.name, t.elapsed().as_secs_f64());
+    }
+    println!("{} rows, {} failed", total, failed);
+    if failed > 0 {
+        bail!("{failed} verification rows failed");
+    }
+    Ok(())
+}

@@ -1,0 +1,243 @@
+//! Benchmark cases for `studies bench`: the "sheared box bed" of BENCH_CASE.md, built from its
+//! specification alone so the same case runs in LIGGGHTS beside it.
+//!
+//! 20,000 spheres (d = 2 mm, ρ = 1500 kg/m³, E = 5 MPa, ν = 0.3, e = 0.5, μ = 0.5) on a jittered
+//! 25 × 25 × 32 lattice settle for 20,000 steps (variant a, untimed; the settled state is cached
+//! on disk like the LIGGGHTS script caches its data file), then 3,000 steps at dt = 1e-5 s with
+//! the floor moving as a belt at +0.2 m/s along x are timed.
+
+use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
+use feedtwin_core::{Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Contact-model variants of the case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Variant {
+    /// Hertz–Mindlin + constant-torque rolling friction μr = 0.1.
+    A,
+    /// (a) + JKR cohesion with γ = 0.05 J/m².
+    B,
+    /// Hertz–Mindlin only.
+    C,
+}
+
+impl Variant {
+    /// Parses `a`, `b` or `c`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "a" => Ok(Variant::A),
+            "b" => Ok(Variant::B),
+            "c" => Ok(Variant::C),
+            other => Err(format!("unknown variant `{other}`; known: a, b, c")),
+        }
+    }
+}
+
+/// What a benchmark measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BenchResult {
+    /// Particles.
+    pub particles: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall-clock time of the timed phase (s).
+    pub seconds: f64,
+    /// Peak resident set size of the process (MiB).
+    pub peak_rss_mb: f64,
+    /// Contacts at the end.
+    pub contacts: usize,
+    /// Bytes held by the engine per particle.
+    pub bytes_per_particle: f64,
+}
+
+impl BenchResult {
+    /// N × steps / time.
+    pub fn particle_steps_per_s(&self) -> f64 {
+        self.particles as f64 * self.steps as f64 / self.seconds
+    }
+}
+
+const BOX: [f64; 3] = [0.06, 0.06, 0.10];
+const RADIUS: f64 = 1.0e-3;
+const DENSITY: f64 = 1500.0;
+const DT: f64 = 1.0e-5;
+const SKIN: f64 = 0.4e-3;
+
+/// The jittered lattice of BENCH_CASE.md (same LCG, order and offsets as `gen_lattice.py`).
+pub fn lattice() -> Vec<[f64; 3]> {
+    let mut s: u64 = 12345;
+    let mut u = || {
+        s = (1664525 * s + 1013904223) % (1u64 << 32);
+        s as f64 / (1u64 << 32) as f64
+    };
+    let mut out = Vec::with_capacity(20_000);
+    for k in 0..32 {
+        for j in 0..25 {
+            for i in 0..25 {
+                let x = 1.2e-3 + 2.4e-3 * i as f64 + 0.15e-3 * (2.0 * u() - 1.0);
+                let y = 1.2e-3 + 2.4e-3 * j as f64 + 0.15e-3 * (2.0 * u() - 1.0);
+                let z = 1.2e-3 + 2.4e-3 * k as f64;
+                out.push([x, y, z]);
+            }
+        }
+    }
+    out
+}
+
+fn materials(v: Variant) -> MaterialTable {
+    let p = Species { name: "bench".into(), youngs_modulus: 5.0e6, poisson_ratio: 0.3, density: DENSITY };
+    let it = Interaction {
+        restitution: 0.5,
+        sliding_friction: 0.5,
+        rolling_friction: if v == Variant::C { 0.0 } else { 0.1 },
+        surface_energy: if v == Variant::B { 0.05 } else { 0.0 },
+        ..Default::default()
+    };
+    MaterialTable::single(p, it).expect("benchmark materials are valid")
+}
+
+fn law(v: Variant, m: &MaterialTable) -> Arc<dyn ContactLaw> {
+    match v {
+        Variant::A => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(m)),
+        Variant::B => Arc::new(feedtwin_hm_jkr::hm_jkr_rolling(m)),
+        Variant::C => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(m)),
+    }
+}
+
+/// The closed box with the floor as a belt moving at `belt` m/s along x.
+pub fn build(v: Variant, threads: usize, belt: f64, state: &[([f64; 3], [f64; 3], [f64; 3])]) -> Simulation {
+    let m = materials(v);
+    let l = law(v, &m);
+    // The domain guard box is a little larger than the walls so overlapping particles are
+    // inside it.
+    let domain = Aabb::new([-0.002; 3], [BOX[0] + 0.002, BOX[1] + 0.002, BOX[2] + 0.002]);
+    let mut sim = SimulationBuilder::new(m, l, domain, DT).skin(SKIN).threads(threads).build().expect("benchmark set-up is valid");
+    let walls = [
+        ("x0", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+        ("x1", [BOX[0], 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        ("y0", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ("y1", [0.0, BOX[1], 0.0], [0.0, -1.0, 0.0]),
+        ("lid", [0.0, 0.0, BOX[2]], [0.0, 0.0, -1.0]),
+    ];
+    for (name, p, n) in walls {
+        sim.add_body(Body::new(name, Shape::Plane { point: p, normal: n }, 0)).expect("wall");
+    }
+    let floor = Body::new("floor", Shape::Plane { point: [0.0; 3], normal: [0.0, 0.0, 1.0] }, 0)
+        .with_motion(Motion::SurfaceVelocity { velocity: [belt, 0.0, 0.0] });
+    sim.add_body(floor).expect("floor");
+    for &(x, vel, w) in state {
+        let mut s = SphereSpec::at_rest(x, RADIUS, DENSITY, 0);
+        s.velocity = vel;
+        s.omega = w;
+        sim.add_sphere(&s).expect("particle inside the box");
+    }
+    sim
+}
+
+fn cache_path(settle: u64) -> PathBuf {
+    let dir = std::env::var_os("FEEDTWIN_BENCH_CACHE").map(PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join("feedtwin-bench"));
+    dir.join(format!("sheared-box-settled-{settle}.bin"))
+}
+
+type State = Vec<([f64; 3], [f64; 3], [f64; 3])>;
+
+fn state_of(sim: &Simulation) -> State {
+    let st = sim.particles();
+    let mut rows: Vec<usize> = (0..st.len()).collect();
+    rows.sort_by_key(|&k| st.id[k]);
+    rows.into_iter().map(|k| (st.x[k], st.v[k], st.omega[k])).collect()
+}
+
+fn save(path: &PathBuf, s: &State) -> std::io::Result<()> {
+    let mut b = Vec::with_capacity(s.len() * 72);
+    for (x, v, w) in s {
+        for c in x.iter().chain(v).chain(w) {
+            b.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new(".")))?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, b)?;
+    std::fs::rename(tmp, path)
+}
+
+fn load(path: &PathBuf) -> Option<State> {
+    let b = std::fs::read(path).ok()?;
+    if b.len() != 20_000 * 72 {
+        return None;
+    }
+    let f = |k: usize| f64::from_le_bytes(b[8 * k..8 * k + 8].try_into().unwrap_or_default());
+    Some(
+        (0..20_000)
+            .map(|p| {
+                let o = p * 9;
+                ([f(o), f(o + 1), f(o + 2)], [f(o + 3), f(o + 4), f(o + 5)], [f(o + 6), f(o + 7), f(o + 8)])
+            })
+            .collect(),
+    )
+}
+
+/// The settled bed: from the cache when present, otherwise settled now (variant a, floor at
+/// rest, `settle` steps) and cached.
+pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result<State, StepError> {
+    let path = cache_path(settle);
+    if let Some(s) = load(&path) {
+        log(&format!("settled bed from {}", path.display()));
+        return Ok(s);
+    }
+    let init: State = lattice().into_iter().map(|x| (x, [0.0; 3], [0.0; 3])).collect();
+    let mut sim = build(Variant::A, threads, 0.0, &init);
+    log(&format!("settling {} particles for {settle} steps (untimed, cached afterwards)", init.len()));
+    let t = Instant::now();
+    let chunk = 2000;
+    let mut done = 0;
+    while done < settle {
+        let n = chunk.min(settle - done);
+        sim.run(n)?;
+        done += n;
+        log(&format!("  settle {done}/{settle} steps, {:.0} s", t.elapsed().as_secs_f64()));
+    }
+    let s = state_of(&sim);
+    let zmax = s.iter().map(|p| p.0[2]).fold(0.0, f64::max);
+    let zmean = s.iter().map(|p| p.0[2]).sum::<f64>() / s.len() as f64;
+    log(&format!("settled: highest centre {:.1} mm, mean centre height {:.1} mm", zmax * 1e3, zmean * 1e3));
+    if let Err(e) = save(&path, &s) {
+        log(&format!("could not cache the settled bed at {}: {e}", path.display()));
+    }
+    Ok(s)
+}
+
+/// Peak resident set size of this process (MiB), from /proc (0 where unavailable).
+pub fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(0.0)
+}
+
+/// Runs the case: settle (or load), then time `steps` sheared steps.
+pub fn sheared_box(v: Variant, threads: usize, settle: u64, steps: u64, log: &mut dyn FnMut(&str)) -> Result<BenchResult, StepError> {
+    let state = settled(threads, settle, log)?;
+    let mut sim = build(v, threads, 0.2, &state);
+    // The first step builds the lists and forces for the new state; it belongs to set-up, as
+    // LIGGGHTS' setup phase does not count in its loop time.
+    sim.run(1)?;
+    let t = Instant::now();
+    sim.run(steps)?;
+    let seconds = t.elapsed().as_secs_f64();
+    let stats = sim.stats();
+    Ok(BenchResult {
+        particles: stats.particles,
+        steps,
+        threads: if threads == 0 { rayon::current_num_threads() } else { threads },
+        seconds,
+        peak_rss_mb: peak_rss_mb(),
+        contacts: stats.contacts + stats.wall_contacts,
+        bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
+    })
+}
