@@ -1,12 +1,13 @@
 //! The simulation: state, set-up ([`SimulationBuilder`]) and the time step.
 
 use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
-use crate::contacts::{self, ForceBuffer, WallList};
+use crate::contacts::{self, ForceBuffer};
 use crate::error::{CoreError, StepError};
 use crate::guards::{self, Limits};
 use crate::neighbors::{CellGrid, NeighborList};
 use crate::particles::{NO_CLUMP, ParticleId, ParticleStore, SphereSpec};
 use crate::sink::{Sink, SinkRecord};
+use crate::wall_contacts::{self, WallList};
 use crate::walls::{Body, BodyHandle, Motion};
 use crate::{Aabb, sort};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
@@ -547,6 +548,15 @@ impl Simulation {
             .find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
         match bad {
             None => Ok(()),
+            Some(k) if !st.x[k].iter().chain(st.v[k].iter()).all(|c| c.is_finite()) => {
+                Err(StepError::NonFinite {
+                    id: st.id[k],
+                    time: self.time,
+                    step: self.step,
+                    position: st.x[k],
+                    velocity: st.v[k],
+                })
+            }
             Some(k) => Err(StepError::OutsideDomain {
                 id: st.id[k],
                 position: st.x[k],
@@ -619,7 +629,7 @@ impl Simulation {
             self.dt,
             &mut self.pairs,
         );
-        contacts::wall_stage(
+        wall_contacts::wall_stage(
             &self.store,
             &self.bodies,
             &mut self.walls,
