@@ -4,6 +4,11 @@
 
 use std::fmt;
 
+pub mod chung_ooi;
+pub mod hertz;
+pub mod jkr;
+mod util;
+
 /// One compared quantity.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckRow {
@@ -24,16 +29,34 @@ pub struct CheckRow {
 impl CheckRow {
     /// A row with a relative tolerance.
     pub fn rel(check: &str, quantity: &str, expected: f64, got: f64, tolerance: f64) -> Self {
-        Self { check: check.into(), quantity: quantity.into(), expected, got, tolerance, absolute: false }
+        Self {
+            check: check.into(),
+            quantity: quantity.into(),
+            expected,
+            got,
+            tolerance,
+            absolute: false,
+        }
     }
     /// A row with an absolute tolerance.
     pub fn abs(check: &str, quantity: &str, expected: f64, got: f64, tolerance: f64) -> Self {
-        Self { check: check.into(), quantity: quantity.into(), expected, got, tolerance, absolute: true }
+        Self {
+            check: check.into(),
+            quantity: quantity.into(),
+            expected,
+            got,
+            tolerance,
+            absolute: true,
+        }
     }
     /// The error the tolerance applies to.
     pub fn error(&self) -> f64 {
         let d = (self.got - self.expected).abs();
-        if self.absolute { d } else { d / self.expected.abs().max(f64::MIN_POSITIVE) }
+        if self.absolute {
+            d
+        } else {
+            d / self.expected.abs().max(f64::MIN_POSITIVE)
+        }
     }
     /// Whether the row passes (NaN fails).
     pub fn pass(&self) -> bool {
@@ -78,5 +101,61 @@ pub struct Check {
 
 /// Every check, in the order of VERIFICATION.md.
 pub fn all() -> Vec<Check> {
-    Vec::new()
+    vec![
+        Check {
+            name: "hertz-impact",
+            about: "closed-form Hertz impact: δmax, Fmax, tc (1 %), e (0.5 %), damped tc(e)/tc(1) (1 %)",
+            run: hertz::hertz_impact_check,
+        },
+        Check {
+            name: "chung-ooi-1",
+            about: "two equal spheres ±10 m/s, e = 1 (glass, limestone): δmax, Fmax, tc, rebound, one curve",
+            run: chung_ooi::test1,
+        },
+        Check {
+            name: "chung-ooi-2",
+            about: "sphere R 0.1 m on a rigid plane at 0.2 m/s, e = 1 (Al, Mg alloy): δmax, Fmax, tc",
+            run: chung_ooi::test2,
+        },
+        Check {
+            name: "chung-ooi-3",
+            about: "Al oxide R 2.5 mm on a rigid plane at 3.9 m/s: rebound e = input e; elastic δmax, Fmax, tc",
+            run: chung_ooi::test3,
+        },
+        Check {
+            name: "chung-ooi-4",
+            about: "oblique impact 45-80°, Al oxide, μ 0.092, e 0.98: e_t and ω' in gross sliding (2 %)",
+            run: chung_ooi::test4,
+        },
+        Check {
+            name: "chung-ooi-5",
+            about: "R 1e-5 m, vn 5 m/s, ψ = vt/(μvn) ≥ 7 (steel, PE): recoil Ψ2 = ψ − 7, Rω'/(μvn) = 5 (2 %)",
+            run: chung_ooi::test5,
+        },
+        Check {
+            name: "chung-ooi-6",
+            about: "spinning sphere on a rigid plane (Al alloy, nylon): β = 3.5μ(1+e)vn/(Rω0) − 1 (2 %)",
+            run: chung_ooi::test6,
+        },
+        Check {
+            name: "chung-ooi-7",
+            about: "two spinning spheres ±0.2 m/s (Al alloy, copper): ω', vt' on the rigid-body sliding limit",
+            run: chung_ooi::test7,
+        },
+        Check {
+            name: "chung-ooi-8",
+            about: "spinning R 0.1 m sphere on a fixed R 0.5 m sphere (Al alloy, nylon): β_sl (2 %)",
+            run: chung_ooi::test8,
+        },
+        Check {
+            name: "jkr-law",
+            about: "hm_jkr curve: F(0) = −(8/3)πγR*, min −3πγR*, −1.832πγR* just above δc (VERIFICATION.md's −(3/2)πγR* is F(a_c), unstable branch), 0 beyond, γ=0 is Hertz",
+            run: jkr::jkr_law,
+        },
+        Check {
+            name: "jkr-pull-off",
+            about: "quasi-static approach and pull-off of two spheres: min F, force and overlap at the break (stable branch, not Eq. 9's −(3/2)πγR*), cycle loss (1 %)",
+            run: jkr::jkr_pull_off,
+        },
+    ]
 }
