@@ -180,12 +180,11 @@ fn frictionless_slide_across_edges_keeps_its_speed() {
     let speed = 0.3;
     let start = grid_vertex(1, 1);
     for (name, dir, y_off) in [
-        ("diagonal", [1.0, 1.0], 0.0),
+        ("diagonal", [1.0f64, 1.0], 0.0),
         ("along grid line", [1.0, 0.0], 0.0),
         ("generic", [1.0, 0.37], 0.13 * H),
     ] {
-        let l = (dir[0] * dir[0] + dir[1] * dir[1]) as f64;
-        let l = l.sqrt();
+        let l = dir[0].hypot(dir[1]);
         let v0 = [speed * dir[0] / l, speed * dir[1] / l, 0.0];
         let mut s = sim(0.3, 0.0, [0.0, 0.0, -G]);
         s.add_body(mesh_body(grid(10))).unwrap();
@@ -419,6 +418,17 @@ fn candidate_query_cost() {
         })
         .collect();
     let r = 0.005 + 0.002;
+    let boxes: Vec<(Vec3, Vec3)> = m
+        .triangles()
+        .iter()
+        .map(|t| {
+            let p = t.map(|v| m.vertices()[v as usize]);
+            (
+                [0, 1, 2].map(|k| p[0][k].min(p[1][k]).min(p[2][k])),
+                [0, 1, 2].map(|k| p[0][k].max(p[1][k]).max(p[2][k])),
+            )
+        })
+        .collect();
     let mut out = Vec::new();
     for round in 0..3 {
         let t = std::time::Instant::now();
@@ -435,10 +445,27 @@ fn candidate_query_cost() {
             m.candidates_brute_force(q, r, &mut out);
         }
         let brute = t.elapsed().as_secs_f64() / 500.0;
+        // The loop this replaced: every triangle's box, then the exact test.
+        let t = std::time::Instant::now();
+        for &q in &pts[..500] {
+            out.clear();
+            for (k, (lo, hi)) in boxes.iter().enumerate() {
+                if (0..3).any(|c| q[c] < lo[c] - r || q[c] > hi[c] + r) {
+                    continue;
+                }
+                let c = m.closest(k as u32, q).unwrap();
+                if vec3::norm2(vec3::sub(q, c.point)) < r * r {
+                    out.push(k as u32);
+                }
+            }
+        }
+        let boxed = t.elapsed().as_secs_f64() / 500.0;
         println!(
-            "round {round}: BVH {:.2} µs/query ({:.1} candidates), brute force {:.1} µs/query",
+            "round {round}: BVH {:.2} µs/query ({:.1} candidates), box loop {:.1} µs/query, \
+             exact test of every triangle {:.1} µs/query",
             bvh * 1e6,
             n as f64 / pts.len() as f64,
+            boxed * 1e6,
             brute * 1e6
         );
     }
@@ -503,6 +530,25 @@ fn stl_round_trip() {
     let back = mesh::read_stl(&p).unwrap();
     assert_eq!(back.vertices().len(), 4);
     assert_eq!(back.edge_count(), 5);
+    // A body's surface in the world frame: a rotated grid comes back rotated.
+    let p = dir.join("body.stl");
+    let mut body = mesh_body(grid(2));
+    body.motion = feedtwin_core::Motion::Rotating {
+        origin: [0.0; 3],
+        axis: [0.0, 0.0, 1.0],
+        omega: 1.0,
+    };
+    body.set_angle(std::f64::consts::FRAC_PI_2);
+    let domain = Aabb::new([-0.1; 3], [0.1; 3]);
+    feedtwin_core::walls::write_body_stl(&body, &domain, &p, StlFormat::Ascii).unwrap();
+    let back = mesh::read_stl(&p).unwrap();
+    assert_eq!(back.triangles().len(), 8);
+    let v0 = back.vertices()[back.triangles()[0][0] as usize];
+    let g0 = grid_vertex(0, 0);
+    assert!(
+        (v0[0] + g0[1]).abs() < 1e-15 && (v0[1] - g0[0]).abs() < 1e-15,
+        "{v0:?}"
+    );
     // Garbage is an error, not a panic.
     let p = dir.join("bad.stl");
     std::fs::write(&p, b"not an stl file").unwrap();

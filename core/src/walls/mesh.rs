@@ -227,6 +227,13 @@ impl TriMeshWall {
             .fold(0.0, f64::max)
     }
 
+    /// Whether triangle `t` is closer than `radius` to `q`.
+    #[inline]
+    fn within(&self, t: u32, q: Vec3, radius: f64) -> bool {
+        self.closest(t, q)
+            .is_some_and(|c| vec3::norm2(vec3::sub(q, c.point)) < radius * radius)
+    }
+
     /// Appends, in increasing order, the triangles closer than `radius` to body-frame point
     /// `q`: a box query on the hierarchy, then the exact distance.
     pub fn candidates(&self, q: Vec3, radius: f64, out: &mut Vec<u32>) {
@@ -234,10 +241,8 @@ impl TriMeshWall {
         let c = PVec::from_array(q);
         let query = PAabb::new(c - PVec::splat(radius), c + PVec::splat(radius));
         for t in self.bvh.intersect_aabb(&query) {
-            if let Some(cl) = self.closest(t, q) {
-                if vec3::norm2(vec3::sub(q, cl.point)) < radius * radius {
-                    out.push(t);
-                }
+            if self.within(t, q, radius) {
+                out.push(t);
             }
         }
         // The traversal order follows the tree; sorting makes the list (and which duplicate
@@ -249,10 +254,8 @@ impl TriMeshWall {
     /// benchmarks of the hierarchy).
     pub fn candidates_brute_force(&self, q: Vec3, radius: f64, out: &mut Vec<u32>) {
         for t in 0..self.triangles.len() as u32 {
-            if let Some(cl) = self.closest(t, q) {
-                if vec3::norm2(vec3::sub(q, cl.point)) < radius * radius {
-                    out.push(t);
-                }
+            if self.within(t, q, radius) {
+                out.push(t);
             }
         }
     }

@@ -384,3 +384,15 @@ pub fn tessellate(body: &Body, domain: &Aabb) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     };
     (v.into_iter().map(|p| body.to_world(p)).collect(), t)
 }
+
+/// Writes a body's surface as STL, in the world frame at its current angle (planes and
+/// cylinders tessellated within `domain`, as by [`tessellate`]).
+pub fn write_body_stl(
+    body: &Body,
+    domain: &Aabb,
+    path: impl AsRef<std::path::Path>,
+    format: mesh::StlFormat,
+) -> Result<(), crate::CoreError> {
+    let (v, t) = tessellate(body, domain);
+    mesh::write_stl(path, &v, &t, format)
+}
