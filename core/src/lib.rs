@@ -21,6 +21,7 @@ pub mod sim;
 pub mod sink;
 pub mod sort;
 pub mod vtk;
+pub mod wall_contacts;
 pub mod walls;
 
 pub use error::{CoreError, StepError};

@@ -155,8 +155,10 @@ impl SimulationBuilder {
             sink_log: Vec::new(),
             limits: self.limits,
             t_build: 0.0,
+            skin_used: 0.0,
             pool,
             templates: Vec::new(),
+            hot: Vec::new(),
         })
     }
 }
@@ -207,8 +209,12 @@ pub struct Simulation {
     pub(crate) sink_log: Vec<SinkRecord>,
     limits: Limits,
     pub(crate) t_build: f64,
+    /// The skin of the last build (m).
+    skin_used: f64,
     pool: Option<Arc<rayon::ThreadPool>>,
     templates: Vec<(ClumpTemplate, MassProperties)>,
+    /// Centre and radius per row, packed for the pair stage.
+    hot: Vec<[f64; 4]>,
 }
 
 impl Simulation {
@@ -481,8 +487,8 @@ impl Simulation {
         // 3. sinks.
         self.apply_sinks();
         // 4. domain and rebuild.
-        self.check_domain()?;
-        if self.need_rebuild || self.displacement_exceeded() {
+        let max_disp = self.scan_positions()?;
+        if self.need_rebuild || self.displacement_exceeded(max_disp) {
             self.rebuild();
         }
         // 5. forces.
@@ -568,18 +574,30 @@ impl Simulation {
         }
     }
 
-    fn displacement_exceeded(&self) -> bool {
+    /// One pass over the particles: the first one outside the domain (an error) and the
+    /// largest displacement since the last build (m).
+    fn scan_positions(&self) -> Result<f64, StepError> {
         let st = &self.store;
-        let max2 = (0..st.len())
-            .into_par_iter()
-            .map(|k| {
-                if st.alive[k] != 0 {
-                    vec3::norm2(vec3::sub(st.x[k], st.x_build[k]))
-                } else {
-                    0.0
-                }
-            })
-            .reduce(|| 0.0, f64::max);
+        let d = self.domain;
+        let (outside, max2) =
+            st.x.par_iter()
+                .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
+                .with_min_len(2048)
+                .map(|(&x, (&xb, &a))| {
+                    if a == 0 {
+                        return (false, 0.0);
+                    }
+                    (!d.contains(x), vec3::norm2(vec3::sub(x, xb)))
+                })
+                .reduce(|| (false, 0.0), |a, b| (a.0 | b.0, a.1.max(b.1)));
+        if outside {
+            // NOTE: NaN fails `contains` too; check_domain names the cause.
+            self.check_domain()?;
+        }
+        Ok(max2.sqrt())
+    }
+
+    fn displacement_exceeded(&self, max_disp: f64) -> bool {
         let elapsed = self.time - self.t_build;
         let wall = self
             .bodies
@@ -589,12 +607,13 @@ impl Simulation {
                 _ => 0.0,
             })
             .fold(0.0, f64::max);
-        max2.sqrt() + wall > 0.5 * self.effective_skin()
+        max_disp + wall > 0.5 * self.skin_used
     }
 
     /// Rebuilds the neighbour and wall lists now (sorting if due).
     pub(crate) fn rebuild(&mut self) {
         let skin = self.effective_skin();
+        self.skin_used = skin;
         let rmax = self.max_radius();
         self.reach = self.law.reach(rmax);
         let range = self.reach + skin;
@@ -610,6 +629,9 @@ impl Simulation {
         self.list.rebuild(&self.store, &grid, range, stride);
         self.rows = contacts::pair_rows(&self.list);
         self.pairs.resize(self.list.len());
+        // Slots now belong to other pairs: mark all as possibly active so the pair stage
+        // decides each one afresh (out-of-reach pairs then get their history cleared).
+        self.pairs.keep.fill(1);
         self.walls.rebuild(&self.store, &self.bodies, range, stride);
         self.store.x_build.copy_from_slice(&self.store.x);
         self.t_build = self.time;
@@ -619,8 +641,10 @@ impl Simulation {
 
     fn compute_forces(&mut self) {
         let ns = self.materials.len();
+        contacts::pack_hot(&self.store, &mut self.hot);
         contacts::pair_stage(
             &self.store,
+            &self.hot,
             &mut self.list,
             &self.rows,
             &*self.law,
@@ -652,6 +676,19 @@ impl Simulation {
         let st = &self.store;
         let dt = self.dt;
         let lim = self.limits.runaway_fraction;
+        // Fast path: one pass over zipped columns; `!(a <= b)` is also true for NaN.
+        let lim2 = lim * lim / (dt * dt);
+        let any_bad =
+            st.v.par_iter()
+                .zip(st.x.par_iter())
+                .zip(st.radius.par_iter().zip(st.alive.par_iter()))
+                .with_min_len(2048)
+                .any(|((v, x), (&r, &a))| {
+                    a != 0 && !(vec3::norm2(*v) <= lim2 * r * r && (x[0] + x[1] + x[2]).is_finite())
+                });
+        if !any_bad {
+            return Ok(());
+        }
         let bad = (0..st.len()).into_par_iter().find_first(|&k| {
             if st.alive[k] == 0 {
                 return false;
@@ -736,7 +773,11 @@ impl Simulation {
     pub(crate) fn after_restore(&mut self) {
         self.rows = contacts::pair_rows(&self.list);
         self.pairs.resize(self.list.len());
+        // Slots now belong to other pairs: mark all as possibly active so the pair stage
+        // decides each one afresh (out-of-reach pairs then get their history cleared).
+        self.pairs.keep.fill(1);
         self.reach = self.law.reach(self.max_radius());
+        self.skin_used = self.effective_skin();
         self.dt_checked = false;
     }
 
@@ -794,16 +835,22 @@ fn first_half(st: &mut ParticleStore, dt: f64) {
         alive,
         ..
     } = st;
+    let fixed = force
+        .par_iter()
+        .zip(torque.par_iter())
+        .zip(inv_mass.par_iter().zip(inv_inertia.par_iter()));
+    let flags = clump.par_iter().zip(alive.par_iter());
     x.par_iter_mut()
         .zip(v.par_iter_mut())
         .zip(omega.par_iter_mut())
-        .enumerate()
-        .for_each(|(k, ((x, v), w))| {
-            if alive[k] == 0 || clump[k] != NO_CLUMP {
+        .zip(fixed.zip(flags))
+        .with_min_len(1024)
+        .for_each(|(((x, v), w), (((f, t), (&im, &ii)), (&c, &a)))| {
+            if a == 0 || c != NO_CLUMP {
                 return;
             }
-            *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
-            *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
+            *v = vec3::axpy(*v, h * im, *f);
+            *w = vec3::axpy(*w, h * ii, *t);
             *x = vec3::axpy(*x, dt, *v);
         });
 }
@@ -821,14 +868,20 @@ fn second_half(st: &mut ParticleStore, dt: f64) {
         alive,
         ..
     } = st;
+    let fixed = force
+        .par_iter()
+        .zip(torque.par_iter())
+        .zip(inv_mass.par_iter().zip(inv_inertia.par_iter()));
+    let flags = clump.par_iter().zip(alive.par_iter());
     v.par_iter_mut()
         .zip(omega.par_iter_mut())
-        .enumerate()
-        .for_each(|(k, (v, w))| {
-            if alive[k] == 0 || clump[k] != NO_CLUMP {
+        .zip(fixed.zip(flags))
+        .with_min_len(1024)
+        .for_each(|((v, w), (((f, t), (&im, &ii)), (&c, &a)))| {
+            if a == 0 || c != NO_CLUMP {
                 return;
             }
-            *v = vec3::axpy(*v, h * inv_mass[k], force[k]);
-            *w = vec3::axpy(*w, h * inv_inertia[k], torque[k]);
+            *v = vec3::axpy(*v, h * im, *f);
+            *w = vec3::axpy(*w, h * ii, *t);
         });
 }

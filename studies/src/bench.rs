@@ -7,7 +7,9 @@
 //! the floor moving as a belt at +0.2 m/s along x are timed.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
-use feedtwin_core::{Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError};
+use feedtwin_core::{
+    Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError,
+};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -89,7 +91,12 @@ pub fn lattice() -> Vec<[f64; 3]> {
 }
 
 fn materials(v: Variant) -> MaterialTable {
-    let p = Species { name: "bench".into(), youngs_modulus: 5.0e6, poisson_ratio: 0.3, density: DENSITY };
+    let p = Species {
+        name: "bench".into(),
+        youngs_modulus: 5.0e6,
+        poisson_ratio: 0.3,
+        density: DENSITY,
+    };
     let it = Interaction {
         restitution: 0.5,
         sliding_friction: 0.5,
@@ -109,13 +116,25 @@ fn law(v: Variant, m: &MaterialTable) -> Arc<dyn ContactLaw> {
 }
 
 /// The closed box with the floor as a belt moving at `belt` m/s along x.
-pub fn build(v: Variant, threads: usize, belt: f64, state: &[([f64; 3], [f64; 3], [f64; 3])]) -> Simulation {
+pub fn build(
+    v: Variant,
+    threads: usize,
+    belt: f64,
+    state: &[([f64; 3], [f64; 3], [f64; 3])],
+) -> Simulation {
     let m = materials(v);
     let l = law(v, &m);
     // The domain guard box is a little larger than the walls so overlapping particles are
     // inside it.
-    let domain = Aabb::new([-0.002; 3], [BOX[0] + 0.002, BOX[1] + 0.002, BOX[2] + 0.002]);
-    let mut sim = SimulationBuilder::new(m, l, domain, DT).skin(SKIN).threads(threads).build().expect("benchmark set-up is valid");
+    let domain = Aabb::new(
+        [-0.002; 3],
+        [BOX[0] + 0.002, BOX[1] + 0.002, BOX[2] + 0.002],
+    );
+    let mut sim = SimulationBuilder::new(m, l, domain, DT)
+        .skin(SKIN)
+        .threads(threads)
+        .build()
+        .expect("benchmark set-up is valid");
     let walls = [
         ("x0", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
         ("x1", [BOX[0], 0.0, 0.0], [-1.0, 0.0, 0.0]),
@@ -124,10 +143,27 @@ pub fn build(v: Variant, threads: usize, belt: f64, state: &[([f64; 3], [f64; 3]
         ("lid", [0.0, 0.0, BOX[2]], [0.0, 0.0, -1.0]),
     ];
     for (name, p, n) in walls {
-        sim.add_body(Body::new(name, Shape::Plane { point: p, normal: n }, 0)).expect("wall");
+        sim.add_body(Body::new(
+            name,
+            Shape::Plane {
+                point: p,
+                normal: n,
+            },
+            0,
+        ))
+        .expect("wall");
     }
-    let floor = Body::new("floor", Shape::Plane { point: [0.0; 3], normal: [0.0, 0.0, 1.0] }, 0)
-        .with_motion(Motion::SurfaceVelocity { velocity: [belt, 0.0, 0.0] });
+    let floor = Body::new(
+        "floor",
+        Shape::Plane {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        },
+        0,
+    )
+    .with_motion(Motion::SurfaceVelocity {
+        velocity: [belt, 0.0, 0.0],
+    });
     sim.add_body(floor).expect("floor");
     for &(x, vel, w) in state {
         let mut s = SphereSpec::at_rest(x, RADIUS, DENSITY, 0);
@@ -139,7 +175,9 @@ pub fn build(v: Variant, threads: usize, belt: f64, state: &[([f64; 3], [f64; 3]
 }
 
 fn cache_path(settle: u64) -> PathBuf {
-    let dir = std::env::var_os("FEEDTWIN_BENCH_CACHE").map(PathBuf::from).unwrap_or_else(|| std::env::temp_dir().join("feedtwin-bench"));
+    let dir = std::env::var_os("FEEDTWIN_BENCH_CACHE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("feedtwin-bench"));
     dir.join(format!("sheared-box-settled-{settle}.bin"))
 }
 
@@ -149,7 +187,9 @@ fn state_of(sim: &Simulation) -> State {
     let st = sim.particles();
     let mut rows: Vec<usize> = (0..st.len()).collect();
     rows.sort_by_key(|&k| st.id[k]);
-    rows.into_iter().map(|k| (st.x[k], st.v[k], st.omega[k])).collect()
+    rows.into_iter()
+        .map(|k| (st.x[k], st.v[k], st.omega[k]))
+        .collect()
 }
 
 fn save(path: &PathBuf, s: &State) -> std::io::Result<()> {
@@ -175,7 +215,11 @@ fn load(path: &PathBuf) -> Option<State> {
         (0..20_000)
             .map(|p| {
                 let o = p * 9;
-                ([f(o), f(o + 1), f(o + 2)], [f(o + 3), f(o + 4), f(o + 5)], [f(o + 6), f(o + 7), f(o + 8)])
+                (
+                    [f(o), f(o + 1), f(o + 2)],
+                    [f(o + 3), f(o + 4), f(o + 5)],
+                    [f(o + 6), f(o + 7), f(o + 8)],
+                )
             })
             .collect(),
     )
@@ -189,9 +233,15 @@ pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result
         log(&format!("settled bed from {}", path.display()));
         return Ok(s);
     }
-    let init: State = lattice().into_iter().map(|x| (x, [0.0; 3], [0.0; 3])).collect();
+    let init: State = lattice()
+        .into_iter()
+        .map(|x| (x, [0.0; 3], [0.0; 3]))
+        .collect();
     let mut sim = build(Variant::A, threads, 0.0, &init);
-    log(&format!("settling {} particles for {settle} steps (untimed, cached afterwards)", init.len()));
+    log(&format!(
+        "settling {} particles for {settle} steps (untimed, cached afterwards)",
+        init.len()
+    ));
     let t = Instant::now();
     let chunk = 2000;
     let mut done = 0;
@@ -199,14 +249,24 @@ pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result
         let n = chunk.min(settle - done);
         sim.run(n)?;
         done += n;
-        log(&format!("  settle {done}/{settle} steps, {:.0} s", t.elapsed().as_secs_f64()));
+        log(&format!(
+            "  settle {done}/{settle} steps, {:.0} s",
+            t.elapsed().as_secs_f64()
+        ));
     }
     let s = state_of(&sim);
     let zmax = s.iter().map(|p| p.0[2]).fold(0.0, f64::max);
     let zmean = s.iter().map(|p| p.0[2]).sum::<f64>() / s.len() as f64;
-    log(&format!("settled: highest centre {:.1} mm, mean centre height {:.1} mm", zmax * 1e3, zmean * 1e3));
+    log(&format!(
+        "settled: highest centre {:.1} mm, mean centre height {:.1} mm",
+        zmax * 1e3,
+        zmean * 1e3
+    ));
     if let Err(e) = save(&path, &s) {
-        log(&format!("could not cache the settled bed at {}: {e}", path.display()));
+        log(&format!(
+            "could not cache the settled bed at {}: {e}",
+            path.display()
+        ));
     }
     Ok(s)
 }
@@ -215,13 +275,23 @@ pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result
 pub fn peak_rss_mb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
         .map(|kb| kb / 1024.0)
         .unwrap_or(0.0)
 }
 
 /// Runs the case: settle (or load), then time `steps` sheared steps.
-pub fn sheared_box(v: Variant, threads: usize, settle: u64, steps: u64, log: &mut dyn FnMut(&str)) -> Result<BenchResult, StepError> {
+pub fn sheared_box(
+    v: Variant,
+    threads: usize,
+    settle: u64,
+    steps: u64,
+    log: &mut dyn FnMut(&str),
+) -> Result<BenchResult, StepError> {
     let state = settled(threads, settle, log)?;
     let mut sim = build(v, threads, 0.2, &state);
     // The first step builds the lists and forces for the new state; it belongs to set-up, as
@@ -234,7 +304,11 @@ pub fn sheared_box(v: Variant, threads: usize, settle: u64, steps: u64, log: &mu
     Ok(BenchResult {
         particles: stats.particles,
         steps,
-        threads: if threads == 0 { rayon::current_num_threads() } else { threads },
+        threads: if threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            threads
+        },
         seconds,
         peak_rss_mb: peak_rss_mb(),
         contacts: stats.contacts + stats.wall_contacts,

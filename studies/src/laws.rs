@@ -17,15 +17,22 @@ pub const BUILTIN: &[&str] = &[
 pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
     Ok(match name {
         "hertz_mindlin" => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(materials)),
-        "hertz_mindlin+rolling" => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(materials)),
+        "hertz_mindlin+rolling" => {
+            Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(materials))
+        }
         "hm_jkr" => Arc::new(feedtwin_hm_jkr::hm_jkr(materials)),
         "hm_jkr+rolling" => Arc::new(feedtwin_hm_jkr::hm_jkr_rolling(materials)),
-        "linear_spring" => Arc::new(feedtwin_linear_spring::linear_spring(materials).map_err(|e| e.to_string())?),
-        "linear_spring+rolling" => {
-            Arc::new(feedtwin_linear_spring::linear_spring_rolling(materials).map_err(|e| e.to_string())?)
+        "linear_spring" => {
+            Arc::new(feedtwin_linear_spring::linear_spring(materials).map_err(|e| e.to_string())?)
         }
+        "linear_spring+rolling" => Arc::new(
+            feedtwin_linear_spring::linear_spring_rolling(materials).map_err(|e| e.to_string())?,
+        ),
         other => {
-            return Err(format!("unknown contact law `{other}`; known: {}", BUILTIN.join(", ")));
+            return Err(format!(
+                "unknown contact law `{other}`; known: {}",
+                BUILTIN.join(", ")
+            ));
         }
     })
 }

@@ -4,7 +4,11 @@ use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "studies", version, about = "feedtwin: DEM studies of twin-screw feeders")]
+#[command(
+    name = "studies",
+    version,
+    about = "feedtwin: DEM studies of twin-screw feeders"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -49,12 +53,23 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Verify { only, list } => verify(only.as_deref(), list),
-        Command::Bench { case, variant, threads, steps, settle_steps } => {
+        Command::Bench {
+            case,
+            variant,
+            threads,
+            steps,
+            settle_steps,
+        } => {
             if case != "sheared-box" {
                 bail!("unknown bench case `{case}`; known: sheared-box");
             }
-            let v = feedtwin_studies::bench::Variant::parse(&variant).map_err(anyhow::Error::msg).context("--variant")?;
-            let r = feedtwin_studies::bench::sheared_box(v, threads, settle_steps, steps, &mut |m| eprintln!("{m}"))?;
+            let v = feedtwin_studies::bench::Variant::parse(&variant)
+                .map_err(anyhow::Error::msg)
+                .context("--variant")?;
+            let r =
+                feedtwin_studies::bench::sheared_box(v, threads, settle_steps, steps, &mut |m| {
+                    eprintln!("{m}")
+                })?;
             println!("variant={variant}");
             println!("particles={}", r.particles);
             println!("steps={}", r.steps);
