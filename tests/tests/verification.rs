@@ -47,6 +47,11 @@ const NAMES: &[&str] = &[
     "chung-ooi-8",
     "jkr-law",
     "jkr-pull-off",
+    "rolling-resistance",
+    "incline-rest",
+    "incline-roll",
+    "free-fall",
+    "rest-no-chatter",
 ];
 
 #[test]
@@ -108,4 +113,29 @@ fn jkr_law() {
 #[test]
 fn jkr_pull_off() {
     run("jkr-pull-off");
+}
+
+#[test]
+fn rolling_resistance() {
+    run("rolling-resistance");
+}
+
+#[test]
+fn incline_rest() {
+    run("incline-rest");
+}
+
+#[test]
+fn incline_roll() {
+    run("incline-roll");
+}
+
+#[test]
+fn free_fall() {
+    run("free-fall");
+}
+
+#[test]
+fn rest_no_chatter() {
+    run("rest-no-chatter");
 }

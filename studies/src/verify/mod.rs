@@ -7,6 +7,7 @@ use std::fmt;
 pub mod chung_ooi;
 pub mod hertz;
 pub mod jkr;
+pub mod rolling;
 mod util;
 
 /// One compared quantity.
@@ -156,6 +157,31 @@ pub fn all() -> Vec<Check> {
             name: "jkr-pull-off",
             about: "quasi-static approach and pull-off of two spheres: min F, force and overlap at the break (stable branch, not Eq. 9's −(3/2)πγR*), cycle loss (1 %)",
             run: jkr::jkr_pull_off,
+        },
+        Check {
+            name: "rolling-resistance",
+            about: "ball rolling with μr 0.1 from 0.1 m/s: deceleration (5/7)μr g, stopping distance and time (2 %)",
+            run: rolling::rolling_resistance,
+        },
+        Check {
+            name: "incline-rest",
+            about: "ball on an incline with μr 0.1: at rest for tanθ = 0.05 ≤ μr, rolls for tanθ = 0.2",
+            run: rolling::incline_rest,
+        },
+        Check {
+            name: "incline-roll",
+            about: "ball on an incline, μr 0, μs 0.2: rolls without slip iff tanθ ≤ 3.5μs, else slides (2 %)",
+            run: rolling::incline_roll,
+        },
+        Check {
+            name: "free-fall",
+            about: "free fall against ½gt² (1e-9 relative)",
+            run: rolling::free_fall,
+        },
+        Check {
+            name: "rest-no-chatter",
+            about: "ball at rest on a plane with rolling resistance stays at rest, |ω| ≤ 1e-6 rad/s",
+            run: rolling::rest_no_chatter,
         },
     ]
 }
