@@ -16,7 +16,7 @@ use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP1";
+const MAGIC: &[u8; 8] = b"FTWNCKP2";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -131,6 +131,7 @@ impl Simulation {
         // Bodies.
         for b in &self.bodies {
             w.f64(b.angle);
+            w.f64(b.angle_build);
             match b.motion {
                 Motion::Rotating { omega, .. } => w.f64(omega),
                 _ => w.f64(0.0),
@@ -284,6 +285,7 @@ impl Simulation {
         self.forces_valid = r.u8()? != 0;
         for b in &mut self.bodies {
             let angle = r.f64()?;
+            b.angle_build = r.f64()?;
             let om = r.f64()?;
             b.set_angle(angle);
             if let Motion::Rotating { omega, .. } = &mut b.motion {

@@ -224,6 +224,19 @@ pub fn pack_hot(store: &ParticleStore, hot: &mut Vec<[f64; 4]>) {
         });
 }
 
+/// The slices of one parallel task of the pair stage: force, torques, normal force, flags,
+/// history.
+type TaskSlices<'a> = (
+    (
+        (
+            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
+            &'a mut [f64],
+        ),
+        &'a mut [u8],
+    ),
+    &'a mut [f64],
+);
+
 /// Row i of each pair, expanded from the CSR offsets once per list build.
 pub fn pair_rows(list: &NeighborList) -> Vec<u32> {
     let mut rows = Vec::with_capacity(list.len());
@@ -256,14 +269,7 @@ pub fn pair_stage(
         f_normal,
         keep,
     } = buf;
-    let task = |t: usize,
-                (((((fo, ti), tj), fnn), kp), h): (
-        (
-            (((&mut [Vec3], &mut [Vec3]), &mut [Vec3]), &mut [f64]),
-            &mut [u8],
-        ),
-        &mut [f64],
-    )| {
+    let task = |t: usize, (((((fo, ti), tj), fnn), kp), h): TaskSlices<'_>| {
         let base = t * TASK;
         let mut g = Gather::new();
         let mut c = Compact::new(stride);

@@ -230,8 +230,10 @@ impl Simulation {
     pub fn bodies(&self) -> &[Body] {
         &self.bodies
     }
-    /// A body by handle.
+    /// A body by handle, to change its shape, motion or angle; the lists are rebuilt before
+    /// the next force evaluation, since any of these can move the surface.
     pub fn body_mut(&mut self, h: BodyHandle) -> &mut Body {
+        self.need_rebuild = true;
         &mut self.bodies[h.0 as usize]
     }
     /// The material table.
@@ -598,14 +600,12 @@ impl Simulation {
     }
 
     fn displacement_exceeded(&self, max_disp: f64) -> bool {
-        let elapsed = self.time - self.t_build;
+        // The surface of a rotating body moves at most its bound radius times the angle turned
+        // since the build (whatever the speed did in between).
         let wall = self
             .bodies
             .iter()
-            .map(|b| match b.motion {
-                Motion::Rotating { omega, .. } => b.bound_radius * omega.abs() * elapsed,
-                _ => 0.0,
-            })
+            .map(|b| b.bound_radius * (b.angle - b.angle_build).abs())
             .fold(0.0, f64::max);
         max_disp + wall > 0.5 * self.skin_used
     }
@@ -619,8 +619,8 @@ impl Simulation {
         let range = self.reach + skin;
         let cell = 2.0 * rmax + range;
         let mut grid = CellGrid::build(&self.store, &self.domain, cell.max(1e-12));
-        let any_dead = self.store.alive.iter().any(|&a| a == 0);
-        let sort_due = self.sort_every > 0 && self.rebuilds % self.sort_every as u64 == 0;
+        let any_dead = self.store.alive.contains(&0);
+        let sort_due = self.sort_every > 0 && self.rebuilds.is_multiple_of(self.sort_every as u64);
         if any_dead || sort_due {
             sort::by_cells(&mut self.store, &grid);
             grid = CellGrid::build(&self.store, &self.domain, cell.max(1e-12));
@@ -632,6 +632,10 @@ impl Simulation {
         // Slots now belong to other pairs: mark all as possibly active so the pair stage
         // decides each one afresh (out-of-reach pairs then get their history cleared).
         self.pairs.keep.fill(1);
+        for b in &mut self.bodies {
+            b.prepare(&self.domain);
+            b.angle_build = b.angle;
+        }
         self.walls.rebuild(&self.store, &self.bodies, range, stride);
         self.store.x_build.copy_from_slice(&self.store.x);
         self.t_build = self.time;

@@ -82,6 +82,8 @@ pub struct Body {
     pub angle: f64,
     /// Largest distance of the surface from the rotation axis (m), for the rebuild criterion.
     pub(crate) bound_radius: f64,
+    /// Angle at the last list build (rad), for the rebuild criterion.
+    pub(crate) angle_build: f64,
     pub(crate) cos_sin: (f64, f64),
 }
 
@@ -95,6 +97,7 @@ impl Body {
             motion: Motion::Static,
             angle: 0.0,
             bound_radius: 0.0,
+            angle_build: 0.0,
             cos_sin: (1.0, 0.0),
         }
     }
@@ -198,10 +201,10 @@ impl Body {
                 }
             }
             Shape::Cylinder { .. } => {
-                if let Some((gap, _, _)) = cylinder_gap(&self.shape, q) {
-                    if gap < r + range {
-                        out.push(0);
-                    }
+                if let Some((gap, _, _)) = cylinder_gap(&self.shape, q)
+                    && gap < r + range
+                {
+                    out.push(0);
                 }
             }
             Shape::Mesh(m) => m.candidates(q, r + range, out),
