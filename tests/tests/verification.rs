@@ -52,6 +52,13 @@ const NAMES: &[&str] = &[
     "incline-roll",
     "free-fall",
     "rest-no-chatter",
+    "clump-free-rotation",
+    "clump-lying",
+    "energy-gas",
+    "neighbour-search",
+    "determinism-threads",
+    "restart",
+    "mass-balance",
 ];
 
 #[test]
@@ -138,4 +145,39 @@ fn free_fall() {
 #[test]
 fn rest_no_chatter() {
     run("rest-no-chatter");
+}
+
+#[test]
+fn clump_free_rotation() {
+    run("clump-free-rotation");
+}
+
+#[test]
+fn clump_lying() {
+    run("clump-lying");
+}
+
+#[test]
+fn energy_gas() {
+    run("energy-gas");
+}
+
+#[test]
+fn neighbour_search() {
+    run("neighbour-search");
+}
+
+#[test]
+fn determinism_threads() {
+    run("determinism-threads");
+}
+
+#[test]
+fn restart() {
+    run("restart");
+}
+
+#[test]
+fn mass_balance() {
+    run("mass-balance");
 }

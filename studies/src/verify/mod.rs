@@ -5,6 +5,8 @@
 use std::fmt;
 
 pub mod chung_ooi;
+pub mod clump;
+pub mod engine;
 pub mod hertz;
 pub mod jkr;
 pub mod rolling;
@@ -182,6 +184,41 @@ pub fn all() -> Vec<Check> {
             name: "rest-no-chatter",
             about: "ball at rest on a plane with rolling resistance stays at rest, |ω| ≤ 1e-6 rad/s",
             run: rolling::rest_no_chatter,
+        },
+        Check {
+            name: "clump-free-rotation",
+            about: "torque-free tumbling bi-sphere, 10⁴ steps: L and kinetic energy conserved to 1e-6",
+            run: clump::clump_free_rotation,
+        },
+        Check {
+            name: "clump-lying",
+            about: "bi-sphere dropped tilted on a plane comes to rest lying down (member heights within 0.01 R)",
+            run: clump::clump_lying,
+        },
+        Check {
+            name: "energy-gas",
+            about: "elastic frictionless gas of 1000 spheres in a box, 10⁴ steps: kinetic + Hertz energy drift < 0.1 %",
+            run: engine::energy_gas,
+        },
+        Check {
+            name: "neighbour-search",
+            about: "contact set from the neighbour list equals brute force over a settling bed",
+            run: engine::neighbour_search,
+        },
+        Check {
+            name: "determinism-threads",
+            about: "1 and 2 threads give bit-identical positions and spins after 10⁴ steps",
+            run: engine::determinism,
+        },
+        Check {
+            name: "restart",
+            about: "checkpoint at step 9000 and resume: bit-identical to the uninterrupted run",
+            run: engine::restart,
+        },
+        Check {
+            name: "mass-balance",
+            about: "feeder run with spheres, clumps and a sink: inserted = inside + removed",
+            run: engine::mass_balance,
         },
     ]
 }
