@@ -328,6 +328,11 @@ pub fn test4() -> Vec<CheckRow> {
 /// Test 5: R = 1e-5 m, vn = 5 m/s, normalised incidence ψ = vt/(μ vn) ≥ 7 (sliding), e = 1,
 /// μ = 0.3 (steel, polyethylene): normalised recoil Ψ2 = v_c'/(μ vn) = ψ − 7 with v_c' the
 /// rebound contact-point velocity, and Rω'/(μ vn) = 5.
+///
+/// NOTE: polyethylene fails at 2 % at the time of writing, steel passes. The impulse ratio
+/// Jt/(μJn) is exact for both, but the law's lever arm is the distance to the contact point on
+/// the wall, R − δ, and polyethylene at 5 m/s reaches δmax/R = 2.7 % (steel 0.65 %), so its spin
+/// gain is 2.2 % below the rigid-body 5μvn/R (steel 0.5 %).
 pub fn test5() -> Vec<CheckRow> {
     const C: &str = "chung-ooi-5";
     let (r, vn, mu) = (1e-5, 5.0, 0.3);
@@ -388,6 +393,12 @@ fn slip_ratio(r: f64, v0: Vec3, w0: Vec3, v: Vec3, w: Vec3) -> f64 {
 
 /// Test 6: sphere R = 0.1 m on a rigid plane, vn = 0.2 m/s, spin ω0 (Al alloy, nylon; e 0.5,
 /// μ 0.4); sliding for Rω0 ≥ 3.5μ(1+e)vn (ω0 ≥ 4.2 rad/s), where β = 3.5μ(1+e)vn/(Rω0) − 1.
+///
+/// NOTE: fails at the time of writing (as do tests 7 and 8, for the same reason). With e = 0.5
+/// the unclipped normal force (VERIFICATION.md conventions) turns attractive near the end of the
+/// contact, but the Coulomb limit acts on max(Fn, 0); the tangential impulse is therefore
+/// μ∫max(Fn, 0)dt = 1.0335 μJn (the damped Hertz oscillator of [`super::hertz`] at e = 0.5), 3.4 %
+/// above the rigid-body limit. The row Jt/(μJn) shows it directly.
 pub fn test6() -> Vec<CheckRow> {
     const C: &str = "chung-ooi-6";
     let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
