@@ -16,7 +16,7 @@ use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP2";
+const MAGIC: &[u8; 8] = b"FTWNCKP3";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -151,14 +151,7 @@ impl Simulation {
         ] {
             w.vec(col, W::v3);
         }
-        for col in [
-            &s.radius,
-            &s.mass,
-            &s.inv_mass,
-            &s.inv_inertia,
-            &s.own_mass,
-            &s.f_normal_sum,
-        ] {
+        for col in [&s.radius, &s.mass, &s.inv_mass, &s.inv_inertia, &s.own_mass] {
             w.vec(col, W::f64);
         }
         w.vec(&s.species, W::u16);
@@ -189,7 +182,6 @@ impl Simulation {
         w.vec(&l.start, W::u32);
         w.vec(&l.j, W::u32);
         w.vec(&l.history, W::f64);
-        w.vec(&l.i_id, W::u32);
         w.vec(&l.j_id, W::u32);
         w.vec(&l.t_start, W::u32);
         w.vec(&l.t_pair, W::u32);
@@ -306,7 +298,6 @@ impl Simulation {
         s.inv_mass = r.vec(R::f64)?;
         s.inv_inertia = r.vec(R::f64)?;
         s.own_mass = r.vec(R::f64)?;
-        s.f_normal_sum = r.vec(R::f64)?;
         s.species = r.vec(R::u16)?;
         s.tag = r.vec(R::u32)?;
         s.clump = r.vec(R::u32)?;
@@ -346,7 +337,6 @@ impl Simulation {
         l.j = r.vec(R::u32)?;
         l.history = r.vec(R::f64)?;
         l.stride = stride;
-        l.i_id = r.vec(R::u32)?;
         l.j_id = r.vec(R::u32)?;
         l.t_start = r.vec(R::u32)?;
         l.t_pair = r.vec(R::u32)?;

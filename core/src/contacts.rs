@@ -34,18 +34,42 @@ pub struct ForceBuffer {
 }
 
 impl ForceBuffer {
+    /// Resizes to `n` slots, without the normal-force column (the pair buffer: a pair's
+    /// signed normal force is F·n, recomputed on demand by `Simulation::normal_force_sums`).
+    pub fn resize_without_normal(&mut self, n: usize) {
+        self.resize_columns(n, false);
+    }
+
     /// Resizes to `n` slots.
     pub fn resize(&mut self, n: usize) {
+        self.resize_columns(n, true);
+    }
+
+    fn resize_columns(&mut self, n: usize, normal: bool) {
+        // NOTE: grow to a little above n rather than by doubling: this buffer is the largest
+        // per-pair allocation, and the list length changes by a few percent between builds.
+        if n > self.force.capacity() {
+            let extra = n + n / 16 - self.force.len();
+            self.force.reserve_exact(extra);
+            self.torque_i.reserve_exact(extra);
+            self.torque_j.reserve_exact(extra);
+            self.keep.reserve_exact(extra);
+            if normal {
+                self.f_normal.reserve_exact(extra);
+            }
+        }
         self.force.resize(n, [0.0; 3]);
         self.torque_i.resize(n, [0.0; 3]);
         self.torque_j.resize(n, [0.0; 3]);
-        self.f_normal.resize(n, 0.0);
         self.keep.resize(n, 0);
+        if normal {
+            self.f_normal.resize(n, 0.0);
+        }
     }
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.force.len() * (3 * 24 + 8 + 1)
+        self.force.len() * (3 * 24 + 1) + 8 * self.f_normal.len()
     }
 
     /// Number of slots in contact.
@@ -166,7 +190,6 @@ impl Compact {
         fo: &mut [Vec3],
         ti: &mut [Vec3],
         tj: &mut [Vec3],
-        fnn: &mut [f64],
         kp: &mut [u8],
         h: &mut [f64],
     ) {
@@ -190,7 +213,6 @@ impl Compact {
             fo[q] = f;
             ti[q] = vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf);
             tj[q] = vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf);
-            fnn[q] = self.f_normal[k];
             kp[q] = self.keep[k];
             copy_history(
                 &mut h[q * st..(q + 1) * st],
@@ -224,35 +246,20 @@ pub fn pack_hot(store: &ParticleStore, hot: &mut Vec<[f64; 4]>) {
         });
 }
 
-/// The slices of one parallel task of the pair stage: force, torques, normal force, flags,
-/// history.
+/// The slices of one parallel task of the pair stage: force, torques, flags, history.
 type TaskSlices<'a> = (
     (
-        (
-            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
-            &'a mut [f64],
-        ),
+        ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
         &'a mut [u8],
     ),
     &'a mut [f64],
 );
-
-/// Row i of each pair, expanded from the CSR offsets once per list build.
-pub fn pair_rows(list: &NeighborList) -> Vec<u32> {
-    let mut rows = Vec::with_capacity(list.len());
-    for i in 0..list.start.len().saturating_sub(1) {
-        let n = (list.start[i + 1] - list.start[i]) as usize;
-        rows.extend(std::iter::repeat_n(i as u32, n));
-    }
-    rows
-}
 
 /// Evaluates every pair of `list` into `buf` (sized to the list).
 pub fn pair_stage(
     store: &ParticleStore,
     hot: &[[f64; 4]],
     list: &mut NeighborList,
-    rows: &[u32],
     law: &dyn ContactLaw,
     n_species: usize,
     reach: f64,
@@ -261,24 +268,30 @@ pub fn pair_stage(
 ) {
     let stride = list.stride;
     let js = &list.j;
+    let starts = &list.start;
     let hist = &mut list.history;
     let ForceBuffer {
         force,
         torque_i,
         torque_j,
-        f_normal,
+        f_normal: _,
         keep,
     } = buf;
-    let task = |t: usize, (((((fo, ti), tj), fnn), kp), h): TaskSlices<'_>| {
+    let task = |t: usize, ((((fo, ti), tj), kp), h): TaskSlices<'_>| {
         let base = t * TASK;
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
         let n_task = fo.len();
-        let pairs = rows[base..base + n_task]
-            .iter()
-            .zip(&js[base..base + n_task]);
-        for (q, (&i, &j)) in pairs.enumerate() {
-            let (i, j) = (i as usize, j as usize);
+        // Row of the task's first pair (the last row starting at or before it); the loop
+        // then advances rows along the CSR offsets.
+        let mut i = starts
+            .partition_point(|&st| st as usize <= base)
+            .saturating_sub(1);
+        for (q, &j) in js[base..base + n_task].iter().enumerate() {
+            while starts[i + 1] as usize <= base + q {
+                i += 1;
+            }
+            let j = j as usize;
             // NOTE: no alive test: removing a particle forces a rebuild that compacts it
             // away before the next force evaluation, so the list never holds one.
             debug_assert!(store.alive[i] != 0 && store.alive[j] != 0);
@@ -323,16 +336,15 @@ pub fn pair_stage(
             g.pair[k] = (store.species[i] as usize * n_species + store.species[j] as usize) as u32;
             c.push(q, &h[q * stride..(q + 1) * stride]);
             if c.n == BATCH {
-                c.flush(&g, law, dt, fo, ti, tj, fnn, kp, h);
+                c.flush(&g, law, dt, fo, ti, tj, kp, h);
             }
         }
-        c.flush(&g, law, dt, fo, ti, tj, fnn, kp, h);
+        c.flush(&g, law, dt, fo, ti, tj, kp, h);
     };
     let it = force
         .par_chunks_mut(TASK)
         .zip(torque_i.par_chunks_mut(TASK))
         .zip(torque_j.par_chunks_mut(TASK))
-        .zip(f_normal.par_chunks_mut(TASK))
         .zip(keep.par_chunks_mut(TASK));
     if stride > 0 {
         it.zip(hist.par_chunks_mut(TASK * stride))
@@ -344,8 +356,8 @@ pub fn pair_stage(
     }
 }
 
-/// Sums every contribution into each particle's force, torque and normal-force sum, in list
-/// order, and adds gravity.
+/// Sums every contribution into each particle's force and torque, in list order, and adds
+/// gravity.
 pub fn reduce(
     store: &mut ParticleStore,
     list: &NeighborList,
@@ -356,7 +368,6 @@ pub fn reduce(
     let ParticleStore {
         force,
         torque,
-        f_normal_sum,
         mass,
         own_mass,
         clump,
@@ -366,13 +377,12 @@ pub fn reduce(
     force
         .par_iter_mut()
         .zip(torque.par_iter_mut())
-        .zip(f_normal_sum.par_iter_mut())
         .enumerate()
-        .for_each(|(i, ((f, t), fs))| {
+        .with_min_len(512)
+        .for_each(|(i, (f, t))| {
             if alive[i] == 0 {
                 *f = [0.0; 3];
                 *t = [0.0; 3];
-                *fs = 0.0;
                 return;
             }
             let m = if clump[i] == crate::particles::NO_CLUMP {
@@ -382,33 +392,26 @@ pub fn reduce(
             };
             let mut ff = vec3::scale(gravity, m);
             let mut tt = [0.0; 3];
-            let mut sum = 0.0;
             for p in list.start[i] as usize..list.start[i + 1] as usize {
-                if pairs.keep[p] == 0 {
-                    continue;
+                if pairs.keep[p] != 0 {
+                    ff = vec3::add(ff, pairs.force[p]);
+                    tt = vec3::add(tt, pairs.torque_i[p]);
                 }
-                ff = vec3::add(ff, pairs.force[p]);
-                tt = vec3::add(tt, pairs.torque_i[p]);
-                sum += pairs.f_normal[p];
             }
-            for q in list.t_start[i] as usize..list.t_start[i + 1] as usize {
-                let p = list.t_pair[q] as usize;
-                if pairs.keep[p] == 0 {
-                    continue;
+            for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
+                let p = p as usize;
+                if pairs.keep[p] != 0 {
+                    ff = vec3::sub(ff, pairs.force[p]);
+                    tt = vec3::add(tt, pairs.torque_j[p]);
                 }
-                ff = vec3::sub(ff, pairs.force[p]);
-                tt = vec3::add(tt, pairs.torque_j[p]);
-                sum += pairs.f_normal[p];
             }
             if !walls.start.is_empty() {
                 for e in walls.start[i] as usize..walls.start[i + 1] as usize {
                     ff = vec3::add(ff, walls.out.force[e]);
                     tt = vec3::add(tt, walls.out.torque_i[e]);
-                    sum += walls.out.f_normal[e];
                 }
             }
             *f = ff;
             *t = tt;
-            *fs = sum;
         });
 }

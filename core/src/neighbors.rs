@@ -118,8 +118,6 @@ pub struct NeighborList {
     pub history: Vec<f64>,
     /// History slots per pair.
     pub stride: usize,
-    /// Stable id of each pair's i and j at build time (for carrying history).
-    pub i_id: Vec<u32>,
     /// Stable id of each pair's j at build time.
     pub j_id: Vec<u32>,
     /// `t_start[r]..t_start[r + 1]` index `t_pair`: the pairs whose j is row r, ascending.
@@ -167,24 +165,37 @@ impl NeighborList {
             // within a row, which helps the hardware prefetcher after spatial sorting.
             out.sort_unstable();
         };
-        let per_row: Vec<Vec<u32>> = (0..n)
+        // Rows in blocks, each block's partners and counts in two flat vectors: a few dozen
+        // allocations per build instead of one per row.
+        const BLOCK: usize = 512;
+        let blocks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
-            .map_init(Vec::new, |buf, i| {
-                pairs_of(i, buf);
-                buf.clone()
+            .map(|b| {
+                let mut js = Vec::new();
+                let mut counts = Vec::with_capacity(BLOCK);
+                let mut buf = Vec::new();
+                for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                    pairs_of(i, &mut buf);
+                    counts.push(buf.len() as u32);
+                    js.extend_from_slice(&buf);
+                }
+                (js, counts)
             })
             .collect();
         let mut start = Vec::with_capacity(n + 1);
         start.push(0u32);
         let mut total = 0u32;
-        for r in &per_row {
-            total += r.len() as u32;
-            start.push(total);
+        for (_, counts) in &blocks {
+            for &c in counts {
+                total += c;
+                start.push(total);
+            }
         }
         let mut j = Vec::with_capacity(total as usize);
-        for r in &per_row {
-            j.extend_from_slice(r);
+        for (js, _) in &blocks {
+            j.extend_from_slice(js);
         }
+        drop(blocks);
         let i_id: Vec<u32> = (0..n)
             .flat_map(|i| std::iter::repeat_n(store.id[i], (start[i + 1] - start[i]) as usize))
             .collect();
@@ -234,7 +245,6 @@ impl NeighborList {
             j,
             history,
             stride,
-            i_id,
             j_id,
             t_start,
             t_pair,
@@ -265,7 +275,7 @@ impl NeighborList {
 
     /// Bytes held by the list (for memory reports).
     pub fn bytes(&self) -> usize {
-        4 * (self.start.len() + self.j.len() * 3 + self.t_start.len() + self.t_pair.len())
+        4 * (self.start.len() + self.j.len() * 2 + self.t_start.len() + self.t_pair.len())
             + 8 * self.history.len()
             + 8 * self.id_start.len()
     }

@@ -80,8 +80,6 @@ pub struct ParticleStore {
     pub tag: Vec<u32>,
     /// Clump index, or [`NO_CLUMP`].
     pub clump: Vec<u32>,
-    /// Sum of the signed normal forces of this step's contacts (seed Eq. 15) (N).
-    pub f_normal_sum: Vec<f64>,
     /// Position at the last neighbour-list build (m).
     pub x_build: Vec<Vec3>,
     /// Position when inserted (m), for displacement metrics.
@@ -108,6 +106,37 @@ impl ParticleStore {
     /// Number of spheres still in the domain.
     pub fn alive_count(&self) -> usize {
         self.alive.iter().filter(|&&a| a != 0).count()
+    }
+
+    /// Reserves room for `n` more spheres in every column (avoids the growth copies of a large
+    /// insertion).
+    pub fn reserve(&mut self, n: usize) {
+        self.id.reserve_exact(n);
+        for c in [
+            &mut self.x,
+            &mut self.v,
+            &mut self.omega,
+            &mut self.force,
+            &mut self.torque,
+            &mut self.x_build,
+            &mut self.x_initial,
+        ] {
+            c.reserve_exact(n);
+        }
+        for c in [
+            &mut self.radius,
+            &mut self.mass,
+            &mut self.inv_mass,
+            &mut self.inv_inertia,
+            &mut self.own_mass,
+        ] {
+            c.reserve_exact(n);
+        }
+        self.species.reserve_exact(n);
+        self.tag.reserve_exact(n);
+        self.clump.reserve_exact(n);
+        self.alive.reserve_exact(n);
+        self.index_of.reserve_exact(n);
     }
 
     /// Appends a free sphere; returns its id.
@@ -142,7 +171,6 @@ impl ParticleStore {
         self.species.push(s.species);
         self.tag.push(s.tag);
         self.clump.push(clump);
-        self.f_normal_sum.push(0.0);
         self.x_build.push(s.position);
         self.x_initial.push(s.position);
         self.alive.push(1);
@@ -170,7 +198,6 @@ impl ParticleStore {
         apply(&mut self.species, order);
         apply(&mut self.tag, order);
         apply(&mut self.clump, order);
-        apply(&mut self.f_normal_sum, order);
         apply(&mut self.x_build, order);
         apply(&mut self.x_initial, order);
         apply(&mut self.alive, order);

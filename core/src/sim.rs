@@ -136,7 +136,6 @@ impl SimulationBuilder {
             law: self.law,
             materials: self.materials,
             list: NeighborList::default(),
-            rows: Vec::new(),
             pairs: ForceBuffer::default(),
             walls: WallList::default(),
             domain: self.domain,
@@ -190,7 +189,6 @@ pub struct Simulation {
     law: Arc<dyn ContactLaw>,
     materials: MaterialTable,
     pub(crate) list: NeighborList,
-    rows: Vec<u32>,
     pairs: ForceBuffer,
     pub(crate) walls: WallList,
     domain: Aabb,
@@ -297,6 +295,11 @@ impl Simulation {
     pub fn add_sink(&mut self, sink: Sink) -> usize {
         self.sinks.push(sink);
         self.sinks.len() - 1
+    }
+
+    /// Reserves room for `n` more spheres.
+    pub fn reserve(&mut self, n: usize) {
+        self.store.reserve(n);
     }
 
     /// Inserts a sphere; returns its id.
@@ -627,8 +630,7 @@ impl Simulation {
         }
         let stride = self.law.history_len();
         self.list.rebuild(&self.store, &grid, range, stride);
-        self.rows = contacts::pair_rows(&self.list);
-        self.pairs.resize(self.list.len());
+        self.pairs.resize_without_normal(self.list.len());
         // Slots now belong to other pairs: mark all as possibly active so the pair stage
         // decides each one afresh (out-of-reach pairs then get their history cleared).
         self.pairs.keep.fill(1);
@@ -650,7 +652,6 @@ impl Simulation {
             &self.store,
             &self.hot,
             &mut self.list,
-            &self.rows,
             &*self.law,
             ns,
             self.reach,
@@ -727,7 +728,7 @@ impl Simulation {
     pub fn stats(&self) -> StepStats {
         let st = &self.store;
         let store_bytes =
-            st.len() * (4 * 3 + 8 * 3 * 8 + 8 * 6 + 2 + 4 + 4 + 1) + 4 * st.index_of.len();
+            st.len() * (4 + 4 + 4 + 7 * 24 + 5 * 8 + 2 + 1 + 32) + 4 * st.index_of.len();
         StepStats {
             steps: self.step,
             rebuilds: self.rebuilds,
@@ -735,11 +736,7 @@ impl Simulation {
             contacts: self.pairs.active(),
             wall_contacts: self.walls.out.active(),
             particles: st.alive_count(),
-            bytes: store_bytes
-                + self.list.bytes()
-                + self.pairs.bytes()
-                + 4 * self.rows.len()
-                + self.walls.bytes(),
+            bytes: store_bytes + self.list.bytes() + self.pairs.bytes() + self.walls.bytes(),
         }
     }
 
@@ -773,10 +770,33 @@ impl Simulation {
         n
     }
 
-    /// Recomputes what a checkpoint does not store (pair rows and buffers, the reach).
+    /// Seed Eq. 15: the sum of the signed normal contact forces on each row (N, compressive
+    /// positive), over its particle pairs and walls in this step. A pair's normal force is
+    /// F·n, exact because the tangential force is perpendicular to n.
+    pub fn normal_force_sums(&self) -> Vec<f64> {
+        let st = &self.store;
+        let mut out = vec![0.0; st.len()];
+        for i in 0..st.len() {
+            for p in self.list.start[i] as usize..self.list.start[i + 1] as usize {
+                if self.pairs.keep.get(p).copied().unwrap_or(0) == 0 {
+                    continue;
+                }
+                let j = self.list.j[p] as usize;
+                let d = vec3::sub(st.x[i], st.x[j]);
+                let f = vec3::dot(self.pairs.force[p], d) / vec3::norm(d);
+                out[i] += f;
+                out[j] += f;
+            }
+        }
+        for (row, _, f) in self.wall_contacts() {
+            out[row] += f;
+        }
+        out
+    }
+
+    /// Recomputes what a checkpoint does not store (the pair buffer, the reach).
     pub(crate) fn after_restore(&mut self) {
-        self.rows = contacts::pair_rows(&self.list);
-        self.pairs.resize(self.list.len());
+        self.pairs.resize_without_normal(self.list.len());
         // Slots now belong to other pairs: mark all as possibly active so the pair stage
         // decides each one afresh (out-of-reach pairs then get their history cleared).
         self.pairs.keep.fill(1);

@@ -63,8 +63,9 @@ pub fn write_particles(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
         let _ = writeln!(s, "{}", st.tag[k]);
     }
     let _ = writeln!(s, "SCALARS normal_force double 1\nLOOKUP_TABLE default");
+    let fsum = sim.normal_force_sums();
     for &k in &rows {
-        let _ = writeln!(s, "{:e}", st.f_normal_sum[k]);
+        let _ = writeln!(s, "{:e}", fsum[k]);
     }
     for (name, col) in [("velocity", &st.v), ("omega", &st.omega)] {
         let _ = writeln!(s, "VECTORS {name} double");

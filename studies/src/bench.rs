@@ -165,6 +165,7 @@ pub fn build(
         velocity: [belt, 0.0, 0.0],
     });
     sim.add_body(floor).expect("floor");
+    sim.reserve(state.len());
     for &(x, vel, w) in state {
         let mut s = SphereSpec::at_rest(x, RADIUS, DENSITY, 0);
         s.velocity = vel;
@@ -294,6 +295,7 @@ pub fn sheared_box(
 ) -> Result<BenchResult, StepError> {
     let state = settled(threads, settle, log)?;
     let mut sim = build(v, threads, 0.2, &state);
+    drop(state);
     // The first step builds the lists and forces for the new state; it belongs to set-up, as
     // LIGGGHTS' setup phase does not count in its loop time.
     sim.run(1)?;
