@@ -49,6 +49,7 @@ const NAMES: &[&str] = &[
     "jkr-pull-off",
     "rolling-resistance",
     "incline-rest",
+    "incline-rest-cdt",
     "incline-roll",
     "free-fall",
     "rest-no-chatter",
@@ -130,6 +131,11 @@ fn rolling_resistance() {
 #[test]
 fn incline_rest() {
     run("incline-rest");
+}
+
+#[test]
+fn incline_rest_cdt() {
+    run("incline-rest-cdt");
 }
 
 #[test]

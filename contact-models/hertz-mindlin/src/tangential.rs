@@ -14,7 +14,7 @@
 //! | G* | effective shear modulus | Pa |
 //! | a | contact radius | m |
 //! | ct | tangential damping coefficient | N s/m |
-//! | μs Fn | Coulomb limit on the repulsive, damped normal force | N |
+//! | μs Fn | Coulomb limit on the repulsive elastic normal force (no damping part) | N |
 //!
 //! References: Mindlin & Deresiewicz (1953), J. Appl. Mech. 20:327-344; Tsuji, Tanaka & Ishida
 //! (1992); EDEM Theory Reference Guide; LIGGGHTS `tangential_history` (history rotation).

@@ -7,7 +7,15 @@
 //! | normal | [`normal::Jkr`] | F(a) = 4E*a³/(3R*) − 4√(πγE*) a^{3/2} |
 //! | damping | [`Restitution`] | −2√(5/6) β √(S m*) v, S = 2E*a or 8G*a |
 //! | tangential | [`Mindlin`] | −8G*a ξ, \|Ft\| ≤ μs · 4E*a³/(3R*) |
-//! | rolling | [`NoRolling`] or [`ConstantTorque`] | −μr F Ri ω̂ |
+//! | rolling | [`NoRolling`], [`ElasticPlastic`] or [`ConstantTorque`] | −k_r ψ − c_r ω, \|M\| ≤ μr F Ri; or −μr F Ri ω̂ |
+//!
+//! | constructor | name | rolling part |
+//! |---|---|---|
+//! | [`hm_jkr`] | `hm_jkr` | none |
+//! | [`hm_jkr_rolling`] | `hm_jkr+rolling` | [`ElasticPlastic`] (EPSD, k_r = 2.25 (2E*a) μr² R*², holds statics) |
+//! | [`hm_jkr_cdt`] | `hm_jkr+cdt` | [`ConstantTorque`] (CDT, as LIGGGHTS `cdt`) |
+//!
+//! F in the rolling limit is the repulsive part 4E*a³/(3R*), as for the Coulomb limit.
 //!
 //! Parameters per species pair from the [`MaterialTable`]: E (Pa), ν (–), e (–), μs (–), μr (–)
 //! and the surface energy γ (J/m², per surface: the work of adhesion is 2γ).
@@ -21,7 +29,7 @@ pub use feedtwin_contact_sdk::parts::NoRolling;
 pub use feedtwin_contact_sdk::{Composed, MaterialTable};
 pub use feedtwin_hertz_mindlin::damping::Restitution;
 pub use feedtwin_hertz_mindlin::tangential::Mindlin;
-pub use feedtwin_rolling::ConstantTorque;
+pub use feedtwin_rolling::{ConstantTorque, ElasticPlastic};
 
 use normal::Jkr;
 
@@ -33,11 +41,24 @@ pub fn hm_jkr(materials: &MaterialTable) -> HmJkr {
     Composed::new("hm_jkr", materials, Jkr, Restitution, Mindlin, NoRolling)
 }
 
-/// Hertz–Mindlin with JKR cohesion and constant directional rolling resistance, named
-/// `hm_jkr+rolling`.
-pub fn hm_jkr_rolling(materials: &MaterialTable) -> HmJkr<ConstantTorque> {
+/// Hertz–Mindlin with JKR cohesion and elastic–plastic spring-dashpot rolling resistance
+/// (EPSD, limit μr F Ri on the repulsive part, η_r = 0.3), named `hm_jkr+rolling`.
+pub fn hm_jkr_rolling(materials: &MaterialTable) -> HmJkr<ElasticPlastic> {
     Composed::new(
         "hm_jkr+rolling",
+        materials,
+        Jkr,
+        Restitution,
+        Mindlin,
+        ElasticPlastic::default(),
+    )
+}
+
+/// Hertz–Mindlin with JKR cohesion and constant directional rolling resistance (CDT), named
+/// `hm_jkr+cdt`.
+pub fn hm_jkr_cdt(materials: &MaterialTable) -> HmJkr<ConstantTorque> {
+    Composed::new(
+        "hm_jkr+cdt",
         materials,
         Jkr,
         Restitution,
@@ -79,7 +100,10 @@ mod tests {
         let law = hm_jkr(&t);
         assert_eq!(law.name(), "hm_jkr");
         assert_eq!(hm_jkr_rolling(&t).name(), "hm_jkr+rolling");
+        assert_eq!(hm_jkr_cdt(&t).name(), "hm_jkr+cdt");
         assert_eq!(law.history_len(), 4);
+        assert_eq!(hm_jkr_rolling(&t).history_len(), 7);
+        assert_eq!(hm_jkr_cdt(&t).history_len(), 4);
         let p = law.pairs()[0];
         let r_eff = 5e-3;
         let dc = normal::critical_overlap(p.e_star, p.gamma, r_eff);

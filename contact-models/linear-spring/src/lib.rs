@@ -1,12 +1,19 @@
 //! The linear spring-dashpot contact law (Cundall & Strack 1979) with an incremental tangential
-//! spring, Coulomb limit and optional constant directional rolling resistance.
+//! spring, Coulomb limit and optional rolling resistance: elastic–plastic (EPSD) or constant
+//! directional torque (CDT), both with the rolling limit μr Fn Ri of the seed's Eq. 16.
 //!
 //! | part | type | force |
 //! |---|---|---|
 //! | normal | [`normal::Linear`] | Fn = k_n δ |
 //! | damping | [`damping::LinearRestitution`] | −2β √(k m*) v, k = k_n or k_t |
 //! | tangential | [`tangential::LinearTangential`] | −k_t ξ, \|Ft\| ≤ μs Fn |
-//! | rolling | [`NoRolling`] or [`ConstantTorque`] | −μr Fn Ri ω̂ |
+//! | rolling | [`NoRolling`], [`ElasticPlastic`] or [`ConstantTorque`] | −k_r ψ − c_r ω, \|M\| ≤ μr Fn Ri; or −μr Fn Ri ω̂ |
+//!
+//! | constructor | name | rolling part |
+//! |---|---|---|
+//! | [`linear_spring`] | `linear_spring` | none |
+//! | [`linear_spring_rolling`] | `linear_spring+rolling` | [`ElasticPlastic`] (EPSD, k_r = 2.25 k_n μr² R*², holds statics) |
+//! | [`linear_spring_cdt`] | `linear_spring+cdt` | [`ConstantTorque`] (CDT, as LIGGGHTS `cdt`) |
 //!
 //! Parameters per species pair from the [`MaterialTable`]: the normal stiffness k_n
 //! (`normal_stiffness`, N/m, **must be > 0**: the constructors refuse a table with a pair at
@@ -23,7 +30,7 @@ pub mod tangential;
 
 pub use feedtwin_contact_sdk::parts::NoRolling;
 pub use feedtwin_contact_sdk::{Composed, MaterialError, MaterialTable};
-pub use feedtwin_rolling::ConstantTorque;
+pub use feedtwin_rolling::{ConstantTorque, ElasticPlastic};
 
 use damping::LinearRestitution;
 use normal::Linear;
@@ -48,17 +55,36 @@ pub fn linear_spring(materials: &MaterialTable) -> Result<LinearSpring, Material
     ))
 }
 
-/// The linear law with constant directional rolling resistance, named
-/// `linear_spring+rolling`.
+/// The linear law with elastic–plastic spring-dashpot rolling resistance (EPSD, k_r =
+/// 2.25 k_n μr² R*², limit μr Fn Ri, η_r = 0.3), named `linear_spring+rolling`.
 ///
 /// Fails with [`MaterialError::OutOfRange`] (key `normal_stiffness`) if a species pair has
 /// k_n ≤ 0.
 pub fn linear_spring_rolling(
     materials: &MaterialTable,
-) -> Result<LinearSpring<ConstantTorque>, MaterialError> {
+) -> Result<LinearSpring<ElasticPlastic>, MaterialError> {
     check_stiffness(materials)?;
     Ok(Composed::new(
         "linear_spring+rolling",
+        materials,
+        Linear,
+        LinearRestitution,
+        LinearTangential,
+        ElasticPlastic::default(),
+    ))
+}
+
+/// The linear law with constant directional rolling resistance (CDT), named
+/// `linear_spring+cdt`.
+///
+/// Fails with [`MaterialError::OutOfRange`] (key `normal_stiffness`) if a species pair has
+/// k_n ≤ 0.
+pub fn linear_spring_cdt(
+    materials: &MaterialTable,
+) -> Result<LinearSpring<ConstantTorque>, MaterialError> {
+    check_stiffness(materials)?;
+    Ok(Composed::new(
+        "linear_spring+cdt",
         materials,
         Linear,
         LinearRestitution,
@@ -124,8 +150,13 @@ mod tests {
             }
         ));
         assert!(linear_spring_rolling(&table(0.0, 0.5)).is_err());
+        assert!(linear_spring_cdt(&table(0.0, 0.5)).is_err());
         let law = linear_spring_rolling(&table(1e5, 0.5)).unwrap();
         assert_eq!(law.name(), "linear_spring+rolling");
+        assert_eq!(
+            linear_spring_cdt(&table(1e5, 0.5)).unwrap().name(),
+            "linear_spring+cdt"
+        );
         assert_eq!(
             linear_spring(&table(1e5, 0.5)).unwrap().name(),
             "linear_spring"

@@ -14,6 +14,16 @@
 //! | dt | time step | s |
 //! | s | no-reversal scale factor | – |
 //!
+//! **No static state.** In gross rolling (s = 1) this is Eq. 16 exactly. Below that the cap
+//! makes the part a damper on w_rel, M_i = −Ri w_rel/(dt (Ri/Ii + Rj/Ij)) (I/dt on a wall): it balances a
+//! steady external torque T only with a residual w_rel = dt·T/I. A ball on an incline with
+//! tanθ < μr therefore does not rest: the friction torque T = f R it needs to stay put is held
+//! only while it spins at dt·f R/I, and it creeps downhill at v = 2.5 g sinθ dt (f = m g sinθ,
+//! I = 2/5 m R²), ∝ dt, at any μr > tanθ. [`crate::ElasticPlastic`] (EPSD), with the same
+//! limit, holds the statics with its spring.
+//!
+//! This is the "CDT" model of LIGGGHTS (`rolling_friction cdt`); the `*_cdt` laws use it.
+//!
 //! Reference: Ai, Chen, Rotter & Ooi (2011), "Assessment of rolling resistance models in
 //! discrete element simulations", Powder Technology 206:269-282, model A; VERIFICATION.md
 //! "Conventions (decided)".
@@ -28,7 +38,7 @@ use feedtwin_contact_sdk::vec3::{self, Vec3};
 pub const W_REL_EPS: f64 = 1e-15;
 
 /// Constant directional rolling torque, μr F R against the relative rotation (seed Eq. 16,
-/// type A). Keeps no history.
+/// type A). Keeps no history; reads neither `k_normal` nor `r_eff`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ConstantTorque;
 
@@ -104,6 +114,8 @@ mod tests {
             normal: [0.0, 0.0, 1.0],
             w_rel,
             f_normal: 2.0,
+            k_normal: 1e6,
+            r_eff: r,
             arm_i: r,
             arm_j: 0.0,
             inv_inertia_i: 1.0 / (0.4 * m * r * r),

@@ -2,8 +2,10 @@
 //!
 //! 1. normal (elastic and adhesive force, contact state),
 //! 2. damping of the normal motion,
-//! 3. tangential (spring with history, damping, Coulomb limit on the repulsive normal force),
-//! 4. rolling resistance (on the same repulsive normal force).
+//! 3. tangential (spring with history, damping, Coulomb limit on the repulsive elastic normal
+//!    force, without its damping part),
+//! 4. rolling resistance (limit on the same repulsive elastic force; it also receives the normal
+//!    stiffness `k_damping` and R* for an elastic rolling spring).
 //!
 //! History layout per contact: `[normal | tangential | rolling]`, each part's slots in turn.
 
@@ -81,9 +83,13 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
         // NOTE: the total normal force is not clipped at zero (VERIFICATION.md conventions):
         // clipping would change the restitution with impact speed.
         let f_n = ns.f_elastic - c_n * vn;
-        // The Coulomb and rolling limits use the repulsive part with its damping, so the
-        // friction impulse is μ times the normal impulse (Chung & Ooi 2011, test 4).
-        let f_limit_basis = (ns.f_repulsive - c_n * vn).max(0.0);
+        // The Coulomb and rolling limits scale with the repulsive elastic part alone. The
+        // damping force integrates to zero over a contact (it is f(δ) dδ/dt, so its integral
+        // is ∫f(δ) dδ over a path that returns to δ = 0), hence the friction impulse in gross
+        // sliding is μ times the full normal impulse m(1+e)v for every e, as rigid-body impact
+        // theory assumes (Chung & Ooi 2011, tests 4, 6-8). Using the damped force clipped at
+        // zero instead gives 1.034 μ times the normal impulse at e = 0.5.
+        let f_limit_basis = ns.f_repulsive.max(0.0);
         let v_t = vec3::axpy(v, -vn, n);
         let ft = self.tangential.force(
             &self.damping,
@@ -104,6 +110,8 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
                 normal: n,
                 w_rel: b.w_rel[k],
                 f_normal: f_limit_basis,
+                k_normal: ns.k_damping,
+                r_eff: b.r_eff[k],
                 arm_i: b.arm_i[k],
                 arm_j: b.arm_j[k],
                 inv_inertia_i: b.inv_inertia_i[k],

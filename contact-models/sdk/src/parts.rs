@@ -2,7 +2,8 @@
 //! normal → damping → tangential → rolling by [`crate::Composed`].
 //!
 //! Concrete parts live in the model crates (`normal::Hertz` in `feedtwin-hertz-mindlin`,
-//! `normal::Jkr` in `feedtwin-hm-jkr`, `rolling::ConstantTorque` in `feedtwin-rolling`, ...);
+//! `normal::Jkr` in `feedtwin-hm-jkr`, `rolling::ConstantTorque` and `rolling::ElasticPlastic`
+//! in `feedtwin-rolling`, ...);
 //! this module only fixes what each part receives and returns.
 
 use crate::material::PairConstants;
@@ -86,8 +87,14 @@ pub struct RollingInput {
     pub normal: Vec3,
     /// ω_i − ω_j (rad/s).
     pub w_rel: Vec3,
-    /// Normal force the resistance scales with (N, ≥ 0).
+    /// Normal force the resistance scales with (N, ≥ 0): the repulsive elastic part
+    /// ([`NormalState::f_repulsive`], clipped at zero).
     pub f_normal: f64,
+    /// Current normal contact stiffness ([`NormalState::k_damping`]: Sn = 2E*a for Hertzian
+    /// laws, k_n for linear ones) (N/m); the basis of an elastic rolling stiffness.
+    pub k_normal: f64,
+    /// Effective radius R* = (1/Ri + 1/Rj)⁻¹ of the pair (m).
+    pub r_eff: f64,
     /// Distance from the contact point to i's centre of mass (m).
     pub arm_i: f64,
     /// Distance from the contact point to j's centre of mass (m).

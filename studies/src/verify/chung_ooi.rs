@@ -12,14 +12,19 @@
 //! impact"); 2 % for the oblique tests (VERIFICATION.md gives 2 % for test 4 and none for 5-8;
 //! the same 2 % is used because the deviations from the rigid-body limit have the same origin
 //! in all of them: the short stick phase while the Mindlin spring loads at the start of the
-//! contact, and the Coulomb limit acting on the damped repulsive force clipped at zero while the
-//! normal impulse includes the slightly attractive unclipped tail).
+//! contact). The Coulomb limit acts on the repulsive elastic force alone (composed.rs): the
+//! damping force integrates to zero over a contact, so in gross sliding the tangential impulse
+//! is μ times the full normal impulse m(1+e)vn for every e, as the rigid-body limit assumes.
+//! Where the finite deformation matters (test 5, polyethylene: δmax/R = 2.7 %) the expected
+//! value accounts for the lever arm R − δ of the friction force ([`force_weighted_overlap`]),
+//! and a second row compares with the rigid-body value at a tolerance widened by δmax/R.
 
 use super::CheckRow;
 use super::util::{self, ContactRecord, follow_contact, hertz_impact};
 use feedtwin_contact_sdk::vec3::Vec3;
 use feedtwin_contact_sdk::{Interaction, Species};
 use feedtwin_core::{Aabb, SphereSpec};
+use std::f64::consts::FRAC_PI_2;
 
 /// What a run leaves: the contact record and the final velocity and spin of the moving sphere.
 struct Outcome {
@@ -325,20 +330,50 @@ pub fn test4() -> Vec<CheckRow> {
     rows
 }
 
+/// ⟨δ⟩_F/δmax over an undamped Hertz impact: the force-weighted mean overlap
+/// ∫δ Fn dt / ∫Fn dt in units of δmax.
+///
+/// With Fn ∝ δ^{3/2}, energy conservation v(δ) = vn √(1 − x^{5/2}) (x = δ/δmax) and dt = dδ/v
+/// on the way in and out, the ratio is ∫x^{5/2}(1 − x^{5/2})^{−1/2}dx / ∫x^{3/2}(1 − x^{5/2})^{−1/2}dx;
+/// the substitutions x^{5/2} = 1 − s², s = sin φ turn it into ∫₀^{π/2} cos^{9/5}φ dφ (the
+/// denominator is 4/5 exactly, and the numerator (4/5)∫₀¹(1 − s²)^{2/5} ds), a smooth integrand
+/// integrated here by Simpson's rule with 2000 intervals (error ≪ 1e-9). Closed form:
+/// (√π/2) Γ(7/5)/Γ(19/10) = 0.817576.
+pub fn force_weighted_overlap() -> f64 {
+    let n = 2000;
+    let h = FRAC_PI_2 / n as f64;
+    let f = |k: usize| (k as f64 * h).cos().max(0.0).powf(1.8);
+    let inner: f64 = (1..n)
+        .map(|k| if k % 2 == 1 { 4.0 * f(k) } else { 2.0 * f(k) })
+        .sum();
+    h / 3.0 * (f(0) + inner + f(n))
+}
+
 /// Test 5: R = 1e-5 m, vn = 5 m/s, normalised incidence ψ = vt/(μ vn) ≥ 7 (sliding), e = 1,
 /// μ = 0.3 (steel, polyethylene): normalised recoil Ψ2 = v_c'/(μ vn) = ψ − 7 with v_c' the
-/// rebound contact-point velocity, and Rω'/(μ vn) = 5.
+/// rebound contact-point velocity, and Rω'/(μ vn) = 5, in the rigid-body limit.
 ///
-/// NOTE: polyethylene fails at 2 % at the time of writing, steel passes. The impulse ratio
-/// Jt/(μJn) is exact for both, but the law's lever arm is the distance to the contact point on
-/// the wall, R − δ, and polyethylene at 5 m/s reaches δmax/R = 2.7 % (steel 0.65 %), so its spin
-/// gain is 2.2 % below the rigid-body 5μvn/R (steel 0.5 %).
+/// Finite deformation: the law's lever arm is the distance from the centre to the contact point
+/// on the wall, R − δ(t), so the spin gain is the friction impulse μ∫Fn dt = 2μ m vn times the
+/// force-weighted arm: Rω'/(μ vn) = 5 ⟨(R − δ)/R⟩_F = 5 (1 − 0.8176 δmax/R)
+/// ([`force_weighted_overlap`], δmax of the closed-form elastic impact), and
+/// Ψ2 = ψ − 2 − Rω'/(μ vn) (the centre loses 2μ vn either way; after the contact the contact point
+/// is back at R). Polyethylene at 5 m/s reaches δmax/R = 2.7 % (5 · 0.8176 · 0.027 = 0.109 below
+/// 5), steel 0.65 %. The rows with the finite-deformation value use 0.1 %: what is left is the
+/// time step (tc/500) and the stick phase at the onset of the contact, which at ψ ≥ 9 does not
+/// show (the row Jt/(μJn), at the 2 % of the oblique tests, is 1 to rounding). The rigid-body
+/// rows take the 2 % plus the bound of the finite-deformation deviation, δmax/R relative on
+/// Rω' (since ⟨δ⟩_F ≤ δmax) and 5 δmax/R absolute on Ψ2, i.e. 5 (δmax/R)/(ψ − 7) relative.
 pub fn test5() -> Vec<CheckRow> {
     const C: &str = "chung-ooi-5";
     let (r, vn, mu) = (1e-5, 5.0, 0.3);
     let mut rows = Vec::new();
+    let mean_delta = force_weighted_overlap();
     for name in ["steel", "polyethylene"] {
         let sp = util::material(name);
+        let m = util::sphere_mass(r, sp.density);
+        let d_max = hertz_impact(util::e_star(&sp, &util::rigid(&sp)), r, m, vn).delta_max / r;
+        let spin = 5.0 * (1.0 - mean_delta * d_max);
         // ψ from 9 up: clear of the onset at 7, where the stick phase matters most.
         for psi in [9.0f64, 11.0, 14.0] {
             let vt = psi * mu * vn;
@@ -357,6 +392,8 @@ pub fn test5() -> Vec<CheckRow> {
             };
             // Contact point at −R ẑ: v_c = v_x + (ω × (−R ẑ))_x = v_x − R ω_y.
             let vc = out.v[0] - r * out.omega[1];
+            let psi2 = vc / (mu * vn);
+            let w = r * out.omega[1] / (mu * vn);
             // Diagnostic: the tangential impulse over μ times the normal impulse (1 in the
             // sliding limit); it separates an impulse error from a lever-arm error in ω'.
             rows.push(CheckRow::rel(
@@ -368,17 +405,31 @@ pub fn test5() -> Vec<CheckRow> {
             ));
             rows.push(CheckRow::rel(
                 C,
-                &format!("{name} ψ={psi} Ψ2 = ψ−7"),
-                psi - 7.0,
-                vc / (mu * vn),
-                0.02,
+                &format!("{name} ψ={psi} Ψ2 = ψ−2−5⟨1−δ/R⟩F"),
+                psi - 2.0 - spin,
+                psi2,
+                1e-3,
             ));
             rows.push(CheckRow::rel(
                 C,
-                &format!("{name} ψ={psi} Rω'/(μvn)"),
+                &format!("{name} ψ={psi} Ψ2 rigid ψ−7"),
+                psi - 7.0,
+                psi2,
+                0.02 + 5.0 * d_max / (psi - 7.0),
+            ));
+            rows.push(CheckRow::rel(
+                C,
+                &format!("{name} ψ={psi} Rω'/(μvn) = 5⟨1−δ/R⟩F"),
+                spin,
+                w,
+                1e-3,
+            ));
+            rows.push(CheckRow::rel(
+                C,
+                &format!("{name} ψ={psi} Rω'/(μvn) rigid 5"),
                 5.0,
-                r * out.omega[1] / (mu * vn),
-                0.02,
+                w,
+                0.02 + d_max,
             ));
         }
     }
@@ -394,11 +445,12 @@ fn slip_ratio(r: f64, v0: Vec3, w0: Vec3, v: Vec3, w: Vec3) -> f64 {
 /// Test 6: sphere R = 0.1 m on a rigid plane, vn = 0.2 m/s, spin ω0 (Al alloy, nylon; e 0.5,
 /// μ 0.4); sliding for Rω0 ≥ 3.5μ(1+e)vn (ω0 ≥ 4.2 rad/s), where β = 3.5μ(1+e)vn/(Rω0) − 1.
 ///
-/// NOTE: fails at the time of writing (as do tests 7 and 8, for the same reason). With e = 0.5
-/// the unclipped normal force (VERIFICATION.md conventions) turns attractive near the end of the
-/// contact, but the Coulomb limit acts on max(Fn, 0); the tangential impulse is therefore
-/// μ∫max(Fn, 0)dt = 1.0335 μJn (the damped Hertz oscillator of [`super::hertz`] at e = 0.5), 3.4 %
-/// above the rigid-body limit. The row Jt/(μJn) shows it directly.
+/// With e = 0.5 the unclipped normal force (VERIFICATION.md conventions) turns attractive near
+/// the end of the contact; the Coulomb limit acts on the repulsive elastic force only (no
+/// damping part, composed.rs), whose impulse equals the total normal impulse m(1+e)vn because
+/// the damping impulse integrates to zero over the contact, so Jt = μJn exactly in gross sliding
+/// and the rows pass (as do tests 7 and 8). The earlier basis, the damped force clipped at zero,
+/// gave Jt = μ∫max(Fn, 0)dt = 1.0335 μJn (3.4 % high); the row Jt/(μJn) shows the ratio directly.
 pub fn test6() -> Vec<CheckRow> {
     const C: &str = "chung-ooi-6";
     let (r, vn, e, mu) = (0.1, 0.2, 0.5, 0.4);
@@ -532,6 +584,38 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() / b.abs() < tol
+    }
+
+    #[test]
+    fn force_weighted_overlap_matches_closed_form_and_time_integration() {
+        // (√π/2) Γ(7/5)/Γ(19/10) = 0.817576440090196 (1e-9), and independently an RK4 run of the
+        // undamped Hertz impact δ̈ = −δ^{3/2} (units m* = 4/3 E*√R* = vn = 1, h = 1e-4) with
+        // ∫δ·δ^{3/2}dt / (δmax ∫δ^{3/2}dt) accumulated by the trapezoidal rule (1e-6).
+        let q = force_weighted_overlap();
+        assert!((q - 0.817_576_440_090_196).abs() < 1e-9, "{q}");
+        let h = 1e-4;
+        let acc = |x: f64| if x > 0.0 { -x.powf(1.5) } else { 0.0 };
+        let (mut x, mut v, mut x_max) = (0.0f64, 1.0f64, 0.0f64);
+        let (mut num, mut den) = (0.0, 0.0);
+        loop {
+            let (k1x, k1v) = (v, acc(x));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x));
+            let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x));
+            let xn = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+            let xc = xn.max(0.0);
+            let (f0, f1) = (x.powf(1.5), xc.powf(1.5));
+            num += 0.5 * h * (x * f0 + xc * f1);
+            den += 0.5 * h * (f0 + f1);
+            x_max = x_max.max(xc);
+            x = xn;
+            if x <= 0.0 {
+                break;
+            }
+        }
+        let q_t = num / (den * x_max);
+        assert!((q_t - q).abs() < 1e-6, "{q_t} vs {q}");
     }
 
     #[test]

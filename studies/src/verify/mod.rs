@@ -132,12 +132,12 @@ pub fn all() -> Vec<Check> {
         },
         Check {
             name: "chung-ooi-5",
-            about: "R 1e-5 m, vn 5 m/s, ψ = vt/(μvn) ≥ 7 (steel, PE): recoil Ψ2 = ψ − 7, Rω'/(μvn) = 5 (2 %)",
+            about: "R 1e-5 m, vn 5 m/s, ψ = vt/(μvn) ≥ 7 (steel, PE): recoil Ψ2 and Rω'/(μvn) with the lever arm R − δ (2 %), and their rigid-body values ψ − 7, 5 (2 % + δmax/R)",
             run: chung_ooi::test5,
         },
         Check {
             name: "chung-ooi-6",
-            about: "spinning sphere on a rigid plane (Al alloy, nylon): β = 3.5μ(1+e)vn/(Rω0) − 1 (2 %)",
+            about: "spinning sphere on a rigid plane (Al alloy, nylon): Jt = μJn and β = 3.5μ(1+e)vn/(Rω0) − 1 (2 %)",
             run: chung_ooi::test6,
         },
         Check {
@@ -167,8 +167,13 @@ pub fn all() -> Vec<Check> {
         },
         Check {
             name: "incline-rest",
-            about: "ball on an incline with μr 0.1: at rest for tanθ = 0.05 ≤ μr, rolls for tanθ = 0.2",
+            about: "ball on an incline with μr 0.1 (EPSD): comes to rest for tanθ = 0.05 ≤ μr, rolls at (5/7)g(sinθ − μr cosθ) for tanθ = 0.2",
             run: rolling::incline_rest,
+        },
+        Check {
+            name: "incline-rest-cdt",
+            about: "the constant directional torque (CDT) on tanθ = 0.05 < μr creeps at 2.5 g sinθ dt (1−δ/R)², ∝ dt (2 %)",
+            run: rolling::incline_rest_cdt,
         },
         Check {
             name: "incline-roll",
@@ -182,7 +187,7 @@ pub fn all() -> Vec<Check> {
         },
         Check {
             name: "rest-no-chatter",
-            about: "ball at rest on a plane with rolling resistance stays at rest, |ω| ≤ 1e-6 rad/s",
+            about: "ball at rest on a plane with rolling resistance (EPSD, CDT) stays at rest, |ω| ≤ 1e-6 rad/s",
             run: rolling::rest_no_chatter,
         },
         Check {

@@ -11,10 +11,26 @@
 //! - free fall z = z0 − ½gt² is exact for velocity Verlet up to rounding.
 //!
 //! An incline is made by tilting gravity, g = 9.81 (sinθ, 0, −cosθ), over the level plane.
+//!
+//! The rolling resistance is that of `hertz_mindlin+rolling`, the elastic–plastic
+//! spring-dashpot (EPSD, `feedtwin_rolling::ElasticPlastic`): a rotational spring
+//! k_r = 2.25 Sn μr² R*² with dashpot c_r = 2η_r√(I k_r), capped at μr Fn R. In gross rolling it
+//! is the torque above; at rest the spring holds the static torque, after a damped rocking
+//! about the contact point: I_c φ̈ = −k_r φ − c_r φ̇ with I_c = I + mR² = 7/5 mR² (the Mindlin
+//! spring, St = 8G*a, is ~40 times stiffer than k_r/R² here, so the contact point stays put), whose
+//! amplitude decays as exp(−λt), λ = c_r/(2I_c) = η_r√(I k_r)/I_c ≈ 27 1/s for this ball
+//! ([`rocking_decay_rate`]). The rest checks measure after ln(10⁴)/λ ≈ 0.35 s, when the
+//! rocking is 10⁴ times smaller than at the start.
+//!
+//! The constant directional torque (`hertz_mindlin+cdt`, `feedtwin_rolling::ConstantTorque`)
+//! has no static state: below the limit its no-reversal cap is a damper I/dt on ω, so on an
+//! incline with tanθ < μr the friction torque f(R − δ), f = mg sinθ, is held only by a spin
+//! ω = dt f (R − δ)/I and the ball creeps at v = ω(R − δ) = 2.5 g sinθ dt (1 − δ/R)² ([`incline_rest_cdt`]).
 
 use super::CheckRow;
 use super::util::{self, G};
 use feedtwin_core::{Aabb, ParticleId, Simulation, SphereSpec};
+use feedtwin_rolling::elastic_plastic::DEFAULT_ETA_R;
 
 /// Ball radius (m).
 const R: f64 = 0.005;
@@ -28,7 +44,7 @@ fn ball() -> feedtwin_contact_sdk::Species {
 }
 
 /// A ball resting on the floor under gravity tilted by θ, at its static overlap, with velocity
-/// `v` along x and spin `w` about y; returns the simulation and the ball's id.
+/// `v` along x and spin `w` about y, time step [`DT`]; returns the simulation and the ball's id.
 fn ball_on_floor(
     law: &str,
     mu_s: f64,
@@ -36,6 +52,19 @@ fn ball_on_floor(
     theta: f64,
     v: f64,
     w: f64,
+) -> (Simulation, ParticleId) {
+    ball_on_floor_dt(law, mu_s, mu_r, theta, v, w, DT)
+}
+
+/// [`ball_on_floor`] with time step `dt`.
+fn ball_on_floor_dt(
+    law: &str,
+    mu_s: f64,
+    mu_r: f64,
+    theta: f64,
+    v: f64,
+    w: f64,
+    dt: f64,
 ) -> (Simulation, ParticleId) {
     let sp = ball();
     let m = util::sphere_mass(R, sp.density);
@@ -45,7 +74,7 @@ fn ball_on_floor(
         table,
         law,
         Aabb::new([-0.05, -0.02, -0.01], [0.25, 0.02, 0.03]),
-        DT,
+        dt,
         gravity,
         0.4 * R,
     );
@@ -56,6 +85,30 @@ fn ball_on_floor(
     s.omega = [0.0, w, 0.0];
     let id = sim.add_sphere(&s).expect("ball");
     (sim, id)
+}
+
+/// Static overlap (m) of the ball resting on the floor under gravity tilted by θ (Hertz).
+fn rest_overlap(theta: f64) -> f64 {
+    let sp = ball();
+    let m = util::sphere_mass(R, sp.density);
+    util::static_overlap(util::e_star(&sp, &sp), R, m * G * theta.cos())
+}
+
+/// Decay rate λ (1/s) of the rocking of the ball at rest on the floor (tilt θ) with EPSD
+/// rolling resistance μr (module doc): λ = η_r √(I k_r)/(I + mR²), k_r = 2.25 Sn μr² R²,
+/// Sn = 2E*√(Rδ) at the static overlap δ, I = 2/5 mR², η_r the default 0.3 of the law.
+fn rocking_decay_rate(mu_r: f64, theta: f64) -> f64 {
+    let sp = ball();
+    let m = util::sphere_mass(R, sp.density);
+    let sn = 2.0 * util::e_star(&sp, &sp) * (R * rest_overlap(theta)).sqrt();
+    let k_r = 2.25 * sn * mu_r * mu_r * R * R;
+    let i = 0.4 * m * R * R;
+    DEFAULT_ETA_R * (i * k_r).sqrt() / (i + m * R * R)
+}
+
+/// Time (s) after which the EPSD rocking of [`rocking_decay_rate`] is 10⁴ times smaller.
+fn settle_time(mu_r: f64, theta: f64) -> f64 {
+    1e4f64.ln() / rocking_decay_rate(mu_r, theta)
 }
 
 /// One sample of the ball: time, x, v_x, ω_y and the height z of its centre.
@@ -102,7 +155,10 @@ fn slope(pts: impl Iterator<Item = (f64, f64)>) -> f64 {
 }
 
 /// Rolling with resistance μr = 0.1 from v0 = 0.1 m/s, ω0 = v0/R (2 %, VERIFICATION.md;
-/// 0.701 m/s², 7.14 mm, 0.143 s there). The arm in the law is R − δ, δ/R ≈ 2e-3 here.
+/// 0.701 m/s², 7.14 mm, 0.143 s there), law `hertz_mindlin+rolling` (EPSD, at its Eq. 16 limit
+/// while rolling). The arm in the law is R − δ, δ/R ≈ 2e-3 here; the EPSD spring winds up over
+/// the first φ = μr Fn R/k_r ≈ 5e-3 rad (25 µm of travel) and rocks back by as much after the
+/// stop, 0.4 % of the stopping distance.
 pub fn rolling_resistance() -> Vec<CheckRow> {
     const C: &str = "rolling-resistance";
     let (mu_r, v0) = (0.1, 0.1);
@@ -142,30 +198,34 @@ pub fn rolling_resistance() -> Vec<CheckRow> {
     ]
 }
 
-/// At rest on an incline iff tanθ ≤ μr (μr = 0.1, μs = 0.5): tanθ = 0.05 must not move, tanθ =
-/// 0.2 must roll at (5/7)g(sinθ − μr cosθ).
+/// At rest on an incline iff tanθ ≤ μr (μr = 0.1, μs = 0.5, law `hertz_mindlin+rolling`, EPSD):
+/// tanθ = 0.05 must come to rest and stay there, tanθ = 0.2 must roll at
+/// (5/7)g(sinθ − μr cosθ).
 pub fn incline_rest() -> Vec<CheckRow> {
     const C: &str = "incline-rest";
     let mu_r = 0.1;
-    let t_end = 0.2;
-    let n = (t_end / DT).round() as usize;
     let mut rows = Vec::new();
-    // Below μr: after the contact has settled (first half of the run) the ball must not move in
-    // the second half. Tolerance 1e-4 R: the settling itself is the elastic tangential
-    // deflection f/St ≈ 5e-8 m here, and a ball rolling freely would cover ~7 mm.
-    // NOTE: this fails at the time of writing: the capped type-A torque acts like a damper
-    // I/dt on the spin seen at mid-step, so it balances the friction torque only with a residual
-    // spin dt·T/I, and the ball creeps downhill at v = 2.5 g sinθ dt (2.4e-5 m/s here).
+    // Below μr: after the EPSD rocking has decayed 10⁴ times (t_s = ln 10⁴/λ ≈ 0.35 s, module
+    // doc; its initial amplitude is the static wind-up R·mg sinθ R/k_r ≈ 1.3e-5 m) the ball must
+    // not move over the next 0.1 s. Tolerance 1e-4 R on the displacement: the settling itself is
+    // that 1.3e-5 m plus the elastic tangential deflection f/St ≈ 5e-8 m, and a ball rolling
+    // freely would cover ~7 mm in 0.1 s; on the final speed 1e-4 R/0.2 s.
     let th = 0.05f64.atan();
+    let t_s = settle_time(mu_r, th);
+    let n_s = (t_s / DT).ceil() as usize;
+    let n = n_s + (0.1 / DT).round() as usize;
     let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0);
     let tr = trace(&mut sim, id, n);
     if tr.len() < n {
         return util::failed_rows(C, "run stopped early");
     }
-    let moved = tr[n - 1].x - tr[n / 2].x;
+    let moved = tr[n - 1].x - tr[n_s].x;
     rows.push(CheckRow::abs(
         C,
-        "tanθ=0.05: displacement over t 0.1-0.2 s (m)",
+        &format!(
+            "tanθ=0.05: displacement over t {t_s:.2}-{:.2} s (m)",
+            t_s + 0.1
+        ),
         0.0,
         moved,
         1e-4 * R,
@@ -175,9 +235,15 @@ pub fn incline_rest() -> Vec<CheckRow> {
         "tanθ=0.05: final speed (m/s)",
         0.0,
         tr[n - 1].v,
-        1e-4 * R / t_end,
+        1e-4 * R / 0.2,
     ));
-    // Above μr: rolls; displacement ½at² over the run (2 %, as the rolling check).
+    // Above μr: rolls; the acceleration from the slope of v(t) after the EPSD spring has wound
+    // up to its limit (φ = μr Fn R/k_r ≈ 5e-3 rad, reached within ~10 ms), over t 0.05-0.2 s
+    // (2 %, as the rolling check). NOTE: the displacement ½at² from rest is not the measure:
+    // during the wind-up the resistance is below its limit, which leaves a velocity offset of
+    // ~2e-3 m/s, i.e. ~3 % of ½at² at 0.2 s; a property of the elastic model, not of the limit.
+    let t_end = 0.2;
+    let n = (t_end / DT).round() as usize;
     let th = 0.2f64.atan();
     let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0);
     let tr = trace(&mut sim, id, n);
@@ -187,15 +253,46 @@ pub fn incline_rest() -> Vec<CheckRow> {
     let a = 5.0 / 7.0 * G * (th.sin() - mu_r * th.cos());
     rows.push(CheckRow::rel(
         C,
-        "tanθ=0.2: displacement ½(5/7)g(sinθ−μr cosθ)t² (m)",
-        0.5 * a * t_end * t_end,
-        tr[n - 1].x,
+        "tanθ=0.2: a = (5/7)g(sinθ−μr cosθ) (m/s²)",
+        a,
+        slope(tr.iter().filter(|p| p.t > 0.05).map(|p| (p.t, p.v))),
         0.02,
     ));
     rows
 }
 
-/// μr = 0, μs = 0.2 (law hertz_mindlin): rolls without slip for tanθ ≤ 3.5μs = 0.7 (20°, 30°),
+/// The creep of the constant directional torque (law `hertz_mindlin+cdt`) on the incline
+/// tanθ = 0.05 < μr = 0.1 (module doc): the steady downhill speed is
+/// v = 2.5 g sinθ dt (1 − δ/R)² (2 %), and ∝ dt: halving dt halves it. This documents a property
+/// of that model (why the `+rolling` laws use EPSD), not a requirement.
+pub fn incline_rest_cdt() -> Vec<CheckRow> {
+    const C: &str = "incline-rest-cdt";
+    let mu_r = 0.1;
+    let th = 0.05f64.atan();
+    let arm = 1.0 - rest_overlap(th) / R;
+    let mut rows = Vec::new();
+    for (dt, label) in [(DT, "dt"), (0.5 * DT, "dt/2")] {
+        let n = (0.2 / dt).round() as usize;
+        let (mut sim, id) = ball_on_floor_dt("hertz_mindlin+cdt", 0.5, mu_r, th, 0.0, 0.0, dt);
+        let tr = trace(&mut sim, id, n);
+        if tr.len() < n {
+            return util::failed_rows(C, "run stopped early");
+        }
+        // The speed averaged over the second half (steady after the first few ms).
+        let v = (tr[n - 1].x - tr[n / 2].x) / (tr[n - 1].t - tr[n / 2].t);
+        rows.push(CheckRow::rel(
+            C,
+            &format!("{label}: creep 2.5 g sinθ dt (1−δ/R)² (m/s)"),
+            2.5 * G * th.sin() * dt * arm * arm,
+            v,
+            0.02,
+        ));
+    }
+    rows
+}
+
+/// μr = 0, μs = 0.2 (law `hertz_mindlin+rolling`, whose EPSD part is inert at μr = 0: k_r = 0,
+/// zero torque, history cleared; run through it on purpose): rolls without slip for tanθ ≤ 3.5μs = 0.7 (20°, 30°),
 /// slides above (45°, 60°). Accelerations 2 % (as the rolling check); the normalised slip of
 /// the contact point of a rolling ball, (v − ωz)/v with z = R − δ its distance from the centre,
 /// 1e-3 (the Mindlin spring only stores an elastic stretch).
@@ -207,7 +304,7 @@ pub fn incline_roll() -> Vec<CheckRow> {
     let mut rows = Vec::new();
     for deg in [20.0f64, 30.0, 45.0, 60.0] {
         let th = deg.to_radians();
-        let (mut sim, id) = ball_on_floor("hertz_mindlin", mu_s, 0.0, th, 0.0, 0.0);
+        let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", mu_s, 0.0, th, 0.0, 0.0);
         let tr = trace(&mut sim, id, n);
         if tr.len() < n {
             rows.extend(util::failed_rows(C, &format!("{deg}° run stopped early")));
@@ -307,47 +404,57 @@ pub fn free_fall() -> Vec<CheckRow> {
     rows
 }
 
-/// A ball at rest on a plane with rolling resistance stays at rest (μr = 0.1), 10⁴ steps:
-/// exactly at rest it never spins (ω stays 0), and a small initial spin of 1e-3 rad/s is
-/// removed without chattering: |ω| ≤ ε = 1e-6 rad/s (a surface speed of 5 nm/s) over the
-/// second half of the run.
+/// A ball at rest on a plane with rolling resistance stays at rest (μr = 0.1), with both rolling
+/// parts:
+/// - `hertz_mindlin+rolling` (EPSD): exactly at rest it never spins (ω stays 0 over 10⁴ steps); a small initial
+///   spin of 1e-3 rad/s is absorbed by the spring and its rocking damped, so after the settling
+///   time t_s = ln 10⁴/λ ≈ 0.35 s (module doc) |ω| ≤ ε = 1e-6 rad/s (a surface speed of 5 nm/s)
+///   and |v| ≤ ε R over [t_s, 2t_s];
+/// - `hertz_mindlin+cdt` (CDT): the same over 10⁴ steps, second half for the spin: its
+///   no-reversal cap removes the spin within a step instead of chattering with ±μr Fn R.
 pub fn rest_no_chatter() -> Vec<CheckRow> {
     const C: &str = "rest-no-chatter";
-    let n = 10_000;
     let mut rows = Vec::new();
-    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, 0.1, 0.0, 0.0, 0.0);
-    let tr = trace(&mut sim, id, n);
-    if tr.len() < n {
-        return util::failed_rows(C, "run stopped early");
+    let n_epsd = 2 * (settle_time(0.1, 0.0) / DT).ceil() as usize;
+    for (law, tag, n) in [
+        ("hertz_mindlin+rolling", "epsd", n_epsd),
+        ("hertz_mindlin+cdt", "cdt", 10_000),
+    ] {
+        // Exactly at rest nothing ever turns, so 10⁴ steps suffice for both.
+        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 0.0);
+        let tr = trace(&mut sim, id, 10_000);
+        if tr.len() < 10_000 {
+            return util::failed_rows(C, &format!("{tag} run stopped early"));
+        }
+        let w_max = tr.iter().map(|p| p.w.abs()).fold(0.0, f64::max);
+        rows.push(CheckRow::abs(
+            C,
+            &format!("{tag} at rest: max |ω| (rad/s)"),
+            0.0,
+            w_max,
+            1e-6,
+        ));
+        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 1e-3);
+        let tr = trace(&mut sim, id, n);
+        if tr.len() < n {
+            return util::failed_rows(C, &format!("{tag} run stopped early"));
+        }
+        let w_late = tr[n / 2..].iter().map(|p| p.w.abs()).fold(0.0, f64::max);
+        let x_late = tr[n / 2..].iter().map(|p| p.v.abs()).fold(0.0, f64::max);
+        rows.push(CheckRow::abs(
+            C,
+            &format!("{tag} spin 1e-3 rad/s: max |ω| late (rad/s)"),
+            0.0,
+            w_late,
+            1e-6,
+        ));
+        rows.push(CheckRow::abs(
+            C,
+            &format!("{tag} spin 1e-3 rad/s: max |v| late (m/s)"),
+            0.0,
+            x_late,
+            1e-6 * R,
+        ));
     }
-    let w_max = tr.iter().map(|p| p.w.abs()).fold(0.0, f64::max);
-    rows.push(CheckRow::abs(
-        C,
-        "at rest: max |ω| (rad/s)",
-        0.0,
-        w_max,
-        1e-6,
-    ));
-    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, 0.1, 0.0, 0.0, 1e-3);
-    let tr = trace(&mut sim, id, n);
-    if tr.len() < n {
-        return util::failed_rows(C, "run stopped early");
-    }
-    let w_late = tr[n / 2..].iter().map(|p| p.w.abs()).fold(0.0, f64::max);
-    let x_late = tr[n / 2..].iter().map(|p| p.v.abs()).fold(0.0, f64::max);
-    rows.push(CheckRow::abs(
-        C,
-        "spin 1e-3 rad/s: max |ω| late (rad/s)",
-        0.0,
-        w_late,
-        1e-6,
-    ));
-    rows.push(CheckRow::abs(
-        C,
-        "spin 1e-3 rad/s: max |v| late (m/s)",
-        0.0,
-        x_late,
-        1e-6 * R,
-    ));
     rows
 }
