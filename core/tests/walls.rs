@@ -183,7 +183,7 @@ fn disc(rd: f64, rings: usize, seg: usize) -> TriMeshWall {
 /// A sphere placed at rest on a disc mesh (radius 60 mm, 168 triangles) that turns about z at
 /// Ω = 2 rad/s, 30 mm from the axis, μs = 0.5. Rolling resistance is needed: a sphere that
 /// rolls freely on a turntable does not co-rotate but circles at 2/7 Ω about a moving centre
-/// (classic result), so the law is Hertz–Mindlin with constant-torque rolling, μr = 0.2, well
+/// (classic result), so the law is Hertz–Mindlin with elastic–plastic rolling (Eq. 16 limit), μr = 0.2, well
 /// above the Ω² r / g = 0.012 needed to hold the spin. After 1 s the sphere moves with the
 /// disc: |v − Ω × r| < 1 % of |Ω × r|, still 30 ± 0.5 mm from the axis, and the angle it
 /// turned lags the disc by less than 0.1 rad (the initial slip).

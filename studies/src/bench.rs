@@ -109,8 +109,8 @@ fn materials(v: Variant) -> MaterialTable {
 
 fn law(v: Variant, m: &MaterialTable) -> Arc<dyn ContactLaw> {
     match v {
-        Variant::A => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(m)),
-        Variant::B => Arc::new(feedtwin_hm_jkr::hm_jkr_rolling(m)),
+        Variant::A => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_cdt(m)),
+        Variant::B => Arc::new(feedtwin_hm_jkr::hm_jkr_cdt(m)),
         Variant::C => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(m)),
     }
 }
