@@ -34,18 +34,8 @@ pub struct ForceBuffer {
 }
 
 impl ForceBuffer {
-    /// Resizes to `n` slots, without the normal-force column (the pair buffer: a pair's
-    /// signed normal force is F·n, recomputed on demand by `Simulation::normal_force_sums`).
-    pub fn resize_without_normal(&mut self, n: usize) {
-        self.resize_columns(n, false);
-    }
-
     /// Resizes to `n` slots.
     pub fn resize(&mut self, n: usize) {
-        self.resize_columns(n, true);
-    }
-
-    fn resize_columns(&mut self, n: usize, normal: bool) {
         // NOTE: grow to a little above n rather than by doubling: this buffer is the largest
         // per-pair allocation, and the list length changes by a few percent between builds.
         if n > self.force.capacity() {
@@ -54,17 +44,13 @@ impl ForceBuffer {
             self.torque_i.reserve_exact(extra);
             self.torque_j.reserve_exact(extra);
             self.keep.reserve_exact(extra);
-            if normal {
-                self.f_normal.reserve_exact(extra);
-            }
+            self.f_normal.reserve_exact(extra);
         }
         self.force.resize(n, [0.0; 3]);
         self.torque_i.resize(n, [0.0; 3]);
         self.torque_j.resize(n, [0.0; 3]);
         self.keep.resize(n, 0);
-        if normal {
-            self.f_normal.resize(n, 0.0);
-        }
+        self.f_normal.resize(n, 0.0);
     }
 
     /// Bytes held.
@@ -73,6 +59,55 @@ impl ForceBuffer {
     }
 
     /// Number of slots in contact.
+    pub fn active(&self) -> usize {
+        self.keep.iter().filter(|&&k| k != 0).count()
+    }
+}
+
+/// The result of one pair: the torque on i, the force on i (j receives −force) and the torque
+/// on j, laid out so the reduction reads (torque_i, force) for the particle's own pairs and
+/// (force, torque_j) for the pairs where it is j, each a contiguous 48 bytes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PairSlot {
+    /// Torque on i (N m), including the moment of the force.
+    pub torque_i: Vec3,
+    /// Force on i (N).
+    pub force: Vec3,
+    /// Torque on j (N m), including the moment of the opposite force.
+    pub torque_j: Vec3,
+}
+
+/// Per-pair results, one record per list entry, and the in-contact flags.
+#[derive(Debug, Clone, Default)]
+pub struct PairBuffer {
+    /// Results.
+    pub slot: Vec<PairSlot>,
+    /// 1 while in contact.
+    pub keep: Vec<u8>,
+}
+
+impl PairBuffer {
+    /// Resizes to `n` slots, growing to a little above n rather than by doubling (the list
+    /// length changes by a few percent between builds); every slot is marked possibly active,
+    /// since after a build the slots belong to other pairs and the pair stage decides each one
+    /// afresh (out-of-reach pairs then get their history cleared).
+    pub fn reset(&mut self, n: usize) {
+        if n > self.slot.capacity() {
+            let extra = n + n / 16 - self.slot.len();
+            self.slot.reserve_exact(extra);
+            self.keep.reserve_exact(extra);
+        }
+        self.slot.resize(n, PairSlot::default());
+        self.keep.clear();
+        self.keep.resize(n, 1);
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.slot.len() * (std::mem::size_of::<PairSlot>() + 1)
+    }
+
+    /// Number of pairs in contact.
     pub fn active(&self) -> usize {
         self.keep.iter().filter(|&&k| k != 0).count()
     }
@@ -187,9 +222,7 @@ impl Compact {
         g: &Gather,
         law: &dyn ContactLaw,
         dt: f64,
-        fo: &mut [Vec3],
-        ti: &mut [Vec3],
-        tj: &mut [Vec3],
+        slots: &mut [PairSlot],
         kp: &mut [u8],
         h: &mut [f64],
     ) {
@@ -210,9 +243,11 @@ impl Compact {
             let q = self.slot[k] as usize;
             let f = self.force[k];
             let nxf = vec3::cross(g.normal[k], f);
-            fo[q] = f;
-            ti[q] = vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf);
-            tj[q] = vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf);
+            slots[q] = PairSlot {
+                torque_i: vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf),
+                force: f,
+                torque_j: vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf),
+            };
             kp[q] = self.keep[k];
             copy_history(
                 &mut h[q * st..(q + 1) * st],
@@ -246,14 +281,8 @@ pub fn pack_hot(store: &ParticleStore, hot: &mut Vec<[f64; 4]>) {
         });
 }
 
-/// The slices of one parallel task of the pair stage: force, torques, flags, history.
-type TaskSlices<'a> = (
-    (
-        ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
-        &'a mut [u8],
-    ),
-    &'a mut [f64],
-);
+/// The slices of one parallel task of the pair stage: results, flags, history.
+type TaskSlices<'a> = ((&'a mut [PairSlot], &'a mut [u8]), &'a mut [f64]);
 
 /// Evaluates every pair of `list` into `buf` (sized to the list).
 pub fn pair_stage(
@@ -264,20 +293,14 @@ pub fn pair_stage(
     n_species: usize,
     reach: f64,
     dt: f64,
-    buf: &mut ForceBuffer,
+    buf: &mut PairBuffer,
 ) {
     let stride = list.stride;
     let js = &list.j;
     let starts = &list.start;
     let hist = &mut list.history;
-    let ForceBuffer {
-        force,
-        torque_i,
-        torque_j,
-        f_normal: _,
-        keep,
-    } = buf;
-    let task = |t: usize, ((((fo, ti), tj), kp), h): TaskSlices<'_>| {
+    let PairBuffer { slot, keep } = buf;
+    let task = |t: usize, ((fo, kp), h): TaskSlices<'_>| {
         let base = t * TASK;
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
@@ -336,16 +359,12 @@ pub fn pair_stage(
             g.pair[k] = (store.species[i] as usize * n_species + store.species[j] as usize) as u32;
             c.push(q, &h[q * stride..(q + 1) * stride]);
             if c.n == BATCH {
-                c.flush(&g, law, dt, fo, ti, tj, kp, h);
+                c.flush(&g, law, dt, fo, kp, h);
             }
         }
-        c.flush(&g, law, dt, fo, ti, tj, kp, h);
+        c.flush(&g, law, dt, fo, kp, h);
     };
-    let it = force
-        .par_chunks_mut(TASK)
-        .zip(torque_i.par_chunks_mut(TASK))
-        .zip(torque_j.par_chunks_mut(TASK))
-        .zip(keep.par_chunks_mut(TASK));
+    let it = slot.par_chunks_mut(TASK).zip(keep.par_chunks_mut(TASK));
     if stride > 0 {
         it.zip(hist.par_chunks_mut(TASK * stride))
             .enumerate()
@@ -361,7 +380,7 @@ pub fn pair_stage(
 pub fn reduce(
     store: &mut ParticleStore,
     list: &NeighborList,
-    pairs: &ForceBuffer,
+    pairs: &PairBuffer,
     walls: &WallList,
     gravity: Vec3,
 ) {
@@ -394,15 +413,15 @@ pub fn reduce(
             let mut tt = [0.0; 3];
             for p in list.start[i] as usize..list.start[i + 1] as usize {
                 if pairs.keep[p] != 0 {
-                    ff = vec3::add(ff, pairs.force[p]);
-                    tt = vec3::add(tt, pairs.torque_i[p]);
+                    ff = vec3::add(ff, pairs.slot[p].force);
+                    tt = vec3::add(tt, pairs.slot[p].torque_i);
                 }
             }
             for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
                 let p = p as usize;
                 if pairs.keep[p] != 0 {
-                    ff = vec3::sub(ff, pairs.force[p]);
-                    tt = vec3::add(tt, pairs.torque_j[p]);
+                    ff = vec3::sub(ff, pairs.slot[p].force);
+                    tt = vec3::add(tt, pairs.slot[p].torque_j);
                 }
             }
             if !walls.start.is_empty() {

@@ -1,7 +1,7 @@
 //! The simulation: state, set-up ([`SimulationBuilder`]) and the time step.
 
 use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
-use crate::contacts::{self, ForceBuffer};
+use crate::contacts::{self, PairBuffer};
 use crate::error::{CoreError, StepError};
 use crate::guards::{self, Limits};
 use crate::neighbors::{CellGrid, NeighborList};
@@ -136,7 +136,7 @@ impl SimulationBuilder {
             law: self.law,
             materials: self.materials,
             list: NeighborList::default(),
-            pairs: ForceBuffer::default(),
+            pairs: PairBuffer::default(),
             walls: WallList::default(),
             domain: self.domain,
             gravity: self.gravity,
@@ -189,7 +189,7 @@ pub struct Simulation {
     law: Arc<dyn ContactLaw>,
     materials: MaterialTable,
     pub(crate) list: NeighborList,
-    pairs: ForceBuffer,
+    pairs: PairBuffer,
     pub(crate) walls: WallList,
     domain: Aabb,
     gravity: Vec3,
@@ -630,10 +630,7 @@ impl Simulation {
         }
         let stride = self.law.history_len();
         self.list.rebuild(&self.store, &grid, range, stride);
-        self.pairs.resize_without_normal(self.list.len());
-        // Slots now belong to other pairs: mark all as possibly active so the pair stage
-        // decides each one afresh (out-of-reach pairs then get their history cleared).
-        self.pairs.keep.fill(1);
+        self.pairs.reset(self.list.len());
         for b in &mut self.bodies {
             b.prepare(&self.domain);
             b.angle_build = b.angle;
@@ -783,7 +780,7 @@ impl Simulation {
                 }
                 let j = self.list.j[p] as usize;
                 let d = vec3::sub(st.x[i], st.x[j]);
-                let f = vec3::dot(self.pairs.force[p], d) / vec3::norm(d);
+                let f = vec3::dot(self.pairs.slot[p].force, d) / vec3::norm(d);
                 out[i] += f;
                 out[j] += f;
             }
@@ -796,10 +793,7 @@ impl Simulation {
 
     /// Recomputes what a checkpoint does not store (the pair buffer, the reach).
     pub(crate) fn after_restore(&mut self) {
-        self.pairs.resize_without_normal(self.list.len());
-        // Slots now belong to other pairs: mark all as possibly active so the pair stage
-        // decides each one afresh (out-of-reach pairs then get their history cleared).
-        self.pairs.keep.fill(1);
+        self.pairs.reset(self.list.len());
         self.reach = self.law.reach(self.max_radius());
         self.skin_used = self.effective_skin();
         self.dt_checked = false;
