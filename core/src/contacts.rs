@@ -226,7 +226,7 @@ impl Compact {
         kp: &mut [u8],
         h: &mut [f64],
     ) {
-        let n = self.n;
+        let n = self.n.min(BATCH);
         if n == 0 {
             return;
         }
@@ -300,6 +300,15 @@ pub fn pair_stage(
     let starts = &list.start;
     let hist = &mut list.history;
     let PairBuffer { slot, keep } = buf;
+    // NOTE: the particle columns re-sliced to one length, so one test of j against it
+    // removes the bounds checks of every column access below.
+    let np = hot.len();
+    let (xv, xw) = (&store.v[..np], &store.omega[..np]);
+    let (xm, xinv, xsp) = (
+        &store.mass[..np],
+        &store.inv_inertia[..np],
+        &store.species[..np],
+    );
     let task = |t: usize, ((fo, kp), h): TaskSlices<'_>| {
         let base = t * TASK;
         let mut g = Gather::new();
@@ -315,6 +324,9 @@ pub fn pair_stage(
                 i += 1;
             }
             let j = j as usize;
+            if i >= np || j >= np {
+                continue;
+            }
             // NOTE: no alive test: removing a particle forces a rebuild that compacts it
             // away before the next force evaluation, so the list never holds one.
             debug_assert!(store.alive[i] != 0 && store.alive[j] != 0);
@@ -333,30 +345,31 @@ pub fn pair_stage(
                 }
                 continue;
             }
-            let k = c.n;
+            // c.n < BATCH always (flushed when full); the min lets the compiler see it.
+            let k = c.n.min(BATCH - 1);
             let dist = d2.sqrt();
             let delta = sum - dist;
             let nrm = vec3::scale(d, 1.0 / dist);
             let ai = ri - 0.5 * delta;
             let aj = rj - 0.5 * delta;
-            let wi = store.omega[i];
-            let wj = store.omega[j];
+            let wi = xw[i];
+            let wj = xw[j];
             // Velocity of each surface at the contact point: v + ω × r, with r = −a_i n on i
             // and +a_j n on j.
-            let vi = vec3::axpy(store.v[i], -ai, vec3::cross(wi, nrm));
-            let vj = vec3::axpy(store.v[j], aj, vec3::cross(wj, nrm));
+            let vi = vec3::axpy(xv[i], -ai, vec3::cross(wi, nrm));
+            let vj = vec3::axpy(xv[j], aj, vec3::cross(wj, nrm));
             g.delta[k] = delta;
             g.normal[k] = nrm;
             g.v_rel[k] = vec3::sub(vi, vj);
             g.w_rel[k] = vec3::sub(wi, wj);
             g.r_eff[k] = ri * rj / sum;
-            let (mi, mj) = (store.mass[i], store.mass[j]);
+            let (mi, mj) = (xm[i], xm[j]);
             g.m_eff[k] = mi * mj / (mi + mj);
             g.arm_i[k] = ai;
             g.arm_j[k] = aj;
-            g.inv_i[k] = store.inv_inertia[i];
-            g.inv_j[k] = store.inv_inertia[j];
-            g.pair[k] = (store.species[i] as usize * n_species + store.species[j] as usize) as u32;
+            g.inv_i[k] = xinv[i];
+            g.inv_j[k] = xinv[j];
+            g.pair[k] = (xsp[i] as usize * n_species + xsp[j] as usize) as u32;
             c.push(q, &h[q * stride..(q + 1) * stride]);
             if c.n == BATCH {
                 c.flush(&g, law, dt, fo, kp, h);

@@ -145,15 +145,39 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> ContactLa
 
     fn compute(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
         let stride = Self::H;
-        debug_assert_eq!(history.len(), b.len() * stride);
-        for k in 0..b.len() {
+        let n = b.len();
+        debug_assert_eq!(history.len(), n * stride);
+        // NOTE: every column re-sliced to exactly n entries, so that with k < n the compiler
+        // drops the bounds checks of the per-contact loads and stores (a measurable share of
+        // a contact's instructions).
+        let b = ContactBatch {
+            delta: &b.delta[..n],
+            normal: &b.normal[..n],
+            v_rel: &b.v_rel[..n],
+            w_rel: &b.w_rel[..n],
+            r_eff: &b.r_eff[..n],
+            m_eff: &b.m_eff[..n],
+            arm_i: &b.arm_i[..n],
+            arm_j: &b.arm_j[..n],
+            inv_inertia_i: &b.inv_inertia_i[..n],
+            inv_inertia_j: &b.inv_inertia_j[..n],
+            pair: &b.pair[..n],
+            dt: b.dt,
+        };
+        let force = &mut out.force[..n];
+        let torque_i = &mut out.torque_i[..n];
+        let torque_j = &mut out.torque_j[..n];
+        let f_normal = &mut out.f_normal[..n];
+        let keep = &mut out.keep[..n];
+        let history = &mut history[..n * stride];
+        for k in 0..n {
             let h = &mut history[k * stride..(k + 1) * stride];
-            let (f, ti, tj, fn_, active) = self.one(b, k, h);
-            out.force[k] = f;
-            out.torque_i[k] = ti;
-            out.torque_j[k] = tj;
-            out.f_normal[k] = fn_;
-            out.keep[k] = active as u8;
+            let (f, ti, tj, fn_, active) = self.one(&b, k, h);
+            force[k] = f;
+            torque_i[k] = ti;
+            torque_j[k] = tj;
+            f_normal[k] = fn_;
+            keep[k] = active as u8;
         }
     }
 
