@@ -314,66 +314,73 @@ pub fn pair_stage(
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
         let n_task = fo.len();
-        // Row of the task's first pair (the last row starting at or before it); the loop
-        // then advances rows along the CSR offsets.
+        // Row of the task's first pair (the last row starting at or before it); then row by
+        // row, so what belongs to i is loaded once per row.
+        let end = base + n_task;
         let mut i = starts
             .partition_point(|&st| st as usize <= base)
             .saturating_sub(1);
-        for (q, &j) in js[base..base + n_task].iter().enumerate() {
-            while starts[i + 1] as usize <= base + q {
-                i += 1;
-            }
-            let j = j as usize;
-            if i >= np || j >= np {
-                continue;
-            }
-            // NOTE: no alive test: removing a particle forces a rebuild that compacts it
-            // away before the next force evaluation, so the list never holds one.
-            debug_assert!(store.alive[i] != 0 && store.alive[j] != 0);
-            let (hi, hj) = (hot[i], hot[j]);
-            let d = [hi[0] - hj[0], hi[1] - hj[1], hi[2] - hj[2]];
-            let (ri, rj) = (hi[3], hj[3]);
-            let sum = ri + rj;
-            let d2 = vec3::norm2(d);
-            let lim = sum + reach;
-            if d2 >= lim * lim || d2 == 0.0 {
-                // Out of reach: the law is not called; a contact that just ended loses its
-                // history here, as the law would have cleared it.
-                if kp[q] != 0 {
-                    kp[q] = 0;
-                    h[q * stride..(q + 1) * stride].fill(0.0);
+        let mut p = base;
+        while p < end && i < np {
+            let row_end = (starts[i + 1] as usize).min(end);
+            let hi = hot[i];
+            let (vi0, wi, mi, inv_i, si) =
+                (xv[i], xw[i], xm[i], xinv[i], xsp[i] as usize * n_species);
+            let ri = hi[3];
+            for (q, &j) in (p - base..row_end - base).zip(&js[p..row_end]) {
+                let j = j as usize;
+                if j >= np {
+                    continue;
                 }
-                continue;
+                // NOTE: no alive test: removing a particle forces a rebuild that compacts it
+                // away before the next force evaluation, so the list never holds one.
+                debug_assert!(store.alive[i] != 0 && store.alive[j] != 0);
+                let hj = hot[j];
+                let d = [hi[0] - hj[0], hi[1] - hj[1], hi[2] - hj[2]];
+                let rj = hj[3];
+                let sum = ri + rj;
+                let d2 = vec3::norm2(d);
+                let lim = sum + reach;
+                if d2 >= lim * lim || d2 == 0.0 {
+                    // Out of reach: the law is not called; a contact that just ended loses
+                    // its history here, as the law would have cleared it.
+                    if kp[q] != 0 {
+                        kp[q] = 0;
+                        h[q * stride..(q + 1) * stride].fill(0.0);
+                    }
+                    continue;
+                }
+                // c.n < BATCH always (flushed when full); the min lets the compiler see it.
+                let k = c.n.min(BATCH - 1);
+                let dist = d2.sqrt();
+                let delta = sum - dist;
+                let nrm = vec3::scale(d, 1.0 / dist);
+                let ai = ri - 0.5 * delta;
+                let aj = rj - 0.5 * delta;
+                let wj = xw[j];
+                // Velocity of each surface at the contact point: v + ω × r, with r = −a_i n
+                // on i and +a_j n on j.
+                let vi = vec3::axpy(vi0, -ai, vec3::cross(wi, nrm));
+                let vj = vec3::axpy(xv[j], aj, vec3::cross(wj, nrm));
+                g.delta[k] = delta;
+                g.normal[k] = nrm;
+                g.v_rel[k] = vec3::sub(vi, vj);
+                g.w_rel[k] = vec3::sub(wi, wj);
+                g.r_eff[k] = ri * rj / sum;
+                let mj = xm[j];
+                g.m_eff[k] = mi * mj / (mi + mj);
+                g.arm_i[k] = ai;
+                g.arm_j[k] = aj;
+                g.inv_i[k] = inv_i;
+                g.inv_j[k] = xinv[j];
+                g.pair[k] = (si + xsp[j] as usize) as u32;
+                c.push(q, &h[q * stride..(q + 1) * stride]);
+                if c.n == BATCH {
+                    c.flush(&g, law, dt, fo, kp, h);
+                }
             }
-            // c.n < BATCH always (flushed when full); the min lets the compiler see it.
-            let k = c.n.min(BATCH - 1);
-            let dist = d2.sqrt();
-            let delta = sum - dist;
-            let nrm = vec3::scale(d, 1.0 / dist);
-            let ai = ri - 0.5 * delta;
-            let aj = rj - 0.5 * delta;
-            let wi = xw[i];
-            let wj = xw[j];
-            // Velocity of each surface at the contact point: v + ω × r, with r = −a_i n on i
-            // and +a_j n on j.
-            let vi = vec3::axpy(xv[i], -ai, vec3::cross(wi, nrm));
-            let vj = vec3::axpy(xv[j], aj, vec3::cross(wj, nrm));
-            g.delta[k] = delta;
-            g.normal[k] = nrm;
-            g.v_rel[k] = vec3::sub(vi, vj);
-            g.w_rel[k] = vec3::sub(wi, wj);
-            g.r_eff[k] = ri * rj / sum;
-            let (mi, mj) = (xm[i], xm[j]);
-            g.m_eff[k] = mi * mj / (mi + mj);
-            g.arm_i[k] = ai;
-            g.arm_j[k] = aj;
-            g.inv_i[k] = xinv[i];
-            g.inv_j[k] = xinv[j];
-            g.pair[k] = (xsp[i] as usize * n_species + xsp[j] as usize) as u32;
-            c.push(q, &h[q * stride..(q + 1) * stride]);
-            if c.n == BATCH {
-                c.flush(&g, law, dt, fo, kp, h);
-            }
+            p = row_end;
+            i += 1;
         }
         c.flush(&g, law, dt, fo, kp, h);
     };

@@ -39,7 +39,7 @@ pub struct Mindlin;
 impl TangentialPart for Mindlin {
     const HISTORY: usize = SPRING_HISTORY;
 
-    #[inline]
+    #[inline(always)]
     fn force<D: DampingPart>(
         &self,
         damping: &D,
@@ -59,7 +59,7 @@ impl TangentialPart for Mindlin {
 ///
 /// Robust at the edges: `st = 0` stores no displacement (a spring without stiffness carries
 /// nothing, and ξ would otherwise grow without bound), `f_limit = 0` gives zero force.
-#[inline]
+#[inline(always)]
 pub fn spring_with_history<D: DampingPart>(
     damping: &D,
     p: &PairConstants,

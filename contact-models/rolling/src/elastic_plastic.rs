@@ -89,7 +89,7 @@ impl Default for ElasticPlastic {
 impl RollingPart for ElasticPlastic {
     const HISTORY: usize = 3;
 
-    #[inline]
+    #[inline(always)]
     fn torque(&self, p: &PairConstants, input: &RollingInput, history: &mut [f64]) -> (Vec3, Vec3) {
         let arm_i = input.arm_i;
         let m_max = p.mu_r * input.f_normal * arm_i;

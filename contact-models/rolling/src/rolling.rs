@@ -45,7 +45,7 @@ pub struct ConstantTorque;
 impl RollingPart for ConstantTorque {
     const HISTORY: usize = 0;
 
-    #[inline]
+    #[inline(always)]
     fn torque(
         &self,
         p: &PairConstants,
