@@ -404,6 +404,7 @@ pub fn reduce(
     walls: &WallList,
     gravity: Vec3,
 ) {
+    const CHUNK: usize = 512;
     let ParticleStore {
         force,
         torque,
@@ -413,44 +414,50 @@ pub fn reduce(
         alive,
         ..
     } = store;
+    let (mass, own_mass, clump, alive) = (&mass[..], &own_mass[..], &clump[..], &alive[..]);
     force
-        .par_iter_mut()
-        .zip(torque.par_iter_mut())
+        .par_chunks_mut(CHUNK)
+        .zip(torque.par_chunks_mut(CHUNK))
         .enumerate()
-        .with_min_len(512)
-        .for_each(|(i, (f, t))| {
-            if alive[i] == 0 {
-                *f = [0.0; 3];
-                *t = [0.0; 3];
-                return;
-            }
-            let m = if clump[i] == crate::particles::NO_CLUMP {
-                mass[i]
-            } else {
-                own_mass[i]
-            };
-            let mut ff = vec3::scale(gravity, m);
-            let mut tt = [0.0; 3];
-            for p in list.start[i] as usize..list.start[i + 1] as usize {
-                if pairs.keep[p] != 0 {
-                    ff = vec3::add(ff, pairs.slot[p].force);
-                    tt = vec3::add(tt, pairs.slot[p].torque_i);
+        .for_each(|(c, (fc, tc))| {
+            let i0 = c * CHUNK;
+            for (k, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                let i = i0 + k;
+                if alive[i] == 0 {
+                    *f = [0.0; 3];
+                    *t = [0.0; 3];
+                    continue;
                 }
-            }
-            for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
-                let p = p as usize;
-                if pairs.keep[p] != 0 {
-                    ff = vec3::sub(ff, pairs.slot[p].force);
-                    tt = vec3::add(tt, pairs.slot[p].torque_j);
+                let m = if clump[i] == crate::particles::NO_CLUMP {
+                    mass[i]
+                } else {
+                    own_mass[i]
+                };
+                let mut ff = vec3::scale(gravity, m);
+                let mut tt = [0.0; 3];
+                for p in list.start[i] as usize..list.start[i + 1] as usize {
+                    if pairs.keep[p] != 0 {
+                        let r = &pairs.slot[p];
+                        ff = vec3::add(ff, r.force);
+                        tt = vec3::add(tt, r.torque_i);
+                    }
                 }
-            }
-            if !walls.start.is_empty() {
-                for e in walls.start[i] as usize..walls.start[i + 1] as usize {
-                    ff = vec3::add(ff, walls.out.force[e]);
-                    tt = vec3::add(tt, walls.out.torque_i[e]);
+                for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
+                    let p = p as usize;
+                    if pairs.keep[p] != 0 {
+                        let r = &pairs.slot[p];
+                        ff = vec3::sub(ff, r.force);
+                        tt = vec3::add(tt, r.torque_j);
+                    }
                 }
+                if !walls.start.is_empty() {
+                    for e in walls.start[i] as usize..walls.start[i + 1] as usize {
+                        ff = vec3::add(ff, walls.out.force[e]);
+                        tt = vec3::add(tt, walls.out.torque_i[e]);
+                    }
+                }
+                *f = ff;
+                *t = tt;
             }
-            *f = ff;
-            *t = tt;
         });
 }
