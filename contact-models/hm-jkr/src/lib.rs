@@ -101,9 +101,9 @@ mod tests {
         assert_eq!(law.name(), "hm_jkr");
         assert_eq!(hm_jkr_rolling(&t).name(), "hm_jkr+rolling");
         assert_eq!(hm_jkr_cdt(&t).name(), "hm_jkr+cdt");
-        assert_eq!(law.history_len(), 4);
-        assert_eq!(hm_jkr_rolling(&t).history_len(), 7);
-        assert_eq!(hm_jkr_cdt(&t).history_len(), 4);
+        assert_eq!(law.history_len(), 5);
+        assert_eq!(hm_jkr_rolling(&t).history_len(), 8);
+        assert_eq!(hm_jkr_cdt(&t).history_len(), 5);
         let p = law.pairs()[0];
         let r_eff = 5e-3;
         let dc = normal::critical_overlap(p.e_star, p.gamma, r_eff);
@@ -124,7 +124,8 @@ mod tests {
             pair: &[0, 0],
             dt: 1e-3,
         };
-        let mut history = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        // Stride 5: [formed, √a, ξx, ξy, ξz] per contact; the first contact formed earlier.
+        let mut history = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let (mut force, mut ti, mut tj) = ([[0.0; 3]; 2], [[0.0; 3]; 2], [[0.0; 3]; 2]);
         let (mut f_normal, mut keep) = ([0.0; 2], [9u8; 2]);
         law.compute(
@@ -146,11 +147,11 @@ mod tests {
         assert_relative_eq!(f_normal[0], f, max_relative = 1e-12);
         assert_relative_eq!(force[0][2], f, max_relative = 1e-12);
         let f_rep = normal::Jkr
-            .evaluate(&p, delta, r_eff, &mut [1.0])
+            .evaluate(&p, delta, r_eff, &mut [1.0, 0.0])
             .f_repulsive;
         assert_relative_eq!(force[0][0], -0.5 * f_rep, max_relative = 1e-12);
         assert_eq!(history[0], 1.0);
         assert_eq!((force[1], f_normal[1]), ([0.0; 3], 0.0));
-        assert_eq!(&history[4..], &[0.0; 4]);
+        assert_eq!(&history[5..], &[0.0; 5]);
     }
 }

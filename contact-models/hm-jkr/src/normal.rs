@@ -43,6 +43,9 @@ use std::f64::consts::{FRAC_1_SQRT_2, PI};
 /// History slot of the "contact formed" flag (1.0 once touched, 0.0 after the break).
 pub const FORMED: usize = 0;
 
+/// History slot of the last step's s = √a (m^½), the starting point of the Newton solve.
+pub const SQRT_A: usize = 1;
+
 /// a_c³ / (γR*²/E*) = 9π/2 · (3/4 − 1/√2) (seed Eq. 8).
 pub const A_C_CUBE_FACTOR: f64 = 4.5 * PI * (0.75 - FRAC_1_SQRT_2);
 
@@ -53,7 +56,7 @@ pub const DELTA_C_FACTOR: f64 = 2.544_925_779_418_466;
 /// C³, so the cut-off test δ > δc becomes δ³ > −C³ R* γ²/E*² without a cube root.
 const DELTA_C_FACTOR_CUBE: f64 = DELTA_C_FACTOR * DELTA_C_FACTOR * DELTA_C_FACTOR;
 
-/// JKR normal force with hysteresis (EDEM form); one history slot, [`FORMED`].
+/// JKR normal force with hysteresis (EDEM form); two history slots, [`FORMED`] and [`SQRT_A`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Jkr;
 
@@ -107,8 +110,37 @@ fn sqrt_contact_radius(r_eff: f64, k2: f64, delta: f64) -> f64 {
     if dg > 0.0 { s - g / dg } else { s }
 }
 
+/// s = √a from last step's value by Newton's method on g(s) = s⁴ − kR* s − R*δ, which converges
+/// quadratically from a nearby root (the overlap changes little in one step); `None` when it
+/// has no start or does not settle in three steps, then the closed form is used. Newton costs a
+/// division per step against the closed form's cube root, four square roots and two divisions.
+#[inline]
+fn sqrt_contact_radius_from(s0: f64, kr: f64, p: f64) -> Option<f64> {
+    if s0 <= 0.0 {
+        return None;
+    }
+    let mut s = s0;
+    for _ in 0..3 {
+        let s2 = s * s;
+        let g = s2 * s2 - kr * s - p;
+        let dg = 4.0 * s2 * s - kr;
+        if dg <= 0.0 {
+            // Left of the turning point: not the stable branch.
+            return None;
+        }
+        let ds = g / dg;
+        s -= ds;
+        // Quadratic convergence: the error left after this step is about
+        // g''/(2g') ds² = 6s²/g' · ds², so stop once that is below round-off.
+        if 6.0 * s2 * ds * ds <= 1e-15 * dg * s {
+            return Some(s);
+        }
+    }
+    None
+}
+
 impl NormalPart for Jkr {
-    const HISTORY: usize = 1;
+    const HISTORY: usize = 2;
 
     /// max over pairs of |δc| at R* = `r_eff_max` (|δc| grows with R*).
     fn reach(&self, pairs: &[PairConstants], r_eff_max: f64) -> f64 {
@@ -133,15 +165,20 @@ impl NormalPart for Jkr {
             let delta_c3 = -DELTA_C_FACTOR_CUBE * r_eff * g * g;
             if history[FORMED] == 0.0 || delta * delta * delta <= delta_c3 {
                 history[FORMED] = 0.0;
+                history[SQRT_A] = 0.0;
                 return NormalState::default();
             }
         } else {
             history[FORMED] = 1.0;
         }
         let k2 = 4.0 * PI * p.gamma / p.e_star;
-        let s = sqrt_contact_radius(r_eff, k2, delta);
-        let a = s * s;
         let k = k2.sqrt();
+        let s = match sqrt_contact_radius_from(history[SQRT_A], k * r_eff, r_eff * delta) {
+            Some(s) => s,
+            None => sqrt_contact_radius(r_eff, k2, delta),
+        };
+        history[SQRT_A] = s;
+        let a = s * s;
         // a³/R* = a (δ + k s) from δ = a²/R* − k s: no division by R*.
         let f_repulsive = 4.0 / 3.0 * p.e_star * a * (delta + k * s);
         // 4√(πγE*) a^{3/2} = 2E* k s³.
@@ -199,7 +236,7 @@ mod tests {
 
     /// Evaluates a formed contact (flag set) at δ.
     fn formed(p: &PairConstants, delta: f64) -> NormalState {
-        let mut h = [1.0];
+        let mut h = [1.0, 0.0];
         Jkr.evaluate(p, delta, R_EFF, &mut h)
     }
 
@@ -301,7 +338,7 @@ mod tests {
         // broken until δ ≥ 0 again (VERIFICATION.md conventions).
         let p = glass(0.5);
         let dc = critical_overlap(p.e_star, p.gamma, R_EFF);
-        let mut h = [1.0];
+        let mut h = [1.0, 0.0];
         assert!(Jkr.evaluate(&p, 0.5 * dc, R_EFF, &mut h).active);
         let s = Jkr.evaluate(&p, dc * (1.0 + 1e-9), R_EFF, &mut h);
         assert_eq!(s, NormalState::default());
@@ -317,7 +354,7 @@ mod tests {
         // attracts (F < 0, the stable-branch value).
         let p = glass(0.5);
         let dc = critical_overlap(p.e_star, p.gamma, R_EFF);
-        let mut h = [0.0];
+        let mut h = [0.0, 0.0];
         assert_eq!(
             Jkr.evaluate(&p, 0.3 * dc, R_EFF, &mut h),
             NormalState::default()
@@ -377,5 +414,42 @@ mod tests {
             -critical_overlap(p2.e_star, 2.0, r),
             max_relative = 1e-15
         );
+    }
+
+    /// The Newton solve from last step's √a gives the closed-form root to round-off (the
+    /// closed form itself is checked against δ(a) above), for small and large steps in δ, and
+    /// declines a start left of the turning point.
+    #[test]
+    fn warm_started_newton_matches_the_closed_form() {
+        let (e_star, gamma, r) = (1.0e8, 0.05, 5.0e-4);
+        let k2 = 4.0 * PI * gamma / e_star;
+        let kr = k2.sqrt() * r;
+        for &delta in &[-1.0e-7, 0.0, 1.0e-7, 1.0e-6, 1.0e-5] {
+            let exact = sqrt_contact_radius(r, k2, delta);
+            // Near the cut-off (δ = −1e-7 is 80 % of the way to δc here) g' is small and a
+            // start 1e-3 off may need more than three steps; it then declines.
+            let starts: &[f64] = if delta < 0.0 {
+                &[1e-6, 1e-5, -1e-5]
+            } else {
+                &[1e-6, 1e-4, -1e-4, 1e-3]
+            };
+            for &rel in starts {
+                let s = sqrt_contact_radius_from(exact * (1.0 + rel), kr, r * delta)
+                    .unwrap_or_else(|| panic!("no convergence at δ {delta}, start {rel:+}"));
+                assert!(
+                    (s - exact).abs() <= 1e-14 * exact,
+                    "δ {delta}, start {rel:+}: {s} vs {exact}"
+                );
+            }
+            // From far away it may decline (then the closed form is used), but never returns
+            // a wrong root.
+            if let Some(s) = sqrt_contact_radius_from(exact * 1.2, kr, r * delta) {
+                assert!((s - exact).abs() <= 1e-14 * exact);
+            }
+        }
+        assert_eq!(sqrt_contact_radius_from(0.0, kr, 0.0), None);
+        // s below the minimum of g (4s³ < kR*) is on the wrong side of the turning point.
+        let s_bad = 0.5 * (kr / 4.0).cbrt();
+        assert_eq!(sqrt_contact_radius_from(s_bad, kr, 0.0), None);
     }
 }
