@@ -188,6 +188,7 @@ pub fn wall_stage(
     {
         let WallList {
             start,
+            row,
             body,
             feature,
             delta,
@@ -212,11 +213,13 @@ pub fn wall_stage(
             &mut point[..],
             &mut history[..],
         );
-        for i in 0..starts.len() - 1 {
+        // Visit only the rows that have entries (a few thousand of the particles), walking the
+        // entries' row column: a per-step serial loop over every row would cost as much.
+        let mut e = 0;
+        while e < row.len() {
+            let i = row[e] as usize;
             let len = (starts[i + 1] - starts[i]) as usize;
-            if len == 0 {
-                continue;
-            }
+            e += len.max(1);
             let (d, dr) = d_rest.split_at_mut(len);
             let (nn, nr) = n_rest.split_at_mut(len);
             let (pp, pr) = p_rest.split_at_mut(len);
