@@ -32,10 +32,10 @@ enum Command {
     /// Example: `studies bench --case sheared-box --variant a --threads 1`
     Bench {
         /// The case: `sheared-box` (BENCH_CASE.md).
-        #[arg(long, default_value = "sheared-box")]
+        #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box"])]
         case: String,
         /// Contact-model variant: a (HM + rolling), b (a + JKR cohesion), c (HM).
-        #[arg(long, default_value = "a")]
+        #[arg(long, default_value = "a", value_parser = ["a", "b", "c"])]
         variant: String,
         /// Worker threads.
         #[arg(long, default_value_t = 1)]
