@@ -3,8 +3,11 @@
 //! reduction that sums each particle's contributions in a fixed order.
 //!
 //! Because each pair's force is computed exactly once into its own slot and every particle sums
-//! its slots in list order, results do not depend on how rayon splits the work: 1 and 2 threads
-//! give bit-identical trajectories.
+//! its slots in a fixed order (gravity, the pairs where it is j, its own pairs, its walls),
+//! results do not depend on how rayon splits the work: 1 and 2 threads give bit-identical
+//! trajectories. On one thread the pair stage adds each contact to its two particles as it is
+//! computed ([`direct_init`], [`direct_walls`]): the pairs where a particle is j have lower
+//! indices than its own, so it receives the same terms in the same order as from [`reduce`].
 
 use crate::neighbors::NeighborList;
 use crate::particles::ParticleStore;
@@ -184,6 +187,8 @@ struct Compact {
     n: usize,
     stride: usize,
     slot: [u32; BATCH],
+    row_i: [u32; BATCH],
+    row_j: [u32; BATCH],
     history: Vec<f64>,
     force: [Vec3; BATCH],
     torque_i: [Vec3; BATCH],
@@ -198,6 +203,8 @@ impl Compact {
             n: 0,
             stride,
             slot: [0; BATCH],
+            row_i: [0; BATCH],
+            row_j: [0; BATCH],
             history: vec![0.0; BATCH * stride],
             force: [[0.0; 3]; BATCH],
             torque_i: [[0.0; 3]; BATCH],
@@ -208,9 +215,11 @@ impl Compact {
     }
 
     #[inline(always)]
-    fn push(&mut self, slot: usize, h: &[f64]) {
-        let k = self.n;
+    fn push(&mut self, slot: usize, i: usize, j: usize, h: &[f64]) {
+        let k = self.n.min(BATCH - 1);
         self.slot[k] = slot as u32;
+        self.row_i[k] = i as u32;
+        self.row_j[k] = j as u32;
         copy_history(&mut self.history[k * self.stride..(k + 1) * self.stride], h);
         self.n += 1;
     }
@@ -225,6 +234,7 @@ impl Compact {
         slots: &mut [PairSlot],
         kp: &mut [u8],
         h: &mut [f64],
+        direct: &mut Option<(&mut [Vec3], &mut [Vec3])>,
     ) {
         let n = self.n.min(BATCH);
         if n == 0 {
@@ -249,6 +259,18 @@ impl Compact {
                 torque_j: vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf),
             };
             kp[q] = self.keep[k];
+            if let Some((force, torque)) = direct.as_mut() {
+                // In pair order, so each particle receives the same sums in the same order as
+                // from `reduce` (module documentation).
+                if self.keep[k] != 0 {
+                    let r = slots[q];
+                    let (i, j) = (self.row_i[k] as usize, self.row_j[k] as usize);
+                    force[j] = vec3::sub(force[j], r.force);
+                    torque[j] = vec3::add(torque[j], r.torque_j);
+                    force[i] = vec3::add(force[i], r.force);
+                    torque[i] = vec3::add(torque[i], r.torque_i);
+                }
+            }
             copy_history(
                 &mut h[q * st..(q + 1) * st],
                 &self.history[k * st..(k + 1) * st],
@@ -294,6 +316,7 @@ pub fn pair_stage(
     reach: f64,
     dt: f64,
     buf: &mut PairBuffer,
+    mut direct: Option<(&mut [Vec3], &mut [Vec3])>,
 ) {
     let stride = list.stride;
     let js = &list.j;
@@ -309,7 +332,9 @@ pub fn pair_stage(
         &store.inv_inertia[..np],
         &store.species[..np],
     );
-    let task = |t: usize, ((fo, kp), h): TaskSlices<'_>| {
+    let task = |t: usize,
+                ((fo, kp), h): TaskSlices<'_>,
+                mut direct: Option<(&mut [Vec3], &mut [Vec3])>| {
         let base = t * TASK;
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
@@ -374,24 +399,80 @@ pub fn pair_stage(
                 g.inv_i[k] = inv_i;
                 g.inv_j[k] = xinv[j];
                 g.pair[k] = (si + xsp[j] as usize) as u32;
-                c.push(q, &h[q * stride..(q + 1) * stride]);
+                c.push(q, i, j, &h[q * stride..(q + 1) * stride]);
                 if c.n == BATCH {
-                    c.flush(&g, law, dt, fo, kp, h);
+                    c.flush(&g, law, dt, fo, kp, h, &mut direct);
                 }
             }
             p = row_end;
             i += 1;
         }
-        c.flush(&g, law, dt, fo, kp, h);
+        c.flush(&g, law, dt, fo, kp, h, &mut direct);
     };
+    if let Some((force, torque)) = direct.take() {
+        // One thread: tasks in order, each contact added to its two particles at once.
+        let hs: Box<dyn Iterator<Item = &mut [f64]>> = if stride > 0 {
+            Box::new(hist.chunks_mut(TASK * stride))
+        } else {
+            Box::new(std::iter::repeat_with(|| &mut [][..]))
+        };
+        for (t, c) in slot
+            .chunks_mut(TASK)
+            .zip(keep.chunks_mut(TASK))
+            .zip(hs)
+            .enumerate()
+        {
+            task(t, c, Some((&mut *force, &mut *torque)));
+        }
+        return;
+    }
     let it = slot.par_chunks_mut(TASK).zip(keep.par_chunks_mut(TASK));
     if stride > 0 {
         it.zip(hist.par_chunks_mut(TASK * stride))
             .enumerate()
-            .for_each(|(t, c)| task(t, c));
+            .for_each(|(t, c)| task(t, c, None));
     } else {
         // A law without history still gets a (empty) history slice per task.
-        it.enumerate().for_each(|(t, c)| task(t, (c, &mut [][..])));
+        it.enumerate()
+            .for_each(|(t, c)| task(t, (c, &mut [][..]), None));
+    }
+}
+
+/// The force and torque columns before the direct (one-thread) pair stage: gravity on alive
+/// particles, zero torque, in the state `reduce` starts each particle from.
+pub fn direct_init(store: &mut ParticleStore, gravity: Vec3) {
+    let ParticleStore {
+        force,
+        torque,
+        mass,
+        own_mass,
+        clump,
+        alive,
+        ..
+    } = store;
+    for i in 0..force.len() {
+        let m = if clump[i] == crate::particles::NO_CLUMP {
+            mass[i]
+        } else {
+            own_mass[i]
+        };
+        force[i] = if alive[i] == 0 {
+            [0.0; 3]
+        } else {
+            vec3::scale(gravity, m)
+        };
+        torque[i] = [0.0; 3];
+    }
+}
+
+/// Adds the wall contributions after the direct pair stage, in the order `reduce` adds them.
+pub fn direct_walls(store: &mut ParticleStore, walls: &WallList) {
+    for e in 0..walls.len() {
+        let i = walls.row[e] as usize;
+        if store.alive[i] != 0 {
+            store.force[i] = vec3::add(store.force[i], walls.out.force[e]);
+            store.torque[i] = vec3::add(store.torque[i], walls.out.torque_i[e]);
+        }
     }
 }
 
@@ -435,19 +516,19 @@ pub fn reduce(
                 };
                 let mut ff = vec3::scale(gravity, m);
                 let mut tt = [0.0; 3];
-                for p in list.start[i] as usize..list.start[i + 1] as usize {
-                    if pairs.keep[p] != 0 {
-                        let r = &pairs.slot[p];
-                        ff = vec3::add(ff, r.force);
-                        tt = vec3::add(tt, r.torque_i);
-                    }
-                }
                 for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
                     let p = p as usize;
                     if pairs.keep[p] != 0 {
                         let r = &pairs.slot[p];
                         ff = vec3::sub(ff, r.force);
                         tt = vec3::add(tt, r.torque_j);
+                    }
+                }
+                for p in list.start[i] as usize..list.start[i + 1] as usize {
+                    if pairs.keep[p] != 0 {
+                        let r = &pairs.slot[p];
+                        ff = vec3::add(ff, r.force);
+                        tt = vec3::add(tt, r.torque_i);
                     }
                 }
                 if !walls.start.is_empty() {

@@ -645,6 +645,16 @@ impl Simulation {
     fn compute_forces(&mut self) {
         let ns = self.materials.len();
         contacts::pack_hot(&self.store, &mut self.hot);
+        // NOTE: on one thread each contact is added to its particles as it is computed, in
+        // pair order; `reduce` sums the same terms in the same order, so both paths give
+        // bit-identical forces (tested) while one thread skips the reduction pass.
+        let direct = rayon::current_num_threads() == 1;
+        let (mut force, mut torque) = (Vec::new(), Vec::new());
+        if direct {
+            contacts::direct_init(&mut self.store, self.gravity);
+            force = std::mem::take(&mut self.store.force);
+            torque = std::mem::take(&mut self.store.torque);
+        }
         contacts::pair_stage(
             &self.store,
             &self.hot,
@@ -654,7 +664,12 @@ impl Simulation {
             self.reach,
             self.dt,
             &mut self.pairs,
+            direct.then_some((&mut force[..], &mut torque[..])),
         );
+        if direct {
+            self.store.force = force;
+            self.store.torque = torque;
+        }
         wall_contacts::wall_stage(
             &self.store,
             &self.bodies,
@@ -664,13 +679,17 @@ impl Simulation {
             self.reach,
             self.dt,
         );
-        contacts::reduce(
-            &mut self.store,
-            &self.list,
-            &self.pairs,
-            &self.walls,
-            self.gravity,
-        );
+        if direct {
+            contacts::direct_walls(&mut self.store, &self.walls);
+        } else {
+            contacts::reduce(
+                &mut self.store,
+                &self.list,
+                &self.pairs,
+                &self.walls,
+                self.gravity,
+            );
+        }
         self.clumps.gather(&self.store);
     }
 
