@@ -137,27 +137,7 @@ pub fn test1() -> Vec<CheckRow> {
             ));
             continue;
         };
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} δmax (m)"),
-            closed.delta_max,
-            out.rec.delta_max,
-            0.01,
-        ));
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} Fmax (N)"),
-            closed.f_max,
-            out.rec.f_max,
-            0.01,
-        ));
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} tc (s)"),
-            closed.tc,
-            out.rec.tc,
-            0.01,
-        ));
+        rows.extend(util::impact_rows(C, name, &closed, &out.rec));
         // e = 1: rebound speed = impact speed (0.5 %, the restitution tolerance).
         rows.push(CheckRow::rel(
             C,
@@ -202,27 +182,7 @@ pub fn test2() -> Vec<CheckRow> {
             ));
             continue;
         };
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} δmax (m)"),
-            closed.delta_max,
-            out.rec.delta_max,
-            0.01,
-        ));
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} Fmax (N)"),
-            closed.f_max,
-            out.rec.f_max,
-            0.01,
-        ));
-        rows.push(CheckRow::rel(
-            C,
-            &format!("{name} tc (s)"),
-            closed.tc,
-            out.rec.tc,
-            0.01,
-        ));
+        rows.extend(util::impact_rows(C, name, &closed, &out.rec));
         rows.push(CheckRow::rel(
             C,
             &format!("{name} rebound/impact speed"),
@@ -262,21 +222,7 @@ pub fn test3() -> Vec<CheckRow> {
             0.005,
         ));
         if e == 1.0 {
-            rows.push(CheckRow::rel(
-                C,
-                "e=1 δmax (m)",
-                closed.delta_max,
-                out.rec.delta_max,
-                0.01,
-            ));
-            rows.push(CheckRow::rel(
-                C,
-                "e=1 Fmax (N)",
-                closed.f_max,
-                out.rec.f_max,
-                0.01,
-            ));
-            rows.push(CheckRow::rel(C, "e=1 tc (s)", closed.tc, out.rec.tc, 0.01));
+            rows.extend(util::impact_rows(C, "e=1", &closed, &out.rec));
         }
     }
     rows

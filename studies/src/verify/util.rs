@@ -237,3 +237,30 @@ pub(crate) fn pair_probe(a: ParticleId, b: ParticleId) -> impl Fn(&Simulation) -
 pub(crate) fn failed_rows(check: &str, what: &str) -> Vec<super::CheckRow> {
     vec![super::CheckRow::abs(check, what, 0.0, f64::NAN, 0.0)]
 }
+
+/// The three rows comparing a simulated impact with the closed-form Hertz values: δmax, Fmax
+/// and tc within 1 % (VERIFICATION.md, "Hertz impact").
+pub(crate) fn impact_rows(
+    check: &str,
+    name: &str,
+    closed: &HertzImpact,
+    rec: &ContactRecord,
+) -> [super::CheckRow; 3] {
+    [
+        super::CheckRow::rel(
+            check,
+            &format!("{name} δmax (m)"),
+            closed.delta_max,
+            rec.delta_max,
+            0.01,
+        ),
+        super::CheckRow::rel(
+            check,
+            &format!("{name} Fmax (N)"),
+            closed.f_max,
+            rec.f_max,
+            0.01,
+        ),
+        super::CheckRow::rel(check, &format!("{name} tc (s)"), closed.tc, rec.tc, 0.01),
+    ]
+}
