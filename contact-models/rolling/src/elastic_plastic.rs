@@ -138,27 +138,8 @@ impl RollingPart for ElasticPlastic {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::glass_pair;
     use approx::assert_relative_eq;
-    use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
-
-    /// Glass (VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
-    fn glass_pair() -> PairConstants {
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
-        let t = MaterialTable::single(
-            glass,
-            Interaction {
-                rolling_friction: 0.1,
-                ..Interaction::default()
-            },
-        )
-        .unwrap();
-        t.pair_constants()[0]
-    }
 
     const R: f64 = 0.01;
 

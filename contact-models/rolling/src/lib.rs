@@ -18,3 +18,27 @@ pub mod rolling;
 
 pub use elastic_plastic::ElasticPlastic;
 pub use rolling::ConstantTorque;
+
+#[cfg(test)]
+mod test_support {
+    use feedtwin_contact_sdk::{Interaction, MaterialTable, PairConstants, Species};
+
+    /// Glass (VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
+    pub(crate) fn glass_pair() -> PairConstants {
+        let glass = Species {
+            name: "glass".into(),
+            youngs_modulus: 4.8e10,
+            poisson_ratio: 0.2,
+            density: 2800.0,
+        };
+        let t = MaterialTable::single(
+            glass,
+            Interaction {
+                rolling_friction: 0.1,
+                ..Interaction::default()
+            },
+        )
+        .unwrap();
+        t.pair_constants()[0]
+    }
+}

@@ -84,27 +84,8 @@ impl RollingPart for ConstantTorque {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::glass_pair;
     use approx::assert_relative_eq;
-    use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
-
-    /// Glass (VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
-    fn glass_pair() -> PairConstants {
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
-        let t = MaterialTable::single(
-            glass,
-            Interaction {
-                rolling_friction: 0.1,
-                ..Interaction::default()
-            },
-        )
-        .unwrap();
-        t.pair_constants()[0]
-    }
 
     /// A sphere R = 0.01 m of glass on a wall (arm_j = 0, 1/Ij = 0).
     fn input(w_rel: Vec3, dt: f64) -> RollingInput {

@@ -244,6 +244,24 @@ fn mismatches(a: &[[f64; 3]], b: &[[f64; 3]]) -> usize {
         .sum()
 }
 
+/// Rows asserting that two runs of the same bed hold the same rows and bit-identical
+/// positions, velocities and spins (abs 0).
+fn identity_rows(c: &str, a: &Simulation, b: &Simulation) -> Vec<CheckRow> {
+    let (pa, pb) = (a.particles(), b.particles());
+    let ids =
+        pa.id.iter().zip(&pb.id).filter(|(x, y)| x != y).count() + pa.len().abs_diff(pb.len());
+    let row = |what: &str, n: usize| CheckRow::abs(c, what, 0.0, n as f64, 0.0);
+    vec![
+        row("rows whose ids differ", ids),
+        row("position coordinates that differ", mismatches(&pa.x, &pb.x)),
+        row("velocity coordinates that differ", mismatches(&pa.v, &pb.v)),
+        row(
+            "spin coordinates that differ",
+            mismatches(&pa.omega, &pb.omega),
+        ),
+    ]
+}
+
 /// The same bed (180 spheres) run 10⁴ steps with 1 and with 2 threads: bit-identical ids,
 /// positions and spins (abs 0).
 pub fn determinism() -> Vec<CheckRow> {
@@ -253,33 +271,15 @@ pub fn determinism() -> Vec<CheckRow> {
     if a.run(10_000).is_err() || b.run(10_000).is_err() {
         return util::failed_rows(C, "run failed");
     }
-    let (pa, pb) = (a.particles(), b.particles());
-    let ids =
-        pa.id.iter().zip(&pb.id).filter(|(x, y)| x != y).count() + pa.len().abs_diff(pb.len());
-    vec![
-        CheckRow::abs(C, "rows whose ids differ", 0.0, ids as f64, 0.0),
-        CheckRow::abs(
-            C,
-            "position coordinates that differ",
-            0.0,
-            mismatches(&pa.x, &pb.x) as f64,
-            0.0,
-        ),
-        CheckRow::abs(
-            C,
-            "spin coordinates that differ",
-            0.0,
-            mismatches(&pa.omega, &pb.omega) as f64,
-            0.0,
-        ),
-        CheckRow::abs(
-            C,
-            "bed in contact: contacts > 100 (1 = yes)",
-            1.0,
-            (a.stats().contacts > 100) as u8 as f64,
-            0.0,
-        ),
-    ]
+    let mut rows = identity_rows(C, &a, &b);
+    rows.extend([CheckRow::abs(
+        C,
+        "bed in contact: contacts > 100 (1 = yes)",
+        1.0,
+        (a.stats().contacts > 100) as u8 as f64,
+        0.0,
+    )]);
+    rows
 }
 
 /// A bed (80 spheres) checkpointed at step 9000 and resumed in a fresh simulation for 4000 steps
@@ -298,32 +298,8 @@ pub fn restart() -> Vec<CheckRow> {
     if b.restore_bytes(&bytes).is_err() || b.run(4_000).is_err() {
         return util::failed_rows(C, "restore or resumed run failed");
     }
-    let (pa, pb) = (a.particles(), b.particles());
-    let ids =
-        pa.id.iter().zip(&pb.id).filter(|(x, y)| x != y).count() + pa.len().abs_diff(pb.len());
-    vec![
-        CheckRow::abs(C, "rows whose ids differ", 0.0, ids as f64, 0.0),
-        CheckRow::abs(
-            C,
-            "position coordinates that differ",
-            0.0,
-            mismatches(&pa.x, &pb.x) as f64,
-            0.0,
-        ),
-        CheckRow::abs(
-            C,
-            "velocity coordinates that differ",
-            0.0,
-            mismatches(&pa.v, &pb.v) as f64,
-            0.0,
-        ),
-        CheckRow::abs(
-            C,
-            "spin coordinates that differ",
-            0.0,
-            mismatches(&pa.omega, &pb.omega) as f64,
-            0.0,
-        ),
+    let mut rows = identity_rows(C, &a, &b);
+    rows.extend([
         CheckRow::abs(
             C,
             "step counters equal (1 = yes)",
@@ -338,7 +314,8 @@ pub fn restart() -> Vec<CheckRow> {
             (a.stats().contacts > 50) as u8 as f64,
             0.0,
         ),
-    ]
+    ]);
+    rows
 }
 
 /// A feeder run: spheres and bi-sphere clumps inserted every 1000 steps at the top of a chute
