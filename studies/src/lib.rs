@@ -2,5 +2,6 @@
 //! verification checks ([`verify`]) and the benchmark cases ([`bench`]).
 
 pub mod bench;
+pub mod events;
 pub mod laws;
 pub mod verify;

@@ -1,0 +1,210 @@
+//! The event stream of a running study: what the runner tells its front ends (the headless
+//! progress printer and the terminal UI), and the controls a front end can send back. Events are
+//! plain data sent over an `std::sync::mpsc` channel, so a front end never blocks a simulation.
+
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// What a study is made of, announced once before any scenario starts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioInfo {
+    /// Position in the study (0-based), the key of every later event about it.
+    pub index: usize,
+    /// Directory-safe name, e.g. `s243_r15_poor_rep0`.
+    pub name: String,
+    /// Material name (a design factor level, e.g. `poor`).
+    pub material: String,
+    /// Screw speed (rpm).
+    pub screw_rpm: f64,
+    /// Screw:agitator speed ratio.
+    pub ratio: f64,
+    /// Replicate number.
+    pub replicate: u32,
+    /// Simulated time the scenario will run to (s), settling included.
+    pub end_time: f64,
+}
+
+/// Per-scenario results, as written to `summary.json` and one row of `summary.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ScenarioSummary {
+    /// Mean mass flow after start-up (kg/h).
+    pub mean_flow_kg_h: f64,
+    /// Standard deviation of the mass flow after start-up (kg/h).
+    pub sd_flow_kg_h: f64,
+    /// Feed factor at medium fill (g/rev); NaN when that fill level was not reached.
+    pub feed_factor_medium_g_rev: f64,
+    /// Feed factor at low fill (g/rev); NaN when that fill level was not reached.
+    pub feed_factor_low_g_rev: f64,
+    /// Dominant frequency of the mass-flow signal (Hz).
+    pub dominant_freq_hz: f64,
+    /// Amplitude of the mass flow at the dominant frequency (kg/h).
+    pub dominant_amplitude_kg_h: f64,
+    /// Agitator blade-passing frequency, 6 x agitator rev/s (Hz).
+    pub blade_freq_hz: f64,
+    /// Share of the top band among the first 10 % of mass out (bypass).
+    pub bypass_top_share: f64,
+    /// Share of the left bottom corner's particles that moved less than one diameter.
+    pub stagnant_left: f64,
+    /// Share of the right bottom corner's particles that moved less than one diameter.
+    pub stagnant_right: f64,
+    /// Back/front drawdown ratio (preferential extraction; > 1 means the back empties faster).
+    pub back_front_drawdown: f64,
+    /// Time-averaged compressive normal force per particle in the left corner region (N, Eq. 15).
+    pub force_left_n: f64,
+    /// The same in the right corner region (N).
+    pub force_right_n: f64,
+    /// (left − right) / right.
+    pub force_diff_rel: f64,
+    /// Mass inserted (kg).
+    pub mass_in_kg: f64,
+    /// Mass removed by the outlet (kg).
+    pub mass_out_kg: f64,
+    /// Particles inserted.
+    pub particles: usize,
+    /// Wall-clock seconds the scenario took.
+    pub wall_seconds: f64,
+    /// Throughput (particle-steps per wall-clock second).
+    pub particle_steps_per_s: f64,
+}
+
+/// One message from the runner.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The study's scenarios, in order.
+    StudyStarted {
+        /// Study name.
+        name: String,
+        /// Output directory.
+        out_dir: String,
+        /// The scenarios.
+        scenarios: Vec<ScenarioInfo>,
+    },
+    /// A scenario began (or resumed from a checkpoint at `from_time`).
+    ScenarioStarted {
+        /// Scenario index.
+        index: usize,
+        /// Simulated time it starts from (s), 0 for a fresh start.
+        from_time: f64,
+    },
+    /// Progress of a running scenario.
+    Progress {
+        /// Scenario index.
+        index: usize,
+        /// Simulated time reached (s).
+        sim_time: f64,
+        /// Current phase, e.g. `fill`, `settle`, `feed`.
+        phase: String,
+        /// Particles in the simulation now.
+        particles: usize,
+        /// Recent throughput (particle-steps per wall-clock second).
+        particle_steps_per_s: f64,
+        /// Estimated wall-clock seconds left.
+        eta_s: f64,
+    },
+    /// One observable sample during feeding.
+    Sample {
+        /// Scenario index.
+        index: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// Mass flow (kg/h, seed Eq. 1).
+        mass_flow_kg_h: f64,
+        /// Hopper fill level (%, seed Eq. 2).
+        fill_pct: f64,
+        /// Feed factor (g/rev, seed Eq. 3).
+        feed_factor_g_rev: f64,
+    },
+    /// A scenario finished; `resumed` is true when its results were already on disk.
+    ScenarioFinished {
+        /// Scenario index.
+        index: usize,
+        /// Its summary.
+        summary: ScenarioSummary,
+        /// True when the results were found on disk and the run was skipped.
+        resumed: bool,
+    },
+    /// A scenario stopped with an error.
+    ScenarioFailed {
+        /// Scenario index.
+        index: usize,
+        /// The error, in words.
+        message: String,
+    },
+    /// A scenario was cancelled from a front end (its last checkpoint is kept).
+    ScenarioCancelled {
+        /// Scenario index.
+        index: usize,
+    },
+    /// Every scenario has ended; study-level outputs (summary.csv, report, plots) are written.
+    StudyFinished {
+        /// True when every scenario finished.
+        ok: bool,
+        /// Paths of the study-level files written.
+        outputs: Vec<String>,
+    },
+    /// A line for the log.
+    Log(String),
+}
+
+/// What a front end asks of one scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Command {
+    /// Keep running.
+    Run = 0,
+    /// Stop stepping until resumed (the scenario keeps its thread and state).
+    Pause = 1,
+    /// Stop, keep the last checkpoint, report `ScenarioCancelled`.
+    Cancel = 2,
+}
+
+/// Per-scenario command slots, shared between the runner (reads) and a front end (writes).
+#[derive(Debug)]
+pub struct Controls {
+    slots: Vec<AtomicU8>,
+}
+
+impl Controls {
+    /// `n` scenarios, all set to run.
+    pub fn new(n: usize) -> Self {
+        Self {
+            slots: (0..n).map(|_| AtomicU8::new(Command::Run as u8)).collect(),
+        }
+    }
+    /// Sets the command of scenario `index` (ignored when out of range).
+    pub fn set(&self, index: usize, c: Command) {
+        if let Some(s) = self.slots.get(index) {
+            s.store(c as u8, Ordering::Relaxed);
+        }
+    }
+    /// Cancels every scenario (a front end quitting).
+    pub fn cancel_all(&self) {
+        for s in &self.slots {
+            s.store(Command::Cancel as u8, Ordering::Relaxed);
+        }
+    }
+    /// The command of scenario `index`.
+    pub fn get(&self, index: usize) -> Command {
+        match self.slots.get(index).map(|s| s.load(Ordering::Relaxed)) {
+            Some(1) => Command::Pause,
+            Some(2) => Command::Cancel,
+            _ => Command::Run,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn controls_round_trip() {
+        let c = Controls::new(3);
+        assert_eq!(c.get(1), Command::Run);
+        c.set(1, Command::Pause);
+        assert_eq!(c.get(1), Command::Pause);
+        c.cancel_all();
+        assert_eq!(c.get(0), Command::Cancel);
+        assert_eq!(c.get(7), Command::Run);
+    }
+}
