@@ -769,6 +769,26 @@ impl Simulation {
         }
     }
 
+    /// Re-tags every live particle with `f(centre)`, where a clump's members all take the tag of
+    /// the clump's centre of mass (so a bi-sphere never straddles two bands), and makes the
+    /// current positions the reference for displacement metrics (`x_initial`).
+    pub fn retag(&mut self, f: impl Fn(Vec3) -> u32) {
+        let st = &mut self.store;
+        for i in 0..st.len() {
+            if st.alive[i] == 0 {
+                continue;
+            }
+            let c = st.clump[i];
+            let centre = if c == crate::particles::NO_CLUMP {
+                st.x[i]
+            } else {
+                self.clumps.clumps[c as usize].x
+            };
+            st.tag[i] = f(centre);
+            st.x_initial[i] = st.x[i];
+        }
+    }
+
     /// Removes every particle for which `f(position)` is true (e.g. to trim a settled bed);
     /// they are not logged by any sink.
     pub fn remove_where(&mut self, f: impl Fn(Vec3) -> bool) -> usize {

@@ -3,5 +3,6 @@
 
 pub mod bench;
 pub mod events;
+pub mod feeder;
 pub mod laws;
 pub mod verify;

@@ -1,0 +1,222 @@
+//! Fidelity presets: particle size and shape, stiffness, time step and durations, chosen so a
+//! scenario's physics stays credible at the cost its purpose allows.
+//!
+//! Coarse-graining rule (stated once, used everywhere): particles are scaled up from the seed's
+//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)² so the granular Bond
+//! number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) stays that of the reference powder
+//! (F_pull-off = 1.5 π γ R*, seed Eq. 9). Young's modulus is lowered to lengthen the contact
+//! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
+//! the bed's own weight stays below about 1 % of the diameter (see [`Fidelity::overlap_check`]).
+//! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights.
+
+use serde::{Deserialize, Serialize};
+
+/// Particle shape.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ParticleShape {
+    /// Spheres.
+    Sphere,
+    /// Rigid bi-spheres of two equal spheres whose centres are `spacing` diameters apart.
+    Bisphere {
+        /// Centre distance in sphere diameters (0.5 = half overlapping).
+        spacing: f64,
+    },
+}
+
+/// Everything about a run's resolution and length.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Fidelity {
+    /// Preset name (`quick`, `standard`, `paper`, or `custom`).
+    pub name: String,
+    /// Sphere diameter (m).
+    pub particle_diameter_m: f64,
+    /// Shape.
+    pub shape: ParticleShape,
+    /// Particle Young's modulus used in the contact law (Pa).
+    pub youngs_modulus_pa: f64,
+    /// Time step (s).
+    pub dt_s: f64,
+    /// Initial hopper fill level (% of the full hopper, seed Eq. 2).
+    pub fill_pct: f64,
+    /// Settling time after the last insertion (s).
+    pub settle_s: f64,
+    /// Feeding time, screws and agitator running (s).
+    pub feed_s: f64,
+    /// Observable sampling interval (s).
+    pub sample_s: f64,
+    /// Window of the mass-flow difference, seed Eq. 1 (s).
+    pub flow_window_s: f64,
+    /// Start-up time excluded from mean and deviation of the mass flow (s after the start).
+    pub startup_s: f64,
+    /// Simulated time between checkpoints (s); 0 disables them.
+    pub checkpoint_s: f64,
+    /// Simulated time between VTK snapshots (s); 0 writes only the feed start and the end.
+    pub vtk_s: f64,
+    /// Number of initial-height bands used as colour layers and tracers.
+    pub bands: u32,
+    /// Largest particle count a scenario may create (a guard against a mistyped fill level).
+    pub max_particles: usize,
+}
+
+/// Names of the presets.
+pub const PRESETS: &[&str] = &["quick", "standard", "paper"];
+
+impl Fidelity {
+    /// The preset `name`.
+    pub fn preset(name: &str) -> Option<Fidelity> {
+        Some(match name {
+            // Minutes on 2 cores, for CI and demos: 3 mm spheres (9× the seed's cohesion by the
+            // Bond rule), a shallow bed over the screws, about a second of feeding. Trends with
+            // screw speed and emptying are resolved; absolute feed factors are coarse.
+            "quick" => Fidelity {
+                name: "quick".into(),
+                particle_diameter_m: 3.0e-3,
+                shape: ParticleShape::Sphere,
+                youngs_modulus_pa: 5.0e6,
+                dt_s: 1.0e-5,
+                fill_pct: 3.0,
+                settle_s: 0.25,
+                feed_s: 1.5,
+                sample_s: 0.01,
+                flow_window_s: 0.25,
+                startup_s: 0.25,
+                checkpoint_s: 0.25,
+                vtk_s: 0.0,
+                bands: 4,
+                max_particles: 20_000,
+            },
+            // Tens of minutes: 2 mm bi-spheres, a deeper bed, several screw revolutions at the
+            // lowest speed.
+            "standard" => Fidelity {
+                name: "standard".into(),
+                particle_diameter_m: 2.0e-3,
+                shape: ParticleShape::Bisphere { spacing: 0.5 },
+                youngs_modulus_pa: 1.0e7,
+                dt_s: 5.0e-6,
+                fill_pct: 8.0,
+                settle_s: 0.3,
+                feed_s: 6.0,
+                sample_s: 0.01,
+                flow_window_s: 0.5,
+                startup_s: 1.0,
+                checkpoint_s: 0.5,
+                vtk_s: 1.0,
+                bands: 5,
+                max_particles: 400_000,
+            },
+            // The seed's: 1 mm bi-spheres, 1.5e-6 s, 60 s from medium fill; for clusters.
+            "paper" => Fidelity {
+                name: "paper".into(),
+                particle_diameter_m: 1.0e-3,
+                shape: ParticleShape::Bisphere { spacing: 0.5 },
+                youngs_modulus_pa: 5.0e7,
+                dt_s: 1.5e-6,
+                fill_pct: 50.0,
+                settle_s: 0.5,
+                feed_s: 60.0,
+                sample_s: 0.01,
+                flow_window_s: 0.5,
+                startup_s: 2.0,
+                checkpoint_s: 1.0,
+                vtk_s: 0.5,
+                bands: 6,
+                max_particles: 20_000_000,
+            },
+            _ => return None,
+        })
+    }
+
+    /// The seed's reference particle diameter (m) for the Bond-number cohesion scaling.
+    pub const REFERENCE_DIAMETER_M: f64 = 1.0e-3;
+
+    /// The factor applied to a reference (1 mm) surface energy at this particle size.
+    pub fn cohesion_scale(&self) -> f64 {
+        (self.particle_diameter_m / Self::REFERENCE_DIAMETER_M).powi(2)
+    }
+
+    /// Volume (m³) and equivalent radius of one particle.
+    pub fn particle_volume_m3(&self) -> f64 {
+        let r = 0.5 * self.particle_diameter_m;
+        let sphere = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        match self.shape {
+            ParticleShape::Sphere => sphere,
+            ParticleShape::Bisphere { spacing } => {
+                // Two spheres minus the lens they share (centre distance s = spacing · d).
+                let s = spacing * self.particle_diameter_m;
+                let lens = if s < 2.0 * r {
+                    std::f64::consts::PI * (4.0 * r + s) * (2.0 * r - s).powi(2) / 12.0
+                } else {
+                    0.0
+                };
+                2.0 * sphere - lens
+            }
+        }
+    }
+
+    /// Loose random packing solid fraction used to convert a fill level to a particle count.
+    pub fn solid_fraction(&self) -> f64 {
+        match self.shape {
+            ParticleShape::Sphere => 0.58,
+            ParticleShape::Bisphere { .. } => 0.60,
+        }
+    }
+
+    /// Mean Hertz overlap relative to the diameter under a bed pressure of `pressure_pa`,
+    /// for the consistency check of the soft-particle choice: contact force ≈ p d² / φ_c with
+    /// about 6 contacts sharing it, δ = (3F / (4 E* √R*))^(2/3) (Hertz 1882).
+    pub fn overlap_check(&self, pressure_pa: f64, poisson: f64) -> f64 {
+        let d = self.particle_diameter_m;
+        let f = pressure_pa * d * d;
+        let e_star = self.youngs_modulus_pa / (2.0 * (1.0 - poisson * poisson));
+        let r_star = 0.25 * d;
+        let delta = (3.0 * f / (4.0 * e_star * r_star.sqrt())).powf(2.0 / 3.0);
+        delta / d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_exist_and_resolve_their_time_step() {
+        for name in PRESETS {
+            let f = Fidelity::preset(name).unwrap();
+            assert_eq!(&f.name, name);
+            // At least 25 steps per sample and per flow window, so both are resolved.
+            assert!(f.sample_s / f.dt_s >= 25.0, "{name}");
+            assert!(f.flow_window_s >= f.sample_s, "{name}");
+        }
+        assert!(Fidelity::preset("fast").is_none());
+    }
+
+    #[test]
+    fn bisphere_volume_matches_the_lens_formula() {
+        let mut f = Fidelity::preset("paper").unwrap();
+        // Spacing 1: two touching spheres, exactly twice the sphere.
+        f.shape = ParticleShape::Bisphere { spacing: 1.0 };
+        let v1 = 4.0 / 3.0 * std::f64::consts::PI * 0.5e-3_f64.powi(3);
+        assert!((f.particle_volume_m3() - 2.0 * v1).abs() < 1e-18);
+        // Spacing 0: the spheres coincide, one sphere.
+        f.shape = ParticleShape::Bisphere { spacing: 0.0 };
+        assert!((f.particle_volume_m3() - v1).abs() < 1e-18);
+    }
+
+    #[test]
+    fn soft_particles_keep_overlaps_small_under_the_bed_weight() {
+        // Bed of 0.1 m at solid fraction 0.6 and 1500 kg/m³: p = 883 Pa at the bottom.
+        for name in PRESETS {
+            let f = Fidelity::preset(name).unwrap();
+            let rel = f.overlap_check(0.6 * 1500.0 * 9.81 * 0.1, 0.25);
+            assert!(rel < 0.01, "{name}: overlap {rel}");
+        }
+    }
+
+    #[test]
+    fn cohesion_scale_keeps_the_bond_number() {
+        let f = Fidelity::preset("quick").unwrap();
+        // 3 mm against 1 mm: 9×.
+        assert!((f.cohesion_scale() - 9.0).abs() < 1e-12);
+    }
+}
