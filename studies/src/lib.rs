@@ -1,6 +1,7 @@
 //! feedtwin-studies: what the `studies` binary runs, without any terminal code: the physics
 //! verification checks ([`verify`]) and the benchmark cases ([`bench`]).
 
+pub mod analysis;
 pub mod bench;
 pub mod events;
 pub mod feeder;

@@ -1,0 +1,257 @@
+//! The favourable operating window of the seed's case study: where the predicted mean flow is
+//! within the requirements and its standard deviation at most the allowed deviation.
+//!
+//! The window is read off the grid nodes, so its edges are exact to one grid step; it is
+//! reported as ratio ranges at each grid speed. When no node qualifies, the nodes with the
+//! smallest violation (kg/h by which the requirements are missed, summed over the three
+//! limits) are given instead, one per speed, best first.
+
+use super::{AnalysisError, Grid};
+
+/// Flow requirements (all kg/h); the seed's case: 25-30 kg/h, sd at most 2 kg/h.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Requirements {
+    /// Lowest acceptable mean mass flow, kg/h.
+    pub flow_min: f64,
+    /// Highest acceptable mean mass flow, kg/h.
+    pub flow_max: f64,
+    /// Largest acceptable standard deviation of mass flow, kg/h.
+    pub sd_max: f64,
+}
+
+impl Requirements {
+    /// By how much (kg/h) a point with this mean and sd misses the requirements; 0 inside.
+    pub fn violation(&self, mean: f64, sd: f64) -> f64 {
+        (self.flow_min - mean).max(0.0)
+            + (mean - self.flow_max).max(0.0)
+            + (sd - self.sd_max).max(0.0)
+    }
+}
+
+/// A grid node with its predictions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowPoint {
+    /// Screw speed, rpm.
+    pub speed: f64,
+    /// Screw:agitator ratio.
+    pub ratio: f64,
+    /// Predicted mean mass flow, kg/h.
+    pub mean: f64,
+    /// Predicted sd of mass flow, kg/h.
+    pub sd: f64,
+    /// Violation of the requirements, kg/h (0 inside the window).
+    pub violation: f64,
+}
+
+/// The favourable window on a grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatingWindow {
+    /// The requirements it was computed for.
+    pub requirements: Requirements,
+    /// Per node, same layout as [`Grid::z`]: true inside the window.
+    pub mask: Vec<bool>,
+    /// For every grid speed (ascending), the ratio ranges `(lo, hi)` inside the window (empty
+    /// where none).
+    pub ranges: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Only when the window is empty: the least-violating node per speed, best first.
+    pub nearest: Vec<WindowPoint>,
+}
+
+impl OperatingWindow {
+    /// True when no grid node meets the requirements.
+    pub fn is_empty(&self) -> bool {
+        !self.mask.iter().any(|m| *m)
+    }
+
+    /// A short human-readable account: the ranges per speed, or the nearest points.
+    pub fn describe(&self) -> String {
+        let r = &self.requirements;
+        let mut s = format!(
+            "favourable window for mean flow {}-{} kg/h and sd <= {} kg/h:\n",
+            r.flow_min, r.flow_max, r.sd_max
+        );
+        if self.is_empty() {
+            s.push_str("  no operating point meets the requirements; nearest points:\n");
+            for p in &self.nearest {
+                s.push_str(&format!(
+                    "  {:.0} rpm, ratio {:.1}: mean {:.2} kg/h, sd {:.2} kg/h (misses by {:.2} kg/h)\n",
+                    p.speed, p.ratio, p.mean, p.sd, p.violation
+                ));
+            }
+            return s;
+        }
+        for (speed, ranges) in self.ranges.iter().filter(|(_, r)| !r.is_empty()) {
+            let list: Vec<String> = ranges
+                .iter()
+                .map(|(lo, hi)| format!("{lo:.1}-{hi:.1}"))
+                .collect();
+            s.push_str(&format!("  {speed:.0} rpm: ratio {}\n", list.join(", ")));
+        }
+        s
+    }
+}
+
+/// The window of `mean` and `sd` grids (same axes) for `requirements`.
+pub fn favourable_window(
+    mean: &Grid,
+    sd: &Grid,
+    requirements: &Requirements,
+) -> Result<OperatingWindow, AnalysisError> {
+    let (nx, ny) = (mean.x.len(), mean.y.len());
+    if mean.z.len() != nx * ny {
+        return Err(AnalysisError::ShapeMismatch {
+            what: "mean grid values",
+            expected: nx * ny,
+            found: mean.z.len(),
+        });
+    }
+    if sd.x != mean.x || sd.y != mean.y || sd.z.len() != mean.z.len() {
+        return Err(AnalysisError::ShapeMismatch {
+            what: "sd grid (axes must equal the mean grid's)",
+            expected: mean.z.len(),
+            found: sd.z.len(),
+        });
+    }
+    let violation: Vec<f64> = mean
+        .z
+        .iter()
+        .zip(&sd.z)
+        .map(|(m, s)| requirements.violation(*m, *s))
+        .collect();
+    // NaN predictions never qualify (the comparison is false).
+    let mask: Vec<bool> = violation.iter().map(|v| *v == 0.0).collect();
+    let mut ranges = Vec::with_capacity(nx);
+    for i in 0..nx {
+        let mut runs = Vec::new();
+        let mut start: Option<usize> = None;
+        for j in 0..ny {
+            let inside = mask[j * nx + i];
+            match (inside, start) {
+                (true, None) => start = Some(j),
+                (false, Some(s)) => {
+                    runs.push((mean.y[s], mean.y[j - 1]));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(s) = start {
+            runs.push((mean.y[s], mean.y[ny - 1]));
+        }
+        ranges.push((mean.x[i], runs));
+    }
+    let mut nearest = Vec::new();
+    if !mask.iter().any(|m| *m) {
+        for i in 0..nx {
+            let best = (0..ny)
+                .filter(|j| violation[j * nx + i].is_finite())
+                .min_by(|a, b| violation[a * nx + i].total_cmp(&violation[b * nx + i]));
+            if let Some(j) = best {
+                let k = j * nx + i;
+                nearest.push(WindowPoint {
+                    speed: mean.x[i],
+                    ratio: mean.y[j],
+                    mean: mean.z[k],
+                    sd: sd.z[k],
+                    violation: violation[k],
+                });
+            }
+        }
+        nearest.sort_by(|a, b| a.violation.total_cmp(&b.violation));
+    }
+    Ok(OperatingWindow {
+        requirements: *requirements,
+        mask,
+        ranges,
+        nearest,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::linspace;
+
+    const SEED_CASE: Requirements = Requirements {
+        flow_min: 25.0,
+        flow_max: 30.0,
+        sd_max: 2.0,
+    };
+
+    /// mean = 0.12 * speed (kg/h), sd = 0.05 * ratio (kg/h): window is speed 208.3-250 and
+    /// ratio <= 40, computed by hand from the two linear fields.
+    fn linear_fields() -> (Grid, Grid) {
+        let speeds = linspace(100.0, 260.0, 17); // 10 rpm steps
+        let ratios = linspace(0.0, 60.0, 13); // 5 steps
+        let mean = Grid::from_fn(speeds.clone(), ratios.clone(), |s, _| 0.12 * s);
+        let sd = Grid::from_fn(speeds, ratios, |_, r| 0.05 * r);
+        (mean, sd)
+    }
+
+    #[test]
+    fn window_of_linear_fields() {
+        let (mean, sd) = linear_fields();
+        let w = favourable_window(&mean, &sd, &SEED_CASE).unwrap();
+        assert!(!w.is_empty());
+        assert!(w.nearest.is_empty());
+        for (speed, runs) in &w.ranges {
+            // 25 <= 0.12 s <= 30  <=>  208.33 <= s <= 250: nodes 210..250.
+            if (210.0..=250.0).contains(speed) {
+                assert_eq!(runs, &vec![(0.0, 40.0)], "speed {speed}");
+            } else {
+                assert!(runs.is_empty(), "speed {speed}");
+            }
+        }
+        assert_eq!(w.mask.iter().filter(|m| **m).count(), 5 * 9);
+        assert!(w.describe().contains("210 rpm: ratio 0.0-40.0"));
+    }
+
+    #[test]
+    fn split_ranges_at_one_speed() {
+        // sd dips below the limit twice along the ratio axis: two runs.
+        let mean = Grid::from_fn(vec![200.0], linspace(0.0, 10.0, 11), |_, _| 27.0);
+        let sd = Grid::from_fn(vec![200.0], linspace(0.0, 10.0, 11), |_, r| {
+            if (2.0..=3.0).contains(&r) || r >= 7.0 {
+                1.0
+            } else {
+                3.0
+            }
+        });
+        let w = favourable_window(&mean, &sd, &SEED_CASE).unwrap();
+        assert_eq!(w.ranges, vec![(200.0, vec![(2.0, 3.0), (7.0, 10.0)])]);
+    }
+
+    #[test]
+    fn empty_window_gives_nearest_points() {
+        // Mean at most 0.12 * 200 = 24 kg/h: the requirement 25-30 is missed everywhere; the
+        // best node is 200 rpm with ratio <= 40 (violation 1 kg/h, by hand), then 190 rpm.
+        let speeds = linspace(100.0, 200.0, 11);
+        let ratios = linspace(0.0, 60.0, 13);
+        let mean = Grid::from_fn(speeds.clone(), ratios.clone(), |s, _| 0.12 * s);
+        let sd = Grid::from_fn(speeds, ratios, |_, r| 0.05 * r);
+        let w = favourable_window(&mean, &sd, &SEED_CASE).unwrap();
+        assert!(w.is_empty());
+        assert!(w.ranges.iter().all(|(_, r)| r.is_empty()));
+        assert_eq!(w.nearest.len(), 11);
+        let best = w.nearest[0];
+        assert_eq!(best.speed, 200.0);
+        assert!((best.violation - 1.0).abs() < 1e-12);
+        assert!(best.ratio <= 40.0);
+        assert_eq!(w.nearest[1].speed, 190.0);
+        assert!((w.nearest[1].violation - 2.2).abs() < 1e-12);
+        assert!(
+            w.describe()
+                .contains("no operating point meets the requirements")
+        );
+    }
+
+    #[test]
+    fn mismatched_grids_are_refused() {
+        let (mean, _) = linear_fields();
+        let sd = Grid::from_fn(vec![1.0], vec![1.0], |_, _| 0.0);
+        assert!(matches!(
+            favourable_window(&mean, &sd, &SEED_CASE),
+            Err(AnalysisError::ShapeMismatch { .. })
+        ));
+    }
+}
