@@ -12,14 +12,17 @@
 //! - `force` is the force on i; j receives its opposite;
 //! - `f_normal` is the signed normal force magnitude, positive when compressive (Eq. 15).
 
+pub mod abi;
 pub mod batch;
 pub mod composed;
+pub mod export;
 pub mod material;
 pub mod parts;
 pub mod vec3;
 
 pub use batch::{ContactBatch, ContactOutput};
 pub use composed::Composed;
+pub use export::{ContactPlugin, ParamSpec, Params};
 pub use material::{Interaction, MaterialError, MaterialTable, PairConstants, Species};
 
 /// A contact law evaluated over batches of contacts.
