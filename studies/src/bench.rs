@@ -90,7 +90,8 @@ pub fn lattice() -> Vec<[f64; 3]> {
     out
 }
 
-fn materials(v: Variant) -> MaterialTable {
+/// The case's material table for variant `v`.
+pub fn materials(v: Variant) -> MaterialTable {
     let p = Species {
         name: "bench".into(),
         youngs_modulus: 5.0e6,
@@ -107,7 +108,8 @@ fn materials(v: Variant) -> MaterialTable {
     MaterialTable::single(p, it).expect("benchmark materials are valid")
 }
 
-fn law(v: Variant, m: &MaterialTable) -> Arc<dyn ContactLaw> {
+/// The compiled-in law of variant `v`.
+pub fn law(v: Variant, m: &MaterialTable) -> Arc<dyn ContactLaw> {
     match v {
         Variant::A => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_cdt(m)),
         Variant::B => Arc::new(feedtwin_hm_jkr::hm_jkr_cdt(m)),
@@ -124,6 +126,17 @@ pub fn build(
 ) -> Simulation {
     let m = materials(v);
     let l = law(v, &m);
+    build_with(m, l, threads, belt, state)
+}
+
+/// The closed box of [`build`] with any material table and law (for plugin laws and tests).
+pub fn build_with(
+    m: MaterialTable,
+    l: Arc<dyn ContactLaw>,
+    threads: usize,
+    belt: f64,
+    state: &[([f64; 3], [f64; 3], [f64; 3])],
+) -> Simulation {
     // The domain guard box is a little larger than the walls so overlapping particles are
     // inside it.
     let domain = Aabb::new(
@@ -182,9 +195,8 @@ fn cache_path(settle: u64) -> PathBuf {
     dir.join(format!("sheared-box-settled-{settle}.bin"))
 }
 
-type State = Vec<([f64; 3], [f64; 3], [f64; 3])>;
-
-fn state_of(sim: &Simulation) -> State {
+/// The state of `sim` in particle-id order.
+pub fn state_of(sim: &Simulation) -> State {
     let st = sim.particles();
     let mut rows: Vec<usize> = (0..st.len()).collect();
     rows.sort_by_key(|&k| st.id[k]);
@@ -225,6 +237,9 @@ fn load(path: &PathBuf) -> Option<State> {
             .collect(),
     )
 }
+
+/// The state of a simulation (position, velocity, angular velocity) in particle-id order.
+pub type State = Vec<([f64; 3], [f64; 3], [f64; 3])>;
 
 /// The settled bed: from the cache when present, otherwise settled now (variant a, floor at
 /// rest, `settle` steps) and cached.
@@ -316,4 +331,73 @@ pub fn sheared_box(
         contacts: stats.contacts + stats.wall_contacts,
         bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
     })
+}
+
+/// Wall-clock times of the timed phase for the compiled-in law and for a law spec, measured
+/// alternately in one process (A/B, B/A, ...), because this machine's timings drift by tens
+/// of percent between runs (STACK.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AbResult {
+    /// Seconds per round with the compiled-in law of the variant.
+    pub compiled: Vec<f64>,
+    /// Seconds per round with the law spec.
+    pub spec: Vec<f64>,
+    /// Contacts at the end of the last spec run.
+    pub contacts: usize,
+}
+
+/// The median of `x` (NaN when empty).
+pub fn median(x: &[f64]) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+/// Runs the sheared box `rounds` times with the compiled-in law of `v` and with the law
+/// `spec` (e.g. `plugin:PATH` for variant c), alternating which goes first.
+pub fn sheared_box_ab(
+    v: Variant,
+    spec: &str,
+    threads: usize,
+    settle: u64,
+    steps: u64,
+    rounds: usize,
+    log: &mut dyn FnMut(&str),
+) -> Result<AbResult, String> {
+    let state = settled(threads, settle, log).map_err(|e| e.to_string())?;
+    let m = materials(v);
+    let spec_law = crate::laws::build(spec, &m)?;
+    let mut out = AbResult {
+        compiled: Vec::new(),
+        spec: Vec::new(),
+        contacts: 0,
+    };
+    let time = |l: Arc<dyn ContactLaw>| -> Result<(f64, usize), String> {
+        let mut sim = build_with(m.clone(), l, threads, 0.2, &state);
+        sim.run(1).map_err(|e| e.to_string())?;
+        let t = Instant::now();
+        sim.run(steps).map_err(|e| e.to_string())?;
+        let s = sim.stats();
+        Ok((t.elapsed().as_secs_f64(), s.contacts + s.wall_contacts))
+    };
+    for r in 0..rounds {
+        for k in 0..2 {
+            let plugin_turn = (r + k) % 2 == 1;
+            if plugin_turn {
+                let (t, c) = time(spec_law.clone())?;
+                out.spec.push(t);
+                out.contacts = c;
+                log(&format!("  round {r}: {spec}: {t:.3} s"));
+            } else {
+                let (t, _) = time(law(v, &m))?;
+                out.compiled.push(t);
+                log(&format!("  round {r}: compiled-in: {t:.3} s"));
+            }
+        }
+    }
+    Ok(out)
 }

@@ -6,4 +6,5 @@ pub mod bench;
 pub mod events;
 pub mod feeder;
 pub mod laws;
+pub mod plugins;
 pub mod verify;
