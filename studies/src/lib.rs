@@ -6,5 +6,6 @@ pub mod bench;
 pub mod events;
 pub mod feeder;
 pub mod laws;
+pub mod plot;
 pub mod plugins;
 pub mod verify;

@@ -1,0 +1,83 @@
+//! A generic multi-line XY plot (error histories, convergence, any curve family).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::lines::{Frame, draw_legend, draw_lines};
+use super::{Figure, PlotError, Series, check_series, save};
+
+/// What [`xy_lines`] draws.
+#[derive(Debug, Clone, Copy)]
+pub struct XyPlot<'a> {
+    /// Figure title.
+    pub title: &'a str,
+    /// x-axis label with its unit, e.g. "iteration (-)".
+    pub x_label: &'a str,
+    /// y-axis label with its unit.
+    pub y_label: &'a str,
+    /// The lines, one colour and legend entry each.
+    pub series: &'a [Series<'a>],
+    /// Mark each data point with a dot as well.
+    pub points: bool,
+}
+
+impl Figure for XyPlot<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let (x, y) = Frame::ranges(self.series, 0.02, 0.08, 0.1)?;
+        let frame = Frame {
+            title: self.title,
+            x_label: self.x_label,
+            y_label: self.y_label,
+            x,
+            y,
+        };
+        let mut chart = frame.draw(root)?;
+        draw_lines(&mut chart, self.series, self.points)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
+    }
+}
+
+/// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels (e.g. 900 x 600).
+pub fn xy_lines(path: &Path, plot: &XyPlot<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+    check_series(plot.series)?;
+    save(plot, path, size)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::test_util::{assert_png, temp_dir};
+
+    #[test]
+    fn writes_a_png_of_two_lines() {
+        let dir = temp_dir("xy");
+        let x: Vec<f64> = (1..=40).map(f64::from).collect();
+        let a: Vec<f64> = x.iter().map(|x| 10.0 / x).collect();
+        let b: Vec<f64> = x.iter().map(|x| 8.0 * (-x / 10.0).exp()).collect();
+        let series = [
+            Series {
+                label: "mean flow error",
+                x: &x,
+                y: &a,
+            },
+            Series {
+                label: "sd error",
+                x: &x,
+                y: &b,
+            },
+        ];
+        let path = dir.join("errors.png");
+        let plot = XyPlot {
+            title: "calibration error history",
+            x_label: "iteration (-)",
+            y_label: "relative error (%)",
+            series: &series,
+            points: true,
+        };
+        xy_lines(&path, &plot, (900, 600)).unwrap();
+        assert_png(&path, (900, 600), 15_000);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
