@@ -3,8 +3,12 @@
 //! values from which a builder makes the assembly. Simulations (`feedtwin-studies`) consume
 //! assemblies without knowing which builder made them.
 
-use feedtwin_core::walls::Shape;
-use feedtwin_core::{Aabb, Body, Motion, Sink, Vec3};
+pub mod clearance;
+pub mod mesh;
+
+use feedtwin_core::walls::{Shape, TriMeshWall};
+use feedtwin_core::{Aabb, Body, BodyHandle, Motion, Simulation, Sink, Vec3};
+use std::sync::Arc;
 
 /// An error building a geometry.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -324,6 +328,14 @@ impl Assembly {
     pub fn part(&self, name: &str) -> Option<&Part> {
         self.parts.iter().find(|p| p.name == name)
     }
+}
+
+/// Opens a gate during a run: the body keeps its handle (handles of later bodies and contact
+/// histories stay valid) but its surface becomes an empty mesh, which no particle touches.
+pub fn open_gate(sim: &mut Simulation, gate: BodyHandle) {
+    let empty =
+        TriMeshWall::new(Vec::new(), Vec::new()).expect("an empty mesh has no invalid triangle");
+    sim.body_mut(gate).shape = Shape::Mesh(Arc::new(empty));
 }
 
 #[cfg(test)]
