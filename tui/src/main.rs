@@ -3,6 +3,8 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod plugins_cmd;
+
 #[derive(Parser)]
 #[command(
     name = "studies",
@@ -47,11 +49,19 @@ enum Command {
         #[arg(long, default_value_t = 20000)]
         settle_steps: u64,
     },
+    /// List contact-law plugins, check one, or time one against the compiled-in law.
+    ///
+    /// Example: `studies plugins check target/release/libfeedtwin_plugin_capillary.so`
+    Plugins {
+        #[command(subcommand)]
+        cmd: plugins_cmd::PluginsCmd,
+    },
 }
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Verify { only, list } => verify(only.as_deref(), list),
         Command::Bench {
             case,
