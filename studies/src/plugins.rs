@@ -195,7 +195,7 @@ impl fmt::Display for CheckReport {
         )?;
         writeln!(
             f,
-            "  contact time {:.4e} s ({} steps)",
+            "  contact time {:.4e} s ({} steps integrated)",
             c.contact_time, c.steps
         )?;
         writeln!(f, "  restitution {:.4}", c.restitution)?;
