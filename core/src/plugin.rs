@@ -318,18 +318,9 @@ impl Plugin {
             // SAFETY: `params` addresses `n_params` static entries (ABI.md).
             let raw = unsafe { std::slice::from_raw_parts(vt.params, vt.n_params) };
             raw.iter()
-                .map(|p| {
-                    // SAFETY: as for the name.
-                    let s = |c| unsafe { text(c) }.unwrap_or_default();
-                    Param {
-                        name: s(p.name),
-                        unit: s(p.unit),
-                        doc: s(p.doc),
-                        default: p.default,
-                        min: p.min,
-                        max: p.max,
-                    }
-                })
+                // SAFETY: the strings are nul-terminated text of the library, which is never
+                // unloaded; they are copied into owned strings at once.
+                .map(|p| Param::from(unsafe { ParamSpec::from_static(p) }))
                 .collect()
         };
         // SAFETY: as for the name.
