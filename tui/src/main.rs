@@ -3,6 +3,8 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod run_cmd;
+
 mod plugins_cmd;
 
 #[derive(Parser)]
@@ -18,6 +20,25 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a study headless: every scenario, then the summary table, analysis and plots.
+    ///
+    /// Without a file, runs the embedded quick study (examples/quick.toml). A rerun of the
+    /// same command skips finished scenarios and resumes interrupted ones.
+    ///
+    /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
+    Run {
+        /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
+        file: Option<std::path::PathBuf>,
+        /// Output directory (default: results/<study name>).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Worker threads in total, split between and within scenarios (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Replace the study's fidelity preset: quick, standard or paper.
+        #[arg(long, value_parser = ["quick", "standard", "paper"])]
+        fidelity: Option<String>,
+    },
     /// Run the analytical physics checks of VERIFICATION.md and print a table.
     ///
     /// Example: `studies verify` or `studies verify --only chung-ooi-1`
@@ -61,6 +82,12 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Run {
+            file,
+            out,
+            jobs,
+            fidelity,
+        } => run_cmd::run(file.as_deref(), out, jobs, fidelity),
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Verify { only, list } => verify(only.as_deref(), list),
         Command::Bench {

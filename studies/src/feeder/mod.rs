@@ -6,7 +6,6 @@ pub mod fidelity;
 pub mod observe;
 pub mod powder;
 pub mod run;
-pub mod spectrum;
 
 pub use fidelity::{Fidelity, ParticleShape};
 pub use powder::{PairProps, Powder};

@@ -1,6 +1,7 @@
 //! The virtual catch scale and the seed's observables (Eq. 1-3), computed from the sink log
 //! and the sampled series: pure functions, so each is tested against hand-made signals.
 
+use crate::analysis as stats;
 use serde::{Deserialize, Serialize};
 
 /// One sampled row of a scenario's time series.
@@ -114,18 +115,15 @@ pub fn feed_factor_g_rev(mass_flow_kg_h: f64, screw_rpm: f64) -> f64 {
     (mass_flow_kg_h * 1000.0 / 3600.0) / (screw_rpm / 60.0)
 }
 
-/// Mean and (sample) standard deviation.
+/// Mean and sample standard deviation; NaN where undefined (no values; sd of one value is 0).
 pub fn mean_sd(x: &[f64]) -> (f64, f64) {
-    let n = x.len();
-    if n == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = x.iter().sum::<f64>() / n as f64;
-    if n == 1 {
-        return (m, 0.0);
-    }
-    let v = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1) as f64;
-    (m, v.sqrt())
+    let m = stats::mean(x).unwrap_or(f64::NAN);
+    let sd = if x.len() == 1 {
+        0.0
+    } else {
+        stats::sd(x).unwrap_or(f64::NAN)
+    };
+    (m, sd)
 }
 
 /// Fill-level bands (%) in which the feed factor is averaged: "medium" is the seed's initial
@@ -191,13 +189,5 @@ mod tests {
         assert_eq!(feed_factor_in_band(&samples, 0.5, m), 2.0);
         assert_eq!(feed_factor_in_band(&samples, 0.5, l), 0.5);
         assert!(feed_factor_in_band(&samples, 0.5, (0.0, 1.0)).is_nan());
-    }
-
-    #[test]
-    fn mean_sd_of_known_values() {
-        let (m, s) = mean_sd(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
-        assert_eq!(m, 5.0);
-        // Sample variance 32/7.
-        assert!((s - (32.0f64 / 7.0).sqrt()).abs() < 1e-12);
     }
 }

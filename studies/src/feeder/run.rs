@@ -79,6 +79,7 @@ pub enum ScenarioError {
 enum Phase {
     Fill,
     Settle,
+    Prime,
     Feed,
 }
 
@@ -87,6 +88,7 @@ impl Phase {
         match self {
             Phase::Fill => "fill",
             Phase::Settle => "settle",
+            Phase::Prime => "prime",
             Phase::Feed => "feed",
         }
     }
@@ -103,6 +105,7 @@ struct State {
     stalled_inserts: u32,
     factory_rng: u64,
     mass_in_kg: f64,
+    prime_out_kg: f64,
     feed_start_s: f64,
     band_edges: Vec<f64>,
     front0: usize,
@@ -225,6 +228,8 @@ fn build(s: &Scenario, asm: &Assembly) -> Result<Machine, ScenarioError> {
         .aabb;
     let mut factory = Factory::new(factory_box, template, 0, s.seed);
     factory.gap = 0.05 * r;
+    // Thrown down at 0.5 m/s so the fill takes less simulated time than a fall from rest.
+    factory.velocity = [0.0, 0.0, -0.5];
     let full_mass_kg = asm.full_volume_m3 * f.solid_fraction() * rho;
     let target =
         (f.fill_pct / 100.0 * full_mass_kg / (f.particle_volume_m3() * rho)).round() as usize;
@@ -289,6 +294,7 @@ pub fn run(
             stalled_inserts: 0,
             factory_rng: m.factory.rng_state(),
             mass_in_kg: 0.0,
+            prime_out_kg: 0.0,
             feed_start_s: 0.0,
             band_edges: Vec::new(),
             front0: 0,
@@ -312,6 +318,7 @@ pub fn run(
     let n_insert = steps_of(INSERT_EVERY_S, dt);
     let n_settle = steps_of(f.settle_s, dt);
     let n_feed = steps_of(f.feed_s, dt);
+    let n_prime_max = steps_of(f.prime_max_s, dt);
     let n_sample = steps_of(f.sample_s, dt);
     let n_ckpt = if f.checkpoint_s > 0.0 {
         steps_of(f.checkpoint_s, dt)
@@ -352,7 +359,7 @@ pub fn run(
         let chunk = match st.phase {
             Phase::Fill => n_insert - st.phase_steps % n_insert,
             Phase::Settle => (n_settle - st.phase_steps).min(n_sample),
-            Phase::Feed => n_sample - st.phase_steps % n_sample,
+            Phase::Prime | Phase::Feed => n_sample - st.phase_steps % n_sample,
         };
         if st.phase == Phase::Fill && st.phase_steps % n_insert == 0 {
             insert(s, &mut m, &mut st)?;
@@ -378,9 +385,31 @@ pub fn run(
             Phase::Settle => {
                 if st.phase_steps >= n_settle {
                     start_feed(s, asm, &mut m, &mut st);
+                    if f.prime_max_s > 0.0 {
+                        st.phase = Phase::Prime;
+                    }
                     if f.vtk_s >= 0.0 {
                         write_vtk(&m.sim, &vtk_dir, "feed_start")?;
                     }
+                }
+            }
+            Phase::Prime => {
+                // Primed when the outlet delivers its first particle: the catch scale is tared
+                // there, as in the experiments (tare, fill, prime, then measure).
+                let log = m.sim.sink_log();
+                if log.len() > st.sink_seen || st.phase_steps >= n_prime_max {
+                    if log.len() == st.sink_seen {
+                        let _ = events.send(Event::Log(format!(
+                            "{}: no particle reached the outlet within prime_max_s = {} s; \
+                             measuring from here",
+                            s.name, f.prime_max_s
+                        )));
+                    }
+                    st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
+                    st.sink_seen = log.len();
+                    st.feed_start_s = m.sim.time();
+                    st.phase = Phase::Feed;
+                    st.phase_steps = 0;
                 }
             }
             Phase::Feed => {
@@ -399,7 +428,7 @@ pub fn run(
                         &format!("t{:07.3}", m.sim.time() - st.feed_start_s),
                     )?;
                 }
-                let net = st.mass_in_kg - st.scale.total();
+                let net = st.mass_in_kg - st.prime_out_kg - st.scale.total();
                 if st.phase_steps >= n_feed || net <= 0.005 * st.mass_in_kg {
                     break;
                 }
@@ -546,7 +575,7 @@ fn record(s: &Scenario, asm: &Assembly, m: &mut Machine, st: &mut State) {
     st.sink_seen = m.sim.sink_log().len();
     let t = m.sim.time() - t0;
     let flow_kg_h = st.scale.flow_at(t, f.flow_window_s) * 3600.0;
-    let net = st.mass_in_kg - st.scale.total();
+    let net = st.mass_in_kg - st.prime_out_kg - st.scale.total();
     let sums = m.sim.normal_force_sums();
     let angle = |x: Option<&(BodyHandle, usize)>| {
         x.map_or(f64::NAN, |&(h, _)| m.sim.bodies()[h.0 as usize].angle)
@@ -593,9 +622,16 @@ fn summarize(s: &Scenario, asm: &Assembly, m: &Machine, st: &State) -> ScenarioS
         .collect();
     let flows: Vec<f64> = after.iter().map(|x| x.mass_flow_kg_h).collect();
     let (mean, sd) = observe::mean_sd(&flows);
-    let initial_fill = observe::fill_level_pct(st.mass_in_kg, m.full_mass_kg);
+    let initial_fill = observe::fill_level_pct(st.mass_in_kg - st.prime_out_kg, m.full_mass_kg);
     let [medium, low] = observe::fill_bands(initial_fill);
-    let (freq, amp) = crate::feeder::spectrum::dominant(&flows, f.sample_s);
+    // Periods shorter than the flow window are smoothed away by Eq. 1, so scan up to 1/window.
+    let (freq, amp) = crate::analysis::dominant_frequency(
+        &flows,
+        f.sample_s,
+        0.0,
+        (1.0 / f.flow_window_s).min(0.5 / f.sample_s),
+    )
+    .map_or((f64::NAN, f64::NAN), |p| (p.frequency, p.amplitude));
     let agitator_rev_s = s.screw_rpm / s.ratio / 60.0;
     let blades = asm
         .parts
@@ -645,7 +681,7 @@ fn summarize(s: &Scenario, asm: &Assembly, m: &Machine, st: &State) -> ScenarioS
         force_right_n: fr,
         force_diff_rel: (fl - fr) / fr,
         mass_in_kg: st.mass_in_kg,
-        mass_out_kg: st.scale.total(),
+        mass_out_kg: st.prime_out_kg + st.scale.total(),
         particles: st.inserted,
         wall_seconds: st.wall_seconds,
         particle_steps_per_s: st.particle_steps / st.wall_seconds.max(1e-9),

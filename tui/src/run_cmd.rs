@@ -1,0 +1,165 @@
+//! `studies run`: a study headless, with one progress line per scenario on stderr and the
+//! results table at the end; the exit code says whether every scenario finished.
+
+use anyhow::{Result, bail};
+use feedtwin_studies::events::{Controls, Event, ScenarioInfo};
+use feedtwin_studies::runner::{RunOptions, run_study};
+use feedtwin_studies::study::{Study, default_study, load_study};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Loads the study at `file`, or the embedded quick study.
+pub fn study_of(file: Option<&Path>) -> Result<Study> {
+    Ok(match file {
+        Some(p) => load_study(p)?,
+        None => default_study(),
+    })
+}
+
+/// Runs the study; returns an error unless every scenario finished.
+pub fn run(
+    file: Option<&Path>,
+    out: Option<PathBuf>,
+    jobs: usize,
+    fidelity: Option<String>,
+) -> Result<()> {
+    let study = study_of(file)?;
+    let out_dir = out.unwrap_or_else(|| study.default_out());
+    let opts = RunOptions {
+        out_dir: out_dir.clone(),
+        jobs,
+        fidelity,
+    };
+    let (tx, rx) = std::sync::mpsc::channel();
+    let n = study.scenarios(1).len();
+    let controls = Arc::new(Controls::new(n));
+    let runner = std::thread::spawn({
+        let study = study.clone();
+        let controls = controls.clone();
+        move || run_study(&study, &opts, tx, controls)
+    });
+    let start = Instant::now();
+    let mut infos: Vec<ScenarioInfo> = Vec::new();
+    let mut done = 0usize;
+    let mut last_line = vec![Instant::now(); n];
+    let mut rows = Vec::new();
+    for ev in rx {
+        match ev {
+            Event::StudyStarted {
+                name,
+                out_dir,
+                scenarios,
+            } => {
+                eprintln!("study `{name}`: {} scenarios -> {out_dir}", scenarios.len());
+                infos = scenarios;
+            }
+            Event::ScenarioStarted { index, from_time } => {
+                let name = infos.get(index).map_or("?", |i| i.name.as_str());
+                if from_time > 0.0 {
+                    eprintln!(
+                        "[{}/{}] {name}: resuming from t = {from_time:.3} s",
+                        done,
+                        infos.len()
+                    );
+                } else {
+                    eprintln!("[{}/{}] {name}: started", done, infos.len());
+                }
+            }
+            Event::Progress {
+                index,
+                sim_time,
+                phase,
+                particles,
+                particle_steps_per_s,
+                eta_s,
+            } => {
+                if last_line[index].elapsed().as_secs_f64() >= 10.0 {
+                    last_line[index] = Instant::now();
+                    let i = &infos[index];
+                    eprintln!(
+                        "[{}/{}] {}: {phase} t = {sim_time:.3}/{:.2} s, {particles} particles, {:.2e} particle-steps/s, ETA {:.0} s",
+                        done,
+                        infos.len(),
+                        i.name,
+                        i.end_time,
+                        particle_steps_per_s,
+                        eta_s
+                    );
+                }
+            }
+            Event::ScenarioFinished {
+                index,
+                summary,
+                resumed,
+            } => {
+                done += 1;
+                let i = &infos[index];
+                eprintln!(
+                    "[{}/{}] {}: {} mean {:.2} kg/h, sd {:.2} kg/h ({:.0} s)",
+                    done,
+                    infos.len(),
+                    i.name,
+                    if resumed { "already done," } else { "done," },
+                    summary.mean_flow_kg_h,
+                    summary.sd_flow_kg_h,
+                    summary.wall_seconds
+                );
+                rows.push((index, summary));
+            }
+            Event::ScenarioFailed { index, message } => {
+                done += 1;
+                eprintln!(
+                    "[{}/{}] {}: FAILED: {message}",
+                    done,
+                    infos.len(),
+                    infos[index].name
+                );
+            }
+            Event::ScenarioCancelled { index } => {
+                eprintln!("{}: cancelled", infos[index].name);
+            }
+            Event::StudyFinished { ok, outputs } => {
+                for o in outputs {
+                    eprintln!("wrote {o}");
+                }
+                eprintln!(
+                    "study {} in {:.0} s",
+                    if ok { "finished" } else { "incomplete" },
+                    start.elapsed().as_secs_f64()
+                );
+            }
+            Event::Sample { .. } => {}
+            Event::Log(l) => eprintln!("{l}"),
+        }
+    }
+    let ok = runner
+        .join()
+        .map_err(|_| anyhow::anyhow!("the runner panicked"))??;
+    rows.sort_by_key(|r| r.0);
+    println!(
+        "{:<28} {:>8} {:>6} {:>10} {:>9} {:>10} {:>10}",
+        "scenario", "rpm", "ratio", "mean kg/h", "sd kg/h", "FF g/rev", "L/R diff"
+    );
+    for (i, s) in &rows {
+        let info = &infos[*i];
+        println!(
+            "{:<28} {:>8} {:>6} {:>10.2} {:>9.2} {:>10.3} {:>9.1}%",
+            info.name,
+            info.screw_rpm,
+            info.ratio,
+            s.mean_flow_kg_h,
+            s.sd_flow_kg_h,
+            s.feed_factor_medium_g_rev,
+            100.0 * s.force_diff_rel
+        );
+    }
+    if !ok {
+        bail!(
+            "{} of {} scenarios did not finish; rerun the same command to resume",
+            infos.len() - rows.len(),
+            infos.len()
+        );
+    }
+    Ok(())
+}
