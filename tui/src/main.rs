@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod run_cmd;
 
 mod plugins_cmd;
+mod tui;
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +28,27 @@ enum Command {
     ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
     Run {
+        /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
+        file: Option<std::path::PathBuf>,
+        /// Output directory (default: results/<study name>).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Worker threads in total, split between and within scenarios (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Replace the study's fidelity preset: quick, standard or paper.
+        #[arg(long, value_parser = ["quick", "standard", "paper"])]
+        fidelity: Option<String>,
+    },
+    /// Run a study under a live terminal UI: progress gauges, mass-flow sparklines, results
+    /// table, heat maps and a detail view per scenario.
+    ///
+    /// Writes the same results as `studies run` and resumes the same way. Keys: Tab or 1-4
+    /// switch views, arrows select, p pauses or resumes, c cancels, q quits (running
+    /// scenarios are cancelled and keep their checkpoints).
+    ///
+    /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
+    Tui {
         /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
         file: Option<std::path::PathBuf>,
         /// Output directory (default: results/<study name>).
@@ -88,6 +110,17 @@ fn main() -> Result<()> {
             jobs,
             fidelity,
         } => run_cmd::run(file.as_deref(), out, jobs, fidelity),
+        Command::Tui {
+            file,
+            out,
+            jobs,
+            fidelity,
+        } => tui::run(tui::Options {
+            file,
+            out,
+            jobs,
+            fidelity,
+        }),
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Verify { only, list } => verify(only.as_deref(), list),
         Command::Bench {

@@ -1,0 +1,256 @@
+//! End-to-end test of `studies tui` in a real terminal: tmux runs the binary on
+//! examples/tiny.toml, the test reads the screen with `capture-pane` until the scenarios have
+//! finished, checks the gauges, sparklines and the results table, quits with `q` and checks
+//! that the shell got its screen back and that the result files are on disk.
+//!
+//! Skipped (with a message) when tmux is missing; `.ci/run` installs it.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::thread::sleep;
+use std::time::{Duration, Instant};
+
+/// The workspace root (this crate lives in `tests/`).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("workspace root")
+        .to_path_buf()
+}
+
+/// Builds the `studies` binary in this test's own profile and returns its path.
+fn studies_binary() -> PathBuf {
+    // NOTE: a binary of another package is not built for this crate's tests; build it with the
+    // same cargo, target dir and profile (a no-op when it is fresh).
+    let exe = std::env::current_exe().expect("test executable");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps/<test>");
+    let release = profile_dir.file_name().is_some_and(|n| n == "release");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(root())
+        .args(["build", "-p", "feedtwin-tui", "--bin", "studies"]);
+    if release {
+        cmd.arg("--release");
+    }
+    if let Some(target) = profile_dir.parent() {
+        cmd.env("CARGO_TARGET_DIR", target);
+    }
+    let status = cmd.status().expect("run cargo build");
+    assert!(status.success(), "cargo build of the studies binary failed");
+    let bin = profile_dir.join(format!("studies{}", std::env::consts::EXE_SUFFIX));
+    assert!(bin.exists(), "{} missing after the build", bin.display());
+    bin
+}
+
+/// A tmux server of our own (its own socket), killed when dropped.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn cmd(&self, args: &[&str]) -> std::process::Output {
+        Command::new("tmux")
+            .arg("-L")
+            .arg(&self.socket)
+            .args(args)
+            .output()
+            .expect("run tmux")
+    }
+
+    fn capture(&self) -> String {
+        String::from_utf8_lossy(&self.cmd(&["capture-pane", "-p", "-t", "e2e"]).stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", "e2e"];
+        args.extend_from_slice(keys);
+        assert!(self.cmd(&args).status.success(), "tmux send-keys {keys:?}");
+    }
+
+    /// Captures the pane until `ok` holds (returns the screen) or `timeout` passes (panics
+    /// with the last screen); panics at once when `bad` holds.
+    fn wait_for(
+        &self,
+        what: &str,
+        timeout: Duration,
+        ok: impl Fn(&str) -> bool,
+        bad: impl Fn(&str) -> bool,
+    ) -> String {
+        let t = Instant::now();
+        loop {
+            let screen = self.capture();
+            if ok(&screen) {
+                return screen;
+            }
+            assert!(!bad(&screen), "while waiting for {what}:\n{screen}");
+            assert!(
+                t.elapsed() < timeout,
+                "timed out after {:.0} s waiting for {what}; screen:\n{screen}",
+                timeout.as_secs_f64()
+            );
+            sleep(Duration::from_millis(300));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.cmd(&["kill-server"]);
+    }
+}
+
+#[test]
+fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        println!("SKIPPED tui_e2e: tmux is not installed (.ci/run installs it)");
+        return;
+    }
+    let bin = studies_binary();
+    let out =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tui_e2e_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+
+    let tmux = Tmux {
+        socket: format!("feedtwin-e2e-{}", std::process::id()),
+    };
+    // NOTE: a plain shell with a known prompt, so "the terminal was restored" can be checked
+    // as "the prompt is back and no UI is on the screen".
+    let started = tmux.cmd(&[
+        "new-session",
+        "-d",
+        "-s",
+        "e2e",
+        "-x",
+        "100",
+        "-y",
+        "30",
+        "-e",
+        "PS1=E2E-PROMPT$ ",
+        "bash --norc --noprofile",
+    ]);
+    assert!(started.status.success(), "tmux new-session: {started:?}");
+    let command = format!(
+        "cd '{}' && '{}' tui examples/tiny.toml --out '{}' --jobs 2",
+        root().display(),
+        bin.display(),
+        out.display()
+    );
+    tmux.keys(&[&command, "Enter"]);
+
+    let failed =
+        |s: &str| s.contains(" failed ") || s.contains("runner error") || s.contains("Error:");
+    // The header counts finished scenarios; the status line says when the study is written.
+    let screen = tmux.wait_for(
+        "the tiny study to finish",
+        Duration::from_secs(900),
+        |s| s.contains("2/2 done") && s.contains("every scenario finished; wrote"),
+        failed,
+    );
+    println!("overview:\n{screen}");
+    assert!(screen.contains("1 Scenarios│2 Results"), "tab bar");
+    // gauges: full, labelled 100 %, in the scenario rows
+    let rows: Vec<&str> = screen
+        .lines()
+        .filter(|l| l.contains("_rep0") && l.contains("done"))
+        .collect();
+    assert!(rows.len() >= 2, "two list rows:\n{screen}");
+    assert!(
+        rows.iter()
+            .filter(|r| r.contains("100%") && r.contains('█'))
+            .count()
+            >= 2,
+        "gauges:\n{screen}"
+    );
+    // sparklines: the panel, a mean/sd title and bars of several heights
+    assert!(screen.contains("Mass flow"), "sparkline panel:\n{screen}");
+    assert!(
+        screen.contains(" mean ") && screen.contains(" sd "),
+        "mean and sd:\n{screen}"
+    );
+    // NOTE: the tiny study's flow may be constant (zero while the powder has not reached the
+    // outlet): a flat line of the lowest bar still counts, so look for any bar level.
+    let lines: Vec<&str> = screen.lines().collect();
+    let title = lines
+        .iter()
+        .position(|l| l.contains("_rep0 done mean"))
+        .unwrap_or_else(|| panic!("no sparkline title:\n{screen}"));
+    let bars = lines[title + 1..(title + 3).min(lines.len())].concat();
+    assert!(
+        bars.chars().any(|c| "▁▂▃▄▅▆▇█".contains(c)),
+        "sparkline bars:\n{screen}"
+    );
+
+    // the results table has both rows with numbers
+    tmux.keys(&["2"]);
+    let table = tmux.wait_for(
+        "the results table",
+        Duration::from_secs(10),
+        |s| s.contains("mean") && s.contains("kg/h") && s.contains("(2 of 2)"),
+        failed,
+    );
+    println!("results:\n{table}");
+    let rows: Vec<&str> = table.lines().filter(|l| l.contains("s243_r")).collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    for r in &rows {
+        assert!(r.contains("poor") && r.contains("243"), "{r}");
+        assert!(
+            r.chars().filter(char::is_ascii_digit).count() > 6,
+            "numbers in {r}"
+        );
+    }
+
+    // the detail view draws the charts
+    tmux.keys(&["4"]);
+    tmux.wait_for(
+        "the detail view",
+        Duration::from_secs(10),
+        |s| s.contains("Mass flow (kg/h) vs time (s)") && s.contains("Region forces"),
+        failed,
+    );
+
+    // quit: the alternate screen is left, the prompt is back, the exit message printed
+    tmux.keys(&["q"]);
+    let after = tmux.wait_for(
+        "the shell prompt after quitting",
+        Duration::from_secs(20),
+        |s| s.contains("study finished; results in") && s.trim_end().ends_with("E2E-PROMPT$"),
+        |_| false,
+    );
+    println!("after quitting:\n{after}");
+    assert!(!after.contains("Scenarios│"), "UI left on screen:\n{after}");
+    let alt = tmux.cmd(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"]);
+    assert_eq!(
+        String::from_utf8_lossy(&alt.stdout).trim(),
+        "0",
+        "still on the alternate screen"
+    );
+    // raw mode is off: the shell echoes what is typed
+    tmux.keys(&["echo restored-$((40+2))", "Enter"]);
+    tmux.wait_for(
+        "the shell to echo",
+        Duration::from_secs(10),
+        |s| s.contains("restored-42"),
+        |_| false,
+    );
+
+    // the same result files as `studies run`
+    let results = feedtwin_studies::runner::read_results(&out);
+    assert_eq!(
+        results.len(),
+        2,
+        "finished scenario directories in {}",
+        out.display()
+    );
+    for (name, s) in &results {
+        assert!(s.mean_flow_kg_h.is_finite(), "{name}: mean flow");
+    }
+    assert!(
+        out.join("summary.csv").exists(),
+        "summary.csv in {}",
+        out.display()
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
