@@ -39,9 +39,7 @@ use feedtwin_core::walls::Shape;
 use feedtwin_core::{Aabb, Sink, Vec3};
 use feedtwin_geometry::clearance::{self, Clearance};
 use feedtwin_geometry::mesh::MeshBuilder;
-use feedtwin_geometry::{
-    Assembly, Dimension, Dimensions, GeometryError, Part, Region, Role, region,
-};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Region, Role, dim, region};
 pub use layout::Layout;
 use std::f64::consts::{PI, TAU};
 
@@ -66,24 +64,6 @@ impl Default for Options {
             simplified: false,
             min_clearance_m: 0.5e-3,
         }
-    }
-}
-
-fn dim(
-    key: &'static str,
-    value: f64,
-    unit: &'static str,
-    min: f64,
-    max: f64,
-    doc: &'static str,
-) -> Dimension {
-    Dimension {
-        key,
-        value,
-        unit,
-        min,
-        max,
-        doc,
     }
 }
 
@@ -486,7 +466,12 @@ pub fn screw_volumes(l: &Layout) -> ScrewVolumes {
 /// helix turning in a cylinder keeps its gap), the agitator over one blade period.
 pub fn clearances(a: &Assembly) -> Vec<Clearance> {
     const RANGE: f64 = 0.006;
-    let blades = a.dims.get("agitator_blades").round().max(1.0);
+    let blades = a
+        .dims
+        .try_get("agitator_blades")
+        .unwrap_or(1.0)
+        .round()
+        .max(1.0);
     let angles: Vec<f64> = (0..24).map(|k| TAU / blades * k as f64 / 24.0).collect();
     let mut out = Vec::new();
     for (i, pa) in a.parts.iter().enumerate() {

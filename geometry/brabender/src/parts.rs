@@ -11,10 +11,7 @@ use feedtwin_core::Vec3;
 use feedtwin_geometry::mesh::{self, MeshBuilder};
 use std::f64::consts::{PI, TAU};
 
-/// Makes a closed solid's normals point outwards (they point to the particles).
-pub fn outward(m: MeshBuilder) -> MeshBuilder {
-    if m.signed_volume() < 0.0 { m.flip() } else { m }
-}
+pub use mesh::outward;
 
 /// Points of the arc of circle `i` (centre (y_i, 0), radius R_t) from angle `from` to `to`
 /// (rad, measured from +y towards +z) in `n` segments, both ends included.
@@ -176,78 +173,25 @@ pub fn dividing_wall(l: &Layout) -> MeshBuilder {
 }
 
 /// Screw `i` at angle zero: a core cylinder from the screw start to the outlet plane and a
-/// helical flight of rectangular axial section (radii r_c to R, axial thickness t) on it.
+/// helical flight of rectangular axial section (radii r_c to R, axial thickness t) on it
+/// ([`mesh::helical_screw`]: left-handed, conveying towards +x when turning right-handed
+/// about +x).
 ///
-/// At body angle θ (from +y towards +z about +x) the flight's mid-surface is at
-/// x = x₀ − p θ / 2π: a left-handed helix, so that turning right-handed about +x (sense +1)
-/// moves the flights, and the powder between them, towards +x (the outlet). Both screws
-/// carry the same helix; at their closest approach (θ = 0 on screw 0, θ = π on screw 1) the
-/// flights are then half a pitch apart, which is how two co-rotating screws of equal pitch
-/// intermesh, and rotation keeps that offset.
+/// Both screws carry the same helix; at their closest approach (θ = 0 on screw 0, θ = π on
+/// screw 1) the flights are then half a pitch apart, which is how two co-rotating screws of
+/// equal pitch intermesh, and rotation keeps that offset.
 pub fn screw(l: &Layout, i: usize) -> MeshBuilder {
-    let y0 = l.screw_y(i);
-    let n = l.segments;
-    let mut m = outward(mesh::cylinder([l.xs, y0, 0.0], [l.xe, y0, 0.0], l.rc, n));
-    let (t, p) = (l.flight, l.pitch);
-    let x0 = l.xe - 0.5 * t;
-    let x_last = l.xs + 0.5 * t;
-    let theta_max = TAU * (x0 - x_last) / p;
-    let steps = (theta_max / TAU * n as f64).ceil() as usize;
-    let rm = 0.5 * (l.rc + l.r);
-    // Axial section (radius, axial offset), counter-clockwise in (offset, radius).
-    let section = [
-        (l.rc, -0.5 * t),
-        (rm, -0.5 * t),
-        (l.r, -0.5 * t),
-        (l.r, 0.5 * t),
-        (rm, 0.5 * t),
-        (l.rc, 0.5 * t),
-    ];
-    let mut f = MeshBuilder::new();
-    let mut rings: Vec<Vec<u32>> = Vec::with_capacity(steps + 1);
-    for k in 0..=steps {
-        let th = theta_max * k as f64 / steps as f64;
-        let xc = x0 - p * th / TAU;
-        let ring = section
-            .iter()
-            .map(|&(rho, s)| f.vertex([xc + s, y0 + rho * th.cos(), rho * th.sin()]))
-            .collect();
-        rings.push(ring);
-    }
-    for k in 0..steps {
-        let (a, b) = (rings[k].clone(), rings[k + 1].clone());
-        f.strip(&a, &b, true);
-    }
-    for ring in [&rings[0], &rings[steps]] {
-        // The end faces are planar rectangles with a midpoint on each radial side; a fan from
-        // one midpoint covers them without a zero-area triangle (which would leave a crack).
-        for j in 2..ring.len() {
-            f.tri(ring[1], ring[j], ring[(j + 1) % ring.len()]);
-        }
-    }
-    // The two end fans have opposite orientation with respect to the strip; fix the first.
-    fix_end_orientation(&mut f, steps * 12);
-    m.append(&outward(f));
-    m
-}
-
-/// The strips are consistently oriented among themselves; the two end fans were emitted with
-/// the same winding, so one of them disagrees with the strips. Flip the fan whose edges run
-/// the same way as the strip edges they share.
-fn fix_end_orientation(f: &mut MeshBuilder, strip_tris: usize) {
-    use std::collections::HashSet;
-    let strip: HashSet<(u32, u32)> = f.triangles[..strip_tris]
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .collect();
-    for t in f.triangles[strip_tris..].iter_mut() {
-        let same = [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
-            .iter()
-            .any(|e| strip.contains(e));
-        if same {
-            t.swap(1, 2);
-        }
-    }
+    mesh::helical_screw(&mesh::ScrewSpec {
+        axis_y: l.screw_y(i),
+        axis_z: 0.0,
+        x_start: l.xs,
+        x_end: l.xe,
+        radius: l.r,
+        core_radius: l.rc,
+        pitch: l.pitch,
+        flight: l.flight,
+        segments: l.segments,
+    })
 }
 
 /// The agitator at angle zero: a vertical shaft on the axis (x_a, 0) from the blades' lower

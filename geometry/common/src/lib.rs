@@ -63,6 +63,18 @@ pub enum GeometryError {
         /// What is wrong, naming the keys.
         message: String,
     },
+    /// A particle file has a bad line.
+    #[error("{path}:{line}:{column}: {message}")]
+    Csv {
+        /// File path.
+        path: String,
+        /// Line number (1-based).
+        line: usize,
+        /// Column number (1-based).
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
     /// A file could not be read or written.
     #[error("{path}: {message}")]
     Io {
@@ -97,6 +109,25 @@ pub struct Dimension {
     pub doc: &'static str,
 }
 
+/// A dimension declaration (for builders' default lists).
+pub fn dim(
+    key: &'static str,
+    value: f64,
+    unit: &'static str,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> Dimension {
+    Dimension {
+        key,
+        value,
+        unit,
+        min,
+        max,
+        doc,
+    }
+}
+
 /// A builder's named dimensions: defaults, overridable one by one with range checks.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dimensions {
@@ -128,6 +159,11 @@ impl Dimensions {
             Some(d) => d.value,
             None => panic!("geometry `{}` has no dimension `{key}`", self.geometry),
         }
+    }
+
+    /// The value of `key`, if declared.
+    pub fn try_get(&self, key: &str) -> Option<f64> {
+        self.items.iter().find(|d| d.key == key).map(|d| d.value)
     }
 
     /// Sets `key` to `value`, checking the key and the range.
@@ -327,6 +363,15 @@ impl Assembly {
     /// The part named `name`.
     pub fn part(&self, name: &str) -> Option<&Part> {
         self.parts.iter().find(|p| p.name == name)
+    }
+
+    /// When the gates open (s), from the dimension `open_time_s` of builders that have gates.
+    pub fn gate_open_time(&self) -> Option<f64> {
+        self.parts
+            .iter()
+            .any(|p| p.role == Role::Gate)
+            .then(|| self.dims.try_get("open_time_s"))
+            .flatten()
     }
 }
 

@@ -151,6 +151,112 @@ impl MeshBuilder {
     }
 }
 
+/// Makes a closed solid's normals point outwards (they point to the particles).
+pub fn outward(m: MeshBuilder) -> MeshBuilder {
+    if m.signed_volume() < 0.0 { m.flip() } else { m }
+}
+
+/// A screw along x: its axis at (y, z) = (`axis_y`, `axis_z`), from `x_start` to `x_end`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScrewSpec {
+    /// Axis position y (m).
+    pub axis_y: f64,
+    /// Axis position z (m).
+    pub axis_z: f64,
+    /// Start of the core (m).
+    pub x_start: f64,
+    /// End of the core (m); the flight ends half a thickness before it.
+    pub x_end: f64,
+    /// Outer (flight tip) radius R (m).
+    pub radius: f64,
+    /// Core radius r_c (m).
+    pub core_radius: f64,
+    /// Pitch p (m).
+    pub pitch: f64,
+    /// Axial flight thickness t (m).
+    pub flight: f64,
+    /// Segments per turn (a multiple of 4 keeps core and flight vertices at the same angles).
+    pub segments: usize,
+}
+
+/// A screw at angle zero: a closed core cylinder and a closed helical flight of rectangular
+/// axial section (radii r_c to R, axial thickness t) on it, outward normals.
+///
+/// At body angle θ (from +y towards +z about +x) the flight's mid-surface is at
+/// x = x₀ − p θ / 2π, x₀ = x_end − t/2: a left-handed helix, so that turning right-handed
+/// about +x moves the flights, and the material between them, towards +x. Per pitch the flight
+/// holds t · π(R² − r_c²) (a band of axial thickness t fills t/p of every axial line).
+pub fn helical_screw(s: &ScrewSpec) -> MeshBuilder {
+    let (y0, z0, n) = (s.axis_y, s.axis_z, s.segments);
+    let mut m = outward(cylinder(
+        [s.x_start, y0, z0],
+        [s.x_end, y0, z0],
+        s.core_radius,
+        n,
+    ));
+    let (t, p) = (s.flight, s.pitch);
+    let x0 = s.x_end - 0.5 * t;
+    let x_last = s.x_start + 0.5 * t;
+    let theta_max = std::f64::consts::TAU * (x0 - x_last) / p;
+    let steps = (theta_max / std::f64::consts::TAU * n as f64).ceil() as usize;
+    let rm = 0.5 * (s.core_radius + s.radius);
+    // Axial section (radius, axial offset): a rectangle with a midpoint on each radial side,
+    // so that the twisted flank quads are split once radially.
+    let section = [
+        (s.core_radius, -0.5 * t),
+        (rm, -0.5 * t),
+        (s.radius, -0.5 * t),
+        (s.radius, 0.5 * t),
+        (rm, 0.5 * t),
+        (s.core_radius, 0.5 * t),
+    ];
+    let mut f = MeshBuilder::new();
+    let mut rings: Vec<Vec<u32>> = Vec::with_capacity(steps + 1);
+    for k in 0..=steps {
+        let th = theta_max * k as f64 / steps as f64;
+        let xc = x0 - p * th / std::f64::consts::TAU;
+        let ring = section
+            .iter()
+            .map(|&(rho, ds)| f.vertex([xc + ds, y0 + rho * th.cos(), z0 + rho * th.sin()]))
+            .collect();
+        rings.push(ring);
+    }
+    for k in 0..steps {
+        let (a, b) = (rings[k].clone(), rings[k + 1].clone());
+        f.strip(&a, &b, true);
+    }
+    let strip_tris = f.triangles.len();
+    for ring in [&rings[0], &rings[steps]] {
+        // The end faces are planar rectangles with a midpoint on each radial side; a fan from
+        // one midpoint covers them without a zero-area triangle (which would leave a crack).
+        for j in 2..ring.len() {
+            f.tri(ring[1], ring[j], ring[(j + 1) % ring.len()]);
+        }
+    }
+    fix_end_orientation(&mut f, strip_tris);
+    m.append(&outward(f));
+    m
+}
+
+/// The strips are consistently oriented among themselves; the two end fans were emitted with
+/// the same winding, so one of them disagrees with the strips. Flip the fan whose edges run
+/// the same way as the strip edges they share.
+fn fix_end_orientation(f: &mut MeshBuilder, strip_tris: usize) {
+    use std::collections::HashSet;
+    let strip: HashSet<(u32, u32)> = f.triangles[..strip_tris]
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .collect();
+    for t in f.triangles[strip_tris..].iter_mut() {
+        let same = [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])]
+            .iter()
+            .any(|e| strip.contains(e));
+        if same {
+            t.swap(1, 2);
+        }
+    }
+}
+
 /// Signed area of a polygon in the plane (positive counter-clockwise).
 pub fn polygon_area(poly: &[[f64; 2]]) -> f64 {
     let n = poly.len();
