@@ -127,9 +127,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         "100",
         "-y",
         "30",
-        "-e",
-        "PS1=E2E-PROMPT$ ",
-        "bash --norc --noprofile",
+        "env PS1='E2E-PROMPT$ ' bash --norc --noprofile",
     ]);
     assert!(started.status.success(), "tmux new-session: {started:?}");
     let command = format!(

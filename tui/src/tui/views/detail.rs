@@ -2,14 +2,14 @@
 //! level (both downsampled to the chart's resolution), the flow-pattern metrics and the
 //! region forces of its summary (or the live figures while it runs).
 
-use super::super::app::{App, Requirements, Scenario};
+use super::super::app::{App, Requirements, Scenario, State};
 use super::{duration, num, rate, series, state_color};
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style, Stylize};
 use ratatui::symbols::Marker;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Paragraph, Widget};
+use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Paragraph, Widget, Wrap};
 
 /// Draws the detail view into `area`.
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
@@ -59,9 +59,6 @@ fn heading(s: &Scenario, area: Rect, buf: &mut Buffer) {
     ];
     if s.is_active() {
         spans.push(Span::raw(format!("  ETA {}", duration(s.eta_s))));
-    }
-    if let super::super::app::State::Failed(m) = &s.state {
-        spans.push(Span::raw(format!("  {m}")).fg(Color::Red));
     }
     Line::from(spans).render(area, buf);
 }
@@ -201,6 +198,10 @@ fn pattern_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
     let block = Block::bordered().title(Line::from(" Flow ").bold());
     let v = &s.series;
     let mut lines = vec![];
+    if let State::Failed(m) = &s.state {
+        // the whole message, wrapped: it usually names the file to fix or delete
+        lines.push(Line::from(format!("failed: {m}")).fg(Color::Red));
+    }
     match &s.summary {
         Some(r) => {
             lines.push(kv(
@@ -250,7 +251,10 @@ fn pattern_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
             );
         }
     }
-    Paragraph::new(lines).block(block).render(area, buf);
+    Paragraph::new(lines)
+        .wrap(Wrap { trim: true })
+        .block(block)
+        .render(area, buf);
 }
 
 fn force_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
@@ -306,8 +310,10 @@ fn signed_pct(f: f64) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::super::super::app::Msg;
     use super::super::super::app::tests::key;
-    use super::super::tests::{busy_app, draw, find, lines, text};
+    use super::super::tests::{busy_app, draw, find, find_all, lines, text};
+    use feedtwin_studies::events::Event;
     use ratatui::crossterm::event::KeyCode;
     use ratatui::style::Color;
 
@@ -349,6 +355,33 @@ mod tests {
         let (m, sd) = (v.mean().unwrap(), v.sd().unwrap());
         assert!(
             t.contains(&format!("mean {m:.2} ± {sd:.2} · 10000 samples")),
+            "{t}"
+        );
+    }
+
+    #[test]
+    fn failed_scenario_shows_the_whole_message() {
+        let mut app = busy_app(3, 10);
+        let msg = "/results/quick/s300_r1_good/checkpoint.bin: not a scenario checkpoint; delete it to start over";
+        app.update(Msg::Sim(Event::ScenarioFailed {
+            index: 2,
+            message: msg.into(),
+        }));
+        app.selected = 2;
+        app.update(key(KeyCode::Char('4')));
+        let b = draw(&app, 80, 24);
+        let t = text(&b);
+        assert!(t.contains(" s300_r1_good  failed"), "{t}");
+        // the status line cuts the log line at 80 columns; the Flow panel wraps it whole
+        assert!(
+            t.contains("delete it to start over"),
+            "wrapped, not cut: {t}"
+        );
+        // red in the Flow panel (the status line repeats it from the log, uncoloured)
+        assert!(
+            find_all(&b, "failed:")
+                .iter()
+                .any(|&p| b[p].fg == Color::Red),
             "{t}"
         );
     }

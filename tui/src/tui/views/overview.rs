@@ -23,16 +23,23 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         return;
     }
     let shown = sparkline_scenarios(app);
-    // NOTE: the list keeps at least 5 rows (3 scenarios); the sparklines get the rest, up to
-    // one slot per shown scenario.
+    // NOTE: the sparklines get one slot per shown scenario, but the list keeps at least 6 rows
+    // (3 scenarios); when the list needs fewer rows than it could have, the sparklines take
+    // the rest and draw taller bars.
     let want = if shown.is_empty() {
         0
     } else {
         2 + SLOT_ROWS * shown.len() as u16
     };
+    let list_need = app.scenarios.len() as u16 + 3;
     let spark_h = want.min(area.height.saturating_sub(6));
+    let spark_h = spark_h.max(area.height.saturating_sub(list_need));
     // too little room for even one slot: give it all to the list
-    let spark_h = if spark_h < 2 + SLOT_ROWS { 0 } else { spark_h };
+    let spark_h = if want == 0 || spark_h < 2 + SLOT_ROWS {
+        0
+    } else {
+        spark_h
+    };
     let [list, sparks] =
         Layout::vertical([Constraint::Min(0), Constraint::Length(spark_h)]).areas(area);
     scenario_list(app, list, buf);
@@ -147,7 +154,8 @@ fn scenario_row(s: &Scenario, selected: bool, row: Rect, name_w: u16, buf: &mut 
         num(s.info.end_time, 2)
     ))
     .render(t, buf);
-    let eta = if s.is_active() {
+    // NOTE: a paused scenario's ETA would be stale; a blank says it is not moving.
+    let eta = if s.state == State::Running {
         duration(s.eta_s)
     } else {
         String::new()
@@ -192,6 +200,8 @@ fn sparklines(app: &App, shown: &[usize], area: Rect, buf: &mut Buffer) {
     let inner = block.inner(area);
     block.render(area, buf);
     let fit = (inner.height / SLOT_ROWS) as usize;
+    // spare rows make every slot taller (bars of more levels), up to 8 rows a slot
+    let slot_h = (inner.height / shown.len().clamp(1, fit.max(1)) as u16).clamp(SLOT_ROWS, 8);
     // NOTE: keep the selected scenario's sparkline in view when there are more than fit.
     let skip = shown
         .iter()
@@ -199,8 +209,8 @@ fn sparklines(app: &App, shown: &[usize], area: Rect, buf: &mut Buffer) {
         .map_or(0, |p| p.saturating_sub(fit.saturating_sub(1)));
     for (k, &i) in shown.iter().skip(skip).take(fit).enumerate() {
         let slot = Rect {
-            y: inner.y + k as u16 * SLOT_ROWS,
-            height: SLOT_ROWS,
+            y: inner.y + k as u16 * slot_h,
+            height: slot_h,
             ..inner
         };
         sparkline_slot(&app.scenarios[i], i == app.selected, slot, buf);
@@ -243,16 +253,17 @@ fn sparkline_slot(s: &Scenario, selected: bool, area: Rect, buf: &mut Buffer) {
         return;
     }
     // NOTE: bars start at the lowest value shown, not at zero: a flow of 27 ± 1 kg/h would be
-    // a flat block from zero. The lowest value keeps the bottom eighth of the bars (8 of 100
-    // fills one of the 16 levels of a two-row sparkline), so a constant flow (zero before the
-    // powder reaches the outlet) is a visible flat line rather than nothing.
+    // a flat block from zero. The lowest value keeps the lowest bar level (one eighth of a
+    // row), so a constant flow (zero before the powder reaches the outlet) is a visible flat
+    // line rather than nothing.
     let (lo, hi) = range.unwrap_or((0.0, 1.0));
     let span = (hi - lo).max(1e-9);
+    let base = 100u64.div_ceil(8 * u64::from(bars.height.max(1)));
     let data: Vec<u64> = bucketed
         .iter()
         .map(|x| {
             if x.is_finite() {
-                8 + ((x - lo) / span * 92.0).round() as u64
+                base + ((x - lo) / span * (100 - base) as f64).round() as u64
             } else {
                 0
             }
@@ -311,7 +322,7 @@ mod tests {
         assert!(t.contains(&format!("mean {m:.2} sd {sd:.2}")), "{t}");
         // bars of several heights from the sine, in green for a running scenario
         let (_, y) = find(&b, &format!("mean {m:.2}")).unwrap();
-        let bar_rows: String = lines(&b)[y as usize + 1..y as usize + 3].concat();
+        let bar_rows: String = lines(&b)[y as usize + 1..y as usize + 8].concat();
         let levels: std::collections::BTreeSet<char> = bar_rows
             .chars()
             .filter(|c| "▁▂▃▄▅▆▇█".contains(*c))
@@ -362,8 +373,20 @@ mod tests {
         }
         let b = draw(&app, 80, 24);
         let (_, y) = find(&b, "mean 0.00 sd 0.00").unwrap();
-        let bottom = &lines(&b)[y as usize + 2];
-        assert_eq!(bottom.matches('▁').count(), 30, "{bottom}");
+        let l = lines(&b);
+        let rows = &l[y as usize + 1..y as usize + 9];
+        assert!(
+            rows.iter().any(|r| r.matches('▁').count() == 30),
+            "{}",
+            rows.join("\n")
+        );
+        // the single shown scenario gets taller bars when the list leaves room
+        assert!(
+            rows.iter()
+                .filter(|r| r.trim_matches(['│', ' ']).is_empty())
+                .count()
+                >= 4
+        );
     }
 
     #[test]
