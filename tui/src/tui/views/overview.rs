@@ -49,14 +49,18 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 /// The column widths of a scenario row: name, state, gauge, time, ETA, rate.
+/// Below 76 columns the rate is dropped, below 66 the ETA too (zero-width rectangles), so the
+/// gauge and the times stay readable.
 fn row_columns(area: Rect, name_w: u16) -> [Rect; 6] {
+    let rate_w = if area.width >= 76 { 8 } else { 0 };
+    let eta_w = if area.width >= 66 { 6 } else { 0 };
     Layout::horizontal([
         Constraint::Length(name_w),
         Constraint::Length(13),
         Constraint::Min(8),
         Constraint::Length(11),
-        Constraint::Length(6),
-        Constraint::Length(8),
+        Constraint::Length(eta_w),
+        Constraint::Length(rate_w),
     ])
     .spacing(1)
     .areas(area)
@@ -344,6 +348,24 @@ mod tests {
         // the list scrolled: its first row is no longer scenario 0
         let first_row = &lines(&b)[3];
         assert!(!first_row.contains("s100_r1_good"), "{first_row}");
+    }
+
+    #[test]
+    fn narrow_terminal_drops_rate_then_eta() {
+        let app = busy_app(3, 10);
+        let row = |w| {
+            let b = draw(&app, w, 24);
+            lines(&b)
+                .into_iter()
+                .find(|l| l.contains("▶ s100_r1_good"))
+                .unwrap()
+        };
+        let r = row(80);
+        assert!(r.contains("1.50M") && r.contains("1m15s"), "{r}");
+        let r = row(70);
+        assert!(!r.contains("1.50M") && r.contains("1m15s"), "{r}");
+        let r = row(60);
+        assert!(!r.contains("1m15s") && r.contains("0.50/2.00"), "{r}");
     }
 
     #[test]
