@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 mod run_cmd;
 
+mod geometry_cmd;
 mod plugins_cmd;
 mod tui;
 
@@ -99,6 +100,13 @@ enum Command {
         #[command(subcommand)]
         cmd: plugins_cmd::PluginsCmd,
     },
+    /// Export a geometry's parts (STL, VTK) or print its dimensions, volumes and clearances.
+    ///
+    /// Example: `studies geometry info brabender`
+    Geometry {
+        #[command(subcommand)]
+        cmd: geometry_cmd::GeometryCmd,
+    },
 }
 
 fn main() -> Result<()> {
@@ -122,6 +130,7 @@ fn main() -> Result<()> {
             fidelity,
         }),
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
+        Command::Geometry { cmd } => geometry_cmd::run(cmd),
         Command::Verify { only, list } => verify(only.as_deref(), list),
         Command::Bench {
             case,

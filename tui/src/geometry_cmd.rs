@@ -1,0 +1,336 @@
+//! `studies geometry`: export a geometry's parts as STL and VTK at a given time, or print its
+//! dimensions, volumes, screw volumes per revolution, clearances and regions.
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use feedtwin_core::walls::mesh::{StlFormat, write_stl};
+use feedtwin_core::walls::tessellate;
+use feedtwin_geometry::{Assembly, Dimensions, Role};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Geometry subcommands.
+#[derive(Subcommand)]
+pub enum GeometryCmd {
+    /// Write every part as STL and VTK (rotating parts at their angle at --time), and the
+    /// regions as boxes (regions.vtk), for ParaView.
+    ///
+    /// Example: `studies geometry export brabender --time 0.1 --screw-rpm 243 --out geo`
+    Export {
+        /// Geometry: brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum.
+        name: String,
+        /// Override a dimension, e.g. `--set screw_pitch_mm=25` (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Brabender: the simplified domain with the dividing wall.
+        #[arg(long)]
+        simplified: bool,
+        /// Time (s) at which rotating parts are drawn.
+        #[arg(long, default_value_t = 0.0)]
+        time: f64,
+        /// Screw speed (rpm).
+        #[arg(long, default_value_t = 243.0)]
+        screw_rpm: f64,
+        /// Screw:agitator speed ratio.
+        #[arg(long, default_value_t = 15.0)]
+        ratio: f64,
+        /// Drum speed (rpm).
+        #[arg(long, default_value_t = 10.0)]
+        rotor_rpm: f64,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print dimensions (with units, ranges and sources), volumes, screw volumes per
+    /// revolution, smallest clearances with the pair, and region sizes.
+    ///
+    /// Example: `studies geometry info brabender --set screw_centre_distance_mm=17`
+    Info {
+        /// Geometry name (see `export`).
+        name: String,
+        /// Override a dimension (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Brabender: the simplified domain with the dividing wall.
+        #[arg(long)]
+        simplified: bool,
+    },
+}
+
+const NAMES: &str = "brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum";
+
+fn dims_of(name: &str, sets: &[String]) -> Result<Dimensions> {
+    let mut d = if name == feedtwin_brabender::NAME {
+        feedtwin_brabender::dimensions()
+    } else if feedtwin_hoppers::NAMES.contains(&name) {
+        feedtwin_hoppers::dimensions(name)?
+    } else {
+        bail!("unknown geometry `{name}`; known: {NAMES}");
+    };
+    for s in sets {
+        let (k, v) = s
+            .split_once('=')
+            .with_context(|| format!("--set `{s}`: expected KEY=VALUE"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .with_context(|| format!("--set `{s}`: `{v}` is not a number"))?;
+        d.set(k.trim(), v)?;
+    }
+    Ok(d)
+}
+
+fn assembly(name: &str, d: &Dimensions, simplified: bool) -> Result<Assembly> {
+    if name == feedtwin_brabender::NAME {
+        let opts = feedtwin_brabender::Options {
+            simplified,
+            ..Default::default()
+        };
+        Ok(feedtwin_brabender::build(d, &opts)?)
+    } else {
+        if simplified {
+            bail!("--simplified applies to the brabender geometry only");
+        }
+        Ok(feedtwin_hoppers::build(name, d)?)
+    }
+}
+
+/// Runs a geometry subcommand.
+pub fn run(cmd: GeometryCmd) -> Result<()> {
+    match cmd {
+        GeometryCmd::Export {
+            name,
+            sets,
+            simplified,
+            time,
+            screw_rpm,
+            ratio,
+            rotor_rpm,
+            out,
+        } => {
+            let d = dims_of(&name, &sets)?;
+            let a = assembly(&name, &d, simplified)?;
+            std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
+            for p in &a.parts {
+                let omega = p.omega(screw_rpm, ratio, rotor_rpm);
+                let mut body = p.body(0, omega);
+                body.set_angle(omega * time);
+                let (v, t) = tessellate(&body, &a.domain);
+                let stl = out.join(format!("{}.stl", p.name));
+                write_stl(&stl, &v, &t, StlFormat::Binary)?;
+                write_vtk(&out.join(format!("{}.vtk", p.name)), &p.name, &v, &t)?;
+                println!(
+                    "{} ({} triangles, angle {:.4} rad)",
+                    stl.display(),
+                    t.len(),
+                    omega * time
+                );
+            }
+            write_regions(&out.join("regions.vtk"), &a)?;
+            println!("{}", out.join("regions.vtk").display());
+            Ok(())
+        }
+        GeometryCmd::Info {
+            name,
+            sets,
+            simplified,
+        } => {
+            let d = dims_of(&name, &sets)?;
+            let a = assembly(&name, &d, simplified)?;
+            print!("{}", info(&a, simplified)?);
+            Ok(())
+        }
+    }
+}
+
+fn write_vtk(path: &Path, name: &str, v: &[[f64; 3]], t: &[[u32; 3]]) -> Result<()> {
+    let mut s =
+        format!("# vtk DataFile Version 3.0\nfeedtwin part {name}\nASCII\nDATASET POLYDATA\n");
+    let _ = writeln!(s, "POINTS {} double", v.len());
+    for p in v {
+        let _ = writeln!(s, "{:e} {:e} {:e}", p[0], p[1], p[2]);
+    }
+    let _ = writeln!(s, "POLYGONS {} {}", t.len(), 4 * t.len());
+    for tri in t {
+        let _ = writeln!(s, "3 {} {} {}", tri[0], tri[1], tri[2]);
+    }
+    feedtwin_core::vtk::write_atomic(path, s.as_bytes())?;
+    Ok(())
+}
+
+/// Regions as hexahedra with a `region` cell index, named in the file's title line order.
+fn write_regions(path: &Path, a: &Assembly) -> Result<()> {
+    let names: Vec<&str> = a.regions.iter().map(|r| r.name.as_str()).collect();
+    let mut s = format!(
+        "# vtk DataFile Version 3.0\nfeedtwin regions: {}\nASCII\nDATASET UNSTRUCTURED_GRID\n",
+        names.join(" ")
+    );
+    let _ = writeln!(s, "POINTS {} double", 8 * a.regions.len());
+    for r in &a.regions {
+        let (lo, hi) = (r.aabb.min, r.aabb.max);
+        for (i, j, k) in [
+            (0, 0, 0),
+            (1, 0, 0),
+            (1, 1, 0),
+            (0, 1, 0),
+            (0, 0, 1),
+            (1, 0, 1),
+            (1, 1, 1),
+            (0, 1, 1),
+        ] {
+            let c = |b: usize, m: usize| if b == 1 { hi[m] } else { lo[m] };
+            let _ = writeln!(s, "{:e} {:e} {:e}", c(i, 0), c(j, 1), c(k, 2));
+        }
+    }
+    let n = a.regions.len();
+    let _ = writeln!(s, "CELLS {n} {}", 9 * n);
+    for r in 0..n {
+        let b = 8 * r;
+        let _ = writeln!(
+            s,
+            "8 {} {} {} {} {} {} {} {}",
+            b,
+            b + 1,
+            b + 2,
+            b + 3,
+            b + 4,
+            b + 5,
+            b + 6,
+            b + 7
+        );
+    }
+    let _ = writeln!(s, "CELL_TYPES {n}");
+    for _ in 0..n {
+        s.push_str("12\n");
+    }
+    let _ = writeln!(
+        s,
+        "CELL_DATA {n}\nSCALARS region int 1\nLOOKUP_TABLE default"
+    );
+    for r in 0..n {
+        let _ = writeln!(s, "{r}");
+    }
+    feedtwin_core::vtk::write_atomic(path, s.as_bytes())?;
+    Ok(())
+}
+
+fn info(a: &Assembly, simplified: bool) -> Result<String> {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "geometry {}{}",
+        a.name,
+        if simplified {
+            " (simplified domain)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(s, "\ndimensions:");
+    for d in a.dims.iter() {
+        let _ = writeln!(
+            s,
+            "  {:<28} {:>10} {:<4} [{} .. {}]  {}",
+            d.key, d.value, d.unit, d.min, d.max, d.doc
+        );
+    }
+    let _ = writeln!(s, "\nparts:");
+    for p in &a.parts {
+        let tris = match &p.shape {
+            feedtwin_core::Shape::Mesh(m) => m.triangles().len(),
+            _ => 0,
+        };
+        let _ = writeln!(s, "  {:<14} {:?}, {tris} triangles", p.name, p.role);
+    }
+    let _ = writeln!(s, "\nvolumes:");
+    let _ = writeln!(
+        s,
+        "  full (fill-level reference)  {:.4} L",
+        a.full_volume_m3 * 1e3
+    );
+    if a.name == feedtwin_brabender::NAME {
+        let l = feedtwin_brabender::Layout::new(&a.dims)?;
+        let half = if simplified { l.yd } else { 0.5 * l.w };
+        let v = feedtwin_brabender::volumes(&l, half);
+        let _ = writeln!(
+            s,
+            "  bottom section               {:.4} L",
+            v.bottom_m3 * 1e3
+        );
+        let _ = writeln!(
+            s,
+            "  extension                    {:.4} L",
+            v.extension_m3 * 1e3
+        );
+        let _ = writeln!(
+            s,
+            "  barrel (screws included)     {:.4} L",
+            v.barrel_m3 * 1e3
+        );
+        let sv = feedtwin_brabender::screw_volumes(&l);
+        let _ = writeln!(s, "\nper screw and revolution:");
+        let _ = writeln!(
+            s,
+            "  swept (π/4)(D²−dc²)p         {:.4} cm³",
+            sv.swept_m3 * 1e6
+        );
+        let _ = writeln!(
+            s,
+            "  flight                       {:.4} cm³",
+            sv.flight_m3 * 1e6
+        );
+        let _ = writeln!(
+            s,
+            "  free (from the mesh)         {:.4} cm³ (both screws {:.4} cm³)",
+            sv.free_m3 * 1e6,
+            2.0 * sv.free_m3 * 1e6
+        );
+    }
+    let c = feedtwin_brabender::clearances(a);
+    if !c.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nclearances (moving parts; agitator over one blade period):"
+        );
+        let mut c = c;
+        c.sort_by(|x, y| x.gap_m.total_cmp(&y.gap_m));
+        for x in &c {
+            if x.gap_m.is_finite() {
+                let _ = writeln!(s, "  {:<10} – {:<14} {:.3} mm", x.a, x.b, x.gap_m * 1e3);
+            } else {
+                let _ = writeln!(s, "  {:<10} – {:<14} > 6 mm", x.a, x.b);
+            }
+        }
+    }
+    let _ = writeln!(s, "\nregions (m):");
+    for r in &a.regions {
+        let e = r.aabb.extent();
+        let _ = writeln!(
+            s,
+            "  {:<13} [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]  {:.1} × {:.1} × {:.1} mm",
+            r.name,
+            r.aabb.min[0],
+            r.aabb.min[1],
+            r.aabb.min[2],
+            r.aabb.max[0],
+            r.aabb.max[1],
+            r.aabb.max[2],
+            e[0] * 1e3,
+            e[1] * 1e3,
+            e[2] * 1e3
+        );
+    }
+    for k in &a.sinks {
+        let _ = writeln!(s, "  sink {:<8} {:?}", k.name, k.region);
+    }
+    let d = a.domain;
+    let _ = writeln!(
+        s,
+        "  domain        [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}]",
+        d.min[0], d.min[1], d.min[2], d.max[0], d.max[1], d.max[2]
+    );
+    if a.parts.iter().any(|p| p.role == Role::Gate) {
+        let _ = writeln!(s, "  gate opens at {:?} s", a.gate_open_time());
+    }
+    Ok(s)
+}
