@@ -13,3 +13,8 @@ pub mod report;
 pub mod runner;
 pub mod study;
 pub mod verify;
+pub mod compare;
+pub mod diagnose;
+pub mod history;
+pub mod measurements;
+pub mod synthesize;

@@ -1,0 +1,777 @@
+//! Model against measurement: each measured condition is matched to the study scenario of the
+//! same screw speed, ratio and material, both are reduced by the same functions to the
+//! observables (mean and sd of the mass flow, feed factor against fill level, the cyclic part
+//! at the agitator blade-passing frequency, tracer response), and the differences become a
+//! signed error vector, an overall error, a "where it fails" summary in words,
+//! `comparison.json` and overlay plots.
+//!
+//! Errors are relative: level observables (mean flow, feed factor) to their measured value,
+//! variability and cyclic amplitude to the measured mean flow (so a few kg/h of pulsation on a
+//! large flow counts little), tracer in fraction units. `overall_error` is the root mean
+//! square of all errors. Each error carries an uncertainty: the load-cell noise propagated
+//! through the same reduction plus a model-scatter floor (run-to-run variation of a coarse
+//! DEM run), so a difference is called significant only beyond twice its uncertainty.
+
+use crate::measurements::{Conditions, MassSeries, Measurement};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Relative run-to-run scatter assumed for a coarse DEM run (NOTE: a stated assumption, not
+/// measured per study: replicates with other seeds would measure it; 3 % of the level is the
+/// scatter of mean flows we see between quick-preset replicates).
+pub const MODEL_SCATTER: f64 = 0.03;
+/// Segments of the record in which the feed factor is evaluated against fill level.
+pub const FILL_SEGMENTS: usize = 3;
+
+/// How records are reduced.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CompareOptions {
+    /// Start-up excluded from every observable (s from the first sample).
+    pub startup_s: f64,
+    /// Shortest window of the mass-flow difference (s); at least two sample steps are used.
+    pub flow_window_s: f64,
+    /// Model scatter floor (relative).
+    pub model_scatter: f64,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        Self {
+            startup_s: 0.1,
+            flow_window_s: 0.1,
+            model_scatter: MODEL_SCATTER,
+        }
+    }
+}
+
+/// The observables of one record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Observables {
+    /// Mean mass flow after start-up (kg/h): least-squares slope of the delivered mass.
+    pub mean_flow_kg_h: f64,
+    /// Standard error of that mean from the load-cell noise (kg/h).
+    pub mean_flow_se_kg_h: f64,
+    /// Standard deviation of the windowed mass flow, load-cell noise removed (kg/h).
+    pub sd_flow_kg_h: f64,
+    /// Standard error of that sd (kg/h).
+    pub sd_flow_se_kg_h: f64,
+    /// Feed factor against fill level: (mean fill %, feed factor g/rev, its se) per segment.
+    pub feed_factor: Vec<(f64, f64, f64)>,
+    /// Slope of the feed factor against fill level (g/rev per % fill); NaN with < 2 segments.
+    pub feed_factor_trend: f64,
+    /// Dominant frequency of the mass flow (Hz) and its amplitude (kg/h).
+    pub dominant: Option<(f64, f64)>,
+    /// Agitator blade-passing frequency, 6 × agitator rev/s (Hz).
+    pub blade_freq_hz: f64,
+    /// Amplitude of the mass flow near the blade-passing frequency (kg/h); NaN above Nyquist.
+    pub blade_amplitude_kg_h: f64,
+    /// Noise level of that amplitude (kg/h).
+    pub blade_amplitude_se_kg_h: f64,
+    /// Mean tracer fraction after start-up, if recorded.
+    pub tracer_mean: Option<f64>,
+    /// Flow window used (s).
+    pub flow_window_s: f64,
+}
+
+/// Windowed mass flow of an evenly sampled record: (times, kg/h), seed Eq. 1.
+pub fn windowed_flow(time: &[f64], mass: &[f64], lag: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut t = Vec::new();
+    let mut q = Vec::new();
+    for k in lag..time.len() {
+        let dt = time[k] - time[k - lag];
+        if dt > 0.0 {
+            t.push(time[k]);
+            q.push((mass[k] - mass[k - lag]) / dt * 3600.0);
+        }
+    }
+    (t, q)
+}
+
+/// Least-squares slope of y on x and its standard error for white noise of sd `sigma` on y.
+fn slope_se(x: &[f64], y: &[f64], sigma: f64) -> (f64, f64) {
+    let n = x.len() as f64;
+    let mx = x.iter().sum::<f64>() / n;
+    let my = y.iter().sum::<f64>() / n;
+    let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    if sxx <= 0.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    (sxy / sxx, sigma / sxx.sqrt())
+}
+
+/// Reduces a record (delivered mass, noise sd in kg) under `cond` to its observables.
+pub fn observables(
+    s: &MassSeries,
+    cond: &Conditions,
+    noise_sd_kg: f64,
+    opts: &CompareOptions,
+) -> Observables {
+    let t0 = s.time_s.first().copied().unwrap_or(0.0);
+    let keep: Vec<usize> = (0..s.time_s.len())
+        .filter(|&k| s.time_s[k] - t0 >= opts.startup_s)
+        .collect();
+    let time: Vec<f64> = keep.iter().map(|&k| s.time_s[k]).collect();
+    let mass: Vec<f64> = keep.iter().map(|&k| s.delivered_kg[k]).collect();
+    let n = time.len();
+    let step = if n > 1 {
+        (time[n - 1] - time[0]) / (n - 1) as f64
+    } else {
+        f64::NAN
+    };
+    let (slope, se) = slope_se(&time, &mass, noise_sd_kg);
+    let lag = ((opts.flow_window_s / step).round() as usize).max(2);
+    let window = lag as f64 * step;
+    let (_, flow) = windowed_flow(&time, &mass, lag);
+    let (fm, fsd) = crate::feeder::observe::mean_sd(&flow);
+    // The difference of two noisy readings adds 2σ² / W² to the flow variance.
+    let noise_var = 2.0 * (noise_sd_kg * 3600.0 / window).powi(2);
+    let sd = (fsd * fsd - noise_var).max(0.0).sqrt();
+    let n_eff = ((time[n.saturating_sub(1)] - time[0]) / window).max(2.0);
+    let sd_se = (fsd / (2.0 * (n_eff - 1.0)).sqrt()).max(noise_var.sqrt() / n_eff.sqrt());
+    let mut feed_factor = Vec::new();
+    let seg = n / FILL_SEGMENTS;
+    if seg >= 3 {
+        for k in 0..FILL_SEGMENTS {
+            let r = k * seg..((k + 1) * seg).min(n);
+            let (q, qse) = slope_se(&time[r.clone()], &mass[r.clone()], noise_sd_kg);
+            let mid = mass[r.clone()].iter().sum::<f64>() / r.len() as f64;
+            let fill = cond.initial_fill_pct - 100.0 * mid / cond.hopper_capacity_kg;
+            let ff = crate::feeder::observe::feed_factor_g_rev(q * 3600.0, cond.screw_rpm);
+            let ffse = crate::feeder::observe::feed_factor_g_rev(qse * 3600.0, cond.screw_rpm);
+            feed_factor.push((fill, ff, ffse));
+        }
+    }
+    let trend = if feed_factor.len() >= 2 {
+        let x: Vec<f64> = feed_factor.iter().map(|f| f.0).collect();
+        let y: Vec<f64> = feed_factor.iter().map(|f| f.1).collect();
+        slope_se(&x, &y, 0.0).0
+    } else {
+        f64::NAN
+    };
+    let nyquist = 0.5 / step;
+    let f_max = (1.0 / window).min(0.95 * nyquist);
+    let dominant = crate::analysis::dominant_frequency(&flow, step, 0.0, f_max)
+        .map(|p| (p.frequency, p.amplitude));
+    let fb = cond.blade_freq_hz();
+    let blade = if 1.15 * fb < 0.95 * nyquist {
+        crate::analysis::dominant_frequency(&flow, step, 0.85 * fb, 1.15 * fb)
+            .map_or(0.0, |p| p.amplitude)
+    } else {
+        f64::NAN
+    };
+    // White noise of sd σ_q spreads to an amplitude of about 2 σ_q / √N per DFT bin.
+    let blade_se = 2.0 * fsd.max(1e-12) / (flow.len().max(1) as f64).sqrt();
+    let tracer_mean = s.tracer.as_ref().map(|tr| {
+        let v: Vec<f64> = keep
+            .iter()
+            .map(|&k| tr[k])
+            .filter(|v| v.is_finite())
+            .collect();
+        crate::feeder::observe::mean_sd(&v).0
+    });
+    Observables {
+        mean_flow_kg_h: slope * 3600.0,
+        mean_flow_se_kg_h: se * 3600.0,
+        sd_flow_kg_h: if fm.is_finite() { sd } else { f64::NAN },
+        sd_flow_se_kg_h: sd_se,
+        feed_factor,
+        feed_factor_trend: trend,
+        dominant,
+        blade_freq_hz: fb,
+        blade_amplitude_kg_h: blade,
+        blade_amplitude_se_kg_h: blade_se,
+        tracer_mean,
+        flow_window_s: window,
+    }
+}
+
+/// A model series resampled (linear interpolation) at the measured times inside its range, so
+/// both go through the same sampling and windows.
+pub fn resample(model: &MassSeries, at: &[f64]) -> MassSeries {
+    let interp = |y: &[f64], t: f64| {
+        let x = &model.time_s;
+        let k = x.partition_point(|&v| v <= t).clamp(1, x.len() - 1);
+        let (x0, x1) = (x[k - 1], x[k]);
+        let w = if x1 > x0 { (t - x0) / (x1 - x0) } else { 0.0 };
+        y[k - 1] + w * (y[k] - y[k - 1])
+    };
+    let (lo, hi) = (
+        model.time_s.first().copied().unwrap_or(0.0),
+        model.time_s.last().copied().unwrap_or(0.0),
+    );
+    let times: Vec<f64> = at.iter().copied().filter(|&t| t >= lo && t <= hi).collect();
+    let d0 = times
+        .first()
+        .map_or(0.0, |&t| interp(&model.delivered_kg, t));
+    MassSeries {
+        delivered_kg: times
+            .iter()
+            .map(|&t| interp(&model.delivered_kg, t) - d0)
+            .collect(),
+        tracer: model.tracer.as_ref().map(|tr| {
+            times
+                .iter()
+                .map(|&t| {
+                    let v = interp(tr, t);
+                    if v.is_finite() { v } else { f64::NAN }
+                })
+                .collect()
+        }),
+        time_s: times,
+    }
+}
+
+/// Reads a scenario's `timeseries.csv` as a mass series (catch mass, tracer).
+pub fn read_model_series(scenario_dir: &Path) -> anyhow::Result<MassSeries> {
+    let path = scenario_dir.join(crate::feeder::run::files::TIMESERIES);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| c.trim() == name)
+            .ok_or_else(|| anyhow::anyhow!("{}:1: no column `{name}`", path.display()))
+    };
+    let (ti, mi, xi) = (
+        col("time_s")?,
+        col("catch_mass_kg")?,
+        col("tracer_fraction")?,
+    );
+    let mut s = MassSeries {
+        tracer: Some(Vec::new()),
+        ..Default::default()
+    };
+    for (n, l) in lines.enumerate() {
+        let f: Vec<&str> = l.split(',').collect();
+        let get = |i: usize| -> anyhow::Result<f64> {
+            f.get(i)
+                .and_then(|v| v.trim().parse::<f64>().ok())
+                .ok_or_else(|| {
+                    anyhow::anyhow!("{}:{}:{}: not a number", path.display(), n + 2, i + 1)
+                })
+        };
+        let t = get(ti)?;
+        if s.time_s.last().is_some_and(|&p| t <= p) {
+            continue;
+        }
+        s.time_s.push(t);
+        s.delivered_kg.push(get(mi)?);
+        if let Some(tr) = s.tracer.as_mut() {
+            tr.push(get(xi)?);
+        }
+    }
+    Ok(s)
+}
+
+/// One compared observable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObservableError {
+    /// Observable name (`mean_flow`, `sd_flow`, `feed_factor@fill`, `blade_amplitude`,
+    /// `tracer_mean`).
+    pub observable: String,
+    /// Measured value (in `unit`).
+    pub measured: f64,
+    /// Model value.
+    pub model: f64,
+    /// Unit of both values.
+    pub unit: String,
+    /// Signed relative error (model − measured) / reference.
+    pub error: f64,
+    /// Uncertainty of that error (same scale).
+    pub uncertainty: f64,
+    /// |error| > 2 × uncertainty.
+    pub significant: bool,
+}
+
+/// The comparison of one condition.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConditionComparison {
+    /// Measured record name.
+    pub name: String,
+    /// Matched scenario directory name.
+    pub scenario: String,
+    /// Conditions.
+    pub conditions: Conditions,
+    /// Measured observables.
+    pub measured: Observables,
+    /// Model observables.
+    pub model: Observables,
+    /// Errors per observable.
+    pub errors: Vec<ObservableError>,
+    /// Where the model fails here, in words.
+    pub where_it_fails: Vec<String>,
+    /// RMS of this condition's errors.
+    pub error: f64,
+}
+
+/// The whole comparison (`comparison.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    /// Root mean square of every relative error (dimensionless).
+    pub overall_error: f64,
+    /// Root mean square of the errors in units of their uncertainties.
+    pub rms_z: f64,
+    /// Per condition.
+    pub conditions: Vec<ConditionComparison>,
+    /// Where the model fails, over all conditions, most important first.
+    pub where_it_fails: Vec<String>,
+    /// Measured-data directory.
+    pub measured_dir: String,
+    /// Results directory.
+    pub results_dir: String,
+}
+
+impl Comparison {
+    /// Every error in a fixed order (conditions, then observables), for the diagnosis.
+    pub fn error_vector(&self) -> Vec<(String, f64, f64)> {
+        self.conditions
+            .iter()
+            .flat_map(|c| {
+                c.errors.iter().map(move |e| {
+                    (
+                        format!("{}/{}", c.name, e.observable),
+                        e.error,
+                        e.uncertainty,
+                    )
+                })
+            })
+            .collect()
+    }
+}
+
+fn obs_err(
+    observable: String,
+    measured: f64,
+    model: f64,
+    unit: &str,
+    reference: f64,
+    u_abs: f64,
+    floor: f64,
+) -> Option<ObservableError> {
+    if !(measured.is_finite() && model.is_finite() && reference.abs() > 0.0) {
+        return None;
+    }
+    let error = (model - measured) / reference.abs();
+    let uncertainty = ((u_abs / reference.abs()).powi(2) + floor * floor).sqrt();
+    Some(ObservableError {
+        observable,
+        measured,
+        model,
+        unit: unit.into(),
+        error,
+        uncertainty,
+        significant: error.abs() > 2.0 * uncertainty,
+    })
+}
+
+/// Compares observables; `floor` is the model-scatter floor.
+pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<ObservableError> {
+    let q = meas.mean_flow_kg_h;
+    let mut out = Vec::new();
+    out.extend(obs_err(
+        "mean_flow".into(),
+        q,
+        model.mean_flow_kg_h,
+        "kg/h",
+        q,
+        (meas.mean_flow_se_kg_h.powi(2) + model.mean_flow_se_kg_h.powi(2)).sqrt(),
+        floor,
+    ));
+    out.extend(obs_err(
+        "sd_flow".into(),
+        meas.sd_flow_kg_h,
+        model.sd_flow_kg_h,
+        "kg/h",
+        q,
+        (meas.sd_flow_se_kg_h.powi(2) + model.sd_flow_se_kg_h.powi(2)).sqrt(),
+        floor,
+    ));
+    let ff_ref =
+        meas.feed_factor.iter().map(|f| f.1).sum::<f64>() / meas.feed_factor.len().max(1) as f64;
+    for (a, b) in meas.feed_factor.iter().zip(&model.feed_factor) {
+        out.extend(obs_err(
+            format!("feed_factor@{:.3}%", a.0),
+            a.1,
+            b.1,
+            "g/rev",
+            ff_ref,
+            (a.2 * a.2 + b.2 * b.2).sqrt(),
+            floor,
+        ));
+    }
+    out.extend(obs_err(
+        "blade_amplitude".into(),
+        meas.blade_amplitude_kg_h,
+        model.blade_amplitude_kg_h,
+        "kg/h",
+        q,
+        (meas.blade_amplitude_se_kg_h.powi(2) + model.blade_amplitude_se_kg_h.powi(2)).sqrt(),
+        floor,
+    ));
+    if let (Some(a), Some(b)) = (meas.tracer_mean, model.tracer_mean) {
+        out.extend(obs_err("tracer_mean".into(), a, b, "-", 1.0, 0.0, floor));
+    }
+    out
+}
+
+/// "Where it fails" in words, for one condition: the significant errors by feature.
+pub fn where_it_fails(
+    name: &str,
+    meas: &Observables,
+    model: &Observables,
+    errs: &[ObservableError],
+) -> Vec<String> {
+    let mut out: Vec<(f64, String)> = Vec::new();
+    let get = |n: &str| errs.iter().find(|e| e.observable == n);
+    if let Some(e) = get("mean_flow").filter(|e| e.significant) {
+        out.push((e.error.abs(), format!(
+            "{name}: offset: the model feeds {:.0} % {} than measured ({:.2} against {:.2} kg/h)",
+            100.0 * e.error.abs(),
+            if e.error > 0.0 { "more" } else { "less" },
+            e.model,
+            e.measured
+        )));
+    }
+    let ff: Vec<&ObservableError> = errs
+        .iter()
+        .filter(|e| e.observable.starts_with("feed_factor@"))
+        .collect();
+    if ff.len() >= 2 {
+        let spread = ff.iter().map(|e| e.error).fold(f64::NEG_INFINITY, f64::max)
+            - ff.iter().map(|e| e.error).fold(f64::INFINITY, f64::min);
+        let u = ff.iter().map(|e| e.uncertainty).sum::<f64>() / ff.len() as f64;
+        if spread > 2.0 * u {
+            out.push((spread, format!(
+                "{name}: trend with fill: the feed factor changes by {:+.3} g/rev per % fill in the measurement and {:+.3} in the model; the error is largest at fill {}",
+                meas.feed_factor_trend,
+                model.feed_factor_trend,
+                ff.iter().max_by(|a, b| a.error.abs().total_cmp(&b.error.abs())).map_or("?", |e| e.observable.trim_start_matches("feed_factor@"))
+            )));
+        }
+    }
+    if let Some(e) = get("blade_amplitude").filter(|e| e.significant) {
+        let what = if e.model < e.measured {
+            "missing"
+        } else {
+            "extra"
+        };
+        out.push((e.error.abs(), format!(
+            "{name}: {what} cyclic part at the blade-passing frequency {:.2} Hz: {:.2} kg/h measured, {:.2} kg/h in the model",
+            meas.blade_freq_hz, e.measured, e.model
+        )));
+    }
+    if let Some(e) = get("sd_flow").filter(|e| e.significant) {
+        out.push((e.error.abs(), format!(
+            "{name}: variability: the mass-flow sd is {:.2} kg/h in the model against {:.2} kg/h measured",
+            e.model, e.measured
+        )));
+    }
+    if let Some(e) = get("tracer_mean").filter(|e| e.significant) {
+        out.push((e.error.abs(), format!(
+            "{name}: tracer response: mean tracer fraction {:.3} in the model against {:.3} measured",
+            e.model, e.measured
+        )));
+    }
+    out.sort_by(|a, b| b.0.total_cmp(&a.0));
+    out.into_iter().map(|x| x.1).collect()
+}
+
+fn rms(x: impl Iterator<Item = f64>) -> f64 {
+    let (mut s, mut n) = (0.0, 0usize);
+    for v in x {
+        s += v * v;
+        n += 1;
+    }
+    if n == 0 {
+        f64::NAN
+    } else {
+        (s / n as f64).sqrt()
+    }
+}
+
+/// Finds the scenario of `results` that matches a condition (screw rpm, ratio, material).
+fn matching_scenario(results: &Path, c: &Conditions) -> Option<(String, std::path::PathBuf)> {
+    let mut dirs: Vec<_> = std::fs::read_dir(results)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    dirs.sort();
+    dirs.into_iter().find_map(|d| {
+        let f = crate::feeder::run::finished(&d)?;
+        let s = &f.scenario;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
+        (close(s.screw_rpm, c.screw_rpm) && close(s.ratio, c.ratio) && s.powder.name == c.material)
+            .then(|| (s.name.clone(), d))
+    })
+}
+
+/// Compares the measured runs with the finished scenarios in `results`.
+pub fn compare(
+    measured: &[Measurement],
+    results: &Path,
+    opts: &CompareOptions,
+) -> anyhow::Result<Comparison> {
+    let mut conditions = Vec::new();
+    for m in measured {
+        let c = &m.conditions;
+        let (scenario, dir) = matching_scenario(results, c).ok_or_else(|| {
+            anyhow::anyhow!(
+                "{}: no finished scenario in {} has screw_rpm = {}, ratio = {}, material = {}",
+                m.csv.display(),
+                results.display(),
+                c.screw_rpm,
+                c.ratio,
+                c.material
+            )
+        })?;
+        let series = read_model_series(&dir)?;
+        let model = resample(&series, &m.series.time_s);
+        if model.time_s.len() < 8 {
+            anyhow::bail!(
+                "{}: the model record in {} overlaps the measured times in fewer than 8 samples",
+                m.csv.display(),
+                dir.display()
+            );
+        }
+        // The model is compared over the measured span it covers.
+        let t_end = model.time_s.last().copied().unwrap_or(0.0);
+        let mut ms = m.series.clone();
+        let keep = ms.time_s.partition_point(|&t| t <= t_end);
+        ms.time_s.truncate(keep);
+        ms.delivered_kg.truncate(keep);
+        if let Some(tr) = ms.tracer.as_mut() {
+            tr.truncate(keep);
+        }
+        let mo = observables(&ms, c, m.noise_sd_kg, opts);
+        let md = observables(&model, c, 0.0, opts);
+        let errs = errors(&mo, &md, opts.model_scatter);
+        let words = where_it_fails(&m.name, &mo, &md, &errs);
+        conditions.push(ConditionComparison {
+            name: m.name.clone(),
+            scenario,
+            conditions: c.clone(),
+            error: rms(errs.iter().map(|e| e.error)),
+            measured: mo,
+            model: md,
+            errors: errs,
+            where_it_fails: words,
+        });
+    }
+    let all: Vec<&ObservableError> = conditions.iter().flat_map(|c| c.errors.iter()).collect();
+    let mut words: Vec<String> = conditions
+        .iter()
+        .flat_map(|c| c.where_it_fails.clone())
+        .collect();
+    if words.is_empty() {
+        words.push("nowhere beyond the uncertainties: every observable agrees within twice its uncertainty".into());
+    }
+    Ok(Comparison {
+        overall_error: rms(all.iter().map(|e| e.error)),
+        rms_z: rms(all.iter().map(|e| e.error / e.uncertainty)),
+        conditions,
+        where_it_fails: words,
+        measured_dir: String::new(),
+        results_dir: results.display().to_string(),
+    })
+}
+
+/// Writes `comparison.json` and one overlay PNG per condition (mass flow against time,
+/// measured and model) into `out`; returns the files written.
+pub fn write_outputs(
+    cmp: &Comparison,
+    measured: &[Measurement],
+    out: &Path,
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    std::fs::create_dir_all(out)?;
+    let mut files = Vec::new();
+    let json = out.join("comparison.json");
+    feedtwin_core::vtk::write_atomic(&json, serde_json::to_string_pretty(cmp)?.as_bytes())?;
+    files.push(json);
+    for (c, m) in cmp.conditions.iter().zip(measured) {
+        let Ok(series) = read_model_series(&Path::new(&cmp.results_dir).join(&c.scenario)) else {
+            continue;
+        };
+        let model = resample(&series, &m.series.time_s);
+        let lag = |s: &MassSeries| {
+            let n = s.time_s.len().max(2);
+            let step = (s.time_s[n - 1] - s.time_s[0]) / (n - 1) as f64;
+            ((c.measured.flow_window_s / step).round() as usize).max(2)
+        };
+        let (tm, qm) = windowed_flow(&m.series.time_s, &m.series.delivered_kg, lag(&m.series));
+        let (tq, qq) = windowed_flow(&model.time_s, &model.delivered_kg, lag(&model));
+        let series = [
+            crate::plot::Series {
+                label: "measured",
+                x: &tm,
+                y: &qm,
+            },
+            crate::plot::Series {
+                label: "model",
+                x: &tq,
+                y: &qq,
+            },
+        ];
+        let path = out.join(format!("overlay_{}.png", c.name));
+        let title = format!(
+            "{}: mass flow, measured and model (error {:.3})",
+            c.name, c.error
+        );
+        crate::plot::xy_lines(
+            &path,
+            &crate::plot::XyPlot {
+                title: &title,
+                x_label: "time (s)",
+                y_label: "mass flow (kg/h)",
+                series: &series,
+                points: false,
+            },
+            (900, 600),
+        )?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// The comparison as a text table with the "where it fails" lines.
+pub fn table(cmp: &Comparison) -> String {
+    let mut s = String::new();
+    for c in &cmp.conditions {
+        s.push_str(&format!(
+            "condition {} (scenario {}): error {:.3}\n",
+            c.name, c.scenario, c.error
+        ));
+        s.push_str(&format!(
+            "  {:<22} {:>12} {:>12} {:>8} {:>9} {:>8}\n",
+            "observable", "measured", "model", "unit", "error", "±"
+        ));
+        for e in &c.errors {
+            s.push_str(&format!(
+                "  {:<22} {:>12.4} {:>12.4} {:>8} {:>+9.3} {:>8.3}{}\n",
+                e.observable,
+                e.measured,
+                e.model,
+                e.unit,
+                e.error,
+                e.uncertainty,
+                if e.significant { " *" } else { "" }
+            ));
+        }
+    }
+    s.push_str(&format!(
+        "overall_error {:.4} (rms z {:.2})\nwhere it fails:\n",
+        cmp.overall_error, cmp.rms_z
+    ));
+    for w in &cmp.where_it_fails {
+        s.push_str(&format!("  - {w}\n"));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measurements::ScaleKind;
+
+    fn cond() -> Conditions {
+        Conditions {
+            screw_rpm: 120.0,
+            ratio: 2.0,
+            material: "m".into(),
+            initial_fill_pct: 50.0,
+            hopper_capacity_kg: 10.0,
+            scale: ScaleKind::Catch,
+            noise_sd_kg: None,
+            notes: String::new(),
+        }
+    }
+
+    /// 36 kg/h with a pulsation of amplitude `a` kg/h at the blade frequency, sampled at 0.05 s.
+    fn record(q: f64, a: f64) -> MassSeries {
+        let fb = cond().blade_freq_hz();
+        let w = 2.0 * std::f64::consts::PI * fb;
+        let t: Vec<f64> = (0..400).map(|k| 0.05 * k as f64).collect();
+        // ∫ (q + a sin ωt) dt in kg.
+        let m = t
+            .iter()
+            .map(|&t| (q * t + a * (1.0 - (w * t).cos()) / w) / 3600.0)
+            .collect();
+        MassSeries {
+            time_s: t,
+            delivered_kg: m,
+            tracer: None,
+        }
+    }
+
+    #[test]
+    fn observables_recover_flow_feed_factor_and_the_blade_pulsation() {
+        let o = observables(
+            &record(36.0, 6.0),
+            &cond(),
+            0.0,
+            &CompareOptions {
+                flow_window_s: 0.1,
+                ..Default::default()
+            },
+        );
+        assert!(
+            (o.mean_flow_kg_h - 36.0).abs() < 0.2,
+            "{}",
+            o.mean_flow_kg_h
+        );
+        // 36 kg/h = 10 g/s at 2 rev/s: 5 g/rev in every fill segment.
+        assert_eq!(o.feed_factor.len(), FILL_SEGMENTS);
+        for f in &o.feed_factor {
+            assert!((f.1 - 5.0).abs() < 0.05, "{f:?}");
+        }
+        // Blade frequency 6 × 1 rev/s = 6 Hz; the 2-sample window (0.1 s) attenuates a 6 Hz
+        // sine by sinc(π f W) = sin(0.6π)/(0.6π) ≈ 0.505.
+        assert!((o.blade_freq_hz - 6.0).abs() < 1e-12);
+        let expected = 6.0 * (0.6 * std::f64::consts::PI).sin() / (0.6 * std::f64::consts::PI);
+        assert!(
+            (o.blade_amplitude_kg_h - expected).abs() < 0.3,
+            "{}",
+            o.blade_amplitude_kg_h
+        );
+        let (f, _) = o.dominant.unwrap();
+        assert!((f - 6.0).abs() < 0.1, "{f}");
+    }
+
+    #[test]
+    fn errors_say_offset_and_missing_cyclic_part() {
+        let opts = CompareOptions::default();
+        let meas = observables(&record(36.0, 6.0), &cond(), 0.0, &opts);
+        let model = observables(&record(45.0, 0.0), &cond(), 0.0, &opts);
+        let e = errors(&meas, &model, 0.03);
+        let mean = e.iter().find(|e| e.observable == "mean_flow").unwrap();
+        assert!(
+            (mean.error - 0.25).abs() < 0.01 && mean.significant,
+            "{mean:?}"
+        );
+        let words = where_it_fails("a", &meas, &model, &e).join("\n");
+        assert!(
+            words.contains("offset: the model feeds 25 % more"),
+            "{words}"
+        );
+        assert!(
+            words.contains("missing cyclic part at the blade-passing frequency 6.00 Hz"),
+            "{words}"
+        );
+        // The same record against itself: no error, nothing fails.
+        let same = errors(&meas, &meas, 0.03);
+        assert!(same.iter().all(|e| e.error == 0.0 && !e.significant));
+        assert!(where_it_fails("a", &meas, &meas, &same).is_empty());
+    }
+
+    #[test]
+    fn resampling_keeps_the_model_inside_its_range() {
+        let m = record(36.0, 0.0);
+        let at: Vec<f64> = (0..30).map(|k| 0.7 * k as f64).collect();
+        let r = resample(&m, &at);
+        assert_eq!(r.time_s.len(), 29); // 0.7 × 28 = 19.6 ≤ 19.95 < 20.3
+        assert_eq!(r.delivered_kg[0], 0.0);
+        assert!((r.delivered_kg[10] - 36.0 * 7.0 / 3600.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,717 @@
+//! Which physical effect is the model missing? Candidate effects (cohesion, rolling
+//! resistance, particle–wall friction, and plugin-declared effects) are each switched on at a
+//! probe strength in a sensitivity run; the change of the comparison's error vector per unit
+//! strength is the effect's signature; the baseline residual is attributed to each candidate
+//! by a one-parameter weighted least-squares fit along its signature; candidates are ranked by
+//! the share of the residual's χ² each removes, with the fitted strength and its standard
+//! error, and the verdict is "no candidate explains the misfit" when the best removes too
+//! little.
+//!
+//! Method (one-at-a-time local sensitivity analysis, Saltelli et al. 2008, *Global Sensitivity
+//! Analysis: The Primer*, ch. 1; residual attribution by linearised weighted least squares,
+//! Bevington & Robinson 2003, *Data Reduction and Error Analysis*, ch. 6-8):
+//!
+//! | symbol | meaning |
+//! |---|---|
+//! | e₀ | signed relative errors of the baseline model against the measurement (compare) |
+//! | u | their uncertainties; weights w = 1 / u² |
+//! | θ₀, θₚ | the effect's strength in the baseline and in the probe run |
+//! | s = (e(θₚ) − e₀) / (θₚ − θ₀) | the signature |
+//! | Δθ = −Σ w s e₀ / Σ w s² | the fitted change of strength (clamped to the allowed range) |
+//! | χ²₀ = Σ w e₀², χ² = Σ w (e₀ + s Δθ)² | misfit before and after |
+//! | explained = 1 − χ² / χ²₀ | share of the residual the effect explains |
+//! | σ_θ = √(1 / Σ w s²) · max(1, √(χ² / (n − 1))) | standard error (Birge-ratio scaled) |
+//!
+//! The misfit is significant when χ²₀ / n > [`MISFIT_Z2`]; otherwise nothing is flagged. An
+//! effect is named only when it explains at least [`EXPLAINED_MIN`] and its strength change is
+//! at least [`STRENGTH_Z`] standard errors from zero.
+
+use crate::compare::{self, CompareOptions, Comparison};
+use crate::measurements::Measurement;
+use crate::study::{Study, parse_study};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Misfit threshold: mean squared error in units of its uncertainty (rms z > 2).
+pub const MISFIT_Z2: f64 = 4.0;
+/// Smallest share of the residual χ² an effect must remove to be named.
+pub const EXPLAINED_MIN: f64 = 0.6;
+/// Smallest |Δθ| / σ_θ for a named effect.
+pub const STRENGTH_Z: f64 = 2.0;
+
+/// A physical effect the model may be missing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// JKR surface energy γ at the 1 mm reference size (J/m²).
+    Cohesion,
+    /// Particle–particle rolling resistance μr.
+    Rolling,
+    /// Particle–wall sliding friction μs.
+    WallFriction,
+    /// Particle density (kg/m³): not a candidate; the generator's effect outside the list.
+    Density,
+    /// An effect declared by a contact-law plugin (name, strength parameter).
+    Plugin {
+        /// Declared effect name.
+        name: String,
+        /// The parameter that sets its strength.
+        param: String,
+    },
+}
+
+impl Effect {
+    /// The built-in candidates, in the order they are reported when tied.
+    pub fn candidates() -> Vec<Effect> {
+        vec![Effect::Cohesion, Effect::Rolling, Effect::WallFriction]
+    }
+
+    /// Parses a stable name (`cohesion`, `rolling`, `wall_friction`, `density`).
+    pub fn parse(name: &str) -> Option<Effect> {
+        Some(match name {
+            "cohesion" => Effect::Cohesion,
+            "rolling" => Effect::Rolling,
+            "wall_friction" => Effect::WallFriction,
+            "density" => Effect::Density,
+            _ => return None,
+        })
+    }
+
+    /// The stable name scripts rely on.
+    pub fn name(&self) -> String {
+        match self {
+            Effect::Cohesion => "cohesion".into(),
+            Effect::Rolling => "rolling".into(),
+            Effect::WallFriction => "wall_friction".into(),
+            Effect::Density => "density".into(),
+            Effect::Plugin { name, .. } => name.clone(),
+        }
+    }
+
+    /// The material key of the study file it sets (None for a plugin: the study schema cannot
+    /// name a plugin law yet).
+    pub fn key(&self) -> Option<&'static str> {
+        match self {
+            Effect::Cohesion => Some("surface_energy_j_m2"),
+            Effect::Rolling => Some("rolling_friction"),
+            Effect::WallFriction => Some("wall_sliding_friction"),
+            Effect::Density => Some("density_kg_m3"),
+            Effect::Plugin { .. } => None,
+        }
+    }
+
+    /// Unit of the strength.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Effect::Cohesion => "J/m²",
+            Effect::Density => "kg/m³",
+            _ => "-",
+        }
+    }
+
+    /// Allowed strengths (the study file's range).
+    pub fn range(&self) -> (f64, f64) {
+        let key = self.key().unwrap_or("");
+        crate::study::MATERIAL_KEYS
+            .iter()
+            .find(|k| k.0 == key)
+            .map_or((0.0, f64::INFINITY), |k| (k.1, k.2))
+    }
+
+    /// Step from the baseline strength to the probe strength: large enough that the response
+    /// stands above the run-to-run scatter of a coarse run, small enough to stay near linear.
+    pub fn probe_step(&self) -> f64 {
+        match self {
+            Effect::Cohesion => 0.2,
+            Effect::Rolling => 0.3,
+            Effect::WallFriction => 0.4,
+            Effect::Density => 500.0,
+            Effect::Plugin { .. } => f64::NAN,
+        }
+    }
+
+    /// Strengths the generator hides (absolute, in the effect's unit).
+    pub fn hidden_range(&self) -> (f64, f64) {
+        match self {
+            Effect::Cohesion => (0.08, 0.2),
+            Effect::Rolling => (0.1, 0.3),
+            Effect::WallFriction => (0.3, 0.6),
+            Effect::Density => (2000.0, 2500.0),
+            Effect::Plugin { .. } => (f64::NAN, f64::NAN),
+        }
+    }
+
+    /// The strength in `study` (of its first material).
+    pub fn strength_in(&self, study: &Study) -> f64 {
+        let Some(p) = study.materials.values().next() else {
+            return f64::NAN;
+        };
+        match self {
+            Effect::Cohesion => p.particle.surface_energy_j_m2,
+            Effect::Rolling => p.particle.rolling_friction,
+            Effect::WallFriction => p.wall.sliding_friction,
+            Effect::Density => p.density_kg_m3,
+            Effect::Plugin { .. } => f64::NAN,
+        }
+    }
+
+    /// The study with this effect at `strength` in every material, made by amending the study
+    /// text (so a run and the file `--apply` writes are the same study).
+    pub fn apply(
+        &self,
+        text: &str,
+        file: &str,
+        base: &Study,
+        strength: f64,
+    ) -> anyhow::Result<Study> {
+        let amended = self.amend(text, base, strength)?;
+        Ok(parse_study(&amended, file)?)
+    }
+
+    /// The study text with this effect at `strength` in every material of `base`.
+    pub fn amend(&self, text: &str, base: &Study, strength: f64) -> anyhow::Result<String> {
+        let key = self.key().ok_or_else(|| {
+            anyhow::anyhow!(
+                "effect `{}` comes from a plugin; the study schema cannot name a plugin law yet, so it cannot be switched on by configuration",
+                self.name()
+            )
+        })?;
+        let mut t = text.to_string();
+        for m in base.materials.keys() {
+            t = set_material_key(&t, m, key, strength);
+        }
+        Ok(t)
+    }
+}
+
+/// Sets `key = value` in `[materials.NAME]` of a study text, keeping every other line (and
+/// comments); adds the key or the table when missing.
+pub fn set_material_key(text: &str, material: &str, key: &str, value: f64) -> String {
+    let header = format!("[materials.{material}]");
+    let line = format!("{key} = {}", fmt_value(value));
+    let lines: Vec<&str> = text.lines().collect();
+    let Some(h) = lines.iter().position(|l| l.trim() == header) else {
+        let mut t = text.trim_end().to_string();
+        t.push_str(&format!("\n\n{header}\n{line}\n"));
+        return t;
+    };
+    let end = (h + 1..lines.len())
+        .find(|&k| lines[k].trim_start().starts_with('['))
+        .unwrap_or(lines.len());
+    let mut out: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    match (h + 1..end).find(|&k| lines[k].split('=').next().is_some_and(|x| x.trim() == key)) {
+        Some(k) => out[k] = line,
+        None => out.insert(h + 1, line),
+    }
+    let mut t = out.join("\n");
+    t.push('\n');
+    t
+}
+
+/// A strength written so a reread gives the same f64.
+fn fmt_value(v: f64) -> String {
+    let s = format!("{v}");
+    if s.contains('.') || s.contains('e') {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+/// Runs `study` into `dir` without a front end; true when every scenario finished. A finished
+/// directory is reused (the runner skips finished scenarios).
+pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool> {
+    let (tx, _rx) = std::sync::mpsc::channel();
+    let n = study.scenarios(1).len();
+    let controls = Arc::new(crate::events::Controls::new(n));
+    crate::runner::run_study(
+        study,
+        &crate::runner::RunOptions {
+            out_dir: dir.to_path_buf(),
+            jobs,
+            fidelity: None,
+        },
+        tx,
+        controls,
+    )
+}
+
+/// Runs several studies, as many at once as there are threads.
+pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize) -> anyhow::Result<()> {
+    let total = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    let workers = total.min(runs.len()).max(1);
+    let per = (total / workers).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failures = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some((study, dir)) = runs.get(i) else {
+                        break;
+                    };
+                    match run_quiet(study, dir, per) {
+                        Ok(true) => {}
+                        Ok(false) => failures
+                            .lock()
+                            .expect("failures lock")
+                            .push(format!("{}: not every scenario finished", dir.display())),
+                        Err(e) => failures
+                            .lock()
+                            .expect("failures lock")
+                            .push(format!("{}: {e}", dir.display())),
+                    }
+                }
+            });
+        }
+    });
+    let f = failures.into_inner().expect("failures lock");
+    if f.is_empty() {
+        Ok(())
+    } else {
+        anyhow::bail!("sensitivity runs failed: {}", f.join("; "))
+    }
+}
+
+/// How to diagnose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnoseOptions {
+    /// Directory of the baseline and sensitivity runs (reused when finished).
+    pub work_dir: PathBuf,
+    /// Worker threads in total (0 = all cores).
+    pub jobs: usize,
+    /// Comparison options.
+    pub compare: CompareOptions,
+    /// Effects declared by loaded plugins (listed; not runnable until the study schema can
+    /// name a plugin law).
+    pub plugin_effects: Vec<Effect>,
+}
+
+/// One ranked candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ranked {
+    /// Stable effect name.
+    pub effect: String,
+    /// Share of the residual χ² it explains (0-1).
+    pub explained: f64,
+    /// Fitted strength (absolute, in `unit`).
+    pub strength: f64,
+    /// Standard error of the strength.
+    pub uncertainty: f64,
+    /// Unit of the strength.
+    pub unit: String,
+    /// Strength in the baseline.
+    pub baseline_strength: f64,
+    /// Strength of the sensitivity run.
+    pub probe_strength: f64,
+    /// The fit left the probed interval (a linear extrapolation).
+    pub extrapolated: bool,
+    /// The overall error the linear model predicts with the fitted strength.
+    pub predicted_error: f64,
+    /// Named as the missing effect.
+    pub flagged: bool,
+    /// Why it is or is not named.
+    pub note: String,
+}
+
+/// The diagnosis (`diagnosis.json`, `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// `explained` (an effect explains the misfit, or there is no misfit) or `unexplained`.
+    pub verdict: String,
+    /// The named effect, if any.
+    pub flagged: Option<String>,
+    /// Candidates, best first.
+    pub ranking: Vec<Ranked>,
+    /// The baseline's overall error.
+    pub baseline_error: f64,
+    /// The baseline's rms error in units of the uncertainties.
+    pub baseline_rms_z: f64,
+    /// Whether the baseline misfit is significant.
+    pub misfit: bool,
+    /// The conclusion in words.
+    pub message: String,
+    /// Effects listed but not tested, with the reason.
+    pub not_tested: Vec<String>,
+    /// Where the baseline fails, from the comparison.
+    pub where_it_fails: Vec<String>,
+}
+
+/// Fits one signature to the residual: (Δθ unclamped, χ² for a given Δθ closure inputs).
+fn fit(e0: &[f64], w: &[f64], s: &[f64]) -> (f64, f64) {
+    let sws: f64 = s.iter().zip(w).map(|(s, w)| w * s * s).sum();
+    let swe: f64 = s.iter().zip(w).zip(e0).map(|((s, w), e)| w * s * e).sum();
+    if sws <= 0.0 {
+        return (0.0, f64::INFINITY);
+    }
+    (-swe / sws, sws)
+}
+
+fn chi2(e0: &[f64], w: &[f64], s: &[f64], d: f64) -> f64 {
+    e0.iter()
+        .zip(w)
+        .zip(s)
+        .map(|((e, w), s)| w * (e + s * d).powi(2))
+        .sum()
+}
+
+/// Attributes the residual of `base` to candidates with sensitivity comparisons `probes`
+/// ((effect, θ₀, θₚ, comparison)); pure, so it is unit-tested on made-up vectors.
+pub fn attribute(
+    base: &Comparison,
+    probes: &[(Effect, f64, f64, Comparison)],
+) -> (Vec<Ranked>, bool, f64) {
+    let v0 = base.error_vector();
+    let e0: Vec<f64> = v0.iter().map(|x| x.1).collect();
+    let w: Vec<f64> = v0.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    let n = e0.len().max(1);
+    let chi0 = chi2(&e0, &w, &vec![0.0; e0.len()], 0.0);
+    let misfit = chi0 / n as f64 > MISFIT_Z2;
+    let mut out = Vec::new();
+    for (effect, t0, tp, cmp) in probes {
+        let vp = cmp.error_vector();
+        // Observables missing in either run are left out of this candidate's fit.
+        let mut s = vec![0.0; e0.len()];
+        for (k, (name, _, _)) in v0.iter().enumerate() {
+            if let Some(p) = vp.iter().find(|x| &x.0 == name) {
+                s[k] = (p.1 - e0[k]) / (tp - t0);
+            }
+        }
+        let (d, sws) = fit(&e0, &w, &s);
+        let (lo, hi) = effect.range();
+        let strength = (t0 + d).clamp(lo, hi);
+        let d = strength - t0;
+        let c = chi2(&e0, &w, &s, d);
+        let explained = if chi0 > 0.0 {
+            (1.0 - c / chi0).max(0.0)
+        } else {
+            0.0
+        };
+        let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+        let sigma = birge / sws.sqrt();
+        let pred: Vec<f64> = e0.iter().zip(&s).map(|(e, s)| e + s * d).collect();
+        let predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        let lo_p = t0.min(*tp);
+        let hi_p = t0.max(*tp);
+        out.push(Ranked {
+            effect: effect.name(),
+            explained,
+            strength,
+            uncertainty: sigma,
+            unit: effect.unit().into(),
+            baseline_strength: *t0,
+            probe_strength: *tp,
+            extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
+            predicted_error,
+            flagged: false,
+            note: String::new(),
+        });
+    }
+    out.sort_by(|a, b| b.explained.total_cmp(&a.explained));
+    (out, misfit, chi0 / n as f64)
+}
+
+/// Names the effect, or none, and says why.
+pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option<String>, String) {
+    for r in ranking.iter_mut() {
+        let z = (r.strength - r.baseline_strength).abs() / r.uncertainty;
+        r.note = if !misfit {
+            "no significant misfit to explain".into()
+        } else if r.explained < EXPLAINED_MIN {
+            format!(
+                "explains {:.0} % of the residual (< {:.0} %)",
+                100.0 * r.explained,
+                100.0 * EXPLAINED_MIN
+            )
+        } else if z < STRENGTH_Z {
+            format!("strength change only {z:.1} standard errors from zero")
+        } else {
+            format!(
+                "explains {:.0} % of the residual; strength {:.1} standard errors from the baseline",
+                100.0 * r.explained,
+                z
+            )
+        };
+    }
+    if !misfit {
+        return (
+            "explained".into(),
+            None,
+            format!(
+                "the baseline matches the measurement within its uncertainty (rms z = {:.2}); no effect is flagged",
+                z2.sqrt()
+            ),
+        );
+    }
+    match ranking.first_mut() {
+        Some(b)
+            if b.explained >= EXPLAINED_MIN
+                && (b.strength - b.baseline_strength).abs() / b.uncertainty >= STRENGTH_Z =>
+        {
+            b.flagged = true;
+            let msg = format!(
+                "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {})",
+                b.effect,
+                100.0 * b.explained,
+                b.strength,
+                b.uncertainty,
+                b.unit,
+                b.baseline_strength
+            );
+            ("explained".into(), Some(b.effect.clone()), msg)
+        }
+        best => (
+            "unexplained".into(),
+            None,
+            format!(
+                "no candidate explains the misfit (rms z = {:.2}; best: {})",
+                z2.sqrt(),
+                best.map_or("none".into(), |b| format!(
+                    "{} explains {:.0} %",
+                    b.effect,
+                    100.0 * b.explained
+                ))
+            ),
+        ),
+    }
+}
+
+/// Work directory name of a sensitivity run.
+pub fn probe_dir(work: &Path, effect: &Effect, strength: f64) -> PathBuf {
+    work.join(format!("{}_{}", effect.name(), fmt_value(strength)))
+}
+
+/// The whole diagnosis: baseline and sensitivity runs (reused when finished), comparisons,
+/// attribution and verdict.
+pub fn diagnose(
+    measured: &[Measurement],
+    study_text: &str,
+    study_file: &str,
+    opts: &DiagnoseOptions,
+) -> anyhow::Result<(Diagnosis, Comparison)> {
+    let base = parse_study(study_text, study_file)?;
+    let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
+    let mut probes = Vec::new();
+    for e in Effect::candidates() {
+        let t0 = e.strength_in(&base);
+        let (_, hi) = e.range();
+        let tp = (t0 + e.probe_step()).min(hi);
+        let s = e.apply(study_text, study_file, &base, tp)?;
+        runs.push((s, probe_dir(&opts.work_dir, &e, tp)));
+        probes.push((e, t0, tp));
+    }
+    run_many(&runs, opts.jobs)?;
+    let cmp0 = compare::compare(measured, &runs[0].1, &opts.compare)?;
+    let mut cmps = Vec::new();
+    for ((e, t0, tp), (_, dir)) in probes.into_iter().zip(runs.iter().skip(1)) {
+        cmps.push((e, t0, tp, compare::compare(measured, dir, &opts.compare)?));
+    }
+    let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
+    let (verdict, flagged, message) = verdict(&mut ranking, misfit, z2);
+    let not_tested = opts
+        .plugin_effects
+        .iter()
+        .map(|e| format!("{} (plugin effect): the study schema cannot name a plugin law yet, so no sensitivity run was made", e.name()))
+        .collect();
+    Ok((
+        Diagnosis {
+            verdict,
+            flagged,
+            ranking,
+            baseline_error: cmp0.overall_error,
+            baseline_rms_z: cmp0.rms_z,
+            misfit,
+            message,
+            not_tested,
+            where_it_fails: cmp0.where_it_fails.clone(),
+        },
+        cmp0,
+    ))
+}
+
+/// The diagnosis as text.
+pub fn table(d: &Diagnosis) -> String {
+    let mut s = format!(
+        "baseline overall_error {:.4} (rms z {:.2})\n",
+        d.baseline_error, d.baseline_rms_z
+    );
+    s.push_str(&format!(
+        "{:<4} {:<14} {:>9} {:>10} {:>10} {:<5} {}\n",
+        "rank", "effect", "explained", "strength", "±", "unit", "note"
+    ));
+    for (i, r) in d.ranking.iter().enumerate() {
+        s.push_str(&format!(
+            "{:<4} {:<14} {:>8.1}% {:>10.4} {:>10.4} {:<5} {}{}\n",
+            i + 1,
+            r.effect,
+            100.0 * r.explained,
+            r.strength,
+            r.uncertainty,
+            r.unit,
+            r.note,
+            if r.extrapolated {
+                " (extrapolated beyond the probe)"
+            } else {
+                ""
+            }
+        ));
+    }
+    for n in &d.not_tested {
+        s.push_str(&format!("not tested: {n}\n"));
+    }
+    s.push_str(&format!("verdict: {} - {}\n", d.verdict, d.message));
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::{ConditionComparison, ObservableError, Observables};
+
+    fn obs() -> Observables {
+        Observables {
+            mean_flow_kg_h: 1.0,
+            mean_flow_se_kg_h: 0.0,
+            sd_flow_kg_h: 0.0,
+            sd_flow_se_kg_h: 0.0,
+            feed_factor: vec![],
+            feed_factor_trend: f64::NAN,
+            dominant: None,
+            blade_freq_hz: 1.0,
+            blade_amplitude_kg_h: 0.0,
+            blade_amplitude_se_kg_h: 0.0,
+            tracer_mean: None,
+            flow_window_s: 0.1,
+        }
+    }
+
+    fn cmp(errors: &[f64]) -> Comparison {
+        let errs = errors
+            .iter()
+            .enumerate()
+            .map(|(k, &e)| ObservableError {
+                observable: format!("o{k}"),
+                measured: 1.0,
+                model: 1.0 + e,
+                unit: "-".into(),
+                error: e,
+                uncertainty: 0.02,
+                significant: e.abs() > 0.04,
+            })
+            .collect();
+        Comparison {
+            overall_error: 0.0,
+            rms_z: 0.0,
+            conditions: vec![ConditionComparison {
+                name: "a".into(),
+                scenario: "s".into(),
+                conditions: crate::measurements::Conditions {
+                    screw_rpm: 1.0,
+                    ratio: 1.0,
+                    material: "m".into(),
+                    initial_fill_pct: 1.0,
+                    hopper_capacity_kg: 1.0,
+                    scale: crate::measurements::ScaleKind::Catch,
+                    noise_sd_kg: None,
+                    notes: String::new(),
+                },
+                measured: obs(),
+                model: obs(),
+                errors: errs,
+                where_it_fails: vec![],
+                error: 0.0,
+            }],
+            where_it_fails: vec![],
+            measured_dir: String::new(),
+            results_dir: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_candidate_along_the_residual_explains_it_and_fits_its_strength() {
+        // Residual = 0.6 × signature A (per unit strength [−0.5, 0.2, 0.1]); B is orthogonal-ish.
+        let a = [-0.5, 0.2, 0.1];
+        let e0: Vec<f64> = a.iter().map(|x| -0.6 * x).collect();
+        let base = cmp(&e0);
+        // Probe runs at θp = θ0 + 0.2: errors e0 + 0.2 s.
+        let probe = |s: &[f64]| {
+            cmp(&e0
+                .iter()
+                .zip(s)
+                .map(|(e, s)| e + 0.2 * s)
+                .collect::<Vec<_>>())
+        };
+        let b = [0.1, 0.3, -0.4];
+        let probes = vec![
+            (Effect::Rolling, 0.0, 0.2, probe(&b)),
+            (Effect::Cohesion, 0.0, 0.2, probe(&a)),
+        ];
+        let (mut r, misfit, z2) = attribute(&base, &probes);
+        assert!(misfit);
+        assert_eq!(r[0].effect, "cohesion");
+        assert!((r[0].strength - 0.6).abs() < 1e-9, "{:?}", r[0]);
+        assert!(r[0].explained > 0.999);
+        assert!(r[0].extrapolated);
+        assert!(r[1].explained < 0.3, "{:?}", r[1]);
+        let (v, f, _) = verdict(&mut r, misfit, z2);
+        assert_eq!((v.as_str(), f.as_deref()), ("explained", Some("cohesion")));
+    }
+
+    #[test]
+    fn no_misfit_flags_nothing_and_an_unrelated_residual_is_unexplained() {
+        let small = cmp(&[0.01, -0.01, 0.005]);
+        let probes = vec![(Effect::Cohesion, 0.0, 0.2, cmp(&[0.11, -0.01, 0.005]))];
+        let (mut r, misfit, z2) = attribute(&small, &probes);
+        assert!(!misfit);
+        let (v, f, m) = verdict(&mut r, misfit, z2);
+        assert_eq!((v.as_str(), f), ("explained", None));
+        assert!(m.contains("no effect is flagged"), "{m}");
+        // A residual the signature could only reduce with a negative γ: clamped at 0.
+        let e0 = [-0.3, 0.0, 0.0];
+        let probes = vec![(Effect::Cohesion, 0.0, 0.2, cmp(&[-0.4, 0.0, 0.0]))];
+        let (mut r, misfit, z2) = attribute(&cmp(&e0), &probes);
+        assert!(misfit);
+        assert_eq!(r[0].strength, 0.0);
+        assert_eq!(r[0].explained, 0.0);
+        let (v, _, m) = verdict(&mut r, misfit, z2);
+        assert_eq!(v, "unexplained");
+        assert!(m.starts_with("no candidate explains the misfit"), "{m}");
+    }
+
+    #[test]
+    fn amending_a_study_keeps_comments_and_adds_missing_keys() {
+        let t = "# c\n[materials.m]\nrolling_friction = 0.0 # keep?\n\n[fidelity]\npreset = \"quick\"\n";
+        let a = set_material_key(t, "m", "rolling_friction", 0.25);
+        assert!(
+            a.contains("[materials.m]\nrolling_friction = 0.25\n"),
+            "{a}"
+        );
+        assert!(a.starts_with("# c\n"));
+        let b = set_material_key(t, "m", "surface_energy_j_m2", 1.0);
+        assert!(
+            b.contains("[materials.m]\nsurface_energy_j_m2 = 1.0\nrolling_friction"),
+            "{b}"
+        );
+        let c = set_material_key(t, "poor", "rolling_friction", 0.2);
+        assert!(
+            c.ends_with("[materials.poor]\nrolling_friction = 0.2\n"),
+            "{c}"
+        );
+        let study = include_str!("../../examples/hidden-effect/baseline.toml");
+        let base = parse_study(study, "baseline.toml").unwrap();
+        let s = Effect::WallFriction
+            .apply(study, "baseline.toml", &base, 0.45)
+            .unwrap();
+        assert_eq!(Effect::WallFriction.strength_in(&s), 0.45);
+        let s = Effect::Cohesion
+            .apply(study, "baseline.toml", &base, 0.15)
+            .unwrap();
+        assert_eq!(s.materials["lactose"].wall.surface_energy_j_m2, 0.075);
+    }
+}

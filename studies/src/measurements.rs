@@ -1,0 +1,708 @@
+//! Measured feeder data: a CSV of catch-scale or loss-in-weight net mass against time (with an
+//! optional tracer fraction) and the operating conditions in a TOML file of the same stem
+//! beside it, loaded and checked (units, sorted time, gaps, negative flow, missing columns),
+//! every error naming file, line and column. The format is documented in
+//! `studies/MEASUREMENTS.md`.
+//!
+//! Both measured data and model results become a [`MassSeries`] (time, mass delivered so far,
+//! optional tracer), so `compare` and `diagnose` reduce them with the same functions.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// A measured-data error, located in its file.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MeasurementError {
+    /// A file could not be read or the directory holds no data set.
+    #[error("{path}: {message}")]
+    Io {
+        /// File or directory.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A value is wrong at a place in a file (CSV cell or TOML key).
+    #[error("{file}:{line}:{column}: {message}")]
+    At {
+        /// File.
+        file: String,
+        /// Line (1-based).
+        line: usize,
+        /// Column (1-based; for a CSV, the field number).
+        column: usize,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// What kind of balance produced the net mass.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScaleKind {
+    /// A catch scale under the outlet: the net mass rises as powder is fed.
+    Catch,
+    /// A loss-in-weight feeder on load cells: the net mass falls as powder is fed.
+    LossInWeight,
+}
+
+/// The operating conditions of one measured run (the TOML beside the CSV).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Conditions {
+    /// Screw speed (rpm).
+    pub screw_rpm: f64,
+    /// Screw:agitator speed ratio (given, or screw rpm / agitator rpm).
+    pub ratio: f64,
+    /// Material name, as in the study's design.
+    pub material: String,
+    /// Hopper fill level at the start of the record (% of the full hopper, seed Eq. 2).
+    pub initial_fill_pct: f64,
+    /// Powder mass of the full hopper (kg), to turn delivered mass into fill level.
+    pub hopper_capacity_kg: f64,
+    /// The balance.
+    pub scale: ScaleKind,
+    /// Standard deviation of the load-cell noise (kg); estimated from the data when absent.
+    pub noise_sd_kg: Option<f64>,
+    /// Free text.
+    pub notes: String,
+}
+
+impl Conditions {
+    /// Agitator revolutions per second.
+    pub fn agitator_rev_s(&self) -> f64 {
+        self.screw_rpm / self.ratio / 60.0
+    }
+
+    /// Agitator blade-passing frequency (Hz): 6 blades × agitator rev/s.
+    pub fn blade_freq_hz(&self) -> f64 {
+        6.0 * self.agitator_rev_s()
+    }
+}
+
+/// Time, mass delivered since the first sample and optional tracer fraction, evenly or
+/// unevenly sampled but sorted.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct MassSeries {
+    /// Time (s).
+    pub time_s: Vec<f64>,
+    /// Mass delivered since the record started (kg), rising.
+    pub delivered_kg: Vec<f64>,
+    /// Share of the tracer in the powder leaving (0-1), if recorded.
+    pub tracer: Option<Vec<f64>>,
+}
+
+/// One measured run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measurement {
+    /// Name (the file stem).
+    pub name: String,
+    /// The CSV it came from.
+    pub csv: PathBuf,
+    /// Operating conditions.
+    pub conditions: Conditions,
+    /// The data, as mass delivered.
+    pub series: MassSeries,
+    /// Load-cell noise sd used by the comparison (kg): given or estimated.
+    pub noise_sd_kg: f64,
+}
+
+/// Time columns accepted, with their factor to seconds.
+pub const TIME_COLUMNS: &[(&str, f64)] = &[("time_s", 1.0), ("time_ms", 1e-3), ("time_min", 60.0)];
+/// Mass columns accepted, with their factor to kilograms.
+pub const MASS_COLUMNS: &[(&str, f64)] = &[("net_mass_kg", 1.0), ("net_mass_g", 1e-3)];
+/// The optional tracer column (a fraction, 0-1).
+pub const TRACER_COLUMN: &str = "tracer_fraction";
+/// A step longer than this many times the median step is a gap.
+pub const GAP_FACTOR: f64 = 2.5;
+/// A fall of the delivered mass below its running maximum by more than this many noise
+/// standard deviations is negative flow (powder cannot go back into the feeder).
+pub const NEGATIVE_FLOW_SIGMAS: f64 = 6.0;
+
+/// The TOML keys of a conditions file, with allowed ranges and units.
+pub const CONDITION_KEYS: &[(&str, f64, f64, &str)] = &[
+    ("screw_rpm", 1.0, 600.0, "rpm"),
+    ("ratio", 0.5, 200.0, ""),
+    ("agitator_rpm", 0.01, 600.0, "rpm"),
+    ("initial_fill_pct", 0.01, 100.0, "%"),
+    ("hopper_capacity_kg", 1e-6, 1e4, "kg"),
+    ("noise_sd_kg", 0.0, 10.0, "kg"),
+];
+
+fn at(file: &Path, line: usize, column: usize, message: String) -> MeasurementError {
+    MeasurementError::At {
+        file: file.display().to_string(),
+        line,
+        column,
+        message,
+    }
+}
+
+/// Line and column of `key =` in a TOML text (1, 1 when not found).
+fn locate(text: &str, key: &str) -> (usize, usize) {
+    for (n, raw) in text.lines().enumerate() {
+        let l = raw.trim_start();
+        if l.split('=').next().is_some_and(|k| k.trim() == key) && l.contains('=') {
+            return (n + 1, raw.len() - l.len() + 1);
+        }
+    }
+    (1, 1)
+}
+
+/// Parses a conditions TOML (`[conditions]` table); `file` names it in errors.
+pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, MeasurementError> {
+    let value: toml::Table = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map_or((1, 1), |s| {
+            let before = &text[..s.start.min(text.len())];
+            (
+                before.matches('\n').count() + 1,
+                before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1,
+            )
+        });
+        at(file, line, column, e.message().trim().to_string())
+    })?;
+    let Some(toml::Value::Table(c)) = value.get("conditions") else {
+        return Err(at(file, 1, 1, "missing the [conditions] table".into()));
+    };
+    let err = |key: &str, m: String| {
+        let (l, c) = locate(text, key);
+        at(file, l, c, m)
+    };
+    let num = |key: &str| -> Result<Option<f64>, MeasurementError> {
+        let Some(v) = c.get(key) else { return Ok(None) };
+        let x = match v {
+            toml::Value::Float(f) => *f,
+            toml::Value::Integer(i) => *i as f64,
+            other => {
+                return Err(err(
+                    key,
+                    format!("{key} must be a number, found {}", other.type_str()),
+                ));
+            }
+        };
+        let &(_, lo, hi, unit) = CONDITION_KEYS
+            .iter()
+            .find(|k| k.0 == key)
+            .expect("keys come from CONDITION_KEYS");
+        if !(x.is_finite() && x >= lo && x <= hi) {
+            return Err(err(
+                key,
+                format!("{key} = {x} is out of range (allowed: {lo} to {hi} {unit})"),
+            ));
+        }
+        Ok(Some(x))
+    };
+    let known: Vec<&str> = CONDITION_KEYS
+        .iter()
+        .map(|k| k.0)
+        .chain(["material", "scale", "notes"])
+        .collect();
+    for k in c.keys() {
+        if !known.contains(&k.as_str()) {
+            return Err(err(
+                k,
+                format!(
+                    "unknown key `{k}` in [conditions] (known: {})",
+                    known.join(", ")
+                ),
+            ));
+        }
+    }
+    let screw_rpm = num("screw_rpm")?
+        .ok_or_else(|| err("screw_rpm", "[conditions] needs screw_rpm (rpm)".into()))?;
+    let ratio = match (num("ratio")?, num("agitator_rpm")?) {
+        (Some(r), None) => r,
+        (None, Some(a)) => screw_rpm / a,
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "agitator_rpm",
+                "give either ratio or agitator_rpm, not both".into(),
+            ));
+        }
+        (None, None) => {
+            return Err(err(
+                "screw_rpm",
+                "[conditions] needs ratio or agitator_rpm".into(),
+            ));
+        }
+    };
+    let initial_fill_pct = num("initial_fill_pct")?.ok_or_else(|| {
+        err(
+            "initial_fill_pct",
+            "[conditions] needs initial_fill_pct (%)".into(),
+        )
+    })?;
+    let hopper_capacity_kg = num("hopper_capacity_kg")?.ok_or_else(|| {
+        err(
+            "hopper_capacity_kg",
+            "[conditions] needs hopper_capacity_kg (kg)".into(),
+        )
+    })?;
+    let noise_sd_kg = num("noise_sd_kg")?;
+    let string = |key: &str| match c.get(key) {
+        None => Ok(None),
+        Some(toml::Value::String(s)) => Ok(Some(s.clone())),
+        Some(v) => Err(err(
+            key,
+            format!("{key} must be a string, found {}", v.type_str()),
+        )),
+    };
+    let material =
+        string("material")?.ok_or_else(|| err("material", "[conditions] needs material".into()))?;
+    let scale = match string("scale")?.as_deref() {
+        None | Some("catch") => ScaleKind::Catch,
+        Some("loss-in-weight") => ScaleKind::LossInWeight,
+        Some(other) => {
+            return Err(err(
+                "scale",
+                format!("scale = \"{other}\" is not known (allowed: catch, loss-in-weight)"),
+            ));
+        }
+    };
+    Ok(Conditions {
+        screw_rpm,
+        ratio,
+        material,
+        initial_fill_pct,
+        hopper_capacity_kg,
+        scale,
+        noise_sd_kg,
+        notes: string("notes")?.unwrap_or_default(),
+    })
+}
+
+/// Parses a measured CSV; `file` names it in errors. Returns the series as mass delivered.
+pub fn parse_csv(
+    text: &str,
+    file: &Path,
+    scale: ScaleKind,
+) -> Result<(MassSeries, Vec<usize>), MeasurementError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((hline, header)) = lines.next() else {
+        return Err(at(file, 1, 1, "empty file: no header row".into()));
+    };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |choices: &[(&str, f64)]| {
+        cols.iter().enumerate().find_map(|(i, c)| {
+            choices
+                .iter()
+                .find(|(n, _)| n == c)
+                .map(|&(_, factor)| (i, factor))
+        })
+    };
+    let names =
+        |choices: &[(&str, f64)]| choices.iter().map(|c| c.0).collect::<Vec<_>>().join(" or ");
+    let Some((ti, tf)) = find(TIME_COLUMNS) else {
+        return Err(at(
+            file,
+            hline + 1,
+            1,
+            format!(
+                "missing a time column (expected {}; found {})",
+                names(TIME_COLUMNS),
+                cols.join(", ")
+            ),
+        ));
+    };
+    let Some((mi, mf)) = find(MASS_COLUMNS) else {
+        // A mass column in another unit is named, so the user sees what to rename.
+        let hint = cols
+            .iter()
+            .find(|c| c.starts_with("net_mass") || c.starts_with("mass"))
+            .map_or(String::new(), |c| {
+                format!("; `{c}` has no accepted unit suffix")
+            });
+        return Err(at(
+            file,
+            hline + 1,
+            1,
+            format!(
+                "missing a net mass column (expected {}; found {}){hint}",
+                names(MASS_COLUMNS),
+                cols.join(", ")
+            ),
+        ));
+    };
+    let xi = cols.iter().position(|c| *c == TRACER_COLUMN);
+    let mut s = MassSeries {
+        tracer: xi.map(|_| Vec::new()),
+        ..Default::default()
+    };
+    let mut line_of = Vec::new();
+    let mut raw_mass = Vec::new();
+    for (n, l) in lines {
+        let f: Vec<&str> = l.split(',').map(str::trim).collect();
+        if f.len() != cols.len() {
+            return Err(at(
+                file,
+                n + 1,
+                f.len().min(cols.len()) + 1,
+                format!("{} fields where the header has {}", f.len(), cols.len()),
+            ));
+        }
+        let cell = |i: usize| -> Result<f64, MeasurementError> {
+            f[i].parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    at(
+                        file,
+                        n + 1,
+                        i + 1,
+                        format!("`{}` in column {} is not a number", f[i], cols[i]),
+                    )
+                })
+        };
+        let t = cell(ti)? * tf;
+        if let Some(&prev) = s.time_s.last()
+            && t <= prev
+        {
+            return Err(at(
+                file,
+                n + 1,
+                ti + 1,
+                format!(
+                    "time is not increasing: {t} s after {prev} s (sort the rows by time; no duplicates)"
+                ),
+            ));
+        }
+        s.time_s.push(t);
+        raw_mass.push(cell(mi)? * mf);
+        if let (Some(xi), Some(tr)) = (xi, s.tracer.as_mut()) {
+            let v = cell(xi)?;
+            if !(-0.05..=1.05).contains(&v) {
+                return Err(at(
+                    file,
+                    n + 1,
+                    xi + 1,
+                    format!("tracer_fraction = {v} is not a fraction (0 to 1)"),
+                ));
+            }
+            tr.push(v.clamp(0.0, 1.0));
+        }
+        line_of.push(n + 1);
+    }
+    if s.time_s.len() < 8 {
+        return Err(at(
+            file,
+            hline + 1,
+            1,
+            format!(
+                "{} data rows; at least 8 are needed for a flow and its variability",
+                s.time_s.len()
+            ),
+        ));
+    }
+    let m0 = raw_mass[0];
+    s.delivered_kg = raw_mass
+        .iter()
+        .map(|m| match scale {
+            ScaleKind::Catch => m - m0,
+            ScaleKind::LossInWeight => m0 - m,
+        })
+        .collect();
+    // Gaps: a step much longer than the typical one hides part of the signal.
+    let mut steps: Vec<f64> = s.time_s.windows(2).map(|w| w[1] - w[0]).collect();
+    let steps_in_order = steps.clone();
+    steps.sort_by(f64::total_cmp);
+    let median = steps[steps.len() / 2];
+    for (k, &d) in steps_in_order.iter().enumerate() {
+        if d > GAP_FACTOR * median {
+            return Err(at(
+                file,
+                line_of[k + 1],
+                ti + 1,
+                format!(
+                    "gap in the record: {d:.3} s between samples where the typical step is {median:.3} s (more than {GAP_FACTOR}×)"
+                ),
+            ));
+        }
+    }
+    Ok((s, line_of))
+}
+
+/// Robust estimate of white load-cell noise from the data: the second difference of white
+/// noise has variance 6σ², and the median absolute deviation ignores the flow's own steps
+/// (σ ≈ MAD / 0.6745 for Gaussian noise; Hampel 1974).
+pub fn estimate_noise_sd(delivered: &[f64]) -> f64 {
+    let mut d2: Vec<f64> = delivered
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
+    if d2.is_empty() {
+        return 0.0;
+    }
+    d2.sort_by(f64::total_cmp);
+    d2[d2.len() / 2] / 0.6745 / 6f64.sqrt()
+}
+
+/// Refuses powder flowing back: the delivered mass must not fall below its running maximum by
+/// more than [`NEGATIVE_FLOW_SIGMAS`] noise standard deviations.
+fn check_negative_flow(
+    s: &MassSeries,
+    lines: &[usize],
+    mass_col: usize,
+    noise: f64,
+    file: &Path,
+) -> Result<(), MeasurementError> {
+    let tol = NEGATIVE_FLOW_SIGMAS * noise + 1e-9;
+    let mut max = f64::NEG_INFINITY;
+    let mut at_max = 0;
+    for (k, &m) in s.delivered_kg.iter().enumerate() {
+        if m > max {
+            max = m;
+            at_max = k;
+        }
+        if max - m > tol {
+            return Err(at(
+                file,
+                lines[k],
+                mass_col,
+                format!(
+                    "negative flow: the delivered mass falls by {:.4} kg from t = {} s to t = {} s, more than {NEGATIVE_FLOW_SIGMAS} × the load-cell noise ({noise:.2e} kg); check the scale kind (catch or loss-in-weight) and refills",
+                    max - m,
+                    s.time_s[at_max],
+                    s.time_s[k]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Loads one measured run: `csv` and the `.toml` of the same stem beside it.
+pub fn load(csv: &Path) -> Result<Measurement, MeasurementError> {
+    let toml_path = csv.with_extension("toml");
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).map_err(|e| MeasurementError::Io {
+            path: p.display().to_string(),
+            message: format!("cannot read: {e}"),
+        })
+    };
+    let conditions = parse_conditions(&read(&toml_path)?, &toml_path)?;
+    let text = read(csv)?;
+    let (series, lines) = parse_csv(&text, csv, conditions.scale)?;
+    let noise = conditions
+        .noise_sd_kg
+        .unwrap_or_else(|| estimate_noise_sd(&series.delivered_kg));
+    let header: Vec<&str> = text
+        .lines()
+        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .unwrap_or("")
+        .split(',')
+        .map(str::trim)
+        .collect();
+    let mass_col = header
+        .iter()
+        .position(|c| MASS_COLUMNS.iter().any(|m| m.0 == *c))
+        .map_or(1, |i| i + 1);
+    check_negative_flow(&series, &lines, mass_col, noise, csv)?;
+    Ok(Measurement {
+        name: csv
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned()),
+        csv: csv.to_path_buf(),
+        conditions,
+        series,
+        noise_sd_kg: noise,
+    })
+}
+
+/// Loads every `*.csv` of `dir` (each with its `.toml`), sorted by name.
+pub fn load_dir(dir: &Path) -> Result<Vec<Measurement>, MeasurementError> {
+    let rd = std::fs::read_dir(dir).map_err(|e| MeasurementError::Io {
+        path: dir.display().to_string(),
+        message: format!("cannot read the measured-data directory: {e}"),
+    })?;
+    let mut csvs: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    csvs.sort();
+    if csvs.is_empty() {
+        return Err(MeasurementError::Io {
+            path: dir.display().to_string(),
+            message: "no measured data: expected NAME.csv files, each with NAME.toml beside it (studies/MEASUREMENTS.md)".into(),
+        });
+    }
+    csvs.iter().map(|p| load(p)).collect()
+}
+
+/// Writes a measured run (`NAME.csv` + `NAME.toml`) into `dir`; used by the generator.
+pub fn write(
+    dir: &Path,
+    name: &str,
+    conditions: &Conditions,
+    time_s: &[f64],
+    net_mass_kg: &[f64],
+    tracer: Option<&[f64]>,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from("time_s,net_mass_kg");
+    if tracer.is_some() {
+        csv.push_str(",tracer_fraction");
+    }
+    csv.push('\n');
+    for k in 0..time_s.len() {
+        csv.push_str(&format!("{:.4},{:.7}", time_s[k], net_mass_kg[k]));
+        if let Some(tr) = tracer {
+            csv.push_str(&format!(",{:.4}", tr[k]));
+        }
+        csv.push('\n');
+    }
+    let scale = match conditions.scale {
+        ScaleKind::Catch => "catch",
+        ScaleKind::LossInWeight => "loss-in-weight",
+    };
+    let mut t = format!(
+        "[conditions]\nscrew_rpm = {}\nratio = {}\nmaterial = \"{}\"\ninitial_fill_pct = {}\nhopper_capacity_kg = {}\nscale = \"{scale}\"\n",
+        conditions.screw_rpm,
+        conditions.ratio,
+        conditions.material,
+        conditions.initial_fill_pct,
+        conditions.hopper_capacity_kg
+    );
+    if let Some(n) = conditions.noise_sd_kg {
+        t.push_str(&format!("noise_sd_kg = {n:e}\n"));
+    }
+    if !conditions.notes.is_empty() {
+        t.push_str(&format!("notes = {:?}\n", conditions.notes));
+    }
+    feedtwin_core::vtk::write_atomic(&dir.join(format!("{name}.csv")), csv.as_bytes())?;
+    feedtwin_core::vtk::write_atomic(&dir.join(format!("{name}.toml")), t.as_bytes())?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const COND: &str = "[conditions]\nscrew_rpm = 243\nratio = 10\nmaterial = \"base\"\ninitial_fill_pct = 1.0\nhopper_capacity_kg = 0.5\n";
+
+    fn csv(rows: &[(f64, f64)]) -> String {
+        let mut s = String::from("time_s,net_mass_g\n");
+        for (t, m) in rows {
+            s.push_str(&format!("{t},{m}\n"));
+        }
+        s
+    }
+
+    fn ramp(n: usize) -> Vec<(f64, f64)> {
+        (0..n).map(|k| (0.1 * k as f64, 2.0 * k as f64)).collect()
+    }
+
+    #[test]
+    fn grams_and_milliseconds_convert_and_loss_in_weight_flips() {
+        let p = Path::new("m.csv");
+        let (s, _) = parse_csv(&csv(&ramp(10)), p, ScaleKind::Catch).unwrap();
+        // 2 g per 0.1 s.
+        assert!((s.delivered_kg[9] - 0.018).abs() < 1e-12);
+        let text = "time_ms,net_mass_kg\n".to_string()
+            + &(0..10)
+                .map(|k| format!("{},{}\n", 100 * k, 1.0 - 0.002 * k as f64))
+                .collect::<String>();
+        let (s, _) = parse_csv(&text, p, ScaleKind::LossInWeight).unwrap();
+        assert!((s.time_s[9] - 0.9).abs() < 1e-12);
+        assert!((s.delivered_kg[9] - 0.018).abs() < 1e-12);
+        let c = parse_conditions(COND, Path::new("m.toml")).unwrap();
+        assert_eq!(c.scale, ScaleKind::Catch);
+        assert!((c.blade_freq_hz() - 6.0 * 24.3 / 60.0).abs() < 1e-12);
+        let c = parse_conditions(
+            &COND.replace("ratio = 10", "agitator_rpm = 24.3"),
+            Path::new("m.toml"),
+        )
+        .unwrap();
+        assert!((c.ratio - 10.0).abs() < 1e-12);
+    }
+
+    fn bad_csv(text: &str) -> String {
+        parse_csv(text, Path::new("m.csv"), ScaleKind::Catch)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn unsorted_time_gaps_and_missing_columns_name_file_line_and_column() {
+        let mut r = ramp(10);
+        r.swap(4, 5);
+        let e = bad_csv(&csv(&r));
+        // Header is line 1, so sample 5 (0-based) is line 7; time is field 1.
+        assert!(e.starts_with("m.csv:7:1: time is not increasing"), "{e}");
+        let mut r = ramp(10);
+        for x in r.iter_mut().skip(6) {
+            x.0 += 1.0;
+        }
+        let e = bad_csv(&csv(&r));
+        assert!(e.starts_with("m.csv:8:1: gap in the record"), "{e}");
+        let e = bad_csv("t,net_mass_g\n0,1\n");
+        assert!(e.contains("missing a time column (expected time_s"), "{e}");
+        let e = bad_csv("time_s,net_mass_lb\n0,1\n");
+        assert!(
+            e.contains("`net_mass_lb` has no accepted unit suffix"),
+            "{e}"
+        );
+        let e = bad_csv("time_s,net_mass_g\n0,1\n0.1,x\n");
+        assert!(e.starts_with("m.csv:3:2: `x` in column net_mass_g"), "{e}");
+    }
+
+    #[test]
+    fn negative_flow_is_refused_with_its_line() {
+        let dir = std::env::temp_dir().join(format!("ft-meas-neg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut r = ramp(12);
+        r[8].1 = 3.0;
+        std::fs::write(dir.join("a.csv"), csv(&r)).unwrap();
+        std::fs::write(dir.join("a.toml"), format!("{COND}noise_sd_kg = 1e-5\n")).unwrap();
+        let e = load_dir(&dir).unwrap_err().to_string();
+        assert!(e.contains("a.csv:10:2: negative flow"), "{e}");
+        // Within the noise it is accepted.
+        r[8].1 = 15.99;
+        std::fs::write(dir.join("a.csv"), csv(&r)).unwrap();
+        let m = load_dir(&dir).unwrap();
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].name, "a");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn conditions_errors_name_the_key() {
+        let p = Path::new("m.toml");
+        let e = parse_conditions(&COND.replace("screw_rpm = 243", "screw_rpm = 0"), p)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("m.toml:2:1: screw_rpm = 0 is out of range"),
+            "{e}"
+        );
+        let e = parse_conditions(&format!("{COND}speed = 3\n"), p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("m.toml:7:1: unknown key `speed`"), "{e}");
+        let e = parse_conditions(&COND.replace("ratio = 10\n", ""), p)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("needs ratio or agitator_rpm"), "{e}");
+    }
+
+    #[test]
+    fn noise_estimate_recovers_white_noise_on_a_ramp() {
+        // A deterministic pseudo-random sequence (LCG) of sd 1e-4 on a steep ramp.
+        let mut state = 12345u64;
+        let mut gauss = || {
+            let mut s = 0.0;
+            for _ in 0..12 {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                s += (state >> 11) as f64 / (1u64 << 53) as f64;
+            }
+            s - 6.0
+        };
+        let m: Vec<f64> = (0..2000)
+            .map(|k| 0.01 * k as f64 + 1e-4 * gauss())
+            .collect();
+        let sd = estimate_noise_sd(&m);
+        assert!((sd / 1e-4 - 1.0).abs() < 0.1, "{sd}");
+    }
+}
