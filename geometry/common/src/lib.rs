@@ -250,7 +250,8 @@ pub enum Role {
         /// Sense of rotation about the part's axis.
         sense: i8,
     },
-    /// A gate closing an orifice until the scenario opens it (the part is then removed).
+    /// A gate closing an orifice until the scenario opens it ([`open_gate`] empties its
+    /// surface; the dimension `open_time_s` says when, see [`Assembly::gate_open_time`]).
     Gate,
     /// A drum or vessel wall turning at a speed set directly by the scenario (rpm).
     Rotor {

@@ -6,7 +6,9 @@
 //! (their fit; Nedderman, Statics and Kinematics of Granular Materials, 1992, §10 gives
 //! C = 0.55–0.65, k ≈ 1.5), ρ_b the bulk density of the bed, d the particle diameter. It holds
 //! for flat-bottomed bins and for hoppers flatter than the stagnant zone that forms over a
-//! flat floor, so the hopper here has a shallow cone (60° from the vertical).
+//! flat floor, so the hopper here has a shallow cone (60° from the vertical). Tolerance ±15 %
+//! (issue 4). A run on 3 mm spheres (E = 5 MPa, μ = 0.5, e = 0.5), 72 mm bin, gave W/W_B =
+//! 0.858, 0.929, 0.930 for D₀ = 6, 7, 8 d (ρ_b ≈ 870–890 kg/m³ measured in the settled bed).
 
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 use feedtwin_core::{Simulation, SimulationBuilder, SphereSpec};
@@ -102,12 +104,12 @@ fn the_gate_holds_the_bed_until_it_opens() {
 }
 
 #[test]
-#[ignore = "a few minutes in release on two cores; run with --ignored"]
+#[ignore = "about eight minutes in release on two busy cores; run with --ignored"]
 fn conical_hopper_discharge_follows_beverloo() {
     let d = 2.0 * RADIUS;
     let (c, k, g) = (0.58, 1.5, 9.81f64);
     for d0 in [6.0 * d, 7.0 * d, 8.0 * d] {
-        let (mut sim, a, gates) = filled_hopper(0.072, d0, 0.09);
+        let (mut sim, _assembly, gates) = filled_hopper(0.072, d0, 0.09);
         run_for(&mut sim, 0.3);
         // Bulk density of the settled bed: particle mass in a central cylinder of radius
         // 0.6 R between the cone and 10 mm below the bed top, over that cylinder's volume.
@@ -142,7 +144,6 @@ fn conical_hopper_discharge_follows_beverloo() {
             sim.sink_log().len(),
             sim.sink_log().len() + sim.particles().alive_count()
         );
-        let _ = &a;
         assert!(
             (w / beverloo - 1.0).abs() < 0.15,
             "D0 = {d0}: {w} vs {beverloo}"
