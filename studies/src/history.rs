@@ -118,7 +118,8 @@ mod tests {
         let h = record(&f, "amended", 0.04).unwrap();
         assert_eq!(h.len(), 2);
         assert_eq!(h[1].iteration, 2);
-        assert_eq!(sparkline(&h), "█▁");
+        // 0.04 / 0.4 × 7 = 0.7 rounds to the second of the eight levels.
+        assert_eq!(sparkline(&h), "█▂");
         let t = table(&h);
         assert!(t.contains("-90%"), "{t}");
         plot(&h, &dir.join("history.png")).unwrap();
