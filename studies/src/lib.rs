@@ -3,18 +3,18 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod compare;
+pub mod diagnose;
 pub mod events;
 pub mod feeder;
+pub mod history;
 pub mod laws;
 pub mod machines;
+pub mod measurements;
 pub mod plot;
 pub mod plugins;
 pub mod report;
 pub mod runner;
 pub mod study;
-pub mod verify;
-pub mod compare;
-pub mod diagnose;
-pub mod history;
-pub mod measurements;
 pub mod synthesize;
+pub mod verify;

@@ -6,6 +6,7 @@ use crate::analysis::{
     TERM_NAMES, factor_p_values, favourable_window, predict_grids,
 };
 use crate::feeder::run::SummaryFile;
+use crate::plot::{ContourMap, contour_maps};
 use crate::study::Study;
 use std::path::Path;
 
@@ -138,6 +139,14 @@ pub fn write_study(
         match analyse(study, &rows) {
             Ok(a) => {
                 md.push_str(&a.markdown(material));
+                if study.outputs.plots {
+                    let png = format!("contour_{material}.png");
+                    a.plot(material, &out.join(&png))?;
+                    md.push_str(&format!(
+                        "![{material}: mean and sd of mass flow]({png})\n\n"
+                    ));
+                    outputs.push(out.join(&png).display().to_string());
+                }
                 let p = out.join(format!("analysis_{material}.json"));
                 let json = serde_json::to_string_pretty(&a.json(material))?;
                 feedtwin_core::vtk::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
@@ -261,6 +270,36 @@ impl MaterialAnalysis {
             self.window.describe()
         ));
         md
+    }
+
+    /// Mean and sd contour maps side by side, the window shaded, the design points marked.
+    fn plot(&self, material: &str, path: &Path) -> anyhow::Result<()> {
+        let design: Vec<(f64, f64)> = self.points.iter().map(|p| (p.0, p.1)).collect();
+        let t_mean = format!("{material}: mean mass flow");
+        let t_sd = format!("{material}: sd of mass flow");
+        let maps = [
+            ContourMap {
+                title: &t_mean,
+                grid: &self.grids[0],
+                value_label: "mean mass flow (kg/h)",
+                x_label: "screw speed (rpm)",
+                y_label: "screw:agitator ratio (-)",
+                levels: 8,
+                window: Some(&self.window.mask),
+                design: &design,
+            },
+            ContourMap {
+                title: &t_sd,
+                grid: &self.grids[1],
+                value_label: "sd of mass flow (kg/h)",
+                x_label: "screw speed (rpm)",
+                y_label: "screw:agitator ratio (-)",
+                levels: 8,
+                window: Some(&self.window.mask),
+                design: &design,
+            },
+        ];
+        contour_maps(path, &maps, (1600, 650)).map_err(|e| io(path, e))
     }
 
     fn json(&self, material: &str) -> serde_json::Value {

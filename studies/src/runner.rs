@@ -63,7 +63,7 @@ pub fn run_study(
             screw_rpm: s.screw_rpm,
             ratio: s.ratio,
             replicate: study.seeds.iter().position(|&x| x == s.seed).unwrap_or(0) as u32,
-            end_time: s.fidelity.settle_s + s.fidelity.feed_s,
+            end_time: crate::feeder::run::expected_end_time(&s.fidelity),
         })
         .collect();
     let _ = events.send(Event::StudyStarted {
@@ -105,10 +105,7 @@ pub fn run_study(
                                 summary: summary.clone(),
                                 resumed: false,
                             });
-                            results.lock().expect("results lock")[i] = Some(SummaryFile {
-                                scenario: s.clone(),
-                                summary,
-                            });
+                            results.lock().expect("results lock")[i] = run::finished(&dir);
                         }
                         Err(ScenarioError::Cancelled(_)) => {}
                         Err(e) => {

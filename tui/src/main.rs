@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod measure_cmd;
 mod run_cmd;
 
 mod geometry_cmd;
@@ -22,6 +23,75 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Compare a study's results with measured data: per condition and observable, the error,
+    /// and where the model fails (offset, trend with fill, cyclic part, variability).
+    ///
+    /// Writes comparison.json and overlay PNGs into --out (default RESULTS/compare) and adds
+    /// the overall error to the measured set's history (history.json, history.png).
+    ///
+    /// Example: `studies compare --measured examples/hidden-effect/measured --results results/baseline --json`
+    Compare {
+        /// Measured-data directory (NAME.csv + NAME.toml, see studies/MEASUREMENTS.md).
+        #[arg(long)]
+        measured: std::path::PathBuf,
+        /// A finished study's output directory.
+        #[arg(long)]
+        results: std::path::PathBuf,
+        /// Where to write comparison.json and the overlays.
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Print the comparison as JSON (`overall_error`, per-condition errors).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Diagnose which effect the model is missing: sensitivity runs of cohesion, rolling and
+    /// wall_friction, ranked by the share of the residual each explains.
+    ///
+    /// Example: `studies diagnose --measured examples/hidden-effect/measured --study examples/hidden-effect/baseline.toml --apply amended.toml`
+    Diagnose {
+        /// Measured-data directory.
+        #[arg(long)]
+        measured: std::path::PathBuf,
+        /// The baseline study file.
+        #[arg(long)]
+        study: std::path::PathBuf,
+        /// Directory of the baseline and sensitivity runs (default results/diagnose/<study>).
+        #[arg(long)]
+        work: Option<std::path::PathBuf>,
+        /// Worker threads in total (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+        /// Print the diagnosis as JSON (`ranking`, `verdict`).
+        #[arg(long)]
+        json: bool,
+        /// Write the study file amended with the flagged effect here.
+        #[arg(long)]
+        apply: Option<std::path::PathBuf>,
+    },
+    /// Make measured-looking data with the engine: the study plus a hidden effect, with
+    /// load-cell noise, balance sampling and slow drift, seeded.
+    ///
+    /// Example: `studies synthesize --study examples/hidden-effect/baseline.toml --hidden cohesion=0.12 --seed 3 --out measured`
+    Synthesize {
+        /// The study file.
+        #[arg(long)]
+        study: std::path::PathBuf,
+        /// EFFECT=STRENGTH (cohesion, rolling, wall_friction, density), `random` or `none`.
+        #[arg(long)]
+        hidden: String,
+        /// Seed of the artefacts (and of a `random` effect).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Balance sampling interval (s, 0.1-1).
+        #[arg(long, default_value_t = 0.1)]
+        sample: f64,
+        /// Worker threads in total (0 = all cores).
+        #[arg(long, default_value_t = 0)]
+        jobs: usize,
+    },
     /// Run a study headless: every scenario, then the summary table, analysis and plots.
     ///
     /// Without a file, runs the embedded quick study (examples/quick.toml). A rerun of the
@@ -112,6 +182,28 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Compare {
+            measured,
+            results,
+            out,
+            json,
+        } => measure_cmd::compare_cmd(&measured, &results, out, json),
+        Command::Diagnose {
+            measured,
+            study,
+            work,
+            jobs,
+            json,
+            apply,
+        } => measure_cmd::diagnose_cmd(&measured, &study, work, jobs, json, apply),
+        Command::Synthesize {
+            study,
+            hidden,
+            seed,
+            out,
+            sample,
+            jobs,
+        } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs),
         Command::Run {
             file,
             out,

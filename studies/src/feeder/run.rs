@@ -119,7 +119,7 @@ struct State {
     wall_seconds: f64,
 }
 
-const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN1";
+const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN2";
 /// Simulated interval between factory insertions during filling (s).
 const INSERT_EVERY_S: f64 = 0.02;
 /// A fill that inserts nothing for this many tries in a row is refused.
@@ -144,6 +144,26 @@ pub struct SummaryFile {
     pub scenario: Scenario,
     /// Its summary.
     pub summary: ScenarioSummary,
+    /// Where every sphere went.
+    #[serde(default)]
+    pub balance: Balance,
+}
+
+/// The mass balance at the end of a scenario: inserted = inside + removed, sphere by sphere.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Balance {
+    /// Spheres inserted by the factory.
+    pub spheres_inserted: usize,
+    /// Spheres still in the machine.
+    pub spheres_inside: usize,
+    /// Spheres the outlet took (priming included).
+    pub spheres_out: usize,
+    /// Mass inserted (kg).
+    pub mass_in_kg: f64,
+    /// Mass still in the machine (kg).
+    pub mass_inside_kg: f64,
+    /// Mass the outlet took (kg).
+    pub mass_out_kg: f64,
 }
 
 /// Reads a finished scenario's summary, if `dir` holds one that parses.
@@ -272,6 +292,17 @@ fn steps_of(t: f64, dt: f64) -> u64 {
     (t / dt).round().max(1.0) as u64
 }
 
+/// The simulated time a scenario is expected to end at (s), for progress gauges: filling takes
+/// about a fall through the hopper (0.3 s) and priming, when on, about half a second.
+pub fn expected_end_time(f: &Fidelity) -> f64 {
+    let prime = if f.prime_max_s > 0.0 {
+        0.5f64.min(f.prime_max_s)
+    } else {
+        0.0
+    };
+    0.3 + f.settle_s + prime + f.feed_s
+}
+
 /// Runs (or resumes) scenario `s` on the machine `asm`, writing into `dir`.
 pub fn run(
     s: &Scenario,
@@ -331,8 +362,7 @@ pub fn run(
         u64::MAX
     };
     let vtk_dir = dir.join("vtk");
-    // Rough end time for progress: filling takes about a fall through the hopper.
-    let end_estimate = f.settle_s + f.feed_s + 0.3;
+    let end_estimate = expected_end_time(f);
     let t_wall = Instant::now();
     let wall_before = st.wall_seconds;
     let mut last_progress = Instant::now();
@@ -388,9 +418,8 @@ pub fn run(
                     if f.prime_max_s > 0.0 {
                         st.phase = Phase::Prime;
                     }
-                    if f.vtk_s >= 0.0 {
-                        write_vtk(&m.sim, &vtk_dir, "feed_start")?;
-                    }
+                    write_vtk(&m.sim, &vtk_dir, "feed_start")?;
+                    bed_png(s, asm, &m.sim, &dir.join("bed_feed_start.png"), 0.0)?;
                 }
             }
             Phase::Prime => {
@@ -466,8 +495,20 @@ pub fn run(
     let _ = rate;
     st.wall_seconds = wall_before + t_wall.elapsed().as_secs_f64();
     write_vtk(&m.sim, &vtk_dir, "end")?;
+    let t_end = m.sim.time() - st.feed_start_s;
+    bed_png(s, asm, &m.sim, &dir.join("bed_end.png"), t_end)?;
     let summary = summarize(s, asm, &m, &st);
-    write_outputs(dir, s, &st, &summary)?;
+    scenario_plots(s, dir, &st)?;
+    let p = m.sim.particles();
+    let balance = Balance {
+        spheres_inserted: p.index_of.len(),
+        spheres_inside: (0..p.len()).filter(|&i| p.alive[i] != 0).count(),
+        spheres_out: m.sim.sink_log().len(),
+        mass_in_kg: st.mass_in_kg,
+        mass_inside_kg: alive_mass(&m.sim),
+        mass_out_kg: m.sim.sink_log().iter().map(|r| r.mass).sum(),
+    };
+    write_outputs(dir, s, &st, &summary, balance)?;
     let _ = std::fs::remove_file(&ckpt);
     Ok(summary)
 }
@@ -696,6 +737,105 @@ fn write_vtk(sim: &Simulation, dir: &Path, stem: &str) -> Result<(), ScenarioErr
     feedtwin_core::vtk::write_walls(sim, &w).map_err(|e| io_err(&w, e))
 }
 
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> ScenarioError {
+    io_err(path, e)
+}
+
+/// Front and side views of the bed coloured by band, at `t` s after the screws started.
+fn bed_png(
+    s: &Scenario,
+    asm: &Assembly,
+    sim: &Simulation,
+    path: &Path,
+    t: f64,
+) -> Result<(), ScenarioError> {
+    let p = sim.particles();
+    let rows: Vec<usize> = (0..p.len()).filter(|&i| p.alive[i] != 0).collect();
+    let x: Vec<[f64; 3]> = rows.iter().map(|&i| p.x[i]).collect();
+    let radius: Vec<f64> = rows.iter().map(|&i| p.radius[i]).collect();
+    let band: Vec<u32> = rows.iter().map(|&i| p.tag[i]).collect();
+    // The machine's lower part, where the bed is: up to twice the bed's top.
+    let top = x.iter().map(|v| v[2]).fold(asm.domain.min[2], f64::max);
+    let (lo, mut hi) = (asm.domain.min, asm.domain.max);
+    hi[2] = (top + 0.5 * (top - lo[2])).min(hi[2]);
+    let title = format!(
+        "{}, {} rpm, ratio {}: t = {t:.2} s",
+        s.powder.name, s.screw_rpm, s.ratio
+    );
+    crate::plot::bed_views(
+        path,
+        &crate::plot::BedViews {
+            title: &title,
+            x: &x,
+            radius: &radius,
+            band: &band,
+            bands: s.fidelity.bands,
+            bounds: (lo, hi),
+        },
+        (1400, 650),
+    )
+    .map_err(|e| plot_err(path, e))
+}
+
+/// Times (s) at which an agitator blade passes a fixed direction: the angle crosses a multiple
+/// of 2π / blades.
+fn blade_passages(samples: &[Sample], blades: f64) -> Vec<f64> {
+    let step = std::f64::consts::TAU / blades;
+    let mut out = Vec::new();
+    for w in samples.windows(2) {
+        let (a, b) = (
+            w[0].agitator_angle_rad.abs() / step,
+            w[1].agitator_angle_rad.abs() / step,
+        );
+        if a.is_finite() && b.is_finite() && b.floor() > a.floor() {
+            // Linear interpolation inside the sample interval.
+            let frac = (b.floor() - a) / (b - a);
+            out.push(w[0].time_s + frac * (w[1].time_s - w[0].time_s));
+        }
+    }
+    out
+}
+
+fn scenario_plots(s: &Scenario, dir: &Path, st: &State) -> Result<(), ScenarioError> {
+    let t: Vec<f64> = st.samples.iter().map(|x| x.time_s).collect();
+    let flow: Vec<f64> = st.samples.iter().map(|x| x.mass_flow_kg_h).collect();
+    let title = format!("{}, {} rpm, ratio {}", s.powder.name, s.screw_rpm, s.ratio);
+    let markers = blade_passages(&st.samples, 6.0);
+    let p = dir.join("mass_flow.png");
+    crate::plot::time_series(
+        &p,
+        &crate::plot::TimeSeriesPlot {
+            title: &title,
+            flow: crate::plot::Series {
+                label: "mass flow (Eq. 1)",
+                x: &t,
+                y: &flow,
+            },
+            overlay: None,
+            markers: &markers,
+            marker_label: "agitator blade passage",
+        },
+        (1200, 600),
+    )
+    .map_err(|e| plot_err(&p, e))?;
+    let fill: Vec<f64> = st.samples.iter().map(|x| x.fill_pct).collect();
+    let ff: Vec<f64> = st.samples.iter().map(|x| x.feed_factor_g_rev).collect();
+    let p = dir.join("feed_factor.png");
+    crate::plot::feed_factor(
+        &p,
+        &crate::plot::FeedFactorPlot {
+            title: &title,
+            series: &[crate::plot::Series {
+                label: "feed factor (Eq. 3)",
+                x: &fill,
+                y: &ff,
+            }],
+        },
+        (1000, 600),
+    )
+    .map_err(|e| plot_err(&p, e))
+}
+
 fn atomic(path: &Path, bytes: &[u8]) -> Result<(), ScenarioError> {
     feedtwin_core::vtk::write_atomic(path, bytes).map_err(|e| io_err(path, e))
 }
@@ -705,6 +845,7 @@ fn write_outputs(
     s: &Scenario,
     st: &State,
     summary: &ScenarioSummary,
+    balance: Balance,
 ) -> Result<(), ScenarioError> {
     let mut ts = String::from(
         "time_s,catch_mass_kg,mass_flow_kg_h,fill_pct,feed_factor_g_rev,screw_angle_rad,\
@@ -737,13 +878,15 @@ fn write_outputs(
     let file = SummaryFile {
         scenario: s.clone(),
         summary: summary.clone(),
+        balance,
     };
     let json = serde_json::to_string_pretty(&file).map_err(|e| io_err(dir, e))?;
     atomic(&dir.join(files::SUMMARY), json.as_bytes())
 }
 
 fn write_checkpoint(path: &Path, m: &Machine, st: &State) -> Result<(), ScenarioError> {
-    let json = serde_json::to_vec(st).map_err(|e| io_err(path, e))?;
+    // bincode, not JSON: the state holds NaN samples, which JSON cannot carry.
+    let json = bincode::serialize(st).map_err(|e| io_err(path, e))?;
     let sim = m.sim.checkpoint_bytes();
     let mut bytes = Vec::with_capacity(16 + json.len() + sim.len());
     bytes.extend_from_slice(CHECKPOINT_MAGIC);
@@ -770,7 +913,7 @@ fn read_checkpoint(path: &PathBuf, m: &mut Machine) -> Result<Option<State>, Sce
     if bytes.len() < 16 + n {
         return Err(bad("truncated"));
     }
-    let st: State = serde_json::from_slice(&bytes[16..16 + n]).map_err(|e| bad(&e.to_string()))?;
+    let st: State = bincode::deserialize(&bytes[16..16 + n]).map_err(|e| bad(&e.to_string()))?;
     m.sim
         .restore_bytes(&bytes[16 + n..])
         .map_err(|e| io_err(path, e))?;

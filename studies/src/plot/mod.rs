@@ -7,6 +7,7 @@
 //! (`studies/assets`), registered once per process (plotters' `ab_glyph` backend has no system
 //! font lookup).
 
+mod bed;
 mod contour_map;
 mod feed_factor;
 mod lines;
@@ -14,6 +15,7 @@ mod marching_squares;
 mod time_series;
 mod xy;
 
+pub use bed::{BedViews, bed_views};
 pub use contour_map::{ContourMap, contour_map, contour_maps};
 pub use feed_factor::{FeedFactorPlot, feed_factor};
 pub use marching_squares::{Segment, contour_segments};

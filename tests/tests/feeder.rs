@@ -1,0 +1,210 @@
+//! Feeder simulations end to end at a reduced quick fidelity: exact mass balance, the feed
+//! factor of Eq. 3 equal to the mass flow over the screw speed, volumetric feeding (mass flow
+//! growing about in proportion to screw speed, feed factor falling with the fill level), and
+//! a cancelled-then-resumed scenario bit-identical to an uninterrupted one on another thread
+//! count.
+
+use feedtwin_studies::events::{Command, Controls, Event};
+use feedtwin_studies::feeder::run::{SummaryFile, files, finished};
+use feedtwin_studies::runner::{RunOptions, run_study};
+use feedtwin_studies::study::parse_study;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A study of `points` at the quick preset, shortened: a 30 mm barrel so the screws prime in
+/// well under a second, and the given fill and feeding time.
+fn study(points: &str, fill_pct: f64, feed_s: f64) -> String {
+    format!(
+        r#"
+[study]
+name = "t"
+[design]
+kind = "points"
+points = [{points}]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = {fill_pct}
+feed_s = {feed_s}
+checkpoint_s = 0.1
+[outputs]
+plots = false
+vtk = false
+"#
+    )
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("feedtwin-feeder-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(text: &str, out: &Path, jobs: usize) -> Vec<SummaryFile> {
+    let s = parse_study(text, "test.toml").expect("valid study");
+    let n = s.scenarios(1).len();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        jobs,
+        fidelity: None,
+    };
+    let ok = run_study(&s, &opts, tx, Arc::new(Controls::new(n))).expect("study runs");
+    drop(rx);
+    assert!(ok, "every scenario finishes");
+    s.scenarios(1)
+        .iter()
+        .map(|sc| finished(&out.join(&sc.name)).expect("summary written"))
+        .collect()
+}
+
+fn timeseries(dir: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(dir.join(files::TIMESERIES))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
+    let out = out_dir("speed");
+    let text = study(
+        r#"{ screw_rpm = 96, ratio = 15, material = "free" }, { screw_rpm = 243, ratio = 15, material = "free" }"#,
+        1.2,
+        0.8,
+    );
+    let r = run(&text, &out, 2);
+    for f in &r {
+        let b = f.balance;
+        // Every sphere is inside or on the catch scale; the masses are sums of the same
+        // per-sphere masses, so they agree to rounding.
+        assert_eq!(
+            b.spheres_inserted,
+            b.spheres_inside + b.spheres_out,
+            "{b:?}"
+        );
+        assert!(
+            b.spheres_out > 0,
+            "{}: the outlet delivered",
+            f.scenario.name
+        );
+        assert!((b.mass_in_kg - b.mass_inside_kg - b.mass_out_kg).abs() <= 1e-12 * b.mass_in_kg);
+        // Eq. 3 on every row: g/s over rev/s.
+        let rpm = f.scenario.screw_rpm;
+        for row in timeseries(&out.join(&f.scenario.name)) {
+            let (flow, ff) = (row[2], row[4]);
+            let expect = flow * 1000.0 / 3600.0 / (rpm / 60.0);
+            assert!(
+                (ff - expect).abs() <= 1e-12 * expect.abs().max(1e-300),
+                "{row:?}"
+            );
+        }
+    }
+    let (slow, fast) = (&r[0].summary, &r[1].summary);
+    // Volumetric feeding of a free-flowing powder over filled screws: the mass flow follows the
+    // screw speed (243/96 = 2.53) within ±40 % for a coarse, short run (some tens of particles
+    // a second leave), and the feed factors agree within ±40 %.
+    let ratio = fast.mean_flow_kg_h / slow.mean_flow_kg_h;
+    assert!(
+        (1.52..=3.54).contains(&ratio),
+        "flow ratio {ratio}: {slow:?} {fast:?}"
+    );
+    let ff = fast.feed_factor_medium_g_rev / slow.feed_factor_medium_g_rev;
+    assert!((0.6..=1.4).contains(&ff), "feed-factor ratio {ff}");
+    eprintln!(
+        "96 rpm: {:.2} kg/h, {:.3} g/rev; 243 rpm: {:.2} kg/h, {:.3} g/rev",
+        slow.mean_flow_kg_h,
+        slow.feed_factor_medium_g_rev,
+        fast.mean_flow_kg_h,
+        fast.feed_factor_medium_g_rev
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn feed_factor_falls_with_the_fill_level() {
+    let point = r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#;
+    let (lo_dir, hi_dir) = (out_dir("fill-lo"), out_dir("fill-hi"));
+    let lo = &run(&study(point, 0.35, 0.6), &lo_dir, 2)[0].summary;
+    let hi = &run(&study(point, 1.2, 0.6), &hi_dir, 2)[0].summary;
+    eprintln!(
+        "feed factor at 0.35 % fill {:.3} g/rev, at 1.2 % fill {:.3} g/rev",
+        lo.feed_factor_medium_g_rev, hi.feed_factor_medium_g_rev
+    );
+    // The screws are starved at the lower fill (feed-factor decay as the hopper empties).
+    assert!(
+        lo.feed_factor_medium_g_rev < 0.9 * hi.feed_factor_medium_g_rev,
+        "{lo:?} {hi:?}"
+    );
+    let _ = std::fs::remove_dir_all(&lo_dir);
+    let _ = std::fs::remove_dir_all(&hi_dir);
+}
+
+#[test]
+fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
+    let text = study(
+        r#"{ screw_rpm = 243, ratio = 3, material = "intermediate" }"#,
+        0.3,
+        0.3,
+    );
+    let whole = out_dir("whole");
+    run(&text, &whole, 2);
+    // The same scenario on one thread, cancelled after 10 samples of feeding, then rerun.
+    let parts = out_dir("parts");
+    let s = parse_study(&text, "test.toml").unwrap();
+    let controls = Arc::new(Controls::new(1));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let opts = RunOptions {
+        out_dir: parts.clone(),
+        jobs: 1,
+        fidelity: None,
+    };
+    let watcher = {
+        let controls = controls.clone();
+        std::thread::spawn(move || {
+            let mut samples = 0;
+            for ev in rx {
+                if let Event::Sample { .. } = ev {
+                    samples += 1;
+                    if samples == 10 {
+                        controls.set(0, Command::Cancel);
+                    }
+                }
+            }
+            samples
+        })
+    };
+    let ok = run_study(&s, &opts, tx, controls).unwrap();
+    assert!(!ok, "the cancelled scenario is not finished");
+    assert!(watcher.join().unwrap() >= 10);
+    let name = &s.scenarios(1)[0].name;
+    assert!(
+        parts.join(name).join(files::CHECKPOINT).exists(),
+        "checkpoint kept"
+    );
+    assert!(
+        !parts.join(name).join(files::SUMMARY).exists(),
+        "no summary of an unfinished run"
+    );
+    run(&text, &parts, 1);
+    let a = std::fs::read(whole.join(name).join(files::TIMESERIES)).unwrap();
+    let b = std::fs::read(parts.join(name).join(files::TIMESERIES)).unwrap();
+    assert_eq!(
+        a, b,
+        "resumed time series equals the uninterrupted one byte for byte"
+    );
+    let a = std::fs::read(whole.join(name).join(files::EXITS)).unwrap();
+    let b = std::fs::read(parts.join(name).join(files::EXITS)).unwrap();
+    assert_eq!(a, b);
+    assert!(
+        !parts.join(name).join(files::CHECKPOINT).exists(),
+        "checkpoint removed when done"
+    );
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&parts);
+}

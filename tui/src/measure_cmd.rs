@@ -1,0 +1,166 @@
+//! `studies compare`, `studies diagnose` and `studies synthesize`: the measure-compare-diagnose
+//! loop from the command line (studies/MEASUREMENTS.md), with `--json` for scripts.
+
+use anyhow::{Context, Result, bail};
+use feedtwin_studies::compare::{self, CompareOptions};
+use feedtwin_studies::diagnose::{self, DiagnoseOptions, Effect};
+use feedtwin_studies::{history, measurements, synthesize};
+use std::path::{Path, PathBuf};
+
+/// `studies compare`: writes comparison.json and overlays into `out` (default
+/// `RESULTS/compare`), records the error in the measured set's history, prints the table or
+/// the JSON.
+pub fn compare_cmd(
+    measured: &Path,
+    results: &Path,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<()> {
+    let m = measurements::load_dir(measured)?;
+    let mut cmp = compare::compare(&m, results, &CompareOptions::default())?;
+    cmp.measured_dir = measured.display().to_string();
+    let out = out.unwrap_or_else(|| results.join("compare"));
+    let files = compare::write_outputs(&cmp, &m, &out)?;
+    let hfile = history::path(measured);
+    let h = history::record(&hfile, &results.display().to_string(), cmp.overall_error)?;
+    history::plot(&h, &measured.join("history.png"))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&cmp)?);
+    } else {
+        print!("{}", compare::table(&cmp));
+        println!("history ({}):", hfile.display());
+        print!("{}", history::table(&h));
+        for f in files {
+            println!("wrote {}", f.display());
+        }
+    }
+    Ok(())
+}
+
+/// `studies diagnose`.
+pub fn diagnose_cmd(
+    measured: &Path,
+    study: &Path,
+    work: Option<PathBuf>,
+    jobs: usize,
+    json: bool,
+    apply: Option<PathBuf>,
+) -> Result<()> {
+    let m = measurements::load_dir(measured)?;
+    let text =
+        std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
+    let file = study.display().to_string();
+    let base = feedtwin_studies::study::parse_study(&text, &file)?;
+    let work = work.unwrap_or_else(|| PathBuf::from("results").join("diagnose").join(&base.name));
+    let opts = DiagnoseOptions {
+        work_dir: work.clone(),
+        jobs,
+        compare: CompareOptions::default(),
+        plugin_effects: Vec::new(),
+    };
+    eprintln!(
+        "diagnose: baseline and sensitivity runs in {} (finished runs are reused)",
+        work.display()
+    );
+    let (d, cmp0) = diagnose::diagnose(&m, &text, &file, &opts)?;
+    let h = history::record(
+        &history::path(measured),
+        &work.join("baseline").display().to_string(),
+        cmp0.overall_error,
+    )?;
+    let _ = h;
+    feedtwin_core::vtk::write_atomic(
+        &work.join("diagnosis.json"),
+        serde_json::to_string_pretty(&d)?.as_bytes(),
+    )?;
+    if let Some(out) = &apply {
+        let Some(name) = &d.flagged else {
+            bail!("--apply: {}; no study file written", d.message);
+        };
+        let e = Effect::parse(name).context("the flagged effect has no study key")?;
+        let strength = d.ranking[0].strength;
+        let mut amended = format!(
+            "# Amended by `studies diagnose --apply`: {name} = {strength:.5} {} (explains {:.0} % of the residual against {}).\n",
+            e.unit(),
+            100.0 * d.ranking[0].explained,
+            measured.display()
+        );
+        amended.push_str(&e.amend(&text, &base, strength)?);
+        feedtwin_studies::study::parse_study(&amended, &out.display().to_string())?;
+        feedtwin_core::vtk::write_atomic(out, amended.as_bytes())?;
+        eprintln!("wrote {}", out.display());
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&d)?);
+    } else {
+        println!("where the baseline fails:");
+        for w in &d.where_it_fails {
+            println!("  - {w}");
+        }
+        print!("{}", diagnose::table(&d));
+    }
+    Ok(())
+}
+
+/// `studies synthesize`.
+pub fn synthesize_cmd(
+    study: &Path,
+    hidden: &str,
+    seed: u64,
+    out: &Path,
+    sample_s: f64,
+    jobs: usize,
+) -> Result<()> {
+    let text =
+        std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
+    let (effect, strength) = if hidden == "none" {
+        (None, 0.0)
+    } else if hidden == "random" {
+        let (e, s) = synthesize::draw(seed);
+        (Some(e), s)
+    } else {
+        let (name, value) = hidden
+            .split_once('=')
+            .context("--hidden takes EFFECT=STRENGTH, `random` or `none`")?;
+        let e = Effect::parse(name.trim()).with_context(|| {
+            format!("unknown effect `{name}` (known: cohesion, rolling, wall_friction, density)")
+        })?;
+        let s: f64 = value
+            .trim()
+            .parse()
+            .with_context(|| format!("strength `{value}` is not a number"))?;
+        let (lo, hi) = e.range();
+        if !(lo..=hi).contains(&s) {
+            bail!(
+                "{name} = {s} is out of range (allowed: {lo} to {hi} {})",
+                e.unit()
+            );
+        }
+        (Some(e), s)
+    };
+    if !(0.1..=1.0).contains(&sample_s) {
+        bail!("--sample {sample_s} is outside the balance intervals 0.1-1 s");
+    }
+    let art = synthesize::Artefacts {
+        sample_s,
+        ..Default::default()
+    };
+    let files = synthesize::synthesize(
+        &text,
+        &study.display().to_string(),
+        effect.as_ref().map(|e| (e, strength)),
+        seed,
+        &art,
+        jobs,
+        out,
+    )?;
+    for f in files {
+        println!("wrote {}", f.display());
+    }
+    println!(
+        "hidden: {} = {strength} (seed {seed}); the truth is in {}",
+        effect.map_or("none".into(), |e| e.name()),
+        out.join("hidden.json").display()
+    );
+    Ok(())
+}

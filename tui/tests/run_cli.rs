@@ -1,0 +1,144 @@
+//! `studies run` through the binary: a tiny study end to end (files, table, exit code), a
+//! study file error reported before anything runs, and `kill -9` in the middle of a study:
+//! nothing finished is lost, no partial file is read as a result, and the rerun resumes.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+const STUDY: &str = r#"
+[study]
+name = "cli"
+[design]
+kind = "full-factorial"
+screw_rpm = [243]
+ratio = [3, 35]
+material = ["free"]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = 0.3
+settle_s = 0.1
+feed_s = 0.3
+startup_s = 0.05
+checkpoint_s = 0.05
+"#;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("feedtwin-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn studies() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_studies"))
+}
+
+fn summaries(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(out)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.path().join("summary.json"))
+                .filter(|p| p.exists())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_bad_study_file_is_refused_before_anything_runs() {
+    let d = dir("bad");
+    let f = d.join("bad.toml");
+    std::fs::write(&f, STUDY.replace("feed_s = 0.3", "feed_sec = 0.3")).unwrap();
+    let o = studies()
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(d.join("out"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.toml:19:1"), "{err}");
+    assert!(err.contains("did you mean `feed_s`"), "{err}");
+    assert!(!d.join("out").exists(), "nothing was started");
+}
+
+#[test]
+fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
+    let d = dir("kill");
+    let f = d.join("cli.toml");
+    std::fs::write(&f, STUDY).unwrap();
+    let out = d.join("out");
+    // One worker: the scenarios run one after the other, so the first finishes while the
+    // second is running when the process is killed.
+    let mut child = studies()
+        .arg("run")
+        .arg(&f)
+        .args(["--jobs", "1", "--out"])
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while summaries(&out).is_empty() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(900),
+            "first scenario never finished"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it was killed"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Let the second scenario write a checkpoint or two.
+    std::thread::sleep(Duration::from_secs(3));
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = summaries(&out);
+    assert_eq!(done.len(), 1, "exactly the finished scenario has a summary");
+    let first: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&done[0]).unwrap()).unwrap();
+    assert!(first["summary"]["mass_out_kg"].as_f64().unwrap() > 0.0);
+    // The rerun skips the finished scenario, resumes the other and completes the study.
+    let o = studies()
+        .arg("run")
+        .arg(&f)
+        .args(["--jobs", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("already done"), "{err}");
+    assert_eq!(summaries(&out).len(), 2);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("s243_r3_free_rep0") && stdout.contains("s243_r35_free_rep0"),
+        "{stdout}"
+    );
+    for file in ["summary.csv", "report.md"] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "header and two rows: {csv}");
+    let s = out.join("s243_r3_free_rep0");
+    for file in [
+        "timeseries.csv",
+        "exits.csv",
+        "mass_flow.png",
+        "feed_factor.png",
+        "bed_feed_start.png",
+        "bed_end.png",
+    ] {
+        assert!(s.join(file).exists(), "{file}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
