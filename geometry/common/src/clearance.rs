@@ -73,7 +73,10 @@ fn one_way(a: &Part, angle_a: f64, b: &Part, angle_b: f64, range: f64) -> f64 {
                 let n = vec3::cross(vec3::sub(tri[1], tri[0]), vec3::sub(tri[2], tri[0]));
                 // Only a face point tells the side: beside an open mesh's border (a wall's
                 // opening) the nearest point is on an edge and the face normal says nothing.
-                let behind = matches!(c.feature, Feature::Face(_)) && vec3::dot(d, n) < 0.0;
+                // Gates and dividing walls are sheets touched from both sides: no behind.
+                let sheet = matches!(b.role, Role::Gate | Role::DividingWall);
+                let behind =
+                    !sheet && matches!(c.feature, Feature::Face(_)) && vec3::dot(d, n) < 0.0;
                 near = (dist, if behind { -1.0 } else { 1.0 });
             }
         }
