@@ -222,10 +222,10 @@ fn fmt_value(v: f64) -> String {
 /// Runs `study` into `dir` without a front end; true when every scenario finished. A finished
 /// directory is reused (the runner skips finished scenarios).
 pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool> {
-    let (tx, _rx) = std::sync::mpsc::channel();
+    let (tx, rx) = std::sync::mpsc::channel();
     let n = study.scenarios(1).len();
     let controls = Arc::new(crate::events::Controls::new(n));
-    crate::runner::run_study(
+    let ok = crate::runner::run_study(
         study,
         &crate::runner::RunOptions {
             out_dir: dir.to_path_buf(),
@@ -234,7 +234,19 @@ pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool>
         },
         tx,
         controls,
-    )
+    )?;
+    // A failed scenario's reason travels only as an event: keep it in the error.
+    let failures: Vec<String> = rx
+        .try_iter()
+        .filter_map(|e| match e {
+            crate::events::Event::ScenarioFailed { message, .. } => Some(message),
+            _ => None,
+        })
+        .collect();
+    if !failures.is_empty() {
+        anyhow::bail!("{}: {}", dir.display(), failures.join("; "));
+    }
+    Ok(ok)
 }
 
 /// Runs several studies, as many at once as there are threads.

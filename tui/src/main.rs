@@ -21,6 +21,22 @@ struct Cli {
     command: Command,
 }
 
+/// The arguments of the commands that run a study (`run`, `tui`).
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
+    file: Option<std::path::PathBuf>,
+    /// Output directory (default: results/<study name>).
+    #[arg(long)]
+    out: Option<std::path::PathBuf>,
+    /// Worker threads in total, split between and within scenarios (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    jobs: usize,
+    /// Replace the study's fidelity preset: quick, standard or paper.
+    #[arg(long, value_parser = ["quick", "standard", "paper"])]
+    fidelity: Option<String>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Compare a study's results with measured data: per condition and observable, the error,
@@ -98,19 +114,7 @@ enum Command {
     /// same command skips finished scenarios and resumes interrupted ones.
     ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
-    Run {
-        /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
-        file: Option<std::path::PathBuf>,
-        /// Output directory (default: results/<study name>).
-        #[arg(long)]
-        out: Option<std::path::PathBuf>,
-        /// Worker threads in total, split between and within scenarios (0 = all cores).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-        /// Replace the study's fidelity preset: quick, standard or paper.
-        #[arg(long, value_parser = ["quick", "standard", "paper"])]
-        fidelity: Option<String>,
-    },
+    Run(StudyArgs),
     /// Run a study under a live terminal UI: progress gauges, mass-flow sparklines, results
     /// table, heat maps and a detail view per scenario.
     ///
@@ -119,19 +123,7 @@ enum Command {
     /// scenarios are cancelled and keep their checkpoints).
     ///
     /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
-    Tui {
-        /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
-        file: Option<std::path::PathBuf>,
-        /// Output directory (default: results/<study name>).
-        #[arg(long)]
-        out: Option<std::path::PathBuf>,
-        /// Worker threads in total, split between and within scenarios (0 = all cores).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-        /// Replace the study's fidelity preset: quick, standard or paper.
-        #[arg(long, value_parser = ["quick", "standard", "paper"])]
-        fidelity: Option<String>,
-    },
+    Tui(StudyArgs),
     /// Run the analytical physics checks of VERIFICATION.md and print a table.
     ///
     /// Example: `studies verify` or `studies verify --only chung-ooi-1`
@@ -204,22 +196,12 @@ fn main() -> Result<()> {
             sample,
             jobs,
         } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs),
-        Command::Run {
-            file,
-            out,
-            jobs,
-            fidelity,
-        } => run_cmd::run(file.as_deref(), out, jobs, fidelity),
-        Command::Tui {
-            file,
-            out,
-            jobs,
-            fidelity,
-        } => tui::run(tui::Options {
-            file,
-            out,
-            jobs,
-            fidelity,
+        Command::Run(a) => run_cmd::run(a.file.as_deref(), a.out, a.jobs, a.fidelity),
+        Command::Tui(a) => tui::run(tui::Options {
+            file: a.file,
+            out: a.out,
+            jobs: a.jobs,
+            fidelity: a.fidelity,
         }),
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Geometry { cmd } => geometry_cmd::run(cmd),

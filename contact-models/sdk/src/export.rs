@@ -611,13 +611,7 @@ macro_rules! export_composed_plugin {
                 f_repulsive: &mut [f64],
                 k_normal: &mut [f64],
             ) -> bool {
-                $crate::export::composed_normal_columns(
-                    law,
-                    batch,
-                    history,
-                    f_repulsive,
-                    k_normal,
-                )
+                $crate::export::composed_normal_columns(law, batch, history, f_repulsive, k_normal)
             }
         }
 

@@ -25,7 +25,7 @@
 //!
 //! # Parts
 //!
-//! `hopper` (sloped walls, extension, back and front walls), `trough` (the lower figure-eight
+//! `hopper` (sloped walls, extension, back and front walls), `lid` (the closed top), `trough` (the lower figure-eight
 //! under the hopper with its vertical side walls), `barrel` (the closed figure-eight tube to
 //! the outlet), `screw_0`, `screw_1`, `agitator`, and with [`Options::simplified`] the
 //! `dividing_wall` (role [`Role::DividingWall`]: the seed gives it particle–particle
@@ -295,6 +295,18 @@ pub fn build(dims: &Dimensions, opts: &Options) -> Result<Assembly, GeometryErro
         origin: [l.xa, 0.0, 0.0],
         axis: [0.0, 0.0, 1.0],
     });
+    // The hopper's lid (a loss-in-weight hopper is closed, refilled through a valve): it keeps
+    // a particle flung up by the agitator inside the domain.
+    let mut lid = MeshBuilder::new();
+    let (hw, zt) = (0.5 * l.w, l.z_top);
+    let c = [
+        lid.vertex([0.0, -hw, zt]),
+        lid.vertex([l.lh, -hw, zt]),
+        lid.vertex([l.lh, hw, zt]),
+        lid.vertex([0.0, hw, zt]),
+    ];
+    lid.quad(c[0], c[1], c[2], c[3]);
+    parts.push(wall("lid", lid, Role::Wall)?);
     if opts.simplified {
         parts.push(wall(
             "dividing_wall",
