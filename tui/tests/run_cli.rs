@@ -65,7 +65,7 @@ fn a_bad_study_file_is_refused_before_anything_runs() {
         .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("bad.toml:19:1"), "{err}");
+    assert!(err.contains("bad.toml:17:1"), "{err}");
     assert!(err.contains("did you mean `feed_s`"), "{err}");
     assert!(!d.join("out").exists(), "nothing was started");
 }
