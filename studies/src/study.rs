@@ -309,6 +309,38 @@ impl Ctx<'_> {
     }
 }
 
+/// A table of keys with their allowed ranges and units.
+type KeyTable = [(&'static str, f64, f64, &'static str)];
+
+impl Ctx<'_> {
+    /// The number `v` of key `k` in `[table]`, checked against `keys` (unknown key with the
+    /// nearest of `keys` and `other`, wrong type, out of range).
+    fn keyed_number(
+        &self,
+        table: &str,
+        k: &str,
+        v: &toml::Value,
+        keys: &KeyTable,
+        other: &'static str,
+    ) -> Result<f64, StudyError> {
+        let Some(&(_, lo, hi, unit)) = keys.iter().find(|e| e.0 == k) else {
+            let known = keys.iter().map(|e| e.0).chain([other]);
+            let hint =
+                nearest(k, known).map_or(String::new(), |n| format!("; did you mean `{n}`?"));
+            return Err(self.err(table, k, format!("unknown key `{k}` in [{table}]{hint}")));
+        };
+        let x = number(v).ok_or_else(|| {
+            self.err(
+                table,
+                k,
+                format!("[{table}] {k} must be a number, found {}", v.type_str()),
+            )
+        })?;
+        self.range(table, k, x, lo, hi, unit)?;
+        Ok(x)
+    }
+}
+
 fn number(v: &toml::Value) -> Option<f64> {
     match v {
         toml::Value::Float(f) => Some(*f),
@@ -318,7 +350,7 @@ fn number(v: &toml::Value) -> Option<f64> {
 }
 
 /// Fidelity keys a study may override, with their allowed ranges and units.
-pub const FIDELITY_KEYS: &[(&str, f64, f64, &str)] = &[
+pub const FIDELITY_KEYS: &KeyTable = &[
     ("particle_diameter_m", 0.2e-3, 6.0e-3, "m"),
     ("youngs_modulus_pa", 1.0e5, 1.0e11, "Pa"),
     ("dt_s", 1.0e-8, 1.0e-3, "s"),
@@ -337,7 +369,7 @@ pub const FIDELITY_KEYS: &[(&str, f64, f64, &str)] = &[
 ];
 
 /// Material keys with ranges and units (particle–particle, then `wall_` particle–wall).
-pub const MATERIAL_KEYS: &[(&str, f64, f64, &str)] = &[
+pub const MATERIAL_KEYS: &KeyTable = &[
     ("surface_energy_j_m2", 0.0, 10.0, "J/m²"),
     ("sliding_friction", 0.0, 2.0, ""),
     ("rolling_friction", 0.0, 1.0, ""),
@@ -360,24 +392,7 @@ fn apply_fidelity(
         if k == "preset" {
             continue;
         }
-        let Some(&(_, lo, hi, unit)) = FIDELITY_KEYS.iter().find(|e| e.0 == k) else {
-            let known = FIDELITY_KEYS.iter().map(|e| e.0).chain(["preset"]);
-            let hint =
-                nearest(k, known).map_or(String::new(), |n| format!("; did you mean `{n}`?"));
-            return Err(ctx.err(
-                "fidelity",
-                k,
-                format!("unknown key `{k}` in [fidelity]{hint}"),
-            ));
-        };
-        let x = number(v).ok_or_else(|| {
-            ctx.err(
-                "fidelity",
-                k,
-                format!("[fidelity] {k} must be a number, found {}", v.type_str()),
-            )
-        })?;
-        ctx.range("fidelity", k, x, lo, hi, unit)?;
+        let x = ctx.keyed_number("fidelity", k, v, FIDELITY_KEYS, "preset")?;
         match k.as_str() {
             "particle_diameter_m" => f.particle_diameter_m = x,
             "youngs_modulus_pa" => f.youngs_modulus_pa = x,
@@ -482,20 +497,7 @@ fn material(
             p.law = s.clone();
             continue;
         }
-        let Some(&(_, lo, hi, unit)) = MATERIAL_KEYS.iter().find(|e| e.0 == k) else {
-            let known = MATERIAL_KEYS.iter().map(|e| e.0).chain(["law"]);
-            let hint =
-                nearest(k, known).map_or(String::new(), |n| format!("; did you mean `{n}`?"));
-            return Err(ctx.err(&table, k, format!("unknown key `{k}` in [{table}]{hint}")));
-        };
-        let x = number(v).ok_or_else(|| {
-            ctx.err(
-                &table,
-                k,
-                format!("[{table}] {k} must be a number, found {}", v.type_str()),
-            )
-        })?;
-        ctx.range(&table, k, x, lo, hi, unit)?;
+        let x = ctx.keyed_number(&table, k, v, MATERIAL_KEYS, "law")?;
         match k.as_str() {
             "surface_energy_j_m2" => p.particle.surface_energy_j_m2 = x,
             "sliding_friction" => p.particle.sliding_friction = x,
