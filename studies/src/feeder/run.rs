@@ -368,7 +368,6 @@ pub fn run(
     let mut last_progress = Instant::now();
     let mut steps_since = 0u64;
     let mut rate_clock = Instant::now();
-    let mut rate = 0.0;
 
     loop {
         // Front-end commands are polled between chunks of steps.
@@ -471,7 +470,7 @@ pub fn run(
         }
         if last_progress.elapsed().as_secs_f64() > 0.25 {
             let el = rate_clock.elapsed().as_secs_f64();
-            rate = np * steps_since as f64 / el.max(1e-9);
+            let rate = np * steps_since as f64 / el.max(1e-9);
             steps_since = 0;
             rate_clock = Instant::now();
             let t = m.sim.time();
@@ -492,7 +491,6 @@ pub fn run(
             last_progress = Instant::now();
         }
     }
-    let _ = rate;
     st.wall_seconds = wall_before + t_wall.elapsed().as_secs_f64();
     write_vtk(&m.sim, &vtk_dir, "end")?;
     let t_end = m.sim.time() - st.feed_start_s;
