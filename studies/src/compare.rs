@@ -9,8 +9,9 @@
 //! variability and cyclic amplitude to the measured mean flow (so a few kg/h of pulsation on a
 //! large flow counts little), tracer in fraction units. `overall_error` is the root mean
 //! square of all errors. Each error carries an uncertainty: the load-cell noise propagated
-//! through the same reduction plus a model-scatter floor (run-to-run variation of a coarse
-//! DEM run), so a difference is called significant only beyond twice its uncertainty.
+//! through the same reduction, the flow's own intermittency (two realisations of the same
+//! powder never discharge identically over a short span), and a model-scatter floor, so a
+//! difference is called significant only beyond twice its uncertainty.
 
 use crate::measurements::{Conditions, MassSeries, Measurement};
 use serde::{Deserialize, Serialize};
@@ -26,7 +27,8 @@ pub const FILL_SEGMENTS: usize = 3;
 /// How records are reduced.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CompareOptions {
-    /// Start-up excluded from every observable (s from the first sample).
+    /// Start-up excluded from every observable (s from the first sample), for records whose
+    /// conditions do not give their own `startup_s`.
     pub startup_s: f64,
     /// Shortest window of the mass-flow difference (s); at least two sample steps are used.
     pub flow_window_s: f64,
@@ -49,7 +51,8 @@ impl Default for CompareOptions {
 pub struct Observables {
     /// Mean mass flow after start-up (kg/h): least-squares slope of the delivered mass.
     pub mean_flow_kg_h: f64,
-    /// Standard error of that mean from the load-cell noise (kg/h).
+    /// Standard error of that mean from the load-cell noise and the flow's own intermittency
+    /// (kg/h).
     pub mean_flow_se_kg_h: f64,
     /// Standard deviation of the windowed mass flow, load-cell noise removed (kg/h).
     pub sd_flow_kg_h: f64,
@@ -109,7 +112,7 @@ pub fn observables(
 ) -> Observables {
     let t0 = s.time_s.first().copied().unwrap_or(0.0);
     let keep: Vec<usize> = (0..s.time_s.len())
-        .filter(|&k| s.time_s[k] - t0 >= opts.startup_s)
+        .filter(|&k| s.time_s[k] - t0 >= cond.startup_s.unwrap_or(opts.startup_s))
         .collect();
     let time: Vec<f64> = keep.iter().map(|&k| s.time_s[k]).collect();
     let mass: Vec<f64> = keep.iter().map(|&k| s.delivered_kg[k]).collect();
@@ -122,12 +125,35 @@ pub fn observables(
     let (slope, se) = slope_se(&time, &mass, noise_sd_kg);
     let lag = ((opts.flow_window_s / step).round() as usize).max(2);
     let window = lag as f64 * step;
-    let (_, flow) = windowed_flow(&time, &mass, lag);
+    let (tf, flow) = windowed_flow(&time, &mass, lag);
     let (fm, fsd) = crate::feeder::observe::mean_sd(&flow);
     // The difference of two noisy readings adds 2σ² / W² to the flow variance.
     let noise_var = 2.0 * (noise_sd_kg * 3600.0 / window).powi(2);
     let sd = (fsd * fsd - noise_var).max(0.0).sqrt();
-    let n_eff = ((time[n.saturating_sub(1)] - time[0]) / window).max(2.0);
+    // Granular discharge is intermittent: the windowed flow scatters about its trend even
+    // without load-cell noise, and a mean over a span T averages about T / W independent
+    // windows, so it carries a standard error of sd_trend · √(W / T) from the flow itself.
+    // Two realisations with the same physics (a measurement and a run) differ by that much.
+    let process_sd = {
+        let (b, _) = slope_se(&tf, &flow, 0.0);
+        let mt = tf.iter().sum::<f64>() / tf.len().max(1) as f64;
+        let r: Vec<f64> = tf
+            .iter()
+            .zip(&flow)
+            .map(|(t, q)| q - fm - if b.is_finite() { b * (t - mt) } else { 0.0 })
+            .collect();
+        let v = r.iter().map(|x| x * x).sum::<f64>() / (r.len().max(3) - 2) as f64;
+        (v - noise_var).max(0.0).sqrt()
+    };
+    let process_se = |span: f64| {
+        if span > 0.0 {
+            process_sd * (window / span).min(1.0).sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    let record_span = time.last().zip(time.first()).map_or(0.0, |(b, a)| b - a);
+    let n_eff = (record_span / window).max(2.0);
     let sd_se = (fsd / (2.0 * (n_eff - 1.0)).sqrt()).max(noise_var.sqrt() / n_eff.sqrt());
     let mut feed_factor = Vec::new();
     let seg = n / FILL_SEGMENTS;
@@ -135,6 +161,8 @@ pub fn observables(
         for k in 0..FILL_SEGMENTS {
             let r = k * seg..((k + 1) * seg).min(n);
             let (q, qse) = slope_se(&time[r.clone()], &mass[r.clone()], noise_sd_kg);
+            let span = time[r.end - 1] - time[r.start];
+            let qse = qse.hypot(process_se(span) / 3600.0);
             let mid = mass[r.clone()].iter().sum::<f64>() / r.len() as f64;
             let fill = cond.initial_fill_pct - 100.0 * mid / cond.hopper_capacity_kg;
             let ff = crate::feeder::observe::feed_factor_g_rev(q * 3600.0, cond.screw_rpm);
@@ -172,7 +200,7 @@ pub fn observables(
     });
     Observables {
         mean_flow_kg_h: slope * 3600.0,
-        mean_flow_se_kg_h: se * 3600.0,
+        mean_flow_se_kg_h: (se * 3600.0).hypot(process_se(record_span)),
         sd_flow_kg_h: if fm.is_finite() { sd } else { f64::NAN },
         sd_flow_se_kg_h: sd_se,
         feed_factor,
@@ -186,21 +214,38 @@ pub fn observables(
     }
 }
 
-/// A model series resampled (linear interpolation) at the measured times inside its range, so
-/// both go through the same sampling and windows.
+/// Slack when a measured time is matched to the ends of a model record (s): measured files
+/// carry times rounded to a few decimals, the model's are sums of time steps, so 0.0100 must
+/// count as inside a record that starts at 0.010000000000000009.
+const TIME_SLACK_S: f64 = 1e-6;
+
+/// The measured samples `at` that lie inside the model record's time range, within
+/// [`TIME_SLACK_S`].
+pub fn overlap(model: &MassSeries, at: &[f64]) -> std::ops::Range<usize> {
+    let (lo, hi) = (
+        model.time_s.first().copied().unwrap_or(0.0),
+        model.time_s.last().copied().unwrap_or(0.0),
+    );
+    let a = at.partition_point(|&t| t < lo - TIME_SLACK_S);
+    let b = at.partition_point(|&t| t <= hi + TIME_SLACK_S).max(a);
+    a..b
+}
+
+/// A model series resampled (linear interpolation) at the measured times of [`overlap`], so
+/// both records have the same samples, the same origin of the start-up and the same windows.
 pub fn resample(model: &MassSeries, at: &[f64]) -> MassSeries {
     let interp = |y: &[f64], t: f64| {
         let x = &model.time_s;
         let k = x.partition_point(|&v| v <= t).clamp(1, x.len() - 1);
         let (x0, x1) = (x[k - 1], x[k]);
-        let w = if x1 > x0 { (t - x0) / (x1 - x0) } else { 0.0 };
+        let w = if x1 > x0 {
+            ((t - x0) / (x1 - x0)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         y[k - 1] + w * (y[k] - y[k - 1])
     };
-    let (lo, hi) = (
-        model.time_s.first().copied().unwrap_or(0.0),
-        model.time_s.last().copied().unwrap_or(0.0),
-    );
-    let times: Vec<f64> = at.iter().copied().filter(|&t| t >= lo && t <= hi).collect();
+    let times: Vec<f64> = at[overlap(model, at)].to_vec();
     let d0 = times
         .first()
         .map_or(0.0, |&t| interp(&model.delivered_kg, t));
@@ -536,15 +581,13 @@ pub fn compare(
                 dir.display()
             );
         }
-        // The model is compared over the measured span it covers.
-        let t_end = model.time_s.last().copied().unwrap_or(0.0);
-        let mut ms = m.series.clone();
-        let keep = ms.time_s.partition_point(|&t| t <= t_end);
-        ms.time_s.truncate(keep);
-        ms.delivered_kg.truncate(keep);
-        if let Some(tr) = ms.tracer.as_mut() {
-            tr.truncate(keep);
-        }
+        // Both records over the same samples: the measured span the model covers.
+        let keep = overlap(&series, &m.series.time_s);
+        let ms = MassSeries {
+            time_s: m.series.time_s[keep.clone()].to_vec(),
+            delivered_kg: m.series.delivered_kg[keep.clone()].to_vec(),
+            tracer: m.series.tracer.as_ref().map(|tr| tr[keep.clone()].to_vec()),
+        };
         let mo = observables(&ms, c, m.noise_sd_kg, opts);
         let md = observables(&model, c, 0.0, opts);
         let errs = errors(&mo, &md, opts.model_scatter);
@@ -576,6 +619,36 @@ pub fn compare(
         measured_dir: String::new(),
         results_dir: results.display().to_string(),
     })
+}
+
+/// One iteration of the loop as `studies compare` does it: loads the measured set in
+/// `measured_dir`, compares it with the finished scenarios in `results`, writes
+/// `comparison.json` and the overlays into `out`, and records the overall error in the
+/// measured set's history (also drawn as `history.png` there). Returns the comparison, the
+/// history and the files written.
+pub fn compare_and_record(
+    measured_dir: &Path,
+    results: &Path,
+    out: &Path,
+    opts: &CompareOptions,
+) -> anyhow::Result<(
+    Comparison,
+    Vec<crate::history::Entry>,
+    Vec<std::path::PathBuf>,
+)> {
+    let m = crate::measurements::load_dir(measured_dir)?;
+    let mut cmp = compare(&m, results, opts)?;
+    cmp.measured_dir = measured_dir.display().to_string();
+    let mut files = write_outputs(&cmp, &m, out)?;
+    let h = crate::history::record(
+        &crate::history::path(measured_dir),
+        &results.display().to_string(),
+        cmp.overall_error,
+    )?;
+    let png = measured_dir.join("history.png");
+    crate::history::plot(&h, &png)?;
+    files.push(png);
+    Ok((cmp, h, files))
 }
 
 /// Writes `comparison.json` and one overlay PNG per condition (mass flow against time,
@@ -684,6 +757,7 @@ mod tests {
             hopper_capacity_kg: 10.0,
             scale: ScaleKind::Catch,
             noise_sd_kg: None,
+            startup_s: None,
             notes: String::new(),
         }
     }
@@ -773,5 +847,46 @@ mod tests {
         assert_eq!(r.time_s.len(), 29); // 0.7 × 28 = 19.6 ≤ 19.95 < 20.3
         assert_eq!(r.delivered_kg[0], 0.0);
         assert!((r.delivered_kg[10] - 36.0 * 7.0 / 3600.0).abs() < 1e-9);
+    }
+
+    /// A measured record written with rounded times (0.0100 s) against the model record it was
+    /// made from (times that are sums of steps, 0.010000000000000009 s): the first sample must
+    /// not be dropped, or the start-up is cut at a different time and the flow ramp makes a
+    /// false offset (a 14 % error on identical data before this was fixed).
+    #[test]
+    fn rounded_measured_times_keep_the_first_sample_and_the_same_start_up() {
+        let mut model = record(36.0, 0.0);
+        for (k, t) in model.time_s.iter_mut().enumerate() {
+            *t = (0..=k).map(|_| 0.05).sum::<f64>() - 0.04 + 1e-17;
+        }
+        // A start-up ramp: the flow grows over the first second.
+        for (m, t) in model.delivered_kg.iter_mut().zip(&model.time_s) {
+            *m = 36.0 / 3600.0 * (t * t / (t + 1.0));
+        }
+        let at: Vec<f64> = model
+            .time_s
+            .iter()
+            .map(|t| (t * 1e4).round() / 1e4)
+            .collect();
+        assert!(at[0] < model.time_s[0]);
+        assert_eq!(overlap(&model, &at), 0..at.len());
+        let r = resample(&model, &at);
+        assert_eq!(r.time_s, at);
+        let opts = CompareOptions::default();
+        let measured = MassSeries {
+            time_s: at,
+            delivered_kg: model.delivered_kg.clone(),
+            tracer: None,
+        };
+        let a = observables(&measured, &cond(), 0.0, &opts);
+        let b = observables(&r, &cond(), 0.0, &opts);
+        let rel = (a.mean_flow_kg_h - b.mean_flow_kg_h).abs() / a.mean_flow_kg_h;
+        assert!(
+            rel < 1e-3,
+            "{} against {}",
+            a.mean_flow_kg_h,
+            b.mean_flow_kg_h
+        );
+        assert_eq!(a.feed_factor.len(), b.feed_factor.len());
     }
 }

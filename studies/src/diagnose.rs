@@ -631,6 +631,7 @@ mod tests {
                     hopper_capacity_kg: 1.0,
                     scale: crate::measurements::ScaleKind::Catch,
                     noise_sd_kg: None,
+                    startup_s: None,
                     notes: String::new(),
                 },
                 measured: obs(),

@@ -62,6 +62,11 @@ pub struct Conditions {
     pub scale: ScaleKind,
     /// Standard deviation of the load-cell noise (kg); estimated from the data when absent.
     pub noise_sd_kg: Option<f64>,
+    /// Start-up at the head of the record (s from its first sample) left out of every
+    /// observable, because the feeder was not yet at steady flow; the comparison's default
+    /// (0.1 s) when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub startup_s: Option<f64>,
     /// Free text.
     pub notes: String,
 }
@@ -125,6 +130,7 @@ pub const CONDITION_KEYS: &[(&str, f64, f64, &str)] = &[
     ("initial_fill_pct", 0.01, 100.0, "%"),
     ("hopper_capacity_kg", 1e-6, 1e4, "kg"),
     ("noise_sd_kg", 0.0, 10.0, "kg"),
+    ("startup_s", 0.0, 3600.0, "s"),
 ];
 
 fn at(file: &Path, line: usize, column: usize, message: String) -> MeasurementError {
@@ -237,6 +243,7 @@ pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, Measureme
         )
     })?;
     let noise_sd_kg = num("noise_sd_kg")?;
+    let startup_s = num("startup_s")?;
     let string = |key: &str| match c.get(key) {
         None => Ok(None),
         Some(toml::Value::String(s)) => Ok(Some(s.clone())),
@@ -265,6 +272,7 @@ pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, Measureme
         hopper_capacity_kg,
         scale,
         noise_sd_kg,
+        startup_s,
         notes: string("notes")?.unwrap_or_default(),
     })
 }
@@ -565,6 +573,9 @@ pub fn write(
     );
     if let Some(n) = conditions.noise_sd_kg {
         t.push_str(&format!("noise_sd_kg = {n:e}\n"));
+    }
+    if let Some(s) = conditions.startup_s {
+        t.push_str(&format!("startup_s = {s}\n"));
     }
     if !conditions.notes.is_empty() {
         t.push_str(&format!("notes = {:?}\n", conditions.notes));

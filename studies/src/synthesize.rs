@@ -167,6 +167,9 @@ pub fn synthesize(
             hopper_capacity_kg: capacity,
             scale: ScaleKind::Catch,
             noise_sd_kg: Some(art.noise_sd_kg),
+            // The record starts when the screws do, as the model's does; its start-up is the
+            // study's.
+            startup_s: Some(s.fidelity.startup_s),
             notes: "synthesized by `studies synthesize` (see hidden.json)".into(),
         };
         let name = s.name.clone();

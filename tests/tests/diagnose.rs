@@ -2,7 +2,7 @@
 //! (issue 8): the diagnosis ranks the hidden effect first, adding it makes the error fall by at
 //! least 70 %, control data flag nothing, and an effect outside the candidates is unexplained.
 //!
-//! All runs use `examples/hidden-effect/baseline.toml` (about 1800 coarse particles, 1 s of
+//! All runs use `examples/hidden-effect/baseline.toml` (about 1800 coarse particles, 1.4 s of
 //! feeding). Run directories live under CARGO_TARGET_TMPDIR and are reused by a rerun, and
 //! the control reuses the diagnosis' baseline run, so the CI test makes six engine runs.
 
@@ -85,7 +85,6 @@ fn full_loop(effect: Effect, seed: u64) {
 }
 
 #[test]
-#[ignore = "six engine runs (about 7 min); the control half fails: artefacts alone give rms z 2.8 against the misfit threshold 2 (issue 8 note)"]
 fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_nothing() {
     full_loop(Effect::Cohesion, 11);
     // Control: the baseline itself with measurement artefacts. Its engine run is the

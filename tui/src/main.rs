@@ -35,6 +35,10 @@ struct StudyArgs {
     /// Replace the study's fidelity preset: quick, standard or paper.
     #[arg(long, value_parser = ["quick", "standard", "paper"])]
     fidelity: Option<String>,
+    /// A measured data set (studies/MEASUREMENTS.md) to compare the finished study with; the
+    /// comparison is written to OUT/compare and appended to the set's history.
+    #[arg(long)]
+    measured: Option<std::path::PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -118,9 +122,10 @@ enum Command {
     /// Run a study under a live terminal UI: progress gauges, mass-flow sparklines, results
     /// table, heat maps and a detail view per scenario.
     ///
-    /// Writes the same results as `studies run` and resumes the same way. Keys: Tab or 1-4
+    /// Writes the same results as `studies run` and resumes the same way. Keys: Tab or 1-5
     /// switch views, arrows select, p pauses or resumes, c cancels, q quits (running
-    /// scenarios are cancelled and keep their checkpoints).
+    /// scenarios are cancelled and keep their checkpoints). With `--measured DIR` the finished
+    /// study is compared with the measurements and view 5 shows the error of every iteration.
     ///
     /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
     Tui(StudyArgs),
@@ -196,12 +201,19 @@ fn main() -> Result<()> {
             sample,
             jobs,
         } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs),
-        Command::Run(a) => run_cmd::run(a.file.as_deref(), a.out, a.jobs, a.fidelity),
+        Command::Run(a) => run_cmd::run(
+            a.file.as_deref(),
+            a.out,
+            a.jobs,
+            a.fidelity,
+            a.measured.as_deref(),
+        ),
         Command::Tui(a) => tui::run(tui::Options {
             file: a.file,
             out: a.out,
             jobs: a.jobs,
             fidelity: a.fidelity,
+            measured: a.measured,
         }),
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Geometry { cmd } => geometry_cmd::run(cmd),

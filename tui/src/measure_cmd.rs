@@ -16,19 +16,14 @@ pub fn compare_cmd(
     out: Option<PathBuf>,
     json: bool,
 ) -> Result<()> {
-    let m = measurements::load_dir(measured)?;
-    let mut cmp = compare::compare(&m, results, &CompareOptions::default())?;
-    cmp.measured_dir = measured.display().to_string();
     let out = out.unwrap_or_else(|| results.join("compare"));
-    let files = compare::write_outputs(&cmp, &m, &out)?;
-    let hfile = history::path(measured);
-    let h = history::record(&hfile, &results.display().to_string(), cmp.overall_error)?;
-    history::plot(&h, &measured.join("history.png"))?;
+    let (cmp, h, files) =
+        compare::compare_and_record(measured, results, &out, &CompareOptions::default())?;
     if json {
         println!("{}", serde_json::to_string_pretty(&cmp)?);
     } else {
         print!("{}", compare::table(&cmp));
-        println!("history ({}):", hfile.display());
+        println!("history ({}):", history::path(measured).display());
         print!("{}", history::table(&h));
         for f in files {
             println!("wrote {}", f.display());

@@ -23,8 +23,13 @@ pub fn run(
     out: Option<PathBuf>,
     jobs: usize,
     fidelity: Option<String>,
+    measured: Option<&Path>,
 ) -> Result<()> {
     let study = study_of(file)?;
+    // A bad measured set fails here, before any simulation.
+    if let Some(m) = measured {
+        feedtwin_studies::measurements::load_dir(m)?;
+    }
     let out_dir = out.unwrap_or_else(|| study.default_out());
     let opts = RunOptions {
         out_dir: out_dir.clone(),
@@ -160,6 +165,21 @@ pub fn run(
             infos.len() - rows.len(),
             infos.len()
         );
+    }
+    if let Some(m) = measured {
+        let (cmp, h, files) = feedtwin_studies::compare::compare_and_record(
+            m,
+            &out_dir,
+            &out_dir.join("compare"),
+            &Default::default(),
+        )?;
+        println!("\nagainst the measurements in {}:", m.display());
+        print!("{}", feedtwin_studies::compare::table(&cmp));
+        println!("history:");
+        print!("{}", feedtwin_studies::history::table(&h));
+        for f in files {
+            eprintln!("wrote {}", f.display());
+        }
     }
     Ok(())
 }

@@ -3,7 +3,9 @@
 //! (a scenario command, quitting). Nothing here draws or touches the terminal, so every state
 //! transition is unit-tested without one.
 
+use feedtwin_studies::compare::Comparison;
 use feedtwin_studies::events::{Command, Event, ScenarioInfo, ScenarioSummary};
+use feedtwin_studies::history::Entry;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use std::collections::VecDeque;
 
@@ -21,6 +23,9 @@ pub enum Msg {
     Sim(Event),
     /// `run_study` returned: `Ok(all finished)` or the error in words.
     RunnerDone(Result<bool, String>),
+    /// The finished study was compared with the measured set: the comparison and the updated
+    /// history, or the error in words.
+    Compared(Result<(Comparison, Vec<Entry>), String>),
 }
 
 /// What the event loop must do after an update.
@@ -39,7 +44,7 @@ pub enum Effect {
     Exit,
 }
 
-/// The four screens.
+/// The five screens.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum View {
     /// Scenario list with gauges and live sparklines.
@@ -50,11 +55,19 @@ pub enum View {
     HeatMap,
     /// One scenario in detail.
     Detail,
+    /// Model against the measured set: the error per iteration and the latest comparison.
+    Measured,
 }
 
 impl View {
     /// All views in tab order.
-    pub const ALL: [View; 4] = [View::Overview, View::Results, View::HeatMap, View::Detail];
+    pub const ALL: [View; 5] = [
+        View::Overview,
+        View::Results,
+        View::HeatMap,
+        View::Detail,
+        View::Measured,
+    ];
 
     /// Tab title.
     pub fn title(self) -> &'static str {
@@ -63,6 +76,7 @@ impl View {
             View::Results => "Results",
             View::HeatMap => "Heat map",
             View::Detail => "Detail",
+            View::Measured => "Measured",
         }
     }
 
@@ -333,6 +347,31 @@ impl Column {
     }
 }
 
+/// The measured data set the study is compared with (`--measured DIR`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    /// Its directory.
+    pub dir: String,
+    /// Every compare against it so far, oldest first (its `history.json`).
+    pub history: Vec<Entry>,
+    /// This session's comparison, once the study has finished.
+    pub latest: Option<Comparison>,
+    /// What the comparison is doing, in words.
+    pub status: String,
+}
+
+impl Measured {
+    /// A measured set with its history so far, to be compared when the study finishes.
+    pub fn new(dir: String, history: Vec<Entry>) -> Self {
+        Self {
+            dir,
+            history,
+            latest: None,
+            status: "compared with this study when every scenario has finished".into(),
+        }
+    }
+}
+
 /// Sort order of the results table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Sort {
@@ -371,6 +410,8 @@ pub struct App {
     pub quitting: bool,
     /// Terminal size (columns, rows), as last reported.
     pub size: (u16, u16),
+    /// The measured set, when one was given.
+    pub measured: Option<Measured>,
 }
 
 impl App {
@@ -393,7 +434,14 @@ impl App {
             runner_done: None,
             quitting: false,
             size: (0, 0),
+            measured: None,
         }
+    }
+
+    /// The same UI comparing the finished study with a measured set.
+    pub fn with_measured(mut self, m: Measured) -> Self {
+        self.measured = Some(m);
+        self
     }
 
     /// Materials in order of first appearance.
@@ -484,6 +532,25 @@ impl App {
                     }
                 }
                 self.quitting.then_some(Effect::Exit)
+            }
+            Msg::Compared(r) => {
+                let line = match &r {
+                    Ok((c, h)) => format!(
+                        "compared with the measurements: overall error {:.4} (iteration {})",
+                        c.overall_error,
+                        h.len()
+                    ),
+                    Err(e) => format!("compare failed: {e}"),
+                };
+                if let Some(m) = &mut self.measured {
+                    m.status = line.clone();
+                    if let Ok((c, h)) = r {
+                        m.latest = Some(c);
+                        m.history = h;
+                    }
+                }
+                self.push_log(line);
+                None
             }
         }
     }
@@ -617,7 +684,7 @@ impl App {
                 self.view =
                     View::ALL[(self.view.position() + View::ALL.len() - 1) % View::ALL.len()]
             }
-            KeyCode::Char(c @ '1'..='4') => {
+            KeyCode::Char(c @ '1'..='5') => {
                 self.view = View::ALL[usize::from(c as u8 - b'1')];
             }
             KeyCode::Enter => self.view = View::Detail,
@@ -1013,7 +1080,11 @@ pub(crate) mod tests {
         assert_eq!(app.view, View::Results);
         app.update(key(KeyCode::BackTab));
         app.update(key(KeyCode::BackTab));
+        assert_eq!(app.view, View::Measured);
+        app.update(key(KeyCode::BackTab));
         assert_eq!(app.view, View::Detail);
+        app.update(key(KeyCode::Char('5')));
+        assert_eq!(app.view, View::Measured);
         app.update(key(KeyCode::Char('3')));
         assert_eq!(app.view, View::HeatMap);
         app.update(key(KeyCode::Esc));

@@ -53,7 +53,7 @@ fn loaded_app() -> App {
 fn redraw_benchmark() {
     let mut app = loaded_app();
     for (w, h) in [(80u16, 24u16), (200, 60)] {
-        for view in ['1', '2', '3', '4'] {
+        for view in ['1', '2', '3', '4', '5'] {
             app.update(key(KeyCode::Char(view)));
             let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
             let mut times = Vec::new();

@@ -36,6 +36,8 @@ pub struct Options {
     pub jobs: usize,
     /// Fidelity preset replacing the study's.
     pub fidelity: Option<String>,
+    /// Measured set to compare the finished study with.
+    pub measured: Option<PathBuf>,
 }
 
 /// Runs the study in `opts` under the terminal UI until the user quits.
@@ -53,6 +55,11 @@ pub fn run(opts: Options) -> Result<()> {
     let n = study.scenarios(1).len();
     let controls = Arc::new(Controls::new(n));
     let mut app = App::new(study.requirements);
+    if let Some(m) = &opts.measured {
+        feedtwin_studies::measurements::load_dir(m)?;
+        let h = feedtwin_studies::history::read(&feedtwin_studies::history::path(m));
+        app = app.with_measured(app::Measured::new(m.display().to_string(), h));
+    }
 
     let (tx, rx) = mpsc::channel::<Msg>();
     let run_opts = RunOptions {
@@ -60,7 +67,13 @@ pub fn run(opts: Options) -> Result<()> {
         jobs: opts.jobs,
         fidelity: opts.fidelity.clone(),
     };
-    spawn_runner(study, run_opts, controls.clone(), tx.clone())?;
+    spawn_runner(
+        study,
+        run_opts,
+        opts.measured.clone(),
+        controls.clone(),
+        tx.clone(),
+    )?;
 
     let mut guard = terminal::Guard::enter().context("cannot set up the terminal")?;
     let stop_input = Arc::new(AtomicBool::new(false));
@@ -87,14 +100,17 @@ pub fn run(opts: Options) -> Result<()> {
 }
 
 /// Starts `run_study` on its own thread, with a forwarder that turns its events into
-/// [`Msg::Sim`] and, after the last one, sends [`Msg::RunnerDone`].
+/// [`Msg::Sim`] and, after the last one, compares a finished study with `measured` (sending
+/// [`Msg::Compared`]) and sends [`Msg::RunnerDone`].
 fn spawn_runner(
     study: Study,
     opts: RunOptions,
+    measured: Option<PathBuf>,
     controls: Arc<Controls>,
     tx: Sender<Msg>,
 ) -> Result<()> {
     let (ev_tx, ev_rx) = mpsc::channel::<Event>();
+    let opts_out = opts.out_dir.clone();
     let runner = thread::Builder::new()
         .name("study-runner".into())
         .spawn(move || run_study(&study, &opts, ev_tx, controls).map_err(|e| format!("{e:#}")))?;
@@ -117,6 +133,17 @@ fn spawn_runner(
                         format!("the runner panicked: {m}")
                     }))
             });
+            if let (Some(m), Ok(true)) = (&measured, &done) {
+                let r = feedtwin_studies::compare::compare_and_record(
+                    m,
+                    &opts_out,
+                    &opts_out.join("compare"),
+                    &Default::default(),
+                )
+                .map(|(c, h, _)| (c, h))
+                .map_err(|e| format!("{e:#}"));
+                let _ = tx.send(Msg::Compared(r));
+            }
             let _ = tx.send(Msg::RunnerDone(done));
         })?;
     Ok(())

@@ -7,6 +7,7 @@
 
 pub mod detail;
 pub mod heatmap;
+pub mod measured;
 pub mod overview;
 pub mod results;
 pub mod series;
@@ -33,6 +34,7 @@ impl Widget for &App {
             View::Results => results::render(self, body, buf),
             View::HeatMap => heatmap::render(self, body, buf),
             View::Detail => detail::render(self, body, buf),
+            View::Measured => measured::render(self, body, buf),
         }
         status_line(self, status, buf);
         help_line(self, help, buf);
@@ -88,7 +90,7 @@ fn status_line(app: &App, area: Rect, buf: &mut Buffer) {
 }
 
 fn help_line(app: &App, area: Rect, buf: &mut Buffer) {
-    let mut keys: Vec<(&str, &str)> = vec![("q", "quit"), ("1-4/Tab", "view")];
+    let mut keys: Vec<(&str, &str)> = vec![("q", "quit"), ("1-5/Tab", "view")];
     match app.view {
         View::Overview => keys.extend([
             ("↑↓", "select"),
@@ -109,6 +111,7 @@ fn help_line(app: &App, area: Rect, buf: &mut Buffer) {
             ("c", "cancel"),
             ("Esc", "back"),
         ]),
+        View::Measured => {}
     }
     let mut spans = Vec::new();
     for (k, what) in keys {
@@ -300,7 +303,7 @@ pub(crate) mod tests {
     #[test]
     fn every_view_fits_small_and_large_terminals() {
         let mut app = busy_app(27, 2000);
-        for view in ['1', '2', '3', '4'] {
+        for view in ['1', '2', '3', '4', '5'] {
             app.update(key(KeyCode::Char(view)));
             for (w, h) in [(80, 24), (200, 60), (40, 10)] {
                 let b = draw(&app, w, h);
