@@ -52,12 +52,23 @@ pub enum Effect {
     WallFriction,
     /// Particle density (kg/m³): not a candidate; the generator's effect outside the list.
     Density,
-    /// An effect declared by a contact-law plugin (name, strength parameter).
+    /// An effect declared by a contact-law plugin, switched on by adding
+    /// `+effect:PATH{param = strength}` to every material's law.
     Plugin {
         /// Declared effect name.
         name: String,
         /// The parameter that sets its strength.
         param: String,
+        /// The plugin library.
+        path: String,
+        /// Its unit.
+        unit: String,
+        /// Declared range and default of the parameter.
+        min: f64,
+        /// Declared default (the plugin author's typical strength).
+        default: f64,
+        /// Declared maximum.
+        max: f64,
     },
 }
 
@@ -65,6 +76,38 @@ impl Effect {
     /// The built-in candidates, in the order they are reported when tied.
     pub fn candidates() -> Vec<Effect> {
         vec![Effect::Cohesion, Effect::Rolling, Effect::WallFriction]
+    }
+
+    /// The effect a plugin at `path` declares; an error names the path when it cannot be
+    /// loaded or declares none.
+    pub fn from_plugin(path: &str) -> anyhow::Result<Effect> {
+        let pl = feedtwin_core::plugin::Plugin::load(path)?;
+        let info = pl.info();
+        let e = info.effect.as_ref().ok_or_else(|| {
+            anyhow::anyhow!(
+                "{path}: plugin `{}` declares no effect, so it cannot be a candidate (see `studies plugins check {path}`)",
+                info.name
+            )
+        })?;
+        let p = info
+            .params
+            .iter()
+            .find(|p| p.name == e.strength_param)
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{path}: strength parameter `{}` is not declared",
+                    e.strength_param
+                )
+            })?;
+        Ok(Effect::Plugin {
+            name: e.name.clone(),
+            param: p.name.clone(),
+            path: path.to_string(),
+            unit: p.unit.clone(),
+            min: p.min,
+            default: p.default,
+            max: p.max,
+        })
     }
 
     /// Parses a stable name (`cohesion`, `rolling`, `wall_friction`, `density`).
@@ -89,8 +132,7 @@ impl Effect {
         }
     }
 
-    /// The material key of the study file it sets (None for a plugin: the study schema cannot
-    /// name a plugin law yet).
+    /// The material key of the study file it sets (None for a plugin, which sets `law`).
     pub fn key(&self) -> Option<&'static str> {
         match self {
             Effect::Cohesion => Some("surface_energy_j_m2"),
@@ -102,16 +144,20 @@ impl Effect {
     }
 
     /// Unit of the strength.
-    pub fn unit(&self) -> &'static str {
+    pub fn unit(&self) -> String {
         match self {
-            Effect::Cohesion => "J/m²",
-            Effect::Density => "kg/m³",
-            _ => "-",
+            Effect::Cohesion => "J/m²".into(),
+            Effect::Density => "kg/m³".into(),
+            Effect::Plugin { unit, .. } if !unit.is_empty() => unit.clone(),
+            _ => "-".into(),
         }
     }
 
-    /// Allowed strengths (the study file's range).
+    /// Allowed strengths (the study file's range, or the plugin's declared one).
     pub fn range(&self) -> (f64, f64) {
+        if let Effect::Plugin { min, max, .. } = self {
+            return (min.max(0.0), *max);
+        }
         let key = self.key().unwrap_or("");
         crate::study::MATERIAL_KEYS
             .iter()
@@ -127,7 +173,16 @@ impl Effect {
             Effect::Rolling => 0.3,
             Effect::WallFriction => 0.4,
             Effect::Density => 500.0,
-            Effect::Plugin { .. } => f64::NAN,
+            // The author's default is the typical strength; a quarter of the range without one.
+            Effect::Plugin {
+                min, default, max, ..
+            } => {
+                if *default > 0.0 {
+                    *default
+                } else {
+                    0.25 * (max - min)
+                }
+            }
         }
     }
 
@@ -138,7 +193,10 @@ impl Effect {
             Effect::Rolling => (0.1, 0.3),
             Effect::WallFriction => (0.3, 0.6),
             Effect::Density => (2000.0, 2500.0),
-            Effect::Plugin { .. } => (f64::NAN, f64::NAN),
+            Effect::Plugin { .. } => {
+                let d = self.probe_step();
+                (0.5 * d, 1.5 * d)
+            }
         }
     }
 
@@ -152,7 +210,16 @@ impl Effect {
             Effect::Rolling => p.particle.rolling_friction,
             Effect::WallFriction => p.wall.sliding_friction,
             Effect::Density => p.density_kg_m3,
-            Effect::Plugin { .. } => f64::NAN,
+            // Absent from the law is off: strength 0.
+            Effect::Plugin { path, param, .. } => crate::laws::LawSpec::parse(&p.law)
+                .ok()
+                .and_then(|s| {
+                    s.effects
+                        .iter()
+                        .find(|e| &e.path == path)
+                        .map(|e| e.param(param).unwrap_or(self.probe_step()))
+                })
+                .unwrap_or(0.0),
         }
     }
 
@@ -171,13 +238,32 @@ impl Effect {
 
     /// The study text with this effect at `strength` in every material of `base`.
     pub fn amend(&self, text: &str, base: &Study, strength: f64) -> anyhow::Result<String> {
-        let key = self.key().ok_or_else(|| {
-            anyhow::anyhow!(
-                "effect `{}` comes from a plugin; the study schema cannot name a plugin law yet, so it cannot be switched on by configuration",
-                self.name()
-            )
-        })?;
         let mut t = text.to_string();
+        if let Effect::Plugin { path, param, .. } = self {
+            for (m, p) in &base.materials {
+                let mut spec =
+                    crate::laws::LawSpec::parse(&p.law).map_err(|e| anyhow::anyhow!("{e}"))?;
+                match spec.effects.iter_mut().find(|e| &e.path == path) {
+                    Some(e) => e.set_param(param, strength),
+                    None => {
+                        let mut e = crate::laws::PluginRef {
+                            path: path.clone(),
+                            params: String::new(),
+                        };
+                        e.set_param(param, strength);
+                        spec.effects.push(e);
+                    }
+                }
+                t = set_material_raw(
+                    &t,
+                    m,
+                    "law",
+                    &toml::Value::String(spec.to_spec()).to_string(),
+                );
+            }
+            return Ok(t);
+        }
+        let key = self.key().expect("a built-in effect has a material key");
         for m in base.materials.keys() {
             t = set_material_key(&t, m, key, strength);
         }
@@ -188,8 +274,13 @@ impl Effect {
 /// Sets `key = value` in `[materials.NAME]` of a study text, keeping every other line (and
 /// comments); adds the key or the table when missing.
 pub fn set_material_key(text: &str, material: &str, key: &str, value: f64) -> String {
+    set_material_raw(text, material, key, &fmt_value(value))
+}
+
+/// Sets `key = VALUE` (VALUE as TOML text) in `[materials.NAME]`, as [`set_material_key`].
+pub fn set_material_raw(text: &str, material: &str, key: &str, value: &str) -> String {
     let header = format!("[materials.{material}]");
-    let line = format!("{key} = {}", fmt_value(value));
+    let line = format!("{key} = {value}");
     let lines: Vec<&str> = text.lines().collect();
     let Some(h) = lines.iter().position(|l| l.trim() == header) else {
         let mut t = text.trim_end().to_string();
@@ -300,8 +391,8 @@ pub struct DiagnoseOptions {
     pub jobs: usize,
     /// Comparison options.
     pub compare: CompareOptions,
-    /// Effects declared by loaded plugins (listed; not runnable until the study schema can
-    /// name a plugin law).
+    /// Effects declared by loaded plugins ([`Effect::from_plugin`]), probed like the built-in
+    /// candidates.
     pub plugin_effects: Vec<Effect>,
 }
 
@@ -349,8 +440,6 @@ pub struct Diagnosis {
     pub misfit: bool,
     /// The conclusion in words.
     pub message: String,
-    /// Effects listed but not tested, with the reason.
-    pub not_tested: Vec<String>,
     /// Where the baseline fails, from the comparison.
     pub where_it_fails: Vec<String>,
 }
@@ -416,7 +505,7 @@ pub fn attribute(
             explained,
             strength,
             uncertainty: sigma,
-            unit: effect.unit().into(),
+            unit: effect.unit(),
             baseline_strength: *t0,
             probe_strength: *tp,
             extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
@@ -510,7 +599,10 @@ pub fn diagnose(
     let base = parse_study(study_text, study_file)?;
     let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
     let mut probes = Vec::new();
-    for e in Effect::candidates() {
+    for e in Effect::candidates()
+        .into_iter()
+        .chain(opts.plugin_effects.iter().cloned())
+    {
         let t0 = e.strength_in(&base);
         let (_, hi) = e.range();
         let tp = (t0 + e.probe_step()).min(hi);
@@ -526,11 +618,6 @@ pub fn diagnose(
     }
     let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
     let (verdict, flagged, message) = verdict(&mut ranking, misfit, z2);
-    let not_tested = opts
-        .plugin_effects
-        .iter()
-        .map(|e| format!("{} (plugin effect): the study schema cannot name a plugin law yet, so no sensitivity run was made", e.name()))
-        .collect();
     Ok((
         Diagnosis {
             verdict,
@@ -540,7 +627,6 @@ pub fn diagnose(
             baseline_rms_z: cmp0.rms_z,
             misfit,
             message,
-            not_tested,
             where_it_fails: cmp0.where_it_fails.clone(),
         },
         cmp0,
@@ -573,9 +659,6 @@ pub fn table(d: &Diagnosis) -> String {
                 ""
             }
         ));
-    }
-    for n in &d.not_tested {
-        s.push_str(&format!("not tested: {n}\n"));
     }
     s.push_str(&format!("verdict: {} - {}\n", d.verdict, d.message));
     s

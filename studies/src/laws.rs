@@ -109,6 +109,40 @@ impl PluginRef {
         })
     }
 
+    /// The value of parameter `key` when the spec sets it.
+    pub fn param(&self, key: &str) -> Option<f64> {
+        self.params.lines().find_map(|l| {
+            let (k, v) = l.split_once('=')?;
+            (k.trim() == key).then(|| v.trim().parse().ok())?
+        })
+    }
+
+    /// Sets parameter `key` to `value` (replacing it when set).
+    pub fn set_param(&mut self, key: &str, value: f64) {
+        let mut lines: Vec<String> = self
+            .params
+            .lines()
+            .filter(|l| l.split_once('=').is_none_or(|(k, _)| k.trim() != key))
+            .map(str::to_string)
+            .collect();
+        lines.push(format!("{key} = {value:?}"));
+        self.params = lines.into_iter().map(|l| l + "\n").collect();
+    }
+
+    /// The text of this reference in a spec: `PATH` or `PATH{k = v, ...}`.
+    pub fn to_spec(&self) -> String {
+        let kv: Vec<&str> = self
+            .params
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .collect();
+        if kv.is_empty() {
+            self.path.clone()
+        } else {
+            format!("{}{{{}}}", self.path, kv.join(", "))
+        }
+    }
+
     /// Loads the plugin and builds its law over `materials`.
     pub fn load(&self, materials: &MaterialTable) -> Result<Arc<PluginLaw>, PluginError> {
         Ok(Arc::new(
@@ -200,6 +234,26 @@ impl LawSpec {
             rolling,
             effects,
         })
+    }
+}
+
+impl LawSpec {
+    /// The spec as text; [`LawSpec::parse`] of it gives `self` back.
+    pub fn to_spec(&self) -> String {
+        let mut t = match &self.base {
+            Base::Builtin(name) => name.clone(),
+            Base::Plugin(p) => format!("plugin:{}", p.to_spec()),
+        };
+        match self.rolling {
+            Some(Rolling::ElasticPlastic) => t.push_str("+rolling"),
+            Some(Rolling::ConstantTorque) => t.push_str("+cdt"),
+            None => {}
+        }
+        for e in &self.effects {
+            t.push_str("+effect:");
+            t.push_str(&e.to_spec());
+        }
+        t
     }
 }
 
@@ -543,5 +597,29 @@ mod tests {
             .err()
             .unwrap();
         assert!(e.contains("does not exist"), "{e}");
+    }
+
+    #[test]
+    fn a_spec_prints_back_to_itself_and_its_effect_parameters_can_be_set() {
+        for text in [
+            "hm_jkr+cdt",
+            "plugin:/a/lib+x.so+rolling+effect:/b/c.so{v = 1e-12, g = 2}",
+            "hertz_mindlin+effect:/c.so",
+        ] {
+            let s = LawSpec::parse(text).unwrap();
+            assert_eq!(s.to_spec(), text);
+            assert_eq!(LawSpec::parse(&s.to_spec()).unwrap(), s);
+        }
+        let mut s = LawSpec::parse("hertz_mindlin+effect:/c.so{v = 1e-12, g = 2}").unwrap();
+        assert_eq!(s.effects[0].param("g"), Some(2.0));
+        assert_eq!(s.effects[0].param("h"), None);
+        s.effects[0].set_param("g", 0.025);
+        s.effects[0].set_param("h", 3.0);
+        assert_eq!(s.effects[0].param("g"), Some(0.025));
+        assert_eq!(s.effects[0].param("v"), Some(1e-12));
+        assert_eq!(
+            s.to_spec(),
+            "hertz_mindlin+effect:/c.so{v = 1e-12, g = 0.025, h = 3.0}"
+        );
     }
 }

@@ -484,12 +484,15 @@ fn material(
             let toml::Value::String(s) = v else {
                 return Err(ctx.err(&table, k, format!("[{table}] law must be a string")));
             };
-            if !crate::laws::BUILTIN.contains(&s.as_str()) {
+            if !crate::laws::BUILTIN.contains(&s.as_str())
+                && !s.contains("plugin:")
+                && !s.contains("+effect:")
+            {
                 return Err(ctx.err(
                     &table,
                     k,
                     format!(
-                        "[{table}] law = \"{s}\" is not a known contact law (allowed: {})",
+                        "[{table}] law = \"{s}\" is not a known contact law (allowed: {}, plugin:PATH[+rolling|+cdt], and any of them followed by +effect:PATH{{param = value}})",
                         crate::laws::BUILTIN.join(", ")
                     ),
                 ));
@@ -518,6 +521,14 @@ fn material(
     }
     if !wall_gamma_set {
         p.wall.surface_energy_j_m2 = 0.5 * p.particle.surface_energy_j_m2;
+    }
+    if !crate::laws::BUILTIN.contains(&p.law.as_str()) {
+        // A spec with plugins is built once here, so a missing library, an unknown parameter
+        // or an ABI mismatch is reported with the file and key before any simulation.
+        let f = crate::feeder::fidelity::Fidelity::preset("quick").expect("the quick preset");
+        if let Err(e) = p.table(&f).and_then(|t| p.law(&t).map(|_| ())) {
+            return Err(ctx.err(&table, "law", format!("[{table}] law = \"{}\": {e}", p.law)));
+        }
     }
     Ok(p)
 }

@@ -100,11 +100,20 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 }
 
 #[test]
-#[ignore = "exhaustive matrix: about 10 more engine runs; run with --ignored"]
-fn every_candidate_hidden_is_ranked_first_and_density_is_unexplained() {
-    for (e, seed) in [(Effect::Rolling, 12), (Effect::WallFriction, 13)] {
-        full_loop(e, seed);
-    }
+#[ignore = "two more engine runs; run with --ignored (issue 8 note: below detection at this record length)"]
+fn hidden_rolling_is_ranked_first() {
+    full_loop(Effect::Rolling, 12);
+}
+
+#[test]
+#[ignore = "two more engine runs; run with --ignored"]
+fn hidden_wall_friction_is_ranked_first() {
+    full_loop(Effect::WallFriction, 13);
+}
+
+#[test]
+#[ignore = "one more engine run; run with --ignored"]
+fn a_changed_density_is_unexplained() {
     let measured = synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
     let d = diagnose(&measured);
     assert!(d.misfit, "{}", d.message);

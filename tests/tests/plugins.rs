@@ -405,3 +405,56 @@ fn every_built_in_plugin_and_the_capillary_effect_pass_plugins_check() {
     let failing = plugins::check(&faulty(), "mode = 1").unwrap_err();
     assert!(matches!(failing, PluginError::Panic { .. }), "{failing:?}");
 }
+
+/// A plugin effect is a diagnosis candidate through configuration alone: a study names it in
+/// a material's `law`, the candidate read from the library switches it on by amending that
+/// key, and a bad plugin in a study file is refused at parse time with the file and key.
+#[test]
+fn a_plugin_effect_is_a_candidate_set_by_the_study_law_key() {
+    use feedtwin_studies::diagnose::Effect;
+    use feedtwin_studies::study::parse_study;
+    let study = |law: &str| {
+        format!(
+            "[study]\nname = \"p\"\nseeds = [1]\n[design]\nkind = \"points\"\n\
+             points = [{{ screw_rpm = 120, ratio = 10, material = \"m\" }}]\n\
+             [materials.m]\nlaw = \"{law}\"\nsurface_energy_j_m2 = 0.0\n"
+        )
+    };
+    let text = study("hertz_mindlin");
+    let base = parse_study(&text, "p.toml").unwrap();
+    let e = Effect::from_plugin(&capillary()).unwrap();
+    assert_eq!(e.name(), "capillary");
+    assert_eq!(e.unit(), "N/m");
+    // Declared range 0-1 N/m; the probe is the author's default, water's 0.072 N/m.
+    assert_eq!(e.range(), (0.0, 1.0));
+    assert_eq!(e.probe_step(), 0.072);
+    assert_eq!(e.strength_in(&base), 0.0, "absent from the law is off");
+    let amended = e.apply(&text, "p.toml", &base, 0.03).unwrap();
+    let law = &amended.materials["m"].law;
+    assert_eq!(
+        law,
+        &format!(
+            "hertz_mindlin+effect:{}{{surface_tension = 0.03}}",
+            capillary()
+        )
+    );
+    assert_eq!(e.strength_in(&amended), 0.03);
+    // Amending again replaces the strength instead of adding a second effect.
+    let again_text = e
+        .amend(&e.amend(&text, &base, 0.03).unwrap(), &amended, 0.05)
+        .unwrap();
+    let again = parse_study(&again_text, "p.toml").unwrap();
+    assert_eq!(again.materials["m"].law.matches("+effect:").count(), 1);
+    assert_eq!(e.strength_in(&again), 0.05);
+    // A law that is not an effect is not a candidate; a missing library fails the study file.
+    let err = Effect::from_plugin(&hm()).unwrap_err().to_string();
+    assert!(err.contains("declares no effect"), "{err}");
+    let err = parse_study(&study("hertz_mindlin+effect:/no/such.so"), "p.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("p.toml:"), "{err}");
+    assert!(
+        err.contains("law") && err.contains("does not exist"),
+        "{err}"
+    );
+}

@@ -64,8 +64,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Diagnose which effect the model is missing: sensitivity runs of cohesion, rolling and
-    /// wall_friction, ranked by the share of the residual each explains.
+    /// Diagnose which effect the model is missing: sensitivity runs of cohesion, rolling,
+    /// wall_friction and each `--plugin` effect, ranked by the share of the residual each
+    /// explains.
     ///
     /// Example: `studies diagnose --measured examples/hidden-effect/measured --study examples/hidden-effect/baseline.toml --apply amended.toml`
     Diagnose {
@@ -87,6 +88,11 @@ enum Command {
         /// Write the study file amended with the flagged effect here.
         #[arg(long)]
         apply: Option<std::path::PathBuf>,
+        /// An effect plugin (a contact-law library that declares an effect) to add to the
+        /// candidates; repeatable. Its sensitivity run adds `+effect:PATH{param = strength}` to
+        /// every material's law.
+        #[arg(long = "plugin")]
+        plugins: Vec<String>,
     },
     /// Make measured-looking data with the engine: the study plus a hidden effect, with
     /// load-cell noise, balance sampling and slow drift, seeded.
@@ -96,9 +102,13 @@ enum Command {
         /// The study file.
         #[arg(long)]
         study: std::path::PathBuf,
-        /// EFFECT=STRENGTH (cohesion, rolling, wall_friction, density), `random` or `none`.
+        /// EFFECT=STRENGTH (cohesion, rolling, wall_friction, density, or the effect of a
+        /// `--plugin`), `random` or `none`.
         #[arg(long)]
         hidden: String,
+        /// An effect plugin whose declared effect may be hidden; repeatable.
+        #[arg(long = "plugin")]
+        plugins: Vec<String>,
         /// Seed of the artefacts (and of a `random` effect).
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -192,7 +202,8 @@ fn main() -> Result<()> {
             jobs,
             json,
             apply,
-        } => measure_cmd::diagnose_cmd(&measured, &study, work, jobs, json, apply),
+            plugins,
+        } => measure_cmd::diagnose_cmd(&measured, &study, work, jobs, json, apply, &plugins),
         Command::Synthesize {
             study,
             hidden,
@@ -200,7 +211,8 @@ fn main() -> Result<()> {
             out,
             sample,
             jobs,
-        } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs),
+            plugins,
+        } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs, &plugins),
         Command::Run(a) => run_cmd::run(
             a.file.as_deref(),
             a.out,

@@ -40,7 +40,9 @@ pub fn diagnose_cmd(
     jobs: usize,
     json: bool,
     apply: Option<PathBuf>,
+    plugins: &[String],
 ) -> Result<()> {
+    let plugin_effects = plugin_effects(plugins)?;
     let m = measurements::load_dir(measured)?;
     let text =
         std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
@@ -51,7 +53,7 @@ pub fn diagnose_cmd(
         work_dir: work.clone(),
         jobs,
         compare: CompareOptions::default(),
-        plugin_effects: Vec::new(),
+        plugin_effects: plugin_effects.clone(),
     };
     eprintln!(
         "diagnose: baseline and sensitivity runs in {} (finished runs are reused)",
@@ -72,7 +74,7 @@ pub fn diagnose_cmd(
         let Some(name) = &d.flagged else {
             bail!("--apply: {}; no study file written", d.message);
         };
-        let e = Effect::parse(name).context("the flagged effect has no study key")?;
+        let e = effect_named(name, &plugin_effects)?;
         let strength = d.ranking[0].strength;
         let mut amended = format!(
             "# Amended by `studies diagnose --apply`: {name} = {strength:.5} {} (explains {:.0} % of the residual against {}).\n",
@@ -105,7 +107,9 @@ pub fn synthesize_cmd(
     out: &Path,
     sample_s: f64,
     jobs: usize,
+    plugins: &[String],
 ) -> Result<()> {
+    let plugin_effects = plugin_effects(plugins)?;
     let text =
         std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
     let (effect, strength) = if hidden == "none" {
@@ -117,9 +121,7 @@ pub fn synthesize_cmd(
         let (name, value) = hidden
             .split_once('=')
             .context("--hidden takes EFFECT=STRENGTH, `random` or `none`")?;
-        let e = Effect::parse(name.trim()).with_context(|| {
-            format!("unknown effect `{name}` (known: cohesion, rolling, wall_friction, density)")
-        })?;
+        let e = effect_named(name.trim(), &plugin_effects)?;
         let s: f64 = value
             .trim()
             .parse()
@@ -158,4 +160,30 @@ pub fn synthesize_cmd(
         out.join("hidden.json").display()
     );
     Ok(())
+}
+
+/// The effects the `--plugin` libraries declare.
+fn plugin_effects(paths: &[String]) -> Result<Vec<Effect>> {
+    paths.iter().map(|p| Effect::from_plugin(p)).collect()
+}
+
+/// A built-in effect by its stable name, or a plugin's declared one.
+fn effect_named(name: &str, plugins: &[Effect]) -> Result<Effect> {
+    if let Some(e) = Effect::parse(name) {
+        return Ok(e);
+    }
+    plugins
+        .iter()
+        .find(|e| e.name() == name)
+        .cloned()
+        .with_context(|| {
+            let mut known: Vec<String> = ["cohesion", "rolling", "wall_friction", "density"]
+                .map(String::from)
+                .to_vec();
+            known.extend(plugins.iter().map(|e| e.name()));
+            format!(
+                "unknown effect `{name}` (known: {}; a plugin's effect needs --plugin PATH)",
+                known.join(", ")
+            )
+        })
 }

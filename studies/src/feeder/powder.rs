@@ -27,7 +27,7 @@ pub struct PairProps {
 pub struct Powder {
     /// Name (a design level, e.g. `poor`).
     pub name: String,
-    /// Contact law keyword (`hm_jkr+cdt`, ...; see `laws::BUILTIN`).
+    /// Contact law spec (`hm_jkr+cdt`, `hertz_mindlin+effect:PATH{...}`, ...; see `laws`).
     pub law: String,
     /// Particle density (kg/m³).
     pub density_kg_m3: f64,
@@ -113,7 +113,7 @@ impl Powder {
 
     /// The contact law over `table`.
     pub fn law(&self, table: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
-        crate::laws::builtin(&self.law, table)
+        crate::laws::build(&self.law, table)
     }
 }
 
