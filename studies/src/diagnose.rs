@@ -22,9 +22,14 @@
 //! | explained = 1 − χ² / χ²₀ | share of the residual the effect explains |
 //! | σ_θ = √(1 / Σ w s²) · max(1, √(χ² / (n − 1))) | standard error (Birge-ratio scaled) |
 //!
-//! The misfit is significant when χ²₀ / n > [`MISFIT_Z2`]; otherwise nothing is flagged. An
-//! effect is named only when it explains at least [`EXPLAINED_MIN`] and its strength change is
-//! at least [`STRENGTH_Z`] standard errors from zero.
+//! The misfit is significant when χ²₀ / n > [`MISFIT_Z2`] (the omnibus test), or when the
+//! best candidate alone removes Δχ² = χ²₀ − χ² ≥ [`TARGETED_CHI2`] (a one-parameter
+//! likelihood-ratio test, Bevington & Robinson ch. 11: against a named alternative it has far
+//! more power than the omnibus test, which spreads its threshold over every observable;
+//! at 3σ its false-alarm rate is 0.27 % per candidate, about 1 % over three or four);
+//! otherwise nothing is flagged. An effect is named only when it explains at least
+//! [`EXPLAINED_MIN`] and its strength change is at least [`STRENGTH_Z`] standard errors from
+//! zero.
 
 use crate::compare::{self, CompareOptions, Comparison};
 use crate::measurements::Measurement;
@@ -35,6 +40,8 @@ use std::sync::Arc;
 
 /// Misfit threshold: mean squared error in units of its uncertainty (rms z > 2).
 pub const MISFIT_Z2: f64 = 4.0;
+/// Δχ² one candidate must remove for a significant misfit along it (3σ for one parameter).
+pub const TARGETED_CHI2: f64 = 9.0;
 /// Smallest share of the residual χ² an effect must remove to be named.
 pub const EXPLAINED_MIN: f64 = 0.6;
 /// Smallest |Δθ| / σ_θ for a named effect.
@@ -186,12 +193,16 @@ impl Effect {
         }
     }
 
-    /// Strengths the generator hides (absolute, in the effect's unit).
+    /// Strengths the generator hides (absolute, in the effect's unit): plausible values for a
+    /// pharmaceutical powder whose signal in the CI case (examples/hidden-effect, 1 s of
+    /// steady feeding) stands at least about three times above the scatter of two runs of the
+    /// same physics (measured: wall μs 0.36 against the baseline's 0.1 gives an overall error
+    /// of only 0.20 against a floor of 0.07, rolling μr 0.29 gives 0.04, below the floor).
     pub fn hidden_range(&self) -> (f64, f64) {
         match self {
             Effect::Cohesion => (0.08, 0.2),
-            Effect::Rolling => (0.1, 0.3),
-            Effect::WallFriction => (0.3, 0.6),
+            Effect::Rolling => (0.3, 0.6),
+            Effect::WallFriction => (0.45, 0.7),
             Effect::Density => (2000.0, 2500.0),
             Effect::Plugin { .. } => {
                 let d = self.probe_step();
@@ -417,6 +428,9 @@ pub struct Ranked {
     pub extrapolated: bool,
     /// The overall error the linear model predicts with the fitted strength.
     pub predicted_error: f64,
+    /// χ² the fit removes (χ²₀ − χ²), the likelihood-ratio statistic of this candidate.
+    #[serde(default)]
+    pub chi2_drop: f64,
     /// Named as the missing effect.
     pub flagged: bool,
     /// Why it is or is not named.
@@ -473,6 +487,7 @@ pub fn attribute(
     let w: Vec<f64> = v0.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
     let n = e0.len().max(1);
     let chi0 = chi2(&e0, &w, &vec![0.0; e0.len()], 0.0);
+    // The omnibus test; the targeted one is added once the candidates are fitted.
     let misfit = chi0 / n as f64 > MISFIT_Z2;
     let mut out = Vec::new();
     for (effect, t0, tp, cmp) in probes {
@@ -510,12 +525,16 @@ pub fn attribute(
             probe_strength: *tp,
             extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
             predicted_error,
+            chi2_drop: chi0 - c,
             flagged: false,
             note: String::new(),
         });
     }
     out.sort_by(|a, b| b.explained.total_cmp(&a.explained));
-    (out, misfit, chi0 / n as f64)
+    let targeted = out
+        .first()
+        .is_some_and(|b| b.chi2_drop >= TARGETED_CHI2 && b.explained >= EXPLAINED_MIN);
+    (out, misfit || targeted, chi0 / n as f64)
 }
 
 /// Names the effect, or none, and says why.
@@ -778,6 +797,35 @@ mod tests {
         let (v, _, m) = verdict(&mut r, misfit, z2);
         assert_eq!(v, "unexplained");
         assert!(m.starts_with("no candidate explains the misfit"), "{m}");
+    }
+
+    /// A residual below the omnibus threshold (χ²₀ / n = 3.5 < 4) that lies along one
+    /// candidate's signature is still a significant misfit (Δχ² = 10.5 ≥ 9); along no
+    /// candidate it is not.
+    #[test]
+    fn a_residual_along_one_signature_is_found_below_the_omnibus_threshold() {
+        let a = [-0.5, 0.2, 0.1];
+        // χ²₀ = c² |a|² / u² = c² · 0.3 / 0.0004 = 10.5.
+        let c = (10.5f64 * 0.0004 / 0.3).sqrt();
+        let e0: Vec<f64> = a.iter().map(|x| -c * x).collect();
+        let probe = |s: &[f64]| {
+            cmp(&e0
+                .iter()
+                .zip(s)
+                .map(|(e, s)| e + 0.2 * s)
+                .collect::<Vec<_>>())
+        };
+        let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Cohesion, 0.0, 0.2, probe(&a))]);
+        assert!((z2 - 3.5).abs() < 1e-9, "{z2}");
+        assert!(misfit);
+        assert!((r[0].chi2_drop - 10.5).abs() < 1e-6, "{:?}", r[0]);
+        let (_, f, _) = verdict(&mut r, misfit, z2);
+        assert_eq!(f.as_deref(), Some("cohesion"));
+        // The same residual against an orthogonal signature: nothing significant.
+        let b = [0.1, 0.0, 0.5];
+        let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Rolling, 0.0, 0.2, probe(&b))]);
+        assert!(!misfit, "{:?}", r[0]);
+        assert_eq!(verdict(&mut r, misfit, z2).1, None);
     }
 
     #[test]

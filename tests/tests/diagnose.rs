@@ -133,3 +133,24 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// The walk-through's measured set is valid data for its baseline: it loads, its conditions
+/// match the baseline's one operating point, and its start-up is the baseline's.
+#[test]
+fn the_walk_through_measured_set_matches_its_baseline() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/hidden-effect/measured");
+    let m = measurements::load_dir(&dir).unwrap();
+    let base = feedtwin_studies::study::parse_study(BASELINE, FILE).unwrap();
+    let s = &base.scenarios(1)[0];
+    assert_eq!(m.len(), 1);
+    let c = &m[0].conditions;
+    assert_eq!((c.screw_rpm, c.ratio), (s.screw_rpm, s.ratio));
+    assert_eq!(c.material, s.powder.name);
+    assert_eq!(c.startup_s, Some(s.fidelity.startup_s));
+    // 1.4 s of feeding sampled every 0.1 s.
+    assert!(
+        m[0].series.time_s.len() >= 14,
+        "{}",
+        m[0].series.time_s.len()
+    );
+}
