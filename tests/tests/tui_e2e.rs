@@ -168,8 +168,8 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         screen.contains(" mean ") && screen.contains(" sd "),
         "mean and sd:\n{screen}"
     );
-    // NOTE: the tiny study's flow may be constant (zero while the powder has not reached the
-    // outlet): a flat line of the lowest bar still counts, so look for any bar level.
+    // The tiny study primes its screws, so its flow rises from zero: the bars have at least
+    // two levels.
     let lines: Vec<&str> = screen.lines().collect();
     let title = lines
         .iter()
@@ -177,9 +177,12 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         .unwrap_or_else(|| panic!("no sparkline title:\n{screen}"));
     // a slot is 3 to 8 rows (taller when the list leaves room); the bars are below the title
     let bars = lines[title + 1..(title + 9).min(lines.len())].concat();
+    let mut levels: Vec<char> = bars.chars().filter(|c| "▁▂▃▄▅▆▇█".contains(*c)).collect();
+    levels.sort();
+    levels.dedup();
     assert!(
-        bars.chars().any(|c| "▁▂▃▄▅▆▇█".contains(c)),
-        "sparkline bars:\n{screen}"
+        levels.len() >= 2,
+        "sparkline bars of several heights:\n{screen}"
     );
 
     // the results table has both rows with numbers
