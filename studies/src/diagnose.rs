@@ -351,8 +351,9 @@ pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool>
     Ok(ok)
 }
 
-/// Runs several studies, as many at once as there are threads.
-pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize) -> anyhow::Result<()> {
+/// Runs several studies, as many at once as there are threads; with `progress`, one line on
+/// stderr as each finishes (the runs take minutes and say nothing otherwise).
+pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> anyhow::Result<()> {
     let total = if jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -361,6 +362,7 @@ pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize) -> anyhow::Result<()> {
     let workers = total.min(runs.len()).max(1);
     let per = (total / workers).max(1);
     let next = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let failures = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..workers {
@@ -370,7 +372,28 @@ pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize) -> anyhow::Result<()> {
                     let Some((study, dir)) = runs.get(i) else {
                         break;
                     };
-                    match run_quiet(study, dir, per) {
+                    let t = std::time::Instant::now();
+                    let reused = study
+                        .scenarios(1)
+                        .iter()
+                        .all(|s| crate::feeder::run::finished(&dir.join(&s.name)).is_some());
+                    let r = run_quiet(study, dir, per);
+                    if progress {
+                        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                        let secs = t.elapsed().as_secs_f64();
+                        eprintln!(
+                            "[{k}/{}] {}: {}",
+                            runs.len(),
+                            dir.display(),
+                            match &r {
+                                Ok(true) if reused => "finished before, reused".to_string(),
+                                Ok(true) => format!("finished in {secs:.0} s"),
+                                Ok(false) => "did not finish".to_string(),
+                                Err(_) => "failed".to_string(),
+                            }
+                        );
+                    }
+                    match r {
                         Ok(true) => {}
                         Ok(false) => failures
                             .lock()
@@ -405,6 +428,8 @@ pub struct DiagnoseOptions {
     /// Effects declared by loaded plugins ([`Effect::from_plugin`]), probed like the built-in
     /// candidates.
     pub plugin_effects: Vec<Effect>,
+    /// One line on stderr per finished run.
+    pub progress: bool,
 }
 
 /// One ranked candidate.
@@ -629,7 +654,7 @@ pub fn diagnose(
         runs.push((s, probe_dir(&opts.work_dir, &e, tp)));
         probes.push((e, t0, tp));
     }
-    run_many(&runs, opts.jobs)?;
+    run_many(&runs, opts.jobs, opts.progress)?;
     let cmp0 = compare::compare(measured, &runs[0].1, &opts.compare)?;
     let mut cmps = Vec::new();
     for ((e, t0, tp), (_, dir)) in probes.into_iter().zip(runs.iter().skip(1)) {

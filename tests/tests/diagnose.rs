@@ -24,6 +24,7 @@ fn opts() -> DiagnoseOptions {
         jobs: 2,
         compare: CompareOptions::default(),
         plugin_effects: Vec::new(),
+        progress: true,
     }
 }
 

@@ -54,6 +54,7 @@ pub fn diagnose_cmd(
         jobs,
         compare: CompareOptions::default(),
         plugin_effects: plugin_effects.clone(),
+        progress: true,
     };
     eprintln!(
         "diagnose: baseline and sensitivity runs in {} (finished runs are reused)",
