@@ -5,6 +5,11 @@
 //! 25 × 25 × 32 lattice settle for 20,000 steps (variant a, untimed; the settled state is cached
 //! on disk like the LIGGGHTS script caches its data file), then 3,000 steps at dt = 1e-5 s with
 //! the floor moving as a belt at +0.2 m/s along x are timed.
+//!
+//! The "feeder" case times the engine on the machine it is for: the quick brabender scenario of
+//! [`FEEDER_STUDY`] (rotating triangle-mesh screws and agitator, JKR law) is filled, settled and
+//! primed untimed (the primed state is cached on disk as an engine checkpoint), then feeding
+//! steps are timed.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::{
@@ -54,6 +59,10 @@ pub struct BenchResult {
     pub contacts: usize,
     /// Bytes held by the engine per particle.
     pub bytes_per_particle: f64,
+    /// FNV-1a of the final positions, velocities and spins in id order: equal digests mean
+    /// bit-identical trajectories (1 and 2 threads, or an optimisation that must not change
+    /// results).
+    pub digest: u64,
 }
 
 impl BenchResult {
@@ -311,26 +320,7 @@ pub fn sheared_box(
     let state = settled(threads, settle, log)?;
     let mut sim = build(v, threads, 0.2, &state);
     drop(state);
-    // The first step builds the lists and forces for the new state; it belongs to set-up, as
-    // LIGGGHTS' setup phase does not count in its loop time.
-    sim.run(1)?;
-    let t = Instant::now();
-    sim.run(steps)?;
-    let seconds = t.elapsed().as_secs_f64();
-    let stats = sim.stats();
-    Ok(BenchResult {
-        particles: stats.particles,
-        steps,
-        threads: if threads == 0 {
-            rayon::current_num_threads()
-        } else {
-            threads
-        },
-        seconds,
-        peak_rss_mb: peak_rss_mb(),
-        contacts: stats.contacts + stats.wall_contacts,
-        bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
-    })
+    time_steps(&mut sim, threads, steps)
 }
 
 /// Wall-clock times of the timed phase for the compiled-in law and for a law spec, measured
@@ -400,4 +390,135 @@ pub fn sheared_box_ab(
         }
     }
     Ok(out)
+}
+
+/// The feeder case's study: the scenario of `examples/hidden-effect/baseline.toml`, frozen here
+/// so the benchmark stays comparable when that walk-through changes (about 1800 coarse spheres,
+/// 243 rpm, ratio 10, a 30 mm barrel).
+pub const FEEDER_STUDY: &str = r#"
+[study]
+name = "bench-feeder"
+seeds = [1]
+
+[design]
+kind = "points"
+points = [{ screw_rpm = 243, ratio = 10, material = "lactose" }]
+
+[materials.lactose]
+surface_energy_j_m2 = 0.0
+rolling_friction = 0.0
+wall_sliding_friction = 0.1
+
+[geometry]
+name = "brabender"
+
+[geometry.set]
+barrel_length_mm = 30
+
+[fidelity]
+preset = "quick"
+fill_pct = 0.6
+settle_s = 0.1
+feed_s = 1.0
+startup_s = 0.1
+checkpoint_s = 0
+max_particles = 4000
+"#;
+
+/// FNV-1a of `bytes`.
+fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// [`BenchResult::digest`] of `sim`.
+pub fn digest(sim: &Simulation) -> u64 {
+    fnv1a(
+        state_of(sim)
+            .into_iter()
+            .flat_map(|(x, v, w)| x.into_iter().chain(v).chain(w))
+            .flat_map(f64::to_le_bytes),
+    )
+}
+
+fn feeder_cache_path() -> PathBuf {
+    cache_path(0).with_file_name(format!(
+        "feeder-primed-{:016x}.bin",
+        fnv1a(FEEDER_STUDY.bytes())
+    ))
+}
+
+/// The feeder case: the primed machine of [`FEEDER_STUDY`] (from the cache when it restores,
+/// otherwise filled, settled and primed now, untimed, and cached), then `steps` feeding steps
+/// timed.
+pub fn feeder(
+    threads: usize,
+    steps: u64,
+    log: &mut dyn FnMut(&str),
+) -> anyhow::Result<BenchResult> {
+    let study = crate::study::parse_study(FEEDER_STUDY, "<feeder bench>")?;
+    let s = study
+        .scenarios(threads.max(1))
+        .into_iter()
+        .next()
+        .ok_or_else(|| anyhow::anyhow!("the feeder bench study has no scenario"))?;
+    let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
+    let path = feeder_cache_path();
+    let mut sim = crate::feeder::run::machine(&s, &asm)?;
+    let cached = std::fs::read(&path)
+        .ok()
+        .is_some_and(|b| sim.restore_bytes(&b).is_ok());
+    if cached {
+        log(&format!("primed feeder from {}", path.display()));
+    } else {
+        log("filling, settling and priming the feeder (untimed, cached afterwards)");
+        let t = Instant::now();
+        sim = crate::feeder::run::primed(&s, &asm)?;
+        log(&format!(
+            "primed at t = {:.3} s with {} particles in {:.0} s",
+            sim.time(),
+            sim.stats().particles,
+            t.elapsed().as_secs_f64()
+        ));
+        let saved = std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new(".")))
+            .map_err(|e| e.to_string())
+            .and_then(|()| {
+                feedtwin_core::vtk::write_atomic(&path, &sim.checkpoint_bytes())
+                    .map_err(|e| e.to_string())
+            });
+        if let Err(e) = saved {
+            log(&format!(
+                "could not cache the primed feeder at {}: {e}",
+                path.display()
+            ));
+        }
+    }
+    Ok(time_steps(&mut sim, threads, steps)?)
+}
+
+/// Times `steps` steps of `sim` after one untimed step (which builds lists and forces for a new
+/// or restored state, like LIGGGHTS' set-up phase). Particles count as the mean of the alive
+/// ones before and after, since an outlet removes some.
+fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchResult, StepError> {
+    sim.run(1)?;
+    let before = sim.stats().particles;
+    let t = Instant::now();
+    sim.run(steps)?;
+    let seconds = t.elapsed().as_secs_f64();
+    let stats = sim.stats();
+    Ok(BenchResult {
+        particles: (before + stats.particles).div_ceil(2),
+        steps,
+        threads: if threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            threads
+        },
+        seconds,
+        peak_rss_mb: peak_rss_mb(),
+        contacts: stats.contacts + stats.wall_contacts,
+        bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
+        digest: digest(sim),
+    })
 }

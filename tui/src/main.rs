@@ -139,10 +139,12 @@ enum Command {
     ///
     /// Example: `studies bench --case sheared-box --variant a --threads 1`
     Bench {
-        /// The case: `sheared-box` (BENCH_CASE.md).
-        #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box"])]
+        /// The case: `sheared-box` (BENCH_CASE.md) or `feeder` (the quick brabender scenario,
+        /// feeding steps timed after an untimed, cached fill, settle and prime).
+        #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box", "feeder"])]
         case: String,
-        /// Contact-model variant: a (HM + rolling), b (a + JKR cohesion), c (HM).
+        /// Contact-model variant of the sheared box: a (HM + rolling), b (a + JKR cohesion),
+        /// c (HM).
         #[arg(long, default_value = "a", value_parser = ["a", "b", "c"])]
         variant: String,
         /// Worker threads.
@@ -151,7 +153,7 @@ enum Command {
         /// Timed steps.
         #[arg(long, default_value_t = 3000)]
         steps: u64,
-        /// Settling steps before the timed phase (untimed).
+        /// Settling steps of the sheared box before the timed phase (untimed).
         #[arg(long, default_value_t = 20000)]
         settle_steps: u64,
     },
@@ -213,23 +215,27 @@ fn main() -> Result<()> {
             steps,
             settle_steps,
         } => {
-            if case != "sheared-box" {
-                bail!("unknown bench case `{case}`; known: sheared-box");
-            }
-            let v = feedtwin_studies::bench::Variant::parse(&variant)
-                .map_err(anyhow::Error::msg)
-                .context("--variant")?;
-            let r =
+            let r = if case == "feeder" {
+                feedtwin_studies::bench::feeder(threads, steps, &mut |m| eprintln!("{m}"))?
+            } else {
+                let v = feedtwin_studies::bench::Variant::parse(&variant)
+                    .map_err(anyhow::Error::msg)
+                    .context("--variant")?;
                 feedtwin_studies::bench::sheared_box(v, threads, settle_steps, steps, &mut |m| {
                     eprintln!("{m}")
-                })?;
-            println!("variant={variant}");
+                })?
+            };
+            println!("case={case}");
+            if case != "feeder" {
+                println!("variant={variant}");
+            }
             println!("particles={}", r.particles);
             println!("steps={}", r.steps);
             println!("threads={}", r.threads);
             println!("loop_time_s={:.4}", r.seconds);
             println!("contacts={}", r.contacts);
             println!("engine_bytes_per_particle={:.0}", r.bytes_per_particle);
+            println!("state_digest={:016x}", r.digest);
             println!("particle_steps_per_s={:.0}", r.particle_steps_per_s());
             println!("peak_rss_mb={:.1}", r.peak_rss_mb);
             Ok(())

@@ -119,6 +119,32 @@ struct State {
     wall_seconds: f64,
 }
 
+impl State {
+    fn new(m: &Machine) -> Self {
+        State {
+            phase: Phase::Fill,
+            phase_steps: 0,
+            target: m.target,
+            inserted: 0,
+            stalled_inserts: 0,
+            factory_rng: m.factory.rng_state(),
+            mass_in_kg: 0.0,
+            prime_out_kg: 0.0,
+            feed_start_s: 0.0,
+            band_edges: Vec::new(),
+            front0: 0,
+            back0: 0,
+            left_ids: Vec::new(),
+            right_ids: Vec::new(),
+            sink_seen: 0,
+            scale: CatchScale::default(),
+            samples: Vec::new(),
+            particle_steps: 0.0,
+            wall_seconds: 0.0,
+        }
+    }
+}
+
 const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN2";
 /// Simulated interval between factory insertions during filling (s).
 const INSERT_EVERY_S: f64 = 0.02;
@@ -303,6 +329,55 @@ pub fn expected_end_time(f: &Fidelity) -> f64 {
     0.3 + f.settle_s + prime + f.feed_s
 }
 
+/// The engine of scenario `s` as set up, before any particle: a simulation that a checkpoint
+/// of [`primed`] restores into.
+pub fn machine(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+    Ok(build(s, asm)?.sim)
+}
+
+/// Scenario `s` filled, settled and primed, with screws and agitator turning, as [`run`] has it
+/// when the measured feeding begins (the same steps, so the same state), but without outputs:
+/// for benchmarks of the feeding phase.
+pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+    let mut m = build(s, asm)?;
+    let mut st = State::new(&m);
+    let f = &s.fidelity;
+    let step_err =
+        |sim: &Simulation, phase: Phase, e: feedtwin_core::StepError| ScenarioError::Step {
+            scenario: s.name.clone(),
+            time: sim.time(),
+            phase: phase.name().into(),
+            message: e.to_string(),
+        };
+    loop {
+        insert(s, &mut m, &mut st)?;
+        if st.inserted >= st.target {
+            break;
+        }
+        let n = steps_of(INSERT_EVERY_S, f.dt_s);
+        m.sim.run(n).map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
+    }
+    let n = steps_of(f.settle_s, f.dt_s);
+    m.sim
+        .run(n)
+        .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
+    start_feed(s, asm, &mut m, &mut st);
+    if f.prime_max_s > 0.0 {
+        let (n, max) = (
+            steps_of(f.sample_s, f.dt_s),
+            steps_of(f.prime_max_s, f.dt_s),
+        );
+        let mut done = 0;
+        while m.sim.sink_log().len() == st.sink_seen && done < max {
+            m.sim
+                .run(n)
+                .map_err(|e| step_err(&m.sim, Phase::Prime, e))?;
+            done += n;
+        }
+    }
+    Ok(m.sim)
+}
+
 /// Runs (or resumes) scenario `s` on the machine `asm`, writing into `dir`.
 pub fn run(
     s: &Scenario,
@@ -317,27 +392,7 @@ pub fn run(
     let ckpt = dir.join(files::CHECKPOINT);
     let mut st = match read_checkpoint(&ckpt, &mut m)? {
         Some(st) => st,
-        None => State {
-            phase: Phase::Fill,
-            phase_steps: 0,
-            target: m.target,
-            inserted: 0,
-            stalled_inserts: 0,
-            factory_rng: m.factory.rng_state(),
-            mass_in_kg: 0.0,
-            prime_out_kg: 0.0,
-            feed_start_s: 0.0,
-            band_edges: Vec::new(),
-            front0: 0,
-            back0: 0,
-            left_ids: Vec::new(),
-            right_ids: Vec::new(),
-            sink_seen: 0,
-            scale: CatchScale::default(),
-            samples: Vec::new(),
-            particle_steps: 0.0,
-            wall_seconds: 0.0,
-        },
+        None => State::new(&m),
     };
     m.factory.set_rng_state(st.factory_rng);
     let _ = events.send(Event::ScenarioStarted {
