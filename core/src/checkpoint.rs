@@ -355,10 +355,12 @@ impl Simulation {
         let b = r.vec(R::u32)?;
         wl.set_id_ranges(a, b);
         let m = wl.row.len();
+        wl.gap = vec![f64::NEG_INFINITY; m];
         wl.delta = vec![f64::NEG_INFINITY; m];
         wl.normal = vec![[0.0; 3]; m];
         wl.point = vec![[0.0; 3]; m];
         wl.out.resize(m);
+        wl.live = vec![1; m];
         let nl = r.len()?;
         let mut log = Vec::with_capacity(nl);
         for _ in 0..nl {

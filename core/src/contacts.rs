@@ -19,7 +19,7 @@ use rayon::prelude::*;
 /// Contacts per law call: large enough to amortise the call, small enough for L1.
 pub const BATCH: usize = 64;
 /// Pairs per parallel task.
-const TASK: usize = 4096;
+pub(crate) const TASK: usize = 4096;
 
 /// Per-contact results of one stage, one slot per list entry.
 #[derive(Debug, Clone, Default)]
@@ -148,21 +148,6 @@ impl Gather {
         }
     }
 
-    #[inline(always)]
-    pub(crate) fn skip(&mut self, k: usize) {
-        self.delta[k] = f64::NEG_INFINITY;
-        self.normal[k] = [0.0, 0.0, 1.0];
-        self.v_rel[k] = [0.0; 3];
-        self.w_rel[k] = [0.0; 3];
-        self.r_eff[k] = 1.0;
-        self.m_eff[k] = 1.0;
-        self.arm_i[k] = 0.0;
-        self.arm_j[k] = 0.0;
-        self.inv_i[k] = 0.0;
-        self.inv_j[k] = 0.0;
-        self.pair[k] = 0;
-    }
-
     pub(crate) fn batch(&self, n: usize, dt: f64) -> ContactBatch<'_> {
         ContactBatch {
             delta: &self.delta[..n],
@@ -183,22 +168,22 @@ impl Gather {
 
 /// The contacts of one batch that are within reach, packed: their slots in the task, their
 /// history copied in, and the law's outputs before they are scattered back.
-struct Compact {
-    n: usize,
+pub(crate) struct Compact {
+    pub(crate) n: usize,
     stride: usize,
-    slot: [u32; BATCH],
-    row_i: [u32; BATCH],
+    pub(crate) slot: [u32; BATCH],
+    pub(crate) row_i: [u32; BATCH],
     row_j: [u32; BATCH],
     history: Vec<f64>,
-    force: [Vec3; BATCH],
-    torque_i: [Vec3; BATCH],
-    torque_j: [Vec3; BATCH],
-    f_normal: [f64; BATCH],
-    keep: [u8; BATCH],
+    pub(crate) force: [Vec3; BATCH],
+    pub(crate) torque_i: [Vec3; BATCH],
+    pub(crate) torque_j: [Vec3; BATCH],
+    pub(crate) f_normal: [f64; BATCH],
+    pub(crate) keep: [u8; BATCH],
 }
 
 impl Compact {
-    fn new(stride: usize) -> Self {
+    pub(crate) fn new(stride: usize) -> Self {
         Self {
             n: 0,
             stride,
@@ -215,7 +200,7 @@ impl Compact {
     }
 
     #[inline(always)]
-    fn push(&mut self, slot: usize, i: usize, j: usize, h: &[f64]) {
+    pub(crate) fn push(&mut self, slot: usize, i: usize, j: usize, h: &[f64]) {
         let k = self.n.min(BATCH - 1);
         self.slot[k] = slot as u32;
         self.row_i[k] = i as u32;
@@ -224,7 +209,47 @@ impl Compact {
         self.n += 1;
     }
 
-    /// Evaluates the packed contacts and scatters forces (with the moments of the force about
+    /// Evaluates the packed contacts with `g` as input; returns how many there are. The
+    /// caller scatters the outputs, then calls [`Compact::scatter_history`] and
+    /// [`Compact::clear`].
+    pub(crate) fn compute(&mut self, g: &Gather, law: &dyn ContactLaw, dt: f64) -> usize {
+        let n = self.n.min(BATCH);
+        if n == 0 {
+            return 0;
+        }
+        let mut out = ContactOutput {
+            force: &mut self.force[..n],
+            torque_i: &mut self.torque_i[..n],
+            torque_j: &mut self.torque_j[..n],
+            f_normal: &mut self.f_normal[..n],
+            keep: &mut self.keep[..n],
+        };
+        law.compute(
+            &g.batch(n, dt),
+            &mut self.history[..n * self.stride],
+            &mut out,
+        );
+        n
+    }
+
+    /// Copies the packed history back to slots `slot[k]` of `h`.
+    #[inline(always)]
+    pub(crate) fn scatter_history(&self, n: usize, h: &mut [f64]) {
+        let st = self.stride;
+        for k in 0..n {
+            let q = self.slot[k] as usize;
+            copy_history(
+                &mut h[q * st..(q + 1) * st],
+                &self.history[k * st..(k + 1) * st],
+            );
+        }
+    }
+
+    pub(crate) fn clear(&mut self) {
+        self.n = 0;
+    }
+
+    /// Evaluates the packed pairs and scatters forces (with the moments of the force about
     /// each centre added to the torques), flags and history to their slots.
     fn flush(
         &mut self,
@@ -236,19 +261,7 @@ impl Compact {
         h: &mut [f64],
         direct: &mut Option<(&mut [Vec3], &mut [Vec3])>,
     ) {
-        let n = self.n.min(BATCH);
-        if n == 0 {
-            return;
-        }
-        let st = self.stride;
-        let mut out = ContactOutput {
-            force: &mut self.force[..n],
-            torque_i: &mut self.torque_i[..n],
-            torque_j: &mut self.torque_j[..n],
-            f_normal: &mut self.f_normal[..n],
-            keep: &mut self.keep[..n],
-        };
-        law.compute(&g.batch(n, dt), &mut self.history[..n * st], &mut out);
+        let n = self.compute(g, law, dt);
         for k in 0..n {
             let q = self.slot[k] as usize;
             let f = self.force[k];
@@ -271,12 +284,9 @@ impl Compact {
                     torque[i] = vec3::add(torque[i], r.torque_i);
                 }
             }
-            copy_history(
-                &mut h[q * st..(q + 1) * st],
-                &self.history[k * st..(k + 1) * st],
-            );
         }
-        self.n = 0;
+        self.scatter_history(n, h);
+        self.clear();
     }
 }
 
@@ -469,7 +479,7 @@ pub fn direct_init(store: &mut ParticleStore, gravity: Vec3) {
 pub fn direct_walls(store: &mut ParticleStore, walls: &WallList) {
     for e in 0..walls.len() {
         let i = walls.row[e] as usize;
-        if store.alive[i] != 0 {
+        if store.alive[i] != 0 && walls.out.keep[e] != 0 {
             store.force[i] = vec3::add(store.force[i], walls.out.force[e]);
             store.torque[i] = vec3::add(store.torque[i], walls.out.torque_i[e]);
         }
@@ -533,8 +543,10 @@ pub fn reduce(
                 }
                 if !walls.start.is_empty() {
                     for e in walls.start[i] as usize..walls.start[i + 1] as usize {
-                        ff = vec3::add(ff, walls.out.force[e]);
-                        tt = vec3::add(tt, walls.out.torque_i[e]);
+                        if walls.out.keep[e] != 0 {
+                            ff = vec3::add(ff, walls.out.force[e]);
+                            tt = vec3::add(tt, walls.out.torque_i[e]);
+                        }
                     }
                 }
                 *f = ff;

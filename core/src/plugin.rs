@@ -715,8 +715,11 @@ impl ContactLaw for PluginLaw {
     fn compute(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
         if let Err(e) = self.call_compute(b, history, out, None) {
             self.record(e);
-            for f in out.force.iter_mut().take(b.len()) {
+            // Marked in contact so that every stage applies the NaN and the step guard stops
+            // the run.
+            for (f, k) in out.force.iter_mut().zip(out.keep.iter_mut()).take(b.len()) {
                 *f = [f64::NAN; 3];
+                *k = 1;
             }
         }
     }

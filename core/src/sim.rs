@@ -608,7 +608,7 @@ impl Simulation {
         let wall = self
             .bodies
             .iter()
-            .map(|b| b.bound_radius * (b.angle - b.angle_build).abs())
+            .map(Body::motion_since_build)
             .fold(0.0, f64::max);
         max_disp + wall > 0.5 * self.skin_used
     }

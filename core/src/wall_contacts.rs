@@ -22,12 +22,13 @@
 //! The rule needs no extra state, so it survives list rebuilds and checkpoints unchanged. A
 //! frictionless law has no history and nothing to move.
 
-use crate::contacts::{BATCH, ForceBuffer, Gather};
+use crate::contacts::{BATCH, Compact, ForceBuffer, Gather, TASK};
 use crate::particles::ParticleStore;
+use crate::walls::mesh::{Closest, Feature};
 use crate::walls::{Body, Shape, TriMeshWall};
+use feedtwin_contact_sdk::ContactLaw;
 use feedtwin_contact_sdk::vec3;
 use feedtwin_contact_sdk::vec3::Vec3;
-use feedtwin_contact_sdk::{ContactLaw, ContactOutput};
 use rayon::prelude::*;
 
 /// Particle–wall candidates, per row in CSR form, with history and per-step geometry.
@@ -43,6 +44,9 @@ pub struct WallList {
     pub feature: Vec<u32>,
     /// Stable particle id of each entry at build time.
     pub id: Vec<u32>,
+    /// Gap of each entry at build time: the distance of the sphere centre from the feature
+    /// (signed for planes and cylinders; −∞ when not known, as after a restore).
+    pub gap: Vec<f64>,
     /// History slots.
     pub history: Vec<f64>,
     /// History stride.
@@ -55,6 +59,9 @@ pub struct WallList {
     pub point: Vec<Vec3>,
     /// Results.
     pub out: ForceBuffer,
+    /// 1 where an entry's history may be non-zero: every entry after a build or a restore,
+    /// then the entries the law kept in contact.
+    pub(crate) live: Vec<u8>,
     id_start: Vec<u32>,
     id_end: Vec<u32>,
 }
@@ -74,9 +81,9 @@ impl WallList {
     /// by (particle id, body, feature).
     pub fn rebuild(&mut self, store: &ParticleStore, bodies: &[Body], range: f64, stride: usize) {
         let n = store.len();
-        let per_row: Vec<Vec<(u16, u32)>> = (0..n)
+        let per_row: Vec<Vec<(u16, u32, f64)>> = (0..n)
             .into_par_iter()
-            .map_init(Vec::new, |tmp: &mut Vec<u32>, i| {
+            .map_init(Vec::new, |tmp: &mut Vec<(u32, f64)>, i| {
                 let mut v = Vec::new();
                 if store.alive[i] == 0 {
                     return v;
@@ -84,7 +91,7 @@ impl WallList {
                 for (b, body) in bodies.iter().enumerate() {
                     tmp.clear();
                     body.candidates(store.x[i], store.radius[i], range, tmp);
-                    v.extend(tmp.iter().map(|&f| (b as u16, f)));
+                    v.extend(tmp.iter().map(|&(f, g)| (b as u16, f, g)));
                 }
                 v
             })
@@ -95,12 +102,14 @@ impl WallList {
         let mut body = Vec::new();
         let mut feature = Vec::new();
         let mut id = Vec::new();
+        let mut gap = Vec::new();
         for (i, r) in per_row.iter().enumerate() {
-            for &(b, f) in r {
+            for &(b, f, g) in r {
                 row.push(i as u32);
                 body.push(b);
                 feature.push(f);
                 id.push(store.id[i]);
+                gap.push(g);
             }
             start.push(row.len() as u32);
         }
@@ -138,12 +147,14 @@ impl WallList {
             body,
             feature,
             id,
+            gap,
             history,
             stride,
             delta: vec![f64::NEG_INFINITY; m],
             normal: vec![[0.0; 3]; m],
             point: vec![[0.0; 3]; m],
             out,
+            live: vec![1; m],
             id_start,
             id_end,
         };
@@ -191,6 +202,7 @@ pub fn wall_stage(
             row,
             body,
             feature,
+            gap,
             delta,
             normal,
             point,
@@ -198,7 +210,7 @@ pub fn wall_stage(
             ..
         } = walls;
         let starts = &start[..];
-        let (body, feature) = (&body[..], &feature[..]);
+        let (body, feature, gap) = (&body[..], &feature[..], &gap[..]);
         type RowSlices<'a> = (
             usize,
             &'a mut [f64],
@@ -230,58 +242,84 @@ pub fn wall_stage(
             h_rest = hr;
             slices.push((i, d, nn, pp, hh));
         }
-        slices.par_iter_mut().for_each(|(i, d, nn, pp, hh)| {
-            let i = *i;
-            let s = starts[i] as usize;
-            let len = d.len();
-            let alive = store.alive[i] != 0;
-            let (x, r) = (store.x[i], store.radius[i]);
-            let mut any_mesh = false;
-            for k in 0..len {
-                let b = &bodies[body[s + k] as usize];
-                match alive
-                    .then(|| b.contact(feature[s + k], x, r, reach))
-                    .flatten()
-                {
-                    Some((c, _)) => {
-                        d[k] = c.delta;
-                        nn[k] = c.normal;
-                        pp[k] = c.point;
-                        any_mesh |= matches!(b.shape, Shape::Mesh(_));
+        // The gap of an entry can have shrunk since the build by at most the particle's
+        // displacement plus the body's surface motion, so an entry whose build gap less these
+        // is still out of reach (with a margin far above rounding) needs no closest point.
+        let motion: Vec<f64> = bodies.iter().map(Body::motion_since_build).collect();
+        slices.par_iter_mut().for_each_init(
+            || (Vec::new(), Vec::new()),
+            |(found, keep): &mut (Vec<Closest>, Vec<bool>), (i, d, nn, pp, hh)| {
+                let i = *i;
+                let s = starts[i] as usize;
+                let len = d.len();
+                if store.alive[i] == 0 {
+                    d.fill(f64::NEG_INFINITY);
+                    return;
+                }
+                let (x, r) = (store.x[i], store.radius[i]);
+                let moved = vec3::norm(vec3::sub(x, store.x_build[i]));
+                // Entries of one row are grouped by body (the rebuild appends body by body).
+                let mut k = 0;
+                while k < len {
+                    let bi = body[s + k] as usize;
+                    let mut e = k;
+                    while e < len && body[s + e] as usize == bi {
+                        e += 1;
                     }
-                    None => d[k] = f64::NEG_INFINITY,
-                }
-            }
-            if !any_mesh {
-                return;
-            }
-            // Entries of one row are grouped by body (the rebuild appends body by body).
-            let mut k = 0;
-            while k < len {
-                let b = body[s + k];
-                let mut e = k;
-                while e < len && body[s + e] == b {
-                    e += 1;
-                }
-                if let Shape::Mesh(m) = &bodies[b as usize].shape {
-                    let q = bodies[b as usize].to_body(x);
-                    let tris = &feature[s + k..s + e];
-                    let mut keep: Vec<bool> = d[k..e].iter().map(|x| x.is_finite()).collect();
-                    m.deduplicate(q, r, tris, &mut keep);
-                    for (dk, &kp) in d[k..e].iter_mut().zip(&keep) {
-                        if !kp {
-                            *dk = f64::NEG_INFINITY;
+                    let b = &bodies[bi];
+                    let far = r + reach + moved + motion[bi] + 1e-9 * r;
+                    let q = b.to_body(x);
+                    found.clear();
+                    let mut in_reach = 0;
+                    for j in k..e {
+                        let c = if gap[s + j] >= far {
+                            None
+                        } else {
+                            b.contact(feature[s + j], q, r, reach)
+                        };
+                        match c {
+                            Some((c, cl)) => {
+                                d[j] = c.delta;
+                                nn[j] = c.normal;
+                                pp[j] = c.point;
+                                found.push(cl);
+                                in_reach += 1;
+                            }
+                            None => {
+                                d[j] = f64::NEG_INFINITY;
+                                found.push(Closest {
+                                    point: q,
+                                    feature: Feature::Face(u32::MAX),
+                                });
+                            }
                         }
                     }
-                    if stride > 0 {
-                        transfer_history(m, q, r, tris, &keep, &mut hh[k * stride..e * stride]);
+                    if let Shape::Mesh(m) = &b.shape {
+                        let tris = &feature[s + k..s + e];
+                        keep.clear();
+                        keep.extend(d[k..e].iter().map(|x| x.is_finite()));
+                        // NOTE: a lone contact is always kept: an edge or vertex point that
+                        // another triangle undercuts has that triangle in reach too.
+                        if in_reach > 1 {
+                            m.deduplicate(q, r, tris, found, keep);
+                            for (dk, &kp) in d[k..e].iter_mut().zip(keep.iter()) {
+                                if !kp {
+                                    *dk = f64::NEG_INFINITY;
+                                }
+                            }
+                        }
+                        if stride > 0 && in_reach > 0 {
+                            transfer_history(m, q, r, tris, keep, &mut hh[k * stride..e * stride]);
+                        }
                     }
+                    k = e;
                 }
-                k = e;
-            }
-        });
+            },
+        );
     }
-    // Forces, in batches over entries.
+    // Forces: the entries in reach packed into batches for the law, task by task. Entries out
+    // of reach (or duplicates) are not evaluated; their history is cleared as the law would
+    // clear it, once (`live` marks entries whose history may be non-zero).
     let WallList {
         row,
         body,
@@ -290,6 +328,7 @@ pub fn wall_stage(
         point,
         history,
         out,
+        live,
         ..
     } = walls;
     let ForceBuffer {
@@ -299,70 +338,103 @@ pub fn wall_stage(
         f_normal,
         keep,
     } = out;
-    let m = row.len();
-    let nchunks = m.div_ceil(BATCH);
-    let mut chunks: Vec<_> = force
-        .chunks_mut(BATCH)
-        .zip(torque_i.chunks_mut(BATCH))
-        .zip(torque_j.chunks_mut(BATCH))
-        .zip(f_normal.chunks_mut(BATCH))
-        .zip(keep.chunks_mut(BATCH))
-        .zip(
-            history
-                .chunks_mut((BATCH * stride).max(1))
-                .chain(std::iter::repeat_with(|| &mut [][..])),
-        )
-        .take(nchunks)
-        .collect();
-    chunks
-        .par_iter_mut()
-        .enumerate()
-        .for_each(|(c, (((((fo, ti), tj), fnn), kp), h))| {
-            let base = c * BATCH;
-            let n = fo.len();
-            let mut g = Gather::new();
+    let (row, body, delta, normal, point) =
+        (&row[..], &body[..], &delta[..], &normal[..], &point[..]);
+    let task = |t: usize, (((((fo, ti), tj), fnn), kp), lv): WallTask<'_>, h: &mut [f64]| {
+        let base = t * TASK;
+        let mut g = Gather::new();
+        let mut c = Compact::new(stride);
+        let flush = |c: &mut Compact,
+                     g: &Gather,
+                     fo: &mut [Vec3],
+                     ti: &mut [Vec3],
+                     tj: &mut [Vec3],
+                     fnn: &mut [f64],
+                     kp: &mut [u8],
+                     lv: &mut [u8],
+                     h: &mut [f64]| {
+            let n = c.compute(g, law, dt);
             for k in 0..n {
-                let e = base + k;
-                let dl = delta[e];
-                if !dl.is_finite() {
-                    g.skip(k);
-                    continue;
-                }
-                let i = row[e] as usize;
-                let b = &bodies[body[e] as usize];
-                let xi = store.x[i];
-                let rc = vec3::sub(point[e], xi);
-                let vi = vec3::add(store.v[i], vec3::cross(store.omega[i], rc));
-                g.delta[k] = dl;
-                g.normal[k] = normal[e];
-                g.v_rel[k] = vec3::sub(vi, b.surface_velocity(point[e]));
-                g.w_rel[k] = vec3::sub(store.omega[i], b.angular_velocity());
-                g.r_eff[k] = store.radius[i];
-                g.m_eff[k] = store.mass[i];
-                g.arm_i[k] = vec3::norm(rc);
-                g.arm_j[k] = 0.0;
-                g.inv_i[k] = store.inv_inertia[i];
-                g.inv_j[k] = 0.0;
-                g.pair[k] = (store.species[i] as usize * n_species + b.species as usize) as u32;
+                let q = c.slot[k] as usize;
+                let f = c.force[k];
+                fo[q] = f;
+                kp[q] = c.keep[k];
+                lv[q] = c.keep[k];
+                fnn[q] = c.f_normal[k];
+                tj[q] = c.torque_j[k];
+                ti[q] = if c.keep[k] == 0 {
+                    c.torque_i[k]
+                } else {
+                    let e = base + q;
+                    let rc = vec3::sub(point[e], store.x[c.row_i[k] as usize]);
+                    vec3::add(c.torque_i[k], vec3::cross(rc, f))
+                };
             }
-            let mut o = ContactOutput {
-                force: fo,
-                torque_i: ti,
-                torque_j: tj,
-                f_normal: fnn,
-                keep: kp,
-            };
-            law.compute(&g.batch(n, dt), &mut h[..n * stride], &mut o);
-            for k in 0..n {
-                if o.keep[k] == 0 {
-                    continue;
+            c.scatter_history(n, h);
+            c.clear();
+        };
+        for q in 0..fo.len() {
+            let e = base + q;
+            let dl = delta[e];
+            if !dl.is_finite() {
+                kp[q] = 0;
+                if lv[q] != 0 {
+                    lv[q] = 0;
+                    h[q * stride..(q + 1) * stride].fill(0.0);
                 }
-                let e = base + k;
-                let rc = vec3::sub(point[e], store.x[row[e] as usize]);
-                o.torque_i[k] = vec3::add(o.torque_i[k], vec3::cross(rc, o.force[k]));
+                continue;
             }
-        });
+            let k = c.n.min(BATCH - 1);
+            let i = row[e] as usize;
+            let b = &bodies[body[e] as usize];
+            let xi = store.x[i];
+            let rc = vec3::sub(point[e], xi);
+            let vi = vec3::add(store.v[i], vec3::cross(store.omega[i], rc));
+            g.delta[k] = dl;
+            g.normal[k] = normal[e];
+            g.v_rel[k] = vec3::sub(vi, b.surface_velocity(point[e]));
+            g.w_rel[k] = vec3::sub(store.omega[i], b.angular_velocity());
+            g.r_eff[k] = store.radius[i];
+            g.m_eff[k] = store.mass[i];
+            g.arm_i[k] = vec3::norm(rc);
+            g.arm_j[k] = 0.0;
+            g.inv_i[k] = store.inv_inertia[i];
+            g.inv_j[k] = 0.0;
+            g.pair[k] = (store.species[i] as usize * n_species + b.species as usize) as u32;
+            c.push(q, i, 0, &h[q * stride..(q + 1) * stride]);
+            if c.n == BATCH {
+                flush(&mut c, &g, fo, ti, tj, fnn, kp, lv, h);
+            }
+        }
+        flush(&mut c, &g, fo, ti, tj, fnn, kp, lv, h);
+    };
+    let it = force
+        .par_chunks_mut(TASK)
+        .zip(torque_i.par_chunks_mut(TASK))
+        .zip(torque_j.par_chunks_mut(TASK))
+        .zip(f_normal.par_chunks_mut(TASK))
+        .zip(keep.par_chunks_mut(TASK))
+        .zip(live.par_chunks_mut(TASK));
+    if stride > 0 {
+        it.zip(history.par_chunks_mut(TASK * stride))
+            .enumerate()
+            .for_each(|(t, (c, h))| task(t, c, h));
+    } else {
+        it.enumerate().for_each(|(t, c)| task(t, c, &mut []));
+    }
 }
+
+/// The output columns of one task of the wall force stage, and its `live` flags.
+type WallTask<'a> = (
+    (
+        (
+            ((&'a mut [Vec3], &'a mut [Vec3]), &'a mut [Vec3]),
+            &'a mut [f64],
+        ),
+        &'a mut [u8],
+    ),
+    &'a mut [u8],
+);
 
 /// Moves history onto mesh entries that took over a contact from another triangle of the same
 /// body (module documentation, "History on meshes"). `tris`, `keep` and `h` (stride

@@ -227,34 +227,46 @@ impl TriMeshWall {
             .fold(0.0, f64::max)
     }
 
-    /// Whether triangle `t` is closer than `radius` to `q`.
+    /// The distance from `q` to triangle `t`, if below `radius`.
     #[inline]
-    fn within(&self, t: u32, q: Vec3, radius: f64) -> bool {
-        self.closest(t, q)
-            .is_some_and(|c| vec3::norm2(vec3::sub(q, c.point)) < radius * radius)
+    fn within(&self, t: u32, q: Vec3, radius: f64) -> Option<f64> {
+        let c = self.closest(t, q)?;
+        let d2 = vec3::norm2(vec3::sub(q, c.point));
+        (d2 < radius * radius).then(|| d2.sqrt())
     }
 
     /// Appends, in increasing order, the triangles closer than `radius` to body-frame point
     /// `q`: a box query on the hierarchy, then the exact distance.
     pub fn candidates(&self, q: Vec3, radius: f64, out: &mut Vec<u32>) {
         let first = out.len();
-        let c = PVec::from_array(q);
-        let query = PAabb::new(c - PVec::splat(radius), c + PVec::splat(radius));
-        for t in self.bvh.intersect_aabb(&query) {
-            if self.within(t, q, radius) {
-                out.push(t);
-            }
-        }
+        self.for_each_within(q, radius, |t, _| out.push(t));
         // The traversal order follows the tree; sorting makes the list (and which duplicate
         // survives deduplication) depend on the mesh alone.
         out[first..].sort_unstable();
+    }
+
+    /// [`TriMeshWall::candidates`] with each triangle's distance from `q`.
+    pub fn candidates_with_distance(&self, q: Vec3, radius: f64, out: &mut Vec<(u32, f64)>) {
+        let first = out.len();
+        self.for_each_within(q, radius, |t, d| out.push((t, d)));
+        out[first..].sort_unstable_by_key(|c| c.0);
+    }
+
+    fn for_each_within(&self, q: Vec3, radius: f64, mut f: impl FnMut(u32, f64)) {
+        let c = PVec::from_array(q);
+        let query = PAabb::new(c - PVec::splat(radius), c + PVec::splat(radius));
+        for t in self.bvh.intersect_aabb(&query) {
+            if let Some(d) = self.within(t, q, radius) {
+                f(t, d);
+            }
+        }
     }
 
     /// The same as [`TriMeshWall::candidates`] by testing every triangle (for tests and
     /// benchmarks of the hierarchy).
     pub fn candidates_brute_force(&self, q: Vec3, radius: f64, out: &mut Vec<u32>) {
         for t in 0..self.triangles.len() as u32 {
-            if self.within(t, q, radius) {
+            if self.within(t, q, radius).is_some() {
                 out.push(t);
             }
         }
@@ -338,21 +350,24 @@ impl TriMeshWall {
 
     /// Clears `keep[k]` for the contacts of one sphere (centre `q` in the body frame, radius
     /// `radius`) that are not local minima of the distance to the mesh or that duplicate an
-    /// earlier one (module documentation); `tris[k]` is the triangle of contact k, and contacts
-    /// with `keep[k]` false on entry are ignored.
-    pub fn deduplicate(&self, q: Vec3, radius: f64, tris: &[u32], keep: &mut [bool]) {
+    /// earlier one (module documentation); `tris[k]` is the triangle of contact k and
+    /// `found[k]` its closest point to `q`, and contacts with `keep[k]` false on entry are
+    /// ignored (their `found[k]` is not read).
+    pub fn deduplicate(
+        &self,
+        q: Vec3,
+        radius: f64,
+        tris: &[u32],
+        found: &[Closest],
+        keep: &mut [bool],
+    ) {
         let tol = self.tolerance(radius);
-        let found: Vec<Option<Closest>> = tris
-            .iter()
-            .zip(keep.iter())
-            .map(|(&t, &k)| k.then(|| self.closest(t, q)).flatten())
-            .collect();
         // 1-2: edge and vertex points must be the closest point of every incident triangle.
         for k in 0..tris.len() {
-            let Some(c) = found[k] else {
-                keep[k] = false;
+            if !keep[k] {
                 continue;
-            };
+            }
+            let c = found[k];
             // Compared by points, not distances: the distance changes only quadratically as
             // the closest point moves along a flat neighbour, so a distance tolerance would let
             // a point 10⁻⁷ m away count as the same contact.
@@ -380,10 +395,10 @@ impl TriMeshWall {
             if !keep[k] {
                 continue;
             }
-            let ck = found[k].expect("kept contacts have a closest point");
+            let ck = found[k];
             let dup = (0..k).any(|m| {
                 keep[m] && {
-                    let cm = found[m].expect("kept contacts have a closest point");
+                    let cm = found[m];
                     let same_feature =
                         cm.feature == ck.feature && !matches!(ck.feature, Feature::Face(_));
                     same_feature || vec3::norm(vec3::sub(cm.point, ck.point)) <= tol

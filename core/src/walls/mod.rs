@@ -191,23 +191,25 @@ impl Body {
     }
 
     /// Appends to `out` the features of this body within `range` of the surface of a sphere at
-    /// world point `p` with radius `r`.
-    pub(crate) fn candidates(&self, p: Vec3, r: f64, range: f64, out: &mut Vec<u32>) {
+    /// world point `p` with radius `r`, each with its gap: the distance of the sphere centre
+    /// from the feature (signed for planes and cylinders).
+    pub(crate) fn candidates(&self, p: Vec3, r: f64, range: f64, out: &mut Vec<(u32, f64)>) {
         let q = self.to_body(p);
         match &self.shape {
             Shape::Plane { point, normal } => {
-                if vec3::dot(vec3::sub(q, *point), *normal) < r + range {
-                    out.push(0);
+                let g = vec3::dot(vec3::sub(q, *point), *normal);
+                if g < r + range {
+                    out.push((0, g));
                 }
             }
             Shape::Cylinder { .. } => {
                 if let Some((gap, _, _)) = cylinder_gap(&self.shape, q)
                     && gap < r + range
                 {
-                    out.push(0);
+                    out.push((0, gap));
                 }
             }
-            Shape::Mesh(m) => m.candidates(q, r + range, out),
+            Shape::Mesh(m) => m.candidates_with_distance(q, r + range, out),
         }
     }
 }
@@ -269,17 +271,17 @@ pub struct WallContact {
 }
 
 impl Body {
-    /// The contact of feature `feature` with a sphere at world `p`, radius `r`, if its gap is
-    /// below `range` (the law's reach). Mesh contacts still need deduplication.
+    /// The contact of feature `feature` with a sphere at body-frame point `q` (see
+    /// [`Body::to_body`]), radius `r`, if its gap is below `range` (the law's reach), with the
+    /// closest point in the body frame. Mesh contacts still need deduplication.
     #[inline]
     pub(crate) fn contact(
         &self,
         feature: u32,
-        p: Vec3,
+        q: Vec3,
         r: f64,
         range: f64,
-    ) -> Option<(WallContact, mesh::Feature)> {
-        let q = self.to_body(p);
+    ) -> Option<(WallContact, mesh::Closest)> {
         let (gap, n_body, pt_body, feat) = match &self.shape {
             Shape::Plane { point, normal } => {
                 let g = vec3::dot(vec3::sub(q, *point), *normal);
@@ -313,8 +315,18 @@ impl Body {
                 normal: self.to_world_dir(n_body),
                 point: self.to_world(pt_body),
             },
-            feat,
+            mesh::Closest {
+                point: pt_body,
+                feature: feat,
+            },
         ))
+    }
+
+    /// The most any point of the surface has moved since the last list build (m): the bound
+    /// radius times the angle turned (zero for a body at rest).
+    #[inline]
+    pub(crate) fn motion_since_build(&self) -> f64 {
+        self.bound_radius * (self.angle - self.angle_build).abs()
     }
 }
 
