@@ -13,11 +13,17 @@ use crate::particles::{NO_CLUMP, ParticleStore};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use rayon::prelude::*;
 
-/// A uniform grid of cubic cells over the domain, with particles bucketed by cell.
+/// A uniform grid of cubic cells over the domain, with particles bucketed by cell. Only the
+/// block of cells around the alive particles is stored: a bed fills a small part of a
+/// machine's domain, and a grid over all of it would cost more per build than the particles.
 #[derive(Debug, Clone, Default)]
 pub struct CellGrid {
     origin: Vec3,
     inv_cell: f64,
+    /// Cells of the whole domain along each axis.
+    domain_dims: [usize; 3],
+    /// The stored block: its first cell and its size, in domain cells.
+    offset: [usize; 3],
     dims: [usize; 3],
     /// `start[c]..start[c + 1]` indexes `rows` for cell c.
     start: Vec<u32>,
@@ -36,6 +42,8 @@ impl CellGrid {
         let mut g = CellGrid {
             origin: domain.min,
             inv_cell: 1.0 / cell_size.max(cell),
+            domain_dims: dims,
+            offset: [0; 3],
             dims,
             start: Vec::new(),
             rows: Vec::new(),
@@ -43,7 +51,34 @@ impl CellGrid {
         // NOTE: with cells no smaller than `cell`, dims may have to shrink so every cell is at
         // least `cell` wide in each direction.
         for k in 0..3 {
-            g.dims[k] = ((ext[k] * g.inv_cell).floor() as usize).max(1);
+            g.domain_dims[k] = ((ext[k] * g.inv_cell).floor() as usize).max(1);
+        }
+        // The block spans the domain cells of the alive particles; cells are numbered within
+        // it in the same (z, y, x) order as over the whole domain, so sorting by cell gives
+        // the same order either way.
+        let (lo, hi) = store
+            .x
+            .par_iter()
+            .zip(store.alive.par_iter())
+            .filter(|&(_, &a)| a != 0)
+            .map(|(&p, _)| {
+                let c = g.domain_coord(p);
+                (c, c)
+            })
+            .reduce(
+                || ([usize::MAX; 3], [0; 3]),
+                |a, b| {
+                    (
+                        [0, 1, 2].map(|k| a.0[k].min(b.0[k])),
+                        [0, 1, 2].map(|k| a.1[k].max(b.1[k])),
+                    )
+                },
+            );
+        if lo[0] <= hi[0] {
+            g.offset = lo;
+            g.dims = [0, 1, 2].map(|k| hi[k] - lo[k] + 1);
+        } else {
+            g.dims = [1; 3];
         }
         let ncell = g.dims[0] * g.dims[1] * g.dims[2];
         let cells: Vec<u32> = store.x.par_iter().map(|&p| g.cell_of(p) as u32).collect();
@@ -69,12 +104,20 @@ impl CellGrid {
         g
     }
 
+    /// The cell of `p` over the whole domain.
     #[inline]
-    fn coord(&self, p: Vec3) -> [usize; 3] {
+    fn domain_coord(&self, p: Vec3) -> [usize; 3] {
         [0, 1, 2].map(|k| {
             let c = ((p[k] - self.origin[k]) * self.inv_cell).floor();
-            (c.max(0.0) as usize).min(self.dims[k] - 1)
+            (c.max(0.0) as usize).min(self.domain_dims[k] - 1)
         })
+    }
+
+    /// The cell of `p` in the stored block (clamped to it).
+    #[inline]
+    fn coord(&self, p: Vec3) -> [usize; 3] {
+        let c = self.domain_coord(p);
+        [0, 1, 2].map(|k| c[k].saturating_sub(self.offset[k]).min(self.dims[k] - 1))
     }
 
     #[inline]
