@@ -16,7 +16,7 @@ use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP3";
+const MAGIC: &[u8; 8] = b"FTWNCKP4";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -127,11 +127,11 @@ impl Simulation {
         w.u64(self.rebuilds);
         w.f64(self.t_build);
         w.u8(self.need_rebuild as u8);
+        w.u8(self.walls_stale as u8);
         w.u8(self.forces_valid as u8);
         // Bodies.
         for b in &self.bodies {
             w.f64(b.angle);
-            w.f64(b.angle_build);
             match b.motion {
                 Motion::Rotating { omega, .. } => w.f64(omega),
                 _ => w.f64(0.0),
@@ -198,6 +198,9 @@ impl Simulation {
         let (a, b) = wl.id_ranges();
         w.vec(a, W::u32);
         w.vec(b, W::u32);
+        w.vec(&wl.x_ref, W::v3);
+        w.vec(&wl.ref_step, W::u64);
+        w.vec(&wl.rate, W::f64);
         // Sink log.
         w.len(self.sink_log.len());
         for r in &self.sink_log {
@@ -274,10 +277,10 @@ impl Simulation {
         self.rebuilds = r.u64()?;
         self.t_build = r.f64()?;
         self.need_rebuild = r.u8()? != 0;
+        self.walls_stale = r.u8()? != 0;
         self.forces_valid = r.u8()? != 0;
         for b in &mut self.bodies {
             let angle = r.f64()?;
-            b.angle_build = r.f64()?;
             let om = r.f64()?;
             b.set_angle(angle);
             if let Motion::Rotating { omega, .. } = &mut b.motion {
@@ -354,6 +357,9 @@ impl Simulation {
         let a = r.vec(R::u32)?;
         let b = r.vec(R::u32)?;
         wl.set_id_ranges(a, b);
+        wl.x_ref = r.vec(R::v3)?;
+        wl.ref_step = r.vec(R::u64)?;
+        wl.rate = r.vec(R::f64)?;
         let m = wl.row.len();
         wl.gap = vec![f64::NEG_INFINITY; m];
         wl.delta = vec![f64::NEG_INFINITY; m];

@@ -1,10 +1,11 @@
 //! Neighbour search: a uniform cell grid and a half Verlet list with a skin.
 //!
 //! The list holds every pair (i, j), i < j by row, whose surfaces are closer than
-//! `reach + skin`, where `reach` is the contact law's interaction range beyond touching. It is
-//! rebuilt when the largest displacement since the last build (plus the largest surface motion
-//! of a moving wall) exceeds half the skin, which guarantees no contact is missed between
-//! builds. Per-pair history is carried from the old list to the new one by stable ids, so it
+//! `reach + skin`, where `reach` is the contact law's interaction range beyond touching. A
+//! pair's gap shrinks by at most the sum of its two particles' displacements, so the list is
+//! rebuilt when the two largest displacements since the last build sum to more than the skin,
+//! which guarantees no contact is missed between builds (walls keep their own rows,
+//! [`crate::wall_contacts`]). Per-pair history is carried from the old list to the new one by stable ids, so it
 //! survives rebuilds and spatial sorting. A transposed index (pairs by their j row) lets the
 //! force reduction visit every pair of a particle in a fixed order.
 

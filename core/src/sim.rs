@@ -16,6 +16,12 @@ use nalgebra::UnitQuaternion;
 use rayon::prelude::*;
 use std::sync::Arc;
 
+/// The wall rows' skin as a share of the pair skin. A wall row tracks its own particle's
+/// motion and the surfaces' near it, so it can be thinner than the pair skin (which covers two
+/// moving particles): fewer entries to test each step against more row refreshes; on the
+/// feeder benchmark 0.3 to 0.5 took the fewest instructions per step.
+const WALL_SKIN: f64 = 0.4;
+
 /// Set-up of a [`Simulation`].
 pub struct SimulationBuilder {
     materials: MaterialTable,
@@ -148,6 +154,7 @@ impl SimulationBuilder {
             rebuilds: 0,
             sort_every: self.sort_every,
             need_rebuild: true,
+            walls_stale: true,
             forces_valid: false,
             dt_checked: false,
             sinks: Vec::new(),
@@ -201,6 +208,8 @@ pub struct Simulation {
     pub(crate) rebuilds: u64,
     sort_every: u32,
     pub(crate) need_rebuild: bool,
+    /// Every wall row must be rebuilt at the next build (particles inserted, bodies changed).
+    pub(crate) walls_stale: bool,
     pub(crate) forces_valid: bool,
     dt_checked: bool,
     sinks: Vec<Sink>,
@@ -232,6 +241,7 @@ impl Simulation {
     /// the next force evaluation, since any of these can move the surface.
     pub fn body_mut(&mut self, h: BodyHandle) -> &mut Body {
         self.need_rebuild = true;
+        self.walls_stale = true;
         &mut self.bodies[h.0 as usize]
     }
     /// The material table.
@@ -280,6 +290,7 @@ impl Simulation {
         body.set_angle(a);
         self.bodies.push(body);
         self.need_rebuild = true;
+        self.walls_stale = true;
         self.forces_valid = false;
         Ok(BodyHandle(self.bodies.len() as u16 - 1))
     }
@@ -288,6 +299,9 @@ impl Simulation {
     pub fn set_body_speed(&mut self, h: BodyHandle, omega: f64) {
         if let Motion::Rotating { omega: w, .. } = &mut self.bodies[h.0 as usize].motion {
             *w = omega;
+            // The wall rows' motion bounds assume the speed of their refresh.
+            self.need_rebuild = true;
+            self.walls_stale = true;
         }
     }
 
@@ -371,6 +385,7 @@ impl Simulation {
 
     fn inserted(&mut self) {
         self.need_rebuild = true;
+        self.walls_stale = true;
         self.forces_valid = false;
         self.dt_checked = false;
     }
@@ -445,8 +460,9 @@ impl Simulation {
     ///    rotation of clumps;
     /// 2. bodies advance their angles; time advances;
     /// 3. sinks take the particles that entered them (logged, removed at the next build);
-    /// 4. guards: particles outside the domain; rebuild the neighbour and wall lists (with
-    ///    spatial sorting from time to time) if anything moved more than half the skin;
+    /// 4. guards: particles outside the domain; rebuild the neighbour list (with spatial
+    ///    sorting from time to time) if the two largest displacements sum to more than the
+    ///    skin; refresh the wall rows whose own bound has passed the wall skin;
     /// 5. contact forces: pair stage into the pair buffer, wall stage, fixed-order reduction
     ///    with gravity, clump totals;
     /// 6. second half kick;
@@ -468,6 +484,8 @@ impl Simulation {
         if !self.forces_valid {
             self.check_domain()?;
             self.rebuild();
+            self.walls
+                .refresh_due(&self.store, &self.bodies, self.step, self.dt);
             self.compute_forces();
             self.forces_valid = true;
         }
@@ -492,9 +510,17 @@ impl Simulation {
         // 3. sinks.
         self.apply_sinks();
         // 4. domain and rebuild.
-        let max_disp = self.scan_positions()?;
-        if self.need_rebuild || self.displacement_exceeded(max_disp) {
+        let (d1, d2, wall_due) = self.scan_positions()?;
+        // A pair's gap shrinks by at most the two particles' displacements, so the list holds
+        // while the two largest sum to less than the skin; walls refresh their own rows (a
+        // rebuild of the whole wall list leaves none due).
+        let stale = self.walls_stale;
+        if self.need_rebuild || d1 + d2 > self.skin_used {
             self.rebuild();
+        }
+        if wall_due && !stale {
+            self.walls
+                .refresh_due(&self.store, &self.bodies, self.step, self.dt);
         }
         // 5. forces.
         self.compute_forces();
@@ -579,41 +605,47 @@ impl Simulation {
         }
     }
 
-    /// One pass over the particles: the first one outside the domain (an error) and the
-    /// largest displacement since the last build (m).
-    fn scan_positions(&self) -> Result<f64, StepError> {
+    /// One pass over the particles: the first one outside the domain (an error), the two
+    /// largest displacements since the last build (m), and whether a wall row is due for a
+    /// refresh.
+    fn scan_positions(&self) -> Result<(f64, f64, bool), StepError> {
         let st = &self.store;
         let d = self.domain;
-        let (outside, max2) =
+        let top2 = |a: (f64, f64), b: (f64, f64)| {
+            if a.0 >= b.0 {
+                (a.0, a.1.max(b.0))
+            } else {
+                (b.0, b.1.max(a.0))
+            }
+        };
+        let walls =
+            (!self.walls_stale && self.walls.x_ref.len() == st.len()).then_some(&self.walls);
+        let step = self.step;
+        let (outside, (m1, m2), due) =
             st.x.par_iter()
                 .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
+                .enumerate()
                 .with_min_len(2048)
-                .map(|(&x, (&xb, &a))| {
+                .map(|(i, (&x, (&xb, &a)))| {
                     if a == 0 {
-                        return (false, 0.0);
+                        return (false, (0.0, 0.0), false);
                     }
-                    (!d.contains(x), vec3::norm2(vec3::sub(x, xb)))
+                    let due = walls.is_some_and(|w| w.row_due(x, i, step));
+                    (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0), due)
                 })
-                .reduce(|| (false, 0.0), |a, b| (a.0 | b.0, a.1.max(b.1)));
+                .reduce(
+                    || (false, (0.0, 0.0), false),
+                    |a, b| (a.0 | b.0, top2(a.1, b.1), a.2 | b.2),
+                );
         if outside {
             // NOTE: NaN fails `contains` too; check_domain names the cause.
             self.check_domain()?;
         }
-        Ok(max2.sqrt())
+        Ok((m1.sqrt(), m2.sqrt(), due))
     }
 
-    fn displacement_exceeded(&self, max_disp: f64) -> bool {
-        // The surface of a rotating body moves at most its bound radius times the angle turned
-        // since the build (whatever the speed did in between).
-        let wall = self
-            .bodies
-            .iter()
-            .map(Body::motion_since_build)
-            .fold(0.0, f64::max);
-        max_disp + wall > 0.5 * self.skin_used
-    }
-
-    /// Rebuilds the neighbour and wall lists now (sorting if due).
+    /// Rebuilds the neighbour list now (sorting if due), and the wall list if stale (the
+    /// wall rows otherwise follow the sort and refresh on their own).
     pub(crate) fn rebuild(&mut self) {
         let skin = self.effective_skin();
         self.skin_used = skin;
@@ -625,17 +657,30 @@ impl Simulation {
         let any_dead = self.store.alive.contains(&0);
         let sort_due = self.sort_every > 0 && self.rebuilds.is_multiple_of(self.sort_every as u64);
         if any_dead || sort_due {
-            sort::by_cells(&mut self.store, &grid);
+            let order = sort::by_cells(&mut self.store, &grid);
+            if !self.walls_stale {
+                self.walls.permute(&order, &self.store);
+            }
             grid = CellGrid::build(&self.store, &self.domain, cell.max(1e-12));
         }
         let stride = self.law.history_len();
         self.list.rebuild(&self.store, &grid, range, stride);
         self.pairs.reset(self.list.len());
-        for b in &mut self.bodies {
-            b.prepare(&self.domain);
-            b.angle_build = b.angle;
+        if self.walls_stale {
+            for b in &mut self.bodies {
+                b.prepare(&self.domain);
+            }
+            self.walls.rebuild(
+                &self.store,
+                &self.bodies,
+                self.reach,
+                WALL_SKIN * skin,
+                stride,
+                self.step,
+                self.dt,
+            );
+            self.walls_stale = false;
         }
-        self.walls.rebuild(&self.store, &self.bodies, range, stride);
         self.store.x_build.copy_from_slice(&self.store.x);
         self.t_build = self.time;
         self.rebuilds += 1;
@@ -678,6 +723,7 @@ impl Simulation {
             ns,
             self.reach,
             self.dt,
+            self.step,
         );
         if direct {
             contacts::direct_walls(&mut self.store, &self.walls);
@@ -835,6 +881,13 @@ impl Simulation {
         self.pairs.reset(self.list.len());
         self.reach = self.law.reach(self.max_radius());
         self.skin_used = self.effective_skin();
+        self.walls.reach = self.reach;
+        self.walls.skin = WALL_SKIN * self.skin_used;
+        // The bodies' cached bounds are configuration, not state.
+        let domain = self.domain;
+        for b in &mut self.bodies {
+            b.prepare(&domain);
+        }
         self.dt_checked = false;
     }
 

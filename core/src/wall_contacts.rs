@@ -1,6 +1,19 @@
-//! Particle–wall contacts: the candidate list (features of each body near each particle,
-//! rebuilt with the neighbour list, history carried by particle id, body and feature), this
-//! step's geometry with mesh deduplication, and the batched force evaluation.
+//! Particle–wall contacts: the candidate list (features of each body near each particle, each
+//! particle's row refreshed on its own, history carried by particle id, body and feature),
+//! this step's geometry with mesh deduplication, and the batched force evaluation.
+//!
+//! # Rows and their refresh
+//!
+//! A row holds every feature closer than `reach + skin` to its sphere's surface when the row
+//! was refreshed. A feature's gap then shrinks by at most the particle's displacement plus the
+//! motion of the surface: zero for a body at rest, and for a rotating body its turn times the
+//! largest radius a contact near the particle can have (`Body::surface_step_near`). While
+//! that bound stays below the skin no contact is missed; a row past it is refreshed alone (with
+//! the rows past half of it, so the list is rewritten every few dozen steps, not every step).
+//! The same bound, entry by entry, skips the closest-point test of features that cannot have
+//! come into reach since the refresh. Results do not depend on when rows are refreshed: an
+//! entry out of reach is never evaluated, and a row's entries run body by body, features
+//! ascending, whenever it was refreshed.
 //!
 //! # History on meshes
 //!
@@ -31,7 +44,9 @@ use feedtwin_contact_sdk::vec3;
 use feedtwin_contact_sdk::vec3::Vec3;
 use rayon::prelude::*;
 
-/// Particle–wall candidates, per row in CSR form, with history and per-step geometry.
+/// Particle–wall candidates, per row in CSR form, with history and per-step geometry; each row
+/// is refreshed on its own (module documentation), so a rotating screw refreshes the rows near
+/// it at its own pace, not every list of the machine.
 #[derive(Debug, Clone, Default)]
 pub struct WallList {
     /// `start[i]..start[i + 1]` are the wall entries of row i.
@@ -44,8 +59,8 @@ pub struct WallList {
     pub feature: Vec<u32>,
     /// Stable particle id of each entry at build time.
     pub id: Vec<u32>,
-    /// Gap of each entry at build time: the distance of the sphere centre from the feature
-    /// (signed for planes and cylinders; −∞ when not known, as after a restore).
+    /// Gap of each entry at the row's refresh: the distance of the sphere centre from the
+    /// feature (signed for planes and cylinders; −∞ when not known, as after a restore).
     pub gap: Vec<f64>,
     /// History slots.
     pub history: Vec<f64>,
@@ -60,10 +75,133 @@ pub struct WallList {
     /// Results.
     pub out: ForceBuffer,
     /// 1 where an entry's history may be non-zero: every entry after a build or a restore,
-    /// then the entries the law kept in contact.
+    /// then the entries whose history the law left non-zero.
     pub(crate) live: Vec<u8>,
+    /// Per row: the centre at its last refresh, the step of it, and the most the surfaces
+    /// near it move per step (m).
+    pub(crate) x_ref: Vec<Vec3>,
+    pub(crate) ref_step: Vec<u64>,
+    pub(crate) rate: Vec<f64>,
+    /// The law's reach and the skin of the candidate search (m).
+    pub(crate) reach: f64,
+    pub(crate) skin: f64,
     id_start: Vec<u32>,
     id_end: Vec<u32>,
+}
+
+/// The columns that a build, refresh or reordering writes entry by entry.
+struct Entries {
+    stride: usize,
+    start: Vec<u32>,
+    row: Vec<u32>,
+    body: Vec<u16>,
+    feature: Vec<u32>,
+    id: Vec<u32>,
+    gap: Vec<f64>,
+    history: Vec<f64>,
+    live: Vec<u8>,
+}
+
+/// A candidate of one row: body, feature and gap.
+type Candidate = (u16, u32, f64);
+
+impl Entries {
+    fn with_capacity(stride: usize, rows: usize, entries: usize) -> Self {
+        let mut start = Vec::with_capacity(rows + 1);
+        start.push(0);
+        Entries {
+            stride,
+            start,
+            row: Vec::with_capacity(entries),
+            body: Vec::with_capacity(entries),
+            feature: Vec::with_capacity(entries),
+            id: Vec::with_capacity(entries),
+            gap: Vec::with_capacity(entries),
+            history: Vec::with_capacity(entries * stride),
+            live: Vec::with_capacity(entries),
+        }
+    }
+
+    /// Appends an entry with its carried history and live flag, or none.
+    fn push(&mut self, row: usize, c: Candidate, id: u32, history: Option<(&[f64], u8)>) {
+        self.row.push(row as u32);
+        self.body.push(c.0);
+        self.feature.push(c.1);
+        self.id.push(id);
+        self.gap.push(c.2);
+        match history {
+            Some((h, live)) => {
+                self.history.extend_from_slice(h);
+                self.live.push(live);
+            }
+            None => {
+                let n = self.history.len();
+                self.history.resize(n + self.stride, 0.0);
+                self.live.push(0);
+            }
+        }
+    }
+
+    /// Copies entry `e` of `old` to row `row`.
+    fn copy(&mut self, old: &WallList, e: usize, row: usize) {
+        let st = old.stride;
+        self.push(
+            row,
+            (old.body[e], old.feature[e], old.gap[e]),
+            old.id[e],
+            Some((&old.history[e * st..(e + 1) * st], old.live[e])),
+        );
+    }
+
+    /// Copies the rows `rows` of `old`, unchanged, in one piece per column.
+    fn copy_rows(&mut self, old: &WallList, rows: std::ops::Range<usize>) {
+        let (a, b) = (old.start[rows.start] as usize, old.start[rows.end] as usize);
+        let shift = self.row.len() as i64 - a as i64;
+        self.row.extend_from_slice(&old.row[a..b]);
+        self.body.extend_from_slice(&old.body[a..b]);
+        self.feature.extend_from_slice(&old.feature[a..b]);
+        self.id.extend_from_slice(&old.id[a..b]);
+        self.gap.extend_from_slice(&old.gap[a..b]);
+        self.live.extend_from_slice(&old.live[a..b]);
+        let st = old.stride;
+        self.history.extend_from_slice(&old.history[a * st..b * st]);
+        self.start.extend(
+            old.start[rows.start + 1..=rows.end]
+                .iter()
+                .map(|&s| (s as i64 + shift) as u32),
+        );
+    }
+
+    fn end_row(&mut self) {
+        self.start.push(self.row.len() as u32);
+    }
+
+    /// Installs the columns into `wl`, sizes the per-step columns and indexes the rows by id.
+    fn install(self, wl: &mut WallList, store: &ParticleStore) {
+        let m = self.row.len();
+        wl.stride = self.stride;
+        wl.start = self.start;
+        wl.row = self.row;
+        wl.body = self.body;
+        wl.feature = self.feature;
+        wl.id = self.id;
+        wl.gap = self.gap;
+        wl.history = self.history;
+        wl.live = self.live;
+        wl.delta.resize(m, f64::NEG_INFINITY);
+        wl.normal.resize(m, [0.0; 3]);
+        wl.point.resize(m, [0.0; 3]);
+        wl.out.resize(m);
+        let nid = store.index_of.len();
+        wl.id_start.clear();
+        wl.id_start.resize(nid, 0);
+        wl.id_end.clear();
+        wl.id_end.resize(nid, 0);
+        for i in 0..store.len() {
+            wl.id_start[store.id[i] as usize] = wl.start[i];
+            wl.id_end[store.id[i] as usize] = wl.start[i + 1];
+        }
+    }
 }
 
 impl WallList {
@@ -77,87 +215,184 @@ impl WallList {
         self.row.is_empty()
     }
 
-    /// Rebuilds the candidates within `range` of each alive sphere's surface, carrying history
-    /// by (particle id, body, feature).
-    pub fn rebuild(&mut self, store: &ParticleStore, bodies: &[Body], range: f64, stride: usize) {
+    /// The candidates of row `i` (body by body, features ascending), and the surface motion
+    /// bound of the row (m per step).
+    fn candidates_of(
+        &self,
+        store: &ParticleStore,
+        bodies: &[Body],
+        i: usize,
+        dt: f64,
+        tmp: &mut Vec<(u32, f64)>,
+        out: &mut Vec<Candidate>,
+    ) -> f64 {
+        out.clear();
+        let (x, r) = (store.x[i], store.radius[i]);
+        let mut rate: f64 = 0.0;
+        for (b, body) in bodies.iter().enumerate() {
+            tmp.clear();
+            body.candidates(x, r, self.reach + self.skin, tmp);
+            out.extend(tmp.iter().map(|&(f, g)| (b as u16, f, g)));
+            rate = rate.max(body.surface_step_near(x, r + self.reach + self.skin, dt));
+        }
+        rate
+    }
+
+    /// Rebuilds every row: the candidates within `reach + skin` of each alive sphere's
+    /// surface, carrying history by (particle id, body, feature).
+    #[allow(clippy::too_many_arguments)]
+    pub fn rebuild(
+        &mut self,
+        store: &ParticleStore,
+        bodies: &[Body],
+        reach: f64,
+        skin: f64,
+        stride: usize,
+        step: u64,
+        dt: f64,
+    ) {
         let n = store.len();
-        let per_row: Vec<Vec<(u16, u32, f64)>> = (0..n)
+        self.reach = reach;
+        self.skin = skin;
+        let this = &*self;
+        let per_row: Vec<(Vec<Candidate>, f64)> = (0..n)
             .into_par_iter()
-            .map_init(Vec::new, |tmp: &mut Vec<(u32, f64)>, i| {
+            .map_init(Vec::new, |tmp, i| {
                 let mut v = Vec::new();
                 if store.alive[i] == 0 {
-                    return v;
+                    return (v, 0.0);
                 }
-                for (b, body) in bodies.iter().enumerate() {
-                    tmp.clear();
-                    body.candidates(store.x[i], store.radius[i], range, tmp);
-                    v.extend(tmp.iter().map(|&(f, g)| (b as u16, f, g)));
-                }
-                v
+                let rate = this.candidates_of(store, bodies, i, dt, tmp, &mut v);
+                (v, rate)
             })
             .collect();
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0u32);
-        let mut row = Vec::new();
-        let mut body = Vec::new();
-        let mut feature = Vec::new();
-        let mut id = Vec::new();
-        let mut gap = Vec::new();
-        for (i, r) in per_row.iter().enumerate() {
-            for &(b, f, g) in r {
-                row.push(i as u32);
-                body.push(b);
-                feature.push(f);
-                id.push(store.id[i]);
-                gap.push(g);
+        let carry = stride > 0 && self.stride == stride && !self.row.is_empty();
+        let mut e = Entries::with_capacity(stride, n, self.row.len());
+        for (i, (cands, _)) in per_row.iter().enumerate() {
+            let pid = store.id[i] as usize;
+            let old = if carry && pid < self.id_start.len() {
+                self.id_start[pid] as usize..self.id_end[pid] as usize
+            } else {
+                0..0
+            };
+            for &c in cands {
+                let o = old
+                    .clone()
+                    .find(|&o| self.body[o] == c.0 && self.feature[o] == c.1);
+                let h = o.map(|o| (&self.history[o * stride..(o + 1) * stride], 1));
+                e.push(i, c, store.id[i], h);
             }
-            start.push(row.len() as u32);
+            e.end_row();
         }
-        let m = row.len();
-        let mut history = vec![0.0; m * stride];
-        if stride > 0 && self.stride == stride && !self.row.is_empty() {
-            let old = &*self;
-            history
-                .par_chunks_mut(stride)
-                .enumerate()
-                .for_each(|(e, h)| {
-                    let pid = id[e] as usize;
-                    if pid < old.id_start.len() {
-                        for o in old.id_start[pid] as usize..old.id_end[pid] as usize {
-                            if old.body[o] == body[e] && old.feature[o] == feature[e] {
-                                h.copy_from_slice(&old.history[o * stride..(o + 1) * stride]);
-                                break;
-                            }
-                        }
-                    }
-                });
+        e.install(self, store);
+        // History carried by id may come from an entry out of contact now.
+        self.live.fill(1);
+        self.x_ref = store.x.clone();
+        self.ref_step = vec![step; n];
+        self.rate = per_row.iter().map(|p| p.1).collect();
+    }
+
+    /// The bound of row `i` at `step`: how far its gaps can have shrunk since its refresh.
+    #[inline]
+    fn drift(&self, x: Vec3, i: usize, step: u64) -> f64 {
+        vec3::norm(vec3::sub(x, self.x_ref[i])) + self.rate[i] * (step - self.ref_step[i]) as f64
+    }
+
+    /// Whether row `i`, now at `x`, must be refreshed at `step`: its bound has passed the skin
+    /// (less a margin far above rounding, so the bound stays on the safe side).
+    #[inline]
+    pub(crate) fn row_due(&self, x: Vec3, i: usize, step: u64) -> bool {
+        let left = self.skin * (1.0 - 1e-9) - self.rate[i] * (step - self.ref_step[i]) as f64;
+        left < 0.0 || vec3::norm2(vec3::sub(x, self.x_ref[i])) > left * left
+    }
+
+    /// Refreshes the rows whose bound has passed the skin (module documentation); returns
+    /// how many.
+    pub(crate) fn refresh_due(
+        &mut self,
+        store: &ParticleStore,
+        bodies: &[Body],
+        step: u64,
+        dt: f64,
+    ) -> usize {
+        let n = store.len();
+        if self.x_ref.len() != n {
+            return 0;
         }
-        let nid = store.index_of.len();
-        let mut id_start = vec![0u32; nid];
-        let mut id_end = vec![0u32; nid];
-        for i in 0..n {
-            id_start[store.id[i] as usize] = start[i];
-            id_end[store.id[i] as usize] = start[i + 1];
+        let this = &*self;
+        let any_due = (0..n)
+            .into_par_iter()
+            .with_min_len(1024)
+            .any(|i| store.alive[i] != 0 && this.row_due(store.x[i], i, step));
+        if !any_due {
+            return 0;
         }
-        let mut out = ForceBuffer::default();
-        out.resize(m);
-        *self = WallList {
-            start,
-            row,
-            body,
-            feature,
-            id,
-            gap,
-            history,
-            stride,
-            delta: vec![f64::NEG_INFINITY; m],
-            normal: vec![[0.0; 3]; m],
-            point: vec![[0.0; 3]; m],
-            out,
-            live: vec![1; m],
-            id_start,
-            id_end,
-        };
+        // Rows past a share of the skin are refreshed with those that must be, so that the
+        // list is rewritten every few dozen steps rather than every step.
+        let early = 0.5 * self.skin;
+        let due: Vec<u32> = (0..n)
+            .into_par_iter()
+            .with_min_len(1024)
+            .filter(|&i| store.alive[i] != 0 && this.drift(store.x[i], i, step) > early)
+            .map(|i| i as u32)
+            .collect();
+        let fresh: Vec<(Vec<Candidate>, f64)> = due
+            .par_iter()
+            .map_init(Vec::new, |tmp, &i| {
+                let mut v = Vec::new();
+                let rate = this.candidates_of(store, bodies, i as usize, dt, tmp, &mut v);
+                (v, rate)
+            })
+            .collect();
+        let st = self.stride;
+        let mut e = Entries::with_capacity(st, n, self.row.len() + self.row.len() / 16);
+        let mut next = 0;
+        for (k, &i) in due.iter().enumerate() {
+            let i = i as usize;
+            e.copy_rows(self, next..i);
+            // Both lists run body by body with features ascending: carry by merging.
+            let old = self.start[i] as usize..self.start[i + 1] as usize;
+            let mut o = old.start;
+            for &c in &fresh[k].0 {
+                while o < old.end && (self.body[o], self.feature[o]) < (c.0, c.1) {
+                    o += 1;
+                }
+                let h = (o < old.end && (self.body[o], self.feature[o]) == (c.0, c.1))
+                    .then(|| (&self.history[o * st..(o + 1) * st], self.live[o]));
+                e.push(i, c, store.id[i], h);
+            }
+            e.end_row();
+            next = i + 1;
+        }
+        e.copy_rows(self, next..n);
+        e.install(self, store);
+        for (k, &i) in due.iter().enumerate() {
+            let i = i as usize;
+            self.x_ref[i] = store.x[i];
+            self.ref_step[i] = step;
+            self.rate[i] = fresh[k].1;
+        }
+        due.len()
+    }
+
+    /// Follows a reordering of the particle rows: new row k was old row `order[k]` (rows
+    /// left out are dropped); `store` is already reordered.
+    pub(crate) fn permute(&mut self, order: &[u32], store: &ParticleStore) {
+        if self.x_ref.is_empty() {
+            return;
+        }
+        let mut e = Entries::with_capacity(self.stride, order.len(), self.row.len());
+        for (k, &old) in order.iter().enumerate() {
+            let old = old as usize;
+            for o in self.start[old] as usize..self.start[old + 1] as usize {
+                e.copy(self, o, k);
+            }
+            e.end_row();
+        }
+        e.install(self, store);
+        self.rate = order.iter().map(|&o| self.rate[o as usize]).collect();
+        self.x_ref = order.iter().map(|&o| self.x_ref[o as usize]).collect();
+        self.ref_step = order.iter().map(|&o| self.ref_step[o as usize]).collect();
     }
 
     /// The id-indexed entry ranges used to carry history (for checkpoints).
@@ -173,10 +408,11 @@ impl WallList {
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.row.len() * (4 + 2 + 4 + 4 + 8 + 48)
+        self.row.len() * (4 + 2 + 4 + 4 + 8 + 8 + 48 + 1)
             + self.out.bytes()
             + 8 * self.history.len()
             + 4 * self.start.len()
+            + self.x_ref.len() * (24 + 8 + 8)
     }
 }
 
@@ -189,6 +425,7 @@ pub fn wall_stage(
     n_species: usize,
     reach: f64,
     dt: f64,
+    step: u64,
 ) {
     if walls.is_empty() {
         return;
@@ -207,8 +444,14 @@ pub fn wall_stage(
             normal,
             point,
             history,
+            x_ref,
+            ref_step,
+            live,
+            skin,
             ..
         } = walls;
+        let (x_ref, ref_step, live) = (&x_ref[..], &ref_step[..], &live[..]);
+        let within = |r: f64| r + reach + *skin;
         let starts = &start[..];
         let (body, feature, gap) = (&body[..], &feature[..], &gap[..]);
         type RowSlices<'a> = (
@@ -242,10 +485,9 @@ pub fn wall_stage(
             h_rest = hr;
             slices.push((i, d, nn, pp, hh));
         }
-        // The gap of an entry can have shrunk since the build by at most the particle's
-        // displacement plus the body's surface motion, so an entry whose build gap less these
-        // is still out of reach (with a margin far above rounding) needs no closest point.
-        let motion: Vec<f64> = bodies.iter().map(Body::motion_since_build).collect();
+        // An entry's gap can have shrunk since its row's refresh by at most the row's bound, so
+        // an entry whose gap then, less the bound, is still out of reach (with a margin far
+        // above rounding) needs no closest point.
         slices.par_iter_mut().for_each_init(
             || (Vec::new(), Vec::new()),
             |(found, keep): &mut (Vec<Closest>, Vec<bool>), (i, d, nn, pp, hh)| {
@@ -257,7 +499,7 @@ pub fn wall_stage(
                     return;
                 }
                 let (x, r) = (store.x[i], store.radius[i]);
-                let moved = vec3::norm(vec3::sub(x, store.x_build[i]));
+                let (moved, steps) = (vec3::norm(vec3::sub(x, x_ref[i])), step - ref_step[i]);
                 // Entries of one row are grouped by body (the rebuild appends body by body).
                 let mut k = 0;
                 while k < len {
@@ -267,7 +509,9 @@ pub fn wall_stage(
                         e += 1;
                     }
                     let b = &bodies[bi];
-                    let far = r + reach + moved + motion[bi] + 1e-9 * r;
+                    // The row's bound with this body's own surface motion (at most the row's).
+                    let drift = moved + b.surface_step_near(x_ref[i], within(r), dt) * steps as f64;
+                    let far = r + reach + drift + 1e-9 * r;
                     let q = b.to_body(x);
                     found.clear();
                     let mut in_reach = 0;
@@ -309,7 +553,16 @@ pub fn wall_stage(
                             }
                         }
                         if stride > 0 && in_reach > 0 {
-                            transfer_history(m, q, r, tris, keep, &mut hh[k * stride..e * stride]);
+                            let lv = &live[s + k..s + e];
+                            transfer_history(
+                                m,
+                                q,
+                                r,
+                                tris,
+                                keep,
+                                lv,
+                                &mut hh[k * stride..e * stride],
+                            );
                         }
                     }
                     k = e;
@@ -359,7 +612,6 @@ pub fn wall_stage(
                 let f = c.force[k];
                 fo[q] = f;
                 kp[q] = c.keep[k];
-                lv[q] = c.keep[k];
                 fnn[q] = c.f_normal[k];
                 tj[q] = c.torque_j[k];
                 ti[q] = if c.keep[k] == 0 {
@@ -371,6 +623,13 @@ pub fn wall_stage(
                 };
             }
             c.scatter_history(n, h);
+            // A law may keep history out of contact; `live` follows the history itself.
+            for k in 0..n {
+                let q = c.slot[k] as usize;
+                lv[q] = (c.keep[k] != 0
+                    || h[q * stride..(q + 1) * stride].iter().any(|&x| x != 0.0))
+                    as u8;
+            }
             c.clear();
         };
         for q in 0..fo.len() {
@@ -440,12 +699,20 @@ type WallTask<'a> = (
 /// body (module documentation, "History on meshes"). `tris`, `keep` and `h` (stride
 /// `h.len() / tris.len()`) are one particle's entries of one mesh body; `q` is its centre in
 /// the body frame and `r` its radius.
-fn transfer_history(m: &TriMeshWall, q: Vec3, r: f64, tris: &[u32], keep: &[bool], h: &mut [f64]) {
+fn transfer_history(
+    m: &TriMeshWall,
+    q: Vec3,
+    r: f64,
+    tris: &[u32],
+    keep: &[bool],
+    live: &[u8],
+    h: &mut [f64],
+) {
     let n = tris.len();
     let stride = h.len() / n;
     let zero = |h: &[f64], j: usize| h[j * stride..(j + 1) * stride].iter().all(|&x| x == 0.0);
     let mut sources: Vec<(usize, Vec3)> = (0..n)
-        .filter(|&j| !keep[j] && !zero(h, j))
+        .filter(|&j| !keep[j] && live[j] != 0 && !zero(h, j))
         .filter_map(|j| m.closest(tris[j], q).map(|c| (j, c.point)))
         .collect();
     if sources.is_empty() {

@@ -227,6 +227,16 @@ impl TriMeshWall {
             .fold(0.0, f64::max)
     }
 
+    /// Smallest and largest coordinate of a vertex along unit `axis` from `origin` (m).
+    pub fn axial_range(&self, origin: Vec3, axis: Vec3) -> (f64, f64) {
+        self.vertices
+            .iter()
+            .map(|&p| vec3::dot(vec3::sub(p, origin), axis))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), h| {
+                (lo.min(h), hi.max(h))
+            })
+    }
+
     /// The distance from `q` to triangle `t`, if below `radius`.
     #[inline]
     fn within(&self, t: u32, q: Vec3, radius: f64) -> Option<f64> {

@@ -80,10 +80,11 @@ pub struct Body {
     pub motion: Motion,
     /// Rotation angle so far (rad), for rotating bodies.
     pub angle: f64,
-    /// Largest distance of the surface from the rotation axis (m), for the rebuild criterion.
+    /// Largest distance of the surface from the rotation axis (m), for the list refresh.
     pub(crate) bound_radius: f64,
-    /// Angle at the last list build (rad), for the rebuild criterion.
-    pub(crate) angle_build: f64,
+    /// Extent of a rotating mesh along its axis from the axis origin (m): with
+    /// `bound_radius`, the cylinder its surface sweeps.
+    pub(crate) axial: (f64, f64),
     pub(crate) cos_sin: (f64, f64),
 }
 
@@ -97,7 +98,7 @@ impl Body {
             motion: Motion::Static,
             angle: 0.0,
             bound_radius: 0.0,
-            angle_build: 0.0,
+            axial: (f64::NEG_INFINITY, f64::INFINITY),
             cos_sin: (1.0, 0.0),
         }
     }
@@ -132,6 +133,40 @@ impl Body {
             }
             (Shape::Plane { .. }, Motion::Rotating { .. }) => vec3::norm(domain.extent()),
         };
+        self.axial = match (&self.shape, self.motion) {
+            (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.axial_range(origin, axis),
+            _ => (f64::NEG_INFINITY, f64::INFINITY),
+        };
+    }
+
+    /// The most the surface of this body that a sphere centred near `p` can touch moves in
+    /// one step of `dt` (m), while the centre stays within `within` of `p` plus the surface
+    /// (the sphere radius, the law's reach and the skin). Zero for a body at rest, and for a
+    /// rotating mesh whose swept cylinder is farther than `within` from `p`; otherwise the
+    /// speed at the largest radius such a contact can have.
+    pub(crate) fn surface_step_near(&self, p: Vec3, within: f64, dt: f64) -> f64 {
+        let Motion::Rotating {
+            origin,
+            axis,
+            omega,
+        } = self.motion
+        else {
+            return 0.0;
+        };
+        // NOTE: the relative margin covers the rounding of the angle summed step by step.
+        let turn = omega.abs() * dt * (1.0 + 1e-9);
+        if !matches!(self.shape, Shape::Mesh(_)) {
+            return turn * self.bound_radius;
+        }
+        let d = vec3::sub(p, origin);
+        let h = vec3::dot(d, axis);
+        let rho = vec3::norm(vec3::axpy(d, -h, axis));
+        let dr = (rho - self.bound_radius).max(0.0);
+        let dh = (self.axial.0 - h).max(h - self.axial.1).max(0.0);
+        if dr * dr + dh * dh >= within * within {
+            return 0.0;
+        }
+        turn * self.bound_radius.min(rho + within)
     }
 
     /// Rotates a body-frame vector into the world frame.
@@ -320,13 +355,6 @@ impl Body {
                 feature: feat,
             },
         ))
-    }
-
-    /// The most any point of the surface has moved since the last list build (m): the bound
-    /// radius times the angle turned (zero for a body at rest).
-    #[inline]
-    pub(crate) fn motion_since_build(&self) -> f64 {
-        self.bound_radius * (self.angle - self.angle_build).abs()
     }
 }
 
