@@ -510,15 +510,14 @@ impl Simulation {
         // 3. sinks.
         self.apply_sinks();
         // 4. domain and rebuild.
-        let (d1, d2, wall_due) = self.scan_positions()?;
+        let (mut d1, d2) = self.scan_positions()?;
         // A pair's gap shrinks by at most the two particles' displacements, so the list holds
-        // while the two largest sum to less than the skin; walls refresh their own rows (a
-        // rebuild of the whole wall list leaves none due).
-        let stale = self.walls_stale;
+        // while the two largest sum to less than the skin; walls refresh their own rows.
         if self.need_rebuild || d1 + d2 > self.skin_used {
             self.rebuild();
+            d1 = 0.0;
         }
-        if wall_due && !stale {
+        if self.walls.may_be_due(d1, self.step) {
             self.walls
                 .refresh_due(&self.store, &self.bodies, self.step, self.dt);
         }
@@ -605,10 +604,9 @@ impl Simulation {
         }
     }
 
-    /// One pass over the particles: the first one outside the domain (an error), the two
-    /// largest displacements since the last build (m), and whether a wall row is due for a
-    /// refresh.
-    fn scan_positions(&self) -> Result<(f64, f64, bool), StepError> {
+    /// One pass over the particles: the first one outside the domain (an error) and the two
+    /// largest displacements since the last build (m).
+    fn scan_positions(&self) -> Result<(f64, f64), StepError> {
         let st = &self.store;
         let d = self.domain;
         let top2 = |a: (f64, f64), b: (f64, f64)| {
@@ -618,30 +616,22 @@ impl Simulation {
                 (b.0, b.1.max(a.0))
             }
         };
-        let walls =
-            (!self.walls_stale && self.walls.x_ref.len() == st.len()).then_some(&self.walls);
-        let step = self.step;
-        let (outside, (m1, m2), due) =
+        let (outside, (m1, m2)) =
             st.x.par_iter()
                 .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
-                .enumerate()
                 .with_min_len(2048)
-                .map(|(i, (&x, (&xb, &a)))| {
+                .map(|(&x, (&xb, &a))| {
                     if a == 0 {
-                        return (false, (0.0, 0.0), false);
+                        return (false, (0.0, 0.0));
                     }
-                    let due = walls.is_some_and(|w| w.row_due(x, i, step));
-                    (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0), due)
+                    (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0))
                 })
-                .reduce(
-                    || (false, (0.0, 0.0), false),
-                    |a, b| (a.0 | b.0, top2(a.1, b.1), a.2 | b.2),
-                );
+                .reduce(|| (false, (0.0, 0.0)), |a, b| (a.0 | b.0, top2(a.1, b.1)));
         if outside {
             // NOTE: NaN fails `contains` too; check_domain names the cause.
             self.check_domain()?;
         }
-        Ok((m1.sqrt(), m2.sqrt(), due))
+        Ok((m1.sqrt(), m2.sqrt()))
     }
 
     /// Rebuilds the neighbour list now (sorting if due), and the wall list if stale (the
@@ -682,6 +672,7 @@ impl Simulation {
             self.walls_stale = false;
         }
         self.store.x_build.copy_from_slice(&self.store.x);
+        self.walls.reset_slack(&self.store, self.step);
         self.t_build = self.time;
         self.rebuilds += 1;
         self.need_rebuild = false;
@@ -883,6 +874,7 @@ impl Simulation {
         self.skin_used = self.effective_skin();
         self.walls.reach = self.reach;
         self.walls.skin = WALL_SKIN * self.skin_used;
+        self.walls.reset_slack(&self.store, self.step);
         // The bodies' cached bounds are configuration, not state.
         let domain = self.domain;
         for b in &mut self.bodies {

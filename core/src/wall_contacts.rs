@@ -85,6 +85,13 @@ pub struct WallList {
     /// The law's reach and the skin of the candidate search (m).
     pub(crate) reach: f64,
     pub(crate) skin: f64,
+    /// A lower bound, at `slack_step`, of every row's room before its refresh is due, less
+    /// its distance from the particle's position at the last pair-list build; and the largest
+    /// row rate. While the largest displacement since that build stays below the room left,
+    /// no row can be due and the rows need not be visited.
+    slack: f64,
+    slack_step: u64,
+    max_rate: f64,
     id_start: Vec<u32>,
     id_end: Vec<u32>,
 }
@@ -290,6 +297,7 @@ impl WallList {
         self.x_ref = store.x.clone();
         self.ref_step = vec![step; n];
         self.rate = per_row.iter().map(|p| p.1).collect();
+        self.reset_slack(store, step);
     }
 
     /// The bound of row `i` at `step`: how far its gaps can have shrunk since its refresh.
@@ -304,6 +312,41 @@ impl WallList {
     pub(crate) fn row_due(&self, x: Vec3, i: usize, step: u64) -> bool {
         let left = self.skin * (1.0 - 1e-9) - self.rate[i] * (step - self.ref_step[i]) as f64;
         left < 0.0 || vec3::norm2(vec3::sub(x, self.x_ref[i])) > left * left
+    }
+
+    /// Recomputes the bound of [`WallList::may_be_due`] for `store`'s build positions, at
+    /// `step`.
+    pub(crate) fn reset_slack(&mut self, store: &ParticleStore, step: u64) {
+        self.slack_step = step;
+        if self.x_ref.len() != store.len() {
+            self.slack = f64::NEG_INFINITY;
+            self.max_rate = 0.0;
+            return;
+        }
+        let this = &*self;
+        let limit = self.skin * (1.0 - 1e-9);
+        let (slack, max_rate) = (0..store.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .filter(|&i| store.alive[i] != 0)
+            .map(|i| {
+                let r = this.rate[i];
+                let used = vec3::norm(vec3::sub(store.x_build[i], this.x_ref[i]))
+                    + r * (step - this.ref_step[i]) as f64;
+                (limit - used, r)
+            })
+            .reduce(|| (f64::INFINITY, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        self.slack = slack;
+        self.max_rate = max_rate;
+    }
+
+    /// False when no row can be due at `step` with every particle within `moved` of its
+    /// position at the last pair-list build (m); true when rows must be checked.
+    #[inline]
+    pub(crate) fn may_be_due(&self, moved: f64, step: u64) -> bool {
+        let left = self.slack - self.max_rate * (step - self.slack_step) as f64;
+        // NOTE: the relative margin covers the rounding of the displacement and the bound.
+        moved * (1.0 + 1e-9) >= left
     }
 
     /// Refreshes the rows whose bound has passed the skin (module documentation); returns
@@ -372,6 +415,7 @@ impl WallList {
             self.ref_step[i] = step;
             self.rate[i] = fresh[k].1;
         }
+        self.reset_slack(store, step);
         due.len()
     }
 
