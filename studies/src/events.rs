@@ -66,7 +66,7 @@ pub struct ScenarioSummary {
     /// The same in the right corner region (N).
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_right_n: f64,
-    /// (left − right) / right.
+    /// (left − right) / mean of both, in [−2, 2].
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_diff_rel: f64,
     /// Mass inserted (kg).
@@ -124,6 +124,9 @@ pub enum Event {
         particle_steps_per_s: f64,
         /// Estimated wall-clock seconds left.
         eta_s: f64,
+        /// The simulated time the scenario is now expected to end at (s): the estimate of
+        /// [`ScenarioInfo::end_time`] until priming has ended, then exact.
+        end_time: f64,
     },
     /// One observable sample during feeding.
     Sample {

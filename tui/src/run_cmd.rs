@@ -78,6 +78,7 @@ pub fn run(
                 particles,
                 particle_steps_per_s,
                 eta_s,
+                end_time,
             } => {
                 if last_line[index].elapsed().as_secs_f64() >= 10.0 {
                     last_line[index] = Instant::now();
@@ -87,7 +88,7 @@ pub fn run(
                         done,
                         infos.len(),
                         i.name,
-                        i.end_time,
+                        end_time,
                         particle_steps_per_s,
                         eta_s
                     );

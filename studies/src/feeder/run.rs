@@ -530,8 +530,15 @@ pub fn run(
             rate_clock = Instant::now();
             let t = m.sim.time();
             let elapsed = t_wall.elapsed().as_secs_f64();
+            // Priming lasts until the first exit, which the estimate can only guess; once
+            // feeding has begun the end is known.
+            let end = match st.phase {
+                Phase::Feed => st.feed_start_s + f.feed_s,
+                Phase::Prime => end_estimate.max(t + f.feed_s),
+                _ => end_estimate,
+            };
             let eta = if t > 0.0 {
-                elapsed / t * (end_estimate - t).max(0.0)
+                elapsed / t * (end - t).max(0.0)
             } else {
                 f64::NAN
             };
@@ -542,6 +549,7 @@ pub fn run(
                 particles: np as usize,
                 particle_steps_per_s: rate,
                 eta_s: eta,
+                end_time: end,
             });
             last_progress = Instant::now();
         }
@@ -773,7 +781,9 @@ fn summarize(s: &Scenario, asm: &Assembly, m: &Machine, st: &State) -> ScenarioS
         back_front_drawdown: if front > 0.0 { back / front } else { f64::NAN },
         force_left_n: fl,
         force_right_n: fr,
-        force_diff_rel: (fl - fr) / fr,
+        // Against the mean of both sides, not one side: the seed's percentages are the same
+        // when the sides are close, and a nearly empty right corner no longer gives 5000 %.
+        force_diff_rel: (fl - fr) / (0.5 * (fl + fr)),
         mass_in_kg: st.mass_in_kg,
         mass_out_kg: st.prime_out_kg + st.scale.total(),
         particles: st.inserted,

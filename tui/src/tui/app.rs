@@ -309,7 +309,7 @@ impl Column {
             Column::FeedFactorLow => ("FF low", "g/rev"),
             Column::DominantFreq => ("f dom", "Hz"),
             Column::Bypass => ("bypass", "top"),
-            Column::ForceDiff => ("ΔF", "(L-R)/R"),
+            Column::ForceDiff => ("ΔF", "(L-R)/avg"),
             Column::Wall => ("wall", "s"),
         }
     }
@@ -596,10 +596,14 @@ impl App {
                 particles,
                 particle_steps_per_s,
                 eta_s,
+                end_time,
             } => {
                 if let Some(s) = self.scenarios.get_mut(index) {
                     if s.state == State::Queued {
                         s.state = State::Running;
+                    }
+                    if end_time.is_finite() && end_time > 0.0 {
+                        s.info.end_time = end_time;
                     }
                     s.sim_time = sim_time;
                     s.phase = phase;
@@ -890,6 +894,7 @@ pub(crate) mod tests {
             particles: 1234,
             particle_steps_per_s: 2.0e6,
             eta_s: 30.0,
+            end_time: 2.0,
         }));
         let s = &app.scenarios[1];
         assert_eq!(
@@ -898,6 +903,18 @@ pub(crate) mod tests {
         );
         assert_eq!(s.progress(), 0.5);
         assert_eq!(s.eta_s, 30.0);
+        // Priming took longer than estimated: the runner moves the end, the gauge follows.
+        app.update(Msg::Sim(Event::Progress {
+            index: 1,
+            sim_time: 1.5,
+            phase: "feed".into(),
+            particles: 1234,
+            particle_steps_per_s: 2.0e6,
+            eta_s: 45.0,
+            end_time: 3.0,
+        }));
+        assert_eq!(app.scenarios[1].info.end_time, 3.0);
+        assert_eq!(app.scenarios[1].progress(), 0.5);
         finish(&mut app, 1, 27.0, 1.0);
         let s = &app.scenarios[1];
         assert_eq!(s.state, State::Done);
@@ -916,6 +933,7 @@ pub(crate) mod tests {
             particles: 1,
             particle_steps_per_s: 1.0,
             eta_s: 1.0,
+            end_time: 2.0,
         }));
         assert_eq!(app.scenarios[0].state, State::Running);
     }
@@ -1009,6 +1027,7 @@ pub(crate) mod tests {
             particles: 1,
             particle_steps_per_s: 1.0,
             eta_s: 1.0,
+            end_time: 2.0,
         }));
         assert_eq!(app.scenarios[0].state, State::Paused);
         assert_eq!(

@@ -26,6 +26,7 @@ fn loaded_app() -> App {
             particles: 10_000,
             particle_steps_per_s: 1e6,
             eta_s: 60.0,
+            end_time: 2.0,
         }));
         for k in 0..10_000 {
             let t = k as f64 * 1e-3;

@@ -231,6 +231,7 @@ pub(crate) mod tests {
             particles: 4200,
             particle_steps_per_s: 1.5e6,
             eta_s: 75.0,
+            end_time: 2.0,
         }));
         for i in 0..samples {
             let t = i as f64 * 1e-3;
