@@ -101,19 +101,19 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 }
 
 #[test]
-#[ignore = "fails: rolling μr 0.39 hidden is ranked first (76 %) but its misfit is below detection (rms z 0.30, Δχ² < 1) in 1 s of catch-scale data; two more engine runs"]
+#[ignore = "fails: rolling μr 0.39 hidden is ranked first (45 %) but its misfit is below detection (rms z 0.14, Δχ² < 1) in 1 s of catch-scale data; two more engine runs"]
 fn hidden_rolling_is_ranked_first() {
     full_loop(Effect::Rolling, 12);
 }
 
 #[test]
-#[ignore = "two more engine runs (passes: μs 0.497 hidden, fitted 0.504 ± 0.082, error falls 74 %)"]
+#[ignore = "two more engine runs (passes: μs 0.497 hidden, fitted 0.509 ± 0.082, error falls 80 %)"]
 fn hidden_wall_friction_is_ranked_first() {
     full_loop(Effect::WallFriction, 13);
 }
 
 #[test]
-#[ignore = "one more engine run (passes: density 2300 gives rms z 2.71, best candidate explains 21 %)"]
+#[ignore = "one more engine run (passes: density 2300 gives rms z 2.48, best candidate explains 23 %)"]
 fn a_changed_density_is_unexplained() {
     let measured = synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
     let d = diagnose(&measured);
