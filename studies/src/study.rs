@@ -233,6 +233,10 @@ fn locate(text: &str, table: &str, key: &str) -> (usize, usize) {
                 .unwrap_or("")
                 .trim();
             in_table = name == table;
+            // An empty key asks for the table's own header line.
+            if in_table && key.is_empty() {
+                return (n + 1, raw.len() - l.len() + 1);
+            }
             continue;
         }
         let k = l.split('=').next().unwrap_or("").trim();
@@ -617,8 +621,8 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
     for name in raw.materials.keys() {
         if !materials.contains_key(name) {
             return Err(ctx.err(
+                &format!("materials.{name}"),
                 "",
-                &format!("[materials.{name}]"),
                 format!(
                     "[materials.{name}] is not used by the design (design materials: {})",
                     materials.keys().cloned().collect::<Vec<_>>().join(", ")
@@ -807,6 +811,19 @@ feed_s = 0.5
 
     fn err(text: &str) -> StudyError {
         parse_study(text, "bad.toml").unwrap_err()
+    }
+
+    #[test]
+    fn an_unused_material_table_is_named_at_its_header() {
+        let text = format!("{GOOD}\n[materials.spare]\nsurface_energy_j_m2 = 0.1\n");
+        let header = text.lines().position(|l| l == "[materials.spare]").unwrap() + 1;
+        let e = err(&text);
+        assert_eq!((e.line, e.column), (header, 1), "{e}");
+        assert!(
+            e.message
+                .contains("[materials.spare] is not used by the design"),
+            "{e}"
+        );
     }
 
     #[test]
