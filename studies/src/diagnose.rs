@@ -773,20 +773,22 @@ mod tests {
         }
     }
 
+    /// The comparison of a probe run at θp = θ0 + 0.2 along signature `s`: errors e0 + 0.2 s.
+    fn probe_run(e0: &[f64], s: &[f64]) -> Comparison {
+        cmp(&e0
+            .iter()
+            .zip(s)
+            .map(|(e, s)| e + 0.2 * s)
+            .collect::<Vec<_>>())
+    }
+
     #[test]
     fn the_candidate_along_the_residual_explains_it_and_fits_its_strength() {
         // Residual = 0.6 × signature A (per unit strength [−0.5, 0.2, 0.1]); B is orthogonal-ish.
         let a = [-0.5, 0.2, 0.1];
         let e0: Vec<f64> = a.iter().map(|x| -0.6 * x).collect();
         let base = cmp(&e0);
-        // Probe runs at θp = θ0 + 0.2: errors e0 + 0.2 s.
-        let probe = |s: &[f64]| {
-            cmp(&e0
-                .iter()
-                .zip(s)
-                .map(|(e, s)| e + 0.2 * s)
-                .collect::<Vec<_>>())
-        };
+        let probe = |s: &[f64]| probe_run(&e0, s);
         let b = [0.1, 0.3, -0.4];
         let probes = vec![
             (Effect::Rolling, 0.0, 0.2, probe(&b)),
@@ -833,13 +835,7 @@ mod tests {
         // χ²₀ = c² |a|² / u² = c² · 0.3 / 0.0004 = 10.5.
         let c = (10.5f64 * 0.0004 / 0.3).sqrt();
         let e0: Vec<f64> = a.iter().map(|x| -c * x).collect();
-        let probe = |s: &[f64]| {
-            cmp(&e0
-                .iter()
-                .zip(s)
-                .map(|(e, s)| e + 0.2 * s)
-                .collect::<Vec<_>>())
-        };
+        let probe = |s: &[f64]| probe_run(&e0, s);
         let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Cohesion, 0.0, 0.2, probe(&a))]);
         assert!((z2 - 3.5).abs() < 1e-9, "{z2}");
         assert!(misfit);
