@@ -74,6 +74,10 @@ pub struct Observables {
     pub tracer_mean: Option<f64>,
     /// Flow window used (s).
     pub flow_window_s: f64,
+    /// The record's span (first sample, first sample kept after start-up) in s; the
+    /// observables use the record from the second on.
+    #[serde(default)]
+    pub startup_span_s: (f64, f64),
 }
 
 /// Windowed mass flow of an evenly sampled record: (times, kg/h), seed Eq. 1.
@@ -112,7 +116,7 @@ pub fn observables(
 ) -> Observables {
     let t0 = s.time_s.first().copied().unwrap_or(0.0);
     let keep: Vec<usize> = (0..s.time_s.len())
-        .filter(|&k| s.time_s[k] - t0 >= cond.startup_s.unwrap_or(opts.startup_s))
+        .filter(|&k| s.time_s[k] - t0 >= cond.startup_s.unwrap_or(opts.startup_s) - TIME_SLACK_S)
         .collect();
     let time: Vec<f64> = keep.iter().map(|&k| s.time_s[k]).collect();
     let mass: Vec<f64> = keep.iter().map(|&k| s.delivered_kg[k]).collect();
@@ -211,6 +215,7 @@ pub fn observables(
         blade_amplitude_se_kg_h: blade_se,
         tracer_mean,
         flow_window_s: window,
+        startup_span_s: (t0, time.first().copied().unwrap_or(t0)),
     }
 }
 
@@ -700,6 +705,11 @@ pub fn write_outputs(
                 y_label: "mass flow (kg/h)",
                 series: &series,
                 points: false,
+                shade: Some((
+                    c.measured.startup_span_s.0,
+                    c.measured.startup_span_s.1,
+                    "start-up (not compared)",
+                )),
             },
             (900, 600),
         )?;
@@ -837,6 +847,28 @@ mod tests {
         let same = errors(&meas, &meas, 0.03);
         assert!(same.iter().all(|e| e.error == 0.0 && !e.significant));
         assert!(where_it_fails("a", &meas, &meas, &same).is_empty());
+    }
+
+    /// Samples at 0.01 + 0.1 k s with a 0.4 s start-up: the sample at 0.41 s is kept although
+    /// 0.41 − 0.01 is 0.39999999999999997 in floating point, and the span is reported.
+    #[test]
+    fn the_start_up_ends_on_the_sample_it_names() {
+        // Times as a measured file gives them: decimal text, parsed.
+        let t: Vec<f64> = (0..20)
+            .map(|k| format!("{:.4}", 0.01 + 0.1 * k as f64).parse().unwrap())
+            .collect();
+        assert!(t[4] - t[0] < 0.4);
+        let s = MassSeries {
+            delivered_kg: t.iter().map(|t| t * 0.01).collect(),
+            time_s: t,
+            tracer: None,
+        };
+        let c = Conditions {
+            startup_s: Some(0.4),
+            ..cond()
+        };
+        let o = observables(&s, &c, 0.0, &CompareOptions::default());
+        assert_eq!(o.startup_span_s, (0.01, 0.41));
     }
 
     #[test]

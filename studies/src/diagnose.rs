@@ -430,6 +430,10 @@ pub struct DiagnoseOptions {
     pub plugin_effects: Vec<Effect>,
     /// One line on stderr per finished run.
     pub progress: bool,
+    /// Refinement rounds for the named effect: each runs the model at the fitted strength and
+    /// corrects the strength from that run's residual ([`refine`]); 0 keeps the one-probe
+    /// linear fit.
+    pub refine: usize,
 }
 
 /// One ranked candidate.
@@ -460,6 +464,22 @@ pub struct Ranked {
     pub flagged: bool,
     /// Why it is or is not named.
     pub note: String,
+    /// Refinement rounds, in order: the strength a run was made at and what it gave.
+    #[serde(default)]
+    pub refinements: Vec<Refinement>,
+}
+
+/// One refinement round of the named effect ([`refine`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Refinement {
+    /// Strength of the run.
+    pub strength: f64,
+    /// Its overall error against the measurement.
+    pub overall_error: f64,
+    /// Its rms error in units of the uncertainties.
+    pub rms_z: f64,
+    /// The corrected strength.
+    pub next_strength: f64,
 }
 
 /// The diagnosis (`diagnosis.json`, `--json`).
@@ -481,6 +501,91 @@ pub struct Diagnosis {
     pub message: String,
     /// Where the baseline fails, from the comparison.
     pub where_it_fails: Vec<String>,
+}
+
+/// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
+/// observables missing in either run get 0, so they are left out of the fit.
+fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
+    base.iter()
+        .map(|(name, e, _)| {
+            other
+                .iter()
+                .find(|x| &x.0 == name)
+                .map_or(0.0, |p| (p.1 - e) / dt)
+        })
+        .collect()
+}
+
+/// One refinement round of `r` (the named effect): `at` is the comparison of a run at
+/// `r.strength`, `probe` the candidate's sensitivity comparison and `base` the baseline's.
+/// The residual left at the fitted strength is removed along the chord signature from the
+/// baseline to the probe (a chord-Newton step): a later run more than a probe step away
+/// would not give a better local slope, since the scatter between two runs of the same
+/// physics dominates a difference over a short interval. A saturating effect, whose chord
+/// is steeper than its slope at the fit, is approached from one side without overshoot.
+/// Updates strength, uncertainty and the explained share (now from the real run).
+pub fn refine(
+    r: &mut Ranked,
+    base: &Comparison,
+    probe: &Comparison,
+    at: &Comparison,
+    range: (f64, f64),
+) {
+    let v0 = base.error_vector();
+    let e0: Vec<f64> = v0.iter().map(|x| x.1).collect();
+    let w: Vec<f64> = v0.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    let s = signature(
+        &v0,
+        &probe.error_vector(),
+        r.probe_strength - r.baseline_strength,
+    );
+    // The run's errors on the baseline's observables (missing ones keep the prediction).
+    let v1 = at.error_vector();
+    let d0 = r.strength - r.baseline_strength;
+    let e1: Vec<f64> = v0
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _, _))| {
+            v1.iter()
+                .find(|x| &x.0 == name)
+                .map_or(e0[k] + s[k] * d0, |p| p.1)
+        })
+        .collect();
+    let (d, sws) = fit(&e1, &w, &s);
+    let next = (r.strength + d).clamp(range.0, range.1);
+    let d = next - r.strength;
+    let chi0 = chi2(&e0, &w, &s, 0.0);
+    let c = chi2(&e1, &w, &s, d);
+    let n = e0.len().max(1);
+    let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+    r.refinements.push(Refinement {
+        strength: r.strength,
+        overall_error: at.overall_error,
+        rms_z: at.rms_z,
+        next_strength: next,
+    });
+    r.strength = next;
+    r.uncertainty = birge / sws.sqrt();
+    r.explained = if chi0 > 0.0 {
+        (1.0 - c / chi0).max(0.0)
+    } else {
+        0.0
+    };
+    let pred: Vec<f64> = e1.iter().zip(&s).map(|(e, s)| e + s * d).collect();
+    r.predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+    r.chi2_drop = chi0 - c;
+    let (lo, hi) = (
+        r.baseline_strength.min(r.probe_strength),
+        r.baseline_strength.max(r.probe_strength),
+    );
+    r.extrapolated = next < lo - 1e-12 || next > hi + 1e-12;
+    r.note = format!(
+        "{}; refined from {:.4} (a run there: error {:.3}, rms z {:.2})",
+        r.note,
+        r.refinements.last().map_or(f64::NAN, |x| x.strength),
+        at.overall_error,
+        at.rms_z
+    );
 }
 
 /// Fits one signature to the residual: (Δθ unclamped, χ² for a given Δθ closure inputs).
@@ -516,14 +621,7 @@ pub fn attribute(
     let misfit = chi0 / n as f64 > MISFIT_Z2;
     let mut out = Vec::new();
     for (effect, t0, tp, cmp) in probes {
-        let vp = cmp.error_vector();
-        // Observables missing in either run are left out of this candidate's fit.
-        let mut s = vec![0.0; e0.len()];
-        for (k, (name, _, _)) in v0.iter().enumerate() {
-            if let Some(p) = vp.iter().find(|x| &x.0 == name) {
-                s[k] = (p.1 - e0[k]) / (tp - t0);
-            }
-        }
+        let s = signature(&v0, &cmp.error_vector(), tp - t0);
         let (d, sws) = fit(&e0, &w, &s);
         let (lo, hi) = effect.range();
         let strength = (t0 + d).clamp(lo, hi);
@@ -553,6 +651,7 @@ pub fn attribute(
             chi2_drop: chi0 - c,
             flagged: false,
             note: String::new(),
+            refinements: Vec::new(),
         });
     }
     out.sort_by(|a, b| b.explained.total_cmp(&a.explained));
@@ -560,6 +659,24 @@ pub fn attribute(
         .first()
         .is_some_and(|b| b.chi2_drop >= TARGETED_CHI2 && b.explained >= EXPLAINED_MIN);
     (out, misfit || targeted, chi0 / n as f64)
+}
+
+/// The verdict's sentence for the named effect.
+fn named(b: &Ranked) -> String {
+    let rounds = match b.refinements.len() {
+        0 => String::new(),
+        1 => "; refined over 1 run".into(),
+        n => format!("; refined over {n} runs"),
+    };
+    format!(
+        "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {}{rounds})",
+        b.effect,
+        100.0 * b.explained,
+        b.strength,
+        b.uncertainty,
+        b.unit,
+        b.baseline_strength
+    )
 }
 
 /// Names the effect, or none, and says why.
@@ -600,16 +717,7 @@ pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option
                 && (b.strength - b.baseline_strength).abs() / b.uncertainty >= STRENGTH_Z =>
         {
             b.flagged = true;
-            let msg = format!(
-                "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {})",
-                b.effect,
-                100.0 * b.explained,
-                b.strength,
-                b.uncertainty,
-                b.unit,
-                b.baseline_strength
-            );
-            ("explained".into(), Some(b.effect.clone()), msg)
+            ("explained".into(), Some(b.effect.clone()), named(b))
         }
         best => (
             "unexplained".into(),
@@ -661,7 +769,21 @@ pub fn diagnose(
         cmps.push((e, t0, tp, compare::compare(measured, dir, &opts.compare)?));
     }
     let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
-    let (verdict, flagged, message) = verdict(&mut ranking, misfit, z2);
+    let (verdict, flagged, mut message) = verdict(&mut ranking, misfit, z2);
+    if let Some(r) = ranking.iter_mut().find(|r| r.flagged) {
+        let (e, _, _, probe) = cmps
+            .iter()
+            .find(|c| c.0.name() == r.effect)
+            .expect("a ranked effect was probed");
+        for _ in 0..opts.refine {
+            let dir = probe_dir(&opts.work_dir, e, r.strength);
+            let study = e.apply(study_text, study_file, &base, r.strength)?;
+            run_many(&[(study, dir.clone())], opts.jobs, opts.progress)?;
+            let at = compare::compare(measured, &dir, &opts.compare)?;
+            refine(r, &cmp0, probe, &at, e.range());
+        }
+        message = named(r);
+    }
     Ok((
         Diagnosis {
             verdict,
@@ -727,6 +849,7 @@ mod tests {
             blade_amplitude_se_kg_h: 0.0,
             tracer_mean: None,
             flow_window_s: 0.1,
+            startup_span_s: (0.0, 0.0),
         }
     }
 
@@ -847,6 +970,41 @@ mod tests {
         let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Rolling, 0.0, 0.2, probe(&b))]);
         assert!(!misfit, "{:?}", r[0]);
         assert_eq!(verdict(&mut r, misfit, z2).1, None);
+    }
+
+    /// A saturating effect: errors(θ) = a (1 − e^(−θ/τ)) − a (1 − e^(−θ*/τ)) with τ = 0.1 and
+    /// the hidden θ* = 0.15. The one-probe chord (0 → 0.2) overestimates θ*; chord-Newton
+    /// rounds, each from a "run" at the current fit, approach it from above without overshoot.
+    #[test]
+    fn refinement_rounds_approach_a_saturating_effect_from_one_side() {
+        let a = [-0.5, 0.2, 0.1];
+        let g = |t: f64| 1.0 - (-t / 0.1f64).exp();
+        let run = |t: f64| cmp(&a.iter().map(|x| x * (g(t) - g(0.15))).collect::<Vec<_>>());
+        let base = run(0.0);
+        let probe = run(0.2);
+        let (mut r, misfit, z2) = attribute(&base, &[(Effect::Cohesion, 0.0, 0.2, probe.clone())]);
+        verdict(&mut r, misfit, z2);
+        let r = &mut r[0];
+        assert!(r.flagged);
+        // Chord slope (g(0.2) − g(0)) / 0.2 = 4.32 against the root's g(0.15) = 0.777: θ₁ = 0.180.
+        let first = r.strength;
+        assert!((first - g(0.15) / (g(0.2) / 0.2)).abs() < 1e-9, "{first}");
+        let mut last = first;
+        for _ in 0..4 {
+            let at = run(r.strength);
+            refine(r, &base, &probe, &at, Effect::Cohesion.range());
+            assert!(
+                r.strength < last && r.strength > 0.15,
+                "{:?}",
+                r.refinements
+            );
+            last = r.strength;
+        }
+        assert_eq!(r.refinements.len(), 4);
+        assert_eq!(r.refinements[0].strength, first);
+        // The error of θ₁ = 0.180 was 0.030 above θ*; four rounds leave less than a third.
+        assert!(last - 0.15 < (first - 0.15) / 3.0, "{last}");
+        assert!(r.note.contains("refined from"), "{}", r.note);
     }
 
     #[test]

@@ -97,6 +97,7 @@ pub fn plot(h: &[Entry], png: &Path) -> anyhow::Result<()> {
             y_label: "overall error (-)",
             series: &series,
             points: true,
+            shade: None,
         },
         (900, 600),
     )?;

@@ -14,6 +14,9 @@ use std::path::{Path, PathBuf};
 const BASELINE: &str = include_str!("../../examples/hidden-effect/baseline.toml");
 const FILE: &str = "examples/hidden-effect/baseline.toml";
 
+/// Refinement rounds of the named effect, as `studies diagnose` runs by default.
+const REFINE: usize = 1;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_TARGET_TMPDIR")).join("diagnose-loop")
 }
@@ -25,6 +28,7 @@ fn opts() -> DiagnoseOptions {
         compare: CompareOptions::default(),
         plugin_effects: Vec::new(),
         progress: true,
+        refine: REFINE,
     }
 }
 

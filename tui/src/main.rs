@@ -69,31 +69,7 @@ enum Command {
     /// explains.
     ///
     /// Example: `studies diagnose --measured examples/hidden-effect/measured --study examples/hidden-effect/baseline.toml --apply amended.toml`
-    Diagnose {
-        /// Measured-data directory.
-        #[arg(long)]
-        measured: std::path::PathBuf,
-        /// The baseline study file.
-        #[arg(long)]
-        study: std::path::PathBuf,
-        /// Directory of the baseline and sensitivity runs (default results/diagnose/<study>).
-        #[arg(long)]
-        work: Option<std::path::PathBuf>,
-        /// Worker threads in total (0 = all cores).
-        #[arg(long, default_value_t = 0)]
-        jobs: usize,
-        /// Print the diagnosis as JSON (`ranking`, `verdict`).
-        #[arg(long)]
-        json: bool,
-        /// Write the study file amended with the flagged effect here.
-        #[arg(long)]
-        apply: Option<std::path::PathBuf>,
-        /// An effect plugin (a contact-law library that declares an effect) to add to the
-        /// candidates; repeatable. Its sensitivity run adds `+effect:PATH{param = strength}` to
-        /// every material's law.
-        #[arg(long = "plugin")]
-        plugins: Vec<String>,
-    },
+    Diagnose(measure_cmd::DiagnoseArgs),
     /// Make measured-looking data with the engine: the study plus a hidden effect, with
     /// load-cell noise, balance sampling and slow drift, seeded.
     ///
@@ -197,15 +173,7 @@ fn main() -> Result<()> {
             out,
             json,
         } => measure_cmd::compare_cmd(&measured, &results, out, json),
-        Command::Diagnose {
-            measured,
-            study,
-            work,
-            jobs,
-            json,
-            apply,
-            plugins,
-        } => measure_cmd::diagnose_cmd(&measured, &study, work, jobs, json, apply, &plugins),
+        Command::Diagnose(a) => measure_cmd::diagnose_cmd(&a),
         Command::Synthesize {
             study,
             hidden,

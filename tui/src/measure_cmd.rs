@@ -32,16 +32,42 @@ pub fn compare_cmd(
     Ok(())
 }
 
+/// What `studies diagnose` takes.
+#[derive(Debug, clap::Args)]
+pub struct DiagnoseArgs {
+    /// Measured-data directory.
+    #[arg(long)]
+    pub measured: std::path::PathBuf,
+    /// The baseline study file.
+    #[arg(long)]
+    pub study: std::path::PathBuf,
+    /// Directory of the baseline and sensitivity runs (default results/diagnose/<study>).
+    #[arg(long)]
+    pub work: Option<std::path::PathBuf>,
+    /// Worker threads in total (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Print the diagnosis as JSON (`ranking`, `verdict`).
+    #[arg(long)]
+    pub json: bool,
+    /// Write the study file amended with the flagged effect here.
+    #[arg(long)]
+    pub apply: Option<std::path::PathBuf>,
+    /// An effect plugin (a contact-law library that declares an effect) to add to the
+    /// candidates; repeatable. Its sensitivity run adds `+effect:PATH{param = strength}` to
+    /// every material's law.
+    #[arg(long = "plugin")]
+    pub plugins: Vec<String>,
+    /// Refinement rounds of the named effect: each runs the model at the fitted strength and
+    /// corrects it from that run's residual (one engine run each; 0 = the one-probe fit).
+    #[arg(long, default_value_t = 1)]
+    pub refine: usize,
+}
+
 /// `studies diagnose`.
-pub fn diagnose_cmd(
-    measured: &Path,
-    study: &Path,
-    work: Option<PathBuf>,
-    jobs: usize,
-    json: bool,
-    apply: Option<PathBuf>,
-    plugins: &[String],
-) -> Result<()> {
+pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
+    let (measured, study, jobs, json) = (&a.measured, &a.study, a.jobs, a.json);
+    let (work, apply, plugins) = (a.work.clone(), &a.apply, &a.plugins);
     let plugin_effects = plugin_effects(plugins)?;
     let m = measurements::load_dir(measured)?;
     let text =
@@ -55,6 +81,7 @@ pub fn diagnose_cmd(
         compare: CompareOptions::default(),
         plugin_effects: plugin_effects.clone(),
         progress: true,
+        refine: a.refine,
     };
     eprintln!(
         "diagnose: baseline and sensitivity runs in {} (finished runs are reused)",
@@ -71,7 +98,7 @@ pub fn diagnose_cmd(
         &work.join("diagnosis.json"),
         serde_json::to_string_pretty(&d)?.as_bytes(),
     )?;
-    if let Some(out) = &apply {
+    if let Some(out) = apply {
         let Some(name) = &d.flagged else {
             bail!("--apply: {}; no study file written", d.message);
         };

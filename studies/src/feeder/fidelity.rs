@@ -84,7 +84,7 @@ impl Fidelity {
                 dt_s: 2.5e-5,
                 fill_pct: 1.0,
                 settle_s: 0.15,
-                prime_max_s: 4.0,
+                prime_max_s: 8.0,
                 feed_s: 1.5,
                 sample_s: 0.01,
                 flow_window_s: 0.25,
@@ -94,25 +94,28 @@ impl Fidelity {
                 bands: 4,
                 max_particles: 20_000,
             },
-            // Tens of minutes: 2 mm bi-spheres, a deeper bed, several screw revolutions at the
-            // lowest speed.
+            // Tens of minutes a scenario on 2 cores: the quick particle size and stiffness, but
+            // bi-spheres (shape and interlocking) and a bed deep enough to cover the screws and
+            // the corner regions (about 3 cm over the screw axes), so the screws are fed by the
+            // hopper as in the experiments and the medium-fill feed factor and the corner forces
+            // mean something. 3 s from primed screws, the first second excluded.
             "standard" => Fidelity {
                 name: "standard".into(),
-                particle_diameter_m: 2.0e-3,
+                particle_diameter_m: 3.0e-3,
                 shape: ParticleShape::Bisphere { spacing: 0.5 },
-                youngs_modulus_pa: 1.0e7,
-                dt_s: 5.0e-6,
-                fill_pct: 8.0,
+                youngs_modulus_pa: 2.0e6,
+                dt_s: 2.5e-5,
+                fill_pct: 10.0,
                 settle_s: 0.3,
-                prime_max_s: 4.0,
-                feed_s: 6.0,
+                prime_max_s: 8.0,
+                feed_s: 3.0,
                 sample_s: 0.01,
                 flow_window_s: 0.5,
                 startup_s: 1.0,
                 checkpoint_s: 0.5,
                 vtk_s: 1.0,
                 bands: 5,
-                max_particles: 400_000,
+                max_particles: 100_000,
             },
             // The seed's: 1 mm bi-spheres, 1.5e-6 s, 60 s from medium fill; for clusters.
             "paper" => Fidelity {

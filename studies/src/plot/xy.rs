@@ -21,6 +21,9 @@ pub struct XyPlot<'a> {
     pub series: &'a [Series<'a>],
     /// Mark each data point with a dot as well.
     pub points: bool,
+    /// An x span drawn shaded behind the lines, with its legend label (e.g. the start-up a
+    /// comparison excludes).
+    pub shade: Option<(f64, f64, &'a str)>,
 }
 
 impl Figure for XyPlot<'_> {
@@ -34,6 +37,19 @@ impl Figure for XyPlot<'_> {
             y,
         };
         let mut chart = frame.draw(root)?;
+        if let Some((a, b, label)) = self.shade {
+            let grey = RGBColor(200, 200, 200).mix(0.5);
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(a, y.0), (b, y.1)],
+                    grey.filled(),
+                )))
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(move |(px, py)| {
+                    Rectangle::new([(px, py - 5), (px + 20, py + 5)], grey.filled())
+                });
+        }
         draw_lines(&mut chart, self.series, self.points)?;
         draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
     }
@@ -75,9 +91,22 @@ mod tests {
             y_label: "relative error (%)",
             series: &series,
             points: true,
+            shade: None,
         };
         xy_lines(&path, &plot, (900, 600)).unwrap();
         assert_png(&path, (900, 600), 15_000);
+        // A shaded span changes the image but not its size.
+        let shaded = dir.join("errors_shaded.png");
+        let plot = XyPlot {
+            shade: Some((1.0, 5.0, "start-up (excluded)")),
+            ..plot
+        };
+        xy_lines(&shaded, &plot, (900, 600)).unwrap();
+        assert_png(&shaded, (900, 600), 15_000);
+        assert_ne!(
+            std::fs::read(&path).unwrap(),
+            std::fs::read(&shaded).unwrap()
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
