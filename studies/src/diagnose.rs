@@ -30,6 +30,13 @@
 //! otherwise nothing is flagged. An effect is named only when it explains at least
 //! [`EXPLAINED_MIN`] and its strength change is at least [`STRENGTH_Z`] standard errors from
 //! zero.
+//!
+//! The one-probe fit is linear; an effect that saturates (cohesion does) is overestimated by
+//! it. [`refine`] rounds (`studies diagnose --refine N`, one by default) run the model at the
+//! fitted strength θₖ and remove the residual left there along the same chord signature,
+//! θₖ₊₁ = θₖ − Σ w s e(θₖ) / Σ w s² (a chord-Newton step; Dennis & Schnabel 1996, *Numerical
+//! Methods for Unconstrained Optimization and Nonlinear Equations*, §5.4). The explained share
+//! and the uncertainty then come from that real run instead of the linear prediction.
 
 use crate::compare::{self, CompareOptions, Comparison};
 use crate::measurements::Measurement;

@@ -22,11 +22,16 @@ fn root() -> PathBuf {
 }
 
 fn opts() -> DiagnoseOptions {
+    opts_with(Vec::new())
+}
+
+/// Options with these plugin-declared effects among the candidates.
+fn opts_with(plugin_effects: Vec<Effect>) -> DiagnoseOptions {
     DiagnoseOptions {
         work_dir: root().join("work"),
         jobs: 2,
         compare: CompareOptions::default(),
-        plugin_effects: Vec::new(),
+        plugin_effects,
         progress: true,
         refine: REFINE,
     }
@@ -38,17 +43,17 @@ fn synth(name: &str, hidden: Option<(&Effect, f64)>, seed: u64) -> PathBuf {
     out
 }
 
-fn diagnose(measured: &Path) -> Diagnosis {
+fn diagnose(measured: &Path, opts: &DiagnoseOptions) -> Diagnosis {
     let m = measurements::load_dir(measured).unwrap();
-    let (d, _) = diagnose::diagnose(&m, BASELINE, FILE, &opts()).unwrap();
+    let (d, _) = diagnose::diagnose(&m, BASELINE, FILE, opts).unwrap();
     eprintln!("{}", diagnose::table(&d));
     d
 }
 
 /// Adds the flagged effect at its fitted strength, runs the amended study and returns
 /// (baseline error, amended error).
-fn apply_and_compare(measured: &Path, d: &Diagnosis, tag: &str) -> (f64, f64) {
-    let e = Effect::parse(d.flagged.as_deref().unwrap()).unwrap();
+fn apply_and_compare(measured: &Path, d: &Diagnosis, e: &Effect) -> (f64, f64) {
+    let tag = e.name();
     let base = feedtwin_studies::study::parse_study(BASELINE, FILE).unwrap();
     let study = e
         .apply(BASELINE, FILE, &base, d.ranking[0].strength)
@@ -61,13 +66,13 @@ fn apply_and_compare(measured: &Path, d: &Diagnosis, tag: &str) -> (f64, f64) {
     (d.baseline_error, after.overall_error)
 }
 
-/// Checks the loop for one hidden effect drawn in its range by `seed`.
-fn full_loop(effect: Effect, seed: u64) {
+/// Checks the loop for one hidden effect drawn in its range by `seed`, with `opts`' candidates.
+fn full_loop(effect: Effect, seed: u64, opts: &DiagnoseOptions) {
     let (lo, hi) = effect.hidden_range();
     let strength = lo + (hi - lo) * synthesize::Rng::new(seed).uniform();
     let name = format!("measured-{}", effect.name());
     let measured = synth(&name, Some((&effect, strength)), seed);
-    let d = diagnose(&measured);
+    let d = diagnose(&measured, opts);
     assert_eq!(d.verdict, "explained", "{}", d.message);
     assert_eq!(
         d.ranking[0].effect,
@@ -76,7 +81,7 @@ fn full_loop(effect: Effect, seed: u64) {
         diagnose::table(&d)
     );
     assert_eq!(d.flagged.as_deref(), Some(effect.name().as_str()));
-    let (before, after) = apply_and_compare(&measured, &d, &effect.name());
+    let (before, after) = apply_and_compare(&measured, &d, &effect);
     let fall = 1.0 - after / before;
     eprintln!(
         "{}: hidden {strength:.4}, fitted {:.4} ± {:.4}, explained {:.1} %, error {before:.4} -> {after:.4} (fall {:.0} %)",
@@ -91,13 +96,13 @@ fn full_loop(effect: Effect, seed: u64) {
 
 #[test]
 fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_nothing() {
-    full_loop(Effect::Cohesion, 11);
+    full_loop(Effect::Cohesion, 11, &opts());
     // Control: the baseline itself with measurement artefacts. Its engine run is the
     // diagnosis' baseline run, copied so the runner reuses it.
     let engine = root().join("measured-control").join("engine");
     copy_dir(&opts().work_dir.join("baseline"), &engine);
     let measured = synth("measured-control", None, 5);
-    let d = diagnose(&measured);
+    let d = diagnose(&measured, &opts());
     assert!(!d.misfit, "{}", d.message);
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
@@ -107,20 +112,30 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 #[test]
 #[ignore = "fails: rolling μr 0.39 hidden is ranked first (45 %) but its misfit is below detection (rms z 0.14, Δχ² < 1) in 1 s of catch-scale data; two more engine runs"]
 fn hidden_rolling_is_ranked_first() {
-    full_loop(Effect::Rolling, 12);
+    full_loop(Effect::Rolling, 12, &opts());
 }
 
 #[test]
 #[ignore = "two more engine runs (passes: μs 0.497 hidden, fitted 0.509 ± 0.082, error falls 80 %)"]
 fn hidden_wall_friction_is_ranked_first() {
-    full_loop(Effect::WallFriction, 13);
+    full_loop(Effect::WallFriction, 13, &opts());
+}
+
+/// A plugin-declared effect (the capillary liquid bridge of examples/plugin-capillary,
+/// surface tension in N/m) hidden in the data, with the plugin among the candidates.
+#[test]
+#[ignore = "three more engine runs"]
+fn a_hidden_plugin_effect_is_ranked_first() {
+    let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
+    let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
+    full_loop(e.clone(), 15, &opts_with(vec![e]));
 }
 
 #[test]
 #[ignore = "one more engine run (passes: density 2300 gives rms z 2.48, best candidate explains 23 %)"]
 fn a_changed_density_is_unexplained() {
     let measured = synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
-    let d = diagnose(&measured);
+    let d = diagnose(&measured, &opts());
     assert!(d.misfit, "{}", d.message);
     assert_eq!(d.verdict, "unexplained", "{}", diagnose::table(&d));
     assert!(d.message.starts_with("no candidate explains the misfit"));

@@ -4,8 +4,7 @@
 //! version, refused parameters, runtime error code, panic in create or compute) is reported as
 //! its own error with its message, without crashing the host.
 //!
-//! The plugin libraries are dev-dependencies of this crate, so cargo builds them into
-//! `target/<profile>/deps` beside this test binary (STACK.md, pitfall 5).
+//! The plugin libraries are found by [`feedtwin_tests::plugin_library`].
 
 use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, MaterialTable};
 use feedtwin_core::plugin::{Plugin, PluginError};
@@ -13,17 +12,8 @@ use feedtwin_studies::{bench, laws, plugins};
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// The shared library of the crate `name` (underscored) next to this test binary.
 fn so(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test binary path");
-    let dir = exe.parent().expect("deps directory");
-    let p = dir.join(format!(
-        "{}{name}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    ));
-    assert!(p.is_file(), "{} was not built", p.display());
-    p
+    feedtwin_tests::plugin_library(name)
 }
 
 fn hm() -> String {
