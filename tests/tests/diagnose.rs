@@ -2,77 +2,107 @@
 //! (issue 8): the diagnosis ranks the hidden effect first, adding it makes the error fall by at
 //! least 70 %, control data flag nothing, and an effect outside the candidates is unexplained.
 //!
-//! All runs use `examples/hidden-effect/baseline.toml` (about 1800 coarse particles, 1.4 s of
-//! feeding). Run directories live under CARGO_TARGET_TMPDIR and are reused by a rerun, and
-//! the control reuses the diagnosis' baseline run, so the CI test makes six engine runs.
+//! Two baselines: `examples/hidden-effect/baseline.toml` (about 1800 coarse particles over
+//! starved screws, 1.4 s of feeding), used in CI, and `flooded.toml` beside it (a bed five
+//! times deeper, flooded screws), where the packing of the bed sets the feed factor and
+//! rolling resistance becomes identifiable. Run directories live under CARGO_TARGET_TMPDIR and
+//! are reused by a rerun, and the control reuses the diagnosis' baseline run, so the CI test
+//! makes seven engine runs (synthesis, baseline, three probes, one refinement, the amended
+//! model).
 
 use feedtwin_studies::compare::{self, CompareOptions};
 use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis, Effect};
 use feedtwin_studies::{measurements, synthesize};
 use std::path::{Path, PathBuf};
 
-const BASELINE: &str = include_str!("../../examples/hidden-effect/baseline.toml");
-const FILE: &str = "examples/hidden-effect/baseline.toml";
+/// A baseline study and the directory its runs go to.
+struct Case {
+    text: &'static str,
+    file: &'static str,
+    dir: &'static str,
+}
+
+const SHALLOW: Case = Case {
+    text: include_str!("../../examples/hidden-effect/baseline.toml"),
+    file: "examples/hidden-effect/baseline.toml",
+    dir: "diagnose-loop",
+};
+
+const FLOODED: Case = Case {
+    text: include_str!("../../examples/hidden-effect/flooded.toml"),
+    file: "examples/hidden-effect/flooded.toml",
+    dir: "diagnose-loop-flooded",
+};
 
 /// Refinement rounds of the named effect, as `studies diagnose` runs by default.
 const REFINE: usize = 1;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_TARGET_TMPDIR")).join("diagnose-loop")
-}
+impl Case {
+    fn root(&self) -> PathBuf {
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(self.dir)
+    }
 
-fn opts() -> DiagnoseOptions {
-    opts_with(Vec::new())
-}
+    fn opts(&self) -> DiagnoseOptions {
+        self.opts_with(Vec::new())
+    }
 
-/// Options with these plugin-declared effects among the candidates.
-fn opts_with(plugin_effects: Vec<Effect>) -> DiagnoseOptions {
-    DiagnoseOptions {
-        work_dir: root().join("work"),
-        jobs: 2,
-        compare: CompareOptions::default(),
-        plugin_effects,
-        progress: true,
-        refine: REFINE,
+    /// Options with these plugin-declared effects among the candidates.
+    fn opts_with(&self, plugin_effects: Vec<Effect>) -> DiagnoseOptions {
+        DiagnoseOptions {
+            work_dir: self.root().join("work"),
+            jobs: 2,
+            compare: CompareOptions::default(),
+            plugin_effects,
+            progress: true,
+            refine: REFINE,
+        }
+    }
+
+    fn synth(&self, name: &str, hidden: Option<(&Effect, f64)>, seed: u64) -> PathBuf {
+        let out = self.root().join(name);
+        synthesize::synthesize(
+            self.text,
+            self.file,
+            hidden,
+            seed,
+            &Default::default(),
+            2,
+            &out,
+        )
+        .unwrap();
+        out
+    }
+
+    fn diagnose(&self, measured: &Path, opts: &DiagnoseOptions) -> Diagnosis {
+        let m = measurements::load_dir(measured).unwrap();
+        let (d, _) = diagnose::diagnose(&m, self.text, self.file, opts).unwrap();
+        eprintln!("{}", diagnose::table(&d));
+        d
+    }
+
+    /// Adds the flagged effect at its fitted strength, runs the amended study and returns
+    /// (baseline error, amended error).
+    fn apply_and_compare(&self, measured: &Path, d: &Diagnosis, e: &Effect) -> (f64, f64) {
+        let base = feedtwin_studies::study::parse_study(self.text, self.file).unwrap();
+        let study = e
+            .apply(self.text, self.file, &base, d.ranking[0].strength)
+            .unwrap();
+        let dir = self.root().join(format!("amended-{}", e.name()));
+        assert!(diagnose::run_quiet(&study, &dir, 2).unwrap());
+        let m = measurements::load_dir(measured).unwrap();
+        let after = compare::compare(&m, &dir, &CompareOptions::default()).unwrap();
+        eprintln!("{}", compare::table(&after));
+        (d.baseline_error, after.overall_error)
     }
 }
 
-fn synth(name: &str, hidden: Option<(&Effect, f64)>, seed: u64) -> PathBuf {
-    let out = root().join(name);
-    synthesize::synthesize(BASELINE, FILE, hidden, seed, &Default::default(), 2, &out).unwrap();
-    out
-}
-
-fn diagnose(measured: &Path, opts: &DiagnoseOptions) -> Diagnosis {
-    let m = measurements::load_dir(measured).unwrap();
-    let (d, _) = diagnose::diagnose(&m, BASELINE, FILE, opts).unwrap();
-    eprintln!("{}", diagnose::table(&d));
-    d
-}
-
-/// Adds the flagged effect at its fitted strength, runs the amended study and returns
-/// (baseline error, amended error).
-fn apply_and_compare(measured: &Path, d: &Diagnosis, e: &Effect) -> (f64, f64) {
-    let tag = e.name();
-    let base = feedtwin_studies::study::parse_study(BASELINE, FILE).unwrap();
-    let study = e
-        .apply(BASELINE, FILE, &base, d.ranking[0].strength)
-        .unwrap();
-    let dir = root().join(format!("amended-{tag}"));
-    assert!(diagnose::run_quiet(&study, &dir, 2).unwrap());
-    let m = measurements::load_dir(measured).unwrap();
-    let after = compare::compare(&m, &dir, &CompareOptions::default()).unwrap();
-    eprintln!("{}", compare::table(&after));
-    (d.baseline_error, after.overall_error)
-}
-
 /// Checks the loop for one hidden effect drawn in its range by `seed`, with `opts`' candidates.
-fn full_loop(effect: Effect, seed: u64, opts: &DiagnoseOptions) {
+fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
     let (lo, hi) = effect.hidden_range();
     let strength = lo + (hi - lo) * synthesize::Rng::new(seed).uniform();
     let name = format!("measured-{}", effect.name());
-    let measured = synth(&name, Some((&effect, strength)), seed);
-    let d = diagnose(&measured, opts);
+    let measured = case.synth(&name, Some((&effect, strength)), seed);
+    let d = case.diagnose(&measured, opts);
     assert_eq!(d.verdict, "explained", "{}", d.message);
     assert_eq!(
         d.ranking[0].effect,
@@ -81,7 +111,7 @@ fn full_loop(effect: Effect, seed: u64, opts: &DiagnoseOptions) {
         diagnose::table(&d)
     );
     assert_eq!(d.flagged.as_deref(), Some(effect.name().as_str()));
-    let (before, after) = apply_and_compare(&measured, &d, &effect);
+    let (before, after) = case.apply_and_compare(&measured, &d, &effect);
     let fall = 1.0 - after / before;
     eprintln!(
         "{}: hidden {strength:.4}, fitted {:.4} ± {:.4}, explained {:.1} %, error {before:.4} -> {after:.4} (fall {:.0} %)",
@@ -96,29 +126,51 @@ fn full_loop(effect: Effect, seed: u64, opts: &DiagnoseOptions) {
 
 #[test]
 fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_nothing() {
-    full_loop(Effect::Cohesion, 11, &opts());
+    let case = &SHALLOW;
+    full_loop(case, Effect::Cohesion, 11, &case.opts());
     // Control: the baseline itself with measurement artefacts. Its engine run is the
     // diagnosis' baseline run, copied so the runner reuses it.
-    let engine = root().join("measured-control").join("engine");
-    copy_dir(&opts().work_dir.join("baseline"), &engine);
-    let measured = synth("measured-control", None, 5);
-    let d = diagnose(&measured, &opts());
+    let engine = case.root().join("measured-control").join("engine");
+    copy_dir(&case.opts().work_dir.join("baseline"), &engine);
+    let measured = case.synth("measured-control", None, 5);
+    let d = case.diagnose(&measured, &case.opts());
     assert!(!d.misfit, "{}", d.message);
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
     assert_eq!(d.verdict, "explained");
 }
 
+/// Rolling resistance over flooded screws: it loosens the packing in the flights, so the
+/// feed factor falls (μr 0.5 against 0 at 243 rpm: 95.3 against 107.8 kg/h in one run each).
 #[test]
-#[ignore = "fails: rolling μr 0.39 hidden is ranked first (45 %) but its misfit is below detection (rms z 0.14, Δχ² < 1) in 1 s of catch-scale data; two more engine runs"]
-fn hidden_rolling_is_ranked_first() {
-    full_loop(Effect::Rolling, 12, &opts());
+#[ignore = "seven engine runs of 9200 particles, about 20 minutes on 2 cores"]
+fn hidden_rolling_over_flooded_screws_is_ranked_first() {
+    let case = &FLOODED;
+    full_loop(case, Effect::Rolling, 12, &case.opts());
+}
+
+/// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
+/// carry whatever reaches them): the diagnosis must then not name a wrong effect.
+#[test]
+#[ignore = "two more engine runs (passes: μr 0.39 hidden gives rms z 0.14, nothing is flagged)"]
+fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
+    let case = &SHALLOW;
+    let (lo, hi) = Effect::Rolling.hidden_range();
+    let strength = lo + (hi - lo) * synthesize::Rng::new(12).uniform();
+    let measured = case.synth("measured-rolling", Some((&Effect::Rolling, strength)), 12);
+    let d = case.diagnose(&measured, &case.opts());
+    assert!(
+        d.flagged.is_none() || d.flagged.as_deref() == Some("rolling"),
+        "{}",
+        diagnose::table(&d)
+    );
 }
 
 #[test]
 #[ignore = "two more engine runs (passes: μs 0.497 hidden, fitted 0.509 ± 0.082, error falls 80 %)"]
 fn hidden_wall_friction_is_ranked_first() {
-    full_loop(Effect::WallFriction, 13, &opts());
+    let case = &SHALLOW;
+    full_loop(case, Effect::WallFriction, 13, &case.opts());
 }
 
 /// A plugin-declared effect (the capillary liquid bridge of examples/plugin-capillary,
@@ -128,14 +180,16 @@ fn hidden_wall_friction_is_ranked_first() {
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
-    full_loop(e.clone(), 15, &opts_with(vec![e]));
+    let case = &SHALLOW;
+    full_loop(case, e.clone(), 15, &case.opts_with(vec![e]));
 }
 
 #[test]
 #[ignore = "one more engine run (passes: density 2300 gives rms z 2.48, best candidate explains 23 %)"]
 fn a_changed_density_is_unexplained() {
-    let measured = synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
-    let d = diagnose(&measured, &opts());
+    let case = &SHALLOW;
+    let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
+    let d = case.diagnose(&measured, &case.opts());
     assert!(d.misfit, "{}", d.message);
     assert_eq!(d.verdict, "unexplained", "{}", diagnose::table(&d));
     assert!(d.message.starts_with("no candidate explains the misfit"));
@@ -160,7 +214,7 @@ fn copy_dir(from: &Path, to: &Path) {
 fn the_walk_through_measured_set_matches_its_baseline() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/hidden-effect/measured");
     let m = measurements::load_dir(&dir).unwrap();
-    let base = feedtwin_studies::study::parse_study(BASELINE, FILE).unwrap();
+    let base = feedtwin_studies::study::parse_study(SHALLOW.text, SHALLOW.file).unwrap();
     let s = &base.scenarios(1)[0];
     assert_eq!(m.len(), 1);
     let c = &m[0].conditions;
