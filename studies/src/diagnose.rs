@@ -31,12 +31,16 @@
 //! [`EXPLAINED_MIN`] and its strength change is at least [`STRENGTH_Z`] standard errors from
 //! zero.
 //!
-//! The one-probe fit is linear; an effect that saturates (cohesion does) is overestimated by
-//! it. [`refine`] rounds (`studies diagnose --refine N`, one by default) run the model at the
-//! fitted strength θₖ and remove the residual left there along the same chord signature,
-//! θₖ₊₁ = θₖ − Σ w s e(θₖ) / Σ w s² (a chord-Newton step; Dennis & Schnabel 1996, *Numerical
-//! Methods for Unconstrained Optimization and Nonlinear Equations*, §5.4). The explained share
-//! and the uncertainty then come from that real run instead of the linear prediction.
+//! The one-probe fit is linear. Two things can fool it: candidates whose signatures are nearly
+//! collinear (cohesion, wall friction and rolling resistance all lower the flow), and effects
+//! that saturate (cohesion does), which it overestimates. With `--refine N` (one by default)
+//! every candidate that passed the gates is therefore run at its fitted strength, and the one
+//! whose real run removes the most χ² is named if that Δχ² is at least [`TARGETED_CHI2`]
+//! ([`choose_verified`]); otherwise no candidate explains the misfit. Each such run also
+//! corrects the strength along the same chord signature, θₖ₊₁ = θₖ − Σ w s e(θₖ) / Σ w s²
+//! ([`refine`], a chord-Newton step; Dennis & Schnabel 1996, *Numerical Methods for
+//! Unconstrained Optimization and Nonlinear Equations*, §5.4), and rounds 2..N refine the
+//! named effect alone. The explained share then comes from the real run.
 
 use crate::compare::{self, CompareOptions, Comparison};
 use crate::measurements::Measurement;
@@ -49,6 +53,11 @@ use std::sync::Arc;
 pub const MISFIT_Z2: f64 = 4.0;
 /// Δχ² one candidate must remove for a significant misfit along it (3σ for one parameter).
 pub const TARGETED_CHI2: f64 = 9.0;
+/// Verified candidates whose runs remove within this much χ² of the best one's are reported
+/// as alternatives the data cannot tell apart (same number of parameters, so Δχ² is ΔAIC;
+/// Burnham & Anderson 2002, *Model Selection and Multimodel Inference*, §2.6: below 2 both
+/// models have substantial support).
+pub const AMBIGUOUS_CHI2: f64 = 2.0;
 /// Smallest share of the residual χ² an effect must remove to be named.
 pub const EXPLAINED_MIN: f64 = 0.6;
 /// Smallest |Δθ| / σ_θ for a named effect.
@@ -204,7 +213,9 @@ impl Effect {
     /// pharmaceutical powder whose signal in the CI case (examples/hidden-effect, 1 s of
     /// steady feeding) stands at least about three times above the scatter of two runs of the
     /// same physics (measured: wall μs 0.36 against the baseline's 0.1 gives an overall error
-    /// of only 0.20 against a floor of 0.07, rolling μr 0.29 gives 0.04, below the floor).
+    /// of only 0.20 against a floor of 0.07). Rolling resistance leaves no trace over the
+    /// starved screws of that case at any μr (0.29 gives 0.04, below the floor); over flooded
+    /// screws (`flooded.toml` beside it) μr 0.5 lowers the feed factor by 12 %.
     pub fn hidden_range(&self) -> (f64, f64) {
         match self {
             Effect::Cohesion => (0.08, 0.2),
@@ -437,9 +448,9 @@ pub struct DiagnoseOptions {
     pub plugin_effects: Vec<Effect>,
     /// One line on stderr per finished run.
     pub progress: bool,
-    /// Refinement rounds for the named effect: each runs the model at the fitted strength and
-    /// corrects the strength from that run's residual ([`refine`]); 0 keeps the one-probe
-    /// linear fit.
+    /// Verification and refinement rounds: round 1 runs every candidate that passed the gates
+    /// at its fitted strength and names the best real run ([`choose_verified`]); rounds 2..N
+    /// refine the named effect ([`refine`]); 0 keeps the one-probe linear fit.
     pub refine: usize,
 }
 
@@ -485,6 +496,8 @@ pub struct Refinement {
     pub overall_error: f64,
     /// Its rms error in units of the uncertainties.
     pub rms_z: f64,
+    /// χ² it removes from the baseline's (on the baseline's observables and weights).
+    pub chi2_drop: f64,
     /// The corrected strength.
     pub next_strength: f64,
 }
@@ -496,6 +509,10 @@ pub struct Diagnosis {
     pub verdict: String,
     /// The named effect, if any.
     pub flagged: Option<String>,
+    /// Other candidates whose verification runs explain the misfit as well as the named one's
+    /// (within [`AMBIGUOUS_CHI2`]): these data cannot tell them apart.
+    #[serde(default)]
+    pub alternatives: Vec<String>,
     /// Candidates, best first.
     pub ranking: Vec<Ranked>,
     /// The baseline's overall error.
@@ -530,7 +547,8 @@ fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64)
 /// would not give a better local slope, since the scatter between two runs of the same
 /// physics dominates a difference over a short interval. A saturating effect, whose chord
 /// is steeper than its slope at the fit, is approached from one side without overshoot.
-/// Updates strength, uncertainty and the explained share (now from the real run).
+/// Updates the strength and its uncertainty, and sets the explained share and Δχ² to what the
+/// run really gave (not the linear prediction).
 pub fn refine(
     r: &mut Ranked,
     base: &Comparison,
@@ -562,6 +580,9 @@ pub fn refine(
     let next = (r.strength + d).clamp(range.0, range.1);
     let d = next - r.strength;
     let chi0 = chi2(&e0, &w, &s, 0.0);
+    // The run's own χ² (what the effect at that strength really removes), and the linear
+    // prediction for the corrected strength only for its uncertainty.
+    let c_run = chi2(&e1, &w, &s, 0.0);
     let c = chi2(&e1, &w, &s, d);
     let n = e0.len().max(1);
     let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
@@ -569,29 +590,32 @@ pub fn refine(
         strength: r.strength,
         overall_error: at.overall_error,
         rms_z: at.rms_z,
+        chi2_drop: chi0 - c_run,
         next_strength: next,
     });
     r.strength = next;
     r.uncertainty = birge / sws.sqrt();
     r.explained = if chi0 > 0.0 {
-        (1.0 - c / chi0).max(0.0)
+        (1.0 - c_run / chi0).max(0.0)
     } else {
         0.0
     };
     let pred: Vec<f64> = e1.iter().zip(&s).map(|(e, s)| e + s * d).collect();
     r.predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    r.chi2_drop = chi0 - c;
+    r.chi2_drop = chi0 - c_run;
     let (lo, hi) = (
         r.baseline_strength.min(r.probe_strength),
         r.baseline_strength.max(r.probe_strength),
     );
     r.extrapolated = next < lo - 1e-12 || next > hi + 1e-12;
+    let last = r.refinements.last().expect("pushed above");
     r.note = format!(
-        "{}; refined from {:.4} (a run there: error {:.3}, rms z {:.2})",
-        r.note,
-        r.refinements.last().map_or(f64::NAN, |x| x.strength),
+        "a run at {:.4} explains {:.0} % (Δχ² {:.1}, error {:.3}); corrected to {:.4}",
+        last.strength,
+        100.0 * r.explained,
+        last.chi2_drop,
         at.overall_error,
-        at.rms_z
+        next
     );
 }
 
@@ -668,6 +692,56 @@ pub fn attribute(
     (out, misfit || targeted, chi0 / n as f64)
 }
 
+/// The linear fit's gates for naming a candidate: it explains enough of the residual, at a
+/// strength far enough from the baseline's.
+fn passes_gates(r: &Ranked) -> bool {
+    r.explained >= EXPLAINED_MIN
+        && (r.strength - r.baseline_strength).abs() / r.uncertainty >= STRENGTH_Z
+}
+
+/// After a run of each gated candidate at its fitted strength ([`refine`] round 1): puts the
+/// verified candidates first, by the χ² their runs removed, and names the best if that is
+/// significant (Δχ² ≥ [`TARGETED_CHI2`]); otherwise no candidate explains the misfit.
+pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<String>, String) {
+    ranking.sort_by(|a, b| {
+        let key = |r: &Ranked| (!r.refinements.is_empty(), r.chi2_drop);
+        let (ka, kb) = (key(a), key(b));
+        kb.0.cmp(&ka.0).then(kb.1.total_cmp(&ka.1))
+    });
+    for r in ranking.iter_mut() {
+        r.flagged = false;
+    }
+    match ranking.first_mut().filter(|b| !b.refinements.is_empty()) {
+        Some(b) if b.chi2_drop >= TARGETED_CHI2 => {
+            b.flagged = true;
+            ("explained".into(), Some(b.effect.clone()), named(b))
+        }
+        best => (
+            "unexplained".into(),
+            None,
+            format!(
+                "no candidate explains the misfit (rms z = {:.2}): a run at each fitted strength removes at most Δχ² = {:.1} (< {TARGETED_CHI2}){}",
+                z2.sqrt(),
+                best.as_ref().map_or(0.0, |b| b.chi2_drop),
+                best.as_ref()
+                    .map_or(String::new(), |b| format!(", by {}", b.effect))
+            ),
+        ),
+    }
+}
+
+/// The verified candidates whose runs remove within [`AMBIGUOUS_CHI2`] of the named one's χ².
+pub fn ambiguous(ranking: &[Ranked]) -> Vec<String> {
+    let Some(b) = ranking.first().filter(|b| b.flagged) else {
+        return Vec::new();
+    };
+    ranking[1..]
+        .iter()
+        .filter(|r| !r.refinements.is_empty() && b.chi2_drop - r.chi2_drop < AMBIGUOUS_CHI2)
+        .map(|r| r.effect.clone())
+        .collect()
+}
+
 /// The verdict's sentence for the named effect.
 fn named(b: &Ranked) -> String {
     let rounds = match b.refinements.len() {
@@ -719,10 +793,7 @@ pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option
         );
     }
     match ranking.first_mut() {
-        Some(b)
-            if b.explained >= EXPLAINED_MIN
-                && (b.strength - b.baseline_strength).abs() / b.uncertainty >= STRENGTH_Z =>
-        {
+        Some(b) if passes_gates(b) => {
             b.flagged = true;
             ("explained".into(), Some(b.effect.clone()), named(b))
         }
@@ -776,25 +847,66 @@ pub fn diagnose(
         cmps.push((e, t0, tp, compare::compare(measured, dir, &opts.compare)?));
     }
     let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
-    let (verdict, flagged, mut message) = verdict(&mut ranking, misfit, z2);
-    if let Some(r) = ranking.iter_mut().find(|r| r.flagged) {
-        let (e, _, _, probe) = cmps
+    let (mut verdict, mut flagged, mut message) = verdict(&mut ranking, misfit, z2);
+    let mut alternatives = Vec::new();
+    if misfit && opts.refine > 0 && ranking.iter().any(passes_gates) {
+        let effect_of = |r: &Ranked| {
+            cmps.iter()
+                .find(|c| c.0.name() == r.effect)
+                .expect("a ranked effect was probed")
+        };
+        // Round 1: a run of every candidate that passed the linear gates, at its fitted
+        // strength; the one whose real run removes the most χ² is named, if that is
+        // significant. Nearly collinear signatures (cohesion, wall friction and rolling all
+        // lower the flow) are told apart here, not by the linear fit.
+        let gated: Vec<usize> = (0..ranking.len())
+            .filter(|&k| passes_gates(&ranking[k]))
+            .collect();
+        let runs: Vec<(Study, PathBuf)> = gated
             .iter()
-            .find(|c| c.0.name() == r.effect)
-            .expect("a ranked effect was probed");
-        for _ in 0..opts.refine {
-            let dir = probe_dir(&opts.work_dir, e, r.strength);
-            let study = e.apply(study_text, study_file, &base, r.strength)?;
-            run_many(&[(study, dir.clone())], opts.jobs, opts.progress)?;
-            let at = compare::compare(measured, &dir, &opts.compare)?;
-            refine(r, &cmp0, probe, &at, e.range());
+            .map(|&k| {
+                let (e, ..) = effect_of(&ranking[k]);
+                let st = e.apply(study_text, study_file, &base, ranking[k].strength)?;
+                Ok((st, probe_dir(&opts.work_dir, e, ranking[k].strength)))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        run_many(&runs, opts.jobs, opts.progress)?;
+        for (&k, (_, dir)) in gated.iter().zip(&runs) {
+            let (e, _, _, probe) = effect_of(&ranking[k]);
+            let at = compare::compare(measured, dir, &opts.compare)?;
+            refine(&mut ranking[k], &cmp0, probe, &at, e.range());
         }
-        message = named(r);
+        (verdict, flagged, message) = choose_verified(&mut ranking, z2);
+        if let Some(b) = ranking.first_mut().filter(|b| b.flagged) {
+            // Further rounds refine the named effect alone.
+            let (e, _, _, probe) = effect_of(b);
+            for _ in 1..opts.refine {
+                let dir = probe_dir(&opts.work_dir, e, b.strength);
+                let st = e.apply(study_text, study_file, &base, b.strength)?;
+                run_many(&[(st, dir.clone())], opts.jobs, opts.progress)?;
+                let at = compare::compare(measured, &dir, &opts.compare)?;
+                refine(b, &cmp0, probe, &at, e.range());
+            }
+            message = named(b);
+        }
+        alternatives = ambiguous(&ranking);
+        if !alternatives.is_empty() {
+            message = format!(
+                "{message}; {} explain{} it as well (Δχ² within {AMBIGUOUS_CHI2}): one operating point cannot tell them apart, a second (another fill level or screw speed) would",
+                alternatives
+                    .iter()
+                    .map(|a| format!("`{a}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if alternatives.len() == 1 { "s" } else { "" }
+            );
+        }
     }
     Ok((
         Diagnosis {
             verdict,
             flagged,
+            alternatives,
             ranking,
             baseline_error: cmp0.overall_error,
             baseline_rms_z: cmp0.rms_z,
@@ -1011,7 +1123,63 @@ mod tests {
         assert_eq!(r.refinements[0].strength, first);
         // The error of θ₁ = 0.180 was 0.030 above θ*; four rounds leave less than a third.
         assert!(last - 0.15 < (first - 0.15) / 3.0, "{last}");
-        assert!(r.note.contains("refined from"), "{}", r.note);
+        assert!(r.note.starts_with("a run at"), "{}", r.note);
+        // The explained share is the last run's: it removed most of the baseline's χ².
+        assert!(r.explained > 0.9 && r.explained < 1.0, "{}", r.explained);
+    }
+
+    /// Three candidates pass the linear gates; the verification runs decide: the one whose run
+    /// removed the most χ² is named (rolling here, although the linear fit ranked it last),
+    /// and when no run removes Δχ² ≥ 9 nothing is.
+    #[test]
+    fn verification_runs_decide_between_collinear_candidates() {
+        let ranked = |effect: &str, explained: f64, drop: Option<f64>| Ranked {
+            effect: effect.into(),
+            explained,
+            strength: 0.3,
+            uncertainty: 0.05,
+            unit: "-".into(),
+            baseline_strength: 0.0,
+            probe_strength: 0.3,
+            extrapolated: false,
+            predicted_error: 0.0,
+            chi2_drop: drop.unwrap_or(20.0),
+            flagged: effect == "cohesion",
+            note: String::new(),
+            refinements: drop
+                .map(|d| Refinement {
+                    strength: 0.3,
+                    overall_error: 0.1,
+                    rms_z: 1.0,
+                    chi2_drop: d,
+                    next_strength: 0.3,
+                })
+                .into_iter()
+                .collect(),
+        };
+        let mut r = vec![
+            ranked("cohesion", 0.95, Some(-11.0)),
+            ranked("wall_friction", 0.93, Some(12.0)),
+            ranked("rolling", 0.88, Some(16.0)),
+            ranked("capillary", 0.2, None),
+        ];
+        let (v, f, m) = choose_verified(&mut r, 4.0);
+        assert_eq!((v.as_str(), f.as_deref()), ("explained", Some("rolling")));
+        let order: Vec<&str> = r.iter().map(|r| r.effect.as_str()).collect();
+        assert_eq!(order, ["rolling", "wall_friction", "cohesion", "capillary"]);
+        assert!(r[0].flagged && r.iter().skip(1).all(|r| !r.flagged));
+        assert!(m.contains("missing `rolling`"), "{m}");
+        assert!(ambiguous(&r).is_empty(), "16 against 12: apart");
+        r[1].chi2_drop = 14.5;
+        assert_eq!(ambiguous(&r), ["wall_friction"]);
+        let mut r = vec![
+            ranked("cohesion", 0.95, Some(3.0)),
+            ranked("rolling", 0.88, Some(5.0)),
+        ];
+        let (v, f, m) = choose_verified(&mut r, 4.0);
+        assert_eq!((v.as_str(), f), ("unexplained", None));
+        assert!(m.starts_with("no candidate explains the misfit"), "{m}");
+        assert!(m.contains("Δχ² = 5.0") && m.contains("by rolling"), "{m}");
     }
 
     #[test]

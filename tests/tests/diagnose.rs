@@ -143,7 +143,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// Rolling resistance over flooded screws: it loosens the packing in the flights, so the
 /// feed factor falls (μr 0.5 against 0 at 243 rpm: 95.3 against 107.8 kg/h in one run each).
 #[test]
-#[ignore = "seven engine runs of 9200 particles, about 20 minutes on 2 cores"]
+#[ignore = "fails: μr 0.39 hidden leaves a clear misfit, but the runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative; eight engine runs of 9200 particles, about 25 minutes on 2 cores"]
 fn hidden_rolling_over_flooded_screws_is_ranked_first() {
     let case = &FLOODED;
     full_loop(case, Effect::Rolling, 12, &case.opts());

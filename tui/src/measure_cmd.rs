@@ -58,8 +58,9 @@ pub struct DiagnoseArgs {
     /// every material's law.
     #[arg(long = "plugin")]
     pub plugins: Vec<String>,
-    /// Refinement rounds of the named effect: each runs the model at the fitted strength and
-    /// corrects it from that run's residual (one engine run each; 0 = the one-probe fit).
+    /// Verification and refinement rounds: round 1 runs every plausible candidate at its fitted
+    /// strength and names the one whose run removes the most misfit; rounds 2..N refine its
+    /// strength (one engine run each). 0 keeps the one-probe linear fit.
     #[arg(long, default_value_t = 1)]
     pub refine: usize,
 }
