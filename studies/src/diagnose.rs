@@ -577,15 +577,20 @@ pub fn refine(
         })
         .collect();
     let (d, sws) = fit(&e1, &w, &s);
-    let next = (r.strength + d).clamp(range.0, range.1);
-    let d = next - r.strength;
+    let mut next = (r.strength + d).clamp(range.0, range.1);
     let chi0 = chi2(&e0, &w, &s, 0.0);
     // The run's own χ² (what the effect at that strength really removes), and the linear
     // prediction for the corrected strength only for its uncertainty.
     let c_run = chi2(&e1, &w, &s, 0.0);
-    let c = chi2(&e1, &w, &s, d);
+    let c = chi2(&e1, &w, &s, next - r.strength);
     let n = e0.len().max(1);
     let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+    // A correction smaller than the strength's standard error is the scatter between runs,
+    // not information: the run's strength stands (converged).
+    if (next - r.strength).abs() < birge / sws.sqrt() {
+        next = r.strength;
+    }
+    let d = next - r.strength;
     r.refinements.push(Refinement {
         strength: r.strength,
         overall_error: at.overall_error,
@@ -609,13 +614,17 @@ pub fn refine(
     );
     r.extrapolated = next < lo - 1e-12 || next > hi + 1e-12;
     let last = r.refinements.last().expect("pushed above");
+    let then = if next == last.strength {
+        "within its standard error of the measurement, kept".to_string()
+    } else {
+        format!("corrected to {next:.4}")
+    };
     r.note = format!(
-        "a run at {:.4} explains {:.0} % (Δχ² {:.1}, error {:.3}); corrected to {:.4}",
+        "a run at {:.4} explains {:.0} % (Δχ² {:.1}, error {:.3}); {then}",
         last.strength,
         100.0 * r.explained,
         last.chi2_drop,
         at.overall_error,
-        next
     );
 }
 
@@ -746,8 +755,8 @@ pub fn ambiguous(ranking: &[Ranked]) -> Vec<String> {
 fn named(b: &Ranked) -> String {
     let rounds = match b.refinements.len() {
         0 => String::new(),
-        1 => "; refined over 1 run".into(),
-        n => format!("; refined over {n} runs"),
+        1 => "; checked by a run at the fitted strength".into(),
+        n => format!("; checked and refined over {n} runs"),
     };
     format!(
         "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {}{rounds})",
@@ -1113,7 +1122,7 @@ mod tests {
             let at = run(r.strength);
             refine(r, &base, &probe, &at, Effect::Cohesion.range());
             assert!(
-                r.strength < last && r.strength > 0.15,
+                r.strength <= last && r.strength > 0.15,
                 "{:?}",
                 r.refinements
             );
@@ -1121,8 +1130,12 @@ mod tests {
         }
         assert_eq!(r.refinements.len(), 4);
         assert_eq!(r.refinements[0].strength, first);
-        // The error of θ₁ = 0.180 was 0.030 above θ*; four rounds leave less than a third.
-        assert!(last - 0.15 < (first - 0.15) / 3.0, "{last}");
+        // θ₁ = 0.180 was 0.030 above θ*; the rounds move it down until the step is below the
+        // strength's standard error, then keep it.
+        assert!(r.refinements[0].next_strength < first - r.uncertainty);
+        assert!(last - 0.15 < 0.6 * (first - 0.15), "{last}");
+        let done = r.refinements.last().unwrap();
+        assert_eq!(done.next_strength, done.strength, "{:?}", r.refinements);
         assert!(r.note.starts_with("a run at"), "{}", r.note);
         // The explained share is the last run's: it removed most of the baseline's χ².
         assert!(r.explained > 0.9 && r.explained < 1.0, "{}", r.explained);
