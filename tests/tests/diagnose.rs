@@ -152,7 +152,7 @@ fn hidden_rolling_over_flooded_screws_is_ranked_first() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "two more engine runs (passes: μr 0.39 hidden gives rms z 0.14, nothing is flagged)"]
+#[ignore = "one more engine run"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (lo, hi) = Effect::Rolling.hidden_range();
@@ -167,7 +167,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "two more engine runs (passes: μs 0.497 hidden, fitted 0.509 ± 0.082, error falls 80 %)"]
+#[ignore = "four more engine runs"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -185,7 +185,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passes: density 2300 gives rms z 2.48, best candidate explains 23 %)"]
+#[ignore = "one to three more engine runs"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
