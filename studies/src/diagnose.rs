@@ -729,7 +729,7 @@ pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<Strin
             "unexplained".into(),
             None,
             format!(
-                "no candidate explains the misfit (rms z = {:.2}): a run at each fitted strength removes at most Δχ² = {:.1} (< {TARGETED_CHI2}){}",
+                "no candidate explains the misfit (rms z = {:.2}): a run at each fitted strength removes at most Δχ² = {:.2} (< {TARGETED_CHI2}){}",
                 z2.sqrt(),
                 best.as_ref().map_or(0.0, |b| b.chi2_drop),
                 best.as_ref()
@@ -1192,7 +1192,7 @@ mod tests {
         let (v, f, m) = choose_verified(&mut r, 4.0);
         assert_eq!((v.as_str(), f), ("unexplained", None));
         assert!(m.starts_with("no candidate explains the misfit"), "{m}");
-        assert!(m.contains("Δχ² = 5.0") && m.contains("by rolling"), "{m}");
+        assert!(m.contains("Δχ² = 5.00") && m.contains("by rolling"), "{m}");
     }
 
     #[test]

@@ -152,7 +152,7 @@ fn hidden_rolling_over_flooded_screws_is_ranked_first() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run"]
+#[ignore = "one more engine run (passes: μr 0.39 gives rms z 0.34, nothing is flagged)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (lo, hi) = Effect::Rolling.hidden_range();
@@ -167,7 +167,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs"]
+#[ignore = "four more engine runs (passes: μs 0.497 hidden, fitted 0.508 ± 0.094, error falls 77 %)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -176,7 +176,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// A plugin-declared effect (the capillary liquid bridge of examples/plugin-capillary,
 /// surface tension in N/m) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "three more engine runs"]
+#[ignore = "fails: capillary 0.0726 N/m hidden is ranked first (98 % explained, fitted 0.0778 ± 0.0259), but its misfit is weak (rms z 1.24) and the run at the fitted strength removes Δχ² just under 9, so nothing is named; five more engine runs"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -185,7 +185,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one to three more engine runs"]
+#[ignore = "one more engine run (passes: density 2300 gives rms z 2.23, best candidate explains 18 %)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
