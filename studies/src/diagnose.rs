@@ -527,6 +527,17 @@ pub struct Diagnosis {
     pub where_it_fails: Vec<String>,
 }
 
+/// A comparison's errors per observable: (name, error, uncertainty).
+type ErrorVector = Vec<(String, f64, f64)>;
+
+/// A comparison's error vector, its errors and their weights 1/u².
+fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
+    let v = cmp.error_vector();
+    let e = v.iter().map(|x| x.1).collect();
+    let w = v.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    (v, e, w)
+}
+
 /// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
 /// observables missing in either run get 0, so they are left out of the fit.
 fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
@@ -556,9 +567,7 @@ pub fn refine(
     at: &Comparison,
     range: (f64, f64),
 ) {
-    let v0 = base.error_vector();
-    let e0: Vec<f64> = v0.iter().map(|x| x.1).collect();
-    let w: Vec<f64> = v0.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    let (v0, e0, w) = residual(base);
     let s = signature(
         &v0,
         &probe.error_vector(),
@@ -585,9 +594,10 @@ pub fn refine(
     let c = chi2(&e1, &w, &s, next - r.strength);
     let n = e0.len().max(1);
     let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+    let sigma = birge / sws.sqrt();
     // A correction smaller than the strength's standard error is the scatter between runs,
     // not information: the run's strength stands (converged).
-    if (next - r.strength).abs() < birge / sws.sqrt() {
+    if (next - r.strength).abs() < sigma {
         next = r.strength;
     }
     let d = next - r.strength;
@@ -599,7 +609,7 @@ pub fn refine(
         next_strength: next,
     });
     r.strength = next;
-    r.uncertainty = birge / sws.sqrt();
+    r.uncertainty = sigma;
     r.explained = if chi0 > 0.0 {
         (1.0 - c_run / chi0).max(0.0)
     } else {
@@ -652,9 +662,7 @@ pub fn attribute(
     base: &Comparison,
     probes: &[(Effect, f64, f64, Comparison)],
 ) -> (Vec<Ranked>, bool, f64) {
-    let v0 = base.error_vector();
-    let e0: Vec<f64> = v0.iter().map(|x| x.1).collect();
-    let w: Vec<f64> = v0.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    let (v0, e0, w) = residual(base);
     let n = e0.len().max(1);
     let chi0 = chi2(&e0, &w, &vec![0.0; e0.len()], 0.0);
     // The omnibus test; the targeted one is added once the candidates are fitted.
@@ -721,10 +729,7 @@ pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<Strin
         r.flagged = false;
     }
     match ranking.first_mut().filter(|b| !b.refinements.is_empty()) {
-        Some(b) if b.chi2_drop >= TARGETED_CHI2 => {
-            b.flagged = true;
-            ("explained".into(), Some(b.effect.clone()), named(b))
-        }
+        Some(b) if b.chi2_drop >= TARGETED_CHI2 => name(b),
         best => (
             "unexplained".into(),
             None,
@@ -749,6 +754,12 @@ pub fn ambiguous(ranking: &[Ranked]) -> Vec<String> {
         .filter(|r| !r.refinements.is_empty() && b.chi2_drop - r.chi2_drop < AMBIGUOUS_CHI2)
         .map(|r| r.effect.clone())
         .collect()
+}
+
+/// Flags `b` and gives the verdict that names it.
+fn name(b: &mut Ranked) -> (String, Option<String>, String) {
+    b.flagged = true;
+    ("explained".into(), Some(b.effect.clone()), named(b))
 }
 
 /// The verdict's sentence for the named effect.
@@ -802,10 +813,7 @@ pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option
         );
     }
     match ranking.first_mut() {
-        Some(b) if passes_gates(b) => {
-            b.flagged = true;
-            ("explained".into(), Some(b.effect.clone()), named(b))
-        }
+        Some(b) if passes_gates(b) => name(b),
         best => (
             "unexplained".into(),
             None,
