@@ -542,20 +542,34 @@ fn rms(x: impl Iterator<Item = f64>) -> f64 {
     }
 }
 
-/// Finds the scenario of `results` that matches a condition (screw rpm, ratio, material).
+/// Finds the scenario of `results` that matches a condition: the same screw rpm, ratio and
+/// material and, among those (a design that varies the fill level), the initial fill nearest
+/// the measured one, by ratio, because fill levels span decades.
 fn matching_scenario(results: &Path, c: &Conditions) -> Option<(String, std::path::PathBuf)> {
     let mut dirs: Vec<_> = std::fs::read_dir(results)
         .ok()?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .collect();
     dirs.sort();
-    dirs.into_iter().find_map(|d| {
-        let f = crate::feeder::run::finished(&d)?;
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
+    let mut best: Option<(f64, String, std::path::PathBuf)> = None;
+    for d in dirs {
+        let Some(f) = crate::feeder::run::finished(&d) else {
+            continue;
+        };
         let s = &f.scenario;
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
-        (close(s.screw_rpm, c.screw_rpm) && close(s.ratio, c.ratio) && s.powder.name == c.material)
-            .then(|| (s.name.clone(), d))
-    })
+        if !(close(s.screw_rpm, c.screw_rpm)
+            && close(s.ratio, c.ratio)
+            && s.powder.name == c.material)
+        {
+            continue;
+        }
+        let miss = (s.fidelity.fill_pct / c.initial_fill_pct).ln().abs();
+        if best.as_ref().is_none_or(|b| miss < b.0) {
+            best = Some((miss, s.name.clone(), d));
+        }
+    }
+    best.map(|(_, name, d)| (name, d))
 }
 
 /// Compares the measured runs with the finished scenarios in `results`.
@@ -770,6 +784,49 @@ mod tests {
             startup_s: None,
             notes: String::new(),
         }
+    }
+
+    #[test]
+    fn a_condition_matches_the_scenario_of_the_nearest_fill_level() {
+        let study = crate::study::parse_study(
+            include_str!("../../examples/hidden-effect/two-fills.toml"),
+            "two-fills.toml",
+        )
+        .unwrap();
+        let root = std::env::temp_dir().join(format!("feedtwin-match-{}", std::process::id()));
+        for s in study.scenarios(1) {
+            let dir = root.join(&s.name);
+            std::fs::create_dir_all(&dir).unwrap();
+            let f = crate::feeder::run::SummaryFile {
+                scenario: s,
+                summary: Default::default(),
+                balance: Default::default(),
+            };
+            let path = dir.join(crate::feeder::run::files::SUMMARY);
+            std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
+        }
+        let at = |fill: f64| {
+            let c = Conditions {
+                screw_rpm: 243.0,
+                ratio: 10.0,
+                material: "lactose".into(),
+                initial_fill_pct: fill,
+                ..cond()
+            };
+            matching_scenario(&root, &c).map(|m| m.0)
+        };
+        // A record starts a little below the fill the factory made (priming).
+        assert_eq!(at(0.55).as_deref(), Some("s243_r10_lactose_f0p6_rep0"));
+        assert_eq!(at(2.8).as_deref(), Some("s243_r10_lactose_f3_rep0"));
+        // Between them by ratio: √(0.6 × 3) = 1.34.
+        assert_eq!(at(1.2).as_deref(), Some("s243_r10_lactose_f0p6_rep0"));
+        assert_eq!(at(1.5).as_deref(), Some("s243_r10_lactose_f3_rep0"));
+        let other = Conditions {
+            material: "other".into(),
+            ..cond()
+        };
+        assert!(matching_scenario(&root, &other).is_none());
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     /// 36 kg/h with a pulsation of amplitude `a` kg/h at the blade frequency, sampled at 0.05 s.

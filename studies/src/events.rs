@@ -12,7 +12,9 @@ pub struct ScenarioInfo {
     pub index: usize,
     /// Directory-safe name, e.g. `s243_r15_poor_rep0`.
     pub name: String,
-    /// Material name (a design factor level, e.g. `poor`).
+    /// Material name (a design factor level, e.g. `poor`), or `<material>_f<fill>` when the
+    /// design varies the fill level (`Study::group_of`), so views grouped by material keep
+    /// fill levels apart.
     pub material: String,
     /// Screw speed (rpm).
     pub screw_rpm: f64,

@@ -68,7 +68,7 @@ pub fn write_study(
     out: &Path,
     results: &[Option<SummaryFile>],
 ) -> anyhow::Result<Vec<String>> {
-    let mut csv = String::from("scenario,material,screw_rpm,ratio,seed");
+    let mut csv = String::from("scenario,material,screw_rpm,ratio,fill_pct,seed");
     for c in COLUMNS {
         csv.push(',');
         csv.push_str(c);
@@ -77,8 +77,8 @@ pub fn write_study(
     for r in results.iter().flatten() {
         let s = &r.scenario;
         csv.push_str(&format!(
-            "{},{},{},{},{}",
-            s.name, s.powder.name, s.screw_rpm, s.ratio, s.seed
+            "{},{},{},{},{},{}",
+            s.name, s.powder.name, s.screw_rpm, s.ratio, s.fidelity.fill_pct, s.seed
         ));
         for v in values(&r.summary) {
             csv.push_str(&format!(",{v}"));
@@ -102,16 +102,17 @@ pub fn write_study(
         study.fidelity.feed_s,
         results.len()
     );
-    md.push_str("| scenario | material | screw rpm | ratio | mean kg/h | sd kg/h | FF medium g/rev | FF low g/rev | f dom Hz | f blade Hz | L/R force diff |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("| scenario | material | screw rpm | ratio | fill % | mean kg/h | sd kg/h | FF medium g/rev | FF low g/rev | f dom Hz | f blade Hz | L/R force diff |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in results.iter().flatten() {
         let (s, m) = (&r.scenario, &r.summary);
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.2} | {:+.1} % |\n",
+            "| {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.3} | {:.2} | {:.2} | {:+.1} % |\n",
             s.name,
             s.powder.name,
             s.screw_rpm,
             s.ratio,
+            s.fidelity.fill_pct,
             m.mean_flow_kg_h,
             m.sd_flow_kg_h,
             m.feed_factor_medium_g_rev,
@@ -130,29 +131,27 @@ pub fn write_study(
         study.requirements.flow_max_kg_h,
         study.requirements.sd_max_kg_h
     ));
-    for material in study.materials.keys() {
+    for label in study.groups() {
         let rows: Vec<&SummaryFile> = results
             .iter()
             .flatten()
-            .filter(|r| &r.scenario.powder.name == material)
+            .filter(|r| study.group_of(&r.scenario) == label)
             .collect();
         match analyse(study, &rows) {
             Ok(a) => {
-                md.push_str(&a.markdown(material));
+                md.push_str(&a.markdown(&label));
                 if study.outputs.plots {
-                    let png = format!("contour_{material}.png");
-                    a.plot(material, &out.join(&png))?;
-                    md.push_str(&format!(
-                        "![{material}: mean and sd of mass flow]({png})\n\n"
-                    ));
+                    let png = format!("contour_{label}.png");
+                    a.plot(&label, &out.join(&png))?;
+                    md.push_str(&format!("![{label}: mean and sd of mass flow]({png})\n\n"));
                     outputs.push(out.join(&png).display().to_string());
                 }
-                let p = out.join(format!("analysis_{material}.json"));
-                let json = serde_json::to_string_pretty(&a.json(material))?;
+                let p = out.join(format!("analysis_{label}.json"));
+                let json = serde_json::to_string_pretty(&a.json(&label))?;
                 feedtwin_core::vtk::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
             }
-            Err(e) => md.push_str(&format!("### {material}\n\nNo response surface: {e}\n\n")),
+            Err(e) => md.push_str(&format!("### {label}\n\nNo response surface: {e}\n\n")),
         }
     }
     let p_md = out.join("report.md");

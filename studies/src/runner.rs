@@ -59,7 +59,7 @@ pub fn run_study(
         .map(|(index, s)| ScenarioInfo {
             index,
             name: s.name.clone(),
-            material: s.powder.name.clone(),
+            material: study.group_of(s),
             screw_rpm: s.screw_rpm,
             ratio: s.ratio,
             replicate: study.seeds.iter().position(|&x| x == s.seed).unwrap_or(0) as u32,

@@ -66,6 +66,8 @@ struct FileDesign {
     #[serde(default)]
     material: Vec<String>,
     #[serde(default)]
+    fill_pct: Vec<f64>,
+    #[serde(default)]
     points: Vec<Point>,
 }
 
@@ -79,6 +81,10 @@ pub struct Point {
     pub ratio: f64,
     /// Material name (a `[materials.NAME]` table or a built-in level).
     pub material: String,
+    /// Initial fill level (% of the full hopper), when the design varies it; otherwise the
+    /// fidelity's `fill_pct` holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fill_pct: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -573,15 +579,24 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
                     ));
                 }
             }
+            // Without a fill factor every point takes the fidelity's fill level.
+            let fills: Vec<Option<f64>> = if raw.design.fill_pct.is_empty() {
+                vec![None]
+            } else {
+                raw.design.fill_pct.iter().map(|&f| Some(f)).collect()
+            };
             let mut pts = Vec::new();
             for m in &raw.design.material {
-                for &s in &raw.design.screw_rpm {
-                    for &r in &raw.design.ratio {
-                        pts.push(Point {
-                            screw_rpm: s,
-                            ratio: r,
-                            material: m.clone(),
-                        });
+                for &fill_pct in &fills {
+                    for &s in &raw.design.screw_rpm {
+                        for &r in &raw.design.ratio {
+                            pts.push(Point {
+                                screw_rpm: s,
+                                ratio: r,
+                                material: m.clone(),
+                                fill_pct,
+                            });
+                        }
                     }
                 }
             }
@@ -593,6 +608,13 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
                     "design",
                     "points",
                     "[design] kind = \"points\" needs a non-empty points list".into(),
+                ));
+            }
+            if !raw.design.fill_pct.is_empty() {
+                return Err(ctx.err(
+                    "design",
+                    "fill_pct",
+                    "[design] fill_pct is a full-factorial level list; with kind = \"points\" give fill_pct in each point".into(),
                 ));
             }
             raw.design.points.clone()
@@ -610,6 +632,9 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
     for p in &points {
         ctx.range("design", "screw_rpm", p.screw_rpm, 1.0, 600.0, "rpm")?;
         ctx.range("design", "ratio", p.ratio, 0.5, 200.0, "")?;
+        if let Some(f) = p.fill_pct {
+            ctx.range("design", "fill_pct", f, 0.1, 100.0, "%")?;
+        }
     }
     let mut materials = BTreeMap::new();
     for p in &points {
@@ -717,12 +742,16 @@ impl Study {
         let mut out = Vec::new();
         for (rep, &seed) in self.seeds.iter().enumerate() {
             for p in &self.points {
+                let mut fidelity = self.fidelity.clone();
+                if let Some(f) = p.fill_pct {
+                    fidelity.fill_pct = f;
+                }
                 out.push(Scenario {
                     name: scenario_name(p, rep),
                     powder: self.materials[&p.material].clone(),
                     screw_rpm: p.screw_rpm,
                     ratio: p.ratio,
-                    fidelity: self.fidelity.clone(),
+                    fidelity,
                     seed,
                     threads,
                 });
@@ -731,27 +760,70 @@ impl Study {
         out
     }
 
+    /// The response-surface group of a scenario: its material, or `<material>_f<fill>` when the
+    /// design varies that material's fill level (the surfaces are over screw speed and ratio,
+    /// so the fill must be fixed within a group).
+    pub fn group_of(&self, s: &Scenario) -> String {
+        if self.fills_of(&s.powder.name).len() < 2 {
+            s.powder.name.clone()
+        } else {
+            format!("{}_f{}", s.powder.name, num_label(s.fidelity.fill_pct))
+        }
+    }
+
+    /// The groups of `group_of`, materials in name order, fill levels ascending.
+    pub fn groups(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for m in self.materials.keys() {
+            let fills = self.fills_of(m);
+            if fills.len() < 2 {
+                out.push(m.clone());
+            } else {
+                out.extend(fills.iter().map(|&f| format!("{m}_f{}", num_label(f))));
+            }
+        }
+        out
+    }
+
+    fn fills_of(&self, material: &str) -> Vec<f64> {
+        let mut fills: Vec<f64> = self
+            .points
+            .iter()
+            .filter(|p| p.material == material)
+            .map(|p| p.fill_pct.unwrap_or(self.fidelity.fill_pct))
+            .collect();
+        fills.sort_by(f64::total_cmp);
+        fills.dedup();
+        fills
+    }
+
     /// Default output directory: `results/<study name>`.
     pub fn default_out(&self) -> PathBuf {
         PathBuf::from("results").join(sanitize(&self.name))
     }
 }
 
-/// `s243_r15_poor_rep0`.
+/// `s243_r15_poor_rep0`, or `s243_r15_poor_f3_rep0` when the design sets the fill level.
 pub fn scenario_name(p: &Point, rep: usize) -> String {
-    let num = |x: f64| {
-        if x.fract() == 0.0 {
-            format!("{x:.0}")
-        } else {
-            format!("{x}").replace('.', "p")
-        }
-    };
+    let num = num_label;
+    let fill = p
+        .fill_pct
+        .map_or(String::new(), |f| format!("_f{}", num(f)));
     format!(
-        "s{}_r{}_{}_rep{rep}",
+        "s{}_r{}_{}{fill}_rep{rep}",
         num(p.screw_rpm),
         num(p.ratio),
         sanitize(&p.material)
     )
+}
+
+/// A number as a name part: `243`, `0p6`.
+fn num_label(x: f64) -> String {
+    if x.fract() == 0.0 {
+        format!("{x:.0}")
+    } else {
+        format!("{x}").replace('.', "p")
+    }
 }
 
 fn sanitize(s: &str) -> String {
@@ -807,6 +879,51 @@ feed_s = 0.5
         // --fidelity replaces the preset and drops the overrides.
         let q = s.with_fidelity("standard").unwrap();
         assert_eq!(q.fidelity, Fidelity::preset("standard").unwrap());
+    }
+
+    #[test]
+    fn a_fill_factor_multiplies_the_design_and_sets_each_scenarios_fill() {
+        let text = GOOD.replace("ratio = [15]", "ratio = [15]\nfill_pct = [0.6, 3]");
+        let s = parse_study(&text, "fill.toml").unwrap();
+        let sc = s.scenarios(1);
+        // 2 speeds × 1 ratio × 2 fills × 2 materials × 2 seeds.
+        assert_eq!(sc.len(), 16);
+        assert_eq!(sc[0].name, "s96_r15_poor_f0p6_rep0");
+        assert_eq!(sc[0].fidelity.fill_pct, 0.6);
+        assert_eq!(sc[2].name, "s96_r15_poor_f3_rep0");
+        assert_eq!(sc[2].fidelity.fill_pct, 3.0);
+        // Everything else of the fidelity is the study's.
+        assert_eq!(sc[2].fidelity.feed_s, 0.5);
+        // Response surfaces are per material and fill.
+        assert_eq!(s.groups(), ["mine_f0p6", "mine_f3", "poor_f0p6", "poor_f3"]);
+        assert_eq!(s.group_of(&sc[2]), "poor_f3");
+        // Without the factor the names, fill and groups are as before.
+        let plain = parse_study(GOOD, "good.toml").unwrap();
+        assert_eq!(plain.groups(), ["mine", "poor"]);
+        assert_eq!(
+            plain.scenarios(1)[0].fidelity.fill_pct,
+            plain.fidelity.fill_pct
+        );
+    }
+
+    #[test]
+    fn explicit_points_may_set_their_own_fill() {
+        let text = GOOD.replace(
+            "kind = \"full-factorial\"\nscrew_rpm = [96, 243]\nratio = [15]\nmaterial = [\"poor\", \"mine\"]",
+            "kind = \"points\"\npoints = [{ screw_rpm = 243, ratio = 10, material = \"mine\", fill_pct = 3 }, { screw_rpm = 243, ratio = 10, material = \"mine\" }]",
+        );
+        let s = parse_study(&text, "pts.toml").unwrap();
+        let sc = s.scenarios(1);
+        assert_eq!(sc[0].name, "s243_r10_mine_f3_rep0");
+        assert_eq!(sc[0].fidelity.fill_pct, 3.0);
+        assert_eq!(sc[1].name, "s243_r10_mine_rep0");
+        assert_eq!(sc[1].fidelity.fill_pct, s.fidelity.fill_pct);
+        let bad = text.replace("fill_pct = 3", "fill_pct = 300");
+        let e = parse_study(&bad, "pts.toml").unwrap_err();
+        assert!(e.message.contains("fill_pct = 300 is out of range"), "{e}");
+        let mixed = text.replace("kind = \"points\"", "kind = \"points\"\nfill_pct = [1]");
+        let e = parse_study(&mixed, "pts.toml").unwrap_err();
+        assert!(e.message.contains("give fill_pct in each point"), "{e}");
     }
 
     fn err(text: &str) -> StudyError {
@@ -878,5 +995,16 @@ feed_s = 0.5
         .unwrap();
         assert_eq!(ff.scenarios(1).len(), 27);
         assert_eq!(ff.materials.len(), 3);
+        let two = parse_study(
+            include_str!("../../examples/hidden-effect/two-fills.toml"),
+            "two-fills.toml",
+        )
+        .unwrap();
+        let fills: Vec<f64> = two
+            .scenarios(1)
+            .iter()
+            .map(|s| s.fidelity.fill_pct)
+            .collect();
+        assert_eq!(fills, [0.6, 3.0]);
     }
 }

@@ -34,6 +34,12 @@ const FLOODED: Case = Case {
     dir: "diagnose-loop-flooded",
 };
 
+const TWO_FILLS: Case = Case {
+    text: include_str!("../../examples/hidden-effect/two-fills.toml"),
+    file: "examples/hidden-effect/two-fills.toml",
+    dir: "diagnose-loop-two-fills",
+};
+
 /// Refinement rounds of the named effect, as `studies diagnose` runs by default.
 const REFINE: usize = 1;
 
@@ -73,6 +79,15 @@ impl Case {
         out
     }
 
+    /// Synthesizes data with `effect` hidden at a strength drawn in its range by `seed`;
+    /// returns the measured directory and the strength.
+    fn hide(&self, effect: &Effect, seed: u64) -> (PathBuf, f64) {
+        let (lo, hi) = effect.hidden_range();
+        let strength = lo + (hi - lo) * synthesize::Rng::new(seed).uniform();
+        let name = format!("measured-{}", effect.name());
+        (self.synth(&name, Some((effect, strength)), seed), strength)
+    }
+
     fn diagnose(&self, measured: &Path, opts: &DiagnoseOptions) -> Diagnosis {
         let m = measurements::load_dir(measured).unwrap();
         let (d, _) = diagnose::diagnose(&m, self.text, self.file, opts).unwrap();
@@ -98,10 +113,7 @@ impl Case {
 
 /// Checks the loop for one hidden effect drawn in its range by `seed`, with `opts`' candidates.
 fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
-    let (lo, hi) = effect.hidden_range();
-    let strength = lo + (hi - lo) * synthesize::Rng::new(seed).uniform();
-    let name = format!("measured-{}", effect.name());
-    let measured = case.synth(&name, Some((&effect, strength)), seed);
+    let (measured, strength) = case.hide(&effect, seed);
     let d = case.diagnose(&measured, opts);
     assert_eq!(d.verdict, "explained", "{}", d.message);
     assert_eq!(
@@ -142,10 +154,31 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 
 /// Rolling resistance over flooded screws: it loosens the packing in the flights, so the
 /// feed factor falls (μr 0.5 against 0 at 243 rpm: 95.3 against 107.8 kg/h in one run each).
+/// At this one fill level raising the wall friction leaves nearly the same misfit, so the
+/// diagnosis may name either, but it must not hide that: rolling is named or listed among the
+/// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "fails: μr 0.39 hidden leaves a clear misfit, but the runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative; eight engine runs of 9200 particles, about 25 minutes on 2 cores"]
-fn hidden_rolling_over_flooded_screws_is_ranked_first() {
+#[ignore = "eight engine runs of 9200 particles, about 25 minutes on 2 cores (passes: μr 0.39 hidden; runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative)"]
+fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
+    let (measured, _) = case.hide(&Effect::Rolling, 12);
+    let d = case.diagnose(&measured, &case.opts());
+    assert!(d.misfit, "{}", d.message);
+    let rolling = Effect::Rolling.name();
+    assert!(
+        d.flagged.as_deref() == Some(rolling.as_str()) || d.alternatives.contains(&rolling),
+        "{}",
+        diagnose::table(&d)
+    );
+}
+
+/// The same hidden rolling resistance measured at two fill levels: over the starved bed it
+/// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
+/// so the two records together name rolling.
+#[test]
+#[ignore = "about ten engine runs of 1800 + 9200 particles, about 40 minutes on 2 cores"]
+fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
+    let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
 }
 
@@ -155,9 +188,7 @@ fn hidden_rolling_over_flooded_screws_is_ranked_first() {
 #[ignore = "one more engine run (passes: μr 0.39 gives rms z 0.34, nothing is flagged)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
-    let (lo, hi) = Effect::Rolling.hidden_range();
-    let strength = lo + (hi - lo) * synthesize::Rng::new(12).uniform();
-    let measured = case.synth("measured-rolling", Some((&Effect::Rolling, strength)), 12);
+    let (measured, _) = case.hide(&Effect::Rolling, 12);
     let d = case.diagnose(&measured, &case.opts());
     assert!(
         d.flagged.is_none() || d.flagged.as_deref() == Some("rolling"),
