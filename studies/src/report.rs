@@ -262,10 +262,26 @@ impl MaterialAnalysis {
                 None => md.push_str("; p-values need more points than the 6 terms\n"),
             }
         }
+        // Q² ≤ 0: leaving a point out, the surface predicts it no better than the mean of
+        // the others, so the contours and the window are noise (a flat or erratic response).
+        if let Some(&best) = self.surface.q2().iter().max_by(|a, b| a.total_cmp(b))
+            && best <= 0.0
+        {
+            md.push_str(&format!(
+                "- **no predictive surface**: the best leave-one-out Q² is {best:.2} (≤ 0), so \
+                 the surface predicts a left-out scenario no better than their mean; read the \
+                 contours and the window below as noise\n"
+            ));
+        }
         md.push_str(&format!(
-            "- components: {}; LOO Q²: {:?}\n\n```\n{}```\n\n",
+            "- components: {}; leave-one-out Q² by component: {}\n\n```\n{}```\n\n",
             self.surface.pls().n_components(),
-            self.surface.q2(),
+            self.surface
+                .q2()
+                .iter()
+                .map(|q| format!("{q:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
             self.window.describe()
         ));
         md
@@ -335,5 +351,66 @@ impl MaterialAnalysis {
                 })).collect::<Vec<_>>(),
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::events::ScenarioSummary;
+
+    /// The nine free-powder scenarios of the seed's design with mean flow `f(rpm, ratio)`.
+    fn rows(f: impl Fn(f64, f64) -> f64) -> (Study, Vec<SummaryFile>) {
+        let study = crate::study::parse_study(
+            include_str!("../../examples/full-factorial.toml"),
+            "full-factorial.toml",
+        )
+        .unwrap();
+        let rows = study
+            .scenarios(1)
+            .into_iter()
+            .filter(|s| s.powder.name == "free")
+            .map(|s| {
+                let q = f(s.screw_rpm, s.ratio);
+                SummaryFile {
+                    summary: ScenarioSummary {
+                        mean_flow_kg_h: q,
+                        sd_flow_kg_h: 0.1 * q,
+                        ..Default::default()
+                    },
+                    scenario: s,
+                    balance: Default::default(),
+                }
+            })
+            .collect();
+        (study, rows)
+    }
+
+    #[test]
+    fn a_surface_that_predicts_nothing_is_called_noise() {
+        // A smooth response: predictive, no warning.
+        let (study, r) = rows(|rpm, ratio| 0.2 * rpm - 0.05 * ratio);
+        let a = analyse(&study, &r.iter().collect::<Vec<_>>()).unwrap();
+        assert!(
+            a.surface.q2().iter().any(|&q| q > 0.9),
+            "{:?}",
+            a.surface.q2()
+        );
+        assert!(!a.markdown("free").contains("no predictive surface"));
+        // Scatter with no relation to the factors: leave-one-out Q² ≤ 0 and the warning.
+        let mut rng = crate::synthesize::Rng::new(3);
+        let noise: Vec<f64> = (0..9).map(|_| 1.0 + rng.uniform()).collect();
+        let (study, r) = rows(|rpm, ratio| {
+            let i = [96.0, 170.0, 243.0].iter().position(|&x| x == rpm).unwrap();
+            let j = [3.0, 15.0, 35.0].iter().position(|&x| x == ratio).unwrap();
+            noise[3 * i + j]
+        });
+        let a = analyse(&study, &r.iter().collect::<Vec<_>>()).unwrap();
+        assert!(
+            a.surface.q2().iter().all(|&q| q <= 0.0),
+            "{:?}",
+            a.surface.q2()
+        );
+        assert!(a.markdown("free").contains("no predictive surface"));
     }
 }

@@ -376,6 +376,7 @@ pub const FIDELITY_KEYS: &KeyTable = &[
     ("bands", 1.0, 20.0, ""),
     ("max_particles", 1.0, 1.0e9, ""),
     ("bisphere_spacing", 0.0, 1.0, "diameters"),
+    ("cohesion_exponent", 0.0, 2.0, ""),
 ];
 
 /// Material keys with ranges and units (particle–particle, then `wall_` particle–wall).
@@ -418,6 +419,7 @@ fn apply_fidelity(
             "vtk_s" => f.vtk_s = x,
             "bands" => f.bands = x as u32,
             "max_particles" => f.max_particles = x as usize,
+            "cohesion_exponent" => f.cohesion_exponent = x,
             "bisphere_spacing" => {
                 f.shape = if x > 0.0 {
                     crate::feeder::ParticleShape::Bisphere { spacing: x }

@@ -57,6 +57,9 @@ pub struct OperatingWindow {
     pub nearest: Vec<WindowPoint>,
 }
 
+/// Nearest points `describe` lists when the window is empty; the rest stay in `nearest`.
+const NEAREST_SHOWN: usize = 5;
+
 impl OperatingWindow {
     /// True when no grid node meets the requirements.
     pub fn is_empty(&self) -> bool {
@@ -72,10 +75,16 @@ impl OperatingWindow {
         );
         if self.is_empty() {
             s.push_str("  no operating point meets the requirements; nearest points:\n");
-            for p in &self.nearest {
+            for p in self.nearest.iter().take(NEAREST_SHOWN) {
                 s.push_str(&format!(
                     "  {:.0} rpm, ratio {:.1}: mean {:.2} kg/h, sd {:.2} kg/h (misses by {:.2} kg/h)\n",
                     p.speed, p.ratio, p.mean, p.sd, p.violation
+                ));
+            }
+            if self.nearest.len() > NEAREST_SHOWN {
+                s.push_str(&format!(
+                    "  ({} more screw speeds, one point each, in the analysis JSON)\n",
+                    self.nearest.len() - NEAREST_SHOWN
                 ));
             }
             return s;
@@ -239,6 +248,10 @@ mod tests {
         assert!(best.ratio <= 40.0);
         assert_eq!(w.nearest[1].speed, 190.0);
         assert!((w.nearest[1].violation - 2.2).abs() < 1e-12);
+        // The text lists the best few and says how many it left out.
+        let text = w.describe();
+        assert_eq!(text.matches(" rpm, ratio ").count(), NEAREST_SHOWN);
+        assert!(text.contains("(6 more screw speeds"), "{text}");
         assert!(
             w.describe()
                 .contains("no operating point meets the requirements")

@@ -2,9 +2,12 @@
 //! scenario's physics stays credible at the cost its purpose allows.
 //!
 //! Coarse-graining rule (stated once, used everywhere): particles are scaled up from the seed's
-//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)² so the granular Bond
-//! number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) stays that of the reference powder
-//! (F_pull-off = 1.5 π γ R*, seed Eq. 9). Young's modulus is lowered to lengthen the contact
+//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)^k. The default k = 2
+//! keeps the granular Bond number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) of the reference
+//! powder (F_pull-off = 1.5 π γ R*, seed Eq. 9). k = 1 keeps instead the bed's cohesive
+//! strength, about F_pull-off / d² ∝ γ / d, against the body-force stress ρ g H of a hopper whose
+//! size H does not change with d, which is what decides arching over the screws
+//! (`cohesion_exponent` in a study's `[fidelity]`). Young's modulus is lowered to lengthen the contact
 //! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
@@ -63,6 +66,14 @@ pub struct Fidelity {
     pub bands: u32,
     /// Largest particle count a scenario may create (a guard against a mistyped fill level).
     pub max_particles: usize,
+    /// Exponent k of the cohesion coarse-graining rule γ = γ_ref (d / d_ref)^k: 2 keeps the
+    /// Bond number, 1 the bed's cohesive strength (module docs).
+    #[serde(default = "bond_exponent")]
+    pub cohesion_exponent: f64,
+}
+
+fn bond_exponent() -> f64 {
+    2.0
 }
 
 /// Names of the presets.
@@ -93,6 +104,7 @@ impl Fidelity {
                 vtk_s: 0.0,
                 bands: 4,
                 max_particles: 20_000,
+                cohesion_exponent: bond_exponent(),
             },
             // Tens of minutes a scenario on 2 cores: the quick particle size and stiffness, but
             // bi-spheres (shape and interlocking) and a bed deep enough to cover the screws and
@@ -116,6 +128,7 @@ impl Fidelity {
                 vtk_s: 1.0,
                 bands: 5,
                 max_particles: 100_000,
+                cohesion_exponent: bond_exponent(),
             },
             // The seed's: 1 mm bi-spheres, 1.5e-6 s, 60 s from medium fill; for clusters.
             "paper" => Fidelity {
@@ -135,17 +148,18 @@ impl Fidelity {
                 vtk_s: 0.5,
                 bands: 6,
                 max_particles: 20_000_000,
+                cohesion_exponent: bond_exponent(),
             },
             _ => return None,
         })
     }
 
-    /// The seed's reference particle diameter (m) for the Bond-number cohesion scaling.
+    /// The seed's reference particle diameter (m) for the cohesion coarse-graining rule.
     pub const REFERENCE_DIAMETER_M: f64 = 1.0e-3;
 
     /// The factor applied to a reference (1 mm) surface energy at this particle size.
     pub fn cohesion_scale(&self) -> f64 {
-        (self.particle_diameter_m / Self::REFERENCE_DIAMETER_M).powi(2)
+        (self.particle_diameter_m / Self::REFERENCE_DIAMETER_M).powf(self.cohesion_exponent)
     }
 
     /// Volume (m³) and equivalent radius of one particle.
@@ -227,9 +241,17 @@ mod tests {
     }
 
     #[test]
-    fn cohesion_scale_keeps_the_bond_number() {
-        let f = Fidelity::preset("quick").unwrap();
-        // 3 mm against 1 mm: 9×.
+    fn cohesion_scale_keeps_the_bond_number_or_the_bulk_strength() {
+        let mut f = Fidelity::preset("quick").unwrap();
+        // 3 mm against 1 mm: 9× keeps Bo ∝ γ / d².
         assert!((f.cohesion_scale() - 9.0).abs() < 1e-12);
+        // k = 1: 3× keeps the strength γ / d.
+        f.cohesion_exponent = 1.0;
+        assert!((f.cohesion_scale() - 3.0).abs() < 1e-12);
+        // A stored fidelity from before the key existed reads as the Bond rule.
+        let mut v = serde_json::to_value(Fidelity::preset("quick").unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("cohesion_exponent");
+        let old: Fidelity = serde_json::from_value(v).unwrap();
+        assert_eq!(old, Fidelity::preset("quick").unwrap());
     }
 }
