@@ -908,8 +908,14 @@ pub fn diagnose(
         }
         alternatives = ambiguous(&ranking);
         if !alternatives.is_empty() {
+            // What more data would separate them depends on what was measured.
+            let advice = if measured.len() < 2 {
+                "one operating point cannot tell them apart, a second (another fill level or screw speed) would"
+            } else {
+                "these records cannot tell them apart; a condition where they act differently, or longer records or replicates of the noisiest, would"
+            };
             message = format!(
-                "{message}; {} explain{} it as well (Δχ² within {AMBIGUOUS_CHI2}): one operating point cannot tell them apart, a second (another fill level or screw speed) would",
+                "{message}; {} explain{} it as well (Δχ² within {AMBIGUOUS_CHI2}): {advice}",
                 alternatives
                     .iter()
                     .map(|a| format!("`{a}`"))

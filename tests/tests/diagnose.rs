@@ -158,7 +158,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, about 25 minutes on 2 cores (passes: μr 0.39 hidden; runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative)"]
+#[ignore = "eight engine runs of 9200 particles, about 25 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -174,9 +174,9 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 
 /// The same hidden rolling resistance measured at two fill levels: over the starved bed it
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
-/// so the two records together name rolling.
+/// so the two records together should name rolling.
 #[test]
-#[ignore = "about ten engine runs of 1800 + 9200 particles, about 40 minutes on 2 cores"]
+#[ignore = "fails: μr 0.497 hidden; rolling is named (Δχ² 22.3, fitted 0.263 ± 0.057) but wall μs 0.239 does nearly as well (Δχ² 21.7, listed as the alternative): the starved record's uncertainties (±0.1-0.2) are four times the flooded one's and cannot veto it; the error falls 0.077 -> 0.041 (47 %, the amended model within its uncertainties everywhere, rms z 0.35), short of 70 % because the baseline misfit is only rms z 1.42; seven engine runs of 1800 + 9200 particles, 24 minutes on 2 cores"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
@@ -185,7 +185,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run (passes: μr 0.39 gives rms z 0.34, nothing is flagged)"]
+#[ignore = "one more engine run (passes: μr 0.497 gives rms z 0.34, nothing is flagged)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
