@@ -68,7 +68,7 @@ pub struct ScenarioSummary {
     /// The same in the right corner region (N).
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_right_n: f64,
-    /// (left − right) / mean of both, in [−2, 2].
+    /// (left − right) / mean of both, in (−2, 2); NaN when a corner is empty.
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_diff_rel: f64,
     /// Mass inserted (kg).

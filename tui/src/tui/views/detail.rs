@@ -287,7 +287,7 @@ fn force_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
             Span::raw(format!("right {:>9} N ", num(r.force_right_n, 4))).dim(),
             Span::raw(bar(r.force_right_n)).fg(Color::Magenta),
         ]),
-        kv("(L−R)/R", signed_pct(r.force_diff_rel)),
+        kv("(L−R)/mean", signed_pct(r.force_diff_rel)),
         kv(
             "mass in/out kg",
             format!("{} / {}", num(r.mass_in_kg, 3), num(r.mass_out_kg, 3)),
