@@ -490,11 +490,14 @@ pub fn where_it_fails(
         .filter(|e| e.observable.starts_with("feed_factor@"))
         .collect();
     if ff.len() >= 2 {
-        let spread = ff.iter().map(|e| e.error).fold(f64::NEG_INFINITY, f64::max)
-            - ff.iter().map(|e| e.error).fold(f64::INFINITY, f64::min);
-        let u = ff.iter().map(|e| e.uncertainty).sum::<f64>() / ff.len() as f64;
-        if spread > 2.0 * u {
-            out.push((spread, format!(
+        // A trend is a change of the error between the first and the last fill segment
+        // beyond twice the uncertainty of that difference. The range of all segments would
+        // pass 2 mean uncertainties by chance one time in three with three segments.
+        let (first, last) = (ff[0], ff[ff.len() - 1]);
+        let change = (last.error - first.error).abs();
+        let u = first.uncertainty.hypot(last.uncertainty);
+        if change > 2.0 * u {
+            out.push((change, format!(
                 "{name}: trend with fill: the feed factor changes by {:+.3} g/rev per % fill in the measurement and {:+.3} in the model; the error is largest at fill {}",
                 meas.feed_factor_trend,
                 model.feed_factor_trend,
@@ -904,6 +907,36 @@ mod tests {
         let same = errors(&meas, &meas, 0.03);
         assert!(same.iter().all(|e| e.error == 0.0 && !e.significant));
         assert!(where_it_fails("a", &meas, &meas, &same).is_empty());
+    }
+
+    #[test]
+    fn a_trend_with_fill_is_named_only_beyond_the_segments_uncertainty() {
+        let opts = CompareOptions::default();
+        let obs = observables(&record(36.0, 0.0), &cond(), 0.0, &opts);
+        let seg = |errs: [f64; 3], u: f64| -> Vec<ObservableError> {
+            errs.iter()
+                .zip(["0.57%", "0.55%", "0.53%"])
+                .map(|(&error, fill)| ObservableError {
+                    observable: format!("feed_factor@{fill}"),
+                    measured: 1.0,
+                    model: 1.0 + error,
+                    unit: "g/rev".into(),
+                    error,
+                    uncertainty: u,
+                    significant: error.abs() > 2.0 * u,
+                })
+                .collect()
+        };
+        let trend = |e: &[ObservableError]| {
+            where_it_fails("a", &obs, &obs, e)
+                .iter()
+                .any(|w| w.contains("trend with fill"))
+        };
+        // The walk-through's baseline: an offset with scatter (range 2.15 > 2 × 0.652, but
+        // first to last changes by 0.60 against 2 × 0.92).
+        assert!(!trend(&seg([3.075, 1.526, 3.679], 0.652)));
+        // Error growing steadily as the hopper empties: 1.8 against 2 × 0.28.
+        assert!(trend(&seg([0.1, 0.9, 1.9], 0.2)));
     }
 
     /// Samples at 0.01 + 0.1 k s with a 0.4 s start-up: the sample at 0.41 s is kept although
