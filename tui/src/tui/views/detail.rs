@@ -400,7 +400,7 @@ mod tests {
         assert!(t.contains("back/front draw  1.100"), "{t}");
         assert!(t.contains("left     0.0200 N █"), "{t}");
         assert!(t.contains("right    0.0180 N █"), "{t}");
-        assert!(t.contains("(L−R)/R          +11.0 %"), "{t}");
+        assert!(t.contains("(L−R)/mean       +11.0 %"), "{t}");
         assert!(t.contains("mass in/out kg   1.000 / 0.800"), "{t}");
         assert!(t.contains("particle-steps/s 1.00M"), "{t}");
         // no samples were sent for this scenario
