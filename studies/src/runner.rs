@@ -98,7 +98,7 @@ pub fn run_study(
                         results.lock().expect("results lock")[i] = Some(done);
                         continue;
                     }
-                    match run::run(s, asm, &dir, i, &events, &controls) {
+                    match run::run(s, asm, &dir, i, &events, &controls, study.outputs) {
                         Ok(summary) => {
                             let _ = events.send(Event::ScenarioFinished {
                                 index: i,

@@ -94,6 +94,20 @@ fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
             f.scenario.name
         );
         assert!((b.mass_in_kg - b.mass_inside_kg - b.mass_out_kg).abs() <= 1e-12 * b.mass_in_kg);
+        // `[outputs] plots = false, vtk = false`: results only.
+        let dir = out.join(&f.scenario.name);
+        let pngs = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter(|e| {
+                e.as_ref()
+                    .unwrap()
+                    .path()
+                    .extension()
+                    .is_some_and(|x| x == "png")
+            })
+            .count();
+        assert_eq!(pngs, 0, "no plots in {}", dir.display());
+        assert!(!dir.join("vtk").exists(), "no VTK in {}", dir.display());
         // Eq. 3 on every row: g/s over rev/s.
         let rpm = f.scenario.screw_rpm;
         for row in timeseries(&out.join(&f.scenario.name)) {

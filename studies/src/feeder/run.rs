@@ -378,7 +378,8 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError>
     Ok(m.sim)
 }
 
-/// Runs (or resumes) scenario `s` on the machine `asm`, writing into `dir`.
+/// Runs (or resumes) scenario `s` on the machine `asm`, writing into `dir` the results and
+/// the PNG plots and VTK snapshots that `outputs` asks for.
 pub fn run(
     s: &Scenario,
     asm: &Assembly,
@@ -386,6 +387,7 @@ pub fn run(
     index: usize,
     events: &Sender<Event>,
     controls: &Controls,
+    outputs: crate::study::Outputs,
 ) -> Result<ScenarioSummary, ScenarioError> {
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     let mut m = build(s, asm)?;
@@ -472,8 +474,12 @@ pub fn run(
                     if f.prime_max_s > 0.0 {
                         st.phase = Phase::Prime;
                     }
-                    write_vtk(&m.sim, &vtk_dir, "feed_start")?;
-                    bed_png(s, asm, &m.sim, &dir.join("bed_feed_start.png"), 0.0)?;
+                    if outputs.vtk {
+                        write_vtk(&m.sim, &vtk_dir, "feed_start")?;
+                    }
+                    if outputs.plots {
+                        bed_png(s, asm, &m.sim, &dir.join("bed_feed_start.png"), 0.0)?;
+                    }
                 }
             }
             Phase::Prime => {
@@ -504,7 +510,7 @@ pub fn run(
                     fill_pct: st.samples.last().map_or(0.0, |x| x.fill_pct),
                     feed_factor_g_rev: st.samples.last().map_or(0.0, |x| x.feed_factor_g_rev),
                 });
-                if st.phase_steps % n_vtk == 0 {
+                if outputs.vtk && st.phase_steps % n_vtk == 0 {
                     write_vtk(
                         &m.sim,
                         &vtk_dir,
@@ -555,11 +561,17 @@ pub fn run(
         }
     }
     st.wall_seconds = wall_before + t_wall.elapsed().as_secs_f64();
-    write_vtk(&m.sim, &vtk_dir, "end")?;
     let t_end = m.sim.time() - st.feed_start_s;
-    bed_png(s, asm, &m.sim, &dir.join("bed_end.png"), t_end)?;
+    if outputs.vtk {
+        write_vtk(&m.sim, &vtk_dir, "end")?;
+    }
+    if outputs.plots {
+        bed_png(s, asm, &m.sim, &dir.join("bed_end.png"), t_end)?;
+    }
     let summary = summarize(s, asm, &m, &st);
-    scenario_plots(s, dir, &st)?;
+    if outputs.plots {
+        scenario_plots(s, dir, &st)?;
+    }
     let p = m.sim.particles();
     let balance = Balance {
         spheres_inserted: p.index_of.len(),
