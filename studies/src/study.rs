@@ -807,14 +807,13 @@ impl Study {
 
 /// `s243_r15_poor_rep0`, or `s243_r15_poor_f3_rep0` when the design sets the fill level.
 pub fn scenario_name(p: &Point, rep: usize) -> String {
-    let num = num_label;
     let fill = p
         .fill_pct
-        .map_or(String::new(), |f| format!("_f{}", num(f)));
+        .map_or(String::new(), |f| format!("_f{}", num_label(f)));
     format!(
         "s{}_r{}_{}{fill}_rep{rep}",
-        num(p.screw_rpm),
-        num(p.ratio),
+        num_label(p.screw_rpm),
+        num_label(p.ratio),
         sanitize(&p.material)
     )
 }

@@ -252,10 +252,7 @@ mod tests {
         let text = w.describe();
         assert_eq!(text.matches(" rpm, ratio ").count(), NEAREST_SHOWN);
         assert!(text.contains("(6 more screw speeds"), "{text}");
-        assert!(
-            w.describe()
-                .contains("no operating point meets the requirements")
-        );
+        assert!(text.contains("no operating point meets the requirements"));
     }
 
     #[test]
