@@ -16,7 +16,7 @@ use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP4";
+const MAGIC: &[u8; 8] = b"FTWNCKP5";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -183,8 +183,6 @@ impl Simulation {
         w.vec(&l.j, W::u32);
         w.vec(&l.history, W::f64);
         w.vec(&l.j_id, W::u32);
-        w.vec(&l.t_start, W::u32);
-        w.vec(&l.t_pair, W::u32);
         let (a, b) = l.id_ranges();
         w.vec(a, W::u32);
         w.vec(b, W::u32);
@@ -341,8 +339,6 @@ impl Simulation {
         l.history = r.vec(R::f64)?;
         l.stride = stride;
         l.j_id = r.vec(R::u32)?;
-        l.t_start = r.vec(R::u32)?;
-        l.t_pair = r.vec(R::u32)?;
         let a = r.vec(R::u32)?;
         let b = r.vec(R::u32)?;
         l.set_id_ranges(a, b);

@@ -1,13 +1,16 @@
 //! Contact forces: the pair stage (every pair of the neighbour list evaluated once, in batches,
-//! into a per-pair buffer), the wall stage (every particle–wall candidate likewise), and the
-//! reduction that sums each particle's contributions in a fixed order.
+//! with Newton's third law), the wall stage (every particle–wall candidate likewise), and the
+//! merge that completes each particle's sum in a fixed order.
 //!
-//! Because each pair's force is computed exactly once into its own slot and every particle sums
-//! its slots in a fixed order (gravity, the pairs where it is j, its own pairs, its walls),
-//! results do not depend on how rayon splits the work: 1 and 2 threads give bit-identical
-//! trajectories. On one thread the pair stage adds each contact to its two particles as it is
-//! computed ([`direct_init`], [`direct_walls`]): the pairs where a particle is j have lower
-//! indices than its own, so it receives the same terms in the same order as from [`reduce`].
+//! The list is cut into blocks of whole rows with about equal entries: at least [`TASK`]
+//! entries, about [`PAIR_TASKS`] blocks, a partition fixed by the list and not by the thread
+//! count. A block adds each contact at once to both particles when they lie in its own rows or
+//! the next block's, where the partners of spatially sorted rows almost all are; a term for a
+//! row further on is held in a per-(block, owner) buffer. Even blocks run first, then odd
+//! ones, so the blocks that run together never write the same row. The merge then adds, per
+//! particle, the held terms in block order and its wall contacts in list order. Every particle
+//! thus sums the same terms in the same order however rayon schedules the blocks, so 1 and 2
+//! threads give bit-identical trajectories, and no pass over all pairs follows the pair stage.
 
 use crate::neighbors::NeighborList;
 use crate::particles::ParticleStore;
@@ -18,8 +21,12 @@ use rayon::prelude::*;
 
 /// Contacts per law call: large enough to amortise the call, small enough for L1.
 pub const BATCH: usize = 64;
-/// Pairs per parallel task.
+/// Entries per parallel task of the wall stage, and the fewest per block of the pair stage.
 pub(crate) const TASK: usize = 4096;
+/// The pair stage aims at this many blocks, half in each phase: enough for a few threads to
+/// balance, while a block stays wider than the partner range of sorted rows (no term was held
+/// on the sheared box at 20 000 particles).
+const PAIR_TASKS: usize = 16;
 
 /// Per-contact results of one stage, one slot per list entry.
 #[derive(Debug, Clone, Default)]
@@ -67,26 +74,33 @@ impl ForceBuffer {
     }
 }
 
-/// The result of one pair: the torque on i, the force on i (j receives −force) and the torque
-/// on j, laid out so the reduction reads (torque_i, force) for the particle's own pairs and
-/// (force, torque_j) for the pairs where it is j, each a contiguous 48 bytes.
+/// A contribution to a particle another task owns, held until the merge.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct PairSlot {
-    /// Torque on i (N m), including the moment of the force.
-    pub torque_i: Vec3,
-    /// Force on i (N).
+pub struct Spill {
+    /// Particle row.
+    pub row: u32,
+    /// Force (N).
     pub force: Vec3,
-    /// Torque on j (N m), including the moment of the opposite force.
-    pub torque_j: Vec3,
+    /// Torque (N m).
+    pub torque: Vec3,
 }
 
-/// Per-pair results, one record per list entry, and the in-contact flags.
+/// Per-pair forces and in-contact flags, one per list entry, and the contributions held for
+/// the merge.
 #[derive(Debug, Clone, Default)]
 pub struct PairBuffer {
-    /// Results.
-    pub slot: Vec<PairSlot>,
+    /// Force on i (N); j receives its opposite. Read by [`crate::Simulation::normal_force_sums`].
+    pub force: Vec<Vec3>,
     /// 1 while in contact.
     pub keep: Vec<u8>,
+    /// `spill[t][u]`: what task t owes rows that task u owns, in pair order.
+    spill: Vec<Vec<Vec<Spill>>>,
+    /// `owned[t]..owned[t + 1]` are the rows task t owns; the last entry is the row count.
+    owned: Vec<u32>,
+    /// The first list entry of each block; the last entry is the list length.
+    first_pair: Vec<usize>,
+    /// Fewest entries per block (0 = [`TASK`]).
+    pub(crate) min_block: usize,
 }
 
 impl PairBuffer {
@@ -95,28 +109,122 @@ impl PairBuffer {
     /// since after a build the slots belong to other pairs and the pair stage decides each one
     /// afresh (out-of-reach pairs then get their history cleared).
     pub fn reset(&mut self, n: usize) {
-        if n > self.slot.capacity() {
-            let extra = n + n / 16 - self.slot.len();
-            self.slot.reserve_exact(extra);
+        if n > self.force.capacity() {
+            let extra = n + n / 16 - self.force.len();
+            self.force.reserve_exact(extra);
             self.keep.reserve_exact(extra);
         }
-        self.slot.resize(n, PairSlot::default());
+        self.force.resize(n, [0.0; 3]);
         self.keep.clear();
         self.keep.resize(n, 1);
     }
 
     /// Bytes held.
     pub fn bytes(&self) -> usize {
-        self.slot.len() * (std::mem::size_of::<PairSlot>() + 1)
+        let held: usize = self.spill.iter().flatten().map(|v| v.capacity()).sum();
+        self.force.len() * (std::mem::size_of::<Vec3>() + 1)
+            + held * std::mem::size_of::<Spill>()
+            + 4 * self.owned.len()
     }
 
     /// Number of pairs in contact.
     pub fn active(&self) -> usize {
         self.keep.iter().filter(|&&k| k != 0).count()
     }
+
+    /// Contributions held for other tasks at the last pair stage.
+    pub fn spilled(&self) -> usize {
+        self.spill.iter().flatten().map(|v| v.len()).sum()
+    }
+
+    /// Cuts the list (row starts `starts`, `n_pairs` entries) over `n` rows into blocks of
+    /// whole rows with about equal entries, and empties the held terms.
+    fn prepare(&mut self, starts: &[u32], n_pairs: usize, n: usize) {
+        let listed = starts.len().saturating_sub(1).min(n);
+        let least = if self.min_block == 0 {
+            TASK
+        } else {
+            self.min_block
+        };
+        let task_len = least.max(n_pairs.div_ceil(PAIR_TASKS));
+        let blocks = n_pairs.div_ceil(task_len).max(1);
+        self.owned.clear();
+        self.owned.push(0);
+        self.first_pair.clear();
+        self.first_pair.push(0);
+        for t in 1..blocks {
+            let r = starts[..listed].partition_point(|&s| (s as usize) < t * task_len);
+            self.owned.push(r as u32);
+            self.first_pair.push(starts[r] as usize);
+        }
+        self.owned.push(n as u32);
+        self.first_pair.push(n_pairs);
+        self.spill.resize_with(blocks, Vec::new);
+        for row in &mut self.spill {
+            row.resize_with(blocks, Vec::new);
+            row.iter_mut().for_each(Vec::clear);
+        }
+    }
 }
 
-/// Columns of one batch, gathered on the stack.
+/// Cuts `s` into consecutive pieces at `bounds` (ascending, relative to `bounds[0]`), times
+/// `scale` elements per bound unit.
+fn split_at_bounds<'a, T>(mut s: &'a mut [T], bounds: &[usize], scale: usize) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
+    for w in bounds.windows(2) {
+        let (a, rest) = std::mem::take(&mut s).split_at_mut((w[1] - w[0]) * scale);
+        out.push(a);
+        s = rest;
+    }
+    out
+}
+
+/// Where one task adds its contacts: the force and torque rows it owns (from `r0`), and the
+/// buffers for the rest.
+struct Accum<'a> {
+    r0: usize,
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    spill: &'a mut [Vec<Spill>],
+    owned: &'a [u32],
+    /// The owner of the last held term.
+    last: usize,
+}
+
+impl Accum<'_> {
+    /// Adds a contact to its particles, j first: −`f` and `tj` to j, `f` and `ti` to i. Row i
+    /// is always the block's own (blocks hold whole rows); j may lie beyond the next block.
+    #[inline(always)]
+    fn add_pair(&mut self, i: usize, j: usize, f: Vec3, ti: Vec3, tj: Vec3) {
+        let k = j.wrapping_sub(self.r0);
+        if k < self.force.len() {
+            self.force[k] = vec3::sub(self.force[k], f);
+            self.torque[k] = vec3::add(self.torque[k], tj);
+        } else {
+            // x + (−f) rounds exactly as x − f, so a held term sums as a direct one would.
+            self.hold(j, vec3::scale(f, -1.0), tj);
+        }
+        let k = i - self.r0;
+        self.force[k] = vec3::add(self.force[k], f);
+        self.torque[k] = vec3::add(self.torque[k], ti);
+    }
+
+    /// Keeps a term for the task that owns `row`. Consecutive terms mostly go to the same
+    /// owner (the next rows in the sorted order), so the last owner is tried first.
+    #[inline(never)]
+    fn hold(&mut self, row: usize, f: Vec3, t: Vec3) {
+        let (lo, hi) = (self.owned[self.last], self.owned[self.last + 1]);
+        if !(lo as usize <= row && row < hi as usize) {
+            self.last = self.owned.partition_point(|&s| s as usize <= row) - 1;
+        }
+        self.spill[self.last].push(Spill {
+            row: row as u32,
+            force: f,
+            torque: t,
+        });
+    }
+}
+
 pub(crate) struct Gather {
     pub(crate) delta: [f64; BATCH],
     pub(crate) normal: [Vec3; BATCH],
@@ -249,40 +357,35 @@ impl Compact {
         self.n = 0;
     }
 
-    /// Evaluates the packed pairs and scatters forces (with the moments of the force about
-    /// each centre added to the torques), flags and history to their slots.
+    /// Evaluates the packed pairs, stores each force and flag in its slot, adds the contacts
+    /// (with the moments of the force about each centre in the torques) to their two particles
+    /// through `acc`, j first, in pair order, and scatters the history back.
     fn flush(
         &mut self,
         g: &Gather,
         law: &dyn ContactLaw,
         dt: f64,
-        slots: &mut [PairSlot],
+        fo: &mut [Vec3],
         kp: &mut [u8],
         h: &mut [f64],
-        direct: &mut Option<(&mut [Vec3], &mut [Vec3])>,
+        acc: &mut Accum<'_>,
     ) {
         let n = self.compute(g, law, dt);
         for k in 0..n {
             let q = self.slot[k] as usize;
             let f = self.force[k];
-            let nxf = vec3::cross(g.normal[k], f);
-            slots[q] = PairSlot {
-                torque_i: vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf),
-                force: f,
-                torque_j: vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf),
-            };
+            fo[q] = f;
             kp[q] = self.keep[k];
-            if let Some((force, torque)) = direct.as_mut() {
-                // In pair order, so each particle receives the same sums in the same order as
-                // from `reduce` (module documentation).
-                if self.keep[k] != 0 {
-                    let r = slots[q];
-                    let (i, j) = (self.row_i[k] as usize, self.row_j[k] as usize);
-                    force[j] = vec3::sub(force[j], r.force);
-                    torque[j] = vec3::add(torque[j], r.torque_j);
-                    force[i] = vec3::add(force[i], r.force);
-                    torque[i] = vec3::add(torque[i], r.torque_i);
-                }
+            if self.keep[k] != 0 {
+                let nxf = vec3::cross(g.normal[k], f);
+                let (i, j) = (self.row_i[k] as usize, self.row_j[k] as usize);
+                acc.add_pair(
+                    i,
+                    j,
+                    f,
+                    vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf),
+                    vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf),
+                );
             }
         }
         self.scatter_history(n, h);
@@ -303,20 +406,51 @@ fn copy_history(dst: &mut [f64], src: &[f64]) {
 }
 
 /// Packs centre and radius of every row, the only data the reach test of each listed pair
-/// reads, into one 32-byte record.
-pub fn pack_hot(store: &ParticleStore, hot: &mut Vec<[f64; 4]>) {
+/// reads, into one 32-byte record; and starts every particle's force from its weight (zero for
+/// removed rows) and its torque from zero, as the sum of [`pair_stage`] and [`merge`] begins.
+pub fn prepare(store: &mut ParticleStore, hot: &mut Vec<[f64; 4]>, gravity: Vec3) {
     hot.resize(store.len(), [0.0; 4]);
+    let ParticleStore {
+        x,
+        radius,
+        force,
+        torque,
+        mass,
+        own_mass,
+        clump,
+        alive,
+        ..
+    } = store;
     hot.par_iter_mut()
-        .zip(store.x.par_iter().zip(store.radius.par_iter()))
-        .for_each(|(h, (x, &r))| {
+        .zip(x.par_iter().zip(radius.par_iter()))
+        .zip(force.par_iter_mut().zip(torque.par_iter_mut()))
+        .zip(mass.par_iter().zip(own_mass.par_iter()))
+        .zip(clump.par_iter().zip(alive.par_iter()))
+        .with_min_len(1024)
+        .for_each(|((((h, (x, &r)), (f, t)), (&m, &om)), (&c, &a))| {
             *h = [x[0], x[1], x[2], r];
+            let m = if c == crate::particles::NO_CLUMP {
+                m
+            } else {
+                om
+            };
+            *f = if a == 0 {
+                [0.0; 3]
+            } else {
+                vec3::scale(gravity, m)
+            };
+            *t = [0.0; 3];
         });
 }
 
-/// The slices of one parallel task of the pair stage: results, flags, history.
-type TaskSlices<'a> = ((&'a mut [PairSlot], &'a mut [u8]), &'a mut [f64]);
+/// The slices of one parallel task of the pair stage: forces, flags, history, and where its
+/// contacts are added.
+type TaskSlices<'a> = (&'a mut [Vec3], &'a mut [u8], &'a mut [f64], Accum<'a>);
 
-/// Evaluates every pair of `list` into `buf` (sized to the list).
+/// Evaluates every pair of `list` into `buf` (sized to the list) and adds each contact to the
+/// `force` and `torque` columns (started by [`prepare`]) of the particles its task owns,
+/// holding the rest for [`merge`]. `store`'s own force and torque columns are not read.
+#[allow(clippy::too_many_arguments)]
 pub fn pair_stage(
     store: &ParticleStore,
     hot: &[[f64; 4]],
@@ -326,13 +460,22 @@ pub fn pair_stage(
     reach: f64,
     dt: f64,
     buf: &mut PairBuffer,
-    mut direct: Option<(&mut [Vec3], &mut [Vec3])>,
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
 ) {
     let stride = list.stride;
     let js = &list.j;
     let starts = &list.start;
     let hist = &mut list.history;
-    let PairBuffer { slot, keep } = buf;
+    buf.prepare(starts, js.len(), force.len());
+    let PairBuffer {
+        force: pf,
+        keep,
+        spill,
+        owned,
+        first_pair,
+        ..
+    } = buf;
     // NOTE: the particle columns re-sliced to one length, so one test of j against it
     // removes the bounds checks of every column access below.
     let np = hot.len();
@@ -342,22 +485,25 @@ pub fn pair_stage(
         &store.inv_inertia[..np],
         &store.species[..np],
     );
-    let task = |t: usize,
-                ((fo, kp), h): TaskSlices<'_>,
-                mut direct: Option<(&mut [Vec3], &mut [Vec3])>| {
-        let base = t * TASK;
+    let blocks = spill.len();
+    let rows: Vec<usize> = owned.iter().map(|&r| r as usize).collect();
+    let owned = &owned[..];
+    // Per block: its entries' forces, flags and history, and its held terms.
+    let mut per_block: Vec<_> = split_at_bounds(pf, first_pair, 1)
+        .into_iter()
+        .zip(split_at_bounds(keep, first_pair, 1))
+        .zip(split_at_bounds(hist, first_pair, stride))
+        .zip(spill.iter_mut())
+        .map(Some)
+        .collect();
+    let listed = starts.len().saturating_sub(1);
+    let task = |b: usize, (fo, kp, h, mut acc): TaskSlices<'_>| {
+        let base = first_pair[b];
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
-        let n_task = fo.len();
-        // Row of the task's first pair (the last row starting at or before it); then row by
-        // row, so what belongs to i is loaded once per row.
-        let end = base + n_task;
-        let mut i = starts
-            .partition_point(|&st| st as usize <= base)
-            .saturating_sub(1);
-        let mut p = base;
-        while p < end && i < np {
-            let row_end = (starts[i + 1] as usize).min(end);
+        // Row by row, so what belongs to i is loaded once per row.
+        for i in rows[b]..rows[b + 1].min(listed) {
+            let (p, row_end) = (starts[i] as usize, starts[i + 1] as usize);
             let hi = hot[i];
             let (vi0, wi, mi, inv_i, si) =
                 (xv[i], xw[i], xm[i], xinv[i], xsp[i] as usize * n_species);
@@ -411,146 +557,83 @@ pub fn pair_stage(
                 g.pair[k] = (si + xsp[j] as usize) as u32;
                 c.push(q, i, j, &h[q * stride..(q + 1) * stride]);
                 if c.n == BATCH {
-                    c.flush(&g, law, dt, fo, kp, h, &mut direct);
+                    c.flush(&g, law, dt, fo, kp, h, &mut acc);
                 }
             }
-            p = row_end;
-            i += 1;
         }
-        c.flush(&g, law, dt, fo, kp, h, &mut direct);
+        c.flush(&g, law, dt, fo, kp, h, &mut acc);
     };
-    if let Some((force, torque)) = direct.take() {
-        // One thread: tasks in order, each contact added to its two particles at once.
-        let hs: Box<dyn Iterator<Item = &mut [f64]>> = if stride > 0 {
-            Box::new(hist.chunks_mut(TASK * stride))
-        } else {
-            Box::new(std::iter::repeat_with(|| &mut [][..]))
-        };
-        for (t, c) in slot
-            .chunks_mut(TASK)
-            .zip(keep.chunks_mut(TASK))
-            .zip(hs)
-            .enumerate()
-        {
-            task(t, c, Some((&mut *force, &mut *torque)));
-        }
-        return;
-    }
-    let it = slot.par_chunks_mut(TASK).zip(keep.par_chunks_mut(TASK));
-    if stride > 0 {
-        it.zip(hist.par_chunks_mut(TASK * stride))
-            .enumerate()
-            .for_each(|(t, c)| task(t, c, None));
-    } else {
-        // A law without history still gets a (empty) history slice per task.
-        it.enumerate()
-            .for_each(|(t, c)| task(t, (c, &mut [][..]), None));
+    // Even blocks, then odd ones: a block writes its own rows and the next block's (where
+    // most of its partners are, the rows being spatially sorted), so the blocks of one phase
+    // never write the same row. The order of every particle's terms is thus fixed by the
+    // blocks, whatever runs where.
+    for parity in 0..2 {
+        let ids: Vec<usize> = (parity..blocks).step_by(2).collect();
+        let mut bounds: Vec<usize> = ids.iter().map(|&b| rows[b]).collect();
+        bounds.push(rows[blocks]);
+        let from = bounds[0];
+        let jobs: Vec<(usize, TaskSlices<'_>)> = ids
+            .iter()
+            .zip(split_at_bounds(&mut force[from..], &bounds, 1))
+            .zip(split_at_bounds(&mut torque[from..], &bounds, 1))
+            .map(|((&b, f), tq)| {
+                let (((fo, kp), h), sp) = per_block[b].take().expect("each block runs once");
+                let acc = Accum {
+                    r0: rows[b],
+                    force: f,
+                    torque: tq,
+                    spill: sp,
+                    owned,
+                    last: 0,
+                };
+                (b, (fo, kp, h, acc))
+            })
+            .collect();
+        jobs.into_par_iter()
+            .with_max_len(1)
+            .for_each(|(b, sl)| task(b, sl));
     }
 }
 
-/// The force and torque columns before the direct (one-thread) pair stage: gravity on alive
-/// particles, zero torque, in the state `reduce` starts each particle from.
-pub fn direct_init(store: &mut ParticleStore, gravity: Vec3) {
+/// Completes each particle's sum after the pair and wall stages: what other tasks held for it,
+/// in task order, then its wall contacts in list order.
+pub fn merge(store: &mut ParticleStore, pairs: &PairBuffer, walls: &WallList) {
     let ParticleStore {
         force,
         torque,
-        mass,
-        own_mass,
-        clump,
         alive,
         ..
     } = store;
-    for i in 0..force.len() {
-        let m = if clump[i] == crate::particles::NO_CLUMP {
-            mass[i]
-        } else {
-            own_mass[i]
-        };
-        force[i] = if alive[i] == 0 {
-            [0.0; 3]
-        } else {
-            vec3::scale(gravity, m)
-        };
-        torque[i] = [0.0; 3];
-    }
-}
-
-/// Adds the wall contributions after the direct pair stage, in the order `reduce` adds them.
-pub fn direct_walls(store: &mut ParticleStore, walls: &WallList) {
-    for e in 0..walls.len() {
-        let i = walls.row[e] as usize;
-        if store.alive[i] != 0 && walls.out.keep[e] != 0 {
-            store.force[i] = vec3::add(store.force[i], walls.out.force[e]);
-            store.torque[i] = vec3::add(store.torque[i], walls.out.torque_i[e]);
-        }
-    }
-}
-
-/// Sums every contribution into each particle's force and torque, in list order, and adds
-/// gravity.
-pub fn reduce(
-    store: &mut ParticleStore,
-    list: &NeighborList,
-    pairs: &PairBuffer,
-    walls: &WallList,
-    gravity: Vec3,
-) {
-    const CHUNK: usize = 512;
-    let ParticleStore {
-        force,
-        torque,
-        mass,
-        own_mass,
-        clump,
-        alive,
-        ..
-    } = store;
-    let (mass, own_mass, clump, alive) = (&mass[..], &own_mass[..], &clump[..], &alive[..]);
-    force
-        .par_chunks_mut(CHUNK)
-        .zip(torque.par_chunks_mut(CHUNK))
+    let alive = &alive[..];
+    let bounds: Vec<usize> = pairs.owned.iter().map(|&r| r as usize).collect();
+    let spill = &pairs.spill;
+    split_at_bounds(&mut force[..], &bounds, 1)
+        .into_par_iter()
+        .zip(split_at_bounds(&mut torque[..], &bounds, 1))
         .enumerate()
-        .for_each(|(c, (fc, tc))| {
-            let i0 = c * CHUNK;
-            for (k, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
-                let i = i0 + k;
+        .for_each(|(u, (f, t))| {
+            let r0 = bounds[u];
+            for from in spill {
+                for s in &from[u] {
+                    let k = s.row as usize - r0;
+                    f[k] = vec3::add(f[k], s.force);
+                    t[k] = vec3::add(t[k], s.torque);
+                }
+            }
+            if walls.start.is_empty() {
+                return;
+            }
+            for (k, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+                let i = r0 + k;
                 if alive[i] == 0 {
-                    *f = [0.0; 3];
-                    *t = [0.0; 3];
                     continue;
                 }
-                let m = if clump[i] == crate::particles::NO_CLUMP {
-                    mass[i]
-                } else {
-                    own_mass[i]
-                };
-                let mut ff = vec3::scale(gravity, m);
-                let mut tt = [0.0; 3];
-                for &p in &list.t_pair[list.t_start[i] as usize..list.t_start[i + 1] as usize] {
-                    let p = p as usize;
-                    if pairs.keep[p] != 0 {
-                        let r = &pairs.slot[p];
-                        ff = vec3::sub(ff, r.force);
-                        tt = vec3::add(tt, r.torque_j);
+                for e in walls.start[i] as usize..walls.start[i + 1] as usize {
+                    if walls.out.keep[e] != 0 {
+                        *f = vec3::add(*f, walls.out.force[e]);
+                        *t = vec3::add(*t, walls.out.torque_i[e]);
                     }
                 }
-                for p in list.start[i] as usize..list.start[i + 1] as usize {
-                    if pairs.keep[p] != 0 {
-                        let r = &pairs.slot[p];
-                        ff = vec3::add(ff, r.force);
-                        tt = vec3::add(tt, r.torque_i);
-                    }
-                }
-                if !walls.start.is_empty() {
-                    for e in walls.start[i] as usize..walls.start[i + 1] as usize {
-                        if walls.out.keep[e] != 0 {
-                            ff = vec3::add(ff, walls.out.force[e]);
-                            tt = vec3::add(tt, walls.out.torque_i[e]);
-                        }
-                    }
-                }
-                *f = ff;
-                *t = tt;
             }
         });
 }

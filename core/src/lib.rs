@@ -21,6 +21,7 @@ pub mod rng;
 pub mod sim;
 pub mod sink;
 pub mod sort;
+pub mod timing;
 pub mod vtk;
 pub mod wall_contacts;
 pub mod walls;

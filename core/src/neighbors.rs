@@ -5,9 +5,8 @@
 //! pair's gap shrinks by at most the sum of its two particles' displacements, so the list is
 //! rebuilt when the two largest displacements since the last build sum to more than the skin,
 //! which guarantees no contact is missed between builds (walls keep their own rows,
-//! [`crate::wall_contacts`]). Per-pair history is carried from the old list to the new one by stable ids, so it
-//! survives rebuilds and spatial sorting. A transposed index (pairs by their j row) lets the
-//! force reduction visit every pair of a particle in a fixed order.
+//! [`crate::wall_contacts`]). Per-pair history is carried from the old list to the new one by
+//! stable ids, so it survives rebuilds and spatial sorting.
 
 use crate::Aabb;
 use crate::particles::{NO_CLUMP, ParticleStore};
@@ -164,10 +163,6 @@ pub struct NeighborList {
     pub stride: usize,
     /// Stable id of each pair's j at build time.
     pub j_id: Vec<u32>,
-    /// `t_start[r]..t_start[r + 1]` index `t_pair`: the pairs whose j is row r, ascending.
-    pub t_start: Vec<u32>,
-    /// Pair indices, grouped by j row.
-    pub t_pair: Vec<u32>,
     /// For carrying history: the first pair of each id at build time (by id).
     id_start: Vec<u32>,
     id_end: Vec<u32>,
@@ -259,21 +254,6 @@ impl NeighborList {
                 });
         }
 
-        // Transposed index by j row, pairs ascending within each row.
-        let mut t_start = vec![0u32; n + 1];
-        for &r in &j {
-            t_start[r as usize + 1] += 1;
-        }
-        for r in 0..n {
-            t_start[r + 1] += t_start[r];
-        }
-        let mut fill = t_start.clone();
-        let mut t_pair = vec![0u32; j.len()];
-        for (p, &r) in j.iter().enumerate() {
-            t_pair[fill[r as usize] as usize] = p as u32;
-            fill[r as usize] += 1;
-        }
-
         // Id-indexed ranges for the next carry-over.
         let nid = store.index_of.len();
         let mut id_start = vec![0u32; nid];
@@ -290,8 +270,6 @@ impl NeighborList {
             history,
             stride,
             j_id,
-            t_start,
-            t_pair,
             id_start,
             id_end,
         };
@@ -319,9 +297,7 @@ impl NeighborList {
 
     /// Bytes held by the list (for memory reports).
     pub fn bytes(&self) -> usize {
-        4 * (self.start.len() + self.j.len() * 2 + self.t_start.len() + self.t_pair.len())
-            + 8 * self.history.len()
-            + 8 * self.id_start.len()
+        4 * (self.start.len() + self.j.len() * 2) + 8 * self.history.len() + 8 * self.id_start.len()
     }
 }
 

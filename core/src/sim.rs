@@ -7,6 +7,7 @@ use crate::guards::{self, Limits};
 use crate::neighbors::{CellGrid, NeighborList};
 use crate::particles::{NO_CLUMP, ParticleId, ParticleStore, SphereSpec};
 use crate::sink::{Sink, SinkRecord};
+use crate::timing::{Phase, PhaseTimes};
 use crate::wall_contacts::{self, WallList};
 use crate::walls::{Body, BodyHandle, Motion};
 use crate::{Aabb, sort};
@@ -165,6 +166,7 @@ impl SimulationBuilder {
             pool,
             templates: Vec::new(),
             hot: Vec::new(),
+            timing: PhaseTimes::default(),
         })
     }
 }
@@ -182,6 +184,9 @@ pub struct StepStats {
     pub contacts: usize,
     /// Particle–wall entries in contact.
     pub wall_contacts: usize,
+    /// Contact terms the last pair stage held for a particle another task owns (two per
+    /// contact at most): the merge's work.
+    pub held_terms: usize,
     /// Alive spheres.
     pub particles: usize,
     /// Bytes held by the particle store, lists and buffers.
@@ -222,6 +227,8 @@ pub struct Simulation {
     templates: Vec<(ClumpTemplate, MassProperties)>,
     /// Centre and radius per row, packed for the pair stage.
     hot: Vec<[f64; 4]>,
+    /// Wall-clock time per stage, when switched on.
+    timing: PhaseTimes,
 }
 
 impl Simulation {
@@ -463,8 +470,9 @@ impl Simulation {
     /// 4. guards: particles outside the domain; rebuild the neighbour list (with spatial
     ///    sorting from time to time) if the two largest displacements sum to more than the
     ///    skin; refresh the wall rows whose own bound has passed the wall skin;
-    /// 5. contact forces: pair stage into the pair buffer, wall stage, fixed-order reduction
-    ///    with gravity, clump totals;
+    /// 5. contact forces, from each particle's weight: pair stage in blocks of whole rows
+    ///    (even blocks, then odd), wall stage, the merge of held terms and wall terms in a
+    ///    fixed order ([`crate::contacts`]), clump totals;
     /// 6. second half kick;
     /// 7. guards: non-finite and runaway states.
     pub fn step(&mut self) -> Result<(), StepError> {
@@ -495,6 +503,7 @@ impl Simulation {
     fn step_inner(&mut self) -> Result<(), StepError> {
         self.prime()?;
         let dt = self.dt;
+        self.timing.start();
         // 1. half kick + drift.
         first_half(&mut self.store, dt);
         self.clumps.first_half(&mut self.store, dt);
@@ -507,27 +516,53 @@ impl Simulation {
         }
         self.step += 1;
         self.time = self.step as f64 * dt;
+        self.timing.lap(Phase::FirstHalf);
         // 3. sinks.
         self.apply_sinks();
+        self.timing.lap(Phase::Sinks);
         // 4. domain and rebuild.
         let (mut d1, d2) = self.scan_positions()?;
+        self.timing.lap(Phase::Scan);
         // A pair's gap shrinks by at most the two particles' displacements, so the list holds
         // while the two largest sum to less than the skin; walls refresh their own rows.
         if self.need_rebuild || d1 + d2 > self.skin_used {
             self.rebuild();
             d1 = 0.0;
         }
+        self.timing.lap(Phase::Rebuild);
         if self.walls.may_be_due(d1, self.step) {
             self.walls
                 .refresh_due(&self.store, &self.bodies, self.step, self.dt);
         }
+        self.timing.lap(Phase::WallRefresh);
         // 5. forces.
         self.compute_forces();
         // 6. second half kick.
         second_half(&mut self.store, dt);
         self.clumps.second_half(&mut self.store, dt);
+        self.timing.lap(Phase::SecondHalf);
         // 7. guards.
-        self.check_state()
+        let r = self.check_state();
+        self.timing.lap(Phase::Guards);
+        r
+    }
+
+    /// Wall-clock time per stage since timing was switched on.
+    pub fn phase_times(&self) -> &PhaseTimes {
+        &self.timing
+    }
+    /// Sets the fewest list entries per block of the pair stage (default 4096). The blocks fix
+    /// the order in which each particle's contact terms are summed, so a different size
+    /// gives the same forces to rounding, not bit for bit; tests use small blocks to make a
+    /// small bed run many blocks and hold terms across them.
+    #[doc(hidden)]
+    pub fn set_pair_block(&mut self, entries: usize) {
+        self.pairs.min_block = entries;
+    }
+    /// Switches the per-stage clock on or off, and zeroes it.
+    pub fn time_phases(&mut self, on: bool) {
+        self.timing.set(on);
+        self.timing.clear();
     }
 
     fn apply_sinks(&mut self) {
@@ -680,17 +715,10 @@ impl Simulation {
 
     fn compute_forces(&mut self) {
         let ns = self.materials.len();
-        contacts::pack_hot(&self.store, &mut self.hot);
-        // NOTE: on one thread each contact is added to its particles as it is computed, in
-        // pair order; `reduce` sums the same terms in the same order, so both paths give
-        // bit-identical forces (tested) while one thread skips the reduction pass.
-        let direct = rayon::current_num_threads() == 1;
-        let (mut force, mut torque) = (Vec::new(), Vec::new());
-        if direct {
-            contacts::direct_init(&mut self.store, self.gravity);
-            force = std::mem::take(&mut self.store.force);
-            torque = std::mem::take(&mut self.store.torque);
-        }
+        contacts::prepare(&mut self.store, &mut self.hot, self.gravity);
+        self.timing.lap(Phase::Pack);
+        let mut force = std::mem::take(&mut self.store.force);
+        let mut torque = std::mem::take(&mut self.store.torque);
         contacts::pair_stage(
             &self.store,
             &self.hot,
@@ -700,12 +728,12 @@ impl Simulation {
             self.reach,
             self.dt,
             &mut self.pairs,
-            direct.then_some((&mut force[..], &mut torque[..])),
+            &mut force,
+            &mut torque,
         );
-        if direct {
-            self.store.force = force;
-            self.store.torque = torque;
-        }
+        self.store.force = force;
+        self.store.torque = torque;
+        self.timing.lap(Phase::Pairs);
         wall_contacts::wall_stage(
             &self.store,
             &self.bodies,
@@ -716,18 +744,11 @@ impl Simulation {
             self.dt,
             self.step,
         );
-        if direct {
-            contacts::direct_walls(&mut self.store, &self.walls);
-        } else {
-            contacts::reduce(
-                &mut self.store,
-                &self.list,
-                &self.pairs,
-                &self.walls,
-                self.gravity,
-            );
-        }
+        self.timing.lap(Phase::Walls);
+        contacts::merge(&mut self.store, &self.pairs, &self.walls);
+        self.timing.lap(Phase::Reduce);
         self.clumps.gather(&self.store);
+        self.timing.lap(Phase::Clumps);
     }
 
     fn check_state(&self) -> Result<(), StepError> {
@@ -788,6 +809,7 @@ impl Simulation {
             pairs: self.list.len(),
             contacts: self.pairs.active(),
             wall_contacts: self.walls.out.active(),
+            held_terms: self.pairs.spilled(),
             particles: st.alive_count(),
             bytes: store_bytes + self.list.bytes() + self.pairs.bytes() + self.walls.bytes(),
         }
@@ -856,7 +878,7 @@ impl Simulation {
                 }
                 let j = self.list.j[p] as usize;
                 let d = vec3::sub(st.x[i], st.x[j]);
-                let f = vec3::dot(self.pairs.slot[p].force, d) / vec3::norm(d);
+                let f = vec3::dot(self.pairs.force[p], d) / vec3::norm(d);
                 out[i] += f;
                 out[j] += f;
             }

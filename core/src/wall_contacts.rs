@@ -35,7 +35,7 @@
 //! The rule needs no extra state, so it survives list rebuilds and checkpoints unchanged. A
 //! frictionless law has no history and nothing to move.
 
-use crate::contacts::{BATCH, Compact, ForceBuffer, Gather, TASK};
+use crate::contacts::{BATCH, Compact, ForceBuffer, Gather};
 use crate::particles::ParticleStore;
 use crate::walls::mesh::{Closest, Feature};
 use crate::walls::{Body, Shape, TriMeshWall};
@@ -43,6 +43,11 @@ use feedtwin_contact_sdk::ContactLaw;
 use feedtwin_contact_sdk::vec3;
 use feedtwin_contact_sdk::vec3::Vec3;
 use rayon::prelude::*;
+
+/// Entries per task of the wall force stage. A few thousand particles touch the walls, so the
+/// tasks are small to share them among threads; each entry's force depends on it alone, so
+/// the size does not change results.
+const WALL_TASK: usize = 512;
 
 /// Particle–wall candidates, per row in CSR form, with history and per-step geometry; each row
 /// is refreshed on its own (module documentation), so a rotating screw refreshes the rows near
@@ -532,7 +537,7 @@ pub fn wall_stage(
         // An entry's gap can have shrunk since its row's refresh by at most the row's bound, so
         // an entry whose gap then, less the bound, is still out of reach (with a margin far
         // above rounding) needs no closest point.
-        slices.par_iter_mut().for_each_init(
+        slices.par_iter_mut().with_min_len(64).for_each_init(
             || (Vec::new(), Vec::new()),
             |(found, keep): &mut (Vec<Closest>, Vec<bool>), (i, d, nn, pp, hh)| {
                 let i = *i;
@@ -638,7 +643,7 @@ pub fn wall_stage(
     let (row, body, delta, normal, point) =
         (&row[..], &body[..], &delta[..], &normal[..], &point[..]);
     let task = |t: usize, (((((fo, ti), tj), fnn), kp), lv): WallTask<'_>, h: &mut [f64]| {
-        let base = t * TASK;
+        let base = t * WALL_TASK;
         let mut g = Gather::new();
         let mut c = Compact::new(stride);
         let flush = |c: &mut Compact,
@@ -712,14 +717,14 @@ pub fn wall_stage(
         flush(&mut c, &g, fo, ti, tj, fnn, kp, lv, h);
     };
     let it = force
-        .par_chunks_mut(TASK)
-        .zip(torque_i.par_chunks_mut(TASK))
-        .zip(torque_j.par_chunks_mut(TASK))
-        .zip(f_normal.par_chunks_mut(TASK))
-        .zip(keep.par_chunks_mut(TASK))
-        .zip(live.par_chunks_mut(TASK));
+        .par_chunks_mut(WALL_TASK)
+        .zip(torque_i.par_chunks_mut(WALL_TASK))
+        .zip(torque_j.par_chunks_mut(WALL_TASK))
+        .zip(f_normal.par_chunks_mut(WALL_TASK))
+        .zip(keep.par_chunks_mut(WALL_TASK))
+        .zip(live.par_chunks_mut(WALL_TASK));
     if stride > 0 {
-        it.zip(history.par_chunks_mut(TASK * stride))
+        it.zip(history.par_chunks_mut(WALL_TASK * stride))
             .enumerate()
             .for_each(|(t, (c, h))| task(t, c, h));
     } else {

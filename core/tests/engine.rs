@@ -113,6 +113,22 @@ fn random_bed(threads: usize, n_side: usize) -> Simulation {
     sim
 }
 
+/// Same ids in the same rows, and bit-identical positions and spins.
+fn assert_same_positions_and_spins(a: &Simulation, b: &Simulation) {
+    let (pa, pb) = (a.particles(), b.particles());
+    assert_eq!(pa.id, pb.id);
+    for k in 0..pa.len() {
+        for c in 0..3 {
+            assert_eq!(pa.x[k][c].to_bits(), pb.x[k][c].to_bits(), "row {k}");
+            assert_eq!(
+                pa.omega[k][c].to_bits(),
+                pb.omega[k][c].to_bits(),
+                "row {k}"
+            );
+        }
+    }
+}
+
 /// The half list built from the cell grid holds exactly the pairs a brute-force search finds.
 #[test]
 fn neighbor_list_matches_brute_force() {
@@ -150,6 +166,72 @@ fn one_and_two_threads_are_bit_identical() {
     }
 }
 
+/// With blocks of 64 list entries a small bed runs many blocks in both phases and holds terms
+/// for rows beyond the next block: 1 and 3 threads still agree bit for bit.
+#[test]
+fn many_blocks_on_one_and_three_threads_are_bit_identical() {
+    let run = |threads| {
+        let mut s = random_bed(threads, 6);
+        s.set_pair_block(64);
+        let mut held = 0;
+        for _ in 0..120 {
+            s.run(100).unwrap();
+            held = held.max(s.stats().held_terms);
+        }
+        (s, held)
+    };
+    let ((a, held_a), (b, held_b)) = (run(1), run(3));
+    assert!(held_a > 0, "some terms must be held for the merge");
+    assert_eq!(held_a, held_b);
+    assert!(a.stats().contacts > 100, "in contact: {:?}", a.stats());
+    assert_same_positions_and_spins(&a, &b);
+}
+
+/// The block partition changes only the order of each particle's sum: from one state, blocks
+/// of 64 entries and one block give forces and torques equal to within 1e-12 of the largest
+/// (a few roundings of terms of similar size; a lost or doubled term would be of order 1).
+#[test]
+fn block_partition_changes_forces_only_by_rounding() {
+    let mut a = random_bed(2, 6);
+    a.run(12_000).unwrap();
+    let bytes = a.checkpoint_bytes();
+    let mut b = random_bed(2, 6);
+    b.restore_bytes(&bytes).unwrap();
+    a.set_pair_block(64);
+    a.run(1).unwrap();
+    b.run(1).unwrap();
+    assert!(a.stats().held_terms > 0, "the small blocks must hold terms");
+    assert_eq!(b.stats().held_terms, 0, "one block holds nothing");
+    let (pa, pb) = (a.particles(), b.particles());
+    let scale = |v: &[[f64; 3]]| v.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (fs, ts) = (scale(&pb.force), scale(&pb.torque));
+    assert!(fs > 0.0 && ts > 0.0);
+    let mut differ = 0;
+    for k in 0..pa.len() {
+        for c in 0..3 {
+            let (df, dt) = (
+                (pa.force[k][c] - pb.force[k][c]).abs(),
+                (pa.torque[k][c] - pb.torque[k][c]).abs(),
+            );
+            assert!(
+                df <= 1e-12 * fs,
+                "row {k} force {:?} vs {:?}",
+                pa.force[k],
+                pb.force[k]
+            );
+            assert!(
+                dt <= 1e-12 * ts,
+                "row {k} torque {:?} vs {:?}",
+                pa.torque[k],
+                pb.torque[k]
+            );
+            differ += (df > 0.0) as usize;
+        }
+    }
+    // The orders do differ somewhere, or the test would not test the merge.
+    assert!(differ > 0, "some sums should round differently");
+}
+
 /// A run checkpointed at step k and resumed in a fresh simulation matches the uninterrupted run
 /// bit for bit.
 #[test]
@@ -166,16 +248,5 @@ fn restart_is_bit_identical() {
     let mut b = random_bed(1, 4);
     b.restore_bytes(&bytes).unwrap();
     b.run(4_000).unwrap();
-    let (pa, pb) = (a.particles(), b.particles());
-    assert_eq!(pa.id, pb.id);
-    for k in 0..pa.len() {
-        for c in 0..3 {
-            assert_eq!(pa.x[k][c].to_bits(), pb.x[k][c].to_bits(), "row {k}");
-            assert_eq!(
-                pa.omega[k][c].to_bits(),
-                pb.omega[k][c].to_bits(),
-                "row {k}"
-            );
-        }
-    }
+    assert_same_positions_and_spins(&a, &b);
 }

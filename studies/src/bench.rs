@@ -12,6 +12,7 @@
 //! steps are timed.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
+use feedtwin_core::timing::Phase;
 use feedtwin_core::{
     Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError,
 };
@@ -43,7 +44,7 @@ impl Variant {
 }
 
 /// What a benchmark measured.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BenchResult {
     /// Particles.
     pub particles: usize,
@@ -57,12 +58,16 @@ pub struct BenchResult {
     pub peak_rss_mb: f64,
     /// Contacts at the end.
     pub contacts: usize,
+    /// Pair-contact terms held for the merge at the end (see `StepStats::held_terms`).
+    pub held_terms: usize,
     /// Bytes held by the engine per particle.
     pub bytes_per_particle: f64,
     /// FNV-1a of the final positions, velocities and spins in id order: equal digests mean
     /// bit-identical trajectories (1 and 2 threads, or an optimisation that must not change
     /// results).
     pub digest: u64,
+    /// Wall-clock seconds per stage of the step over the timed phase, in step order.
+    pub phases: Vec<(&'static str, f64)>,
 }
 
 impl BenchResult {
@@ -503,10 +508,17 @@ pub fn feeder(
 fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchResult, StepError> {
     sim.run(1)?;
     let before = sim.stats().particles;
+    sim.time_phases(true);
     let t = Instant::now();
     sim.run(steps)?;
     let seconds = t.elapsed().as_secs_f64();
     let stats = sim.stats();
+    let times = sim.phase_times();
+    let phases = Phase::ALL
+        .iter()
+        .map(|&p| (p.name(), times.seconds(p)))
+        .collect();
+    sim.time_phases(false);
     Ok(BenchResult {
         particles: (before + stats.particles).div_ceil(2),
         steps,
@@ -518,7 +530,9 @@ fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchR
         seconds,
         peak_rss_mb: peak_rss_mb(),
         contacts: stats.contacts + stats.wall_contacts,
+        held_terms: stats.held_terms,
         bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
         digest: digest(sim),
+        phases,
     })
 }

@@ -217,6 +217,14 @@ fn main() -> Result<()> {
                     eprintln!("{m}")
                 })?
             };
+            let total: f64 = r.phases.iter().map(|p| p.1).sum();
+            eprintln!("stage           seconds   share");
+            for (name, secs) in &r.phases {
+                eprintln!(
+                    "{name:<14} {secs:>8.3} {:>6.1} %",
+                    100.0 * secs / total.max(1e-30)
+                );
+            }
             println!("case={case}");
             if case != "feeder" {
                 println!("variant={variant}");
@@ -226,6 +234,7 @@ fn main() -> Result<()> {
             println!("threads={}", r.threads);
             println!("loop_time_s={:.4}", r.seconds);
             println!("contacts={}", r.contacts);
+            println!("held_terms={}", r.held_terms);
             println!("engine_bytes_per_particle={:.0}", r.bytes_per_particle);
             println!("state_digest={:016x}", r.digest);
             println!("particle_steps_per_s={:.0}", r.particle_steps_per_s());
