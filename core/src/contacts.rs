@@ -397,10 +397,18 @@ impl Compact {
 /// would otherwise produce for every contact.
 #[inline(always)]
 fn copy_history(dst: &mut [f64], src: &[f64]) {
+    // NOTE: one arm per stride a built-in law uses (Hertz–Mindlin 3, with JKR 5, with the
+    // elastic-plastic rolling spring 6 to 8): a fixed-length copy is a few moves, where a
+    // runtime length calls `memcpy`.
     match (dst.len(), src.len()) {
+        (1, 1) => dst[0] = src[0],
+        (2, 2) => dst[..2].copy_from_slice(&src[..2]),
         (3, 3) => dst[..3].copy_from_slice(&src[..3]),
         (4, 4) => dst[..4].copy_from_slice(&src[..4]),
-        (1, 1) => dst[0] = src[0],
+        (5, 5) => dst[..5].copy_from_slice(&src[..5]),
+        (6, 6) => dst[..6].copy_from_slice(&src[..6]),
+        (7, 7) => dst[..7].copy_from_slice(&src[..7]),
+        (8, 8) => dst[..8].copy_from_slice(&src[..8]),
         _ => dst.copy_from_slice(src),
     }
 }

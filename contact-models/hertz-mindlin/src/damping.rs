@@ -49,6 +49,9 @@ mod tests {
             gamma: 0.0,
             k_n: 0.0,
             k_t: 0.0,
+            gamma_over_e: 0.0,
+            jkr_k2: 0.0,
+            jkr_k: 0.0,
         }
     }
 

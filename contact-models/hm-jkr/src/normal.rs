@@ -150,7 +150,9 @@ impl NormalPart for Jkr {
             .fold(0.0, f64::max)
     }
 
-    #[inline]
+    // NOTE: always inlined into the composed law's loop: left to itself the compiler kept it
+    // a call, about a tenth of variant b's instructions on the sheared box.
+    #[inline(always)]
     fn evaluate(
         &self,
         p: &PairConstants,
@@ -161,7 +163,7 @@ impl NormalPart for Jkr {
         if delta < 0.0 {
             // Hysteresis: a gap only carries force on a contact formed by touching, and only
             // down to δc. Compare cubes (δ ≤ δc ⇔ δ³ ≤ δc³) to avoid a cube root per contact.
-            let g = p.gamma / p.e_star;
+            let g = p.gamma_over_e;
             let delta_c3 = -DELTA_C_FACTOR_CUBE * r_eff * g * g;
             if history[FORMED] == 0.0 || delta * delta * delta <= delta_c3 {
                 history[FORMED] = 0.0;
@@ -171,11 +173,12 @@ impl NormalPart for Jkr {
         } else {
             history[FORMED] = 1.0;
         }
-        let k2 = 4.0 * PI * p.gamma / p.e_star;
-        let k = k2.sqrt();
+        // NOTE: k and k² come precomputed per pair, so the kernel does no division or
+        // square root by material properties.
+        let k = p.jkr_k;
         let s = match sqrt_contact_radius_from(history[SQRT_A], k * r_eff, r_eff * delta) {
             Some(s) => s,
-            None => sqrt_contact_radius(r_eff, k2, delta),
+            None => sqrt_contact_radius(r_eff, p.jkr_k2, delta),
         };
         history[SQRT_A] = s;
         let a = s * s;

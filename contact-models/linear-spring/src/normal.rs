@@ -74,6 +74,9 @@ mod tests {
             gamma: 0.0,
             k_n,
             k_t: 2.0 / 7.0 * k_n,
+            gamma_over_e: 0.0,
+            jkr_k2: 0.0,
+            jkr_k: 0.0,
         }
     }
 

@@ -58,6 +58,9 @@ mod tests {
             gamma: 0.0,
             k_n: 1e5,
             k_t: 2e4,
+            gamma_over_e: 0.0,
+            jkr_k2: 0.0,
+            jkr_k: 0.0,
         };
         let mut inp = TangentialInput {
             normal: [0.0, 0.0, 1.0],

@@ -312,6 +312,12 @@ pub struct PairConstants {
     pub k_n: f64,
     /// Linear tangential stiffness (N/m).
     pub k_t: f64,
+    /// γ/E* (m), which sets the JKR cut-off gap.
+    pub gamma_over_e: f64,
+    /// k² = 4πγ/E* (m) of the JKR overlap–radius relation δ = a²/R* − k√a.
+    pub jkr_k2: f64,
+    /// k = √(4πγ/E*) (m^½).
+    pub jkr_k: f64,
 }
 
 impl PairConstants {
@@ -321,8 +327,10 @@ impl PairConstants {
             + (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus;
         let inv_g = (2.0 - a.poisson_ratio) / a.shear_modulus()
             + (2.0 - b.poisson_ratio) / b.shear_modulus();
+        let e_star = 1.0 / inv_e;
+        let jkr_k2 = 4.0 * std::f64::consts::PI * p.surface_energy / e_star;
         Self {
-            e_star: 1.0 / inv_e,
+            e_star,
             g_star: 1.0 / inv_g,
             restitution: p.restitution,
             beta: beta(p.restitution),
@@ -331,6 +339,9 @@ impl PairConstants {
             gamma: p.surface_energy,
             k_n: p.normal_stiffness,
             k_t: p.normal_stiffness * p.tangential_stiffness_ratio,
+            gamma_over_e: p.surface_energy / e_star,
+            jkr_k2,
+            jkr_k: jkr_k2.sqrt(),
         }
     }
 }
