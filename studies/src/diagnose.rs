@@ -188,6 +188,21 @@ impl Effect {
             .map_or((0.0, f64::INFINITY), |k| (k.1, k.2))
     }
 
+    /// The effect for a study at a fidelity whose surface energies are multiplied by
+    /// `cohesion_scale`: a plugin strength in units of a surface energy is coarse-grained by
+    /// that factor when the law is built ([`crate::laws::build_scaled`]), so its declared range
+    /// holds for the scaled value and, in the study's (1 mm reference) units, shrinks by it.
+    pub fn at_cohesion_scale(mut self, cohesion_scale: f64) -> Self {
+        if let Effect::Plugin { unit, min, max, .. } = &mut self
+            && crate::laws::is_surface_energy(unit)
+            && cohesion_scale > 0.0
+        {
+            *min /= cohesion_scale;
+            *max /= cohesion_scale;
+        }
+        self
+    }
+
     /// Step from the baseline strength to the probe strength: large enough that the response
     /// stands above the run-to-run scatter of a coarse run, small enough to stay near linear.
     pub fn probe_step(&self) -> f64 {
@@ -846,9 +861,11 @@ pub fn diagnose(
     let base = parse_study(study_text, study_file)?;
     let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
     let mut probes = Vec::new();
+    let scale = base.fidelity.cohesion_scale();
     for e in Effect::candidates()
         .into_iter()
         .chain(opts.plugin_effects.iter().cloned())
+        .map(|e| e.at_cohesion_scale(scale))
     {
         let t0 = e.strength_in(&base);
         let (_, hi) = e.range();
@@ -1045,6 +1062,22 @@ mod tests {
             .zip(s)
             .map(|(e, s)| e + 0.2 * s)
             .collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn a_plugin_surface_energy_range_shrinks_by_the_cohesion_scale() {
+        let e = |unit: &str| Effect::Plugin {
+            name: "x".into(),
+            param: "g".into(),
+            path: "/p.so".into(),
+            unit: unit.into(),
+            min: 0.0,
+            default: 0.07,
+            max: 0.9,
+        };
+        assert_eq!(e("N/m").at_cohesion_scale(9.0).range(), (0.0, 0.1));
+        assert_eq!(e("m").at_cohesion_scale(9.0).range(), (0.0, 0.9));
+        assert_eq!(Effect::Rolling.at_cohesion_scale(9.0), Effect::Rolling);
     }
 
     #[test]

@@ -143,12 +143,38 @@ impl PluginRef {
         }
     }
 
-    /// Loads the plugin and builds its law over `materials`.
-    pub fn load(&self, materials: &MaterialTable) -> Result<Arc<PluginLaw>, PluginError> {
-        Ok(Arc::new(
-            Plugin::load(&self.path)?.create_law(&self.params, materials)?,
-        ))
+    /// Loads the plugin and builds its law over `materials`, with every parameter in units of
+    /// a surface energy (N/m, J/m²) multiplied by `cohesion_scale` (see [`build_scaled`]).
+    pub fn load(
+        &self,
+        materials: &MaterialTable,
+        cohesion_scale: f64,
+    ) -> Result<Arc<PluginLaw>, PluginError> {
+        let plugin = Plugin::load(&self.path)?;
+        let mut r = self.clone();
+        if cohesion_scale != 1.0 {
+            for p in plugin
+                .info()
+                .params
+                .iter()
+                .filter(|p| is_surface_energy(&p.unit))
+            {
+                let v = self.param(&p.name).unwrap_or(p.default);
+                r.set_param(&p.name, v * cohesion_scale);
+            }
+        }
+        Ok(Arc::new(plugin.create_law(&r.params, materials)?))
     }
+}
+
+/// True for the units of a surface energy or tension (force per length), the dimension the
+/// cohesion coarse-graining rule applies to.
+pub fn is_surface_energy(unit: &str) -> bool {
+    let u: String = unit.chars().filter(|c| !c.is_whitespace()).collect();
+    matches!(
+        u.as_str(),
+        "N/m" | "J/m2" | "J/m^2" | "J/m²" | "Nm^-1" | "Jm^-2" | "N·m^-1" | "J·m^-2"
+    )
 }
 
 /// The base of a spec.
@@ -259,11 +285,26 @@ impl LawSpec {
 
 /// Builds the law a spec names over `materials` (see the module doc).
 pub fn build(spec: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
+    build_scaled(spec, materials, 1.0)
+}
+
+/// [`build`] for coarse particles: every plugin parameter declared in units of a surface
+/// energy or tension (N/m, J/m²) is multiplied by `cohesion_scale`, the factor the built-in
+/// JKR surface energy gets (`Fidelity::cohesion_scale`), so a plugin's cohesion is
+/// coarse-grained by the same rule as the built-in one and a study names both at the 1 mm
+/// reference size. Other parameters are taken as given, at the simulated size.
+pub fn build_scaled(
+    spec: &str,
+    materials: &MaterialTable,
+    cohesion_scale: f64,
+) -> Result<Arc<dyn ContactLaw>, String> {
     let s = LawSpec::parse(spec)?;
     let mut law: Arc<dyn ContactLaw> = match &s.base {
         Base::Builtin(name) => builtin(name, materials)?,
         Base::Plugin(p) => {
-            let pl = p.load(materials).map_err(|e| e.to_string())?;
+            let pl = p
+                .load(materials, cohesion_scale)
+                .map_err(|e| scaled_err(e, cohesion_scale))?;
             match s.rolling {
                 None => pl,
                 Some(r) => {
@@ -284,10 +325,25 @@ pub fn build(spec: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw
         }
     };
     for e in &s.effects {
-        let effect = e.load(materials).map_err(|e| e.to_string())?;
+        let effect = e
+            .load(materials, cohesion_scale)
+            .map_err(|e| scaled_err(e, cohesion_scale))?;
         law = Arc::new(WithEffect::new(law, effect));
     }
     Ok(law)
+}
+
+/// A plugin error, saying when parameters were coarse-grained (a value in range at 1 mm can
+/// leave the plugin's range once scaled).
+fn scaled_err(e: PluginError, cohesion_scale: f64) -> String {
+    if cohesion_scale == 1.0 {
+        e.to_string()
+    } else {
+        format!(
+            "{e} (surface-energy parameters are multiplied by {cohesion_scale:.4} for the \
+             particle size: the cohesion coarse-graining rule of [fidelity])"
+        )
+    }
 }
 
 /// Asks the plugin for its normal columns on an empty batch, so a plugin that cannot provide
@@ -569,6 +625,16 @@ impl ContactLaw for WithEffect {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn surface_energy_units_are_recognised_and_others_not() {
+        for u in ["N/m", "J/m²", "J/m^2", "J/m2", " N / m "] {
+            assert!(is_surface_energy(u), "{u}");
+        }
+        for u in ["m", "m³", "rad", "N", "Pa", "J", "N/m²", ""] {
+            assert!(!is_surface_energy(u), "{u}");
+        }
+    }
 
     #[test]
     fn specs_parse_into_base_rolling_and_effects() {

@@ -538,7 +538,7 @@ fn material(
         // A spec with plugins is built once here, so a missing library, an unknown parameter
         // or an ABI mismatch is reported with the file and key before any simulation.
         let f = crate::feeder::fidelity::Fidelity::preset("quick").expect("the quick preset");
-        if let Err(e) = p.table(&f).and_then(|t| p.law(&t).map(|_| ())) {
+        if let Err(e) = p.table(&f).and_then(|t| p.law(&t, &f).map(|_| ())) {
             return Err(ctx.err(&table, "law", format!("[{table}] law = \"{}\": {e}", p.law)));
         }
     }

@@ -448,3 +448,39 @@ fn a_plugin_effect_is_a_candidate_set_by_the_study_law_key() {
         "{err}"
     );
 }
+
+/// A coarse-grained build multiplies a plugin's surface-energy parameters (N/m) by the cohesion
+/// scale, as the built-in JKR surface energy is: the capillary effect built at scale 9 with
+/// γ = 0.01 N/m gives the forces of γ = 0.09 N/m built as given (to rounding of 0.01 × 9), and
+/// not those of γ = 0.01 N/m.
+#[test]
+fn coarse_graining_scales_a_plugins_surface_tension() {
+    let m = plugins::check_materials();
+    let spec = |g: f64| {
+        format!(
+            "hertz_mindlin+effect:{}{{surface_tension = {g}}}",
+            capillary()
+        )
+    };
+    let forces = |law: Arc<dyn ContactLaw>| {
+        one_contact_batch(|b, out| {
+            let mut h = vec![0.0; 2 * law.history_len()];
+            law.compute(b, &mut h, out);
+            out.force.iter().map(|f| f[2]).collect::<Vec<f64>>()
+        })
+    };
+    let scaled = forces(laws::build_scaled(&spec(0.01), &m, 9.0).unwrap());
+    let direct = forces(laws::build(&spec(0.09), &m).unwrap());
+    let raw = forces(laws::build(&spec(0.01), &m).unwrap());
+    for ((s, d), r) in scaled.iter().zip(&direct).zip(&raw) {
+        assert!((s - d).abs() <= 1e-12 * d.abs(), "{s} vs {d}");
+        assert!(
+            (s - r).abs() > 1e-3 * r.abs(),
+            "scaling must change the force: {s} vs {r}"
+        );
+    }
+    // In range at the reference size, out of the plugin's range (0-1 N/m) once scaled: refused,
+    // naming the rule.
+    let e = laws::build_scaled(&spec(0.5), &m, 9.0).err().unwrap();
+    assert!(e.contains("coarse-graining"), "{e}");
+}

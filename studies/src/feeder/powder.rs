@@ -111,9 +111,14 @@ impl Powder {
         .map_err(|e| e.to_string())
     }
 
-    /// The contact law over `table`.
-    pub fn law(&self, table: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
-        crate::laws::build(&self.law, table)
+    /// The contact law over `table` at `fidelity`, plugin surface energies coarse-grained as
+    /// the built-in one ([`crate::laws::build_scaled`]).
+    pub fn law(
+        &self,
+        table: &MaterialTable,
+        fidelity: &Fidelity,
+    ) -> Result<Arc<dyn ContactLaw>, String> {
+        crate::laws::build_scaled(&self.law, table, fidelity.cohesion_scale())
     }
 }
 
@@ -130,6 +135,6 @@ mod tests {
         // 3 mm: 9 × 0.25 J/m² between particles, 9 × 0.125 against walls.
         assert!((t.interaction(0, 0).surface_energy - 2.25).abs() < 1e-12);
         assert!((t.interaction(0, 1).surface_energy - 1.125).abs() < 1e-12);
-        assert!(p.law(&t).is_ok());
+        assert!(p.law(&t, &f).is_ok());
     }
 }

@@ -224,7 +224,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> ScenarioError {
 fn build(s: &Scenario, asm: &Assembly) -> Result<Machine, ScenarioError> {
     let f = &s.fidelity;
     let table = s.powder.table(f).map_err(|e| setup_err(s, e))?;
-    let law = s.powder.law(&table).map_err(|e| setup_err(s, e))?;
+    let law = s.powder.law(&table, f).map_err(|e| setup_err(s, e))?;
     let r = 0.5 * f.particle_diameter_m;
     let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
         .skin(0.4 * r)
