@@ -205,9 +205,10 @@ fn hidden_wall_friction_is_ranked_first() {
 }
 
 /// A plugin-declared effect (the capillary liquid bridge of examples/plugin-capillary,
-/// surface tension in N/m) hidden in the data, with the plugin among the candidates.
+/// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
+/// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "fails: capillary 0.0726 N/m hidden is ranked first (98 % explained, fitted 0.0778 ± 0.0259), but its misfit is weak (rms z 1.24) and the run at the fitted strength removes Δχ² just under 9, so nothing is named; five more engine runs"]
+#[ignore = "five more engine runs, 4 minutes on 2 cores (passes: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.07; fitted 0.0750 ± 0.0076, 99 % explained, error falls 1.446 -> 0.202, 86 %)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
