@@ -490,10 +490,13 @@ impl Simulation {
             }
         }
         if !self.forces_valid {
+            self.timing.start();
             self.check_domain()?;
             self.rebuild();
+            self.timing.lap(Phase::Rebuild);
             self.walls
                 .refresh_due(&self.store, &self.bodies, self.step, self.dt);
+            self.timing.lap(Phase::WallRefresh);
             self.compute_forces();
             self.forces_valid = true;
         }

@@ -250,3 +250,24 @@ fn restart_is_bit_identical() {
     b.run(4_000).unwrap();
     assert_same_positions_and_spins(&a, &b);
 }
+
+/// The per-stage clock charges the stages that ran, no more than the wall time of the run,
+/// nothing while it is off, and leaves the trajectory as it is.
+#[test]
+fn phase_times_cover_the_run_and_change_nothing() {
+    use feedtwin_core::timing::Phase;
+    let mut a = random_bed(1, 4);
+    let mut b = random_bed(1, 4);
+    a.run(10).unwrap();
+    b.run(10).unwrap();
+    a.time_phases(true);
+    let t = std::time::Instant::now();
+    a.run(200).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    b.run(200).unwrap();
+    let p = a.phase_times();
+    assert!(p.seconds(Phase::Pairs) > 0.0 && p.seconds(Phase::FirstHalf) > 0.0);
+    assert!(p.total() <= wall, "{} s charged in {wall} s", p.total());
+    assert_eq!(b.phase_times().total(), 0.0, "off by default");
+    assert_same_positions_and_spins(&a, &b);
+}
