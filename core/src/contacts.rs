@@ -74,7 +74,7 @@ impl ForceBuffer {
     }
 }
 
-/// A contribution to a particle another task owns, held until the merge.
+/// A contribution to a particle beyond the reach of the block that computed it, held until the merge.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Spill {
     /// Particle row.
@@ -93,9 +93,9 @@ pub struct PairBuffer {
     pub force: Vec<Vec3>,
     /// 1 while in contact.
     pub keep: Vec<u8>,
-    /// `spill[t][u]`: what task t owes rows that task u owns, in pair order.
+    /// `spill[t][u]`: what block t holds for rows of block u beyond its reach, in pair order.
     spill: Vec<Vec<Vec<Spill>>>,
-    /// `owned[t]..owned[t + 1]` are the rows task t owns; the last entry is the row count.
+    /// `owned[t]..owned[t + 1]` are the rows of block t; the last entry is the row count.
     owned: Vec<u32>,
     /// The first list entry of each block; the last entry is the list length.
     first_pair: Vec<usize>,
@@ -132,7 +132,7 @@ impl PairBuffer {
         self.keep.iter().filter(|&&k| k != 0).count()
     }
 
-    /// Contributions held for other tasks at the last pair stage.
+    /// Contributions held for the merge at the last pair stage.
     pub fn spilled(&self) -> usize {
         self.spill.iter().flatten().map(|v| v.len()).sum()
     }
@@ -179,8 +179,8 @@ fn split_at_bounds<'a, T>(mut s: &'a mut [T], bounds: &[usize], scale: usize) ->
     out
 }
 
-/// Where one task adds its contacts: the force and torque rows it owns (from `r0`), and the
-/// buffers for the rest.
+/// Where one block adds its contacts: the force and torque rows it writes (its own and the
+/// next block's, from row `r0`), and the buffers for rows beyond.
 struct Accum<'a> {
     r0: usize,
     force: &'a mut [Vec3],
@@ -209,7 +209,7 @@ impl Accum<'_> {
         self.torque[k] = vec3::add(self.torque[k], ti);
     }
 
-    /// Keeps a term for the task that owns `row`. Consecutive terms mostly go to the same
+    /// Keeps a term for the block that owns `row`. Consecutive terms mostly go to the same
     /// owner (the next rows in the sorted order), so the last owner is tried first.
     #[inline(never)]
     fn hold(&mut self, row: usize, f: Vec3, t: Vec3) {
@@ -451,13 +451,13 @@ pub fn prepare(store: &mut ParticleStore, hot: &mut Vec<[f64; 4]>, gravity: Vec3
         });
 }
 
-/// The slices of one parallel task of the pair stage: forces, flags, history, and where its
-/// contacts are added.
+/// The slices of one block of the pair stage: forces, flags, history, and where its contacts
+/// are added.
 type TaskSlices<'a> = (&'a mut [Vec3], &'a mut [u8], &'a mut [f64], Accum<'a>);
 
 /// Evaluates every pair of `list` into `buf` (sized to the list) and adds each contact to the
-/// `force` and `torque` columns (started by [`prepare`]) of the particles its task owns,
-/// holding the rest for [`merge`]. `store`'s own force and torque columns are not read.
+/// `force` and `torque` columns (started by [`prepare`]) of its two particles when its block
+/// reaches them, holding the rest for [`merge`]. `store`'s own force and torque columns are not read.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_stage(
     store: &ParticleStore,
@@ -603,8 +603,8 @@ pub fn pair_stage(
     }
 }
 
-/// Completes each particle's sum after the pair and wall stages: what other tasks held for it,
-/// in task order, then its wall contacts in list order.
+/// Completes each particle's sum after the pair and wall stages: what other blocks held for
+/// it, in block order, then its wall contacts in list order.
 pub fn merge(store: &mut ParticleStore, pairs: &PairBuffer, walls: &WallList) {
     let ParticleStore {
         force,
