@@ -23,6 +23,10 @@
 //! | V | `liquid_volume`, liquid volume per bridge | m³ |
 //! | γ | `surface_tension` of the liquid (the effect's strength) | N/m |
 //! | θ | `contact_angle`, solid–liquid contact angle | rad |
+//!
+//! In a feeder study the host multiplies `surface_tension` (declared in N/m, a surface energy's
+//! unit) by the cohesion coarse-graining factor, as it does the JKR surface energy, so a study
+//! gives it at the 1 mm reference size; the plugin receives the scaled value.
 
 use feedtwin_contact_sdk::abi::{EffectInfo, ParamInfo};
 use feedtwin_contact_sdk::vec3;
