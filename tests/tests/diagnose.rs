@@ -176,7 +176,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "fails: μr 0.497 hidden; rolling is named (Δχ² 22.3, fitted 0.263 ± 0.057) but wall μs 0.239 does nearly as well (Δχ² 21.7, listed as the alternative): the starved record's uncertainties (±0.1-0.2) are four times the flooded one's and cannot veto it; the error falls 0.077 -> 0.041 (47 %, the amended model within its uncertainties everywhere, rms z 0.35), short of 70 % because the baseline misfit is only rms z 1.42; seven engine runs of 1800 + 9200 particles, 24 minutes on 2 cores"]
+#[ignore = "fails: μr 0.497 hidden; with 2 s records rolling is named (94 % explained, Δχ² 20.0, fitted 0.259 ± 0.058) but wall μs 0.230 does nearly as well (Δχ² 18.0, listed as the alternative); the error falls 0.055 -> 0.024 (56 %; 47 % with 1 s records), short of 70 %: the amended model is within its uncertainties everywhere (rms z 0.32) and the baseline misfit is only rms z 1.33; seven engine runs of 1800 + 9200 particles, 27 minutes on 2 cores"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
