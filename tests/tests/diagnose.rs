@@ -158,7 +158,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, about 25 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted wall μs 0.259 and μr 0.278 remove Δχ² 21.9 and 21.4, so wall friction is named with rolling as its alternative)"]
+#[ignore = "eight engine runs of 9200 particles, 12 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted μr 0.307 and wall μs 0.268 remove Δχ² 17.5 and 15.8, so rolling is named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
