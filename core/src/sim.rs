@@ -184,7 +184,7 @@ pub struct StepStats {
     pub contacts: usize,
     /// Particle–wall entries in contact.
     pub wall_contacts: usize,
-    /// Contact terms the last pair stage held for a particle another task owns (two per
+    /// Contact terms the last pair stage held for a particle beyond its block's reach (two per
     /// contact at most): the merge's work.
     pub held_terms: usize,
     /// Alive spheres.
@@ -749,7 +749,7 @@ impl Simulation {
         );
         self.timing.lap(Phase::Walls);
         contacts::merge(&mut self.store, &self.pairs, &self.walls);
-        self.timing.lap(Phase::Reduce);
+        self.timing.lap(Phase::Merge);
         self.clumps.gather(&self.store);
         self.timing.lap(Phase::Clumps);
     }

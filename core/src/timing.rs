@@ -23,7 +23,7 @@ pub enum Phase {
     /// Wall contacts through the law.
     Walls,
     /// The merge of contributions held for other tasks, and the wall terms.
-    Reduce,
+    Merge,
     /// Clump totals.
     Clumps,
     /// Second half kick.
@@ -43,7 +43,7 @@ impl Phase {
         Phase::Pack,
         Phase::Pairs,
         Phase::Walls,
-        Phase::Reduce,
+        Phase::Merge,
         Phase::Clumps,
         Phase::SecondHalf,
         Phase::Guards,
@@ -59,7 +59,7 @@ impl Phase {
             Phase::Pack => "pack",
             Phase::Pairs => "pairs",
             Phase::Walls => "walls",
-            Phase::Reduce => "reduce",
+            Phase::Merge => "merge",
             Phase::Clumps => "clumps",
             Phase::SecondHalf => "second_half",
             Phase::Guards => "guards",
