@@ -737,15 +737,22 @@ impl Simulation {
         self.store.force = force;
         self.store.torque = torque;
         self.timing.lap(Phase::Pairs);
-        wall_contacts::wall_stage(
+        wall_contacts::wall_geometry(
+            &self.store,
+            &self.bodies,
+            &mut self.walls,
+            self.reach,
+            self.dt,
+            self.step,
+        );
+        self.timing.lap(Phase::WallGeometry);
+        wall_contacts::wall_forces(
             &self.store,
             &self.bodies,
             &mut self.walls,
             &*self.law,
             ns,
-            self.reach,
             self.dt,
-            self.step,
         );
         self.timing.lap(Phase::Walls);
         contacts::merge(&mut self.store, &self.pairs, &self.walls);

@@ -20,6 +20,8 @@ pub enum Phase {
     Pack,
     /// Pair contacts through the law.
     Pairs,
+    /// Wall contact geometry: closest points, deduplication, history moved on meshes.
+    WallGeometry,
     /// Wall contacts through the law.
     Walls,
     /// The merge of contributions held for other tasks, and the wall terms.
@@ -34,7 +36,7 @@ pub enum Phase {
 
 impl Phase {
     /// Every phase, in step order.
-    pub const ALL: [Phase; 12] = [
+    pub const ALL: [Phase; 13] = [
         Phase::FirstHalf,
         Phase::Sinks,
         Phase::Scan,
@@ -42,6 +44,7 @@ impl Phase {
         Phase::WallRefresh,
         Phase::Pack,
         Phase::Pairs,
+        Phase::WallGeometry,
         Phase::Walls,
         Phase::Merge,
         Phase::Clumps,
@@ -58,6 +61,7 @@ impl Phase {
             Phase::WallRefresh => "wall_refresh",
             Phase::Pack => "pack",
             Phase::Pairs => "pairs",
+            Phase::WallGeometry => "wall_geometry",
             Phase::Walls => "walls",
             Phase::Merge => "merge",
             Phase::Clumps => "clumps",

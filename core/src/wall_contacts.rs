@@ -465,13 +465,12 @@ impl WallList {
     }
 }
 
-/// Computes this step's wall geometry and forces for every entry of `walls`.
-pub fn wall_stage(
+/// This step's overlap, normal and contact point of every wall entry, deduplicated per
+/// particle and mesh, with history moved between the triangles of a contact.
+pub(crate) fn wall_geometry(
     store: &ParticleStore,
     bodies: &[Body],
     walls: &mut WallList,
-    law: &dyn ContactLaw,
-    n_species: usize,
     reach: f64,
     dt: f64,
     step: u64,
@@ -619,6 +618,21 @@ pub fn wall_stage(
             },
         );
     }
+}
+
+/// The law's forces and torques for the wall entries in reach, from [`wall_geometry`].
+pub(crate) fn wall_forces(
+    store: &ParticleStore,
+    bodies: &[Body],
+    walls: &mut WallList,
+    law: &dyn ContactLaw,
+    n_species: usize,
+    dt: f64,
+) {
+    if walls.is_empty() {
+        return;
+    }
+    let stride = walls.stride;
     // Forces: the entries in reach packed into batches for the law, task by task. Entries out
     // of reach (or duplicates) are not evaluated; their history is cleared as the law would
     // clear it, once (`live` marks entries whose history may be non-zero).

@@ -73,18 +73,32 @@ pub struct Closest {
     pub feature: Feature,
 }
 
+/// A triangle's corners, its two edge vectors from the first and its vertex and edge ids:
+/// the closest-point test reads one record instead of gathering three vertices by index
+/// (the edge vectors are the same differences it would compute, so results are the same).
+#[derive(Debug, Clone, Copy)]
+struct TriRecord {
+    a: Vec3,
+    b: Vec3,
+    c: Vec3,
+    ab: Vec3,
+    ac: Vec3,
+    verts: [u32; 3],
+    edges: [u32; 3],
+}
+
 /// A triangle mesh with edge and vertex topology and a bounding-volume hierarchy.
 #[derive(Debug, Clone)]
 pub struct TriMeshWall {
     vertices: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
-    /// Edge id of each triangle edge (v0v1, v1v2, v2v0).
-    tri_edges: Vec<[u32; 3]>,
     /// The two vertices of each edge.
     edge_verts: Vec<[u32; 2]>,
     /// `vt_start[v]..vt_start[v + 1]` index the triangles around vertex v in `vt_tris`.
     vt_start: Vec<u32>,
     vt_tris: Vec<u32>,
+    /// Per triangle, what [`TriMeshWall::closest`] reads, in one record.
+    recs: Vec<TriRecord>,
     /// Hierarchy over the triangles' boxes; leaf data is the triangle index.
     bvh: Bvh,
     /// 10⁻¹² of the bounding-box diagonal: the floor of the deduplication tolerance.
@@ -172,10 +186,26 @@ impl TriMeshWall {
         } else {
             1e-12 * vec3::norm(vec3::sub(hi, lo))
         };
+        let recs = triangles
+            .iter()
+            .zip(&tri_edges)
+            .map(|(t, &edges)| {
+                let [a, b, c] = t.map(|v| vertices[v as usize]);
+                TriRecord {
+                    a,
+                    b,
+                    c,
+                    ab: vec3::sub(b, a),
+                    ac: vec3::sub(c, a),
+                    verts: *t,
+                    edges,
+                }
+            })
+            .collect();
         Ok(Self {
             vertices,
             triangles,
-            tri_edges,
+            recs,
             edge_verts,
             vt_start,
             vt_tris,
@@ -283,16 +313,11 @@ impl TriMeshWall {
     }
     /// The closest point of triangle `tri` to `q`, with its feature (Ericson, Real-Time
     /// Collision Detection, 2005, §5.1.5, by Voronoi regions).
+    #[inline]
     pub fn closest(&self, tri: u32, q: Vec3) -> Option<Closest> {
-        let t = self.triangles.get(tri as usize)?;
-        let e = self.tri_edges[tri as usize];
-        let (a, b, c) = (
-            self.vertices[t[0] as usize],
-            self.vertices[t[1] as usize],
-            self.vertices[t[2] as usize],
-        );
-        let ab = vec3::sub(b, a);
-        let ac = vec3::sub(c, a);
+        let rec = self.recs.get(tri as usize)?;
+        let (t, e) = (&rec.verts, rec.edges);
+        let (a, b, c, ab, ac) = (rec.a, rec.b, rec.c, rec.ab, rec.ac);
         let ap = vec3::sub(q, a);
         let d1 = vec3::dot(ab, ap);
         let d2 = vec3::dot(ac, ap);

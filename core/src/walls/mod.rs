@@ -85,6 +85,8 @@ pub struct Body {
     /// Extent of a rotating mesh along its axis from the axis origin (m): with
     /// `bound_radius`, the cylinder its surface sweeps.
     pub(crate) axial: (f64, f64),
+    /// Box around a mesh's vertices (body frame), for [`Body::beyond`].
+    pub(crate) bounds: Aabb,
     pub(crate) cos_sin: (f64, f64),
 }
 
@@ -99,6 +101,7 @@ impl Body {
             angle: 0.0,
             bound_radius: 0.0,
             axial: (f64::NEG_INFINITY, f64::INFINITY),
+            bounds: Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
             cos_sin: (1.0, 0.0),
         }
     }
@@ -137,6 +140,18 @@ impl Body {
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.axial_range(origin, axis),
             _ => (f64::NEG_INFINITY, f64::INFINITY),
         };
+        self.bounds = match &self.shape {
+            Shape::Mesh(m) if !m.vertices().is_empty() => m.vertices().iter().fold(
+                Aabb::new([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+                |b, p| {
+                    Aabb::new(
+                        [0, 1, 2].map(|k| b.min[k].min(p[k])),
+                        [0, 1, 2].map(|k| b.max[k].max(p[k])),
+                    )
+                },
+            ),
+            _ => Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
+        };
     }
 
     /// The most the surface of this body that a sphere centred near `p` can touch moves in
@@ -158,15 +173,43 @@ impl Body {
         if !matches!(self.shape, Shape::Mesh(_)) {
             return turn * self.bound_radius;
         }
+        let (gap2, rho) = self.swept_gap2(p, origin, axis);
+        if gap2 >= within * within {
+            return 0.0;
+        }
+        turn * self.bound_radius.min(rho + within)
+    }
+
+    /// The squared distance of `p` from the cylinder a rotating mesh sweeps (about the axis
+    /// through `origin` along `axis`), and the distance of `p` from that axis.
+    #[inline]
+    fn swept_gap2(&self, p: Vec3, origin: Vec3, axis: Vec3) -> (f64, f64) {
         let d = vec3::sub(p, origin);
         let h = vec3::dot(d, axis);
         let rho = vec3::norm(vec3::axpy(d, -h, axis));
         let dr = (rho - self.bound_radius).max(0.0);
         let dh = (self.axial.0 - h).max(h - self.axial.1).max(0.0);
-        if dr * dr + dh * dh >= within * within {
-            return 0.0;
-        }
-        turn * self.bound_radius.min(rho + within)
+        (dr * dr + dh * dh, rho)
+    }
+
+    /// True when no point of this mesh body can be within `range` of world point `p`: `p` is
+    /// that far from the box around a fixed mesh or from the cylinder a rotating one sweeps
+    /// (with a margin far above rounding). Spares a list refresh the query of every body far
+    /// from the particle.
+    #[inline]
+    fn beyond(&self, p: Vec3, range: f64) -> bool {
+        let gap2 = match self.motion {
+            Motion::Rotating { origin, axis, .. } => self.swept_gap2(p, origin, axis).0,
+            Motion::Static | Motion::SurfaceVelocity { .. } => (0..3)
+                .map(|k| {
+                    let g = (self.bounds.min[k] - p[k])
+                        .max(p[k] - self.bounds.max[k])
+                        .max(0.0);
+                    g * g
+                })
+                .sum(),
+        };
+        gap2 > range * range * (1.0 + 1e-9)
     }
 
     /// Rotates a body-frame vector into the world frame.
@@ -244,7 +287,11 @@ impl Body {
                     out.push((0, gap));
                 }
             }
-            Shape::Mesh(m) => m.candidates_with_distance(q, r + range, out),
+            Shape::Mesh(m) => {
+                if !self.beyond(p, r + range) {
+                    m.candidates_with_distance(q, r + range, out)
+                }
+            }
         }
     }
 }
@@ -334,7 +381,15 @@ impl Body {
             Shape::Mesh(m) => {
                 let c = m.closest(feature, q)?;
                 let d = vec3::sub(q, c.point);
-                let dist = vec3::norm(d);
+                let d2 = vec3::norm2(d);
+                // Most features tested are near but out of reach: refuse them before the
+                // square root and the rotations, with a margin far above rounding so that the
+                // exact test below decides every case near the boundary.
+                let out = r + range;
+                if d2 > out * out * (1.0 + 1e-9) {
+                    return None;
+                }
+                let dist = d2.sqrt();
                 if dist < 1e-300 {
                     return None;
                 }
@@ -438,4 +493,75 @@ pub fn write_body_stl(
 ) -> Result<(), crate::CoreError> {
     let (v, t) = tessellate(body, domain);
     mesh::write_stl(path, &v, &t, format)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bent strip of triangles off the z axis, so that its box and swept cylinder are both
+    /// tight somewhere and loose elsewhere.
+    fn strip() -> Arc<TriMeshWall> {
+        let mut v = Vec::new();
+        for k in 0..8 {
+            let t = 0.1 * k as f64;
+            v.push([0.02 + 0.01 * t.cos(), 0.01 * t.sin(), 0.0]);
+            v.push([0.02 + 0.01 * t.cos(), 0.01 * t.sin(), 0.004 + 0.002 * t]);
+        }
+        let t = (0..7u32)
+            .flat_map(|k| {
+                [
+                    [2 * k, 2 * k + 2, 2 * k + 1],
+                    [2 * k + 1, 2 * k + 2, 2 * k + 3],
+                ]
+            })
+            .collect();
+        Arc::new(TriMeshWall::new(v, t).unwrap())
+    }
+
+    /// Skipping far bodies in [`Body::candidates`] must not drop a triangle: the list equals
+    /// the mesh's own test of every triangle, for a fixed and a turned rotating mesh, at points
+    /// inside, near and beyond the box and the swept cylinder.
+    #[test]
+    fn skipping_far_bodies_keeps_every_candidate() {
+        let domain = Aabb::new([-0.1; 3], [0.1; 3]);
+        let fixed = Body::new("fixed", Shape::Mesh(strip()), 0);
+        let mut turning =
+            Body::new("turning", Shape::Mesh(strip()), 0).with_motion(Motion::Rotating {
+                origin: [0.0; 3],
+                axis: [0.0, 0.0, 1.0],
+                omega: 3.0,
+            });
+        turning.set_angle(0.7);
+        let (r, range) = (0.0015, 0.0005);
+        let mut skipped = 0;
+        for mut body in [fixed, turning] {
+            body.prepare(&domain);
+            let Shape::Mesh(m) = body.shape.clone() else {
+                unreachable!()
+            };
+            for i in 0..24 {
+                for j in 0..24 {
+                    for k in 0..6 {
+                        let p = [
+                            -0.04 + 0.08 * i as f64 / 23.0,
+                            -0.04 + 0.08 * j as f64 / 23.0,
+                            -0.004 + 0.004 * k as f64,
+                        ];
+                        let mut got = Vec::new();
+                        body.candidates(p, r, range, &mut got);
+                        let mut all = Vec::new();
+                        m.candidates_brute_force(body.to_body(p), r + range, &mut all);
+                        assert_eq!(got.iter().map(|c| c.0).collect::<Vec<_>>(), all, "at {p:?}");
+                        skipped += body.beyond(p, r + range) as usize;
+                    }
+                }
+            }
+        }
+        // The test means something only if most points are skipped and some are not.
+        assert!(
+            skipped > 4000 && skipped < 2 * 24 * 24 * 6,
+            "{skipped} skipped"
+        );
+    }
 }
