@@ -16,7 +16,7 @@ use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP5";
+const MAGIC: &[u8; 8] = b"FTWNCKP6";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -121,6 +121,10 @@ impl Simulation {
         w.u32(self.materials().len() as u32);
         w.u32(self.bodies.len() as u32);
         w.u32(self.history_len() as u32);
+        w.u32(crate::TRAJECTORY_VERSION);
+        for b in &self.bodies {
+            w.u64(b.fingerprint());
+        }
         // Counters.
         w.f64(self.time);
         w.u64(self.step);
@@ -269,6 +273,22 @@ impl Simulation {
                 stride.to_string(),
                 self.history_len().to_string(),
             );
+        }
+        let version = r.u32()?;
+        if version != crate::TRAJECTORY_VERSION {
+            return mismatch(
+                "engine trajectory version",
+                version.to_string(),
+                crate::TRAJECTORY_VERSION.to_string(),
+            );
+        }
+        for b in &self.bodies {
+            if r.u64()? != b.fingerprint() {
+                return Err(CoreError::Checkpoint(format!(
+                    "the surface or motion of body `{}` differs from the checkpoint's",
+                    b.name
+                )));
+            }
         }
         self.time = r.f64()?;
         self.step = r.u64()?;

@@ -21,8 +21,11 @@ use rayon::prelude::*;
 
 /// Contacts per law call: large enough to amortise the call, small enough for L1.
 pub const BATCH: usize = 64;
-/// Entries per parallel task of the wall stage, and the fewest per block of the pair stage.
-pub(crate) const TASK: usize = 4096;
+/// The fewest entries per block of the pair stage: small enough that a feeder's few thousand
+/// particles make several blocks for two threads to share (the quick feeder ran 20 % faster
+/// on two threads with 1024 than with 4096), large enough that a block's partners stay mostly
+/// within it and the next one.
+pub(crate) const TASK: usize = 1024;
 /// The pair stage aims at this many blocks, half in each phase: enough for a few threads to
 /// balance, while a block stays wider than the partner range of sorted rows (no term was held
 /// on the sheared box at 20 000 particles).

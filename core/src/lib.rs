@@ -36,6 +36,19 @@ pub use sim::{Simulation, SimulationBuilder, StepStats};
 pub use sink::{Sink, SinkRecord};
 pub use walls::{Body, BodyHandle, Motion, Shape};
 
+/// Bumped whenever a change to the engine alters trajectories (contact geometry, summation
+/// order, integration, a law's arithmetic), so that results stored before the change are not
+/// taken for results of this engine. Geometry changes are caught apart, by
+/// [`Body::fingerprint`].
+pub const TRAJECTORY_VERSION: u32 = 2;
+
+/// FNV-1a of `bytes`, for fingerprints that must not change between runs or machines.
+pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
 /// An axis-aligned box (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {

@@ -554,7 +554,7 @@ impl Simulation {
     pub fn phase_times(&self) -> &PhaseTimes {
         &self.timing
     }
-    /// Sets the fewest list entries per block of the pair stage (default 4096). The blocks fix
+    /// Sets the fewest list entries per block of the pair stage (default 1024). The blocks fix
     /// the order in which each particle's contact terms are summed, so a different size
     /// gives the same forces to rounding, not bit for bit; tests use small blocks to make a
     /// small bed run many blocks and hold terms across them.

@@ -12,6 +12,7 @@
 //! steps are timed.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
+use feedtwin_core::fnv1a;
 use feedtwin_core::timing::Phase;
 use feedtwin_core::{
     Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError,
@@ -429,13 +430,6 @@ startup_s = 0.1
 checkpoint_s = 0
 max_particles = 4000
 "#;
-
-/// FNV-1a of `bytes`.
-fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
-    })
-}
 
 /// [`BenchResult::digest`] of `sim`.
 pub fn digest(sim: &Simulation) -> u64 {

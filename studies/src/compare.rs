@@ -804,6 +804,7 @@ mod tests {
                 scenario: s,
                 summary: Default::default(),
                 balance: Default::default(),
+                engine: String::new(),
             };
             let path = dir.join(crate::feeder::run::files::SUMMARY);
             std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();

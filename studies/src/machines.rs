@@ -61,11 +61,18 @@ pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
 }
 
 /// Builds the machine for particles of diameter `particle_diameter_m`: clearances must exceed
-/// a particle diameter where particles must pass (the builder names the pair otherwise).
+/// a particle diameter where particles must pass (the builder names the pair otherwise), and
+/// a mesh resolution the study does not set follows the particle size.
 pub fn build(spec: &GeometrySpec, particle_diameter_m: f64) -> Result<Assembly, MachineError> {
-    let d = dims_of(spec)?;
+    let mut d = dims_of(spec)?;
     match spec.name.as_str() {
         "brabender" => {
+            const SEGMENTS: &str = "screw_segments";
+            if !spec.set.iter().any(|(k, _)| k == SEGMENTS) {
+                let screw = 1e-3 * d.get("screw_diameter_mm");
+                let n = feedtwin_brabender::segments_for(screw, particle_diameter_m);
+                d.set(SEGMENTS, n)?;
+            }
             // Moving parts must clear everything by at least half a particle, so no particle
             // can wedge into a gap it does not fit through.
             let opts = feedtwin_brabender::Options {

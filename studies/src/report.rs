@@ -380,6 +380,7 @@ mod tests {
                     },
                     scenario: s,
                     balance: Default::default(),
+                    engine: String::new(),
                 }
             })
             .collect();

@@ -52,6 +52,7 @@ pub fn run_study(
     let (concurrent, threads) = split_threads(total, n);
     let scenarios = study.scenarios(threads);
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
+    let engine = run::engine_fingerprint(&asm);
     std::fs::create_dir_all(&opts.out_dir)?;
     let infos: Vec<ScenarioInfo> = scenarios
         .iter()
@@ -78,6 +79,7 @@ pub fn run_study(
             let events = events.clone();
             let controls = controls.clone();
             let (next, results, scenarios, asm) = (&next, &results, &scenarios, &asm);
+            let engine = &engine;
             let out = &opts.out_dir;
             scope.spawn(move || {
                 loop {
@@ -89,6 +91,7 @@ pub fn run_study(
                     let dir = out.join(&s.name);
                     if let Some(done) = run::finished(&dir)
                         && same_scenario(&done.scenario, s)
+                        && done.engine == *engine
                     {
                         let _ = events.send(Event::ScenarioFinished {
                             index: i,
@@ -127,7 +130,8 @@ pub fn run_study(
 }
 
 /// A stored result counts for a scenario when everything but the thread count is the same
-/// (results do not depend on threads).
+/// (results do not depend on threads), and it was made by this engine on these meshes
+/// (checked beside this, by [`run::engine_fingerprint`]).
 fn same_scenario(a: &crate::feeder::Scenario, b: &crate::feeder::Scenario) -> bool {
     let mut a = a.clone();
     a.threads = b.threads;

@@ -221,6 +221,34 @@ fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
         !parts.join(name).join(files::CHECKPOINT).exists(),
         "checkpoint removed when done"
     );
+    // A finished scenario is reused by the engine that made it, and run again by another
+    // (a result stored before a change to the engine or the meshes must not stand for it).
+    let reused = |dir: &Path| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let opts = RunOptions {
+            out_dir: dir.to_path_buf(),
+            jobs: 1,
+            fidelity: None,
+        };
+        assert!(run_study(&s, &opts, tx, Arc::new(Controls::new(1))).unwrap());
+        rx.iter()
+            .find_map(|ev| match ev {
+                Event::ScenarioFinished { resumed, .. } => Some(resumed),
+                _ => None,
+            })
+            .expect("the scenario finishes")
+    };
+    assert!(reused(&parts), "same engine: the stored result is taken");
+    let summary = parts.join(name).join(files::SUMMARY);
+    let mut f = finished(&parts.join(name)).unwrap();
+    assert!(f.engine.starts_with("trajectory v"), "{}", f.engine);
+    f.engine = "trajectory v0 machine 0".into();
+    std::fs::write(&summary, serde_json::to_string(&f).unwrap()).unwrap();
+    assert!(!reused(&parts), "another engine: the scenario runs again");
+    assert_eq!(
+        std::fs::read(whole.join(name).join(files::TIMESERIES)).unwrap(),
+        std::fs::read(parts.join(name).join(files::TIMESERIES)).unwrap()
+    );
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&parts);
 }

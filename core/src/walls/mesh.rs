@@ -103,6 +103,8 @@ pub struct TriMeshWall {
     bvh: Bvh,
     /// 10⁻¹² of the bounding-box diagonal: the floor of the deduplication tolerance.
     scale_tol: f64,
+    /// [`TriMeshWall::fingerprint`].
+    fingerprint: u64,
 }
 
 impl TriMeshWall {
@@ -202,7 +204,15 @@ impl TriMeshWall {
                 }
             })
             .collect();
+        let fingerprint = crate::fnv1a(
+            vertices
+                .iter()
+                .flatten()
+                .flat_map(|c| c.to_le_bytes())
+                .chain(triangles.iter().flatten().flat_map(|v| v.to_le_bytes())),
+        );
         Ok(Self {
+            fingerprint,
             vertices,
             triangles,
             recs,
@@ -224,6 +234,11 @@ impl TriMeshWall {
                 .collect(),
             self.triangles.clone(),
         )
+    }
+
+    /// A hash of the vertices and triangles: equal meshes have equal fingerprints.
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
     }
 
     /// Vertices (body frame, m).

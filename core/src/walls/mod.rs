@@ -112,6 +112,40 @@ impl Body {
         self
     }
 
+    /// A hash of the body's surface and species and of the kind and axis of its motion (not
+    /// its speed or angle, which a run may change): a checkpoint restores only into bodies
+    /// with the same fingerprints.
+    pub fn fingerprint(&self) -> u64 {
+        let mut words: Vec<u64> = vec![self.species as u64];
+        match &self.shape {
+            Shape::Plane { point, normal } => {
+                words.push(1);
+                words.extend(point.iter().chain(normal).map(|c| c.to_bits()));
+            }
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+                inside,
+            } => {
+                words.push(2);
+                words.extend(base.iter().chain(axis).map(|c| c.to_bits()));
+                words.extend([radius.to_bits(), length.to_bits(), *inside as u64]);
+            }
+            Shape::Mesh(m) => words.extend([3, m.fingerprint()]),
+        }
+        match self.motion {
+            Motion::Static => words.push(10),
+            Motion::Rotating { origin, axis, .. } => {
+                words.push(11);
+                words.extend(origin.iter().chain(&axis).map(|c| c.to_bits()));
+            }
+            Motion::SurfaceVelocity { .. } => words.push(12),
+        }
+        crate::fnv1a(words.into_iter().flat_map(u64::to_le_bytes))
+    }
+
     /// Sets the rotation angle (rad).
     pub fn set_angle(&mut self, angle: f64) {
         self.angle = angle;

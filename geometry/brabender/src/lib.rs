@@ -235,7 +235,9 @@ pub fn dimensions() -> Dimensions {
                 16.0,
                 256.0,
                 "mesh segments per screw turn and around the trough (rounded to a multiple of \
-                 4); 64 keeps facets within 0.012 mm of a 20 mm circle",
+                 4); 64 keeps facets within 0.012 mm of a 20 mm circle. A study that does not \
+                 set it takes the coarsest mesh whose facets stay within 2 % of a particle \
+                 diameter of the circle (segments_for)",
             ),
             dim(
                 "dividing_halfwidth_mm",
@@ -264,6 +266,25 @@ pub fn dimensions() -> Dimensions {
             ),
         ],
     )
+}
+
+/// Largest distance of a facet from the true screw circle, as a share of the particle
+/// diameter, that [`segments_for`] allows.
+pub const FACET_SAG_SHARE: f64 = 0.02;
+
+/// The fewest segments per turn (a multiple of 4, within the key's 16-256) for which the
+/// facets of a circle of `diameter_m` stay within [`FACET_SAG_SHARE`] of `particle_diameter_m`
+/// of it: the sag of a chord over 2π/n is R (1 − cos(π/n)).
+///
+/// A mesh much finer than the particles does not make contacts more accurate once the facets
+/// lie well inside the contact overlap scale, but every particle near a wall then tests many
+/// more triangles: 3 mm particles on the 20 mm screws need 32 segments, not 64, for half the
+/// triangles.
+pub fn segments_for(diameter_m: f64, particle_diameter_m: f64) -> f64 {
+    let r = 0.5 * diameter_m;
+    let sag = (FACET_SAG_SHARE * particle_diameter_m).min(r);
+    let n = std::f64::consts::PI / (1.0 - sag / r).acos();
+    ((n / 4.0).ceil() * 4.0).clamp(16.0, 256.0)
 }
 
 /// Builds the feeder.

@@ -1,7 +1,10 @@
 //! The feeder's geometric targets (issue 4): volumes from closed meshes, screw free volume per
 //! revolution, clearances and the refusal of colliding dimensions, rotation sense and speed.
 
-use feedtwin_brabender::{Layout, Options, build, clearances, dimensions, screw_volumes, volumes};
+use feedtwin_brabender::{
+    FACET_SAG_SHARE, Layout, Options, build, clearances, dimensions, screw_volumes, segments_for,
+    volumes,
+};
 use feedtwin_core::walls::Shape;
 use feedtwin_geometry::{GeometryError, Role};
 use std::f64::consts::PI;
@@ -116,6 +119,41 @@ fn screw_meshes_stay_within_the_triangle_budget() {
             }
         }
     }
+}
+
+#[test]
+fn the_mesh_follows_the_particle_size() {
+    // The sag of a chord over 2π/n of a circle of radius R is R (1 − cos(π/n)): the rule takes
+    // the fewest segments (a multiple of 4) that keep it within 2 % of the particle diameter.
+    let sag = |n: f64, r: f64| r * (1.0 - (PI / n).cos());
+    for (screw, d, expect) in [(0.02, 3e-3, 32.0), (0.02, 1e-3, 52.0), (0.02, 2e-3, 36.0)] {
+        let n = segments_for(screw, d);
+        assert_eq!(n, expect, "{screw} m screw, {d} m particles");
+        assert!(sag(n, 0.5 * screw) <= FACET_SAG_SHARE * d);
+        assert!(sag(n - 4.0, 0.5 * screw) > FACET_SAG_SHARE * d);
+    }
+    // Within the key's range at the extremes.
+    assert_eq!(segments_for(0.02, 0.05), 16.0);
+    assert_eq!(segments_for(0.02, 1e-6), 256.0);
+    // Half the segments, about half the screw triangles.
+    let tris = |n: f64| {
+        let mut d = dimensions();
+        d.set("screw_segments", n).unwrap();
+        let a = build(&d, &Options::default()).unwrap();
+        a.parts
+            .iter()
+            .find(|p| matches!(p.role, Role::Screw { .. }))
+            .map(|p| match &p.shape {
+                Shape::Mesh(m) => m.triangles().len(),
+                _ => 0,
+            })
+            .unwrap()
+    };
+    let (fine, coarse) = (tris(64.0), tris(32.0));
+    assert!(
+        (coarse as f64 / fine as f64 - 0.5).abs() < 0.05,
+        "{fine} → {coarse}"
+    );
 }
 
 #[test]

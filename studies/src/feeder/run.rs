@@ -173,6 +173,25 @@ pub struct SummaryFile {
     /// Where every sphere went.
     #[serde(default)]
     pub balance: Balance,
+    /// The engine and machine that produced it ([`engine_fingerprint`]): a stored result is
+    /// reused only by the same engine on the same meshes.
+    #[serde(default)]
+    pub engine: String,
+}
+
+/// The engine's trajectory version and a hash of the machine's parts (surfaces and axes),
+/// which a finished scenario records: a change to either (a new engine, or a mesh that now
+/// follows the particle size) means its results must be computed again.
+pub fn engine_fingerprint(asm: &Assembly) -> String {
+    let words = asm.parts.iter().flat_map(|p| {
+        let b = feedtwin_core::Body::new(&p.name, p.shape.clone(), 0);
+        std::iter::once(b.fingerprint()).chain(p.origin.iter().chain(&p.axis).map(|c| c.to_bits()))
+    });
+    format!(
+        "trajectory v{} machine {:016x}",
+        feedtwin_core::TRAJECTORY_VERSION,
+        feedtwin_core::fnv1a(words.flat_map(u64::to_le_bytes))
+    )
 }
 
 /// The mass balance at the end of a scenario: inserted = inside + removed, sphere by sphere.
@@ -581,7 +600,7 @@ pub fn run(
         mass_inside_kg: alive_mass(&m.sim),
         mass_out_kg: m.sim.sink_log().iter().map(|r| r.mass).sum(),
     };
-    write_outputs(dir, s, &st, &summary, balance)?;
+    write_outputs(dir, s, &st, &summary, balance, engine_fingerprint(asm))?;
     let _ = std::fs::remove_file(&ckpt);
     Ok(summary)
 }
@@ -927,6 +946,7 @@ fn write_outputs(
     st: &State,
     summary: &ScenarioSummary,
     balance: Balance,
+    engine: String,
 ) -> Result<(), ScenarioError> {
     let mut ts = String::from(
         "time_s,catch_mass_kg,mass_flow_kg_h,fill_pct,feed_factor_g_rev,screw_angle_rad,\
@@ -960,6 +980,7 @@ fn write_outputs(
         scenario: s.clone(),
         summary: summary.clone(),
         balance,
+        engine,
     };
     let json = serde_json::to_string_pretty(&file).map_err(|e| io_err(dir, e))?;
     atomic(&dir.join(files::SUMMARY), json.as_bytes())
