@@ -5,7 +5,9 @@
 //!
 //! The configuration (materials, law, walls, sinks, time step) is not stored: a run is resumed
 //! by building the same simulation from its study file and calling [`Simulation::restore`],
-//! which checks that the configuration matches the file's header.
+//! which checks that the configuration matches the file's header: time step, species, bodies
+//! with their fingerprints ([`crate::Body::fingerprint`], so a mesh made finer or coarser
+//! since is refused), history length and [`crate::TRAJECTORY_VERSION`].
 
 use crate::clumps::Clump;
 use crate::error::CoreError;

@@ -251,6 +251,62 @@ fn restart_is_bit_identical() {
     assert_same_positions_and_spins(&a, &b);
 }
 
+/// A checkpoint restores only into the same walls: a moved plane (or a mesh made finer since)
+/// is refused with the body named, and the simulation is left to start afresh.
+#[test]
+fn a_checkpoint_is_refused_by_changed_walls() {
+    let mut a = random_bed(1, 3);
+    a.run(100).unwrap();
+    let bytes = a.checkpoint_bytes();
+    let mut b = random_bed(1, 3);
+    b.add_body(Body::new(
+        "lid",
+        Shape::Plane {
+            point: [0.0, 0.0, 0.09],
+            normal: [0.0, 0.0, -1.0],
+        },
+        0,
+    ))
+    .unwrap();
+    let err = b.restore_bytes(&bytes).unwrap_err().to_string();
+    assert!(err.contains("body count"), "{err}");
+    let mut c = SimulationBuilder::new(
+        glass(),
+        Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&glass())),
+        Aabb::new([0.0; 3], [0.1; 3]),
+        1e-5,
+    )
+    .build()
+    .unwrap();
+    let mut d = SimulationBuilder::new(
+        glass(),
+        Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&glass())),
+        Aabb::new([0.0; 3], [0.1; 3]),
+        1e-5,
+    )
+    .build()
+    .unwrap();
+    for (sim, z) in [(&mut c, 0.0), (&mut d, 0.001)] {
+        sim.add_body(Body::new(
+            "floor",
+            Shape::Plane {
+                point: [0.0, 0.0, z],
+                normal: [0.0, 0.0, 1.0],
+            },
+            0,
+        ))
+        .unwrap();
+    }
+    let err = d
+        .restore_bytes(&c.checkpoint_bytes())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("`floor`"), "{err}");
+    // The same walls restore.
+    let mut e = random_bed(1, 3);
+    e.restore_bytes(&bytes).unwrap();
+}
+
 /// The per-stage clock charges the stages that ran, no more than the wall time of the run,
 /// nothing while it is off, and leaves the trajectory as it is.
 #[test]
