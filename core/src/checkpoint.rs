@@ -135,6 +135,9 @@ impl Simulation {
         w.u8(self.need_rebuild as u8);
         w.u8(self.walls_stale as u8);
         w.u8(self.forces_valid as u8);
+        // The skins the lists below were built with.
+        w.f64(self.skin_used);
+        w.f64(self.walls.skin);
         // Bodies.
         for b in &self.bodies {
             w.f64(b.angle);
@@ -299,6 +302,7 @@ impl Simulation {
         self.need_rebuild = r.u8()? != 0;
         self.walls_stale = r.u8()? != 0;
         self.forces_valid = r.u8()? != 0;
+        let skins = (r.f64()?, r.f64()?);
         for b in &mut self.bodies {
             let angle = r.f64()?;
             let om = r.f64()?;
@@ -403,7 +407,7 @@ impl Simulation {
                 bytes.len() - r.at
             )));
         }
-        self.after_restore();
+        self.after_restore(skins);
         Ok(())
     }
 }

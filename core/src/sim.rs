@@ -222,7 +222,7 @@ pub struct Simulation {
     limits: Limits,
     pub(crate) t_build: f64,
     /// The skin of the last build (m).
-    skin_used: f64,
+    pub(crate) skin_used: f64,
     pool: Option<Arc<rayon::ThreadPool>>,
     templates: Vec<(ClumpTemplate, MassProperties)>,
     /// Centre and radius per row, packed for the pair stage.
@@ -900,12 +900,13 @@ impl Simulation {
     }
 
     /// Recomputes what a checkpoint does not store (the pair buffer, the reach).
-    pub(crate) fn after_restore(&mut self) {
+    /// Completes a restore; `skins` are the pair and wall skins the restored lists were built
+    /// with (they cover only those until the next rebuild takes this simulation's own).
+    pub(crate) fn after_restore(&mut self, skins: (f64, f64)) {
         self.pairs.reset(self.list.len());
         self.reach = self.law.reach(self.max_radius());
-        self.skin_used = self.effective_skin();
+        (self.skin_used, self.walls.skin) = skins;
         self.walls.reach = self.reach;
-        self.walls.skin = WALL_SKIN * self.skin_used;
         self.walls.reset_slack(&self.store, self.step);
         // The bodies' cached bounds are configuration, not state.
         let domain = self.domain;

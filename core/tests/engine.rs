@@ -58,6 +58,10 @@ fn head_on_glass_rebounds_elastically() {
 }
 
 fn random_bed(threads: usize, n_side: usize) -> Simulation {
+    random_bed_with_skin(threads, n_side, 0.4e-3)
+}
+
+fn random_bed_with_skin(threads: usize, n_side: usize, skin: f64) -> Simulation {
     let m = MaterialTable::single(
         Species {
             name: "p".into(),
@@ -76,7 +80,7 @@ fn random_bed(threads: usize, n_side: usize) -> Simulation {
     let law = Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&m));
     let l = 0.0024 * n_side as f64 + 0.001;
     let mut sim = SimulationBuilder::new(m, law, Aabb::new([0.0; 3], [l, l, 0.1]), 1e-5)
-        .skin(0.4e-3)
+        .skin(skin)
         .threads(threads)
         .build()
         .unwrap();
@@ -305,6 +309,28 @@ fn a_checkpoint_is_refused_by_changed_walls() {
     // The same walls restore.
     let mut e = random_bed(1, 3);
     e.restore_bytes(&bytes).unwrap();
+}
+
+/// A checkpoint restored into a simulation with a larger skin keeps every contact: the
+/// restored lists cover the skin they were built with, not the new one, until the next
+/// rebuild takes the new skin.
+#[test]
+fn a_restore_into_a_larger_skin_misses_no_contact() {
+    let mut a = random_bed(1, 6);
+    a.run(4000).unwrap();
+    let mut b = random_bed_with_skin(1, 6, 2.0e-3);
+    b.restore_bytes(&a.checkpoint_bytes()).unwrap();
+    let mut checked = 0;
+    for _ in 0..3000 {
+        b.run(1).unwrap();
+        let mut touching = brute_force_pairs(b.particles(), 0.0);
+        let mut listed = b.neighbor_pairs_now(0.0);
+        touching.sort_unstable();
+        listed.sort_unstable();
+        assert_eq!(listed, touching, "at step {}", b.stats().steps);
+        checked += touching.len();
+    }
+    assert!(checked > 1000, "the bed must be in contact: {checked}");
 }
 
 /// The per-stage clock charges the stages that ran, no more than the wall time of the run,
