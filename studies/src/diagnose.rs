@@ -354,9 +354,14 @@ fn fmt_value(v: f64) -> String {
     }
 }
 
-/// Runs `study` into `dir` without a front end; true when every scenario finished. A finished
-/// directory is reused (the runner skips finished scenarios).
+/// Runs `study` into `dir` without a front end; true when every scenario finished. A scenario
+/// this engine finished before is reused (the runner skips it).
 pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool> {
+    run_counting_reuse(study, dir, jobs).map(|(ok, _)| ok)
+}
+
+/// [`run_quiet`], and whether every scenario was a stored result of this engine, reused.
+fn run_counting_reuse(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<(bool, bool)> {
     let (tx, rx) = std::sync::mpsc::channel();
     let n = study.scenarios(1).len();
     let controls = Arc::new(crate::events::Controls::new(n));
@@ -370,18 +375,19 @@ pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> anyhow::Result<bool>
         tx,
         controls,
     )?;
+    let (mut failures, mut reused) = (Vec::new(), 0);
+    for e in rx.try_iter() {
+        match e {
+            crate::events::Event::ScenarioFailed { message, .. } => failures.push(message),
+            crate::events::Event::ScenarioFinished { resumed: true, .. } => reused += 1,
+            _ => {}
+        }
+    }
     // A failed scenario's reason travels only as an event: keep it in the error.
-    let failures: Vec<String> = rx
-        .try_iter()
-        .filter_map(|e| match e {
-            crate::events::Event::ScenarioFailed { message, .. } => Some(message),
-            _ => None,
-        })
-        .collect();
     if !failures.is_empty() {
         anyhow::bail!("{}: {}", dir.display(), failures.join("; "));
     }
-    Ok(ok)
+    Ok((ok, reused == n))
 }
 
 /// Runs several studies, as many at once as there are threads; with `progress`, one line on
@@ -406,11 +412,7 @@ pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> anyho
                         break;
                     };
                     let t = std::time::Instant::now();
-                    let reused = study
-                        .scenarios(1)
-                        .iter()
-                        .all(|s| crate::feeder::run::finished(&dir.join(&s.name)).is_some());
-                    let r = run_quiet(study, dir, per);
+                    let r = run_counting_reuse(study, dir, per);
                     if progress {
                         let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                         let secs = t.elapsed().as_secs_f64();
@@ -419,16 +421,16 @@ pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> anyho
                             runs.len(),
                             dir.display(),
                             match &r {
-                                Ok(true) if reused => "finished before, reused".to_string(),
-                                Ok(true) => format!("finished in {secs:.0} s"),
-                                Ok(false) => "did not finish".to_string(),
+                                Ok((true, true)) => "finished before, reused".to_string(),
+                                Ok((true, false)) => format!("finished in {secs:.0} s"),
+                                Ok((false, _)) => "did not finish".to_string(),
                                 Err(_) => "failed".to_string(),
                             }
                         );
                     }
                     match r {
-                        Ok(true) => {}
-                        Ok(false) => failures
+                        Ok((true, _)) => {}
+                        Ok((false, _)) => failures
                             .lock()
                             .expect("failures lock")
                             .push(format!("{}: not every scenario finished", dir.display())),

@@ -208,7 +208,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 4 minutes on 2 cores (passes: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.07; fitted 0.0750 ± 0.0076, 99 % explained, error falls 1.446 -> 0.202, 86 %)"]
+#[ignore = "five more engine runs, 4 minutes on 2 cores (passes: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 5.58; fitted 0.0720 ± 0.0053, 99 % explained, error falls 1.165 -> 0.142, 88 %)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -217,7 +217,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passes: density 2300 gives rms z 2.23, best candidate explains 18 %)"]
+#[ignore = "one more engine run (passes: density 2300 gives rms z 3.49; a run at each fitted strength removes at most Δχ² 8.31 < 9)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
