@@ -176,7 +176,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "fails: μr 0.497 hidden; with 2 s records rolling is named (94 % explained, Δχ² 20.0, fitted 0.259 ± 0.058) but wall μs 0.230 does nearly as well (Δχ² 18.0, listed as the alternative); the error falls 0.055 -> 0.024 (56 %; 47 % with 1 s records), short of 70 %: the amended model is within its uncertainties everywhere (rms z 0.32) and the baseline misfit is only rms z 1.33; seven engine runs of 1800 + 9200 particles, 27 minutes on 2 cores"]
+#[ignore = "fails: μr 0.497 hidden; rolling is named (98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060) with wall μs 0.234 as the alternative (Δχ² 21.1); the error falls 0.0550 -> 0.0199 (64 %), short of 70 %: the amended model is within its uncertainties everywhere (rms z 0.21) and what is left is the scatter of the starved record's feed factor over thirds of it; 4 s records gave 65 % (the starved bed then empties, and its feed factor over thirds carries most of what is left); weighted by the inverse variance of each observable the same runs give 0.0687 -> 0.0078 (89 %); seven engine runs of 1800 + 9200 particles, 24 minutes on 2 cores"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
