@@ -237,7 +237,7 @@ pub fn dimensions() -> Dimensions {
                 "mesh segments per screw turn and around the trough (rounded to a multiple of \
                  4); 64 keeps facets within 0.012 mm of a 20 mm circle. A study that does not \
                  set it takes the coarsest mesh whose facets stay within 2 % of a particle \
-                 diameter of the circle (segments_for)",
+                 diameter of the circle: 32 for 3 mm particles, 52 for 1 mm",
             ),
             dim(
                 "dividing_halfwidth_mm",
