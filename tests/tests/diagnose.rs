@@ -153,12 +153,12 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 }
 
 /// Rolling resistance over flooded screws: it loosens the packing in the flights, so the
-/// feed factor falls (μr 0.5 against 0 at 243 rpm: 95.3 against 107.8 kg/h in one run each).
+/// feed factor falls (μr 0.5 against 0 at 243 rpm: 96.3 against 107.6 kg/h in one run each).
 /// At this one fill level raising the wall friction leaves nearly the same misfit, so the
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, 12 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted μr 0.307 and wall μs 0.268 remove Δχ² 17.5 and 15.8, so rolling is named with wall friction as its alternative)"]
+#[ignore = "eight engine runs of 9200 particles, 10 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -185,7 +185,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run (passes: μr 0.497 gives rms z 0.34, nothing is flagged)"]
+#[ignore = "one more engine run (passes: μr 0.497 gives rms z 0.44, nothing is flagged)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -198,7 +198,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs (passes: μs 0.497 hidden, fitted 0.508 ± 0.094, error falls 77 %)"]
+#[ignore = "four more engine runs (passes: μs 0.497 hidden, fitted 0.510 ± 0.071, 98 % explained, error falls 0.203 -> 0.027, 87 %)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
