@@ -274,23 +274,12 @@ fn a_checkpoint_is_refused_by_changed_walls() {
     .unwrap();
     let err = b.restore_bytes(&bytes).unwrap_err().to_string();
     assert!(err.contains("body count"), "{err}");
-    let mut c = SimulationBuilder::new(
-        glass(),
-        Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&glass())),
-        Aabb::new([0.0; 3], [0.1; 3]),
-        1e-5,
-    )
-    .build()
-    .unwrap();
-    let mut d = SimulationBuilder::new(
-        glass(),
-        Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&glass())),
-        Aabb::new([0.0; 3], [0.1; 3]),
-        1e-5,
-    )
-    .build()
-    .unwrap();
-    for (sim, z) in [(&mut c, 0.0), (&mut d, 0.001)] {
+    // Two otherwise equal simulations whose floors differ by 1 mm.
+    let floored = |z: f64| {
+        let law = Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(&glass()));
+        let mut sim = SimulationBuilder::new(glass(), law, Aabb::new([0.0; 3], [0.1; 3]), 1e-5)
+            .build()
+            .unwrap();
         sim.add_body(Body::new(
             "floor",
             Shape::Plane {
@@ -300,7 +289,9 @@ fn a_checkpoint_is_refused_by_changed_walls() {
             0,
         ))
         .unwrap();
-    }
+        sim
+    };
+    let (c, mut d) = (floored(0.0), floored(0.001));
     let err = d
         .restore_bytes(&c.checkpoint_bytes())
         .unwrap_err()
