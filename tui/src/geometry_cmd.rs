@@ -25,6 +25,11 @@ pub enum GeometryCmd {
         /// Brabender: the simplified domain with the dividing wall.
         #[arg(long)]
         simplified: bool,
+        /// Brabender: mesh the screws and trough as a study with particles of this diameter
+        /// (mm) does (the coarsest tessellation within 2 % of a diameter of the true circles)
+        /// instead of the 64-segment default; `--set screw_segments=N` still wins.
+        #[arg(long, value_name = "MM")]
+        particle_mm: Option<f64>,
         /// Time (s) at which rotating parts are drawn.
         #[arg(long, default_value_t = 0.0)]
         time: f64,
@@ -54,10 +59,31 @@ pub enum GeometryCmd {
         /// Brabender: the simplified domain with the dividing wall.
         #[arg(long)]
         simplified: bool,
+        /// Brabender: mesh the screws and trough as a study with particles of this diameter
+        /// (mm) does (the coarsest tessellation within 2 % of a diameter of the true circles)
+        /// instead of the 64-segment default; `--set screw_segments=N` still wins.
+        #[arg(long, value_name = "MM")]
+        particle_mm: Option<f64>,
     },
 }
 
 const NAMES: &str = "brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum";
+
+/// The overrides as (key, value) pairs.
+fn parse_sets(sets: &[String]) -> Result<Vec<(String, f64)>> {
+    sets.iter()
+        .map(|s| {
+            let (k, v) = s
+                .split_once('=')
+                .with_context(|| format!("--set `{s}`: expected KEY=VALUE"))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .with_context(|| format!("--set `{s}`: `{v}` is not a number"))?;
+            Ok((k.trim().to_string(), v))
+        })
+        .collect()
+}
 
 fn dims_of(name: &str, sets: &[String]) -> Result<Dimensions> {
     let mut d = if name == feedtwin_brabender::NAME {
@@ -67,20 +93,34 @@ fn dims_of(name: &str, sets: &[String]) -> Result<Dimensions> {
     } else {
         bail!("unknown geometry `{name}`; known: {NAMES}");
     };
-    for s in sets {
-        let (k, v) = s
-            .split_once('=')
-            .with_context(|| format!("--set `{s}`: expected KEY=VALUE"))?;
-        let v: f64 = v
-            .trim()
-            .parse()
-            .with_context(|| format!("--set `{s}`: `{v}` is not a number"))?;
-        d.set(k.trim(), v)?;
+    for (k, v) in parse_sets(sets)? {
+        d.set(&k, v)?;
     }
     Ok(d)
 }
 
-fn assembly(name: &str, d: &Dimensions, simplified: bool) -> Result<Assembly> {
+fn assembly(
+    name: &str,
+    d: &Dimensions,
+    sets: &[String],
+    simplified: bool,
+    particle_mm: Option<f64>,
+) -> Result<Assembly> {
+    if let Some(dp) = particle_mm {
+        if name != feedtwin_brabender::NAME {
+            bail!("--particle-mm applies to the brabender geometry only");
+        }
+        if !(dp.is_finite() && (0.05..=20.0).contains(&dp)) {
+            bail!("--particle-mm {dp}: expected a particle diameter in 0.05-20 mm");
+        }
+        // The study's own builder, so the export is the mesh a run with these particles uses.
+        let spec = feedtwin_studies::study::GeometrySpec {
+            name: name.to_string(),
+            simplified,
+            set: parse_sets(sets)?,
+        };
+        return Ok(feedtwin_studies::machines::build(&spec, 1e-3 * dp)?);
+    }
     if name == feedtwin_brabender::NAME {
         let opts = feedtwin_brabender::Options {
             simplified,
@@ -102,6 +142,7 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
             name,
             sets,
             simplified,
+            particle_mm,
             time,
             screw_rpm,
             ratio,
@@ -109,7 +150,7 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
             out,
         } => {
             let d = dims_of(&name, &sets)?;
-            let a = assembly(&name, &d, simplified)?;
+            let a = assembly(&name, &d, &sets, simplified, particle_mm)?;
             std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
             for p in &a.parts {
                 let omega = p.omega(screw_rpm, ratio, rotor_rpm);
@@ -134,9 +175,10 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
             name,
             sets,
             simplified,
+            particle_mm,
         } => {
             let d = dims_of(&name, &sets)?;
-            let a = assembly(&name, &d, simplified)?;
+            let a = assembly(&name, &d, &sets, simplified, particle_mm)?;
             print!("{}", info(&a, simplified)?);
             Ok(())
         }
@@ -333,4 +375,52 @@ fn info(a: &Assembly, simplified: bool) -> Result<String> {
         let _ = writeln!(s, "  gate opens at {:?} s", a.gate_open_time());
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use feedtwin_core::walls::Shape;
+
+    fn triangles(a: &Assembly, part: &str) -> usize {
+        let p = a.parts.iter().find(|p| p.name == part).unwrap();
+        match &p.shape {
+            Shape::Mesh(m) => m.triangles().len(),
+            _ => panic!("{part} is not a mesh"),
+        }
+    }
+
+    fn build(sets: &[&str], particle_mm: Option<f64>) -> Result<Assembly> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let d = dims_of("brabender", &sets)?;
+        assembly("brabender", &d, &sets, false, particle_mm)
+    }
+
+    #[test]
+    fn a_particle_size_exports_the_mesh_a_run_uses() {
+        // 3 mm particles on the 20 mm screws: 32 segments per turn (segments_for), the mesh
+        // of a quick or standard run; without a size the 64-segment default.
+        let sized = build(&[], Some(3.0)).unwrap();
+        let explicit = build(&["screw_segments=32"], None).unwrap();
+        let default = build(&[], None).unwrap();
+        for part in ["screw_0", "trough"] {
+            assert_eq!(
+                triangles(&sized, part),
+                triangles(&explicit, part),
+                "{part}"
+            );
+        }
+        assert!(triangles(&default, "screw_0") > triangles(&sized, "screw_0"));
+        // An explicit resolution wins over the particle size.
+        let both = build(&["screw_segments=64"], Some(3.0)).unwrap();
+        assert_eq!(triangles(&both, "screw_0"), triangles(&default, "screw_0"));
+        let e = build(&[], Some(300.0)).unwrap_err().to_string();
+        assert!(
+            e.contains("--particle-mm 300") && e.contains("0.05-20 mm"),
+            "{e}"
+        );
+        let d = dims_of("drum", &[]).unwrap();
+        let e = assembly("drum", &d, &[], false, Some(3.0)).unwrap_err();
+        assert!(e.to_string().contains("brabender geometry only"), "{e}");
+    }
 }
