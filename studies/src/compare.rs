@@ -7,11 +7,12 @@
 //!
 //! Errors are relative: level observables (mean flow, feed factor) to their measured value,
 //! variability and cyclic amplitude to the measured mean flow (so a few kg/h of pulsation on a
-//! large flow counts little), tracer in fraction units. `overall_error` is the root mean
-//! square of all errors. Each error carries an uncertainty: the load-cell noise propagated
-//! through the same reduction, the flow's own intermittency (two realisations of the same
-//! powder never discharge identically over a short span), and a model-scatter floor, so a
-//! difference is called significant only beyond twice its uncertainty.
+//! large flow counts little), tracer in fraction units. Each error carries an uncertainty: the
+//! load-cell noise propagated through the same reduction, the flow's own intermittency (two
+//! realisations of the same powder never discharge identically over a short span), and a
+//! model-scatter floor, so a difference is called significant only beyond twice its
+//! uncertainty. `overall_error` is the root mean square of all errors weighted by the inverse
+//! variance of their measured side ([`weighted_rms`]); `rms_error` is the unweighted one.
 
 use crate::measurements::{Conditions, MassSeries, Measurement};
 use serde::{Deserialize, Serialize};
@@ -330,8 +331,13 @@ pub struct ObservableError {
     pub unit: String,
     /// Signed relative error (model − measured) / reference.
     pub error: f64,
-    /// Uncertainty of that error (same scale).
+    /// Uncertainty of that error (same scale): measurement, model and floor together.
     pub uncertainty: f64,
+    /// The part of `uncertainty` that comes from the measured record and the model-scatter
+    /// floor alone; `overall_error` weighs this observable by its inverse square, so the
+    /// weights are fixed by the measured data and stay the same from one iteration to the next.
+    #[serde(default)]
+    pub measured_uncertainty: f64,
     /// |error| > 2 × uncertainty.
     pub significant: bool,
 }
@@ -353,15 +359,19 @@ pub struct ConditionComparison {
     pub errors: Vec<ObservableError>,
     /// Where the model fails here, in words.
     pub where_it_fails: Vec<String>,
-    /// RMS of this condition's errors.
+    /// This condition's errors combined as `overall_error` combines all ([`weighted_rms`]).
     pub error: f64,
 }
 
 /// The whole comparison (`comparison.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Comparison {
-    /// Root mean square of every relative error (dimensionless).
+    /// Root mean square of every relative error, weighted by the inverse square of its
+    /// measured uncertainty ([`weighted_rms`]; dimensionless).
     pub overall_error: f64,
+    /// Root mean square of every relative error, unweighted (dimensionless).
+    #[serde(default)]
+    pub rms_error: f64,
     /// Root mean square of the errors in units of their uncertainties.
     pub rms_z: f64,
     /// Per condition.
@@ -398,14 +408,18 @@ fn obs_err(
     model: f64,
     unit: &str,
     reference: f64,
-    u_abs: f64,
+    (u_meas, u_model): (f64, f64),
     floor: f64,
 ) -> Option<ObservableError> {
     if !(measured.is_finite() && model.is_finite() && reference.abs() > 0.0) {
         return None;
     }
     let error = (model - measured) / reference.abs();
-    let uncertainty = ((u_abs / reference.abs()).powi(2) + floor * floor).sqrt();
+    let rel = |u: f64| u / reference.abs();
+    // NOTE: combined in this order so the uncertainty keeps its bits: the diagnosis fits on
+    // it, and a fitted strength one ulp off names a new run, which a chaotic bed makes differ.
+    let u_abs = (u_meas * u_meas + u_model * u_model).sqrt();
+    let uncertainty = (rel(u_abs).powi(2) + floor * floor).sqrt();
     Some(ObservableError {
         observable,
         measured,
@@ -413,6 +427,7 @@ fn obs_err(
         unit: unit.into(),
         error,
         uncertainty,
+        measured_uncertainty: rel(u_meas).hypot(floor),
         significant: error.abs() > 2.0 * uncertainty,
     })
 }
@@ -427,7 +442,7 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
         model.mean_flow_kg_h,
         "kg/h",
         q,
-        (meas.mean_flow_se_kg_h.powi(2) + model.mean_flow_se_kg_h.powi(2)).sqrt(),
+        (meas.mean_flow_se_kg_h, model.mean_flow_se_kg_h),
         floor,
     ));
     out.extend(obs_err(
@@ -436,7 +451,7 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
         model.sd_flow_kg_h,
         "kg/h",
         q,
-        (meas.sd_flow_se_kg_h.powi(2) + model.sd_flow_se_kg_h.powi(2)).sqrt(),
+        (meas.sd_flow_se_kg_h, model.sd_flow_se_kg_h),
         floor,
     ));
     let ff_ref =
@@ -448,7 +463,7 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
             b.1,
             "g/rev",
             ff_ref,
-            (a.2 * a.2 + b.2 * b.2).sqrt(),
+            (a.2, b.2),
             floor,
         ));
     }
@@ -458,11 +473,19 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
         model.blade_amplitude_kg_h,
         "kg/h",
         q,
-        (meas.blade_amplitude_se_kg_h.powi(2) + model.blade_amplitude_se_kg_h.powi(2)).sqrt(),
+        (meas.blade_amplitude_se_kg_h, model.blade_amplitude_se_kg_h),
         floor,
     ));
     if let (Some(a), Some(b)) = (meas.tracer_mean, model.tracer_mean) {
-        out.extend(obs_err("tracer_mean".into(), a, b, "-", 1.0, 0.0, floor));
+        out.extend(obs_err(
+            "tracer_mean".into(),
+            a,
+            b,
+            "-",
+            1.0,
+            (0.0, 0.0),
+            floor,
+        ));
     }
     out
 }
@@ -530,6 +553,21 @@ pub fn where_it_fails(
     }
     out.sort_by(|a, b| b.0.total_cmp(&a.0));
     out.into_iter().map(|x| x.1).collect()
+}
+
+/// Root mean square of the errors, each weighted by 1/u² of its measured uncertainty
+/// ([`ObservableError::measured_uncertainty`]): sqrt(Σ wᵢeᵢ² / Σ wᵢ). An observable the
+/// measurement pins down counts more than one its noise leaves loose, as in the χ² the diagnosis
+/// fits; the weights come from the measured data alone, so a model cannot lower its error by
+/// being noisier, and the errors of successive iterations against one measured set compare.
+pub fn weighted_rms<'a>(errs: impl Iterator<Item = &'a ObservableError>) -> f64 {
+    let (mut s, mut w) = (0.0, 0.0);
+    for e in errs {
+        let wi = 1.0 / e.measured_uncertainty.max(1e-9).powi(2);
+        s += wi * e.error * e.error;
+        w += wi;
+    }
+    if w > 0.0 { (s / w).sqrt() } else { f64::NAN }
 }
 
 fn rms(x: impl Iterator<Item = f64>) -> f64 {
@@ -618,7 +656,7 @@ pub fn compare(
             name: m.name.clone(),
             scenario,
             conditions: c.clone(),
-            error: rms(errs.iter().map(|e| e.error)),
+            error: weighted_rms(errs.iter()),
             measured: mo,
             model: md,
             errors: errs,
@@ -634,7 +672,8 @@ pub fn compare(
         words.push("nowhere beyond the uncertainties: every observable agrees within twice its uncertainty".into());
     }
     Ok(Comparison {
-        overall_error: rms(all.iter().map(|e| e.error)),
+        overall_error: weighted_rms(all.iter().copied()),
+        rms_error: rms(all.iter().map(|e| e.error)),
         rms_z: rms(all.iter().map(|e| e.error / e.uncertainty)),
         conditions,
         where_it_fails: words,
@@ -761,8 +800,8 @@ pub fn table(cmp: &Comparison) -> String {
         }
     }
     s.push_str(&format!(
-        "overall_error {:.4} (rms z {:.2})\nwhere it fails:\n",
-        cmp.overall_error, cmp.rms_z
+        "overall_error {:.4} (weighted; unweighted rms {:.4}, rms z {:.2})\nwhere it fails:\n",
+        cmp.overall_error, cmp.rms_error, cmp.rms_z
     ));
     for w in &cmp.where_it_fails {
         s.push_str(&format!("  - {w}\n"));
@@ -885,6 +924,44 @@ mod tests {
     }
 
     #[test]
+    fn the_overall_error_weighs_by_the_measured_uncertainty_alone() {
+        let opts = CompareOptions::default();
+        let meas = observables(&record(36.0, 6.0), &cond(), 0.0, &opts);
+        let model = observables(&record(45.0, 0.0), &cond(), 0.0, &opts);
+        let e = errors(&meas, &model, 0.03);
+        // By hand: sqrt(Σ e²/u² / Σ 1/u²) over the measured uncertainties.
+        let (num, den) = e.iter().fold((0.0, 0.0), |(n, d), x| {
+            let w = x.measured_uncertainty.powi(-2);
+            (n + w * x.error * x.error, d + w)
+        });
+        assert!((weighted_rms(e.iter()) - (num / den).sqrt()).abs() < 1e-12);
+        // Two errors 0.1 ± 0.01 and 0.5 ± 0.1: sqrt((100 + 25) / 10100) = 0.11125.
+        let two: Vec<ObservableError> = [(0.1, 0.01), (0.5, 0.1)]
+            .iter()
+            .map(|&(error, u)| ObservableError {
+                observable: "o".into(),
+                measured: 1.0,
+                model: 1.0 + error,
+                unit: "-".into(),
+                error,
+                uncertainty: u,
+                measured_uncertainty: u,
+                significant: true,
+            })
+            .collect();
+        assert!((weighted_rms(two.iter()) - 0.111_249).abs() < 1e-5);
+        // A noisier model widens the uncertainties but not the weights.
+        let mut noisy = model.clone();
+        noisy.mean_flow_se_kg_h += 5.0;
+        noisy.sd_flow_se_kg_h += 5.0;
+        let en = errors(&meas, &noisy, 0.03);
+        assert!(en[0].uncertainty > e[0].uncertainty);
+        assert_eq!(weighted_rms(en.iter()), weighted_rms(e.iter()));
+        // The floor keeps a noise-free measurement from taking all the weight.
+        assert!(e.iter().all(|x| x.measured_uncertainty >= 0.03));
+    }
+
+    #[test]
     fn errors_say_offset_and_missing_cyclic_part() {
         let opts = CompareOptions::default();
         let meas = observables(&record(36.0, 6.0), &cond(), 0.0, &opts);
@@ -924,6 +1001,7 @@ mod tests {
                     unit: "g/rev".into(),
                     error,
                     uncertainty: u,
+                    measured_uncertainty: u,
                     significant: error.abs() > 2.0 * u,
                 })
                 .collect()

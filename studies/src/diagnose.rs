@@ -532,8 +532,11 @@ pub struct Diagnosis {
     pub alternatives: Vec<String>,
     /// Candidates, best first.
     pub ranking: Vec<Ranked>,
-    /// The baseline's overall error.
+    /// The baseline's overall error (`Comparison::overall_error`, weighted).
     pub baseline_error: f64,
+    /// The baseline's unweighted rms error (`Comparison::rms_error`).
+    #[serde(default)]
+    pub baseline_rms_error: f64,
     /// The baseline's rms error in units of the uncertainties.
     pub baseline_rms_z: f64,
     /// Whether the baseline misfit is significant.
@@ -951,6 +954,7 @@ pub fn diagnose(
             alternatives,
             ranking,
             baseline_error: cmp0.overall_error,
+            baseline_rms_error: cmp0.rms_error,
             baseline_rms_z: cmp0.rms_z,
             misfit,
             message,
@@ -963,8 +967,8 @@ pub fn diagnose(
 /// The diagnosis as text.
 pub fn table(d: &Diagnosis) -> String {
     let mut s = format!(
-        "baseline overall_error {:.4} (rms z {:.2})\n",
-        d.baseline_error, d.baseline_rms_z
+        "baseline overall_error {:.4} (weighted; unweighted rms {:.4}, rms z {:.2})\n",
+        d.baseline_error, d.baseline_rms_error, d.baseline_rms_z
     );
     s.push_str(&format!(
         "{:<4} {:<14} {:>9} {:>10} {:>10} {:<5} {}\n",
@@ -1025,11 +1029,13 @@ mod tests {
                 unit: "-".into(),
                 error: e,
                 uncertainty: 0.02,
+                measured_uncertainty: 0.02,
                 significant: e.abs() > 0.04,
             })
             .collect();
         Comparison {
             overall_error: 0.0,
+            rms_error: 0.0,
             rms_z: 0.0,
             conditions: vec![ConditionComparison {
                 name: "a".into(),

@@ -313,6 +313,7 @@ mod tests {
         app.view = crate::tui::app::View::Measured;
         let cmp = Comparison {
             overall_error: 0.0312,
+            rms_error: 0.0312,
             rms_z: 0.7,
             conditions: Vec::new(),
             where_it_fails: vec!["nowhere beyond the uncertainties".into()],
