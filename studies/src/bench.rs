@@ -9,7 +9,8 @@
 //! The "feeder" case times the engine on the machine it is for: the quick brabender scenario of
 //! [`FEEDER_STUDY`] (rotating triangle-mesh screws and agitator, JKR law) is filled, settled and
 //! primed untimed (the primed state is cached on disk as an engine checkpoint), then feeding
-//! steps are timed.
+//! steps are timed. Its `analytic` variant replaces the screw meshes of that same primed state
+//! by their exact surfaces ([`feedtwin_core::walls::HelicalScrew`]) before the timed steps.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::fnv1a;
@@ -454,6 +455,7 @@ fn feeder_cache_path() -> PathBuf {
 pub fn feeder(
     threads: usize,
     steps: u64,
+    analytic: bool,
     log: &mut dyn FnMut(&str),
 ) -> anyhow::Result<BenchResult> {
     let study = crate::study::parse_study(FEEDER_STUDY, "<feeder bench>")?;
@@ -492,6 +494,25 @@ pub fn feeder(
                 path.display()
             ));
         }
+    }
+    if analytic {
+        // The same primed state with the screws' meshes replaced by their exact surfaces, so
+        // the two variants time the same bed.
+        let spec = crate::study::GeometrySpec {
+            analytic_screws: true,
+            ..study.geometry.clone()
+        };
+        let exact = crate::machines::build(&spec, study.fidelity.particle_diameter_m)?;
+        for part in &exact.parts {
+            if let Shape::Screw(_) = part.shape {
+                let h = (0..sim.bodies().len())
+                    .find(|&i| sim.bodies()[i].name == part.name)
+                    .ok_or_else(|| anyhow::anyhow!("no body `{}` to replace", part.name))?;
+                sim.body_mut(feedtwin_core::walls::BodyHandle(h as u16))
+                    .shape = part.shape.clone();
+            }
+        }
+        log("screws replaced by their exact surfaces (the analytic variant)");
     }
     Ok(time_steps(&mut sim, threads, steps)?)
 }

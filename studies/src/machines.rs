@@ -78,6 +78,7 @@ pub fn build(spec: &GeometrySpec, particle_diameter_m: f64) -> Result<Assembly, 
             let opts = feedtwin_brabender::Options {
                 simplified: spec.simplified,
                 min_clearance_m: 0.5 * particle_diameter_m.min(1.0e-3),
+                analytic_screws: spec.analytic_screws,
             };
             Ok(feedtwin_brabender::build(&d, &opts)?)
         }

@@ -94,6 +94,8 @@ struct FileGeometry {
     name: String,
     #[serde(default)]
     simplified: bool,
+    #[serde(default = "default_screws")]
+    screws: String,
     #[serde(default)]
     set: BTreeMap<String, f64>,
 }
@@ -103,9 +105,14 @@ impl Default for FileGeometry {
         Self {
             name: default_geometry(),
             simplified: false,
+            screws: default_screws(),
             set: BTreeMap::new(),
         }
     }
+}
+
+fn default_screws() -> String {
+    "mesh".into()
 }
 
 fn default_geometry() -> String {
@@ -166,6 +173,9 @@ pub struct GeometrySpec {
     pub name: String,
     /// The simplified (partial) domain with a dividing wall.
     pub simplified: bool,
+    /// Screws as exact helical surfaces (`screws = "analytic"`) instead of triangle meshes.
+    #[serde(default)]
+    pub analytic_screws: bool,
     /// Dimension overrides, key → value in the key's unit.
     pub set: Vec<(String, f64)>,
 }
@@ -684,9 +694,21 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
         1.0e4,
         "kg/h",
     )?;
+    let analytic_screws = match raw.geometry.screws.as_str() {
+        "mesh" => false,
+        "analytic" => true,
+        other => {
+            return Err(ctx.err(
+                "geometry",
+                "screws",
+                format!("[geometry] screws = \"{other}\" is not known (allowed: mesh, analytic)"),
+            ));
+        }
+    };
     let geometry = GeometrySpec {
         name: raw.geometry.name.clone(),
         simplified: raw.geometry.simplified,
+        analytic_screws,
         set: raw
             .geometry
             .set
@@ -983,6 +1005,24 @@ feed_s = 0.5
         assert_eq!(e.line, 9);
         let e = load_study(Path::new("/nonexistent/study.toml")).unwrap_err();
         assert!(e.to_string().starts_with("/nonexistent/study.toml"), "{e}");
+        let e = err(&format!("{GOOD}\n[geometry]\nscrews = \"smooth\"\n"));
+        assert!(
+            e.message.contains("screws = \"smooth\"")
+                && e.message.contains("allowed: mesh, analytic"),
+            "{e}"
+        );
+        let s = parse_study(
+            &format!("{GOOD}\n[geometry]\nscrews = \"analytic\"\n"),
+            "a.toml",
+        )
+        .unwrap();
+        assert!(s.geometry.analytic_screws);
+        assert!(
+            !parse_study(GOOD, "a.toml")
+                .unwrap()
+                .geometry
+                .analytic_screws
+        );
     }
 
     #[test]

@@ -117,6 +117,7 @@ fn assembly(
         let spec = feedtwin_studies::study::GeometrySpec {
             name: name.to_string(),
             simplified,
+            analytic_screws: false,
             set: parse_sets(sets)?,
         };
         return Ok(feedtwin_studies::machines::build(&spec, 1e-3 * dp)?);

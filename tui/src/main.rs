@@ -135,8 +135,9 @@ enum Command {
         #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box", "feeder"])]
         case: String,
         /// Contact-model variant of the sheared box: a (HM + rolling), b (a + JKR cohesion),
-        /// c (HM).
-        #[arg(long, default_value = "a", value_parser = ["a", "b", "c"])]
+        /// c (HM); of the feeder: mesh (triangle-mesh screws, the default) or analytic (exact
+        /// helical screws, `screws = "analytic"`).
+        #[arg(long, default_value = "a", value_parser = ["a", "b", "c", "mesh", "analytic"])]
         variant: String,
         /// Worker threads.
         #[arg(long, default_value_t = 1)]
@@ -208,7 +209,16 @@ fn main() -> Result<()> {
             settle_steps,
         } => {
             let r = if case == "feeder" {
-                feedtwin_studies::bench::feeder(threads, steps, &mut |m| eprintln!("{m}"))?
+                let analytic = match variant.as_str() {
+                    "a" | "mesh" => false,
+                    "analytic" => true,
+                    other => anyhow::bail!(
+                        "--variant {other}: the feeder's variants are mesh (the default) and analytic"
+                    ),
+                };
+                feedtwin_studies::bench::feeder(threads, steps, analytic, &mut |m| {
+                    eprintln!("{m}")
+                })?
             } else {
                 let v = feedtwin_studies::bench::Variant::parse(&variant)
                     .map_err(anyhow::Error::msg)

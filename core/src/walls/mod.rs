@@ -1,4 +1,4 @@
-//! Walls: analytic planes and cylinders and triangle meshes, each on a body that is static,
+//! Walls: analytic planes, cylinders and screws, and triangle meshes, each on a body that is static,
 //! rotating about an axis, or static with a moving surface (a belt).
 //!
 //! Geometry is stored in the body frame; a rotating body's frame turns by its angle about its
@@ -7,10 +7,12 @@
 //! feature, meshes deduplicate contacts at shared edges and vertices ([`mesh`]).
 
 pub mod mesh;
+pub mod screw;
 
 use crate::Aabb;
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 pub use mesh::TriMeshWall;
+pub use screw::HelicalScrew;
 use std::sync::Arc;
 
 /// Handle of a body in a simulation.
@@ -42,6 +44,8 @@ pub enum Shape {
     },
     /// A triangle mesh.
     Mesh(Arc<TriMeshWall>),
+    /// A screw, core and helical flight, with exact closest points ([`screw`]).
+    Screw(Arc<HelicalScrew>),
 }
 
 /// How a body moves.
@@ -134,6 +138,10 @@ impl Body {
                 words.extend([radius.to_bits(), length.to_bits(), *inside as u64]);
             }
             Shape::Mesh(m) => words.extend([3, m.fingerprint()]),
+            Shape::Screw(sc) => {
+                words.push(4);
+                words.extend(sc.fingerprint_words());
+            }
         }
         match self.motion {
             Motion::Static => words.push(10),
@@ -157,6 +165,7 @@ impl Body {
         self.bound_radius = match (&self.shape, self.motion) {
             (_, Motion::Static | Motion::SurfaceVelocity { .. }) => 0.0,
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.bound_radius(origin, axis),
+            (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => sc.swept(origin, axis).0,
             (Shape::Cylinder { base, axis: ca, .. }, Motion::Rotating { origin, axis, .. }) => {
                 // A cylinder turning about its own axis does not move.
                 let off = vec3::sub(*base, origin);
@@ -172,6 +181,7 @@ impl Body {
         };
         self.axial = match (&self.shape, self.motion) {
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.axial_range(origin, axis),
+            (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => sc.swept(origin, axis).1,
             _ => (f64::NEG_INFINITY, f64::INFINITY),
         };
         self.bounds = match &self.shape {
@@ -184,6 +194,10 @@ impl Body {
                     )
                 },
             ),
+            Shape::Screw(sc) => {
+                let (lo, hi) = sc.bounds();
+                Aabb::new(lo, hi)
+            }
             _ => Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
         };
     }
@@ -204,7 +218,7 @@ impl Body {
         };
         // NOTE: the relative margin covers the rounding of the angle summed step by step.
         let turn = omega.abs() * dt * (1.0 + 1e-9);
-        if !matches!(self.shape, Shape::Mesh(_)) {
+        if !matches!(self.shape, Shape::Mesh(_) | Shape::Screw(_)) {
             return turn * self.bound_radius;
         }
         let (gap2, rho) = self.swept_gap2(p, origin, axis);
@@ -214,7 +228,7 @@ impl Body {
         turn * self.bound_radius.min(rho + within)
     }
 
-    /// The squared distance of `p` from the cylinder a rotating mesh sweeps (about the axis
+    /// The squared distance of `p` from the cylinder a rotating mesh or screw sweeps (about the axis
     /// through `origin` along `axis`), and the distance of `p` from that axis.
     #[inline]
     fn swept_gap2(&self, p: Vec3, origin: Vec3, axis: Vec3) -> (f64, f64) {
@@ -326,6 +340,11 @@ impl Body {
                     m.candidates_with_distance(q, r + range, out)
                 }
             }
+            Shape::Screw(sc) => {
+                if !self.beyond(p, r + range) {
+                    sc.candidates(q, r + range, out)
+                }
+            }
         }
     }
 }
@@ -429,6 +448,10 @@ impl Body {
                 }
                 (dist, vec3::scale(d, 1.0 / dist), c.point, c.feature)
             }
+            Shape::Screw(sc) => {
+                let (g, n, pt) = sc.nearest(feature, q, r + range)?;
+                (g, n, pt, mesh::Feature::Face(feature))
+            }
         };
         if gap - r >= range {
             return None;
@@ -452,6 +475,7 @@ impl Body {
 pub fn tessellate(body: &Body, domain: &Aabb) -> (Vec<Vec3>, Vec<[u32; 3]>) {
     let (v, t) = match &body.shape {
         Shape::Mesh(m) => (m.vertices().to_vec(), m.triangles().to_vec()),
+        Shape::Screw(sc) => sc.tessellate(64, 2),
         Shape::Plane { point, normal } => {
             // A square of the domain's diagonal size, centred at the projection of the domain
             // centre.
@@ -596,6 +620,77 @@ mod tests {
         assert!(
             skipped > 4000 && skipped < 2 * 24 * 24 * 6,
             "{skipped} skipped"
+        );
+    }
+
+    /// A turned analytic screw body against a fine mesh of the same screw on the same motion:
+    /// at points around it, the nearest contact distances agree within the mesh's facet error
+    /// (R(1 − cos(π/1024)) = 0.05 µm on the circles, hΔρΔθ/4ρ = 0.6 µm on the flanks), the
+    /// body's far-body skip never drops a feature, and the two surfaces have different
+    /// fingerprints.
+    #[test]
+    fn a_turned_analytic_screw_matches_its_fine_mesh() {
+        let domain = Aabb::new([-0.1; 3], [0.2; 3]);
+        let sc = screw::test_screw([0.0, 0.015, 0.0], [0.0, 1.0, 0.0], 0.06, 0.01).unwrap();
+        let (v, t) = sc.tessellate(1024, 8);
+        let motion = Motion::Rotating {
+            origin: [0.0, 0.015, 0.0],
+            axis: [1.0, 0.0, 0.0],
+            omega: 25.0,
+        };
+        let mut exact = Body::new("exact", Shape::Screw(Arc::new(sc)), 0).with_motion(motion);
+        let mesh = Arc::new(TriMeshWall::new(v, t).unwrap());
+        let mut faceted = Body::new("mesh", Shape::Mesh(mesh.clone()), 0).with_motion(motion);
+        assert_ne!(exact.fingerprint(), faceted.fingerprint());
+        for b in [&mut exact, &mut faceted] {
+            b.prepare(&domain);
+            b.set_angle(1.3);
+        }
+        let (r, range) = (0.0015, 0.0006);
+        let nearest = |b: &Body, p: Vec3, features: &[(u32, f64)]| {
+            let q = b.to_body(p);
+            features
+                .iter()
+                .filter_map(|&(f, _)| b.contact(f, q, r, range).map(|c| r - c.0.delta))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (mut compared, mut skipped) = (0, 0);
+        for i in 0..40 {
+            for j in 0..16 {
+                for k in 0..16 {
+                    let p = [
+                        -0.005 + 0.07 * i as f64 / 39.0,
+                        0.015 - 0.013 + 0.026 * j as f64 / 15.0,
+                        -0.013 + 0.026 * k as f64 / 15.0,
+                    ];
+                    let mut fe = Vec::new();
+                    exact.candidates(p, r, range, &mut fe);
+                    let mut all = Vec::new();
+                    let Shape::Screw(s) = &exact.shape else {
+                        unreachable!()
+                    };
+                    s.candidates(exact.to_body(p), r + range, &mut all);
+                    assert_eq!(fe, all, "the skip dropped a feature at {p:?}");
+                    skipped += exact.beyond(p, r + range) as usize;
+                    let mut fm = Vec::new();
+                    faceted.candidates(p, r, range, &mut fm);
+                    let (de, dm) = (nearest(&exact, p, &fe), nearest(&faceted, p, &fm));
+                    // Centres inside the solid have no mesh counterpart (one-sided triangles).
+                    if de.is_finite() && dm.is_finite() && de > 0.0 {
+                        assert!(
+                            (de - dm).abs() < 1e-6,
+                            "{de} against the mesh's {dm} at {p:?}"
+                        );
+                        compared += 1;
+                    } else if de > 0.0 && de.min(dm) < r + range - 2e-6 {
+                        panic!("one surface in reach, the other not: {de} and {dm} at {p:?}");
+                    }
+                }
+            }
+        }
+        assert!(
+            compared > 1000 && skipped > 0,
+            "{compared} compared, {skipped} skipped"
         );
     }
 }

@@ -55,6 +55,10 @@ pub struct Options {
     /// Smallest clearance allowed between moving parts and anything else (m); a set of
     /// dimensions below it is refused, naming the pair.
     pub min_clearance_m: f64,
+    /// Screws as exact helical surfaces ([`feedtwin_core::walls::HelicalScrew`]) instead of
+    /// triangle meshes: the same core, flight and pitch, no facets, and two wall entries per
+    /// nearby particle instead of several triangles.
+    pub analytic_screws: bool,
 }
 
 impl Default for Options {
@@ -63,6 +67,7 @@ impl Default for Options {
         Self {
             simplified: false,
             min_clearance_m: 0.5e-3,
+            analytic_screws: false,
         }
     }
 }
@@ -298,8 +303,13 @@ pub fn build(dims: &Dimensions, opts: &Options) -> Result<Assembly, GeometryErro
     ];
     for i in 0..2 {
         let name = format!("screw_{i}");
+        let shape = if opts.analytic_screws {
+            Shape::Screw(std::sync::Arc::new(parts::analytic_screw(&l, i)?))
+        } else {
+            Shape::Mesh(parts::screw(&l, i).into_wall(&name)?)
+        };
         parts.push(Part {
-            shape: Shape::Mesh(parts::screw(&l, i).into_wall(&name)?),
+            shape,
             name,
             role: Role::Screw {
                 index: i as u8,
@@ -506,10 +516,29 @@ pub fn clearances(a: &Assembly) -> Vec<Clearance> {
         .round()
         .max(1.0);
     let angles: Vec<f64> = (0..24).map(|k| TAU / blades * k as f64 / 24.0).collect();
+    // Gaps are measured between meshes: analytic screws are measured as their meshes (the
+    // same surfaces, within the facets' sag).
+    let layout = Layout::new(&a.dims).ok();
+    let parts: Vec<Part> = a
+        .parts
+        .iter()
+        .map(|p| match (&p.shape, p.role, &layout) {
+            (Shape::Screw(_), Role::Screw { index, .. }, Some(l)) => {
+                match parts::screw(l, index as usize).into_wall(&p.name) {
+                    Ok(m) => Part {
+                        shape: Shape::Mesh(m),
+                        ..p.clone()
+                    },
+                    Err(_) => p.clone(),
+                }
+            }
+            _ => p.clone(),
+        })
+        .collect();
     let mut out = Vec::new();
-    for (i, pa) in a.parts.iter().enumerate() {
+    for (i, pa) in parts.iter().enumerate() {
         let moving_a = !matches!(pa.role, Role::Wall | Role::DividingWall | Role::Gate);
-        for pb in &a.parts[i + 1..] {
+        for pb in &parts[i + 1..] {
             let moving_b = !matches!(pb.role, Role::Wall | Role::DividingWall | Role::Gate);
             if !moving_a && !moving_b {
                 continue;

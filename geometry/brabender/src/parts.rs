@@ -194,6 +194,27 @@ pub fn screw(l: &Layout, i: usize) -> MeshBuilder {
     })
 }
 
+/// Screw `i` as an exact surface: the same core and flight as [`screw`] without facets.
+pub fn analytic_screw(
+    l: &Layout,
+    i: usize,
+) -> Result<feedtwin_core::walls::HelicalScrew, feedtwin_geometry::GeometryError> {
+    feedtwin_core::walls::HelicalScrew::new(
+        [l.xs, l.screw_y(i), 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        l.xe - l.xs,
+        l.rc,
+        l.r,
+        l.pitch,
+        l.flight,
+    )
+    .map_err(|e| feedtwin_geometry::GeometryError::Inconsistent {
+        geometry: crate::NAME.into(),
+        message: format!("screw_{i}: {e}"),
+    })
+}
+
 /// The agitator at angle zero: a vertical shaft on the axis (x_a, 0) from the blades' lower
 /// edge to their top, and `blades` plates in planes through the axis, the first along +x.
 /// Each blade's outer edge follows the hopper's cross-section (vertical beside the trough,

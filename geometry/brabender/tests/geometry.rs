@@ -200,3 +200,68 @@ fn clearances_are_reported_and_colliding_sets_refused() {
     .unwrap_err();
     assert!(e.to_string().contains("below the required 1.500 mm"), "{e}");
 }
+
+#[test]
+fn analytic_screws_are_the_meshed_screws_without_facets() {
+    // The same feeder with exact screws and with 256-segment meshes: at points around screw 1
+    // the nearest surface distances agree within the mesh's error (chord sag
+    // R(1 − cos(π/256)) = 0.75 µm; a flank quad split once radially is off the helicoid by up
+    // to hΔρΔθ/4ρ ≈ 10 µm at the core), so core, flight, pitch, phase and handedness match.
+    let mut d = dimensions();
+    d.set("screw_segments", 256.0).unwrap();
+    let meshed = build(&d, &Options::default()).unwrap();
+    let exact = build(
+        &d,
+        &Options {
+            analytic_screws: true,
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let part = |a: &feedtwin_geometry::Assembly| a.part("screw_1").unwrap().shape.clone();
+    let (Shape::Mesh(m), Shape::Screw(sc)) = (part(&meshed), part(&exact)) else {
+        panic!("screw_1 should be a mesh in one and analytic in the other");
+    };
+    let axis = meshed.part("screw_1").unwrap().origin;
+    let out = 0.003;
+    let (mut compared, mut cand) = (0, Vec::new());
+    for i in 0..60 {
+        for j in 0..12 {
+            let x = 0.02 + 0.06 * i as f64 / 59.0;
+            let th = std::f64::consts::TAU * j as f64 / 12.0 + 0.1 * i as f64;
+            for rho in [0.0058, 0.0075, 0.0104, 0.0118] {
+                let q = [x, axis[1] + rho * th.cos(), axis[2] + rho * th.sin()];
+                let de = [0, 1]
+                    .iter()
+                    .filter_map(|&f| sc.nearest(f, q, out).map(|c| c.0))
+                    .fold(f64::INFINITY, f64::min);
+                cand.clear();
+                m.candidates(q, out, &mut cand);
+                let dm = cand
+                    .iter()
+                    .filter_map(|&t| m.closest(t, q))
+                    .map(|c| {
+                        feedtwin_core::sdk::vec3::norm(feedtwin_core::sdk::vec3::sub(q, c.point))
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                if de > 0.0 && de < out - 2e-5 {
+                    assert!(
+                        (de - dm).abs() < 1.5e-5,
+                        "{de} against the mesh's {dm} at {q:?}"
+                    );
+                    compared += 1;
+                }
+            }
+        }
+    }
+    assert!(compared > 1000, "{compared} compared");
+    // The clearances are those of the meshed screws.
+    let c = |a: &feedtwin_geometry::Assembly| {
+        clearances(a)
+            .into_iter()
+            .filter(|c| c.a.starts_with("screw") || c.b.starts_with("screw"))
+            .map(|c| c.gap_m)
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert_eq!(c(&meshed), c(&exact));
+}
