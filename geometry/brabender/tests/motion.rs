@@ -82,3 +82,55 @@ fn agitator_turns_counter_clockwise_from_above_and_screws_convey_to_the_outlet()
     let after = x0 - l.pitch * (TAU * 0.25 - ws * t) / TAU;
     assert!((after - before - advance).abs() < 1e-12);
 }
+
+#[test]
+fn a_flight_pushes_a_particle_towards_the_outlet_as_mesh_and_as_exact_surface() {
+    // One 2 mm sphere just in front of screw 0's flight (its +x side, on top of the screw,
+    // gravity off): turning at 243 rpm the flight advances p·n = 81 mm/s along x and pushes
+    // the sphere along the flank's normal, tilted from the axis by the helix angle. The exact
+    // and the meshed screw must push it alike (within 15 % of the advance: the 64-segment
+    // mesh's facets push it 9 % less here), and by more than half the flight's advance.
+    let (rpm, t) = (243.0, 0.1);
+    let l = Layout::new(&dimensions()).unwrap();
+    let run = |analytic: bool| {
+        let a = build(
+            &dimensions(),
+            &Options {
+                analytic_screws: analytic,
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        let mut sim = simulation(a.domain, 1e-5);
+        let p = a.part("screw_0").unwrap();
+        sim.add_body(p.body(0, p.omega(rpm, 15.0, 0.0))).unwrap();
+        // Body angle π/2 (+z), two turns and a quarter from the flight's start.
+        let th = TAU * 2.25;
+        let x_flank = l.xe - 0.5 * l.flight - l.pitch * th / TAU + 0.5 * l.flight;
+        let rho = 0.5 * (l.rc + l.r);
+        // 20 µm clear of the flank along its normal: an axial offset of (r + gap)/cos α.
+        let h = l.pitch / TAU;
+        let tilt = (rho * rho + h * h).sqrt() / rho;
+        let x = [x_flank + (1.0e-3 + 2e-5) * tilt, l.screw_y(0), rho];
+        let id = sim
+            .add_sphere(&SphereSpec::at_rest(x, 1e-3, 1500.0, 0))
+            .unwrap();
+        sim.run((t / sim.dt()).round() as u64).unwrap();
+        let s = sim.particles();
+        let i = (0..s.len()).find(|&i| s.id[i] == id).unwrap();
+        s.x[i][0] - x[0]
+    };
+    let (mesh, exact) = (run(false), run(true));
+    let advance = l.pitch * rpm / 60.0 * t;
+    println!(
+        "pushed {exact:.5} m by the exact screw, {mesh:.5} m by the mesh; the flight advanced {advance:.5} m"
+    );
+    assert!(
+        exact > 0.5 * advance,
+        "pushed {exact} m, the flight {advance} m"
+    );
+    assert!(
+        (exact - mesh).abs() < 0.15 * advance,
+        "exact {exact} m, mesh {mesh} m"
+    );
+}
