@@ -1,10 +1,11 @@
-//! Walls: analytic planes, cylinders and screws, and triangle meshes, each on a body that is static,
-//! rotating about an axis, or static with a moving surface (a belt).
+//! Walls: analytic planes, cylinders and screws, and triangle meshes, each on a body that is
+//! static, rotating about an axis, or static with a moving surface (a belt).
 //!
 //! Geometry is stored in the body frame; a rotating body's frame turns by its angle about its
 //! axis, so a particle is brought into the body frame (a rotation) before the query. Each body
 //! reports at most one contact per particle per feature set: planes and cylinders have one
-//! feature, meshes deduplicate contacts at shared edges and vertices ([`mesh`]).
+//! feature, screws two (core and flight, [`screw`]), meshes deduplicate contacts at shared
+//! edges and vertices ([`mesh`]).
 
 pub mod mesh;
 pub mod screw;
