@@ -9,6 +9,28 @@ use feedtwin_geometry::{Assembly, Dimensions, Role};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+/// The machine a geometry subcommand builds.
+#[derive(clap::Args)]
+pub struct MachineArgs {
+    /// Geometry: brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum.
+    name: String,
+    /// Override a dimension, e.g. `--set screw_pitch_mm=25` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Brabender: the simplified domain with the dividing wall.
+    #[arg(long)]
+    simplified: bool,
+    /// Brabender: mesh the screws and trough as a study with particles of this diameter
+    /// (mm) does (the coarsest tessellation within 2 % of a diameter of the true circles)
+    /// instead of the 64-segment default; `--set screw_segments=N` still wins.
+    #[arg(long, value_name = "MM")]
+    particle_mm: Option<f64>,
+    /// Brabender: exact helical screws, as a study's `screws = "analytic"` (exported as a
+    /// 64-segment tessellation of the exact surface).
+    #[arg(long)]
+    analytic_screws: bool,
+}
+
 /// Geometry subcommands.
 #[derive(Subcommand)]
 pub enum GeometryCmd {
@@ -17,19 +39,8 @@ pub enum GeometryCmd {
     ///
     /// Example: `studies geometry export brabender --time 0.1 --screw-rpm 243 --out geo`
     Export {
-        /// Geometry: brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum.
-        name: String,
-        /// Override a dimension, e.g. `--set screw_pitch_mm=25` (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Brabender: the simplified domain with the dividing wall.
-        #[arg(long)]
-        simplified: bool,
-        /// Brabender: mesh the screws and trough as a study with particles of this diameter
-        /// (mm) does (the coarsest tessellation within 2 % of a diameter of the true circles)
-        /// instead of the 64-segment default; `--set screw_segments=N` still wins.
-        #[arg(long, value_name = "MM")]
-        particle_mm: Option<f64>,
+        #[command(flatten)]
+        machine: MachineArgs,
         /// Time (s) at which rotating parts are drawn.
         #[arg(long, default_value_t = 0.0)]
         time: f64,
@@ -51,19 +62,8 @@ pub enum GeometryCmd {
     ///
     /// Example: `studies geometry info brabender --set screw_centre_distance_mm=17`
     Info {
-        /// Geometry name (see `export`).
-        name: String,
-        /// Override a dimension (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        sets: Vec<String>,
-        /// Brabender: the simplified domain with the dividing wall.
-        #[arg(long)]
-        simplified: bool,
-        /// Brabender: mesh the screws and trough as a study with particles of this diameter
-        /// (mm) does (the coarsest tessellation within 2 % of a diameter of the true circles)
-        /// instead of the 64-segment default; `--set screw_segments=N` still wins.
-        #[arg(long, value_name = "MM")]
-        particle_mm: Option<f64>,
+        #[command(flatten)]
+        machine: MachineArgs,
     },
 }
 
@@ -99,17 +99,20 @@ fn dims_of(name: &str, sets: &[String]) -> Result<Dimensions> {
     Ok(d)
 }
 
-fn assembly(
-    name: &str,
-    d: &Dimensions,
-    sets: &[String],
-    simplified: bool,
-    particle_mm: Option<f64>,
-) -> Result<Assembly> {
-    if let Some(dp) = particle_mm {
-        if name != feedtwin_brabender::NAME {
-            bail!("--particle-mm applies to the brabender geometry only");
+fn assembly(m: &MachineArgs) -> Result<Assembly> {
+    let (name, simplified) = (m.name.as_str(), m.simplified);
+    let d = dims_of(name, &m.sets)?;
+    let brabender = name == feedtwin_brabender::NAME;
+    for (set, flag) in [
+        (m.particle_mm.is_some(), "--particle-mm"),
+        (m.analytic_screws, "--analytic-screws"),
+        (simplified, "--simplified"),
+    ] {
+        if set && !brabender {
+            bail!("{flag} applies to the brabender geometry only");
         }
+    }
+    if let Some(dp) = m.particle_mm {
         if !(dp.is_finite() && (0.05..=20.0).contains(&dp)) {
             bail!("--particle-mm {dp}: expected a particle diameter in 0.05-20 mm");
         }
@@ -117,22 +120,20 @@ fn assembly(
         let spec = feedtwin_studies::study::GeometrySpec {
             name: name.to_string(),
             simplified,
-            analytic_screws: false,
-            set: parse_sets(sets)?,
+            analytic_screws: m.analytic_screws,
+            set: parse_sets(&m.sets)?,
         };
         return Ok(feedtwin_studies::machines::build(&spec, 1e-3 * dp)?);
     }
-    if name == feedtwin_brabender::NAME {
+    if brabender {
         let opts = feedtwin_brabender::Options {
             simplified,
+            analytic_screws: m.analytic_screws,
             ..Default::default()
         };
-        Ok(feedtwin_brabender::build(d, &opts)?)
+        Ok(feedtwin_brabender::build(&d, &opts)?)
     } else {
-        if simplified {
-            bail!("--simplified applies to the brabender geometry only");
-        }
-        Ok(feedtwin_hoppers::build(name, d)?)
+        Ok(feedtwin_hoppers::build(name, &d)?)
     }
 }
 
@@ -140,18 +141,14 @@ fn assembly(
 pub fn run(cmd: GeometryCmd) -> Result<()> {
     match cmd {
         GeometryCmd::Export {
-            name,
-            sets,
-            simplified,
-            particle_mm,
+            machine,
             time,
             screw_rpm,
             ratio,
             rotor_rpm,
             out,
         } => {
-            let d = dims_of(&name, &sets)?;
-            let a = assembly(&name, &d, &sets, simplified, particle_mm)?;
+            let a = assembly(&machine)?;
             std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
             for p in &a.parts {
                 let omega = p.omega(screw_rpm, ratio, rotor_rpm);
@@ -172,15 +169,9 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
             println!("{}", out.join("regions.vtk").display());
             Ok(())
         }
-        GeometryCmd::Info {
-            name,
-            sets,
-            simplified,
-            particle_mm,
-        } => {
-            let d = dims_of(&name, &sets)?;
-            let a = assembly(&name, &d, &sets, simplified, particle_mm)?;
-            print!("{}", info(&a, simplified)?);
+        GeometryCmd::Info { machine } => {
+            let a = assembly(&machine)?;
+            print!("{}", info(&a, machine.simplified)?);
             Ok(())
         }
     }
@@ -391,10 +382,18 @@ mod tests {
         }
     }
 
+    fn args(name: &str, sets: &[&str], particle_mm: Option<f64>) -> MachineArgs {
+        MachineArgs {
+            name: name.into(),
+            sets: sets.iter().map(|s| s.to_string()).collect(),
+            simplified: false,
+            particle_mm,
+            analytic_screws: false,
+        }
+    }
+
     fn build(sets: &[&str], particle_mm: Option<f64>) -> Result<Assembly> {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let d = dims_of("brabender", &sets)?;
-        assembly("brabender", &d, &sets, false, particle_mm)
+        assembly(&args("brabender", sets, particle_mm))
     }
 
     #[test]
@@ -420,8 +419,19 @@ mod tests {
             e.contains("--particle-mm 300") && e.contains("0.05-20 mm"),
             "{e}"
         );
-        let d = dims_of("drum", &[]).unwrap();
-        let e = assembly("drum", &d, &[], false, Some(3.0)).unwrap_err();
+        let e = assembly(&args("drum", &[], Some(3.0))).unwrap_err();
         assert!(e.to_string().contains("brabender geometry only"), "{e}");
+        // Exact screws export as the tessellation of their surface, with or without a size.
+        for dp in [None, Some(3.0)] {
+            let a = assembly(&MachineArgs {
+                analytic_screws: true,
+                ..args("brabender", &[], dp)
+            })
+            .unwrap();
+            let p = a.part("screw_0").unwrap();
+            assert!(matches!(p.shape, Shape::Screw(_)));
+            let (_, t) = tessellate(&p.body(0, 1.0), &a.domain);
+            assert!(t.len() > 1000, "{} triangles", t.len());
+        }
     }
 }
