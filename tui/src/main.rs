@@ -165,7 +165,27 @@ enum Command {
     },
 }
 
+/// `studies … | head` closes the pipe before the output ends, and `println!` then panics;
+/// a command whose reader has gone has nothing left to say, so it ends quietly with the
+/// shell's status for a broken pipe instead of a panic and a backtrace.
+fn quiet_on_broken_pipe() {
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let text = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if text.contains("failed printing to stdout") && text.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        previous(info);
+    }));
+}
+
 fn main() -> Result<()> {
+    quiet_on_broken_pipe();
     let cli = Cli::parse();
     match cli.command {
         Command::Compare {
