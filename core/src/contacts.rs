@@ -400,19 +400,42 @@ impl Compact {
 /// would otherwise produce for every contact.
 #[inline(always)]
 fn copy_history(dst: &mut [f64], src: &[f64]) {
-    // NOTE: one arm per stride a built-in law uses (Hertz–Mindlin 3, with JKR 5, with the
-    // elastic-plastic rolling spring 6 to 8): a fixed-length copy is a few moves, where a
-    // runtime length calls `memcpy`.
-    match (dst.len(), src.len()) {
-        (1, 1) => dst[0] = src[0],
-        (2, 2) => dst[..2].copy_from_slice(&src[..2]),
-        (3, 3) => dst[..3].copy_from_slice(&src[..3]),
-        (4, 4) => dst[..4].copy_from_slice(&src[..4]),
-        (5, 5) => dst[..5].copy_from_slice(&src[..5]),
-        (6, 6) => dst[..6].copy_from_slice(&src[..6]),
-        (7, 7) => dst[..7].copy_from_slice(&src[..7]),
-        (8, 8) => dst[..8].copy_from_slice(&src[..8]),
-        _ => dst.copy_from_slice(src),
+    // NOTE: one `copy_from_slice` per length is merged by the optimiser into a single
+    // `memcpy` of runtime length (seen in profiles as 5 % of a step in `memmove`), and so is
+    // a loop. Scalar moves, in blocks of four and then one by one, stay inline moves for the
+    // lengths of the built-in laws (3 to 8); a longer history (a plugin's) is copied whole.
+    let n = dst.len();
+    if n > 8 || src.len() != n {
+        dst.copy_from_slice(src);
+        return;
+    }
+    let mut o = 0;
+    if n >= 4 {
+        dst[0] = src[0];
+        dst[1] = src[1];
+        dst[2] = src[2];
+        dst[3] = src[3];
+        o = 4;
+    }
+    if n == 8 {
+        dst[4] = src[4];
+        dst[5] = src[5];
+        dst[6] = src[6];
+        dst[7] = src[7];
+        return;
+    }
+    match n - o {
+        1 => dst[o] = src[o],
+        2 => {
+            dst[o] = src[o];
+            dst[o + 1] = src[o + 1];
+        }
+        3 => {
+            dst[o] = src[o];
+            dst[o + 1] = src[o + 1];
+            dst[o + 2] = src[o + 2];
+        }
+        _ => {}
     }
 }
 

@@ -39,8 +39,9 @@ pub use walls::{Body, BodyHandle, Motion, Shape};
 /// Bumped whenever a change to the engine alters trajectories (contact geometry, summation
 /// order, integration, a law's arithmetic), so that results stored before the change are not
 /// taken for results of this engine. Geometry changes are caught apart, by
-/// [`Body::fingerprint`].
-pub const TRAJECTORY_VERSION: u32 = 2;
+/// [`Body::fingerprint`]. Version 3: the exact helical screws' closest point starts Newton's
+/// method at the helicoid's normal foot and stops without a last evaluation.
+pub const TRAJECTORY_VERSION: u32 = 3;
 
 /// FNV-1a of `bytes`, for fingerprints that must not change between runs or machines.
 pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {

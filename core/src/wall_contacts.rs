@@ -6,8 +6,10 @@
 //!
 //! A row holds every feature closer than `reach + skin` to its sphere's surface when the row
 //! was refreshed. A feature's gap then shrinks by at most the particle's displacement plus the
-//! motion of the surface: zero for a body at rest, and for a rotating body its turn times the
-//! largest radius a contact near the particle can have (`Body::surface_step_near`). While
+//! motion of the surface: zero for a body at rest, for a rotating body its turn times the
+//! largest radius a contact near the particle can have, and for an exact screw turning about
+//! its own axis, away from its ends, its turn times its lead per radian
+//! (`Body::surface_step_near`). While
 //! that bound stays below the skin no contact is missed; a row past it is refreshed alone (with
 //! the rows past half of it, so the list is rewritten every few dozen steps, not every step).
 //! The same bound, entry by entry, skips the closest-point test of features that cannot have
@@ -99,6 +101,9 @@ pub struct WallList {
     max_rate: f64,
     id_start: Vec<u32>,
     id_end: Vec<u32>,
+    /// Rows with at least one entry at the last install: the capacity the per-step geometry
+    /// reserves for its row slices (a hint; zero after a restore).
+    busy_rows: usize,
 }
 
 /// The columns that a build, refresh or reordering writes entry by entry.
@@ -204,6 +209,7 @@ impl Entries {
         wl.normal.resize(m, [0.0; 3]);
         wl.point.resize(m, [0.0; 3]);
         wl.out.resize(m);
+        wl.busy_rows = wl.start.windows(2).filter(|w| w[1] > w[0]).count();
         let nid = store.index_of.len();
         wl.id_start.clear();
         wl.id_start.resize(nid, 0);
@@ -496,6 +502,7 @@ pub(crate) fn wall_geometry(
             ref_step,
             live,
             skin,
+            busy_rows,
             ..
         } = walls;
         let (x_ref, ref_step, live) = (&x_ref[..], &ref_step[..], &live[..]);
@@ -509,7 +516,7 @@ pub(crate) fn wall_geometry(
             &'a mut [Vec3],
             &'a mut [f64],
         );
-        let mut slices: Vec<RowSlices<'_>> = Vec::new();
+        let mut slices: Vec<RowSlices<'_>> = Vec::with_capacity(*busy_rows);
         let (mut d_rest, mut n_rest, mut p_rest, mut h_rest) = (
             &mut delta[..],
             &mut normal[..],

@@ -7,10 +7,11 @@
 //! the floor moving as a belt at +0.2 m/s along x are timed.
 //!
 //! The "feeder" case times the engine on the machine it is for: the quick brabender scenario of
-//! [`FEEDER_STUDY`] (rotating triangle-mesh screws and agitator, JKR law) is filled, settled and
-//! primed untimed (the primed state is cached on disk as an engine checkpoint), then feeding
-//! steps are timed. Its `analytic` variant replaces the screw meshes of that same primed state
-//! by their exact surfaces ([`feedtwin_core::walls::HelicalScrew`]) before the timed steps.
+//! [`FEEDER_STUDY`] (exact helical screws, [`feedtwin_core::walls::HelicalScrew`], a rotating
+//! triangle-mesh agitator, JKR law) is filled, settled and primed untimed (the primed state is
+//! cached on disk as an engine checkpoint), then feeding steps are timed. Its `mesh` variant
+//! replaces the screws of that same primed state by their triangle meshes before the timed
+//! steps.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::fnv1a;
@@ -62,6 +63,8 @@ pub struct BenchResult {
     pub contacts: usize,
     /// Pair-contact terms held for the merge at the end (see `StepStats::held_terms`).
     pub held_terms: usize,
+    /// Neighbour-list builds during the timed steps.
+    pub rebuilds: u64,
     /// Bytes held by the engine per particle.
     pub bytes_per_particle: f64,
     /// FNV-1a of the final positions, velocities and spins in id order: equal digests mean
@@ -495,16 +498,16 @@ pub fn feeder(
             ));
         }
     }
-    if analytic {
-        // The same primed state with the screws' meshes replaced by their exact surfaces, so
-        // the two variants time the same bed.
+    if analytic != study.geometry.analytic_screws {
+        // The other screws on the same primed bed (restored or primed with the study's own),
+        // so the two variants time the same bed.
         let spec = crate::study::GeometrySpec {
-            analytic_screws: true,
+            analytic_screws: analytic,
             ..study.geometry.clone()
         };
-        let exact = crate::machines::build(&spec, study.fidelity.particle_diameter_m)?;
-        for part in &exact.parts {
-            if let Shape::Screw(_) = part.shape {
+        let other = crate::machines::build(&spec, study.fidelity.particle_diameter_m)?;
+        for part in &other.parts {
+            if let feedtwin_geometry::Role::Screw { .. } = part.role {
                 let h = (0..sim.bodies().len())
                     .find(|&i| sim.bodies()[i].name == part.name)
                     .ok_or_else(|| anyhow::anyhow!("no body `{}` to replace", part.name))?;
@@ -512,7 +515,11 @@ pub fn feeder(
                     .shape = part.shape.clone();
             }
         }
-        log("screws replaced by their exact surfaces (the analytic variant)");
+        log(if analytic {
+            "screws replaced by their exact surfaces (the analytic variant)"
+        } else {
+            "screws replaced by their triangle meshes (the mesh variant)"
+        });
     }
     Ok(time_steps(&mut sim, threads, steps)?)
 }
@@ -522,7 +529,7 @@ pub fn feeder(
 /// ones before and after, since an outlet removes some.
 fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchResult, StepError> {
     sim.run(1)?;
-    let before = sim.stats().particles;
+    let before = sim.stats();
     sim.time_phases(true);
     let t = Instant::now();
     sim.run(steps)?;
@@ -535,7 +542,7 @@ fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchR
         .collect();
     sim.time_phases(false);
     Ok(BenchResult {
-        particles: (before + stats.particles).div_ceil(2),
+        particles: (before.particles + stats.particles).div_ceil(2),
         steps,
         threads: if threads == 0 {
             rayon::current_num_threads()
@@ -546,6 +553,7 @@ fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchR
         peak_rss_mb: peak_rss_mb(),
         contacts: stats.contacts + stats.wall_contacts,
         held_terms: stats.held_terms,
+        rebuilds: stats.rebuilds - before.rebuilds,
         bytes_per_particle: stats.bytes as f64 / stats.particles as f64,
         digest: digest(sim),
         phases,

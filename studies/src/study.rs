@@ -112,7 +112,7 @@ impl Default for FileGeometry {
 }
 
 fn default_screws() -> String {
-    "mesh".into()
+    "analytic".into()
 }
 
 fn default_geometry() -> String {
@@ -1012,16 +1012,17 @@ feed_s = 0.5
             "{e}"
         );
         let s = parse_study(
-            &format!("{GOOD}\n[geometry]\nscrews = \"analytic\"\n"),
+            &format!("{GOOD}\n[geometry]\nscrews = \"mesh\"\n"),
             "a.toml",
         )
         .unwrap();
-        assert!(s.geometry.analytic_screws);
+        assert!(!s.geometry.analytic_screws);
         assert!(
-            !parse_study(GOOD, "a.toml")
+            parse_study(GOOD, "a.toml")
                 .unwrap()
                 .geometry
-                .analytic_screws
+                .analytic_screws,
+            "exact screws are the default"
         );
     }
 

@@ -25,10 +25,18 @@ pub struct MachineArgs {
     /// instead of the 64-segment default; `--set screw_segments=N` still wins.
     #[arg(long, value_name = "MM")]
     particle_mm: Option<f64>,
-    /// Brabender: exact helical screws, as a study's `screws = "analytic"` (exported as a
-    /// 64-segment tessellation of the exact surface).
-    #[arg(long)]
-    analytic_screws: bool,
+    /// Brabender: the screws as a study's `screws` key builds them: `analytic` (the default;
+    /// exact helical surfaces, exported as a 64-segment tessellation of them) or `mesh`
+    /// (triangle meshes).
+    #[arg(long, value_name = "KIND", value_parser = ["analytic", "mesh"])]
+    screws: Option<String>,
+}
+
+impl MachineArgs {
+    /// Whether the screws are exact helical surfaces.
+    fn analytic_screws(&self) -> bool {
+        self.screws.as_deref() != Some("mesh")
+    }
 }
 
 /// Geometry subcommands.
@@ -105,7 +113,7 @@ fn assembly(m: &MachineArgs) -> Result<Assembly> {
     let brabender = name == feedtwin_brabender::NAME;
     for (set, flag) in [
         (m.particle_mm.is_some(), "--particle-mm"),
-        (m.analytic_screws, "--analytic-screws"),
+        (m.screws.is_some(), "--screws"),
         (simplified, "--simplified"),
     ] {
         if set && !brabender {
@@ -120,7 +128,7 @@ fn assembly(m: &MachineArgs) -> Result<Assembly> {
         let spec = feedtwin_studies::study::GeometrySpec {
             name: name.to_string(),
             simplified,
-            analytic_screws: m.analytic_screws,
+            analytic_screws: m.analytic_screws(),
             set: parse_sets(&m.sets)?,
         };
         return Ok(feedtwin_studies::machines::build(&spec, 1e-3 * dp)?);
@@ -128,7 +136,7 @@ fn assembly(m: &MachineArgs) -> Result<Assembly> {
     if brabender {
         let opts = feedtwin_brabender::Options {
             simplified,
-            analytic_screws: m.analytic_screws,
+            analytic_screws: m.analytic_screws(),
             ..Default::default()
         };
         Ok(feedtwin_brabender::build(&d, &opts)?)
@@ -388,7 +396,7 @@ mod tests {
             sets: sets.iter().map(|s| s.to_string()).collect(),
             simplified: false,
             particle_mm,
-            analytic_screws: false,
+            screws: Some("mesh".into()),
         }
     }
 
@@ -424,7 +432,7 @@ mod tests {
         // Exact screws export as the tessellation of their surface, with or without a size.
         for dp in [None, Some(3.0)] {
             let a = assembly(&MachineArgs {
-                analytic_screws: true,
+                screws: None,
                 ..args("brabender", &[], dp)
             })
             .unwrap();

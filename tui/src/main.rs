@@ -135,8 +135,8 @@ enum Command {
         #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box", "feeder"])]
         case: String,
         /// Contact-model variant of the sheared box: a (HM + rolling), b (a + JKR cohesion),
-        /// c (HM); of the feeder: mesh (triangle-mesh screws, the default) or analytic (exact
-        /// helical screws, `screws = "analytic"`).
+        /// c (HM); of the feeder: analytic (exact helical screws, the default) or mesh
+        /// (triangle-mesh screws, `screws = "mesh"`).
         #[arg(long, default_value = "a", value_parser = ["a", "b", "c", "mesh", "analytic"])]
         variant: String,
         /// Worker threads.
@@ -230,10 +230,10 @@ fn main() -> Result<()> {
         } => {
             let r = if case == "feeder" {
                 let analytic = match variant.as_str() {
-                    "a" | "mesh" => false,
-                    "analytic" => true,
+                    "a" | "analytic" => true,
+                    "mesh" => false,
                     other => anyhow::bail!(
-                        "--variant {other}: the feeder's variants are mesh (the default) and analytic"
+                        "--variant {other}: the feeder's variants are analytic (the default) and mesh"
                     ),
                 };
                 feedtwin_studies::bench::feeder(threads, steps, analytic, &mut |m| {
@@ -265,6 +265,7 @@ fn main() -> Result<()> {
             println!("loop_time_s={:.4}", r.seconds);
             println!("contacts={}", r.contacts);
             println!("held_terms={}", r.held_terms);
+            println!("rebuilds={}", r.rebuilds);
             println!("engine_bytes_per_particle={:.0}", r.bytes_per_particle);
             println!("state_digest={:016x}", r.digest);
             println!("particle_steps_per_s={:.0}", r.particle_steps_per_s());

@@ -93,6 +93,10 @@ pub struct Body {
     /// Box around a mesh's vertices (body frame), for [`Body::beyond`].
     pub(crate) bounds: Aabb,
     pub(crate) cos_sin: (f64, f64),
+    /// For a screw turning about its own axis: its lead per radian h and the positions of
+    /// its two ends along the rotation axis, whose flight then moves as a translation by h
+    /// per radian away from its ends ([`Body::surface_step_near`]).
+    pub(crate) screw_lead: Option<(f64, (f64, f64), f64)>,
 }
 
 impl Body {
@@ -108,6 +112,7 @@ impl Body {
             axial: (f64::NEG_INFINITY, f64::INFINITY),
             bounds: Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
             cos_sin: (1.0, 0.0),
+            screw_lead: None,
         }
     }
 
@@ -180,6 +185,12 @@ impl Body {
             }
             (Shape::Plane { .. }, Motion::Rotating { .. }) => vec3::norm(domain.extent()),
         };
+        self.screw_lead = match (&self.shape, self.motion) {
+            (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => {
+                sc.own_axis_lead(origin, axis)
+            }
+            _ => None,
+        };
         self.axial = match (&self.shape, self.motion) {
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.axial_range(origin, axis),
             (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => sc.swept(origin, axis).1,
@@ -207,7 +218,11 @@ impl Body {
     /// one step of `dt` (m), while the centre stays within `within` of `p` plus the surface
     /// (the sphere radius, the law's reach and the skin). Zero for a body at rest, and for a
     /// rotating mesh whose swept cylinder is farther than `within` from `p`; otherwise the
-    /// speed at the largest radius such a contact can have.
+    /// speed at the largest radius such a contact can have. An exact screw turning about its
+    /// own axis is the exception: its core does not move, and its flight, turned by α, is the
+    /// flight moved along the axis by hα (h = pitch/2π), so away from its two ends the
+    /// distance of a point from either feature changes by at most h per radian turned, a
+    /// third of the tip speed on the Brabender's screws.
     pub(crate) fn surface_step_near(&self, p: Vec3, within: f64, dt: f64) -> f64 {
         let Motion::Rotating {
             origin,
@@ -225,6 +240,15 @@ impl Body {
         let (gap2, rho) = self.swept_gap2(p, origin, axis);
         if gap2 >= within * within {
             return 0.0;
+        }
+        if let Some((h, (lo, hi), t)) = self.screw_lead {
+            // NOTE: the margin keeps every flight point within reach of a centre that moves up
+            // to `within` from `p` clear of the end faces, which lie within t of the ends.
+            let s = vec3::dot(vec3::sub(p, origin), axis);
+            let margin = 2.0 * within + t;
+            if s - lo > margin && hi - s > margin {
+                return turn * h;
+            }
         }
         turn * self.bound_radius.min(rho + within)
     }
@@ -692,6 +716,75 @@ mod tests {
         assert!(
             compared > 1000 && skipped > 0,
             "{compared} compared, {skipped} skipped"
+        );
+    }
+
+    #[test]
+    fn a_screw_turning_about_its_axis_moves_no_faster_than_its_bound() {
+        // The bound of the list refresh: the distance of a point from each feature of a turning
+        // exact screw changes per step by at most `surface_step_near`, h per radian turned away
+        // from the ends (the flight moves as a translation along the axis), the tip speed near
+        // them. Checked by turning the screw on a grid of points through and around it.
+        let domain = Aabb::new([-0.1; 3], [0.2; 3]);
+        let sc = screw::test_screw([0.0, 0.015, 0.0], [0.0, 1.0, 0.0], 0.06, 0.01).unwrap();
+        let h = 0.02 / std::f64::consts::TAU;
+        let (omega, dt) = (25.0, 2e-3);
+        let motion = Motion::Rotating {
+            origin: [0.0, 0.015, 0.0],
+            axis: [1.0, 0.0, 0.0],
+            omega,
+        };
+        let mut b = Body::new("screw", Shape::Screw(Arc::new(sc)), 0).with_motion(motion);
+        b.prepare(&domain);
+        assert_eq!(b.screw_lead.map(|l| l.0), Some(h));
+        let within = 0.003;
+        let dist = |b: &Body, f: u32, p: Vec3| {
+            let Shape::Screw(sc) = &b.shape else {
+                unreachable!()
+            };
+            sc.nearest(f, b.to_body(p), 0.02).map(|c| c.0)
+        };
+        let (mut lead, mut tip) = (0, 0);
+        for i in 0..60 {
+            for j in 0..9 {
+                for k in 0..9 {
+                    let p = [
+                        -0.004 + 0.068 * i as f64 / 59.0,
+                        0.015 - 0.012 + 0.024 * j as f64 / 8.0,
+                        -0.012 + 0.024 * k as f64 / 8.0,
+                    ];
+                    let bound = b.surface_step_near(p, within, dt);
+                    if bound == omega * dt * h * (1.0 + 1e-9) {
+                        lead += 1;
+                    } else if bound > 0.0 {
+                        tip += 1;
+                    }
+                    for a in [0.3, 1.1, 2.9] {
+                        let mut turned = b.clone();
+                        turned.set_angle(a);
+                        let mut next = turned.clone();
+                        next.set_angle(a + omega * dt);
+                        for f in [screw::CORE, screw::FLIGHT] {
+                            // Outside the solid, where the distance is the Euclidean one
+                            // the bound is about (inside, an entry is in contact anyway).
+                            if let (Some(d0), Some(d1)) = (dist(&turned, f, p), dist(&next, f, p))
+                                && d0.min(d1) < within
+                                && d0.min(d1) > 0.0
+                            {
+                                assert!(
+                                    (d1 - d0).abs() <= bound + 1e-15,
+                                    "feature {f} at {p:?}, angle {a}: moved {} past {bound}",
+                                    (d1 - d0).abs()
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            lead > 500 && tip > 100,
+            "{lead} points at the lead bound, {tip} at the tip's"
         );
     }
 }

@@ -185,6 +185,21 @@ impl HelicalScrew {
         )
     }
 
+    /// When the axis through `origin` along unit `axis` is the screw's own: its lead per
+    /// radian, the positions of its two ends along that axis (ascending) and its flight
+    /// thickness.
+    pub(crate) fn own_axis_lead(&self, origin: Vec3, axis: Vec3) -> Option<(f64, (f64, f64), f64)> {
+        let d = vec3::sub(self.origin, origin);
+        let off = vec3::norm(vec3::axpy(d, -vec3::dot(d, axis), axis));
+        let tilt = vec3::norm(vec3::cross(self.axis, axis));
+        if tilt > 1e-12 || off > 1e-12 * self.radius.max(self.length) {
+            return None;
+        }
+        let a = vec3::dot(d, axis);
+        let b = a + self.length * vec3::dot(self.axis, axis);
+        Some((self.h, (a.min(b), a.max(b)), self.flight))
+    }
+
     /// Box around the screw (body frame).
     pub(crate) fn bounds(&self) -> (Vec3, Vec3) {
         let [a, b] = self.ends();
@@ -299,10 +314,10 @@ impl HelicalScrew {
         (g + r, g1 + r1, g2 + r2)
     }
 
-    /// The minimum of f over Δ ∈ [lo, hi] (convex there unless `scan`): (Δ, f).
-    fn minimise(&self, l: &Local, uk: f64, lo: f64, hi: f64, scan: bool) -> (f64, f64) {
+    /// The minimum of f over Δ ∈ [lo, hi] (convex there unless `scan`), from `x0`: (Δ, f).
+    fn minimise(&self, l: &Local, uk: f64, lo: f64, hi: f64, x0: f64, scan: bool) -> (f64, f64) {
         let (mut a, mut b) = (lo, hi);
-        let mut x = 0.0f64.clamp(lo, hi);
+        let mut x = x0.clamp(lo, hi);
         if scan {
             // Not convex over the whole window: start from the best of a fine scan and keep
             // to the cell around it.
@@ -344,9 +359,10 @@ impl HelicalScrew {
             } else {
                 0.5 * (a + b)
             };
+            // NOTE: a step this small moves the point by less than 10⁻¹³ of the radius, so the
+            // angle and f where it was taken stand for the minimum without evaluating again.
             if (next - x).abs() < 1e-13 {
-                let f = self.eval(l, uk, next).0;
-                return (next, f);
+                return (x, f);
             }
             x = next;
         }
@@ -392,7 +408,23 @@ impl HelicalScrew {
             if umin - 0.5 * t > out {
                 continue;
             }
-            let (dl, f) = self.minimise(l, uk, lo, hi, scan);
+            // Over a window within π/4, |sin Δ| ≥ (2√2/π)|Δ|, so f ≥ (|u_k + hΔ| − t/2)₊² + c²Δ²
+            // with c = (2√2/π)ρ, whose least value is e²c²/(h² + c²) for e = |u_k| − t/2 > 0
+            // (the helicoid's normal distance, nearly): a turn past that bound is out of reach.
+            // Its minimiser, with ρ for c, starts Newton's method next to the root.
+            let e = uk.abs() - 0.5 * t;
+            let x0 = if e > 0.0 {
+                if !scan {
+                    let c = (2.0 * std::f64::consts::SQRT_2 / PI) * l.rho;
+                    if e * e * c * c > out * out * (h * h + c * c) * (1.0 + 1e-9) {
+                        continue;
+                    }
+                }
+                -uk.signum() * h * e / (h * h + l.rho * l.rho)
+            } else {
+                0.0
+            };
+            let (dl, f) = self.minimise(l, uk, lo, hi, x0, scan);
             if best.is_none_or(|b| f < b.0) {
                 best = Some((f, dl, tk));
             }
