@@ -158,7 +158,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, 10 minutes on 2 cores (passes: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
+#[ignore = "eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -176,7 +176,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passes: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
+#[ignore = "seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
@@ -185,7 +185,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run (passes: μr 0.497 gives rms z 0.44, nothing is flagged)"]
+#[ignore = "one more engine run (passed with engine v2, mesh screws: μr 0.497 gives rms z 0.44, nothing is flagged)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -198,7 +198,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs (passes: μs 0.497 hidden, fitted 0.510 ± 0.071, 98 % explained, error falls 0.184 -> 0.024, 87 %; unweighted 0.203 -> 0.027)"]
+#[ignore = "four more engine runs (passed with engine v2, mesh screws: μs 0.497 hidden, fitted 0.510 ± 0.071, 98 % explained, error falls 0.184 -> 0.024, 87 %; unweighted 0.203 -> 0.027)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -208,7 +208,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 4 minutes on 2 cores (passes: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 5.58; fitted 0.0720 ± 0.0053, 99 % explained, error falls 1.189 -> 0.119, 90 %; unweighted 1.165 -> 0.142)"]
+#[ignore = "five more engine runs, 4 minutes on 2 cores (passed with engine v2, mesh screws: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 5.58; fitted 0.0720 ± 0.0053, 99 % explained, error falls 1.189 -> 0.119, 90 %; unweighted 1.165 -> 0.142)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -217,7 +217,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passes: density 2300 gives rms z 3.49; a run at each fitted strength removes at most Δχ² 8.31 < 9)"]
+#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gives rms z 3.49; a run at each fitted strength removes at most Δχ² 8.31 < 9)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
