@@ -278,11 +278,13 @@ fn info(a: &Assembly, simplified: bool) -> Result<String> {
     }
     let _ = writeln!(s, "\nparts:");
     for p in &a.parts {
-        let tris = match &p.shape {
-            feedtwin_core::Shape::Mesh(m) => m.triangles().len(),
-            _ => 0,
+        let surface = match &p.shape {
+            feedtwin_core::Shape::Mesh(m) => format!("{} triangles", m.triangles().len()),
+            feedtwin_core::Shape::Screw(_) => "exact helical surface".into(),
+            feedtwin_core::Shape::Plane { .. } => "plane".into(),
+            feedtwin_core::Shape::Cylinder { .. } => "cylinder".into(),
         };
-        let _ = writeln!(s, "  {:<14} {:?}, {tris} triangles", p.name, p.role);
+        let _ = writeln!(s, "  {:<14} {:?}, {surface}", p.name, p.role);
     }
     let _ = writeln!(s, "\nvolumes:");
     let _ = writeln!(
@@ -441,5 +443,25 @@ mod tests {
             let (_, t) = tessellate(&p.body(0, 1.0), &a.domain);
             assert!(t.len() > 1000, "{} triangles", t.len());
         }
+        // `info` says which kind of surface each screw is.
+        let line = |a: &Assembly| {
+            info(a, false)
+                .unwrap()
+                .lines()
+                .find(|l| l.trim_start().starts_with("screw_0"))
+                .unwrap()
+                .to_string()
+        };
+        let exact = assembly(&MachineArgs {
+            screws: None,
+            ..args("brabender", &[], None)
+        })
+        .unwrap();
+        assert!(
+            line(&exact).ends_with("exact helical surface"),
+            "{}",
+            line(&exact)
+        );
+        assert!(line(&default).ends_with("triangles"), "{}", line(&default));
     }
 }
