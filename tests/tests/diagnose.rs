@@ -198,7 +198,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs (passed with engine v2, mesh screws: μs 0.497 hidden, fitted 0.510 ± 0.071, 98 % explained, error falls 0.184 -> 0.024, 87 %; unweighted 0.203 -> 0.027)"]
+#[ignore = "four more engine runs, 4 minutes on 2 cores (passes with engine v3, exact screws: μs 0.497 hidden, fitted 0.496 ± 0.082, 98 % explained, error falls 0.2668 -> 0.0359, 87 %; unweighted 0.2920 -> 0.0387; v2 gave 0.510 ± 0.071)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -217,7 +217,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gives rms z 3.49; a run at each fitted strength removes at most Δχ² 8.31 < 9)"]
+#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3, exact screws: the same hidden density leaves rms z 1.89, no significant misfit, so the verdict is that nothing is flagged, not unexplained)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
