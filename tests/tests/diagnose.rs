@@ -185,7 +185,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run (passed with engine v2, mesh screws: μr 0.497 gives rms z 0.44, nothing is flagged)"]
+#[ignore = "one more engine run (passes with engine v3, exact screws: μr 0.497 gives rms z 0.35, nothing is flagged; v2 gave 0.44)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -208,7 +208,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 4 minutes on 2 cores (passed with engine v2, mesh screws: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 5.58; fitted 0.0720 ± 0.0053, 99 % explained, error falls 1.189 -> 0.119, 90 %; unweighted 1.165 -> 0.142)"]
+#[ignore = "five more engine runs, 8 minutes on 2 cores (passes with engine v3, exact screws: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.24; fitted 0.0726 ± 0.0070, 99 % explained, error falls 1.4191 -> 0.1340, 91 %; unweighted 1.4288 -> 0.1403; v2 gave 0.0720 ± 0.0053)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
