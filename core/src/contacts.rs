@@ -439,6 +439,10 @@ fn copy_history(dst: &mut [f64], src: &[f64]) {
     }
 }
 
+/// Spacing (m) of the places where [`prepare`] puts taken particles for the pair stage: far
+/// beyond any domain and any contact's reach.
+const TAKEN_AT: f64 = 1.0e6;
+
 /// Packs centre and radius of every row, the only data the reach test of each listed pair
 /// reads, into one 32-byte record; and starts every particle's force from its weight (zero for
 /// removed rows) and its torque from zero, as the sum of [`pair_stage`] and [`merge`] begins.
@@ -456,13 +460,21 @@ pub fn prepare(store: &mut ParticleStore, hot: &mut Vec<[f64; 4]>, gravity: Vec3
         ..
     } = store;
     hot.par_iter_mut()
+        .enumerate()
         .zip(x.par_iter().zip(radius.par_iter()))
         .zip(force.par_iter_mut().zip(torque.par_iter_mut()))
         .zip(mass.par_iter().zip(own_mass.par_iter()))
         .zip(clump.par_iter().zip(alive.par_iter()))
         .with_min_len(1024)
-        .for_each(|((((h, (x, &r)), (f, t)), (&m, &om)), (&c, &a))| {
-            *h = [x[0], x[1], x[2], r];
+        .for_each(|(((((k, h), (x, &r)), (f, t)), (&m, &om)), (&c, &a))| {
+            // A particle a sink took stays in the list until the next rebuild; the pair stage
+            // sees it far out of everyone's reach (each at its own place, so two taken ones do
+            // not meet either), which is what compacting it away would give.
+            *h = if a == 0 {
+                [TAKEN_AT * (k + 1) as f64, 0.0, 0.0, r]
+            } else {
+                [x[0], x[1], x[2], r]
+            };
             let m = if c == crate::particles::NO_CLUMP {
                 m
             } else {
@@ -547,9 +559,7 @@ pub fn pair_stage(
                 if j >= np {
                     continue;
                 }
-                // NOTE: no alive test: removing a particle forces a rebuild that compacts it
-                // away before the next force evaluation, so the list never holds one.
-                debug_assert!(store.alive[i] != 0 && store.alive[j] != 0);
+                // NOTE: no alive test: `prepare` puts a taken particle out of reach.
                 let hj = hot[j];
                 let d = [hi[0] - hj[0], hi[1] - hj[1], hi[2] - hj[2]];
                 let rj = hj[3];

@@ -40,8 +40,10 @@ pub use walls::{Body, BodyHandle, Motion, Shape};
 /// order, integration, a law's arithmetic), so that results stored before the change are not
 /// taken for results of this engine. Geometry changes are caught apart, by
 /// [`Body::fingerprint`]. Version 3: the exact helical screws' closest point starts Newton's
-/// method at the helicoid's normal foot and stops without a last evaluation.
-pub const TRAJECTORY_VERSION: u32 = 3;
+/// method at the helicoid's normal foot and stops without a last evaluation. Version 4: a
+/// particle a sink takes no longer forces a neighbour-list rebuild (the rebuilds, and with
+/// them the order of summation, fall elsewhere).
+pub const TRAJECTORY_VERSION: u32 = 4;
 
 /// FNV-1a of `bytes`, for fingerprints that must not change between runs or machines.
 pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {

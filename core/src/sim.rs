@@ -466,7 +466,8 @@ impl Simulation {
     /// 1. first half of velocity Verlet: half kick with last step's forces, drift, free
     ///    rotation of clumps;
     /// 2. bodies advance their angles; time advances;
-    /// 3. sinks take the particles that entered them (logged, removed at the next build);
+    /// 3. sinks take the particles that entered them (logged; out of every contact from now
+    ///    on, compacted away at the next rebuild, which they do not force);
     /// 4. guards: particles outside the domain; rebuild the neighbour list (with spatial
     ///    sorting from time to time) if the two largest displacements sum to more than the
     ///    skin; refresh the wall rows whose own bound has passed the wall skin;
@@ -609,7 +610,6 @@ impl Simulation {
                     tag: self.store.tag[r],
                     sink: s as u16,
                 });
-                self.need_rebuild = true;
             }
         }
     }

@@ -100,6 +100,60 @@ fn factory_inserts_clumps_without_overlap() {
     }
 }
 
+/// A particle a sink takes leaves the others moving exactly as if it had never been there, and
+/// it forces no rebuild of the neighbour list: its row stays listed, frozen where it was taken,
+/// until a rebuild the particles' own motion calls for compacts it away.
+#[test]
+fn a_taken_particle_touches_nothing_and_forces_no_rebuild() {
+    let (r, skin) = (0.8e-3, 0.2e-3);
+    let sphere = |x: f64, y: f64, vx: f64| SphereSpec {
+        position: [x, y, 0.0],
+        velocity: [vx, 0.0, 0.0],
+        omega: [0.0; 3],
+        radius: r,
+        density: 1500.0,
+        species: 0,
+        tag: 0,
+    };
+    // `a` moves at 0.3 m/s towards `b`, listed half a skin away; `b` and `c` (which overlaps
+    // `b`) move on at 0.6 m/s and enter the outlet in the first step. Had the frozen `b` stayed
+    // touchable, `a` would reach it after about 330 of the 600 steps.
+    let (xa, xb) = (0.008, 0.008 + 2.0 * r + 0.5 * skin);
+    let run = |with_taken: bool| {
+        let mut s = sim(1e-6);
+        s.add_sink(Sink {
+            name: "outlet".into(),
+            region: SinkRegion::Box(Aabb::new([xb + 1e-7, 0.0, -0.05], [0.02, 0.02, 0.05])),
+        });
+        let a = s.add_sphere(&sphere(xa, 0.005, 0.3)).unwrap();
+        if with_taken {
+            s.add_sphere(&sphere(xb, 0.005, 0.6)).unwrap();
+            s.add_sphere(&sphere(xb, 0.005 + 1.9 * r, 0.6)).unwrap();
+        }
+        s.run(1).unwrap();
+        let (taken, built) = (s.sink_log().len(), s.stats().rebuilds);
+        s.run(600).unwrap();
+        let st = s.particles();
+        let k = st.row(a).unwrap();
+        let rebuilt = s.stats().rebuilds - built;
+        (st.x[k], st.v[k], taken, rebuilt, st.len())
+    };
+    let (x1, v1, ..) = run(false);
+    let (x2, v2, taken, rebuilt, rows) = run(true);
+    assert_eq!(
+        taken, 2,
+        "both should have entered the outlet in the first step"
+    );
+    assert_eq!(rebuilt, 0, "a sink forced a rebuild");
+    assert_eq!(rows, 3, "the taken rows wait for the next rebuild");
+    assert!(
+        x2[0] > xb - 2.0 * r,
+        "`a` should have passed where it would touch `b`"
+    );
+    // Bit for bit: `a` feels its weight alone, as when it was alone.
+    assert_eq!((x1, v1), (x2, v2));
+}
+
 /// Particles falling through an outlet are logged with their mass: inserted = inside + removed,
 /// exactly (VERIFICATION.md, mass balance), and the log is in time order.
 #[test]

@@ -8,10 +8,10 @@
 //!
 //! The "feeder" case times the engine on the machine it is for: the quick brabender scenario of
 //! [`FEEDER_STUDY`] (exact helical screws, [`feedtwin_core::walls::HelicalScrew`], a rotating
-//! triangle-mesh agitator, JKR law) is filled, settled and primed untimed (the primed state is
-//! cached on disk as an engine checkpoint), then feeding steps are timed. Its `mesh` variant
-//! replaces the screws of that same primed state by their triangle meshes before the timed
-//! steps.
+//! triangle-mesh agitator, JKR law) is filled, settled, primed and run through its start-up
+//! untimed (that feeding state is cached on disk as an engine checkpoint), then feeding steps
+//! are timed. Its `mesh` variant replaces the screws of that same state by their triangle
+//! meshes before the timed steps.
 
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::fnv1a;
@@ -402,9 +402,10 @@ pub fn sheared_box_ab(
     Ok(out)
 }
 
-/// The feeder case's study: the scenario of `examples/hidden-effect/baseline.toml`, frozen here
-/// so the benchmark stays comparable when that walk-through changes (about 1800 coarse spheres,
-/// 243 rpm, ratio 10, a 30 mm barrel).
+/// The feeder case's study: the 243 rpm, ratio-3 scenario of the embedded quick study
+/// (`examples/quick.toml`, which `studies run` runs without a file), frozen here so the
+/// benchmark stays comparable when that study changes: about 3000 coarse spheres of the
+/// cohesive `poor` powder at the quick preset over a 30 mm barrel.
 pub const FEEDER_STUDY: &str = r#"
 [study]
 name = "bench-feeder"
@@ -412,12 +413,7 @@ seeds = [1]
 
 [design]
 kind = "points"
-points = [{ screw_rpm = 243, ratio = 10, material = "lactose" }]
-
-[materials.lactose]
-surface_energy_j_m2 = 0.0
-rolling_friction = 0.0
-wall_sliding_friction = 0.1
+points = [{ screw_rpm = 243, ratio = 3, material = "poor" }]
 
 [geometry]
 name = "brabender"
@@ -427,12 +423,7 @@ barrel_length_mm = 30
 
 [fidelity]
 preset = "quick"
-fill_pct = 0.6
-settle_s = 0.1
-feed_s = 1.0
-startup_s = 0.1
 checkpoint_s = 0
-max_particles = 4000
 "#;
 
 /// [`BenchResult::digest`] of `sim`.
@@ -448,13 +439,15 @@ pub fn digest(sim: &Simulation) -> u64 {
 fn feeder_cache_path() -> PathBuf {
     cache_path(0).with_file_name(format!(
         "feeder-primed-{:016x}.bin",
-        fnv1a(FEEDER_STUDY.bytes())
+        fnv1a(FEEDER_STUDY.bytes().chain(*b"+startup"))
     ))
 }
 
-/// The feeder case: the primed machine of [`FEEDER_STUDY`] (from the cache when it restores,
-/// otherwise filled, settled and primed now, untimed, and cached), then `steps` feeding steps
-/// timed.
+/// The feeder case: the machine of [`FEEDER_STUDY`] feeding steadily (from the cache when it
+/// restores, otherwise filled, settled, primed and run through the preset's start-up now,
+/// untimed, and cached), then `steps` feeding steps timed. The start-up is left out as a
+/// scenario's summary leaves it out: right after priming the last of the fill is still
+/// falling, and the neighbour list is rebuilt three times as often as while feeding.
 pub fn feeder(
     threads: usize,
     steps: u64,
@@ -476,11 +469,13 @@ pub fn feeder(
     if cached {
         log(&format!("primed feeder from {}", path.display()));
     } else {
-        log("filling, settling and priming the feeder (untimed, cached afterwards)");
+        log("filling, settling, priming and starting the feeder (untimed, cached afterwards)");
         let t = Instant::now();
         sim = crate::feeder::run::primed(&s, &asm)?;
+        let f = &s.fidelity;
+        sim.run((f.startup_s / f.dt_s).round() as u64)?;
         log(&format!(
-            "primed at t = {:.3} s with {} particles in {:.0} s",
+            "feeding at t = {:.3} s with {} particles after {:.0} s",
             sim.time(),
             sim.stats().particles,
             t.elapsed().as_secs_f64()

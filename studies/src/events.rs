@@ -82,9 +82,21 @@ pub struct ScenarioSummary {
     /// Wall-clock seconds the scenario took.
     #[serde(deserialize_with = "f64_or_nan")]
     pub wall_seconds: f64,
-    /// Throughput (particle-steps per wall-clock second).
+    /// Throughput (particle-steps per wall-clock second) over the whole run: fill, settle,
+    /// prime and feed, with the sampling and the files written.
     #[serde(deserialize_with = "f64_or_nan")]
     pub particle_steps_per_s: f64,
+    /// The same over the feeding phase alone, the part of a run `studies bench --case feeder`
+    /// times.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub feed_particle_steps_per_s: f64,
+    /// Worker threads the scenario ran on.
+    #[serde(default)]
+    pub threads: usize,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// JSON has no NaN: serde_json writes it as `null`, read back here as NaN (an observable that

@@ -31,6 +31,8 @@ pub const COLUMNS: &[&str] = &[
     "particles",
     "wall_seconds",
     "particle_steps_per_s",
+    "feed_particle_steps_per_s",
+    "threads",
 ];
 
 fn values(s: &crate::events::ScenarioSummary) -> Vec<f64> {
@@ -54,6 +56,8 @@ fn values(s: &crate::events::ScenarioSummary) -> Vec<f64> {
         s.particles as f64,
         s.wall_seconds,
         s.particle_steps_per_s,
+        s.feed_particle_steps_per_s,
+        s.threads as f64,
     ]
 }
 

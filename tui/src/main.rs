@@ -131,7 +131,7 @@ enum Command {
     /// Example: `studies bench --case sheared-box --variant a --threads 1`
     Bench {
         /// The case: `sheared-box` (BENCH_CASE.md) or `feeder` (the quick brabender scenario,
-        /// feeding steps timed after an untimed, cached fill, settle and prime).
+        /// feeding steps timed after an untimed, cached fill, settle, prime and start-up).
         #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box", "feeder"])]
         case: String,
         /// Contact-model variant of the sheared box: a (HM + rolling), b (a + JKR cohesion),

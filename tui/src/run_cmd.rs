@@ -102,14 +102,18 @@ pub fn run(
                 done += 1;
                 let i = &infos[index];
                 eprintln!(
-                    "[{}/{}] {}: {} mean {:.2} kg/h, sd {:.2} kg/h ({:.0} s)",
+                    "[{}/{}] {}: {} mean {:.2} kg/h, sd {:.2} kg/h ({:.0} s; feeding at {:.2} \
+                     million particle-steps/s on {} thread{})",
                     done,
                     infos.len(),
                     i.name,
                     if resumed { "already done," } else { "done," },
                     summary.mean_flow_kg_h,
                     summary.sd_flow_kg_h,
-                    summary.wall_seconds
+                    summary.wall_seconds,
+                    summary.feed_particle_steps_per_s * 1e-6,
+                    summary.threads,
+                    if summary.threads == 1 { "" } else { "s" },
                 );
                 rows.push((index, summary));
             }

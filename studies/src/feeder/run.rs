@@ -117,6 +117,8 @@ struct State {
     samples: Vec<Sample>,
     particle_steps: f64,
     wall_seconds: f64,
+    feed_particle_steps: f64,
+    feed_wall_seconds: f64,
 }
 
 impl State {
@@ -141,6 +143,8 @@ impl State {
             samples: Vec::new(),
             particle_steps: 0.0,
             wall_seconds: 0.0,
+            feed_particle_steps: 0.0,
+            feed_wall_seconds: 0.0,
         }
     }
 }
@@ -476,6 +480,7 @@ pub fn run(
             }
         }
         let np = m.sim.stats().particles as f64;
+        let t_chunk = Instant::now();
         m.sim.run(chunk).map_err(|e| ScenarioError::Step {
             scenario: s.name.clone(),
             time: m.sim.time(),
@@ -522,6 +527,8 @@ pub fn run(
             }
             Phase::Feed => {
                 record(s, asm, &mut m, &mut st);
+                st.feed_particle_steps += np * chunk as f64;
+                st.feed_wall_seconds += t_chunk.elapsed().as_secs_f64();
                 let _ = events.send(Event::Sample {
                     index,
                     time: st.samples.last().map_or(0.0, |x| x.time_s),
@@ -826,6 +833,8 @@ fn summarize(s: &Scenario, asm: &Assembly, m: &Machine, st: &State) -> ScenarioS
         particles: st.inserted,
         wall_seconds: st.wall_seconds,
         particle_steps_per_s: st.particle_steps / st.wall_seconds.max(1e-9),
+        feed_particle_steps_per_s: st.feed_particle_steps / st.feed_wall_seconds.max(1e-9),
+        threads: s.threads,
     }
 }
 

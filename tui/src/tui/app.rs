@@ -846,6 +846,8 @@ pub(crate) mod tests {
             particles: 5000,
             wall_seconds: 12.0,
             particle_steps_per_s: 1.0e6,
+            feed_particle_steps_per_s: 1.1e6,
+            threads: 1,
         }
     }
 
