@@ -94,6 +94,10 @@ fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
             f.scenario.name
         );
         assert!((b.mass_in_kg - b.mass_inside_kg - b.mass_out_kg).abs() <= 1e-12 * b.mass_in_kg);
+        // The run's cost is recorded, the feeding phase apart.
+        assert_eq!(f.summary.threads, f.scenario.threads);
+        let feed = f.summary.feed_particle_steps_per_s;
+        assert!(feed.is_finite() && feed > 0.0, "feeding throughput {feed}");
         // `[outputs] plots = false, vtk = false`: results only.
         let dir = out.join(&f.scenario.name);
         let pngs = std::fs::read_dir(&dir)
