@@ -185,7 +185,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 /// Rolling resistance over starved screws leaves no trace the catch scale can see (the screws
 /// carry whatever reaches them): the diagnosis must then not name a wrong effect.
 #[test]
-#[ignore = "one more engine run (passes with engine v3, exact screws: μr 0.497 gives rms z 0.35, nothing is flagged; v2 gave 0.44)"]
+#[ignore = "one more engine run (passes with engine v4: μr 0.497 gives rms z 0.38, nothing is flagged; v3 gave 0.35, v2 0.44)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     let case = &SHALLOW;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -198,7 +198,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs, 4 minutes on 2 cores (passes with engine v3, exact screws: μs 0.497 hidden, fitted 0.496 ± 0.082, 98 % explained, error falls 0.2668 -> 0.0359, 87 %; unweighted 0.2920 -> 0.0387; v2 gave 0.510 ± 0.071)"]
+#[ignore = "four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -208,7 +208,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 8 minutes on 2 cores (passes with engine v3, exact screws: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.24; fitted 0.0726 ± 0.0070, 99 % explained, error falls 1.4191 -> 0.1340, 91 %; unweighted 1.4288 -> 0.1403; v2 gave 0.0720 ± 0.0053)"]
+#[ignore = "five more engine runs, 5 minutes on 2 cores (passes with engine v4: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.12; fitted 0.0741 ± 0.0074, 98 % explained, error falls 1.2526 -> 0.1639, 87 %; unweighted 1.1951 -> 0.1226; v3 gave 0.0726 ± 0.0070, v2 0.0720 ± 0.0053)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -217,7 +217,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3, exact screws: the same hidden density leaves rms z 1.89, no significant misfit, so the verdict is that nothing is flagged, not unexplained)"]
+#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
