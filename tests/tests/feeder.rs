@@ -146,6 +146,43 @@ fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// Snapshots while feeding fall at the times `vtk_s` chooses: VTK files of the particles and
+/// walls, and a bed view coloured by band, front and side, beside those of feed start and end.
+#[test]
+fn snapshots_fall_at_the_chosen_times() {
+    let out = out_dir("snapshots");
+    let text = study(
+        r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#,
+        0.6,
+        0.25,
+    )
+    .replace("checkpoint_s = 0.1", "checkpoint_s = 0.1\nvtk_s = 0.1")
+    .replace("plots = false\nvtk = false", "plots = true\nvtk = true");
+    let r = run(&text, &out, 2);
+    let dir = out.join(&r[0].scenario.name);
+    for t in ["t000.100", "t000.200"] {
+        for f in [
+            format!("bed_{t}.png"),
+            format!("vtk/particles_{t}.vtk"),
+            format!("vtk/walls_{t}.vtk"),
+        ] {
+            let p = dir.join(&f);
+            let len = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
+            assert!(
+                len > 1000,
+                "{} should hold a snapshot ({len} bytes)",
+                p.display()
+            );
+        }
+    }
+    for f in ["bed_feed_start.png", "bed_end.png"] {
+        assert!(dir.join(f).exists(), "{f}");
+    }
+    // Only the chosen times: none at 0.3 s, past the 0.25 s of feeding.
+    assert!(!dir.join("bed_t000.300.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
+
 #[test]
 fn feed_factor_falls_with_the_fill_level() {
     let point = r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#;

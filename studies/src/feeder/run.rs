@@ -536,12 +536,16 @@ pub fn run(
                     fill_pct: st.samples.last().map_or(0.0, |x| x.fill_pct),
                     feed_factor_g_rev: st.samples.last().map_or(0.0, |x| x.feed_factor_g_rev),
                 });
-                if outputs.vtk && st.phase_steps % n_vtk == 0 {
-                    write_vtk(
-                        &m.sim,
-                        &vtk_dir,
-                        &format!("t{:07.3}", m.sim.time() - st.feed_start_s),
-                    )?;
+                if st.phase_steps % n_vtk == 0 {
+                    // The snapshot times are the user's (`vtk_s`); a bed view goes with each.
+                    let t = m.sim.time() - st.feed_start_s;
+                    let stem = format!("t{t:07.3}");
+                    if outputs.vtk {
+                        write_vtk(&m.sim, &vtk_dir, &stem)?;
+                    }
+                    if outputs.plots {
+                        bed_png(s, asm, &m.sim, &dir.join(format!("bed_{stem}.png")), t)?;
+                    }
                 }
                 let net = st.mass_in_kg - st.prime_out_kg - st.scale.total();
                 if st.phase_steps >= n_feed || net <= 0.005 * st.mass_in_kg {
