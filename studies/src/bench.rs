@@ -473,7 +473,7 @@ pub fn feeder(
         let t = Instant::now();
         sim = crate::feeder::run::primed(&s, &asm)?;
         let f = &s.fidelity;
-        sim.run((f.startup_s / f.dt_s).round() as u64)?;
+        sim.run(crate::feeder::run::steps_of(f.startup_s, f.dt_s))?;
         log(&format!(
             "feeding at t = {:.3} s with {} particles after {:.0} s",
             sim.time(),

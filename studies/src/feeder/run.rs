@@ -337,7 +337,7 @@ fn build(s: &Scenario, asm: &Assembly) -> Result<Machine, ScenarioError> {
     })
 }
 
-fn steps_of(t: f64, dt: f64) -> u64 {
+pub(crate) fn steps_of(t: f64, dt: f64) -> u64 {
     (t / dt).round().max(1.0) as u64
 }
 
