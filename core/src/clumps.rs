@@ -46,6 +46,13 @@ pub struct MassProperties {
 }
 
 impl ClumpTemplate {
+    /// The centre of mass in the template's own frame, from its mass properties `p`.
+    pub fn centre_of_mass(&self, p: &MassProperties) -> Vec3 {
+        // offsets = frame · (s − com) ⇒ com = s₀ − frame⁻¹ · offset₀.
+        let o = p.frame.inverse() * nalgebra::Vector3::from(p.offsets[0]);
+        vec3::sub(self.spheres[0].0, [o.x, o.y, o.z])
+    }
+
     /// A bi-sphere: two spheres of radius `r` whose centres are `d` apart along x.
     pub fn bisphere(r: f64, d: f64, density: f64) -> Self {
         Self {

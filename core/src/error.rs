@@ -1,11 +1,14 @@
-//! Errors of the engine: set-up errors ([`CoreError`]) and the guards that stop a run
-//! ([`StepError`]), each carrying what the user needs to fix it.
+//! The engine's one error type: set-up refused (a parameter, the time step, a species, a
+//! checkpoint, a mesh, a file), a guard that stopped the run at a stage boundary, and a contact
+//! plugin that could not be loaded or used; each variant carries what the user needs to fix it.
 
+use std::path::PathBuf;
 use thiserror::Error;
 
-/// A simulation could not be set up.
+/// What went wrong in the engine.
 #[derive(Debug, Error, Clone, PartialEq)]
-pub enum CoreError {
+pub enum Error {
+    // Set-up.
     /// A parameter is outside its allowed range.
     #[error("`{key}` = {value} is out of range (allowed: {allowed})")]
     OutOfRange {
@@ -46,7 +49,7 @@ pub enum CoreError {
     },
     /// A particle would start outside the domain.
     #[error("particle at ({:.4}, {:.4}, {:.4}) m is outside the domain", .position[0], .position[1], .position[2])]
-    OutsideDomain {
+    StartsOutsideDomain {
         /// Its position.
         position: [f64; 3],
     },
@@ -64,11 +67,8 @@ pub enum CoreError {
         /// What went wrong.
         message: String,
     },
-}
 
-/// A guard stopped the run at a stage boundary.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum StepError {
+    // Guards of a running step.
     /// A position or velocity became NaN or infinite.
     #[error(
         "particle id {id} has a non-finite state at t = {time:.6e} s (step {step}): position {position:?}, velocity {velocity:?}"
@@ -126,7 +126,77 @@ pub enum StepError {
         /// Domain upper corner.
         domain_max: [f64; 3],
     },
-    /// The set-up was refused when the run started (for example the time-step guard).
-    #[error("{0}")]
-    Setup(String),
+
+    // Contact plugins.
+    /// No file at the path.
+    #[error("plugin file `{}` does not exist", path.display())]
+    FileMissing {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// The file exists but the dynamic loader refused it.
+    #[error("`{}` is not a loadable shared library: {message}", path.display())]
+    NotALibrary {
+        /// The path given.
+        path: PathBuf,
+        /// The loader's message.
+        message: String,
+    },
+    /// The library does not export the entry symbol.
+    #[error("`{}` does not export `{symbol}`: not a feedtwin contact plugin (or built for another ABI)", path.display())]
+    SymbolMissing {
+        /// The path given.
+        path: PathBuf,
+        /// The symbol looked for.
+        symbol: &'static str,
+    },
+    /// The plugin was built against another ABI version.
+    #[error("`{}` was built for contact-plugin ABI version {found}, this host implements version {expected}; rebuild it against this feedtwin-contact-sdk", path.display())]
+    AbiMismatch {
+        /// The path given.
+        path: PathBuf,
+        /// The host's version.
+        expected: u32,
+        /// The plugin's version.
+        found: u32,
+    },
+    /// The descriptor is malformed (a required entry is null, a name is missing, a default
+    /// lies outside its range, ...).
+    #[error("`{}` has an invalid descriptor: {message}", path.display())]
+    InvalidMetadata {
+        /// The path given.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// `create` refused the parameters or the material table.
+    #[error("plugin `{plugin}` refused its parameters: {message}")]
+    InvalidParameters {
+        /// Plugin name.
+        plugin: String,
+        /// The plugin's message.
+        message: String,
+    },
+    /// An entry returned an error code.
+    #[error("plugin `{plugin}` failed in `{entry}` with code {code}: {message}")]
+    Runtime {
+        /// Plugin name.
+        plugin: String,
+        /// The entry that failed.
+        entry: &'static str,
+        /// The status code.
+        code: i32,
+        /// The plugin's message.
+        message: String,
+    },
+    /// A panic was caught inside the plugin.
+    #[error("plugin `{plugin}` panicked in `{entry}`: {message}")]
+    Panic {
+        /// Plugin name.
+        plugin: String,
+        /// The entry that panicked.
+        entry: &'static str,
+        /// The panic message.
+        message: String,
+    },
 }

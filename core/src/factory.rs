@@ -1,11 +1,12 @@
 //! Factories: insert particles at random positions in a box without overlapping each other or
 //! the particles already there, from a seeded generator (reproducible, checkpointable).
 
+use crate::Aabb;
 use crate::clumps::ClumpTemplate;
+use crate::error::Error;
 use crate::particles::SphereSpec;
 use crate::rng::SplitMix64;
 use crate::sim::Simulation;
-use crate::{Aabb, CoreError};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use nalgebra::{Quaternion, UnitQuaternion};
 
@@ -77,7 +78,7 @@ impl Factory {
         sim: &mut Simulation,
         count: usize,
         tag: impl Fn(Vec3) -> u32,
-    ) -> Result<usize, CoreError> {
+    ) -> Result<usize, Error> {
         // Existing spheres near the region, and the new ones, in a coarse hash grid.
         let (shape, rmax) = self.shape(sim);
         let cell = 2.0 * rmax + self.gap;
@@ -181,7 +182,7 @@ impl Factory {
             ParticleTemplate::Clump { template } => {
                 let (t, p): &(ClumpTemplate, _) = sim.clump_template(*template);
                 // Offsets relative to the centre of mass, in the template frame.
-                let com = centre_of(t, p);
+                let com = t.centre_of_mass(p);
                 let v: Vec<(Vec3, f64)> = t
                     .spheres
                     .iter()
@@ -209,11 +210,4 @@ impl Factory {
             b * (tau * u3).cos(),
         ))
     }
-}
-
-/// The centre of mass of a template in its own frame.
-pub fn centre_of(t: &ClumpTemplate, p: &crate::clumps::MassProperties) -> Vec3 {
-    // offsets = frame · (s − com) ⇒ com = s₀ − frame⁻¹ · offset₀.
-    let o = p.frame.inverse() * nalgebra::Vector3::from(p.offsets[0]);
-    vec3::sub(t.spheres[0].0, [o.x, o.y, o.z])
 }

@@ -1,12 +1,17 @@
-//! Guards that stop a run with a clear message: the time step against the Rayleigh time, and
-//! non-finite or runaway particle states.
+//! Guards that stop a run with a clear message: the time step against the Rayleigh time,
+//! particles outside the domain, and non-finite or runaway particle states.
 //!
 //! Rayleigh time (Li, Xu & Thornton 2005; as used by EDEM and LIGGGHTS):
 //! t_R = π R √(ρ/G) / (0.1631 ν + 0.8766), with R the smallest radius of a species, ρ its
 //! density, G = E/(2(1+ν)) its shear modulus. Hertzian contacts last longer than t_R at usual
 //! speeds, so a step below a fraction of t_R resolves every contact in tens of steps.
 
-use feedtwin_contact_sdk::Species;
+use crate::Aabb;
+use crate::error::Error;
+use crate::particles::ParticleStore;
+use feedtwin_contact_sdk::vec3;
+use feedtwin_contact_sdk::{MaterialTable, Species};
+use rayon::prelude::*;
 
 /// Default upper limit of dt / t_R. EDEM's guidance is 20-40 % for dense flows; 0.3 keeps
 /// Hertzian collisions resolved in about 15 or more steps at feeder speeds.
@@ -40,11 +45,155 @@ impl Default for Limits {
     }
 }
 
+/// When a guard trips: simulated time (s) and step number, for the message.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct At {
+    pub(crate) time: f64,
+    pub(crate) step: u64,
+}
+
+/// Checks `dt` against the Rayleigh time of every species present in `store`.
+pub(crate) fn time_step(
+    store: &ParticleStore,
+    materials: &MaterialTable,
+    dt: f64,
+    limits: &Limits,
+) -> Result<(), Error> {
+    let n = materials.len();
+    let mut rmin = vec![f64::INFINITY; n];
+    for k in 0..store.len() {
+        if store.alive[k] != 0 {
+            let s = store.species[k] as usize;
+            rmin[s] = rmin[s].min(store.radius[k]);
+        }
+    }
+    for (s, &r) in rmin.iter().enumerate() {
+        if !r.is_finite() {
+            continue;
+        }
+        let sp = &materials.species()[s];
+        let tr = rayleigh_time(sp, r);
+        let f = dt / tr;
+        if f > limits.max_rayleigh_fraction {
+            return Err(Error::TimeStepTooLarge {
+                dt,
+                rayleigh: tr,
+                fraction: f,
+                limit: limits.max_rayleigh_fraction,
+                species: sp.name.clone(),
+                radius: r,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The first alive particle outside `d`, named as non-finite or as having left the domain.
+pub(crate) fn domain(st: &ParticleStore, d: Aabb, at: At) -> Result<(), Error> {
+    let bad = (0..st.len())
+        .into_par_iter()
+        .find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
+    match bad {
+        None => Ok(()),
+        Some(k) if !st.x[k].iter().chain(st.v[k].iter()).all(|c| c.is_finite()) => {
+            Err(Error::NonFinite {
+                id: st.id[k],
+                time: at.time,
+                step: at.step,
+                position: st.x[k],
+                velocity: st.v[k],
+            })
+        }
+        Some(k) => Err(Error::OutsideDomain {
+            id: st.id[k],
+            position: st.x[k],
+            time: at.time,
+            step: at.step,
+            domain_min: d.min,
+            domain_max: d.max,
+        }),
+    }
+}
+
+/// One pass over the particles: the first one outside the domain (an error) and the two
+/// largest displacements since the last build (m).
+pub(crate) fn scan_positions(st: &ParticleStore, d: Aabb, at: At) -> Result<(f64, f64), Error> {
+    let top2 = |a: (f64, f64), b: (f64, f64)| {
+        if a.0 >= b.0 {
+            (a.0, a.1.max(b.0))
+        } else {
+            (b.0, b.1.max(a.0))
+        }
+    };
+    let (outside, (m1, m2)) =
+        st.x.par_iter()
+            .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
+            .with_min_len(2048)
+            .map(|(&x, (&xb, &a))| {
+                if a == 0 {
+                    return (false, (0.0, 0.0));
+                }
+                (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0))
+            })
+            .reduce(|| (false, (0.0, 0.0)), |a, b| (a.0 | b.0, top2(a.1, b.1)));
+    if outside {
+        // NOTE: NaN fails `contains` too; `domain` names the cause.
+        domain(st, d, at)?;
+    }
+    Ok((m1.sqrt(), m2.sqrt()))
+}
+
+/// The first alive particle with a non-finite state or moving more than `lim` of its radius
+/// in one step `dt`.
+pub(crate) fn state(st: &ParticleStore, dt: f64, lim: f64, at: At) -> Result<(), Error> {
+    // Fast path: one pass over zipped columns; `!(a <= b)` is also true for NaN.
+    let lim2 = lim * lim / (dt * dt);
+    let any_bad =
+        st.v.par_iter()
+            .zip(st.x.par_iter())
+            .zip(st.radius.par_iter().zip(st.alive.par_iter()))
+            .with_min_len(2048)
+            .any(|((v, x), (&r, &a))| {
+                a != 0 && !(vec3::norm2(*v) <= lim2 * r * r && (x[0] + x[1] + x[2]).is_finite())
+            });
+    if !any_bad {
+        return Ok(());
+    }
+    let bad = (0..st.len()).into_par_iter().find_first(|&k| {
+        if st.alive[k] == 0 {
+            return false;
+        }
+        let (x, v) = (st.x[k], st.v[k]);
+        let finite = x.iter().chain(v.iter()).all(|c| c.is_finite());
+        !finite || vec3::norm(v) * dt > lim * st.radius[k]
+    });
+    let Some(k) = bad else { return Ok(()) };
+    let (x, v) = (st.x[k], st.v[k]);
+    if !x.iter().chain(v.iter()).all(|c| c.is_finite()) {
+        return Err(Error::NonFinite {
+            id: st.id[k],
+            time: at.time,
+            step: at.step,
+            position: x,
+            velocity: v,
+        });
+    }
+    let speed = vec3::norm(v);
+    Err(Error::Runaway {
+        id: st.id[k],
+        speed,
+        fraction: speed * dt / st.radius[k],
+        limit: lim,
+        time: at.time,
+        step: at.step,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// BENCH_CASE.md: R = 1 mm, ρ = 1500, E = 5e6, ν = 0.3 gives t_R = 9.5e-5 s.
+    /// docs/BENCH_CASE.md: R = 1 mm, ρ = 1500, E = 5e6, ν = 0.3 gives t_R = 9.5e-5 s.
     #[test]
     fn rayleigh_time_of_the_benchmark_material() {
         let s = Species {

@@ -6,14 +6,17 @@
 //! forces written once per pair into a buffer, reduced per particle in a fixed order
 //! ([`contacts`]), so results are bit-identical on any number of threads; walls are planes,
 //! cylinders and triangle meshes on static or moving bodies ([`walls`]); factories insert,
-//! sinks remove and log ([`factory`], [`sink`]). [`Simulation::step`] documents the stages.
+//! sinks remove and log ([`factory`], [`sink`]); guards stop a run with a clear message
+//! ([`guards`]); checkpoints and VTK views go to disk through [`io`]. [`Simulation::step`]
+//! documents the stages.
 
-pub mod checkpoint;
 pub mod clumps;
 pub mod contacts;
 pub mod error;
 pub mod factory;
 pub mod guards;
+pub mod integrate;
+pub mod io;
 pub mod neighbors;
 pub mod particles;
 pub mod plugin;
@@ -22,28 +25,48 @@ pub mod sim;
 pub mod sink;
 pub mod sort;
 pub mod timing;
-pub mod vtk;
-pub mod wall_contacts;
 pub mod walls;
 
-pub use error::{CoreError, StepError};
+pub use error::Error;
 pub use factory::{Factory, ParticleTemplate};
 pub use feedtwin_contact_sdk as sdk;
 pub use feedtwin_contact_sdk::vec3::Vec3;
 pub use particles::{ParticleId, ParticleStore, SphereSpec};
-pub use plugin::{Plugin, PluginError, PluginLaw};
+pub use plugin::{Plugin, PluginLaw};
 pub use sim::{Simulation, SimulationBuilder, StepStats};
 pub use sink::{Sink, SinkRecord};
 pub use walls::{Body, BodyHandle, Motion, Shape};
 
-/// Bumped whenever a change to the engine alters trajectories (contact geometry, summation
-/// order, integration, a law's arithmetic), so that results stored before the change are not
-/// taken for results of this engine. Geometry changes are caught apart, by
-/// [`Body::fingerprint`]. Version 3: the exact helical screws' closest point starts Newton's
-/// method at the helicoid's normal foot and stops without a last evaluation. Version 4: a
-/// particle a sink takes no longer forces a neighbour-list rebuild (the rebuilds, and with
-/// them the order of summation, fall elsewhere).
+// Former paths, kept so that downstream crates build unchanged while they move to the paths
+// above; removed once they have.
+pub use contacts::walls as wall_contacts;
+pub use io::checkpoint;
+/// Former path of [`io::vtk`] and [`io::atomic::write_atomic`].
+pub mod vtk {
+    pub use crate::io::atomic::write_atomic;
+    pub use crate::io::vtk::*;
+}
+/// Former name of [`Error`] for set-up errors.
+pub type CoreError = Error;
+/// Former name of [`Error`] for the guards of a step.
+pub type StepError = Error;
+/// Former name of [`Error`] for plugin errors.
+pub type PluginError = Error;
+
+/// The trajectory version: a number raised whenever a change to the engine alters
+/// trajectories (contact geometry, summation order, integration, a law's arithmetic), so that
+/// a reader can tell stored results of different engines apart. Geometry changes are caught
+/// apart, by [`Body::fingerprint`]; what keys stored results and checkpoints by the code
+/// itself is [`SOURCE_HASH`].
 pub const TRAJECTORY_VERSION: u32 = 4;
+
+/// FNV-1a (64 bits, 16 hex digits) of the engine's and the contact laws' Rust sources, taken
+/// at build time: every `.rs` file under `core/src` and the `src` of the SDK and the built-in
+/// laws (`hertz-mindlin`, `hm-jkr`, `linear-spring`, `rolling`), in path order, each as its
+/// path relative to the workspace, a NUL, its bytes and a NUL. Any edit to that code, even
+/// one that forgot to raise [`TRAJECTORY_VERSION`], gives another hash, so checkpoints (and the
+/// stored results downstream keys by it) from other sources are refused rather than reused.
+pub const SOURCE_HASH: &str = env!("FEEDTWIN_SOURCE_HASH");
 
 /// FNV-1a of `bytes`, for fingerprints that must not change between runs or machines.
 pub fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> u64 {

@@ -2,6 +2,8 @@
 //! time (the virtual catch scale).
 
 use crate::Aabb;
+use crate::clumps::ClumpSet;
+use crate::particles::{NO_CLUMP, ParticleStore};
 use feedtwin_contact_sdk::vec3::Vec3;
 
 /// Where a sink takes particles.
@@ -51,4 +53,51 @@ pub struct SinkRecord {
     pub tag: u32,
     /// Index of the sink in the simulation.
     pub sink: u16,
+}
+
+/// Takes every alive particle whose centre lies in one of `sinks` (the first that holds it),
+/// with all the members of its clump, and logs each sphere at `time`. Taken rows stay in the
+/// store, dead, until the next rebuild compacts them away.
+pub(crate) fn apply(
+    sinks: &[Sink],
+    store: &mut ParticleStore,
+    clumps: &mut ClumpSet,
+    time: f64,
+    log: &mut Vec<SinkRecord>,
+) {
+    if sinks.is_empty() {
+        return;
+    }
+    let mut taken = Vec::new();
+    for k in 0..store.len() {
+        if store.alive[k] == 0 {
+            continue;
+        }
+        if let Some(s) = sinks.iter().position(|s| s.region.contains(store.x[k])) {
+            taken.push((k, s));
+        }
+    }
+    for (k, s) in taken {
+        let c = store.clump[k];
+        let rows: Vec<usize> = if c == NO_CLUMP {
+            vec![k]
+        } else {
+            let cl = &mut clumps.clumps[c as usize];
+            cl.removed = true;
+            cl.members.iter().filter_map(|&id| store.row(id)).collect()
+        };
+        for r in rows {
+            if store.alive[r] == 0 {
+                continue;
+            }
+            store.alive[r] = 0;
+            log.push(SinkRecord {
+                id: store.id[r],
+                mass: store.own_mass[r],
+                time,
+                tag: store.tag[r],
+                sink: s as u16,
+            });
+        }
+    }
 }

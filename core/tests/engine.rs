@@ -148,7 +148,7 @@ fn neighbor_list_matches_brute_force() {
     assert_eq!(got, brute);
 }
 
-/// 1 and 2 threads give bit-identical positions after 10⁴ steps (VERIFICATION.md, engine
+/// 1 and 2 threads give bit-identical positions after 10⁴ steps (docs/VERIFICATION.md, engine
 /// invariants): the bed falls, lands and settles, so contacts form, slide and break.
 #[test]
 fn one_and_two_threads_are_bit_identical() {
@@ -300,6 +300,36 @@ fn a_checkpoint_is_refused_by_changed_walls() {
     // The same walls restore.
     let mut e = random_bed(1, 3);
     e.restore_bytes(&bytes).unwrap();
+}
+
+/// A checkpoint written by an engine built from other sources is refused, naming the sources;
+/// the same bytes with this build's hash restore.
+#[test]
+fn a_checkpoint_of_other_sources_is_refused() {
+    let mut a = random_bed(1, 3);
+    a.run(50).unwrap();
+    let bytes = a.checkpoint_bytes();
+    let hash = feedtwin_core::SOURCE_HASH.as_bytes();
+    assert_eq!(hash.len(), 16);
+    assert!(hash.iter().all(|b| b.is_ascii_hexdigit()));
+    let at = bytes
+        .windows(hash.len())
+        .position(|w| w == hash)
+        .expect("the header holds the source hash");
+    let mut other = bytes.clone();
+    let flipped: Vec<u8> = hash
+        .iter()
+        .map(|&b| if b == b'0' { b'1' } else { b'0' })
+        .collect();
+    other[at..at + hash.len()].copy_from_slice(&flipped);
+    let mut b = random_bed(1, 3);
+    let err = b.restore_bytes(&other).unwrap_err();
+    assert!(
+        matches!(&err, feedtwin_core::Error::Checkpoint(m) if m.contains("engine and law sources")),
+        "{err}"
+    );
+    b.restore_bytes(&bytes).unwrap();
+    assert_eq!(b.step_count(), a.step_count());
 }
 
 /// A checkpoint restored into a simulation with a larger skin keeps every contact: the

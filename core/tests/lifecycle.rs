@@ -4,8 +4,8 @@
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 use feedtwin_core::sink::SinkRegion;
 use feedtwin_core::{
-    Aabb, Body, CoreError, Factory, ParticleTemplate, Shape, Simulation, SimulationBuilder, Sink,
-    SphereSpec, StepError,
+    Aabb, Body, Error, Factory, ParticleTemplate, Shape, Simulation, SimulationBuilder, Sink,
+    SphereSpec,
 };
 use std::sync::Arc;
 
@@ -155,7 +155,7 @@ fn a_taken_particle_touches_nothing_and_forces_no_rebuild() {
 }
 
 /// Particles falling through an outlet are logged with their mass: inserted = inside + removed,
-/// exactly (VERIFICATION.md, mass balance), and the log is in time order.
+/// exactly (docs/VERIFICATION.md, mass balance), and the log is in time order.
 #[test]
 fn sink_mass_balance_is_exact() {
     let mut s = sim(2e-6);
@@ -210,12 +210,12 @@ fn time_step_guard_names_the_limit_and_the_override() {
         .unwrap();
     let e = s.check_time_step().unwrap_err();
     let msg = e.to_string();
-    assert!(matches!(e, CoreError::TimeStepTooLarge { .. }));
+    assert!(matches!(e, Error::TimeStepTooLarge { .. }));
     assert!(
         msg.contains("max_rayleigh_fraction") && msg.contains("Rayleigh time"),
         "{msg}"
     );
-    assert!(matches!(s.step(), Err(StepError::Setup(_))));
+    assert!(matches!(s.step(), Err(Error::TimeStepTooLarge { .. })));
 }
 
 /// A particle that leaves the domain stops the run and is named.
@@ -227,7 +227,7 @@ fn leaving_the_domain_stops_the_run() {
     let id = s.add_sphere(&p).unwrap();
     let err = s.run(2000).unwrap_err();
     match err {
-        StepError::OutsideDomain { id: got, .. } => assert_eq!(got, id),
+        Error::OutsideDomain { id: got, .. } => assert_eq!(got, id),
         e => panic!("unexpected {e}"),
     }
 }
@@ -239,7 +239,7 @@ fn runaway_velocity_stops_the_run() {
     let mut p = SphereSpec::at_rest([0.01, 0.01, 0.0], 0.5e-3, 1500.0, 0);
     p.velocity = [0.0, 0.0, 1.0e3];
     s.add_sphere(&p).unwrap();
-    assert!(matches!(s.step(), Err(StepError::Runaway { .. })));
+    assert!(matches!(s.step(), Err(Error::Runaway { .. })));
 }
 
 /// A NaN velocity is reported as non-finite, with the particle id.
@@ -252,7 +252,7 @@ fn non_finite_state_stops_the_run() {
     s.step().unwrap();
     s.set_velocity(id, [f64::NAN, 0.0, 0.0], [0.0; 3]);
     match s.step() {
-        Err(StepError::NonFinite { id: got, .. }) => assert_eq!(got, id),
+        Err(Error::NonFinite { id: got, .. }) => assert_eq!(got, id),
         r => panic!("unexpected {r:?}"),
     }
 }

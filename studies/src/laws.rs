@@ -1,5 +1,7 @@
 //! Contact laws by name, so study files and commands can name them: the built-in laws, whole
-//! laws loaded from plugins, and compositions of the two, all written as one *law spec*.
+//! laws loaded from plugins, and compositions of the two, all written as one *law spec*. This
+//! module is the table from a name to a law; the compositions themselves run in the engine
+//! ([`feedtwin_core::plugin::compose`]).
 //!
 //! Composition is configuration. A law spec is a base law, an optional host rolling part and
 //! any number of additive effect plugins, joined by `+`:
@@ -10,28 +12,84 @@
 //! plugin  = PATH [ "{" key = value, ... "}" ]      (the plugin's parameters, numbers only)
 //! ```
 //!
-//! - `hertz_mindlin`, `hm_jkr+cdt`, ...: the compiled-in laws of [`BUILTIN`] (unchanged).
+//! - `hertz_mindlin`, `hm_jkr+cdt`, ...: the compiled-in laws of [`BUILTIN`].
 //! - `plugin:PATH`: the whole law (normal, damping, tangential, its own rolling if any) from
 //!   the plugin at PATH, e.g. `plugin:target/release/libfeedtwin_plugin_hertz_mindlin.so`.
 //! - `plugin:PATH+rolling` / `plugin:PATH+cdt`: normal = plugin, rolling = built-in
-//!   ([`ElasticPlastic`] or [`ConstantTorque`]). The plugin must report, per contact, the
+//!   ([`ElasticPlastic`] or [`ConstantTorque`], composed by [`WithRolling`]). The plugin must report, per contact, the
 //!   repulsive elastic normal force and the normal stiffness (the ABI's optional output
 //!   columns), which the built-in rolling part scales with exactly as inside a compiled-in law;
 //!   the rolling part's history slots follow the plugin's. With the built-in laws as plugins
 //!   this is bit-identical to the compiled-in `+rolling` / `+cdt` laws.
-//! - `BASE+effect:PATH`: the effect plugin's force and torques are added to the base law's for
+//! - `BASE+effect:PATH` ([`WithEffect`]): the effect plugin's force and torques are added to the base law's for
 //!   every contact; the contact stays active while either keeps it, its history is the base's
 //!   slots then the effect's, and the reach is the larger of the two (e.g.
 //!   `hertz_mindlin+effect:libfeedtwin_plugin_capillary.so{surface_tension = 0.02}`).
 //!
 //! Plugins are loaded once per process and never unloaded ([`feedtwin_core::plugin`]).
 
-use feedtwin_contact_sdk::parts::{RollingInput, RollingPart};
-use feedtwin_contact_sdk::vec3::{self, Vec3};
-use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, MaterialTable, PairConstants};
-use feedtwin_core::plugin::{Plugin, PluginError, PluginLaw};
+use feedtwin_contact_sdk::{ContactLaw, MaterialError, MaterialTable};
+use feedtwin_core::plugin::compose::{WithRolling, check_normal_columns};
+use feedtwin_core::plugin::{Plugin, PluginLaw};
 use feedtwin_rolling::{ConstantTorque, ElasticPlastic};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
+
+// Former paths of the compositions, kept for downstream modules until they name
+// `feedtwin_core::plugin::compose`.
+pub use feedtwin_core::plugin::compose::WithEffect;
+
+/// Why a law spec could not be read or its law built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LawError {
+    /// The name is neither a built-in law nor a plugin spec.
+    #[error(
+        "unknown contact law `{0}`; known: {known}, plugin:PATH[+rolling|+cdt], and any of them \
+         followed by +effect:PATH",
+        known = BUILTIN.join(", ")
+    )]
+    Unknown(String),
+    /// The material table does not suit the built-in law.
+    #[error("{0}")]
+    Material(#[from] MaterialError),
+    /// A plugin's parameter list is not closed.
+    #[error("plugin `{0}`: parameters must end with `}}`")]
+    UnclosedParameters(String),
+    /// `plugin:` without a path.
+    #[error("`plugin:` needs a path")]
+    MissingPath,
+    /// A `+` part where the grammar does not allow it.
+    #[error(
+        "law spec `{spec}`: `+{part}` is not allowed here (a rolling part comes right after the \
+         base, effects after it)"
+    )]
+    Misplaced {
+        /// The whole spec.
+        spec: String,
+        /// The part out of place.
+        part: String,
+    },
+    /// A plugin could not be loaded or used.
+    #[error("{0}")]
+    Plugin(#[from] feedtwin_core::Error),
+    /// A plugin refused parameters that were coarse-grained (a value in range at 1 mm can
+    /// leave the plugin's range once scaled).
+    #[error(
+        "{error} (surface-energy parameters are multiplied by {scale:.4} for the particle size: \
+         the cohesion coarse-graining rule of [fidelity])"
+    )]
+    Scaled {
+        /// The plugin's error.
+        error: feedtwin_core::Error,
+        /// The factor surface energies were multiplied by.
+        scale: f64,
+    },
+}
+
+impl From<LawError> for String {
+    fn from(e: LawError) -> Self {
+        e.to_string()
+    }
+}
 
 /// Keywords of the built-in laws. `+rolling` is the elastic–plastic spring-dashpot rolling
 /// resistance (EPSD, holds statics), `+cdt` the constant directional torque (as LIGGGHTS `cdt`);
@@ -49,7 +107,7 @@ pub const BUILTIN: &[&str] = &[
 ];
 
 /// Builds the built-in law `name` over `materials`.
-pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
+pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, LawError> {
     Ok(match name {
         "hertz_mindlin" => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(materials)),
         "hertz_mindlin+rolling" => {
@@ -59,22 +117,12 @@ pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactL
         "hm_jkr" => Arc::new(feedtwin_hm_jkr::hm_jkr(materials)),
         "hm_jkr+rolling" => Arc::new(feedtwin_hm_jkr::hm_jkr_rolling(materials)),
         "hm_jkr+cdt" => Arc::new(feedtwin_hm_jkr::hm_jkr_cdt(materials)),
-        "linear_spring" => {
-            Arc::new(feedtwin_linear_spring::linear_spring(materials).map_err(|e| e.to_string())?)
+        "linear_spring" => Arc::new(feedtwin_linear_spring::linear_spring(materials)?),
+        "linear_spring+rolling" => {
+            Arc::new(feedtwin_linear_spring::linear_spring_rolling(materials)?)
         }
-        "linear_spring+rolling" => Arc::new(
-            feedtwin_linear_spring::linear_spring_rolling(materials).map_err(|e| e.to_string())?,
-        ),
-        "linear_spring+cdt" => Arc::new(
-            feedtwin_linear_spring::linear_spring_cdt(materials).map_err(|e| e.to_string())?,
-        ),
-        other => {
-            return Err(format!(
-                "unknown contact law `{other}`; known: {}, plugin:PATH[+rolling|+cdt], \
-                 and any of them followed by +effect:PATH",
-                BUILTIN.join(", ")
-            ));
-        }
+        "linear_spring+cdt" => Arc::new(feedtwin_linear_spring::linear_spring_cdt(materials)?),
+        other => return Err(LawError::Unknown(other.to_string())),
     })
 }
 
@@ -88,14 +136,14 @@ pub struct PluginRef {
 }
 
 impl PluginRef {
-    fn parse(s: &str) -> Result<Self, String> {
+    fn parse(s: &str) -> Result<Self, LawError> {
         let (path, params) = match s.find('{') {
             Some(i) if s.ends_with('}') => (&s[..i], &s[i + 1..s.len() - 1]),
-            Some(_) => return Err(format!("plugin `{s}`: parameters must end with `}}`")),
+            Some(_) => return Err(LawError::UnclosedParameters(s.to_string())),
             None => (s, ""),
         };
         if path.is_empty() {
-            return Err("`plugin:` needs a path".into());
+            return Err(LawError::MissingPath);
         }
         let params = params
             .split(',')
@@ -149,7 +197,7 @@ impl PluginRef {
         &self,
         materials: &MaterialTable,
         cohesion_scale: f64,
-    ) -> Result<Arc<PluginLaw>, PluginError> {
+    ) -> Result<Arc<PluginLaw>, feedtwin_core::Error> {
         let plugin = Plugin::load(&self.path)?;
         let mut r = self.clone();
         if cohesion_scale != 1.0 {
@@ -209,7 +257,7 @@ pub struct LawSpec {
 impl LawSpec {
     /// Parses a spec. A `+` that does not start `rolling`, `cdt` or `effect:` belongs to the
     /// path before it (so paths may contain `+`).
-    pub fn parse(spec: &str) -> Result<Self, String> {
+    pub fn parse(spec: &str) -> Result<Self, LawError> {
         let mut parts: Vec<String> = Vec::new();
         for tok in spec.split('+') {
             let keyword = tok == "rolling" || tok == "cdt" || tok.starts_with("effect:");
@@ -248,10 +296,10 @@ impl LawSpec {
                 }
                 e if e.starts_with("effect:") => effects.push(PluginRef::parse(&e[7..])?),
                 other => {
-                    return Err(format!(
-                        "law spec `{spec}`: `+{other}` is not allowed here (a rolling part \
-                         comes right after the base, effects after it)"
-                    ));
+                    return Err(LawError::Misplaced {
+                        spec: spec.to_string(),
+                        part: other.to_string(),
+                    });
                 }
             }
         }
@@ -284,7 +332,7 @@ impl LawSpec {
 }
 
 /// Builds the law a spec names over `materials` (see the module doc).
-pub fn build(spec: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, String> {
+pub fn build(spec: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, LawError> {
     build_scaled(spec, materials, 1.0)
 }
 
@@ -297,7 +345,7 @@ pub fn build_scaled(
     spec: &str,
     materials: &MaterialTable,
     cohesion_scale: f64,
-) -> Result<Arc<dyn ContactLaw>, String> {
+) -> Result<Arc<dyn ContactLaw>, LawError> {
     let s = LawSpec::parse(spec)?;
     let mut law: Arc<dyn ContactLaw> = match &s.base {
         Base::Builtin(name) => builtin(name, materials)?,
@@ -308,7 +356,7 @@ pub fn build_scaled(
             match s.rolling {
                 None => pl,
                 Some(r) => {
-                    check_normal_columns(&pl).map_err(|e| e.to_string())?;
+                    check_normal_columns(&pl)?;
                     match r {
                         Rolling::ElasticPlastic => Arc::new(WithRolling::new(
                             pl,
@@ -333,292 +381,15 @@ pub fn build_scaled(
     Ok(law)
 }
 
-/// A plugin error, saying when parameters were coarse-grained (a value in range at 1 mm can
-/// leave the plugin's range once scaled).
-fn scaled_err(e: PluginError, cohesion_scale: f64) -> String {
+/// A plugin error, saying when parameters were coarse-grained.
+fn scaled_err(error: feedtwin_core::Error, cohesion_scale: f64) -> LawError {
     if cohesion_scale == 1.0 {
-        e.to_string()
+        LawError::Plugin(error)
     } else {
-        format!(
-            "{e} (surface-energy parameters are multiplied by {cohesion_scale:.4} for the \
-             particle size: the cohesion coarse-graining rule of [fidelity])"
-        )
-    }
-}
-
-/// Asks the plugin for its normal columns on an empty batch, so a plugin that cannot provide
-/// them is refused when the law is built rather than at the first contact.
-fn check_normal_columns(law: &PluginLaw) -> Result<(), PluginError> {
-    let b = ContactBatch {
-        delta: &[],
-        normal: &[],
-        v_rel: &[],
-        w_rel: &[],
-        r_eff: &[],
-        m_eff: &[],
-        arm_i: &[],
-        arm_j: &[],
-        inv_inertia_i: &[],
-        inv_inertia_j: &[],
-        pair: &[],
-        dt: 0.0,
-    };
-    let mut out = ContactOutput {
-        force: &mut [],
-        torque_i: &mut [],
-        torque_j: &mut [],
-        f_normal: &mut [],
-        keep: &mut [],
-    };
-    law.compute_with_normal_columns(&b, &mut [], &mut out, &mut [], &mut [])
-}
-
-/// Contacts per inner call of a composition (the engine's batch size).
-const CHUNK: usize = 64;
-
-/// The contacts `lo..hi` of a batch.
-fn sub<'a>(b: &ContactBatch<'a>, lo: usize, hi: usize) -> ContactBatch<'a> {
-    ContactBatch {
-        delta: &b.delta[lo..hi],
-        normal: &b.normal[lo..hi],
-        v_rel: &b.v_rel[lo..hi],
-        w_rel: &b.w_rel[lo..hi],
-        r_eff: &b.r_eff[lo..hi],
-        m_eff: &b.m_eff[lo..hi],
-        arm_i: &b.arm_i[lo..hi],
-        arm_j: &b.arm_j[lo..hi],
-        inv_inertia_i: &b.inv_inertia_i[lo..hi],
-        inv_inertia_j: &b.inv_inertia_j[lo..hi],
-        pair: &b.pair[lo..hi],
-        dt: b.dt,
-    }
-}
-
-/// Calls `f` on consecutive runs of at most [`CHUNK`] contacts of `b`, with their history
-/// (stride `stride`) and outputs, so compositions can keep per-run scratch on the stack.
-fn chunked(
-    b: &ContactBatch<'_>,
-    history: &mut [f64],
-    stride: usize,
-    out: &mut ContactOutput<'_>,
-    mut f: impl FnMut(&ContactBatch<'_>, &mut [f64], &mut ContactOutput<'_>),
-) {
-    for lo in (0..b.len()).step_by(CHUNK) {
-        let hi = (lo + CHUNK).min(b.len());
-        let mut o = ContactOutput {
-            force: &mut out.force[lo..hi],
-            torque_i: &mut out.torque_i[lo..hi],
-            torque_j: &mut out.torque_j[lo..hi],
-            f_normal: &mut out.f_normal[lo..hi],
-            keep: &mut out.keep[lo..hi],
-        };
-        f(
-            &sub(b, lo, hi),
-            &mut history[lo * stride..hi * stride],
-            &mut o,
-        );
-    }
-}
-
-/// Copies the first `w` slots of each of `n` records of stride `stride` from `src` (offset
-/// `off` in each record) into the packed `dst`, or back when `back`.
-fn repack(
-    src: &mut [f64],
-    dst: &mut [f64],
-    n: usize,
-    stride: usize,
-    off: usize,
-    w: usize,
-    back: bool,
-) {
-    for k in 0..n {
-        let s = &mut src[k * stride + off..k * stride + off + w];
-        let d = &mut dst[k * w..(k + 1) * w];
-        if back {
-            s.copy_from_slice(d);
-        } else {
-            d.copy_from_slice(s);
+        LawError::Scaled {
+            error,
+            scale: cohesion_scale,
         }
-    }
-}
-
-/// A plugin law (normal, damping, tangential) with a built-in rolling part `R`.
-pub struct WithRolling<R> {
-    inner: Arc<PluginLaw>,
-    rolling: R,
-    pairs: Vec<PairConstants>,
-    name: String,
-    error: OnceLock<PluginError>,
-}
-
-impl<R: RollingPart> WithRolling<R> {
-    /// Composes `inner` with `rolling` (named `inner` + `suffix`).
-    pub fn new(inner: Arc<PluginLaw>, rolling: R, suffix: &str, materials: &MaterialTable) -> Self {
-        Self {
-            name: format!("{}{suffix}", inner.name()),
-            inner,
-            rolling,
-            pairs: materials.pair_constants(),
-            error: OnceLock::new(),
-        }
-    }
-
-    /// The first error the plugin reported, if any.
-    pub fn error(&self) -> Option<&PluginError> {
-        self.error.get().or_else(|| self.inner.error())
-    }
-
-    fn chunk(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
-        let n = b.len();
-        let hi = self.inner.history_len();
-        let stride = hi + R::HISTORY;
-        let mut f_rep = [0.0; CHUNK];
-        let mut k_n = [0.0; CHUNK];
-        let mut h_inner = vec![0.0; n * hi];
-        repack(history, &mut h_inner, n, stride, 0, hi, false);
-        let r = self.inner.compute_with_normal_columns(
-            b,
-            &mut h_inner,
-            out,
-            &mut f_rep[..n],
-            &mut k_n[..n],
-        );
-        if let Err(e) = r {
-            let _ = self.error.set(e);
-            out.force[..n].fill([f64::NAN; 3]);
-            return;
-        }
-        repack(history, &mut h_inner, n, stride, 0, hi, true);
-        for k in 0..n {
-            let h_r = &mut history[k * stride + hi..(k + 1) * stride];
-            if out.keep[k] == 0 {
-                h_r.fill(0.0);
-                continue;
-            }
-            let (ti, tj) = self.rolling.torque(
-                &self.pairs[b.pair[k] as usize],
-                &RollingInput {
-                    normal: b.normal[k],
-                    w_rel: b.w_rel[k],
-                    f_normal: f_rep[k],
-                    k_normal: k_n[k],
-                    r_eff: b.r_eff[k],
-                    arm_i: b.arm_i[k],
-                    arm_j: b.arm_j[k],
-                    inv_inertia_i: b.inv_inertia_i[k],
-                    inv_inertia_j: b.inv_inertia_j[k],
-                    dt: b.dt,
-                },
-                h_r,
-            );
-            out.torque_i[k] = vec3::add(out.torque_i[k], ti);
-            out.torque_j[k] = vec3::add(out.torque_j[k], tj);
-        }
-    }
-}
-
-impl<R: RollingPart> ContactLaw for WithRolling<R> {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn history_len(&self) -> usize {
-        self.inner.history_len() + R::HISTORY
-    }
-    fn reach(&self, r_eff_max: f64) -> f64 {
-        self.inner.reach(r_eff_max)
-    }
-    fn species_count(&self) -> usize {
-        self.inner.species_count()
-    }
-    fn compute(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
-        chunked(b, history, self.history_len(), out, |b, h, o| {
-            self.chunk(b, h, o)
-        });
-    }
-    fn contact_time(&self, pair: u32, r_eff: f64, m_eff: f64, speed: f64) -> Option<f64> {
-        self.inner.contact_time(pair, r_eff, m_eff, speed)
-    }
-}
-
-/// A base law with an additive effect plugin (see the module doc).
-pub struct WithEffect {
-    base: Arc<dyn ContactLaw>,
-    effect: Arc<PluginLaw>,
-    name: String,
-}
-
-impl WithEffect {
-    /// Adds `effect` to `base`.
-    pub fn new(base: Arc<dyn ContactLaw>, effect: Arc<PluginLaw>) -> Self {
-        Self {
-            name: format!("{}+effect:{}", base.name(), effect.name()),
-            base,
-            effect,
-        }
-    }
-
-    /// The effect's law.
-    pub fn effect(&self) -> &Arc<PluginLaw> {
-        &self.effect
-    }
-
-    fn chunk(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
-        let n = b.len();
-        let (hb, he) = (self.base.history_len(), self.effect.history_len());
-        let stride = hb + he;
-        let mut h_b = vec![0.0; n * hb];
-        let mut h_e = vec![0.0; n * he];
-        repack(history, &mut h_b, n, stride, 0, hb, false);
-        repack(history, &mut h_e, n, stride, hb, he, false);
-        self.base.compute(b, &mut h_b, out);
-        let mut force: [Vec3; CHUNK] = [vec3::ZERO; CHUNK];
-        let mut ti: [Vec3; CHUNK] = [vec3::ZERO; CHUNK];
-        let mut tj: [Vec3; CHUNK] = [vec3::ZERO; CHUNK];
-        let mut f_n = [0.0; CHUNK];
-        let mut keep = [0u8; CHUNK];
-        self.effect.compute(
-            b,
-            &mut h_e,
-            &mut ContactOutput {
-                force: &mut force[..n],
-                torque_i: &mut ti[..n],
-                torque_j: &mut tj[..n],
-                f_normal: &mut f_n[..n],
-                keep: &mut keep[..n],
-            },
-        );
-        for k in 0..n {
-            out.force[k] = vec3::add(out.force[k], force[k]);
-            out.torque_i[k] = vec3::add(out.torque_i[k], ti[k]);
-            out.torque_j[k] = vec3::add(out.torque_j[k], tj[k]);
-            out.f_normal[k] += f_n[k];
-            out.keep[k] |= keep[k];
-        }
-        repack(history, &mut h_b, n, stride, 0, hb, true);
-        repack(history, &mut h_e, n, stride, hb, he, true);
-    }
-}
-
-impl ContactLaw for WithEffect {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn history_len(&self) -> usize {
-        self.base.history_len() + self.effect.history_len()
-    }
-    fn reach(&self, r_eff_max: f64) -> f64 {
-        self.base.reach(r_eff_max).max(self.effect.reach(r_eff_max))
-    }
-    fn species_count(&self) -> usize {
-        self.base.species_count()
-    }
-    fn compute(&self, b: &ContactBatch<'_>, history: &mut [f64], out: &mut ContactOutput<'_>) {
-        chunked(b, history, self.history_len(), out, |b, h, o| {
-            self.chunk(b, h, o)
-        });
-    }
-    fn contact_time(&self, pair: u32, r_eff: f64, m_eff: f64, speed: f64) -> Option<f64> {
-        self.base.contact_time(pair, r_eff, m_eff, speed)
     }
 }
 
@@ -654,15 +425,27 @@ mod tests {
         assert_eq!(s.effects[0].path, "/b/c.so");
         assert_eq!(s.effects[0].params, "v = 1e-12\ng = 2\n");
         let e = LawSpec::parse("plugin:/a.so+effect:/b.so+cdt").unwrap_err();
-        assert!(e.contains("`+cdt` is not allowed here"), "{e}");
+        assert!(
+            matches!(&e, LawError::Misplaced { part, .. } if part == "cdt"),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("`+cdt` is not allowed here"), "{e}");
         let e = build("hertz", &crate::plugins::check_materials())
             .err()
             .unwrap();
-        assert!(e.contains("unknown contact law `hertz`"), "{e}");
+        assert_eq!(e, LawError::Unknown("hertz".into()));
+        assert!(e.to_string().contains("unknown contact law `hertz`"), "{e}");
         let e = build("plugin:/no/such.so", &crate::plugins::check_materials())
             .err()
             .unwrap();
-        assert!(e.contains("does not exist"), "{e}");
+        assert!(
+            matches!(
+                e,
+                LawError::Plugin(feedtwin_core::Error::FileMissing { .. })
+            ),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("does not exist"), "{e}");
     }
 
     #[test]

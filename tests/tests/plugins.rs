@@ -7,7 +7,8 @@
 //! The plugin libraries are found by [`feedtwin_tests::plugin_library`].
 
 use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, MaterialTable};
-use feedtwin_core::plugin::{Plugin, PluginError};
+use feedtwin_core::Error as PluginError;
+use feedtwin_core::plugin::Plugin;
 use feedtwin_studies::{bench, laws, plugins};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -340,7 +341,17 @@ fn a_runtime_error_code_is_reported_with_the_plugin_message() {
     let e = laws::build(&format!("plugin:{}+rolling", capillary()), &m)
         .err()
         .unwrap();
-    assert!(e.contains("failed in `compute` with code 2"), "{e}");
+    assert!(
+        matches!(
+            e,
+            laws::LawError::Plugin(PluginError::Runtime { code: 2, .. })
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("failed in `compute` with code 2"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -482,5 +493,9 @@ fn coarse_graining_scales_a_plugins_surface_tension() {
     // In range at the reference size, out of the plugin's range (0-1 N/m) once scaled: refused,
     // naming the rule.
     let e = laws::build_scaled(&spec(0.5), &m, 9.0).err().unwrap();
-    assert!(e.contains("coarse-graining"), "{e}");
+    assert!(
+        matches!(&e, laws::LawError::Scaled { scale, .. } if *scale == 9.0),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("coarse-graining"), "{e}");
 }

@@ -1,4 +1,4 @@
-//! The physics verification checks of VERIFICATION.md (all but the bulk section), one test per
+//! The physics verification checks of docs/VERIFICATION.md (all but the bulk section), one test per
 //! check: each runs the check from `feedtwin_studies::verify` and asserts that every row passes.
 
 use feedtwin_studies::verify::{self, CheckRow};
@@ -34,7 +34,7 @@ fn run(name: &str) {
     );
 }
 
-/// The names tested below, in VERIFICATION.md order.
+/// The names tested below, in docs/VERIFICATION.md order.
 const NAMES: &[&str] = &[
     "hertz-impact",
     "chung-ooi-1",

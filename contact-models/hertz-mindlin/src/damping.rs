@@ -13,7 +13,7 @@
 //!
 //! References: Tsuji, Tanaka & Ishida (1992), Powder Technol. 71:239-250; EDEM Theory Reference
 //! Guide. With the unclipped normal force the rebound restitution equals e at any speed
-//! (VERIFICATION.md "Conventions (decided)").
+//! (docs/VERIFICATION.md "Conventions (decided)").
 
 use feedtwin_contact_sdk::PairConstants;
 use feedtwin_contact_sdk::parts::DampingPart;

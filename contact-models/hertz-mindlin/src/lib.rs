@@ -21,7 +21,7 @@
 //! ratio ν (–), restitution e (–), sliding friction μs (–), rolling friction μr (–).
 //!
 //! References: Mindlin & Deresiewicz (1953); Tsuji, Tanaka & Ishida (1992), Powder Technol.
-//! 71:239-250; EDEM Theory Reference Guide; VERIFICATION.md "Conventions (decided)".
+//! 71:239-250; EDEM Theory Reference Guide; docs/VERIFICATION.md "Conventions (decided)".
 
 pub mod damping;
 pub mod normal;

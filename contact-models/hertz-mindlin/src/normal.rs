@@ -122,7 +122,7 @@ mod tests {
 
     #[test]
     fn contact_time_matches_chung_ooi_test_1() {
-        // VERIFICATION.md, Chung & Ooi test 1: two glass spheres R = 0.01 m at ±10 m/s
+        // docs/VERIFICATION.md, Chung & Ooi test 1: two glass spheres R = 0.01 m at ±10 m/s
         // (relative speed 20 m/s): tc = 4.034e-5 s; limestone 5.420e-5 s (table to 4 digits,
         // so 0.1 %).
         let m = |rho: f64| rho * 4.0 / 3.0 * std::f64::consts::PI * 1e-6;

@@ -122,7 +122,7 @@ mod tests {
     use feedtwin_contact_sdk::parts::NormalPart;
     use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 
-    /// Glass–glass (VERIFICATION.md materials), e = 1 so ct = 0, μs = 0.3.
+    /// Glass–glass (docs/VERIFICATION.md materials), e = 1 so ct = 0, μs = 0.3.
     fn glass() -> PairConstants {
         let s = Species {
             name: "glass".into(),

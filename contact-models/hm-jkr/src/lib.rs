@@ -21,7 +21,7 @@
 //! and the surface energy γ (J/m², per surface: the work of adhesion is 2γ).
 //!
 //! References: Johnson, Kendall & Roberts (1971), Proc. R. Soc. A 324:301-313; EDEM Theory
-//! Reference Guide (JKR cohesion); VERIFICATION.md "JKR (EDEM form)".
+//! Reference Guide (JKR cohesion); docs/VERIFICATION.md "JKR (EDEM form)".
 
 pub mod normal;
 
@@ -76,7 +76,7 @@ mod tests {
 
     #[test]
     fn compute_on_a_two_contact_batch_in_a_gap() {
-        // Two glass contacts (VERIFICATION.md materials, γ = 0.5 J/m², e = 1, μs = 0.5) at the
+        // Two glass contacts (docs/VERIFICATION.md materials, γ = 0.5 J/m², e = 1, μs = 0.5) at the
         // same gap δ = δc/2 < 0, sliding at 1 m/s: contact 0 was formed earlier (flag set),
         // contact 1 never touched. Expected: contact 0 keeps, attracts with the stable-branch
         // JKR force F(a(δ)) (Eq. 6, 1e-12 relative) and gets friction capped at μs times the

@@ -33,7 +33,7 @@
 //! s = [√(2m) + √(−2m + 2kR*/√(2m))]/2, polished by one Newton step.
 //!
 //! References: Johnson, Kendall & Roberts (1971), Proc. R. Soc. A 324:301-313; EDEM Theory
-//! Reference Guide (Hertz-Mindlin with JKR cohesion); VERIFICATION.md "JKR (EDEM form)".
+//! Reference Guide (Hertz-Mindlin with JKR cohesion); docs/VERIFICATION.md "JKR (EDEM form)".
 
 use feedtwin_contact_sdk::PairConstants;
 use feedtwin_contact_sdk::parts::{NormalPart, NormalState};
@@ -211,7 +211,7 @@ mod tests {
 
     const R_EFF: f64 = 5e-3;
 
-    /// Glass–glass (VERIFICATION.md materials, E* = 2.5e10 Pa) with surface energy γ.
+    /// Glass–glass (docs/VERIFICATION.md materials, E* = 2.5e10 Pa) with surface energy γ.
     fn glass(gamma: f64) -> PairConstants {
         let s = Species {
             name: "glass".into(),
@@ -281,7 +281,7 @@ mod tests {
 
     #[test]
     fn force_at_touching_is_minus_eight_thirds_pi_gamma_r() {
-        // VERIFICATION.md "JKR": F(δ = 0) = −(8/3)πγR* (0.5 %; analytically exact).
+        // docs/VERIFICATION.md "JKR": F(δ = 0) = −(8/3)πγR* (0.5 %; analytically exact).
         let p = glass(0.5);
         let s = formed(&p, 0.0);
         assert!(s.active);
@@ -294,7 +294,7 @@ mod tests {
 
     #[test]
     fn stable_branch_minimum_is_minus_three_pi_gamma_r() {
-        // VERIFICATION.md "JKR": min over δc < δ ≤ 0 of F = −3πγR* (0.5 %), by a scan of
+        // docs/VERIFICATION.md "JKR": min over δc < δ ≤ 0 of F = −3πγR* (0.5 %), by a scan of
         // 10⁴ overlaps.
         let p = glass(0.5);
         let dc = critical_overlap(p.e_star, p.gamma, R_EFF);
@@ -338,7 +338,7 @@ mod tests {
     #[test]
     fn zero_force_beyond_the_cut_off_and_no_reforming_in_the_gap() {
         // Beyond δc the contact breaks (flag cleared, no force); back inside (δc, 0) it stays
-        // broken until δ ≥ 0 again (VERIFICATION.md conventions).
+        // broken until δ ≥ 0 again (docs/VERIFICATION.md conventions).
         let p = glass(0.5);
         let dc = critical_overlap(p.e_star, p.gamma, R_EFF);
         let mut h = [1.0, 0.0];

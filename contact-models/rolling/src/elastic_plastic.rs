@@ -48,7 +48,7 @@
 //! References: Ai, Chen, Rotter & Ooi (2011), "Assessment of rolling resistance models in
 //! discrete element simulations", Powder Technology 206:269-282, model C (Eq. 13-17);
 //! Iwashita & Oda (1998), J. Eng. Mech. 124:285-292; LIGGGHTS `rolling_model_epsd`;
-//! VERIFICATION.md "Conventions (decided)" and "Rolling, sliding, free flight".
+//! docs/VERIFICATION.md "Conventions (decided)" and "Rolling, sliding, free flight".
 
 use feedtwin_contact_sdk::PairConstants;
 use feedtwin_contact_sdk::parts::{RollingInput, RollingPart};

@@ -23,7 +23,7 @@ pub use rolling::ConstantTorque;
 mod test_support {
     use feedtwin_contact_sdk::{Interaction, MaterialTable, PairConstants, Species};
 
-    /// Glass (VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
+    /// Glass (docs/VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
     pub(crate) fn glass_pair() -> PairConstants {
         let glass = Species {
             name: "glass".into(),

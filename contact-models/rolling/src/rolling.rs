@@ -25,7 +25,7 @@
 //! This is the "CDT" model of LIGGGHTS (`rolling_friction cdt`); the `*_cdt` laws use it.
 //!
 //! Reference: Ai, Chen, Rotter & Ooi (2011), "Assessment of rolling resistance models in
-//! discrete element simulations", Powder Technology 206:269-282, model A; VERIFICATION.md
+//! discrete element simulations", Powder Technology 206:269-282, model A; docs/VERIFICATION.md
 //! "Conventions (decided)".
 
 use feedtwin_contact_sdk::PairConstants;

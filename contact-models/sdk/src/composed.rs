@@ -80,7 +80,7 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
         let v = b.v_rel[k];
         let vn = vec3::dot(v, n);
         let c_n = self.damping.coefficient(p, ns.k_damping, b.m_eff[k]);
-        // NOTE: the total normal force is not clipped at zero (VERIFICATION.md conventions):
+        // NOTE: the total normal force is not clipped at zero (docs/VERIFICATION.md conventions):
         // clipping would change the restitution with impact speed.
         let f_n = ns.f_elastic - c_n * vn;
         // The Coulomb and rolling limits scale with the repulsive elastic part alone. The
@@ -104,22 +104,9 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
             },
             h_t,
         );
-        let (ti, tj) = self.rolling.torque(
-            p,
-            &RollingInput {
-                normal: n,
-                w_rel: b.w_rel[k],
-                f_normal: f_limit_basis,
-                k_normal: ns.k_damping,
-                r_eff: b.r_eff[k],
-                arm_i: b.arm_i[k],
-                arm_j: b.arm_j[k],
-                inv_inertia_i: b.inv_inertia_i[k],
-                inv_inertia_j: b.inv_inertia_j[k],
-                dt: b.dt,
-            },
-            h_r,
-        );
+        let (ti, tj) =
+            self.rolling
+                .torque(p, &RollingInput::of(b, k, f_limit_basis, ns.k_damping), h_r);
         (vec3::axpy(ft, f_n, n), ti, tj, f_n, true)
     }
 }

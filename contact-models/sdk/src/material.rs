@@ -1,5 +1,5 @@
 //! Species (intrinsic properties) and interactions (pair properties), and the constants a law
-//! precomputes per species pair (seed Eq. 10-14; VERIFICATION.md "Conventions").
+//! precomputes per species pair (seed Eq. 10-14; docs/VERIFICATION.md "Conventions").
 //!
 //! | symbol | meaning | unit |
 //! |---|---|---|

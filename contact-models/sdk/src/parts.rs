@@ -6,6 +6,7 @@
 //! in `feedtwin-rolling`, ...);
 //! this module only fixes what each part receives and returns.
 
+use crate::batch::ContactBatch;
 use crate::material::PairConstants;
 use crate::vec3::Vec3;
 
@@ -105,6 +106,26 @@ pub struct RollingInput {
     pub inv_inertia_j: f64,
     /// Time step (s).
     pub dt: f64,
+}
+
+impl RollingInput {
+    /// The input for contact `k` of `b`, with the normal force `f_normal` the resistance scales
+    /// with and the normal stiffness `k_normal`.
+    #[inline(always)]
+    pub fn of(b: &ContactBatch<'_>, k: usize, f_normal: f64, k_normal: f64) -> Self {
+        Self {
+            normal: b.normal[k],
+            w_rel: b.w_rel[k],
+            f_normal,
+            k_normal,
+            r_eff: b.r_eff[k],
+            arm_i: b.arm_i[k],
+            arm_j: b.arm_j[k],
+            inv_inertia_i: b.inv_inertia_i[k],
+            inv_inertia_j: b.inv_inertia_j[k],
+            dt: b.dt,
+        }
+    }
 }
 
 /// Rolling resistance: torques on i and j (N m).

@@ -45,7 +45,7 @@
 //! corners separately and the topology above needs shared vertices. [`write_stl`] writes
 //! either form.
 
-use crate::CoreError;
+use crate::Error;
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use parry3d_f64::bounding_volume::Aabb as PAabb;
 use parry3d_f64::math::Vector as PVec;
@@ -111,22 +111,22 @@ impl TriMeshWall {
     /// Builds a mesh from vertices (m) and triangles (vertex indices). Orientation does not
     /// matter to contacts (the normal points from the surface to the sphere centre), but
     /// counter-clockwise seen from the particle side keeps exported normals outward.
-    pub fn new(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<Self, CoreError> {
+    pub fn new(vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>) -> Result<Self, Error> {
         if let Some(v) = vertices
             .iter()
             .position(|p| p.iter().any(|c| !c.is_finite()))
         {
-            return Err(CoreError::Mesh(format!("vertex {v} is not finite")));
+            return Err(Error::Mesh(format!("vertex {v} is not finite")));
         }
         let nv = vertices.len() as u32;
         for (t, tri) in triangles.iter().enumerate() {
             if tri.iter().any(|&v| v >= nv) {
-                return Err(CoreError::Mesh(format!(
+                return Err(Error::Mesh(format!(
                     "triangle {t} refers to a vertex beyond the {nv} given"
                 )));
             }
             if triangle_area2(&vertices, tri) == 0.0 {
-                return Err(CoreError::Mesh(format!(
+                return Err(Error::Mesh(format!(
                     "triangle {t} is degenerate (zero area)"
                 )));
             }
@@ -226,7 +226,7 @@ impl TriMeshWall {
 
     /// The same mesh with every coordinate multiplied by `factor` (e.g. 10⁻³ for an STL file
     /// in millimetres).
-    pub fn scaled(&self, factor: f64) -> Result<Self, CoreError> {
+    pub fn scaled(&self, factor: f64) -> Result<Self, Error> {
         Self::new(
             self.vertices
                 .iter()
@@ -479,8 +479,8 @@ pub enum StlFormat {
     Binary,
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CoreError {
-    CoreError::Io {
+fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
         path: path.display().to_string(),
         message: e.to_string(),
     }
@@ -489,7 +489,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> CoreError {
 /// Reads an ASCII or binary STL file into a mesh, merging vertices closer than 10⁻⁷ of the
 /// bounding-box diagonal (binary STL holds f32 coordinates, about 6·10⁻⁸ relative).
 /// Coordinates are taken as metres; see [`TriMeshWall::scaled`].
-pub fn read_stl(path: impl AsRef<Path>) -> Result<TriMeshWall, CoreError> {
+pub fn read_stl(path: impl AsRef<Path>) -> Result<TriMeshWall, Error> {
     read_stl_with_tolerance(path, None)
 }
 
@@ -499,7 +499,7 @@ pub fn read_stl(path: impl AsRef<Path>) -> Result<TriMeshWall, CoreError> {
 pub fn read_stl_with_tolerance(
     path: impl AsRef<Path>,
     tolerance: Option<f64>,
-) -> Result<TriMeshWall, CoreError> {
+) -> Result<TriMeshWall, Error> {
     let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
     let soup = parse_stl(&bytes).map_err(|m| io_err(path, m))?;
@@ -611,14 +611,14 @@ pub fn write_stl(
     vertices: &[Vec3],
     triangles: &[[u32; 3]],
     format: StlFormat,
-) -> Result<(), CoreError> {
+) -> Result<(), Error> {
     let path = path.as_ref();
     let nv = vertices.len();
     if let Some(t) = triangles
         .iter()
         .position(|t| t.iter().any(|&v| v as usize >= nv))
     {
-        return Err(CoreError::Mesh(format!(
+        return Err(Error::Mesh(format!(
             "triangle {t} refers to a vertex beyond the {nv} given"
         )));
     }
@@ -638,7 +638,7 @@ pub fn write_stl(
     let bytes = match format {
         StlFormat::Binary => {
             let count = u32::try_from(triangles.len())
-                .map_err(|_| CoreError::Mesh("more than 2³² triangles".into()))?;
+                .map_err(|_| Error::Mesh("more than 2³² triangles".into()))?;
             let mut b = Vec::with_capacity(84 + 50 * triangles.len());
             let mut header = [b' '; 80];
             let tag = b"feedtwin binary STL";

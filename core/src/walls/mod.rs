@@ -573,7 +573,7 @@ pub fn write_body_stl(
     domain: &Aabb,
     path: impl AsRef<std::path::Path>,
     format: mesh::StlFormat,
-) -> Result<(), crate::CoreError> {
+) -> Result<(), crate::Error> {
     let (v, t) = tessellate(body, domain);
     mesh::write_stl(path, &v, &t, format)
 }

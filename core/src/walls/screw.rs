@@ -26,7 +26,7 @@
 //! A flank point's normal is tilted from the axis by the helix angle atan(h/ρ), which is what
 //! a mesh approximates facet by facet.
 
-use crate::CoreError;
+use crate::Error;
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use std::f64::consts::{FRAC_1_SQRT_2, PI, TAU};
 
@@ -53,8 +53,8 @@ pub struct HelicalScrew {
     theta_max: f64,
 }
 
-fn range_err(key: &str, value: f64, allowed: &str) -> CoreError {
-    CoreError::OutOfRange {
+fn range_err(key: &str, value: f64, allowed: &str) -> Error {
+    Error::OutOfRange {
         key: key.into(),
         value,
         allowed: allowed.into(),
@@ -76,7 +76,7 @@ impl HelicalScrew {
         radius: f64,
         pitch: f64,
         flight: f64,
-    ) -> Result<Self, CoreError> {
+    ) -> Result<Self, Error> {
         if (vec3::norm(axis) - 1.0).abs() > 1e-9 || (vec3::norm(e1) - 1.0).abs() > 1e-9 {
             return Err(range_err(
                 "screw axis and e1",
@@ -561,7 +561,7 @@ pub(crate) fn test_screw(
     e1: Vec3,
     length: f64,
     radius: f64,
-) -> Result<HelicalScrew, CoreError> {
+) -> Result<HelicalScrew, Error> {
     HelicalScrew::new(
         origin,
         [1.0, 0.0, 0.0],

@@ -118,7 +118,7 @@ impl Powder {
         table: &MaterialTable,
         fidelity: &Fidelity,
     ) -> Result<Arc<dyn ContactLaw>, String> {
-        crate::laws::build_scaled(&self.law, table, fidelity.cohesion_scale())
+        crate::laws::build_scaled(&self.law, table, fidelity.cohesion_scale()).map_err(String::from)
     }
 }
 

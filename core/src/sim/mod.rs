@@ -1,175 +1,31 @@
-//! The simulation: state, set-up ([`SimulationBuilder`]) and the time step.
+//! The simulation: its state, what may be added to it, and [`Simulation::step`], the numbered
+//! list of stages each step runs; set-up is [`SimulationBuilder`].
 
 use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
+use crate::contacts::walls::{self, WallList};
 use crate::contacts::{self, PairBuffer};
-use crate::error::{CoreError, StepError};
-use crate::guards::{self, Limits};
+use crate::error::Error;
+use crate::guards::{self, At, Limits};
+use crate::integrate::{first_half, second_half};
 use crate::neighbors::{CellGrid, NeighborList};
 use crate::particles::{NO_CLUMP, ParticleId, ParticleStore, SphereSpec};
-use crate::sink::{Sink, SinkRecord};
+use crate::sink::{self, Sink, SinkRecord};
 use crate::timing::{Phase, PhaseTimes};
-use crate::wall_contacts::{self, WallList};
 use crate::walls::{Body, BodyHandle, Motion};
 use crate::{Aabb, sort};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use feedtwin_contact_sdk::{ContactLaw, MaterialTable};
 use nalgebra::UnitQuaternion;
-use rayon::prelude::*;
 use std::sync::Arc;
+
+mod builder;
+pub use builder::SimulationBuilder;
 
 /// The wall rows' skin as a share of the pair skin. A wall row tracks its own particle's
 /// motion and the surfaces' near it, so it can be thinner than the pair skin (which covers two
 /// moving particles): fewer entries to test each step against more row refreshes; on the
 /// feeder benchmark 0.3 to 0.5 took the fewest instructions per step.
 const WALL_SKIN: f64 = 0.4;
-
-/// Set-up of a [`Simulation`].
-pub struct SimulationBuilder {
-    materials: MaterialTable,
-    law: Arc<dyn ContactLaw>,
-    domain: Aabb,
-    dt: f64,
-    gravity: Vec3,
-    skin: f64,
-    threads: usize,
-    sort_every: u32,
-    limits: Limits,
-}
-
-impl SimulationBuilder {
-    /// A builder for a run of `law` over `materials` in `domain` with time step `dt` (s).
-    /// Defaults: gravity (0, 0, −9.81) m/s², skin 0.4 × the first particle's radius (set it
-    /// explicitly for production), all of rayon's threads, spatial sort every 10th rebuild.
-    pub fn new(materials: MaterialTable, law: Arc<dyn ContactLaw>, domain: Aabb, dt: f64) -> Self {
-        Self {
-            materials,
-            law,
-            domain,
-            dt,
-            gravity: [0.0, 0.0, -9.81],
-            skin: 0.0,
-            threads: 0,
-            sort_every: 10,
-            limits: Limits::default(),
-        }
-    }
-    /// Gravity (m/s²).
-    pub fn gravity(mut self, g: Vec3) -> Self {
-        self.gravity = g;
-        self
-    }
-    /// Neighbour-list skin (m).
-    pub fn skin(mut self, skin: f64) -> Self {
-        self.skin = skin;
-        self
-    }
-    /// Worker threads (0 = rayon's default).
-    pub fn threads(mut self, n: usize) -> Self {
-        self.threads = n;
-        self
-    }
-    /// Spatially sort every `n`-th list rebuild (0 = never).
-    pub fn sort_every(mut self, n: u32) -> Self {
-        self.sort_every = n;
-        self
-    }
-    /// Largest allowed dt / Rayleigh time (default [`guards::DEFAULT_MAX_RAYLEIGH_FRACTION`]).
-    pub fn max_rayleigh_fraction(mut self, f: f64) -> Self {
-        self.limits.max_rayleigh_fraction = f;
-        self
-    }
-    /// Largest allowed |v| dt / R (default [`guards::DEFAULT_RUNAWAY_FRACTION`]).
-    pub fn runaway_fraction(mut self, f: f64) -> Self {
-        self.limits.runaway_fraction = f;
-        self
-    }
-
-    /// Checks the set-up and builds the simulation.
-    pub fn build(self) -> Result<Simulation, CoreError> {
-        let positive = |key: &str, v: f64| {
-            if v > 0.0 && v.is_finite() {
-                Ok(())
-            } else {
-                Err(CoreError::OutOfRange {
-                    key: key.into(),
-                    value: v,
-                    allowed: "> 0".into(),
-                })
-            }
-        };
-        positive("dt", self.dt)?;
-        positive("max_rayleigh_fraction", self.limits.max_rayleigh_fraction)?;
-        positive("runaway_fraction", self.limits.runaway_fraction)?;
-        if self.skin < 0.0 || !self.skin.is_finite() {
-            return Err(CoreError::OutOfRange {
-                key: "skin".into(),
-                value: self.skin,
-                allowed: ">= 0 m".into(),
-            });
-        }
-        let ext = self.domain.extent();
-        if ext.iter().any(|&e| e <= 0.0 || !e.is_finite()) {
-            return Err(CoreError::OutOfRange {
-                key: "domain".into(),
-                value: ext.iter().cloned().fold(f64::INFINITY, f64::min),
-                allowed: "max > min along every axis".into(),
-            });
-        }
-        if self.law.species_count() != self.materials.len() {
-            return Err(CoreError::OutOfRange {
-                key: "law species".into(),
-                value: self.law.species_count() as f64,
-                allowed: format!("{} (the material table's species)", self.materials.len()),
-            });
-        }
-        let pool = if self.threads > 0 {
-            Some(Arc::new(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(self.threads)
-                    .build()
-                    .map_err(|e| CoreError::OutOfRange {
-                        key: format!("threads ({e})"),
-                        value: self.threads as f64,
-                        allowed: ">= 1".into(),
-                    })?,
-            ))
-        } else {
-            None
-        };
-        Ok(Simulation {
-            store: ParticleStore::default(),
-            clumps: ClumpSet::default(),
-            bodies: Vec::new(),
-            law: self.law,
-            materials: self.materials,
-            list: NeighborList::default(),
-            pairs: PairBuffer::default(),
-            walls: WallList::default(),
-            domain: self.domain,
-            gravity: self.gravity,
-            dt: self.dt,
-            skin: self.skin,
-            reach: 0.0,
-            time: 0.0,
-            step: 0,
-            rebuilds: 0,
-            sort_every: self.sort_every,
-            need_rebuild: true,
-            walls_stale: true,
-            forces_valid: false,
-            dt_checked: false,
-            sinks: Vec::new(),
-            sink_log: Vec::new(),
-            limits: self.limits,
-            t_build: 0.0,
-            skin_used: 0.0,
-            pool,
-            templates: Vec::new(),
-            hot: Vec::new(),
-            timing: PhaseTimes::default(),
-        })
-    }
-}
 
 /// Figures of the run so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -285,9 +141,9 @@ impl Simulation {
     }
 
     /// Adds a wall body.
-    pub fn add_body(&mut self, mut body: Body) -> Result<BodyHandle, CoreError> {
+    pub fn add_body(&mut self, mut body: Body) -> Result<BodyHandle, Error> {
         if body.species as usize >= self.materials.len() {
-            return Err(CoreError::UnknownSpecies {
+            return Err(Error::UnknownSpecies {
                 index: body.species as usize,
                 count: self.materials.len(),
             });
@@ -324,7 +180,7 @@ impl Simulation {
     }
 
     /// Inserts a sphere; returns its id.
-    pub fn add_sphere(&mut self, s: &SphereSpec) -> Result<ParticleId, CoreError> {
+    pub fn add_sphere(&mut self, s: &SphereSpec) -> Result<ParticleId, Error> {
         self.check_insert(s.position, s.radius, s.density, s.species)?;
         let id = self.store.push_sphere(s);
         self.inserted();
@@ -354,9 +210,9 @@ impl Simulation {
         omega: Vec3,
         species: u16,
         tag: u32,
-    ) -> Result<usize, CoreError> {
+    ) -> Result<usize, Error> {
         let (t, p) = &self.templates[k];
-        let com = crate::factory::centre_of(t, p);
+        let com = t.centre_of_mass(p);
         for (off, r) in &t.spheres {
             let w = q * nalgebra::Vector3::from(vec3::sub(*off, com));
             self.check_insert(vec3::add(x, [w.x, w.y, w.z]), *r, t.density, species)?;
@@ -368,16 +224,16 @@ impl Simulation {
         Ok(c)
     }
 
-    fn check_insert(&self, p: Vec3, r: f64, rho: f64, species: u16) -> Result<(), CoreError> {
+    fn check_insert(&self, p: Vec3, r: f64, rho: f64, species: u16) -> Result<(), Error> {
         if species as usize >= self.materials.len() {
-            return Err(CoreError::UnknownSpecies {
+            return Err(Error::UnknownSpecies {
                 index: species as usize,
                 count: self.materials.len(),
             });
         }
         for (key, v) in [("radius", r), ("density", rho)] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(CoreError::OutOfRange {
+                return Err(Error::OutOfRange {
                     key: key.into(),
                     value: v,
                     allowed: "> 0".into(),
@@ -385,7 +241,7 @@ impl Simulation {
             }
         }
         if !self.domain.contains(p) {
-            return Err(CoreError::OutsideDomain { position: p });
+            return Err(Error::StartsOutsideDomain { position: p });
         }
         Ok(())
     }
@@ -398,35 +254,18 @@ impl Simulation {
     }
 
     /// Checks the time step against the Rayleigh time of every species present.
-    pub fn check_time_step(&mut self) -> Result<(), CoreError> {
-        let n = self.materials.len();
-        let mut rmin = vec![f64::INFINITY; n];
-        for k in 0..self.store.len() {
-            if self.store.alive[k] != 0 {
-                let s = self.store.species[k] as usize;
-                rmin[s] = rmin[s].min(self.store.radius[k]);
-            }
-        }
-        for (s, &r) in rmin.iter().enumerate() {
-            if !r.is_finite() {
-                continue;
-            }
-            let sp = &self.materials.species()[s];
-            let tr = guards::rayleigh_time(sp, r);
-            let f = self.dt / tr;
-            if f > self.limits.max_rayleigh_fraction {
-                return Err(CoreError::TimeStepTooLarge {
-                    dt: self.dt,
-                    rayleigh: tr,
-                    fraction: f,
-                    limit: self.limits.max_rayleigh_fraction,
-                    species: sp.name.clone(),
-                    radius: r,
-                });
-            }
-        }
+    pub fn check_time_step(&mut self) -> Result<(), Error> {
+        guards::time_step(&self.store, &self.materials, self.dt, &self.limits)?;
         self.dt_checked = true;
         Ok(())
+    }
+
+    /// The time and step the guards name.
+    fn at(&self) -> At {
+        At {
+            time: self.time,
+            step: self.step,
+        }
     }
 
     fn max_radius(&self) -> f64 {
@@ -452,7 +291,7 @@ impl Simulation {
     }
 
     /// Advances `n` steps; stops at the first guard that trips.
-    pub fn run(&mut self, n: u64) -> Result<(), StepError> {
+    pub fn run(&mut self, n: u64) -> Result<(), Error> {
         self.with_pool(|s| {
             for _ in 0..n {
                 s.step_inner()?;
@@ -476,23 +315,20 @@ impl Simulation {
     ///    fixed order ([`crate::contacts`]), clump totals;
     /// 6. second half kick;
     /// 7. guards: non-finite and runaway states.
-    pub fn step(&mut self) -> Result<(), StepError> {
+    pub fn step(&mut self) -> Result<(), Error> {
         self.with_pool(|s| s.step_inner())
     }
 
     /// Makes sure forces for the current state exist (the first half kick needs them).
-    fn prime(&mut self) -> Result<(), StepError> {
+    fn prime(&mut self) -> Result<(), Error> {
         if !self.dt_checked {
-            // NOTE: a set-up error surfaces here as a panic-free StepError would lose its
-            // message; callers check the time step before stepping (studies and tests do),
-            // and step() re-checks so a forgotten call cannot run an unresolved step.
-            if let Err(e) = self.check_time_step() {
-                return Err(StepError::Setup(e.to_string()));
-            }
+            // NOTE: callers check the time step before stepping (studies and tests do); step()
+            // re-checks so a forgotten call cannot run an unresolved step.
+            self.check_time_step()?;
         }
         if !self.forces_valid {
             self.timing.start();
-            self.check_domain()?;
+            guards::domain(&self.store, self.domain, self.at())?;
             self.rebuild();
             self.timing.lap(Phase::Rebuild);
             self.walls
@@ -504,7 +340,7 @@ impl Simulation {
         Ok(())
     }
 
-    fn step_inner(&mut self) -> Result<(), StepError> {
+    fn step_inner(&mut self) -> Result<(), Error> {
         self.prime()?;
         let dt = self.dt;
         self.timing.start();
@@ -522,10 +358,16 @@ impl Simulation {
         self.time = self.step as f64 * dt;
         self.timing.lap(Phase::FirstHalf);
         // 3. sinks.
-        self.apply_sinks();
+        sink::apply(
+            &self.sinks,
+            &mut self.store,
+            &mut self.clumps,
+            self.time,
+            &mut self.sink_log,
+        );
         self.timing.lap(Phase::Sinks);
         // 4. domain and rebuild.
-        let (mut d1, d2) = self.scan_positions()?;
+        let (mut d1, d2) = guards::scan_positions(&self.store, self.domain, self.at())?;
         self.timing.lap(Phase::Scan);
         // A pair's gap shrinks by at most the two particles' displacements, so the list holds
         // while the two largest sum to less than the skin; walls refresh their own rows.
@@ -546,7 +388,7 @@ impl Simulation {
         self.clumps.second_half(&mut self.store, dt);
         self.timing.lap(Phase::SecondHalf);
         // 7. guards.
-        let r = self.check_state();
+        let r = guards::state(&self.store, dt, self.limits.runaway_fraction, self.at());
         self.timing.lap(Phase::Guards);
         r
     }
@@ -567,109 +409,6 @@ impl Simulation {
     pub fn time_phases(&mut self, on: bool) {
         self.timing.set(on);
         self.timing.clear();
-    }
-
-    fn apply_sinks(&mut self) {
-        if self.sinks.is_empty() {
-            return;
-        }
-        let mut taken = Vec::new();
-        for k in 0..self.store.len() {
-            if self.store.alive[k] == 0 {
-                continue;
-            }
-            if let Some(s) = self
-                .sinks
-                .iter()
-                .position(|s| s.region.contains(self.store.x[k]))
-            {
-                taken.push((k, s));
-            }
-        }
-        for (k, s) in taken {
-            let c = self.store.clump[k];
-            let rows: Vec<usize> = if c == NO_CLUMP {
-                vec![k]
-            } else {
-                let cl = &mut self.clumps.clumps[c as usize];
-                cl.removed = true;
-                cl.members
-                    .iter()
-                    .filter_map(|&id| self.store.row(id))
-                    .collect()
-            };
-            for r in rows {
-                if self.store.alive[r] == 0 {
-                    continue;
-                }
-                self.store.alive[r] = 0;
-                self.sink_log.push(SinkRecord {
-                    id: self.store.id[r],
-                    mass: self.store.own_mass[r],
-                    time: self.time,
-                    tag: self.store.tag[r],
-                    sink: s as u16,
-                });
-            }
-        }
-    }
-
-    fn check_domain(&self) -> Result<(), StepError> {
-        let d = self.domain;
-        let st = &self.store;
-        let bad = (0..st.len())
-            .into_par_iter()
-            .find_first(|&k| st.alive[k] != 0 && !d.contains(st.x[k]));
-        match bad {
-            None => Ok(()),
-            Some(k) if !st.x[k].iter().chain(st.v[k].iter()).all(|c| c.is_finite()) => {
-                Err(StepError::NonFinite {
-                    id: st.id[k],
-                    time: self.time,
-                    step: self.step,
-                    position: st.x[k],
-                    velocity: st.v[k],
-                })
-            }
-            Some(k) => Err(StepError::OutsideDomain {
-                id: st.id[k],
-                position: st.x[k],
-                time: self.time,
-                step: self.step,
-                domain_min: d.min,
-                domain_max: d.max,
-            }),
-        }
-    }
-
-    /// One pass over the particles: the first one outside the domain (an error) and the two
-    /// largest displacements since the last build (m).
-    fn scan_positions(&self) -> Result<(f64, f64), StepError> {
-        let st = &self.store;
-        let d = self.domain;
-        let top2 = |a: (f64, f64), b: (f64, f64)| {
-            if a.0 >= b.0 {
-                (a.0, a.1.max(b.0))
-            } else {
-                (b.0, b.1.max(a.0))
-            }
-        };
-        let (outside, (m1, m2)) =
-            st.x.par_iter()
-                .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
-                .with_min_len(2048)
-                .map(|(&x, (&xb, &a))| {
-                    if a == 0 {
-                        return (false, (0.0, 0.0));
-                    }
-                    (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0))
-                })
-                .reduce(|| (false, (0.0, 0.0)), |a, b| (a.0 | b.0, top2(a.1, b.1)));
-        if outside {
-            // NOTE: NaN fails `contains` too; check_domain names the cause.
-            self.check_domain()?;
-        }
-        Ok((m1.sqrt(), m2.sqrt()))
     }
 
     /// Rebuilds the neighbour list now (sorting if due), and the wall list if stale (the
@@ -737,7 +476,7 @@ impl Simulation {
         self.store.force = force;
         self.store.torque = torque;
         self.timing.lap(Phase::Pairs);
-        wall_contacts::wall_geometry(
+        walls::wall_geometry(
             &self.store,
             &self.bodies,
             &mut self.walls,
@@ -746,7 +485,7 @@ impl Simulation {
             self.step,
         );
         self.timing.lap(Phase::WallGeometry);
-        wall_contacts::wall_forces(
+        walls::wall_forces(
             &self.store,
             &self.bodies,
             &mut self.walls,
@@ -759,53 +498,6 @@ impl Simulation {
         self.timing.lap(Phase::Merge);
         self.clumps.gather(&self.store);
         self.timing.lap(Phase::Clumps);
-    }
-
-    fn check_state(&self) -> Result<(), StepError> {
-        let st = &self.store;
-        let dt = self.dt;
-        let lim = self.limits.runaway_fraction;
-        // Fast path: one pass over zipped columns; `!(a <= b)` is also true for NaN.
-        let lim2 = lim * lim / (dt * dt);
-        let any_bad =
-            st.v.par_iter()
-                .zip(st.x.par_iter())
-                .zip(st.radius.par_iter().zip(st.alive.par_iter()))
-                .with_min_len(2048)
-                .any(|((v, x), (&r, &a))| {
-                    a != 0 && !(vec3::norm2(*v) <= lim2 * r * r && (x[0] + x[1] + x[2]).is_finite())
-                });
-        if !any_bad {
-            return Ok(());
-        }
-        let bad = (0..st.len()).into_par_iter().find_first(|&k| {
-            if st.alive[k] == 0 {
-                return false;
-            }
-            let (x, v) = (st.x[k], st.v[k]);
-            let finite = x.iter().chain(v.iter()).all(|c| c.is_finite());
-            !finite || vec3::norm(v) * dt > lim * st.radius[k]
-        });
-        let Some(k) = bad else { return Ok(()) };
-        let (x, v) = (st.x[k], st.v[k]);
-        if !x.iter().chain(v.iter()).all(|c| c.is_finite()) {
-            return Err(StepError::NonFinite {
-                id: st.id[k],
-                time: self.time,
-                step: self.step,
-                position: x,
-                velocity: v,
-            });
-        }
-        let speed = vec3::norm(v);
-        Err(StepError::Runaway {
-            id: st.id[k],
-            speed,
-            fraction: speed * dt / st.radius[k],
-            limit: lim,
-            time: self.time,
-            step: self.step,
-        })
     }
 
     /// Figures of the run so far.
@@ -848,7 +540,7 @@ impl Simulation {
                 continue;
             }
             let c = st.clump[i];
-            let centre = if c == crate::particles::NO_CLUMP {
+            let centre = if c == NO_CLUMP {
                 st.x[i]
             } else {
                 self.clumps.clumps[c as usize].x
@@ -954,71 +646,4 @@ impl Simulation {
                 )
             })
     }
-}
-
-// NOTE: first_half and second_half stay two functions: one kick with a drift flag measured 2.3 %
-// more instructions per step on the sheared-box benchmark (callgrind).
-fn first_half(st: &mut ParticleStore, dt: f64) {
-    let h = 0.5 * dt;
-    let ParticleStore {
-        x,
-        v,
-        omega,
-        force,
-        torque,
-        inv_mass,
-        inv_inertia,
-        clump,
-        alive,
-        ..
-    } = st;
-    let fixed = force
-        .par_iter()
-        .zip(torque.par_iter())
-        .zip(inv_mass.par_iter().zip(inv_inertia.par_iter()));
-    let flags = clump.par_iter().zip(alive.par_iter());
-    x.par_iter_mut()
-        .zip(v.par_iter_mut())
-        .zip(omega.par_iter_mut())
-        .zip(fixed.zip(flags))
-        .with_min_len(1024)
-        .for_each(|(((x, v), w), (((f, t), (&im, &ii)), (&c, &a)))| {
-            if a == 0 || c != NO_CLUMP {
-                return;
-            }
-            *v = vec3::axpy(*v, h * im, *f);
-            *w = vec3::axpy(*w, h * ii, *t);
-            *x = vec3::axpy(*x, dt, *v);
-        });
-}
-
-fn second_half(st: &mut ParticleStore, dt: f64) {
-    let h = 0.5 * dt;
-    let ParticleStore {
-        v,
-        omega,
-        force,
-        torque,
-        inv_mass,
-        inv_inertia,
-        clump,
-        alive,
-        ..
-    } = st;
-    let fixed = force
-        .par_iter()
-        .zip(torque.par_iter())
-        .zip(inv_mass.par_iter().zip(inv_inertia.par_iter()));
-    let flags = clump.par_iter().zip(alive.par_iter());
-    v.par_iter_mut()
-        .zip(omega.par_iter_mut())
-        .zip(fixed.zip(flags))
-        .with_min_len(1024)
-        .for_each(|((v, w), (((f, t), (&im, &ii)), (&c, &a)))| {
-            if a == 0 || c != NO_CLUMP {
-                return;
-            }
-            *v = vec3::axpy(*v, h * im, *f);
-            *w = vec3::axpy(*w, h * ii, *t);
-        });
 }

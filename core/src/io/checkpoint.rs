@@ -7,18 +7,19 @@
 //! by building the same simulation from its study file and calling [`Simulation::restore`],
 //! which checks that the configuration matches the file's header: time step, species, bodies
 //! with their fingerprints ([`crate::Body::fingerprint`], so a mesh made finer or coarser
-//! since is refused), history length and [`crate::TRAJECTORY_VERSION`].
+//! since is refused), history length, [`crate::TRAJECTORY_VERSION`] and
+//! [`crate::SOURCE_HASH`] (so a checkpoint of an engine built from other sources is refused).
 
 use crate::clumps::Clump;
-use crate::error::CoreError;
+use crate::error::Error;
+use crate::io::atomic::write_atomic;
 use crate::sim::Simulation;
 use crate::sink::SinkRecord;
-use crate::vtk::write_atomic;
 use crate::walls::Motion;
 use nalgebra::{Quaternion, UnitQuaternion};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FTWNCKP6";
+const MAGIC: &[u8; 8] = b"FTWNCKP7";
 
 #[derive(Default)]
 struct W(Vec<u8>);
@@ -57,57 +58,51 @@ struct R<'a> {
 }
 
 impl R<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], CoreError> {
+    fn take(&mut self, n: usize) -> Result<&[u8], Error> {
         if self.at + n > self.b.len() {
-            return Err(CoreError::Checkpoint(format!(
-                "truncated at byte {}",
-                self.at
-            )));
+            return Err(Error::Checkpoint(format!("truncated at byte {}", self.at)));
         }
         let s = &self.b[self.at..self.at + n];
         self.at += n;
         Ok(s)
     }
-    fn u8(&mut self) -> Result<u8, CoreError> {
+    fn u8(&mut self) -> Result<u8, Error> {
         Ok(self.take(1)?[0])
     }
-    fn u16(&mut self) -> Result<u16, CoreError> {
+    fn u16(&mut self) -> Result<u16, Error> {
         Ok(u16::from_le_bytes(
             self.take(2)?.try_into().unwrap_or_default(),
         ))
     }
-    fn u32(&mut self) -> Result<u32, CoreError> {
+    fn u32(&mut self) -> Result<u32, Error> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().unwrap_or_default(),
         ))
     }
-    fn u64(&mut self) -> Result<u64, CoreError> {
+    fn u64(&mut self) -> Result<u64, Error> {
         Ok(u64::from_le_bytes(
             self.take(8)?.try_into().unwrap_or_default(),
         ))
     }
-    fn f64(&mut self) -> Result<f64, CoreError> {
+    fn f64(&mut self) -> Result<f64, Error> {
         Ok(f64::from_le_bytes(
             self.take(8)?.try_into().unwrap_or_default(),
         ))
     }
-    fn v3(&mut self) -> Result<[f64; 3], CoreError> {
+    fn v3(&mut self) -> Result<[f64; 3], Error> {
         Ok([self.f64()?, self.f64()?, self.f64()?])
     }
-    fn len(&mut self) -> Result<usize, CoreError> {
+    fn len(&mut self) -> Result<usize, Error> {
         let n = self.u64()? as usize;
         if n > self.b.len() {
-            return Err(CoreError::Checkpoint(format!(
+            return Err(Error::Checkpoint(format!(
                 "implausible length {n} at byte {}",
                 self.at
             )));
         }
         Ok(n)
     }
-    fn vec<T>(
-        &mut self,
-        f: impl Fn(&mut Self) -> Result<T, CoreError>,
-    ) -> Result<Vec<T>, CoreError> {
+    fn vec<T>(&mut self, f: impl Fn(&mut Self) -> Result<T, Error>) -> Result<Vec<T>, Error> {
         let n = self.len()?;
         (0..n).map(|_| f(self)).collect()
     }
@@ -124,6 +119,7 @@ impl Simulation {
         w.u32(self.bodies.len() as u32);
         w.u32(self.history_len() as u32);
         w.u32(crate::TRAJECTORY_VERSION);
+        w.0.extend_from_slice(crate::SOURCE_HASH.as_bytes());
         for b in &self.bodies {
             w.u64(b.fingerprint());
         }
@@ -221,28 +217,28 @@ impl Simulation {
     }
 
     /// Writes a checkpoint to `path` atomically.
-    pub fn write_checkpoint(&self, path: &Path) -> Result<(), CoreError> {
+    pub fn write_checkpoint(&self, path: &Path) -> Result<(), Error> {
         write_atomic(path, &self.checkpoint_bytes())
     }
 
     /// Restores the state saved by [`Simulation::write_checkpoint`] into a simulation built
     /// with the same configuration.
-    pub fn restore(&mut self, path: &Path) -> Result<(), CoreError> {
-        let bytes = std::fs::read(path).map_err(|e| CoreError::Io {
+    pub fn restore(&mut self, path: &Path) -> Result<(), Error> {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
         self.restore_bytes(&bytes).map_err(|e| match e {
-            CoreError::Checkpoint(m) => CoreError::Checkpoint(format!("{}: {m}", path.display())),
+            Error::Checkpoint(m) => Error::Checkpoint(format!("{}: {m}", path.display())),
             e => e,
         })
     }
 
     /// Restores from checkpoint bytes.
-    pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<(), CoreError> {
+    pub fn restore_bytes(&mut self, bytes: &[u8]) -> Result<(), Error> {
         let mut r = R { b: bytes, at: 0 };
         if r.take(8)? != MAGIC {
-            return Err(CoreError::Checkpoint(
+            return Err(Error::Checkpoint(
                 "not a feedtwin checkpoint (bad magic)".into(),
             ));
         }
@@ -251,7 +247,7 @@ impl Simulation {
         let nb = r.u32()? as usize;
         let stride = r.u32()? as usize;
         let mismatch = |what: &str, file: String, here: String| {
-            Err(CoreError::Checkpoint(format!(
+            Err(Error::Checkpoint(format!(
                 "{what} differs: checkpoint has {file}, this simulation has {here}"
             )))
         };
@@ -287,9 +283,20 @@ impl Simulation {
                 crate::TRAJECTORY_VERSION.to_string(),
             );
         }
+        let hash = r.take(crate::SOURCE_HASH.len())?;
+        if hash != crate::SOURCE_HASH.as_bytes() {
+            return mismatch(
+                "engine and law sources",
+                format!("hash {}", String::from_utf8_lossy(hash)),
+                format!(
+                    "hash {} (built from other sources; start the run over)",
+                    crate::SOURCE_HASH
+                ),
+            );
+        }
         for b in &self.bodies {
             if r.u64()? != b.fingerprint() {
-                return Err(CoreError::Checkpoint(format!(
+                return Err(Error::Checkpoint(format!(
                     "the surface or motion of body `{}` differs from the checkpoint's",
                     b.name
                 )));
@@ -402,7 +409,7 @@ impl Simulation {
         }
         self.sink_log = log;
         if r.at != bytes.len() {
-            return Err(CoreError::Checkpoint(format!(
+            return Err(Error::Checkpoint(format!(
                 "{} trailing bytes",
                 bytes.len() - r.at
             )));

@@ -25,81 +25,11 @@ use std::ffi::{CStr, c_char, c_void};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
-/// Why a plugin could not be loaded or used, one variant per cause.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum PluginError {
-    /// No file at the path.
-    #[error("plugin file `{}` does not exist", path.display())]
-    FileMissing {
-        /// The path given.
-        path: PathBuf,
-    },
-    /// The file exists but the dynamic loader refused it.
-    #[error("`{}` is not a loadable shared library: {message}", path.display())]
-    NotALibrary {
-        /// The path given.
-        path: PathBuf,
-        /// The loader's message.
-        message: String,
-    },
-    /// The library does not export the entry symbol.
-    #[error("`{}` does not export `{symbol}`: not a feedtwin contact plugin (or built for another ABI)", path.display())]
-    SymbolMissing {
-        /// The path given.
-        path: PathBuf,
-        /// The symbol looked for.
-        symbol: &'static str,
-    },
-    /// The plugin was built against another ABI version.
-    #[error("`{}` was built for contact-plugin ABI version {found}, this host implements version {expected}; rebuild it against this feedtwin-contact-sdk", path.display())]
-    AbiMismatch {
-        /// The path given.
-        path: PathBuf,
-        /// The host's version.
-        expected: u32,
-        /// The plugin's version.
-        found: u32,
-    },
-    /// The descriptor is malformed (a required entry is null, a name is missing, a default
-    /// lies outside its range, ...).
-    #[error("`{}` has an invalid descriptor: {message}", path.display())]
-    InvalidMetadata {
-        /// The path given.
-        path: PathBuf,
-        /// What is wrong.
-        message: String,
-    },
-    /// `create` refused the parameters or the material table.
-    #[error("plugin `{plugin}` refused its parameters: {message}")]
-    InvalidParameters {
-        /// Plugin name.
-        plugin: String,
-        /// The plugin's message.
-        message: String,
-    },
-    /// An entry returned an error code.
-    #[error("plugin `{plugin}` failed in `{entry}` with code {code}: {message}")]
-    Runtime {
-        /// Plugin name.
-        plugin: String,
-        /// The entry that failed.
-        entry: &'static str,
-        /// The status code.
-        code: i32,
-        /// The plugin's message.
-        message: String,
-    },
-    /// A panic was caught inside the plugin.
-    #[error("plugin `{plugin}` panicked in `{entry}`: {message}")]
-    Panic {
-        /// Plugin name.
-        plugin: String,
-        /// The entry that panicked.
-        entry: &'static str,
-        /// The panic message.
-        message: String,
-    },
-}
+use crate::Error;
+
+pub mod compose;
+// Former path of the plugin error, kept for downstream crates until they use `crate::Error`.
+pub use crate::PluginError;
 
 /// The physical effect a plugin declares itself to be.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -239,10 +169,10 @@ unsafe fn text(p: *const c_char) -> Option<String> {
 impl Plugin {
     /// Loads the plugin at `path` once per process (a second call returns the same plugin),
     /// checking the ABI version before reading anything else of the descriptor.
-    pub fn load(path: impl AsRef<Path>) -> Result<Arc<Plugin>, PluginError> {
+    pub fn load(path: impl AsRef<Path>) -> Result<Arc<Plugin>, Error> {
         let path = path.as_ref();
         if !path.is_file() {
-            return Err(PluginError::FileMissing { path: path.into() });
+            return Err(Error::FileMissing { path: path.into() });
         }
         let key = path.canonicalize().unwrap_or_else(|_| path.into());
         let mut reg = registry().lock().unwrap_or_else(|e| e.into_inner());
@@ -254,11 +184,11 @@ impl Plugin {
         Ok(p)
     }
 
-    fn open(path: &Path) -> Result<Plugin, PluginError> {
+    fn open(path: &Path) -> Result<Plugin, Error> {
         // SAFETY: loading runs the library's initialisers. A feedtwin plugin has none beyond
         // Rust's std set-up; loading an arbitrary library is the user's explicit choice of path.
         let library =
-            unsafe { libloading::Library::new(path) }.map_err(|e| PluginError::NotALibrary {
+            unsafe { libloading::Library::new(path) }.map_err(|e| Error::NotALibrary {
                 path: path.into(),
                 message: e.to_string(),
             })?;
@@ -267,12 +197,12 @@ impl Plugin {
         let entry: abi::EntryFn = unsafe {
             *library
                 .get::<abi::EntryFn>(abi::ENTRY_SYMBOL.as_bytes())
-                .map_err(|_| PluginError::SymbolMissing {
+                .map_err(|_| Error::SymbolMissing {
                     path: path.into(),
                     symbol: abi::ENTRY_SYMBOL,
                 })?
         };
-        let invalid = |message: String| PluginError::InvalidMetadata {
+        let invalid = |message: String| Error::InvalidMetadata {
             path: path.into(),
             message,
         };
@@ -285,7 +215,7 @@ impl Plugin {
         // before knowing the rest of the layout.
         let found = unsafe { std::ptr::read(vt as *const u32) };
         if found != abi::ABI_VERSION {
-            return Err(PluginError::AbiMismatch {
+            return Err(Error::AbiMismatch {
                 path: path.into(),
                 expected: abi::ABI_VERSION,
                 found,
@@ -363,7 +293,7 @@ impl Plugin {
         self: &Arc<Self>,
         params_toml: &str,
         materials: &MaterialTable,
-    ) -> Result<PluginLaw, PluginError> {
+    ) -> Result<PluginLaw, Error> {
         let species: Vec<SpeciesC> = materials
             .species()
             .iter()
@@ -412,7 +342,7 @@ impl Plugin {
         };
         if code != status::OK {
             return Err(if code == status::INVALID_PARAMS {
-                PluginError::InvalidParameters {
+                Error::InvalidParameters {
                     plugin: self.info.name.clone(),
                     message: msg.text(),
                 }
@@ -439,16 +369,16 @@ impl Plugin {
         Ok(law)
     }
 
-    fn failure(&self, entry: &'static str, code: i32, msg: &Msg) -> PluginError {
+    fn failure(&self, entry: &'static str, code: i32, msg: &Msg) -> Error {
         let message = msg.text();
         if code == status::PANIC {
-            PluginError::Panic {
+            Error::Panic {
                 plugin: self.info.name.clone(),
                 entry,
                 message,
             }
         } else {
-            PluginError::Runtime {
+            Error::Runtime {
                 plugin: self.info.name.clone(),
                 entry,
                 code,
@@ -497,7 +427,7 @@ pub struct PluginLaw {
     history_len: usize,
     species: usize,
     name: String,
-    error: OnceLock<PluginError>,
+    error: OnceLock<Error>,
     // NOTE: after `state` so the plugin (and its library) outlive the state in every order of
     // drop; `Drop` destroys the state first anyway.
     plugin: Arc<Plugin>,
@@ -533,7 +463,7 @@ impl PluginLaw {
     }
 
     /// The first error the plugin reported from [`ContactLaw::compute`], if any.
-    pub fn error(&self) -> Option<&PluginError> {
+    pub fn error(&self) -> Option<&Error> {
         self.error.get()
     }
 
@@ -543,7 +473,7 @@ impl PluginLaw {
         b: &ContactBatch<'_>,
         history: &mut [f64],
         out: &mut ContactOutput<'_>,
-    ) -> Result<(), PluginError> {
+    ) -> Result<(), Error> {
         self.call_compute(b, history, out, None)
     }
 
@@ -556,7 +486,7 @@ impl PluginLaw {
         out: &mut ContactOutput<'_>,
         f_repulsive: &mut [f64],
         k_normal: &mut [f64],
-    ) -> Result<(), PluginError> {
+    ) -> Result<(), Error> {
         self.call_compute(b, history, out, Some((f_repulsive, k_normal)))
     }
 
@@ -566,9 +496,9 @@ impl PluginLaw {
         history: &mut [f64],
         out: &mut ContactOutput<'_>,
         extra: Option<(&mut [f64], &mut [f64])>,
-    ) -> Result<(), PluginError> {
+    ) -> Result<(), Error> {
         let n = b.len();
-        let runtime = |message: String| PluginError::Runtime {
+        let runtime = |message: String| Error::Runtime {
             plugin: self.name.clone(),
             entry: "compute",
             code: status::RUNTIME_ERROR,
@@ -655,7 +585,7 @@ impl PluginLaw {
         &self,
         entry: &'static str,
         f: impl FnOnce(*mut f64, *mut ErrorBuf) -> i32,
-    ) -> Result<f64, PluginError> {
+    ) -> Result<f64, Error> {
         let mut buf = [0u8; ERR_CAP];
         let mut msg = Msg::on(&mut buf);
         let mut out = f64::NAN;
@@ -668,14 +598,14 @@ impl PluginLaw {
     }
 
     /// [`ContactLaw::reach`] with the plugin's error.
-    pub fn try_reach(&self, r_eff_max: f64) -> Result<f64, PluginError> {
+    pub fn try_reach(&self, r_eff_max: f64) -> Result<f64, Error> {
         self.scalar("reach", |out, err| {
             // SAFETY: `state` is live; `out` and `err` are valid for the call.
             unsafe { (self.plugin.entries.reach)(self.state, r_eff_max, out, err) }
         })
     }
 
-    fn record(&self, e: PluginError) {
+    fn record(&self, e: Error) {
         let _ = self.error.set(e);
     }
 }
@@ -693,7 +623,7 @@ impl ContactLaw for PluginLaw {
         match self.try_reach(r_eff_max) {
             Ok(r) if r.is_finite() && r >= 0.0 => r,
             Ok(r) => {
-                self.record(PluginError::Runtime {
+                self.record(Error::Runtime {
                     plugin: self.name.clone(),
                     entry: "reach",
                     code: status::RUNTIME_ERROR,

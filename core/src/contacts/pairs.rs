@@ -1,26 +1,14 @@
-//! Contact forces: the pair stage (every pair of the neighbour list evaluated once, in batches,
-//! with Newton's third law), the wall stage (every particle–wall candidate likewise), and the
-//! merge that completes each particle's sum in a fixed order.
-//!
-//! The list is cut into blocks of whole rows with about equal entries: at least [`TASK`]
-//! entries, about [`PAIR_TASKS`] blocks, a partition fixed by the list and not by the thread
-//! count. A block adds each contact at once to both particles when they lie in its own rows or
-//! the next block's, where the partners of spatially sorted rows almost all are; a term for a
-//! row further on is held in a per-(block, owner) buffer. Even blocks run first, then odd
-//! ones, so the blocks that run together never write the same row. The merge then adds, per
-//! particle, the held terms in block order and its wall contacts in list order. Every particle
-//! thus sums the same terms in the same order however rayon schedules the blocks, so 1 and 2
-//! threads give bit-identical trajectories, and no pass over all pairs follows the pair stage.
+//! The pair stage: every pair of the neighbour list evaluated once, in batches, with
+//! Newton's third law, each contact added at once to the particles of its block and the next,
+//! the rest held for the merge ([`crate::contacts`] describes the blocks).
 
+use crate::contacts::batch::{BATCH, Compact, Gather};
 use crate::neighbors::NeighborList;
 use crate::particles::ParticleStore;
-use crate::wall_contacts::WallList;
+use feedtwin_contact_sdk::ContactLaw;
 use feedtwin_contact_sdk::vec3::{self, Vec3};
-use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput};
 use rayon::prelude::*;
 
-/// Contacts per law call: large enough to amortise the call, small enough for L1.
-pub const BATCH: usize = 64;
 /// The fewest entries per block of the pair stage: small enough that a feeder's few thousand
 /// particles make several blocks for two threads to share (the quick feeder ran 20 % faster
 /// on two threads with 1024 than with 4096), large enough that a block's partners stay mostly
@@ -30,52 +18,6 @@ pub(crate) const TASK: usize = 1024;
 /// balance, while a block stays wider than the partner range of sorted rows (no term was held
 /// on the sheared box at 20 000 particles).
 const PAIR_TASKS: usize = 16;
-
-/// Per-contact results of one stage, one slot per list entry.
-#[derive(Debug, Clone, Default)]
-pub struct ForceBuffer {
-    /// Force on i (N).
-    pub force: Vec<Vec3>,
-    /// Torque on i (N m), including the moment of the force.
-    pub torque_i: Vec<Vec3>,
-    /// Torque on j (N m), including the moment of the opposite force.
-    pub torque_j: Vec<Vec3>,
-    /// Signed normal force (N).
-    pub f_normal: Vec<f64>,
-    /// 1 while in contact.
-    pub keep: Vec<u8>,
-}
-
-impl ForceBuffer {
-    /// Resizes to `n` slots.
-    pub fn resize(&mut self, n: usize) {
-        // NOTE: grow to a little above n rather than by doubling: this buffer is the largest
-        // per-pair allocation, and the list length changes by a few percent between builds.
-        if n > self.force.capacity() {
-            let extra = n + n / 16 - self.force.len();
-            self.force.reserve_exact(extra);
-            self.torque_i.reserve_exact(extra);
-            self.torque_j.reserve_exact(extra);
-            self.keep.reserve_exact(extra);
-            self.f_normal.reserve_exact(extra);
-        }
-        self.force.resize(n, [0.0; 3]);
-        self.torque_i.resize(n, [0.0; 3]);
-        self.torque_j.resize(n, [0.0; 3]);
-        self.keep.resize(n, 0);
-        self.f_normal.resize(n, 0.0);
-    }
-
-    /// Bytes held.
-    pub fn bytes(&self) -> usize {
-        self.force.len() * (3 * 24 + 1) + 8 * self.f_normal.len()
-    }
-
-    /// Number of slots in contact.
-    pub fn active(&self) -> usize {
-        self.keep.iter().filter(|&&k| k != 0).count()
-    }
-}
 
 /// A contribution to a particle beyond the reach of the block that computed it, held until the merge.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -97,9 +39,9 @@ pub struct PairBuffer {
     /// 1 while in contact.
     pub keep: Vec<u8>,
     /// `spill[t][u]`: what block t holds for rows of block u beyond its reach, in pair order.
-    spill: Vec<Vec<Vec<Spill>>>,
+    pub(crate) spill: Vec<Vec<Vec<Spill>>>,
     /// `owned[t]..owned[t + 1]` are the rows of block t; the last entry is the row count.
-    owned: Vec<u32>,
+    pub(crate) owned: Vec<u32>,
     /// The first list entry of each block; the last entry is the list length.
     first_pair: Vec<usize>,
     /// Fewest entries per block (0 = [`TASK`]).
@@ -172,7 +114,11 @@ impl PairBuffer {
 
 /// Cuts `s` into consecutive pieces at `bounds` (ascending, relative to `bounds[0]`), times
 /// `scale` elements per bound unit.
-fn split_at_bounds<'a, T>(mut s: &'a mut [T], bounds: &[usize], scale: usize) -> Vec<&'a mut [T]> {
+pub(crate) fn split_at_bounds<'a, T>(
+    mut s: &'a mut [T],
+    bounds: &[usize],
+    scale: usize,
+) -> Vec<&'a mut [T]> {
     let mut out = Vec::with_capacity(bounds.len().saturating_sub(1));
     for w in bounds.windows(2) {
         let (a, rest) = std::mem::take(&mut s).split_at_mut((w[1] - w[0]) * scale);
@@ -228,215 +174,39 @@ impl Accum<'_> {
     }
 }
 
-pub(crate) struct Gather {
-    pub(crate) delta: [f64; BATCH],
-    pub(crate) normal: [Vec3; BATCH],
-    pub(crate) v_rel: [Vec3; BATCH],
-    pub(crate) w_rel: [Vec3; BATCH],
-    pub(crate) r_eff: [f64; BATCH],
-    pub(crate) m_eff: [f64; BATCH],
-    pub(crate) arm_i: [f64; BATCH],
-    pub(crate) arm_j: [f64; BATCH],
-    pub(crate) inv_i: [f64; BATCH],
-    pub(crate) inv_j: [f64; BATCH],
-    pub(crate) pair: [u32; BATCH],
-}
-
-impl Gather {
-    pub(crate) fn new() -> Self {
-        Self {
-            delta: [0.0; BATCH],
-            normal: [[0.0; 3]; BATCH],
-            v_rel: [[0.0; 3]; BATCH],
-            w_rel: [[0.0; 3]; BATCH],
-            r_eff: [0.0; BATCH],
-            m_eff: [0.0; BATCH],
-            arm_i: [0.0; BATCH],
-            arm_j: [0.0; BATCH],
-            inv_i: [0.0; BATCH],
-            inv_j: [0.0; BATCH],
-            pair: [0; BATCH],
-        }
-    }
-
-    pub(crate) fn batch(&self, n: usize, dt: f64) -> ContactBatch<'_> {
-        ContactBatch {
-            delta: &self.delta[..n],
-            normal: &self.normal[..n],
-            v_rel: &self.v_rel[..n],
-            w_rel: &self.w_rel[..n],
-            r_eff: &self.r_eff[..n],
-            m_eff: &self.m_eff[..n],
-            arm_i: &self.arm_i[..n],
-            arm_j: &self.arm_j[..n],
-            inv_inertia_i: &self.inv_i[..n],
-            inv_inertia_j: &self.inv_j[..n],
-            pair: &self.pair[..n],
-            dt,
-        }
-    }
-}
-
-/// The contacts of one batch that are within reach, packed: their slots in the task, their
-/// history copied in, and the law's outputs before they are scattered back.
-pub(crate) struct Compact {
-    pub(crate) n: usize,
-    stride: usize,
-    pub(crate) slot: [u32; BATCH],
-    pub(crate) row_i: [u32; BATCH],
-    row_j: [u32; BATCH],
-    history: Vec<f64>,
-    pub(crate) force: [Vec3; BATCH],
-    pub(crate) torque_i: [Vec3; BATCH],
-    pub(crate) torque_j: [Vec3; BATCH],
-    pub(crate) f_normal: [f64; BATCH],
-    pub(crate) keep: [u8; BATCH],
-}
-
-impl Compact {
-    pub(crate) fn new(stride: usize) -> Self {
-        Self {
-            n: 0,
-            stride,
-            slot: [0; BATCH],
-            row_i: [0; BATCH],
-            row_j: [0; BATCH],
-            history: vec![0.0; BATCH * stride],
-            force: [[0.0; 3]; BATCH],
-            torque_i: [[0.0; 3]; BATCH],
-            torque_j: [[0.0; 3]; BATCH],
-            f_normal: [0.0; BATCH],
-            keep: [0; BATCH],
-        }
-    }
-
-    #[inline(always)]
-    pub(crate) fn push(&mut self, slot: usize, i: usize, j: usize, h: &[f64]) {
-        let k = self.n.min(BATCH - 1);
-        self.slot[k] = slot as u32;
-        self.row_i[k] = i as u32;
-        self.row_j[k] = j as u32;
-        copy_history(&mut self.history[k * self.stride..(k + 1) * self.stride], h);
-        self.n += 1;
-    }
-
-    /// Evaluates the packed contacts with `g` as input; returns how many there are. The
-    /// caller scatters the outputs, then calls [`Compact::scatter_history`] and
-    /// [`Compact::clear`].
-    pub(crate) fn compute(&mut self, g: &Gather, law: &dyn ContactLaw, dt: f64) -> usize {
-        let n = self.n.min(BATCH);
-        if n == 0 {
-            return 0;
-        }
-        let mut out = ContactOutput {
-            force: &mut self.force[..n],
-            torque_i: &mut self.torque_i[..n],
-            torque_j: &mut self.torque_j[..n],
-            f_normal: &mut self.f_normal[..n],
-            keep: &mut self.keep[..n],
-        };
-        law.compute(
-            &g.batch(n, dt),
-            &mut self.history[..n * self.stride],
-            &mut out,
-        );
-        n
-    }
-
-    /// Copies the packed history back to slots `slot[k]` of `h`.
-    #[inline(always)]
-    pub(crate) fn scatter_history(&self, n: usize, h: &mut [f64]) {
-        let st = self.stride;
-        for k in 0..n {
-            let q = self.slot[k] as usize;
-            copy_history(
-                &mut h[q * st..(q + 1) * st],
-                &self.history[k * st..(k + 1) * st],
+/// Evaluates the packed pairs of `c`, stores each force and flag in its slot, adds the contacts
+/// (with the moments of the force about each centre in the torques) to their two particles
+/// through `acc`, j first, in pair order, and scatters the history back.
+fn flush(
+    c: &mut Compact,
+    g: &Gather,
+    law: &dyn ContactLaw,
+    dt: f64,
+    fo: &mut [Vec3],
+    kp: &mut [u8],
+    h: &mut [f64],
+    acc: &mut Accum<'_>,
+) {
+    let n = c.compute(g, law, dt);
+    for k in 0..n {
+        let q = c.slot[k] as usize;
+        let f = c.force[k];
+        fo[q] = f;
+        kp[q] = c.keep[k];
+        if c.keep[k] != 0 {
+            let nxf = vec3::cross(g.normal[k], f);
+            let (i, j) = (c.row_i[k] as usize, c.row_j[k] as usize);
+            acc.add_pair(
+                i,
+                j,
+                f,
+                vec3::axpy(c.torque_i[k], -g.arm_i[k], nxf),
+                vec3::axpy(c.torque_j[k], -g.arm_j[k], nxf),
             );
         }
     }
-
-    pub(crate) fn clear(&mut self) {
-        self.n = 0;
-    }
-
-    /// Evaluates the packed pairs, stores each force and flag in its slot, adds the contacts
-    /// (with the moments of the force about each centre in the torques) to their two particles
-    /// through `acc`, j first, in pair order, and scatters the history back.
-    fn flush(
-        &mut self,
-        g: &Gather,
-        law: &dyn ContactLaw,
-        dt: f64,
-        fo: &mut [Vec3],
-        kp: &mut [u8],
-        h: &mut [f64],
-        acc: &mut Accum<'_>,
-    ) {
-        let n = self.compute(g, law, dt);
-        for k in 0..n {
-            let q = self.slot[k] as usize;
-            let f = self.force[k];
-            fo[q] = f;
-            kp[q] = self.keep[k];
-            if self.keep[k] != 0 {
-                let nxf = vec3::cross(g.normal[k], f);
-                let (i, j) = (self.row_i[k] as usize, self.row_j[k] as usize);
-                acc.add_pair(
-                    i,
-                    j,
-                    f,
-                    vec3::axpy(self.torque_i[k], -g.arm_i[k], nxf),
-                    vec3::axpy(self.torque_j[k], -g.arm_j[k], nxf),
-                );
-            }
-        }
-        self.scatter_history(n, h);
-        self.clear();
-    }
-}
-
-/// Copies a contact's few history slots without a call to `memcpy`, which a runtime length
-/// would otherwise produce for every contact.
-#[inline(always)]
-fn copy_history(dst: &mut [f64], src: &[f64]) {
-    // NOTE: one `copy_from_slice` per length is merged by the optimiser into a single
-    // `memcpy` of runtime length (seen in profiles as 5 % of a step in `memmove`), and so is
-    // a loop. Scalar moves, in blocks of four and then one by one, stay inline moves for the
-    // lengths of the built-in laws (3 to 8); a longer history (a plugin's) is copied whole.
-    let n = dst.len();
-    if n > 8 || src.len() != n {
-        dst.copy_from_slice(src);
-        return;
-    }
-    let mut o = 0;
-    if n >= 4 {
-        dst[0] = src[0];
-        dst[1] = src[1];
-        dst[2] = src[2];
-        dst[3] = src[3];
-        o = 4;
-    }
-    if n == 8 {
-        dst[4] = src[4];
-        dst[5] = src[5];
-        dst[6] = src[6];
-        dst[7] = src[7];
-        return;
-    }
-    match n - o {
-        1 => dst[o] = src[o],
-        2 => {
-            dst[o] = src[o];
-            dst[o + 1] = src[o + 1];
-        }
-        3 => {
-            dst[o] = src[o];
-            dst[o + 1] = src[o + 1];
-            dst[o + 2] = src[o + 2];
-        }
-        _ => {}
-    }
+    c.scatter_history(n, h);
+    c.clear();
 }
 
 /// Spacing (m) of the places where [`prepare`] puts taken particles for the pair stage: far
@@ -445,7 +215,7 @@ const TAKEN_AT: f64 = 1.0e6;
 
 /// Packs centre and radius of every row, the only data the reach test of each listed pair
 /// reads, into one 32-byte record; and starts every particle's force from its weight (zero for
-/// removed rows) and its torque from zero, as the sum of [`pair_stage`] and [`merge`] begins.
+/// removed rows) and its torque from zero, as the sum of [`pair_stage`] and [`crate::contacts::merge`] begins.
 pub fn prepare(store: &mut ParticleStore, hot: &mut Vec<[f64; 4]>, gravity: Vec3) {
     hot.resize(store.len(), [0.0; 4]);
     let ParticleStore {
@@ -495,7 +265,7 @@ type TaskSlices<'a> = (&'a mut [Vec3], &'a mut [u8], &'a mut [f64], Accum<'a>);
 
 /// Evaluates every pair of `list` into `buf` (sized to the list) and adds each contact to the
 /// `force` and `torque` columns (started by [`prepare`]) of its two particles when its block
-/// reaches them, holding the rest for [`merge`]. `store`'s own force and torque columns are not read.
+/// reaches them, holding the rest for [`crate::contacts::merge`]. `store`'s own force and torque columns are not read.
 #[allow(clippy::too_many_arguments)]
 pub fn pair_stage(
     store: &ParticleStore,
@@ -601,11 +371,11 @@ pub fn pair_stage(
                 g.pair[k] = (si + xsp[j] as usize) as u32;
                 c.push(q, i, j, &h[q * stride..(q + 1) * stride]);
                 if c.n == BATCH {
-                    c.flush(&g, law, dt, fo, kp, h, &mut acc);
+                    flush(&mut c, &g, law, dt, fo, kp, h, &mut acc);
                 }
             }
         }
-        c.flush(&g, law, dt, fo, kp, h, &mut acc);
+        flush(&mut c, &g, law, dt, fo, kp, h, &mut acc);
     };
     // Even blocks, then odd ones: a block writes its own rows and the next block's (where
     // most of its partners are, the rows being spatially sorted), so the blocks of one phase
@@ -637,47 +407,4 @@ pub fn pair_stage(
             .with_max_len(1)
             .for_each(|(b, sl)| task(b, sl));
     }
-}
-
-/// Completes each particle's sum after the pair and wall stages: what other blocks held for
-/// it, in block order, then its wall contacts in list order.
-pub fn merge(store: &mut ParticleStore, pairs: &PairBuffer, walls: &WallList) {
-    let ParticleStore {
-        force,
-        torque,
-        alive,
-        ..
-    } = store;
-    let alive = &alive[..];
-    let bounds: Vec<usize> = pairs.owned.iter().map(|&r| r as usize).collect();
-    let spill = &pairs.spill;
-    split_at_bounds(&mut force[..], &bounds, 1)
-        .into_par_iter()
-        .zip(split_at_bounds(&mut torque[..], &bounds, 1))
-        .enumerate()
-        .for_each(|(u, (f, t))| {
-            let r0 = bounds[u];
-            for from in spill {
-                for s in &from[u] {
-                    let k = s.row as usize - r0;
-                    f[k] = vec3::add(f[k], s.force);
-                    t[k] = vec3::add(t[k], s.torque);
-                }
-            }
-            if walls.start.is_empty() {
-                return;
-            }
-            for (k, (f, t)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
-                let i = r0 + k;
-                if alive[i] == 0 {
-                    continue;
-                }
-                for e in walls.start[i] as usize..walls.start[i + 1] as usize {
-                    if walls.out.keep[e] != 0 {
-                        *f = vec3::add(*f, walls.out.force[e]);
-                        *t = vec3::add(*t, walls.out.torque_i[e]);
-                    }
-                }
-            }
-        });
 }

@@ -1,36 +1,16 @@
 //! VTK output for ParaView: particles as legacy-format polydata vertices with id, radius,
 //! velocity, angular velocity, species and tag; walls as triangle polydata. Files are written
-//! to a temporary name and renamed, so a reader never sees a partial file.
+//! through [`crate::io::atomic::write_atomic`], so a reader never sees a partial file.
 
-use crate::CoreError;
+use crate::error::Error;
+use crate::io::atomic::write_atomic;
 use crate::sim::Simulation;
 use crate::walls::tessellate;
 use std::fmt::Write as _;
 use std::path::Path;
 
-fn io_err(path: &Path, e: std::io::Error) -> CoreError {
-    CoreError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
-/// Writes `text` to `path` atomically (temporary file, then rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CoreError> {
-    let tmp = path.with_extension(format!(
-        "{}.tmp",
-        path.extension().and_then(|e| e.to_str()).unwrap_or("")
-    ));
-    // A missing output directory is made rather than refused: `--out a/b/c.toml` means it.
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
-    }
-    std::fs::write(&tmp, bytes).map_err(|e| io_err(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))
-}
-
 /// Writes the alive particles of `sim` to `path` (legacy VTK, ASCII polydata).
-pub fn write_particles(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
+pub fn write_particles(sim: &Simulation, path: &Path) -> Result<(), Error> {
     let st = sim.particles();
     let rows: Vec<usize> = (0..st.len()).filter(|&k| st.alive[k] != 0).collect();
     let n = rows.len();
@@ -83,7 +63,7 @@ pub fn write_particles(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
 
 /// Writes every wall body of `sim`, at its current angle, to `path` as one triangle polydata
 /// with a `body` cell scalar.
-pub fn write_walls(sim: &Simulation, path: &Path) -> Result<(), CoreError> {
+pub fn write_walls(sim: &Simulation, path: &Path) -> Result<(), Error> {
     let mut pts = Vec::new();
     let mut tris = Vec::new();
     let mut body_of = Vec::new();
