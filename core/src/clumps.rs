@@ -215,20 +215,20 @@ pub struct ClumpSet {
 }
 
 impl ClumpSet {
-    /// Inserts a clump of `template` (with `props` precomputed) at centre of mass `x`, with
-    /// orientation `q` (template frame to world), velocity `v` and angular velocity `omega`.
+    /// Inserts a clump of `template` (with `props` precomputed) at `pose`: centre of mass `x`
+    /// and orientation `q` (template frame to world), moving at `motion`: velocity `v` and
+    /// angular velocity `omega`.
     pub fn insert(
         &mut self,
         store: &mut ParticleStore,
         props: &MassProperties,
         template: &ClumpTemplate,
-        x: Vec3,
-        q: UnitQuaternion<f64>,
-        v: Vec3,
-        omega: Vec3,
+        pose: (Vec3, UnitQuaternion<f64>),
+        motion: (Vec3, Vec3),
         species: u16,
         tag: u32,
     ) -> usize {
+        let ((x, q), (v, omega)) = (pose, motion);
         let qp = q * props.frame.inverse();
         let inv_principal = props.principal.map(|m| 1.0 / m);
         let idx = self.clumps.len();

@@ -33,7 +33,8 @@ pub use feedtwin_contact_sdk as sdk;
 pub use feedtwin_contact_sdk::vec3::Vec3;
 pub use particles::{ParticleId, ParticleStore, SphereSpec};
 pub use plugin::{Plugin, PluginLaw};
-pub use sim::{Simulation, SimulationBuilder, StepStats};
+pub use sim::builder::SimulationBuilder;
+pub use sim::{Simulation, StepStats};
 pub use sink::{Sink, SinkRecord};
 pub use walls::{Body, BodyHandle, Motion, Shape};
 

@@ -9,7 +9,7 @@
 //! stable ids, so it survives rebuilds and spatial sorting.
 
 use crate::Aabb;
-use crate::particles::{NO_CLUMP, ParticleStore};
+use crate::particles::{IdRanges, NO_CLUMP, ParticleStore};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 use rayon::prelude::*;
 
@@ -163,9 +163,8 @@ pub struct NeighborList {
     pub stride: usize,
     /// Stable id of each pair's j at build time.
     pub j_id: Vec<u32>,
-    /// For carrying history: the first pair of each id at build time (by id).
-    id_start: Vec<u32>,
-    id_end: Vec<u32>,
+    /// For carrying history: the pairs of each id as i at build time.
+    pub(crate) ids: IdRanges,
 }
 
 impl NeighborList {
@@ -255,14 +254,8 @@ impl NeighborList {
         }
 
         // Id-indexed ranges for the next carry-over.
-        let nid = store.index_of.len();
-        let mut id_start = vec![0u32; nid];
-        let mut id_end = vec![0u32; nid];
-        for i in 0..n {
-            let id = store.id[i] as usize;
-            id_start[id] = start[i];
-            id_end[id] = start[i + 1];
-        }
+        let mut ids = IdRanges::default();
+        ids.fill(store.index_of.len(), &store.id[..n], &start);
 
         *self = NeighborList {
             start,
@@ -270,34 +263,22 @@ impl NeighborList {
             history,
             stride,
             j_id,
-            id_start,
-            id_end,
+            ids,
         };
     }
 
     /// Index of the pair (a, b) stored with a as i, if present.
     fn find(&self, a: u32, b: u32) -> Option<usize> {
         let a = a as usize;
-        if a >= self.id_start.len() {
+        if a >= self.ids.start.len() {
             return None;
         }
-        (self.id_start[a] as usize..self.id_end[a] as usize).find(|&p| self.j_id[p] == b)
-    }
-
-    /// The id-indexed pair ranges used to carry history (for checkpoints).
-    pub(crate) fn id_ranges(&self) -> (&[u32], &[u32]) {
-        (&self.id_start, &self.id_end)
-    }
-
-    /// Restores the id-indexed ranges (from a checkpoint).
-    pub(crate) fn set_id_ranges(&mut self, a: Vec<u32>, b: Vec<u32>) {
-        self.id_start = a;
-        self.id_end = b;
+        (self.ids.start[a] as usize..self.ids.end[a] as usize).find(|&p| self.j_id[p] == b)
     }
 
     /// Bytes held by the list (for memory reports).
     pub fn bytes(&self) -> usize {
-        4 * (self.start.len() + self.j.len() * 2) + 8 * self.history.len() + 8 * self.id_start.len()
+        4 * (self.start.len() + self.j.len() * 2) + 8 * self.history.len() + self.ids.bytes()
     }
 }
 

@@ -233,3 +233,34 @@ impl ParticleStore {
         e
     }
 }
+
+/// Per stable particle id, the range of a list's entries that were its own at the list's
+/// build: where history is looked up when the list is built again, and what a checkpoint
+/// stores to do the same after a restore.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct IdRanges {
+    /// First entry of each id.
+    pub start: Vec<u32>,
+    /// One past the last entry of each id.
+    pub end: Vec<u32>,
+}
+
+impl IdRanges {
+    /// Fills the ranges for `nid` ids from the rows whose ids are `ids`, row i owning the
+    /// entries `starts[i]..starts[i + 1]`.
+    pub fn fill(&mut self, nid: usize, ids: &[u32], starts: &[u32]) {
+        self.start.clear();
+        self.start.resize(nid, 0);
+        self.end.clear();
+        self.end.resize(nid, 0);
+        for (i, &id) in ids.iter().enumerate() {
+            self.start[id as usize] = starts[i];
+            self.end[id as usize] = starts[i + 1];
+        }
+    }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        4 * (self.start.len() + self.end.len())
+    }
+}

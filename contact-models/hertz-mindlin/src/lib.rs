@@ -84,12 +84,7 @@ mod tests {
     use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, Species};
 
     fn glass_table(interaction: Interaction) -> MaterialTable {
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let glass = Species::glass();
         MaterialTable::single(glass, interaction).unwrap()
     }
 
@@ -150,13 +145,7 @@ mod tests {
         law.compute(
             &batch,
             &mut history,
-            &mut ContactOutput {
-                force: &mut force,
-                torque_i: &mut ti,
-                torque_j: &mut tj,
-                f_normal: &mut f_normal,
-                keep: &mut keep,
-            },
+            &mut ContactOutput::new(&mut force, &mut ti, &mut tj, &mut f_normal, &mut keep),
         );
         let a = (r_eff * delta).sqrt();
         let sn = 2.0 * p.e_star * a;
@@ -199,13 +188,7 @@ mod tests {
         law.compute(
             &batch,
             h,
-            &mut ContactOutput {
-                force: &mut force,
-                torque_i: &mut ti,
-                torque_j: &mut tj,
-                f_normal: &mut f_normal,
-                keep: &mut keep,
-            },
+            &mut ContactOutput::new(&mut force, &mut ti, &mut tj, &mut f_normal, &mut keep),
         );
         assert_eq!(keep, [1]);
         (ti[0], tj[0])

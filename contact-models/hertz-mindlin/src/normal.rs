@@ -28,13 +28,6 @@ pub struct Hertz;
 pub const HERTZ_TIME_FACTOR: f64 = 2.868;
 
 impl NormalPart for Hertz {
-    const HISTORY: usize = 0;
-
-    #[inline]
-    fn reach(&self, _pairs: &[PairConstants], _r_eff_max: f64) -> f64 {
-        0.0
-    }
-
     #[inline]
     fn evaluate(
         &self,

@@ -44,12 +44,12 @@ impl TangentialPart for Mindlin {
         &self,
         damping: &D,
         p: &PairConstants,
-        normal: &NormalState,
+        state: &NormalState,
         input: &TangentialInput,
-        history: &mut [f64],
+        xi: &mut [f64],
     ) -> Vec3 {
-        let st = 8.0 * p.g_star * normal.contact_radius;
-        spring_with_history(damping, p, st, input, history)
+        let st = 8.0 * p.g_star * state.contact_radius;
+        spring_with_history(damping, p, st, input, xi)
     }
 }
 
@@ -124,12 +124,7 @@ mod tests {
 
     /// Glass–glass (docs/VERIFICATION.md materials), e = 1 so ct = 0, μs = 0.3.
     fn glass() -> PairConstants {
-        let s = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let s = Species::glass();
         let i = Interaction {
             restitution: 1.0,
             sliding_friction: 0.3,

@@ -81,12 +81,7 @@ mod tests {
         // contact 1 never touched. Expected: contact 0 keeps, attracts with the stable-branch
         // JKR force F(a(δ)) (Eq. 6, 1e-12 relative) and gets friction capped at μs times the
         // repulsive part 4E*a³/(3R*); contact 1 gets nothing and keep = 0.
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let glass = Species::glass();
         let t = MaterialTable::single(
             glass,
             Interaction {
@@ -131,13 +126,7 @@ mod tests {
         law.compute(
             &batch,
             &mut history,
-            &mut ContactOutput {
-                force: &mut force,
-                torque_i: &mut ti,
-                torque_j: &mut tj,
-                f_normal: &mut f_normal,
-                keep: &mut keep,
-            },
+            &mut ContactOutput::new(&mut force, &mut ti, &mut tj, &mut f_normal, &mut keep),
         );
         let a = normal::contact_radius(p.e_star, p.gamma, r_eff, delta);
         let f = 4.0 * p.e_star * a.powi(3) / (3.0 * r_eff)

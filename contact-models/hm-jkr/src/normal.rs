@@ -158,29 +158,29 @@ impl NormalPart for Jkr {
         p: &PairConstants,
         delta: f64,
         r_eff: f64,
-        history: &mut [f64],
+        state: &mut [f64],
     ) -> NormalState {
         if delta < 0.0 {
             // Hysteresis: a gap only carries force on a contact formed by touching, and only
             // down to δc. Compare cubes (δ ≤ δc ⇔ δ³ ≤ δc³) to avoid a cube root per contact.
             let g = p.gamma_over_e;
             let delta_c3 = -DELTA_C_FACTOR_CUBE * r_eff * g * g;
-            if history[FORMED] == 0.0 || delta * delta * delta <= delta_c3 {
-                history[FORMED] = 0.0;
-                history[SQRT_A] = 0.0;
+            if state[FORMED] == 0.0 || delta * delta * delta <= delta_c3 {
+                state[FORMED] = 0.0;
+                state[SQRT_A] = 0.0;
                 return NormalState::default();
             }
         } else {
-            history[FORMED] = 1.0;
+            state[FORMED] = 1.0;
         }
         // NOTE: k and k² come precomputed per pair, so the kernel does no division or
         // square root by material properties.
         let k = p.jkr_k;
-        let s = match sqrt_contact_radius_from(history[SQRT_A], k * r_eff, r_eff * delta) {
+        let s = match sqrt_contact_radius_from(state[SQRT_A], k * r_eff, r_eff * delta) {
             Some(s) => s,
             None => sqrt_contact_radius(r_eff, p.jkr_k2, delta),
         };
-        history[SQRT_A] = s;
+        state[SQRT_A] = s;
         let a = s * s;
         // a³/R* = a (δ + k s) from δ = a²/R* − k s: no division by R*.
         let f_repulsive = 4.0 / 3.0 * p.e_star * a * (delta + k * s);
@@ -213,12 +213,7 @@ mod tests {
 
     /// Glass–glass (docs/VERIFICATION.md materials, E* = 2.5e10 Pa) with surface energy γ.
     fn glass(gamma: f64) -> PairConstants {
-        let s = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let s = Species::glass();
         let i = Interaction {
             surface_energy: gamma,
             ..Interaction::default()

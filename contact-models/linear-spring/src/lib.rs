@@ -122,12 +122,7 @@ mod tests {
     use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, Species};
 
     fn table(k_n: f64, e: f64) -> MaterialTable {
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let glass = Species::glass();
         MaterialTable::single(
             glass,
             Interaction {
@@ -172,29 +167,24 @@ mod tests {
         let force = |delta: f64, v: f64, h: &mut [f64]| {
             let (mut f, mut ti, mut tj) = ([[0.0; 3]], [[0.0; 3]], [[0.0; 3]]);
             let (mut f_n, mut keep) = ([0.0], [0u8]);
+            let batch = ContactBatch {
+                delta: &[delta],
+                normal: &[[0.0, 0.0, 1.0]],
+                v_rel: &[[0.0, 0.0, v]],
+                w_rel: &[[0.0; 3]],
+                r_eff: &[0.005],
+                m_eff: &[m_eff],
+                arm_i: &[0.01],
+                arm_j: &[0.01],
+                inv_inertia_i: &[1.0],
+                inv_inertia_j: &[1.0],
+                pair: &[0],
+                dt,
+            };
             law.compute(
-                &ContactBatch {
-                    delta: &[delta],
-                    normal: &[[0.0, 0.0, 1.0]],
-                    v_rel: &[[0.0, 0.0, v]],
-                    w_rel: &[[0.0; 3]],
-                    r_eff: &[0.005],
-                    m_eff: &[m_eff],
-                    arm_i: &[0.01],
-                    arm_j: &[0.01],
-                    inv_inertia_i: &[1.0],
-                    inv_inertia_j: &[1.0],
-                    pair: &[0],
-                    dt,
-                },
+                &batch,
                 h,
-                &mut ContactOutput {
-                    force: &mut f,
-                    torque_i: &mut ti,
-                    torque_j: &mut tj,
-                    f_normal: &mut f_n,
-                    keep: &mut keep,
-                },
+                &mut ContactOutput::new(&mut f, &mut ti, &mut tj, &mut f_n, &mut keep),
             );
             f[0][2]
         };

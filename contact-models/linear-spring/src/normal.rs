@@ -22,21 +22,8 @@ use feedtwin_contact_sdk::parts::{NormalPart, NormalState};
 pub struct Linear;
 
 impl NormalPart for Linear {
-    const HISTORY: usize = 0;
-
     #[inline]
-    fn reach(&self, _pairs: &[PairConstants], _r_eff_max: f64) -> f64 {
-        0.0
-    }
-
-    #[inline]
-    fn evaluate(
-        &self,
-        p: &PairConstants,
-        delta: f64,
-        _r_eff: f64,
-        _history: &mut [f64],
-    ) -> NormalState {
+    fn evaluate(&self, p: &PairConstants, delta: f64, _: f64, _: &mut [f64]) -> NormalState {
         if delta <= 0.0 {
             return NormalState::default();
         }

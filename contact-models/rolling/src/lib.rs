@@ -25,12 +25,7 @@ mod test_support {
 
     /// Glass (docs/VERIFICATION.md, Chung & Ooi materials) with μr = 0.1.
     pub(crate) fn glass_pair() -> PairConstants {
-        let glass = Species {
-            name: "glass".into(),
-            youngs_modulus: 4.8e10,
-            poisson_ratio: 0.2,
-            density: 2800.0,
-        };
+        let glass = Species::glass();
         let t = MaterialTable::single(
             glass,
             Interaction {

@@ -11,6 +11,7 @@
 // raw pointers to static, immutable data (names, parameter tables) and so are safe to share.
 #![allow(unsafe_code)]
 
+use crate::material::Interaction;
 use std::ffi::{CStr, c_char, c_void};
 
 /// The ABI version this SDK implements; a plugin reporting another one is refused.
@@ -133,6 +134,32 @@ pub struct InteractionC {
     pub normal_stiffness: f64,
     /// Tangential to normal stiffness ratio (–).
     pub tangential_stiffness_ratio: f64,
+}
+
+impl From<&Interaction> for InteractionC {
+    fn from(p: &Interaction) -> Self {
+        Self {
+            restitution: p.restitution,
+            sliding_friction: p.sliding_friction,
+            rolling_friction: p.rolling_friction,
+            surface_energy: p.surface_energy,
+            normal_stiffness: p.normal_stiffness,
+            tangential_stiffness_ratio: p.tangential_stiffness_ratio,
+        }
+    }
+}
+
+impl From<&InteractionC> for Interaction {
+    fn from(c: &InteractionC) -> Self {
+        Self {
+            restitution: c.restitution,
+            sliding_friction: c.sliding_friction,
+            rolling_friction: c.rolling_friction,
+            surface_energy: c.surface_energy,
+            normal_stiffness: c.normal_stiffness,
+            tangential_stiffness_ratio: c.tangential_stiffness_ratio,
+        }
+    }
 }
 
 /// The material table: `n_species` species and `n_pairs = n_species²` interactions, pair

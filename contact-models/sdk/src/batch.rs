@@ -71,3 +71,22 @@ pub struct ContactOutput<'a> {
     /// 1 while the contact is active (its history must be kept), 0 once it has ended.
     pub keep: &'a mut [u8],
 }
+
+impl<'a> ContactOutput<'a> {
+    /// The output over the given columns (all of one length).
+    pub fn new(
+        force: &'a mut [Vec3],
+        torque_i: &'a mut [Vec3],
+        torque_j: &'a mut [Vec3],
+        f_normal: &'a mut [f64],
+        keep: &'a mut [u8],
+    ) -> Self {
+        Self {
+            force,
+            torque_i,
+            torque_j,
+            f_normal,
+            keep,
+        }
+    }
+}

@@ -306,17 +306,7 @@ unsafe fn materials_from(m: *const MaterialsC) -> Result<MaterialTable, Failure>
             })
         })
         .collect::<Result<Vec<_>, Failure>>()?;
-    let pairs = pairs
-        .iter()
-        .map(|p| Interaction {
-            restitution: p.restitution,
-            sliding_friction: p.sliding_friction,
-            rolling_friction: p.rolling_friction,
-            surface_energy: p.surface_energy,
-            normal_stiffness: p.normal_stiffness,
-            tangential_stiffness_ratio: p.tangential_stiffness_ratio,
-        })
-        .collect();
+    let pairs = pairs.iter().map(Interaction::from).collect();
     MaterialTable::new(species, pairs).map_err(|e| Failure::Params(e.to_string()))
 }
 
@@ -452,6 +442,28 @@ pub unsafe extern "C" fn compute<P: ContactPlugin>(
     }
 }
 
+/// Runs `f` on the law behind `state` and writes its value to `out`, guarded as every entry.
+///
+/// # Safety
+/// `state` must be live or null; `out` writable or null; `err` as in ABI.md.
+unsafe fn law_value<P: ContactPlugin>(
+    state: *const c_void,
+    out: *mut f64,
+    err: *mut ErrorBuf,
+    f: impl FnOnce(&P::Law) -> Result<f64, Failure>,
+) -> i32 {
+    // SAFETY: caller's contract.
+    unsafe {
+        guarded(err, || {
+            if state.is_null() || out.is_null() {
+                return Err(Failure::Runtime("null state or output".into()));
+            }
+            *out = f(&*(state as *const P::Law))?;
+            Ok(())
+        })
+    }
+}
+
 /// The `reach` entry of `P`.
 ///
 /// # Safety
@@ -463,23 +475,15 @@ pub unsafe extern "C" fn reach<P: ContactPlugin>(
     err: *mut ErrorBuf,
 ) -> i32 {
     // SAFETY: caller's contract.
-    unsafe {
-        guarded(err, || {
-            if state.is_null() || out.is_null() {
-                return Err(Failure::Runtime("null state or output".into()));
-            }
-            *out = (*(state as *const P::Law)).reach(r_eff_max);
-            Ok(())
-        })
-    }
+    unsafe { law_value::<P>(state, out, err, |law| Ok(law.reach(r_eff_max))) }
 }
 
 /// The `contact_time` entry of `P` (NaN when the law has no estimate).
 ///
 /// # Safety
-/// `state` must be live; `out` writable; `err` as in ABI.md.
+/// `law_state` must be live; `out` writable; `err` as in ABI.md.
 pub unsafe extern "C" fn contact_time<P: ContactPlugin>(
-    state: *const c_void,
+    law_state: *const c_void,
     pair: u32,
     r_eff: f64,
     m_eff: f64,
@@ -489,18 +493,13 @@ pub unsafe extern "C" fn contact_time<P: ContactPlugin>(
 ) -> i32 {
     // SAFETY: caller's contract.
     unsafe {
-        guarded(err, || {
-            if state.is_null() || out.is_null() {
-                return Err(Failure::Runtime("null state or output".into()));
-            }
-            let law = &*(state as *const P::Law);
+        law_value::<P>(law_state, out, err, |law| {
             if pair as usize >= law.species_count() * law.species_count() {
                 return Err(Failure::Runtime(format!("pair index {pair} out of range")));
             }
-            *out = law
+            Ok(law
                 .contact_time(pair, r_eff, m_eff, speed)
-                .unwrap_or(f64::NAN);
-            Ok(())
+                .unwrap_or(f64::NAN))
         })
     }
 }

@@ -25,6 +25,17 @@ pub struct Species {
 }
 
 impl Species {
+    /// The glass of the verification set (Chung & Ooi 2011): E = 4.8e10 Pa, ν = 0.2,
+    /// ρ = 2800 kg/m³.
+    pub fn glass() -> Self {
+        Self {
+            name: "glass".into(),
+            youngs_modulus: 4.8e10,
+            poisson_ratio: 0.2,
+            density: 2800.0,
+        }
+    }
+
     /// Shear modulus G = E / (2(1+ν)) (Pa).
     pub fn shear_modulus(&self) -> f64 {
         self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))

@@ -28,10 +28,15 @@ pub struct NormalState {
 
 /// The normal elastic (and adhesive) force.
 pub trait NormalPart: Send + Sync {
-    /// History slots this part uses.
-    const HISTORY: usize;
-    /// Reach beyond touching (m) for any pair of `pairs` with R* ≤ `r_eff_max`.
-    fn reach(&self, pairs: &[PairConstants], r_eff_max: f64) -> f64;
+    /// History slots this part uses; none, the default, for a part without memory.
+    const HISTORY: usize = 0;
+    /// Reach beyond touching (m) for any pair of `pairs` with R* ≤ `r_eff_max`; zero, the
+    /// default, for a purely repulsive part.
+    #[inline]
+    fn reach(&self, pairs: &[PairConstants], r_eff_max: f64) -> f64 {
+        let _ = (pairs, r_eff_max);
+        0.0
+    }
     /// Evaluates the normal part for overlap `delta` (m) and effective radius `r_eff` (m).
     fn evaluate(
         &self,

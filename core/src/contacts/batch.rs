@@ -182,6 +182,17 @@ impl Compact {
         }
     }
 
+    /// Stores packed contact `k`'s force and flag in its slot of `fo` and `kp`; returns the
+    /// slot and the force.
+    #[inline(always)]
+    pub(crate) fn store_force(&self, k: usize, fo: &mut [Vec3], kp: &mut [u8]) -> (usize, Vec3) {
+        let q = self.slot[k] as usize;
+        let f = self.force[k];
+        fo[q] = f;
+        kp[q] = self.keep[k];
+        (q, f)
+    }
+
     pub(crate) fn clear(&mut self) {
         self.n = 0;
     }

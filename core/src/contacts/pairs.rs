@@ -189,10 +189,7 @@ fn flush(
 ) {
     let n = c.compute(g, law, dt);
     for k in 0..n {
-        let q = c.slot[k] as usize;
-        let f = c.force[k];
-        fo[q] = f;
-        kp[q] = c.keep[k];
+        let (_, f) = c.store_force(k, fo, kp);
         if c.keep[k] != 0 {
             let nxf = vec3::cross(g.normal[k], f);
             let (i, j) = (c.row_i[k] as usize, c.row_j[k] as usize);

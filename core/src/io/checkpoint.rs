@@ -13,6 +13,7 @@
 use crate::clumps::Clump;
 use crate::error::Error;
 use crate::io::atomic::write_atomic;
+use crate::particles::IdRanges;
 use crate::sim::Simulation;
 use crate::sink::SinkRecord;
 use crate::walls::Motion;
@@ -188,7 +189,7 @@ impl Simulation {
         w.vec(&l.j, W::u32);
         w.vec(&l.history, W::f64);
         w.vec(&l.j_id, W::u32);
-        let (a, b) = l.id_ranges();
+        let (a, b) = (&l.ids.start, &l.ids.end);
         w.vec(a, W::u32);
         w.vec(b, W::u32);
         let wl = &self.walls;
@@ -198,7 +199,7 @@ impl Simulation {
         w.vec(&wl.feature, W::u32);
         w.vec(&wl.id, W::u32);
         w.vec(&wl.history, W::f64);
-        let (a, b) = wl.id_ranges();
+        let (a, b) = (&wl.ids.start, &wl.ids.end);
         w.vec(a, W::u32);
         w.vec(b, W::u32);
         w.vec(&wl.x_ref, W::v3);
@@ -374,7 +375,7 @@ impl Simulation {
         l.j_id = r.vec(R::u32)?;
         let a = r.vec(R::u32)?;
         let b = r.vec(R::u32)?;
-        l.set_id_ranges(a, b);
+        l.ids = IdRanges { start: a, end: b };
         let wl = &mut self.walls;
         wl.start = r.vec(R::u32)?;
         wl.row = r.vec(R::u32)?;
@@ -385,7 +386,7 @@ impl Simulation {
         wl.stride = stride;
         let a = r.vec(R::u32)?;
         let b = r.vec(R::u32)?;
-        wl.set_id_ranges(a, b);
+        wl.ids = IdRanges { start: a, end: b };
         wl.x_ref = r.vec(R::v3)?;
         wl.ref_step = r.vec(R::u64)?;
         wl.rate = r.vec(R::f64)?;

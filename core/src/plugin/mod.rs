@@ -309,15 +309,7 @@ impl Plugin {
         let mut pairs = Vec::with_capacity(n * n);
         for i in 0..n {
             for j in 0..n {
-                let p = materials.interaction(i, j);
-                pairs.push(InteractionC {
-                    restitution: p.restitution,
-                    sliding_friction: p.sliding_friction,
-                    rolling_friction: p.rolling_friction,
-                    surface_energy: p.surface_energy,
-                    normal_stiffness: p.normal_stiffness,
-                    tangential_stiffness_ratio: p.tangential_stiffness_ratio,
-                });
+                pairs.push(InteractionC::from(materials.interaction(i, j)));
             }
         }
         let table = MaterialsC {

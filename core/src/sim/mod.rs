@@ -1,8 +1,9 @@
 //! The simulation: its state, what may be added to it, and [`Simulation::step`], the numbered
-//! list of stages each step runs; set-up is [`SimulationBuilder`].
+//! list of stages each step runs; set-up is [`builder::SimulationBuilder`].
 
 use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
-use crate::contacts::walls::{self, WallList};
+use crate::contacts::walls::WallList;
+use crate::contacts::walls::stage::{wall_forces, wall_geometry};
 use crate::contacts::{self, PairBuffer};
 use crate::error::Error;
 use crate::guards::{self, At, Limits};
@@ -18,8 +19,7 @@ use feedtwin_contact_sdk::{ContactLaw, MaterialTable};
 use nalgebra::UnitQuaternion;
 use std::sync::Arc;
 
-mod builder;
-pub use builder::SimulationBuilder;
+pub mod builder;
 
 /// The wall rows' skin as a share of the pair skin. A wall row tracks its own particle's
 /// motion and the surfaces' near it, so it can be thinner than the pair skin (which covers two
@@ -219,7 +219,7 @@ impl Simulation {
         }
         let c = self
             .clumps
-            .insert(&mut self.store, p, t, x, q, v, omega, species, tag);
+            .insert(&mut self.store, p, t, (x, q), (v, omega), species, tag);
         self.inserted();
         Ok(c)
     }
@@ -476,7 +476,7 @@ impl Simulation {
         self.store.force = force;
         self.store.torque = torque;
         self.timing.lap(Phase::Pairs);
-        walls::wall_geometry(
+        wall_geometry(
             &self.store,
             &self.bodies,
             &mut self.walls,
@@ -485,7 +485,7 @@ impl Simulation {
             self.step,
         );
         self.timing.lap(Phase::WallGeometry);
-        walls::wall_forces(
+        wall_forces(
             &self.store,
             &self.bodies,
             &mut self.walls,

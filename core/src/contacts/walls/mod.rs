@@ -38,14 +38,13 @@
 //! frictionless law has no history and nothing to move.
 
 use crate::contacts::batch::ForceBuffer;
-use crate::particles::ParticleStore;
+use crate::particles::{IdRanges, ParticleStore};
 use crate::walls::Body;
 use feedtwin_contact_sdk::vec3;
 use feedtwin_contact_sdk::vec3::Vec3;
 use rayon::prelude::*;
 
-mod stage;
-pub(crate) use stage::{wall_forces, wall_geometry};
+pub(crate) mod stage;
 
 /// Particle–wall candidates, per row in CSR form, with history and per-step geometry; each row
 /// is refreshed on its own (module documentation), so a rotating screw refreshes the rows near
@@ -95,8 +94,8 @@ pub struct WallList {
     slack: f64,
     slack_step: u64,
     max_rate: f64,
-    id_start: Vec<u32>,
-    id_end: Vec<u32>,
+    /// For carrying history: the entries of each id at the last install.
+    pub(crate) ids: IdRanges,
     /// Rows with at least one entry at the last install: the capacity the per-step geometry
     /// reserves for its row slices (a hint; zero after a restore).
     busy_rows: usize,
@@ -206,15 +205,8 @@ impl Entries {
         wl.point.resize(m, [0.0; 3]);
         wl.out.resize(m);
         wl.busy_rows = wl.start.windows(2).filter(|w| w[1] > w[0]).count();
-        let nid = store.index_of.len();
-        wl.id_start.clear();
-        wl.id_start.resize(nid, 0);
-        wl.id_end.clear();
-        wl.id_end.resize(nid, 0);
-        for i in 0..store.len() {
-            wl.id_start[store.id[i] as usize] = wl.start[i];
-            wl.id_end[store.id[i] as usize] = wl.start[i + 1];
-        }
+        wl.ids
+            .fill(store.index_of.len(), &store.id[..store.len()], &wl.start);
     }
 }
 
@@ -284,8 +276,8 @@ impl WallList {
         let mut e = Entries::with_capacity(stride, n, self.row.len());
         for (i, (cands, _)) in per_row.iter().enumerate() {
             let pid = store.id[i] as usize;
-            let old = if carry && pid < self.id_start.len() {
-                self.id_start[pid] as usize..self.id_end[pid] as usize
+            let old = if carry && pid < self.ids.start.len() {
+                self.ids.start[pid] as usize..self.ids.end[pid] as usize
             } else {
                 0..0
             };
@@ -444,17 +436,6 @@ impl WallList {
         self.rate = order.iter().map(|&o| self.rate[o as usize]).collect();
         self.x_ref = order.iter().map(|&o| self.x_ref[o as usize]).collect();
         self.ref_step = order.iter().map(|&o| self.ref_step[o as usize]).collect();
-    }
-
-    /// The id-indexed entry ranges used to carry history (for checkpoints).
-    pub(crate) fn id_ranges(&self) -> (&[u32], &[u32]) {
-        (&self.id_start, &self.id_end)
-    }
-
-    /// Restores the id-indexed ranges (from a checkpoint).
-    pub(crate) fn set_id_ranges(&mut self, a: Vec<u32>, b: Vec<u32>) {
-        self.id_start = a;
-        self.id_end = b;
     }
 
     /// Bytes held.

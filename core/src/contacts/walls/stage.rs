@@ -224,10 +224,7 @@ pub(crate) fn wall_forces(
                      h: &mut [f64]| {
             let n = c.compute(g, law, dt);
             for k in 0..n {
-                let q = c.slot[k] as usize;
-                let f = c.force[k];
-                fo[q] = f;
-                kp[q] = c.keep[k];
+                let (q, f) = c.store_force(k, fo, kp);
                 fnn[q] = c.f_normal[k];
                 tj[q] = c.torque_j[k];
                 ti[q] = if c.keep[k] == 0 {
