@@ -174,11 +174,11 @@ mod tests {
                 w_rel: &[[0.0; 3]],
                 r_eff: &[0.005],
                 m_eff: &[m_eff],
+                pair: &[0],
                 arm_i: &[0.01],
                 arm_j: &[0.01],
                 inv_inertia_i: &[1.0],
                 inv_inertia_j: &[1.0],
-                pair: &[0],
                 dt,
             };
             law.compute(

@@ -46,11 +46,13 @@ impl NormalPart for Linear {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    fn pair(k_n: f64) -> PairConstants {
+    /// A frictional (μs = 0.5), elastic (e = 1) linear pair of stiffnesses `k_n` and
+    /// 2/7 `k_n`, without cohesion.
+    pub(crate) fn pair(k_n: f64) -> PairConstants {
         PairConstants {
             e_star: 1.0,
             g_star: 1.0,

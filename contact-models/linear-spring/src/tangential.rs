@@ -49,18 +49,8 @@ mod tests {
     fn stick_and_slip_with_k_t() {
         // Stick: Ft = −k_t v_t dt (e = 1, 1e-12 relative); slip: |Ft| = f_limit (1e-14).
         let p = PairConstants {
-            e_star: 1.0,
-            g_star: 1.0,
-            restitution: 1.0,
-            beta: 0.0,
-            mu_s: 0.5,
-            mu_r: 0.0,
-            gamma: 0.0,
-            k_n: 1e5,
             k_t: 2e4,
-            gamma_over_e: 0.0,
-            jkr_k2: 0.0,
-            jkr_k: 0.0,
+            ..crate::normal::tests::pair(1e5)
         };
         let mut inp = TangentialInput {
             normal: [0.0, 0.0, 1.0],

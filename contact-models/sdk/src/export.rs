@@ -372,7 +372,7 @@ pub unsafe extern "C" fn history_len<P: ContactPlugin>(state: *const c_void) -> 
 /// # Safety
 /// The pointers must satisfy [`abi::ComputeFn`]'s contract (see ABI.md).
 pub unsafe extern "C" fn compute<P: ContactPlugin>(
-    state: *const c_void,
+    law_state: *const c_void,
     batch: *const BatchC,
     history: *mut f64,
     history_len: usize,
@@ -382,10 +382,10 @@ pub unsafe extern "C" fn compute<P: ContactPlugin>(
     // SAFETY: the host passes a valid error buffer (ABI.md).
     unsafe {
         guarded(err, || {
-            if state.is_null() || batch.is_null() || out.is_null() {
+            if law_state.is_null() || batch.is_null() || out.is_null() {
                 return Err(Failure::Runtime("null state, batch or output".into()));
             }
-            let law = &*(state as *const P::Law);
+            let law = &*(law_state as *const P::Law);
             let b = &*batch;
             let o = &*out;
             let n = b.n;
@@ -481,19 +481,19 @@ pub unsafe extern "C" fn reach<P: ContactPlugin>(
 /// The `contact_time` entry of `P` (NaN when the law has no estimate).
 ///
 /// # Safety
-/// `law_state` must be live; `out` writable; `err` as in ABI.md.
+/// `law_state` must be live; `duration` writable; `err` as in ABI.md.
 pub unsafe extern "C" fn contact_time<P: ContactPlugin>(
     law_state: *const c_void,
     pair: u32,
     r_eff: f64,
     m_eff: f64,
     speed: f64,
-    out: *mut f64,
+    duration: *mut f64,
     err: *mut ErrorBuf,
 ) -> i32 {
     // SAFETY: caller's contract.
     unsafe {
-        law_value::<P>(law_state, out, err, |law| {
+        law_value::<P>(law_state, duration, err, |law| {
             if pair as usize >= law.species_count() * law.species_count() {
                 return Err(Failure::Runtime(format!("pair index {pair} out of range")));
             }

@@ -297,9 +297,9 @@ pub fn build(dims: &Dimensions, opts: &Options) -> Result<Assembly, GeometryErro
     let l = Layout::new(dims)?;
     let half = if opts.simplified { l.yd } else { 0.5 * l.w };
     let mut parts = vec![
-        wall("hopper", parts::hopper(&l), Role::Wall)?,
-        wall("trough", parts::trough(&l), Role::Wall)?,
-        wall("barrel", parts::barrel(&l), Role::Wall)?,
+        parts::hopper(&l).into_part("hopper", Role::Wall)?,
+        parts::trough(&l).into_part("trough", Role::Wall)?,
+        parts::barrel(&l).into_part("barrel", Role::Wall)?,
     ];
     for i in 0..2 {
         let name = format!("screw_{i}");
@@ -337,13 +337,9 @@ pub fn build(dims: &Dimensions, opts: &Options) -> Result<Assembly, GeometryErro
         lid.vertex([0.0, hw, zt]),
     ];
     lid.quad(c[0], c[1], c[2], c[3]);
-    parts.push(wall("lid", lid, Role::Wall)?);
+    parts.push(lid.into_part("lid", Role::Wall)?);
     if opts.simplified {
-        parts.push(wall(
-            "dividing_wall",
-            parts::dividing_wall(&l),
-            Role::DividingWall,
-        )?);
+        parts.push(parts::dividing_wall(&l).into_part("dividing_wall", Role::DividingWall)?);
     }
     let assembly = Assembly {
         name: NAME.into(),
@@ -369,16 +365,6 @@ pub fn build(dims: &Dimensions, opts: &Options) -> Result<Assembly, GeometryErro
         }
     }
     Ok(assembly)
-}
-
-fn wall(name: &str, m: MeshBuilder, role: Role) -> Result<Part, GeometryError> {
-    Ok(Part {
-        name: name.into(),
-        shape: Shape::Mesh(m.into_wall(name)?),
-        role,
-        origin: [0.0; 3],
-        axis: [0.0, 0.0, 1.0],
-    })
 }
 
 fn outlet(l: &Layout) -> Aabb {

@@ -8,10 +8,10 @@
 //! inside) built with [`MeshBuilder::flip`] has normals pointing into the cavity, also towards
 //! the particles. [`MeshBuilder::signed_volume`] is positive for outward normals.
 
-use crate::GeometryError;
+use crate::{GeometryError, Part, Role};
 use feedtwin_core::Vec3;
 use feedtwin_core::sdk::vec3;
-use feedtwin_core::walls::TriMeshWall;
+use feedtwin_core::walls::{Shape, TriMeshWall};
 use std::sync::Arc;
 
 /// Triangles whose doubled area is below this (m²) are dropped: they arise where a strip
@@ -138,6 +138,18 @@ impl MeshBuilder {
             .filter(|&&c| c > 0)
             .map(|&c| c as usize)
             .sum()
+    }
+
+    /// A part whose surface is this mesh, about the z axis through the origin (the axis
+    /// matters only for driven parts).
+    pub fn into_part(self, name: &str, role: Role) -> Result<Part, GeometryError> {
+        Ok(Part {
+            name: name.into(),
+            shape: Shape::Mesh(self.into_wall(name)?),
+            role,
+            origin: [0.0; 3],
+            axis: [0.0, 0.0, 1.0],
+        })
     }
 
     /// The core wall mesh.

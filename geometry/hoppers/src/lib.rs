@@ -12,10 +12,9 @@
 pub mod bed;
 
 use feedtwin_core::sink::SinkRegion;
-use feedtwin_core::walls::Shape;
 use feedtwin_core::{Aabb, Sink, Vec3};
 use feedtwin_geometry::mesh::{self, MeshBuilder};
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Region, Role, dim, region};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Region, Role, dim, region};
 use std::f64::consts::TAU;
 
 /// The geometries of this crate, by name.
@@ -45,14 +44,11 @@ const SEGMENTS: &str = "mesh segments around circles";
 pub fn dimensions(name: &str) -> Result<Dimensions, GeometryError> {
     let open = dim(OPEN.0, OPEN.1, "s", 0.0, 1e4, OPEN.2);
     let seg = dim("segments", 64.0, "-", 12.0, 512.0, SEGMENTS);
+    let bin_diameter = |about| dim("bin_diameter_mm", 100.0, "mm", 5.0, 5000.0, about);
+    let orifice = |about| dim("orifice_diameter_mm", 20.0, "mm", 1.0, 2000.0, about);
     let items = match name {
         "cylindrical-bin" => vec![
-            dim(
-                "bin_diameter_mm",
-                100.0,
-                "mm",
-                5.0,
-                5000.0,
+            bin_diameter(
                 "inner diameter; Beverloo et al. (1961) used bins several orifice diameters wide",
             ),
             dim(
@@ -63,26 +59,12 @@ pub fn dimensions(name: &str) -> Result<Dimensions, GeometryError> {
                 10000.0,
                 "wall height above the flat floor",
             ),
-            dim(
-                "orifice_diameter_mm",
-                20.0,
-                "mm",
-                1.0,
-                2000.0,
-                "central circular orifice",
-            ),
+            orifice("central circular orifice"),
             open,
             seg,
         ],
         "conical-hopper" => vec![
-            dim(
-                "bin_diameter_mm",
-                100.0,
-                "mm",
-                5.0,
-                5000.0,
-                "diameter of the cylindrical part",
-            ),
+            bin_diameter("diameter of the cylindrical part"),
             dim(
                 "cylinder_height_mm",
                 150.0,
@@ -99,14 +81,7 @@ pub fn dimensions(name: &str) -> Result<Dimensions, GeometryError> {
                 89.0,
                 "cone half-angle from the vertical",
             ),
-            dim(
-                "orifice_diameter_mm",
-                20.0,
-                "mm",
-                1.0,
-                2000.0,
-                "circular orifice at the apex",
-            ),
+            orifice("circular orifice at the apex"),
             open,
             seg,
         ],
@@ -292,16 +267,6 @@ fn need(name: &str, ok: bool, message: &str) -> Result<(), GeometryError> {
     }
 }
 
-fn part(name: &str, m: MeshBuilder, role: Role) -> Result<Part, GeometryError> {
-    Ok(Part {
-        name: name.into(),
-        shape: Shape::Mesh(m.into_wall(name)?),
-        role,
-        origin: [0.0; 3],
-        axis: [0.0, 0.0, 1.0],
-    })
-}
-
 fn region(name: &str, min: Vec3, max: Vec3) -> Region {
     Region {
         name: name.into(),
@@ -360,8 +325,8 @@ fn round_bin(
     let h = cavity.iter().fold(0.0f64, |m, p| m.max(p[1]));
     let drop = 0.05f64.max(4.0 * r0);
     let parts = vec![
-        part("bin", revolve(walls, n).flip(), Role::Wall)?,
-        part("gate", disc(r0, n), Role::Gate)?,
+        revolve(walls, n).flip().into_part("bin", Role::Wall)?,
+        disc(r0, n).into_part("gate", Role::Gate)?,
     ];
     let f = 0.65 * r;
     let z_lo = cavity
@@ -385,13 +350,7 @@ fn round_bin(
             region(region::OUTLET, [-r, -r, -drop - 0.01], [r, r, -drop]),
             region(region::HOPPER, [-r, -r, 0.0], [r, r, h]),
         ],
-        sinks: vec![Sink {
-            name: region::OUTLET.into(),
-            region: SinkRegion::Below {
-                axis: 2,
-                value: -drop,
-            },
-        }],
+        sinks: vec![outlet_below(-drop)],
         full_volume_m3: revolve(cavity, n).signed_volume(),
         up: [0.0, 0.0, 1.0],
     })
@@ -436,8 +395,8 @@ fn slot_bin(d: &Dimensions) -> Result<Assembly, GeometryError> {
             [l + 0.01, w + 0.01, h + 0.02],
         ),
         parts: vec![
-            part("bin", walls, Role::Wall)?,
-            part("gate", rect_z(-sl, sl, -sw, sw, 0.0), Role::Gate)?,
+            walls.into_part("bin", Role::Wall)?,
+            rect_z(-sl, sl, -sw, sw, 0.0).into_part("gate", Role::Gate)?,
         ],
         regions: vec![
             region(
@@ -448,13 +407,7 @@ fn slot_bin(d: &Dimensions) -> Result<Assembly, GeometryError> {
             region(region::OUTLET, [-l, -w, -drop - 0.01], [l, w, -drop]),
             region(region::HOPPER, [-l, -w, 0.0], [l, w, h]),
         ],
-        sinks: vec![Sink {
-            name: region::OUTLET.into(),
-            region: SinkRegion::Below {
-                axis: 2,
-                value: -drop,
-            },
-        }],
+        sinks: vec![outlet_below(-drop)],
         full_volume_m3: cavity.signed_volume(),
         up: [0.0, 0.0, 1.0],
     })
@@ -534,7 +487,7 @@ fn wedge_screw(d: &Dimensions) -> Result<Assembly, GeometryError> {
         flight: mm("flight_thickness_mm"),
         segments: n,
     });
-    let mut screw_part = part("screw_0", screw, Role::Screw { index: 0, sense: 1 })?;
+    let mut screw_part = screw.into_part("screw_0", Role::Screw { index: 0, sense: 1 })?;
     screw_part.axis = [1.0, 0.0, 0.0];
     let outlet = Aabb::new(
         [xe, -rt - 0.02, -rt - 0.06],
@@ -551,9 +504,9 @@ fn wedge_screw(d: &Dimensions) -> Result<Assembly, GeometryError> {
             [xe + 0.04, hw + 0.01, h + 0.02],
         ),
         parts: vec![
-            part("hopper", walls, Role::Wall)?,
+            walls.into_part("hopper", Role::Wall)?,
             screw_part,
-            part("gate", gate, Role::Gate)?,
+            gate.into_part("gate", Role::Gate)?,
         ],
         regions: vec![
             region(
@@ -588,7 +541,7 @@ fn drum(d: &Dimensions) -> Result<Assembly, GeometryError> {
         n,
     ));
     let volume = shell.signed_volume();
-    let mut rotor = part(name, shell.flip(), Role::Rotor { sense: 1 })?;
+    let mut rotor = shell.flip().into_part(name, Role::Rotor { sense: 1 })?;
     rotor.axis = [0.0, 1.0, 0.0];
     let f = 0.6 * r;
     let y = 0.5 * l - 0.002f64.min(0.2 * l);
@@ -662,5 +615,13 @@ mod tests {
         );
         assert_eq!(m.open_edges(), 0);
         assert!(m.signed_volume() > 0.0);
+    }
+}
+
+/// The outlet sink: every centre below height `z` (m).
+fn outlet_below(z: f64) -> Sink {
+    Sink {
+        name: region::OUTLET.into(),
+        region: SinkRegion::Below { axis: 2, value: z },
     }
 }
