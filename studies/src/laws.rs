@@ -16,15 +16,15 @@
 //! - `plugin:PATH`: the whole law (normal, damping, tangential, its own rolling if any) from
 //!   the plugin at PATH, e.g. `plugin:target/release/libfeedtwin_plugin_hertz_mindlin.so`.
 //! - `plugin:PATH+rolling` / `plugin:PATH+cdt`: normal = plugin, rolling = built-in
-//!   ([`ElasticPlastic`] or [`ConstantTorque`], composed by [`WithRolling`]). The plugin must report, per contact, the
-//!   repulsive elastic normal force and the normal stiffness (the ABI's optional output
-//!   columns), which the built-in rolling part scales with exactly as inside a compiled-in law;
-//!   the rolling part's history slots follow the plugin's. With the built-in laws as plugins
-//!   this is bit-identical to the compiled-in `+rolling` / `+cdt` laws.
-//! - `BASE+effect:PATH` ([`WithEffect`]): the effect plugin's force and torques are added to the base law's for
-//!   every contact; the contact stays active while either keeps it, its history is the base's
-//!   slots then the effect's, and the reach is the larger of the two (e.g.
-//!   `hertz_mindlin+effect:libfeedtwin_plugin_capillary.so{surface_tension = 0.02}`).
+//!   ([`ElasticPlastic`] or [`ConstantTorque`], composed by [`WithRolling`]). The plugin must
+//!   report, per contact, the repulsive elastic normal force and the normal stiffness (the
+//!   ABI's optional output columns), which the built-in rolling part scales with exactly as
+//!   inside a compiled-in law; the rolling part's history slots follow the plugin's. With the
+//!   built-in laws as plugins this is bit-identical to the compiled-in `+rolling` / `+cdt` laws.
+//! - `BASE+effect:PATH` ([`WithEffect`]): the effect plugin's force and torques are added to
+//!   the base law's for every contact; the contact stays active while either keeps it, its
+//!   history is the base's slots then the effect's, and the reach is the larger of the two
+//!   (e.g. `hertz_mindlin+effect:libfeedtwin_plugin_capillary.so{surface_tension = 0.02}`).
 //!
 //! Plugins are loaded once per process and never unloaded ([`feedtwin_core::plugin`]).
 

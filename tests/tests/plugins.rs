@@ -7,7 +7,7 @@
 //! The plugin libraries are found by [`feedtwin_tests::plugin_library`].
 
 use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction, MaterialTable};
-use feedtwin_core::Error as PluginError;
+use feedtwin_core::Error;
 use feedtwin_core::plugin::Plugin;
 use feedtwin_studies::{bench, laws, plugins};
 use std::path::PathBuf;
@@ -131,7 +131,7 @@ fn built_in_laws_as_plugins_are_bit_identical_on_a_settling_bed() {
 #[test]
 fn a_missing_file_is_reported_with_its_path() {
     let e = Plugin::load("/no/such/libplugin.so").unwrap_err();
-    assert!(matches!(e, PluginError::FileMissing { .. }), "{e:?}");
+    assert!(matches!(e, Error::FileMissing { .. }), "{e:?}");
     assert_eq!(
         e.to_string(),
         "plugin file `/no/such/libplugin.so` does not exist"
@@ -144,7 +144,7 @@ fn a_file_that_is_not_a_library_is_refused_by_the_loader() {
     std::fs::write(&p, "this is text, not ELF\n").unwrap();
     let e = Plugin::load(&p).unwrap_err();
     std::fs::remove_file(&p).ok();
-    assert!(matches!(e, PluginError::NotALibrary { .. }), "{e:?}");
+    assert!(matches!(e, Error::NotALibrary { .. }), "{e:?}");
     assert!(
         e.to_string().contains("is not a loadable shared library"),
         "{e}"
@@ -157,7 +157,7 @@ fn a_library_without_the_entry_symbol_is_refused() {
     assert!(
         matches!(
             e,
-            PluginError::SymbolMissing {
+            Error::SymbolMissing {
                 symbol: "feedtwin_contact_plugin_v1",
                 ..
             }
@@ -176,7 +176,7 @@ fn a_plugin_built_for_another_abi_version_is_refused_with_both_versions() {
     assert!(
         matches!(
             e,
-            PluginError::AbiMismatch {
+            Error::AbiMismatch {
                 expected: 1,
                 found: 2,
                 ..
@@ -198,7 +198,7 @@ fn refused_parameters_carry_the_plugin_message() {
     let e = p.create_law("mode = 7", &m).unwrap_err();
     assert_eq!(
         e,
-        PluginError::InvalidParameters {
+        Error::InvalidParameters {
             plugin: "faulty".into(),
             message: "parameter `mode` = 7 is out of range [0, 2] -".into()
         }
@@ -213,7 +213,7 @@ fn refused_parameters_carry_the_plugin_message() {
         .unwrap()
         .create_law("", &bench::materials(bench::Variant::C))
         .unwrap_err();
-    assert!(matches!(e, PluginError::InvalidParameters { .. }), "{e:?}");
+    assert!(matches!(e, Error::InvalidParameters { .. }), "{e:?}");
     assert!(e.to_string().contains("normal_stiffness"), "{e}");
 }
 
@@ -225,7 +225,7 @@ fn a_panic_in_create_becomes_an_error() {
         .unwrap_err();
     assert_eq!(
         e,
-        PluginError::Panic {
+        Error::Panic {
             plugin: "faulty".into(),
             entry: "create",
             message: "faulty plugin: deliberate panic in create".into()
@@ -279,7 +279,7 @@ fn a_panic_in_compute_becomes_an_error_and_stops_a_run_cleanly() {
     let e = one_contact_batch(|b, out| law.try_compute(b, &mut [0.0; 2], out)).unwrap_err();
     assert_eq!(
         e,
-        PluginError::Panic {
+        Error::Panic {
             plugin: "faulty".into(),
             entry: "compute",
             message: "faulty plugin: deliberate panic in compute (2 contacts)".into()
@@ -292,7 +292,7 @@ fn a_panic_in_compute_becomes_an_error_and_stops_a_run_cleanly() {
     assert!(
         matches!(
             law.error(),
-            Some(PluginError::Panic {
+            Some(Error::Panic {
                 entry: "compute",
                 ..
             })
@@ -321,7 +321,7 @@ fn a_runtime_error_code_is_reported_with_the_plugin_message() {
     })
     .unwrap_err();
     match &e {
-        PluginError::Runtime {
+        Error::Runtime {
             plugin,
             entry,
             code,
@@ -342,10 +342,7 @@ fn a_runtime_error_code_is_reported_with_the_plugin_message() {
         .err()
         .unwrap();
     assert!(
-        matches!(
-            e,
-            laws::LawError::Plugin(PluginError::Runtime { code: 2, .. })
-        ),
+        matches!(e, laws::LawError::Plugin(Error::Runtime { code: 2, .. })),
         "{e:?}"
     );
     assert!(
@@ -404,7 +401,7 @@ fn every_built_in_plugin_and_the_capillary_effect_pass_plugins_check() {
         dry.collision.restitution
     );
     let failing = plugins::check(&faulty(), "mode = 1").unwrap_err();
-    assert!(matches!(failing, PluginError::Panic { .. }), "{failing:?}");
+    assert!(matches!(failing, Error::Panic { .. }), "{failing:?}");
 }
 
 /// A plugin effect is a diagnosis candidate through configuration alone: a study names it in
