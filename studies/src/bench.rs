@@ -1,4 +1,4 @@
-//! Benchmark cases for `studies bench`: the "sheared box bed" of BENCH_CASE.md, built from its
+//! Benchmark cases for `studies bench`: the "sheared box bed" of `docs/BENCH_CASE.md`, built from its
 //! specification alone so the same case runs in LIGGGHTS beside it.
 //!
 //! 20,000 spheres (d = 2 mm, ρ = 1500 kg/m³, E = 5 MPa, ν = 0.3, e = 0.5, μ = 0.5) on a jittered
@@ -88,7 +88,8 @@ const DENSITY: f64 = 1500.0;
 const DT: f64 = 1.0e-5;
 const SKIN: f64 = 0.4e-3;
 
-/// The jittered lattice of BENCH_CASE.md (same LCG, order and offsets as `gen_lattice.py`).
+/// The jittered lattice of `docs/BENCH_CASE.md` (same LCG, order and offsets as
+/// `bench/gen_lattice.py`).
 pub fn lattice() -> Vec<[f64; 3]> {
     let mut s: u64 = 12345;
     let mut u = || {
@@ -335,7 +336,7 @@ pub fn sheared_box(
 
 /// Wall-clock times of the timed phase for the compiled-in law and for a law spec, measured
 /// alternately in one process (A/B, B/A, ...), because this machine's timings drift by tens
-/// of percent between runs (STACK.md).
+/// of percent between runs (`docs/STACK.md`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AbResult {
     /// Seconds per round with the compiled-in law of the variant.
@@ -439,7 +440,12 @@ pub fn digest(sim: &Simulation) -> u64 {
 fn feeder_cache_path() -> PathBuf {
     cache_path(0).with_file_name(format!(
         "feeder-primed-{:016x}.bin",
-        fnv1a(FEEDER_STUDY.bytes().chain(*b"+startup"))
+        fnv1a(
+            FEEDER_STUDY
+                .bytes()
+                .chain(*b"+startup")
+                .chain(crate::results::engine_key().into_bytes())
+        )
     ))
 }
 
@@ -462,7 +468,7 @@ pub fn feeder(
         .ok_or_else(|| anyhow::anyhow!("the feeder bench study has no scenario"))?;
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
     let path = feeder_cache_path();
-    let mut sim = crate::feeder::run::machine(&s, &asm)?;
+    let mut sim = crate::feeder::simulation(&s, &asm)?;
     let cached = std::fs::read(&path)
         .ok()
         .is_some_and(|b| sim.restore_bytes(&b).is_ok());
@@ -471,9 +477,7 @@ pub fn feeder(
     } else {
         log("filling, settling, priming and starting the feeder (untimed, cached afterwards)");
         let t = Instant::now();
-        sim = crate::feeder::run::primed(&s, &asm)?;
-        let f = &s.fidelity;
-        sim.run(crate::feeder::run::steps_of(f.startup_s, f.dt_s))?;
+        sim = crate::feeder::past_startup(&s, &asm)?;
         log(&format!(
             "feeding at t = {:.3} s with {} particles after {:.0} s",
             sim.time(),
@@ -496,7 +500,7 @@ pub fn feeder(
     if analytic != study.geometry.analytic_screws {
         // The other screws on the same primed bed (restored or primed with the study's own),
         // so the two variants time the same bed.
-        let spec = crate::study::GeometrySpec {
+        let spec = crate::machines::GeometrySpec {
             analytic_screws: analytic,
             ..study.geometry.clone()
         };

@@ -15,6 +15,7 @@
 //! variance of their measured side ([`weighted_rms`]); `rms_error` is the unweighted one.
 
 use crate::measurements::{Conditions, MassSeries, Measurement};
+pub use crate::results::read_model_series;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -271,50 +272,6 @@ pub fn resample(model: &MassSeries, at: &[f64]) -> MassSeries {
         }),
         time_s: times,
     }
-}
-
-/// Reads a scenario's `timeseries.csv` as a mass series (catch mass, tracer).
-pub fn read_model_series(scenario_dir: &Path) -> anyhow::Result<MassSeries> {
-    let path = scenario_dir.join(crate::feeder::run::files::TIMESERIES);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|c| c.trim() == name)
-            .ok_or_else(|| anyhow::anyhow!("{}:1: no column `{name}`", path.display()))
-    };
-    let (ti, mi, xi) = (
-        col("time_s")?,
-        col("catch_mass_kg")?,
-        col("tracer_fraction")?,
-    );
-    let mut s = MassSeries {
-        tracer: Some(Vec::new()),
-        ..Default::default()
-    };
-    for (n, l) in lines.enumerate() {
-        let f: Vec<&str> = l.split(',').collect();
-        let get = |i: usize| -> anyhow::Result<f64> {
-            f.get(i)
-                .and_then(|v| v.trim().parse::<f64>().ok())
-                .ok_or_else(|| {
-                    anyhow::anyhow!("{}:{}:{}: not a number", path.display(), n + 2, i + 1)
-                })
-        };
-        let t = get(ti)?;
-        if s.time_s.last().is_some_and(|&p| t <= p) {
-            continue;
-        }
-        s.time_s.push(t);
-        s.delivered_kg.push(get(mi)?);
-        if let Some(tr) = s.tracer.as_mut() {
-            tr.push(get(xi)?);
-        }
-    }
-    Ok(s)
 }
 
 /// One compared observable.

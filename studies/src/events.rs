@@ -5,6 +5,8 @@
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU8, Ordering};
 
+pub use crate::results::ScenarioSummary;
+
 /// What a study is made of, announced once before any scenario starts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioInfo {
@@ -24,85 +26,6 @@ pub struct ScenarioInfo {
     pub replicate: u32,
     /// Simulated time the scenario will run to (s), settling included.
     pub end_time: f64,
-}
-
-/// Per-scenario results, as written to `summary.json` and one row of `summary.csv`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-pub struct ScenarioSummary {
-    /// Mean mass flow after start-up (kg/h).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub mean_flow_kg_h: f64,
-    /// Standard deviation of the mass flow after start-up (kg/h).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub sd_flow_kg_h: f64,
-    /// Feed factor at medium fill (g/rev); NaN when that fill level was not reached.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub feed_factor_medium_g_rev: f64,
-    /// Feed factor at low fill (g/rev); NaN when that fill level was not reached.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub feed_factor_low_g_rev: f64,
-    /// Dominant frequency of the mass-flow signal (Hz).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub dominant_freq_hz: f64,
-    /// Amplitude of the mass flow at the dominant frequency (kg/h).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub dominant_amplitude_kg_h: f64,
-    /// Agitator blade-passing frequency, 6 x agitator rev/s (Hz).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub blade_freq_hz: f64,
-    /// Share of the top band among the first 10 % of mass out (bypass).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub bypass_top_share: f64,
-    /// Share of the left bottom corner's particles that moved less than one diameter.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub stagnant_left: f64,
-    /// Share of the right bottom corner's particles that moved less than one diameter.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub stagnant_right: f64,
-    /// Back/front drawdown ratio (preferential extraction; > 1 means the back empties faster).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub back_front_drawdown: f64,
-    /// Time-averaged compressive normal force per particle in the left corner region (N, Eq. 15).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub force_left_n: f64,
-    /// The same in the right corner region (N).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub force_right_n: f64,
-    /// (left − right) / mean of both, in (−2, 2); NaN when a corner is empty.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub force_diff_rel: f64,
-    /// Mass inserted (kg).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub mass_in_kg: f64,
-    /// Mass removed by the outlet (kg).
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub mass_out_kg: f64,
-    /// Particles inserted.
-    pub particles: usize,
-    /// Wall-clock seconds the scenario took.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub wall_seconds: f64,
-    /// Throughput (particle-steps per wall-clock second) over the whole run: fill, settle,
-    /// prime and feed, with the sampling and the files written.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub particle_steps_per_s: f64,
-    /// The same over the feeding phase alone, the part of a run `studies bench --case feeder`
-    /// times.
-    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
-    pub feed_particle_steps_per_s: f64,
-    /// Worker threads the scenario ran on.
-    #[serde(default)]
-    pub threads: usize,
-}
-
-fn nan() -> f64 {
-    f64::NAN
-}
-
-/// JSON has no NaN: serde_json writes it as `null`, read back here as NaN (an observable that
-/// was not measured, e.g. the feed factor at a fill level never reached).
-fn f64_or_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Option::<f64>::deserialize(d).map(|o| o.unwrap_or(f64::NAN))
 }
 
 /// One message from the runner.
@@ -187,6 +110,51 @@ pub enum Event {
     Log(String),
 }
 
+/// The fields of an [`Event::Progress`], borrowed, for front ends that read them together.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress<'a> {
+    /// Scenario index.
+    pub index: usize,
+    /// Simulated time reached (s).
+    pub sim_time: f64,
+    /// Current phase.
+    pub phase: &'a str,
+    /// Particles in the simulation now.
+    pub particles: usize,
+    /// Recent throughput (particle-steps per wall-clock second).
+    pub particle_steps_per_s: f64,
+    /// Estimated wall-clock seconds left.
+    pub eta_s: f64,
+    /// The simulated time the scenario is now expected to end at (s).
+    pub end_time: f64,
+}
+
+impl Event {
+    /// The progress this event reports, if it is an [`Event::Progress`].
+    pub fn progress(&self) -> Option<Progress<'_>> {
+        match self {
+            Event::Progress {
+                index,
+                sim_time,
+                phase,
+                particles,
+                particle_steps_per_s,
+                eta_s,
+                end_time,
+            } => Some(Progress {
+                index: *index,
+                sim_time: *sim_time,
+                phase,
+                particles: *particles,
+                particle_steps_per_s: *particle_steps_per_s,
+                eta_s: *eta_s,
+                end_time: *end_time,
+            }),
+            _ => None,
+        }
+    }
+}
+
 /// What a front end asks of one scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
@@ -237,19 +205,6 @@ impl Controls {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn summaries_with_nan_round_trip_through_json() {
-        let s = ScenarioSummary {
-            feed_factor_low_g_rev: f64::NAN,
-            mean_flow_kg_h: 12.5,
-            ..Default::default()
-        };
-        let back: ScenarioSummary =
-            serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
-        assert!(back.feed_factor_low_g_rev.is_nan());
-        assert_eq!(back.mean_flow_kg_h, 12.5);
-    }
 
     #[test]
     fn controls_round_trip() {

@@ -14,6 +14,7 @@ pub mod measurements;
 pub mod plot;
 pub mod plugins;
 pub mod report;
+pub mod results;
 pub mod runner;
 pub mod study;
 pub mod synthesize;

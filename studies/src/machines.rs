@@ -1,19 +1,34 @@
-//! The machines a study can name: each geometry builder by its name, with its dimension
-//! overrides checked, built into an [`Assembly`].
+//! The machines a study file and `studies geometry` can name: the Brabender feeder and every
+//! vessel of the hoppers crate, each by its builder's name, with its dimension overrides
+//! checked, built into an [`Assembly`]; and the facts a run reads from a built machine.
 
-use crate::study::GeometrySpec;
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Role};
+use serde::{Deserialize, Serialize};
+
+/// The machine of a study (`[geometry]`), or of a `studies geometry` command.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeometrySpec {
+    /// Builder name (one of [`names`]).
+    pub name: String,
+    /// The simplified (partial) domain with a dividing wall (Brabender only).
+    pub simplified: bool,
+    /// Screws as exact helical surfaces (`screws = "analytic"`) instead of triangle meshes.
+    #[serde(default)]
+    pub analytic_screws: bool,
+    /// Dimension overrides, key → value in the key's unit.
+    pub set: Vec<(String, f64)>,
+}
 
 /// Why a machine could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum MachineError {
     /// No builder has that name.
-    #[error("unknown geometry `{name}` (allowed: {})", MACHINES.join(", "))]
+    #[error("unknown geometry `{name}` (allowed: {})", names().join(", "))]
     Unknown {
         /// The name given.
         name: String,
     },
-    /// The builder refused the dimensions.
+    /// The builder refused the dimensions or the options.
     #[error("{message}")]
     Geometry {
         /// The dimension key at fault, when there is one.
@@ -38,24 +53,44 @@ impl From<GeometryError> for MachineError {
     }
 }
 
-/// Names of the machines.
-pub const MACHINES: &[&str] = &["brabender"];
+/// The names of every machine, the Brabender first, then the vessels in their crate's order.
+pub fn names() -> Vec<&'static str> {
+    std::iter::once(feedtwin_brabender::NAME)
+        .chain(feedtwin_hoppers::NAMES.iter().copied())
+        .collect()
+}
+
+fn is_brabender(name: &str) -> bool {
+    name == feedtwin_brabender::NAME
+}
 
 /// The default dimensions of machine `name`.
 pub fn dimensions(name: &str) -> Result<Dimensions, MachineError> {
-    match name {
-        "brabender" => Ok(feedtwin_brabender::dimensions()),
-        _ => Err(MachineError::Unknown { name: name.into() }),
+    if is_brabender(name) {
+        Ok(feedtwin_brabender::dimensions())
+    } else if feedtwin_hoppers::NAMES.contains(&name) {
+        Ok(feedtwin_hoppers::dimensions(name)?)
+    } else {
+        Err(MachineError::Unknown { name: name.into() })
     }
 }
 
 fn dims_of(spec: &GeometrySpec) -> Result<Dimensions, MachineError> {
     let mut d = dimensions(&spec.name)?;
     d.apply(spec.set.iter().map(|(k, v)| (k.as_str(), *v)))?;
+    if spec.simplified && !is_brabender(&spec.name) {
+        return Err(MachineError::Geometry {
+            key: None,
+            message: format!(
+                "the simplified domain applies to the {} geometry only",
+                feedtwin_brabender::NAME
+            ),
+        });
+    }
     Ok(d)
 }
 
-/// Checks the name and the overrides without building meshes.
+/// Checks the name, the options and the overrides without building meshes.
 pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
     dims_of(spec).map(|_| ())
 }
@@ -64,26 +99,95 @@ pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
 /// a particle diameter where particles must pass (the builder names the pair otherwise), and
 /// a mesh resolution the study does not set follows the particle size.
 pub fn build(spec: &GeometrySpec, particle_diameter_m: f64) -> Result<Assembly, MachineError> {
+    assemble(spec, Some(particle_diameter_m))
+}
+
+/// Builds the machine at its builder's own resolution and clearances, for no particular
+/// particle size (what `studies geometry` shows without `--particle-mm`).
+pub fn build_unsized(spec: &GeometrySpec) -> Result<Assembly, MachineError> {
+    assemble(spec, None)
+}
+
+fn assemble(spec: &GeometrySpec, particle_m: Option<f64>) -> Result<Assembly, MachineError> {
     let mut d = dims_of(spec)?;
-    match spec.name.as_str() {
-        "brabender" => {
-            const SEGMENTS: &str = "screw_segments";
-            if !spec.set.iter().any(|(k, _)| k == SEGMENTS) {
-                let screw = 1e-3 * d.get("screw_diameter_mm");
-                let n = feedtwin_brabender::segments_for(screw, particle_diameter_m);
-                d.set(SEGMENTS, n)?;
-            }
-            // Moving parts must clear everything by at least half a particle, so no particle
-            // can wedge into a gap it does not fit through.
-            let opts = feedtwin_brabender::Options {
-                simplified: spec.simplified,
-                min_clearance_m: 0.5 * particle_diameter_m.min(1.0e-3),
-                analytic_screws: spec.analytic_screws,
-            };
-            Ok(feedtwin_brabender::build(&d, &opts)?)
+    if !is_brabender(&spec.name) {
+        return Ok(feedtwin_hoppers::build(&spec.name, &d)?);
+    }
+    let mut opts = feedtwin_brabender::Options {
+        simplified: spec.simplified,
+        analytic_screws: spec.analytic_screws,
+        ..Default::default()
+    };
+    if let Some(dp) = particle_m {
+        const SEGMENTS: &str = "screw_segments";
+        if !spec.set.iter().any(|(k, _)| k == SEGMENTS) {
+            let screw = 1e-3 * d.get("screw_diameter_mm");
+            let n = feedtwin_brabender::segments_for(screw, dp);
+            d.set(SEGMENTS, n)?;
         }
-        _ => Err(MachineError::Unknown {
-            name: spec.name.clone(),
-        }),
+        // Moving parts must clear everything by at least half a particle, so no particle
+        // can wedge into a gap it does not fit through.
+        opts.min_clearance_m = 0.5 * dp.min(1.0e-3);
+    }
+    Ok(feedtwin_brabender::build(&d, &opts)?)
+}
+
+/// The agitator's blade count of a built machine; `None` when it has no agitator.
+pub fn agitator_blades(asm: &Assembly) -> Option<u32> {
+    let has_agitator = asm
+        .parts
+        .iter()
+        .any(|p| matches!(p.role, Role::Agitator { .. }));
+    let blades = asm.dims.try_get("agitator_blades")?;
+    has_agitator.then(|| blades.round().max(1.0) as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(name: &str, set: &[(&str, f64)]) -> GeometrySpec {
+        GeometrySpec {
+            name: name.into(),
+            simplified: false,
+            analytic_screws: true,
+            set: set.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        }
+    }
+
+    #[test]
+    fn every_machine_is_named_and_checks() {
+        let all = names();
+        assert_eq!(all[0], "brabender");
+        for name in [
+            "cylindrical-bin",
+            "conical-hopper",
+            "slot-bin",
+            "wedge-screw",
+            "drum",
+        ] {
+            assert!(all.contains(&name), "{name} in {all:?}");
+        }
+        for name in &all {
+            check(&spec(name, &[])).unwrap();
+        }
+        let e = check(&spec("hopper", &[])).unwrap_err().to_string();
+        assert!(e.contains("allowed: brabender, cylindrical-bin"), "{e}");
+        let e = check(&GeometrySpec {
+            simplified: true,
+            ..spec("drum", &[])
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("brabender geometry only"), "{e}");
+    }
+
+    #[test]
+    fn the_blade_count_is_the_assemblys() {
+        let four = build(&spec("brabender", &[("agitator_blades", 4.0)]), 3e-3).unwrap();
+        assert_eq!(agitator_blades(&four), Some(4));
+        let six = build(&spec("brabender", &[]), 3e-3).unwrap();
+        assert_eq!(agitator_blades(&six), Some(6));
+        let bin = build(&spec("cylindrical-bin", &[]), 3e-3).unwrap();
+        assert_eq!(agitator_blades(&bin), None);
     }
 }

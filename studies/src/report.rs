@@ -2,11 +2,11 @@
 //! atomically once every scenario has ended.
 
 use crate::analysis::{
-    Components, FactorEffects, Grid, OperatingWindow, PlsOptions, Requirements, ResponseSurface,
-    TERM_NAMES, factor_p_values, favourable_window, predict_grids,
+    Components, FactorEffects, Grid, OperatingWindow, PlsOptions, ResponseSurface, TERM_NAMES,
+    factor_p_values, favourable_window, predict_grids,
 };
-use crate::feeder::run::SummaryFile;
 use crate::plot::{ContourMap, contour_maps};
+use crate::results::{SummaryFile, files};
 use crate::study::Study;
 use std::path::Path;
 
@@ -35,7 +35,7 @@ pub const COLUMNS: &[&str] = &[
     "threads",
 ];
 
-fn values(s: &crate::events::ScenarioSummary) -> Vec<f64> {
+fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
     vec![
         s.mean_flow_kg_h,
         s.sd_flow_kg_h,
@@ -89,7 +89,7 @@ pub fn write_study(
         }
         csv.push('\n');
     }
-    let p_csv = out.join("summary.csv");
+    let p_csv = out.join(files::SUMMARY_CSV);
     feedtwin_core::vtk::write_atomic(&p_csv, csv.as_bytes()).map_err(|e| io(&p_csv, e))?;
 
     let done = results.iter().flatten().count();
@@ -145,12 +145,12 @@ pub fn write_study(
             Ok(a) => {
                 md.push_str(&a.markdown(&label));
                 if study.outputs.plots {
-                    let png = format!("contour_{label}.png");
+                    let png = files::contour_png(&label);
                     a.plot(&label, &out.join(&png))?;
                     md.push_str(&format!("![{label}: mean and sd of mass flow]({png})\n\n"));
                     outputs.push(out.join(&png).display().to_string());
                 }
-                let p = out.join(format!("analysis_{label}.json"));
+                let p = out.join(files::analysis_json(&label));
                 let json = serde_json::to_string_pretty(&a.json(&label))?;
                 feedtwin_core::vtk::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
@@ -158,7 +158,7 @@ pub fn write_study(
             Err(e) => md.push_str(&format!("### {label}\n\nNo response surface: {e}\n\n")),
         }
     }
-    let p_md = out.join("report.md");
+    let p_md = out.join(files::REPORT);
     feedtwin_core::vtk::write_atomic(&p_md, md.as_bytes()).map_err(|e| io(&p_md, e))?;
     outputs.insert(0, p_md.display().to_string());
     outputs.insert(0, p_csv.display().to_string());
@@ -223,17 +223,8 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
     };
     let g = predict_grids(&surface, lo_hi(&speed), lo_hi(&ratio), 61, 65);
     let grids = [g[0].clone(), g[1].clone()];
-    let r = study.requirements;
-    let window = favourable_window(
-        &grids[0],
-        &grids[1],
-        &Requirements {
-            flow_min: r.flow_min_kg_h,
-            flow_max: r.flow_max_kg_h,
-            sd_max: r.sd_max_kg_h,
-        },
-    )
-    .map_err(|e| e.to_string())?;
+    let window =
+        favourable_window(&grids[0], &grids[1], &study.requirements).map_err(|e| e.to_string())?;
     Ok(MaterialAnalysis {
         points: pts,
         surface,
@@ -361,7 +352,7 @@ impl MaterialAnalysis {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::events::ScenarioSummary;
+    use crate::results::ScenarioSummary;
 
     /// The nine free-powder scenarios of the seed's design with mean flow `f(rpm, ratio)`.
     fn rows(f: impl Fn(f64, f64) -> f64) -> (Study, Vec<SummaryFile>) {

@@ -16,9 +16,9 @@ use feedtwin_studies::plot::{ContourMap, contour_maps};
 const SPEED: [f64; 9] = [96.0, 96.0, 96.0, 170.0, 170.0, 170.0, 243.0, 243.0, 243.0];
 const RATIO: [f64; 9] = [3.0, 15.0, 35.0, 3.0, 15.0, 35.0, 3.0, 15.0, 35.0];
 const SEED_CASE: Requirements = Requirements {
-    flow_min: 25.0,
-    flow_max: 30.0,
-    sd_max: 2.0,
+    flow_min_kg_h: 25.0,
+    flow_max_kg_h: 30.0,
+    sd_max_kg_h: 2.0,
 };
 
 fn out_dir() -> (PathBuf, bool) {

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 /// The shared library of the crate `name` (underscored) next to the running test binary: the
 /// plugins are dev-dependencies of this crate, so cargo builds their cdylibs into
-/// `target/<profile>/deps` (STACK.md, pitfall 5).
+/// `target/<profile>/deps` (`docs/STACK.md`, pitfall 5).
 pub fn plugin_library(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");
     let dir = exe.parent().expect("deps directory");

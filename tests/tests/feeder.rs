@@ -5,7 +5,7 @@
 //! count.
 
 use feedtwin_studies::events::{Command, Controls, Event};
-use feedtwin_studies::feeder::run::{SummaryFile, files, finished};
+use feedtwin_studies::results::{SummaryFile, files, finished};
 use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::parse_study;
 use std::path::{Path, PathBuf};

@@ -5,14 +5,18 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use feedtwin_core::walls::mesh::{StlFormat, write_stl};
 use feedtwin_core::walls::tessellate;
-use feedtwin_geometry::{Assembly, Dimensions, Role};
+use feedtwin_core::{Simulation, SimulationBuilder};
+use feedtwin_geometry::{Assembly, Role};
+use feedtwin_studies::feeder::{Fidelity, Powder};
+use feedtwin_studies::machines::{self, GeometrySpec};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The machine a geometry subcommand builds.
 #[derive(clap::Args)]
 pub struct MachineArgs {
-    /// Geometry: brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum.
+    /// Geometry: one of the machines a study can name (the Brabender feeder or a vessel; an
+    /// unknown name lists them).
     name: String,
     /// Override a dimension, e.g. `--set screw_pitch_mm=25` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -75,8 +79,6 @@ pub enum GeometryCmd {
     },
 }
 
-const NAMES: &str = "brabender, cylindrical-bin, conical-hopper, slot-bin, wedge-screw, drum";
-
 /// The overrides as (key, value) pairs.
 fn parse_sets(sets: &[String]) -> Result<Vec<(String, f64)>> {
     sets.iter()
@@ -93,56 +95,45 @@ fn parse_sets(sets: &[String]) -> Result<Vec<(String, f64)>> {
         .collect()
 }
 
-fn dims_of(name: &str, sets: &[String]) -> Result<Dimensions> {
-    let mut d = if name == feedtwin_brabender::NAME {
-        feedtwin_brabender::dimensions()
-    } else if feedtwin_hoppers::NAMES.contains(&name) {
-        feedtwin_hoppers::dimensions(name)?
-    } else {
-        bail!("unknown geometry `{name}`; known: {NAMES}");
-    };
-    for (k, v) in parse_sets(sets)? {
-        d.set(&k, v)?;
-    }
-    Ok(d)
-}
-
+/// The machine of the arguments, from the studies' machine list: with `--particle-mm` as a
+/// study with particles of that size builds it, otherwise at the builder's own resolution.
 fn assembly(m: &MachineArgs) -> Result<Assembly> {
-    let (name, simplified) = (m.name.as_str(), m.simplified);
-    let d = dims_of(name, &m.sets)?;
-    let brabender = name == feedtwin_brabender::NAME;
+    let brabender = m.name == feedtwin_brabender::NAME;
     for (set, flag) in [
         (m.particle_mm.is_some(), "--particle-mm"),
         (m.screws.is_some(), "--screws"),
-        (simplified, "--simplified"),
+        (m.simplified, "--simplified"),
     ] {
         if set && !brabender {
             bail!("{flag} applies to the brabender geometry only");
         }
     }
-    if let Some(dp) = m.particle_mm {
-        if !(dp.is_finite() && (0.05..=20.0).contains(&dp)) {
-            bail!("--particle-mm {dp}: expected a particle diameter in 0.05-20 mm");
+    let spec = GeometrySpec {
+        name: m.name.clone(),
+        simplified: m.simplified,
+        analytic_screws: m.analytic_screws(),
+        set: parse_sets(&m.sets)?,
+    };
+    match m.particle_mm {
+        Some(dp) => {
+            if !(dp.is_finite() && (0.05..=20.0).contains(&dp)) {
+                bail!("--particle-mm {dp}: expected a particle diameter in 0.05-20 mm");
+            }
+            Ok(machines::build(&spec, 1e-3 * dp)?)
         }
-        // The study's own builder, so the export is the mesh a run with these particles uses.
-        let spec = feedtwin_studies::study::GeometrySpec {
-            name: name.to_string(),
-            simplified,
-            analytic_screws: m.analytic_screws(),
-            set: parse_sets(&m.sets)?,
-        };
-        return Ok(feedtwin_studies::machines::build(&spec, 1e-3 * dp)?);
+        None => Ok(machines::build_unsized(&spec)?),
     }
-    if brabender {
-        let opts = feedtwin_brabender::Options {
-            simplified,
-            analytic_screws: m.analytic_screws(),
-            ..Default::default()
-        };
-        Ok(feedtwin_brabender::build(&d, &opts)?)
-    } else {
-        Ok(feedtwin_hoppers::build(name, &d)?)
-    }
+}
+
+/// An engine holding only `body`, so that core's wall writer draws it.
+fn engine_of(body: feedtwin_core::Body, domain: feedtwin_core::Aabb) -> Result<Simulation> {
+    let f = Fidelity::preset("quick").context("the quick fidelity preset")?;
+    let powder = Powder::median("free", 0.001);
+    let table = powder.table(&f).map_err(anyhow::Error::msg)?;
+    let law = powder.law(&table, &f).map_err(anyhow::Error::msg)?;
+    let mut sim = SimulationBuilder::new(table, law, domain, f.dt_s).build()?;
+    sim.add_body(body)?;
+    Ok(sim)
 }
 
 /// Runs a geometry subcommand.
@@ -165,7 +156,8 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
                 let (v, t) = tessellate(&body, &a.domain);
                 let stl = out.join(format!("{}.stl", p.name));
                 write_stl(&stl, &v, &t, StlFormat::Binary)?;
-                write_vtk(&out.join(format!("{}.vtk", p.name)), &p.name, &v, &t)?;
+                let vtk = out.join(format!("{}.vtk", p.name));
+                feedtwin_core::vtk::write_walls(&engine_of(body, a.domain)?, &vtk)?;
                 println!(
                     "{} ({} triangles, angle {:.4} rad)",
                     stl.display(),
@@ -183,21 +175,6 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
             Ok(())
         }
     }
-}
-
-fn write_vtk(path: &Path, name: &str, v: &[[f64; 3]], t: &[[u32; 3]]) -> Result<()> {
-    let mut s =
-        format!("# vtk DataFile Version 3.0\nfeedtwin part {name}\nASCII\nDATASET POLYDATA\n");
-    let _ = writeln!(s, "POINTS {} double", v.len());
-    for p in v {
-        let _ = writeln!(s, "{:e} {:e} {:e}", p[0], p[1], p[2]);
-    }
-    let _ = writeln!(s, "POLYGONS {} {}", t.len(), 4 * t.len());
-    for tri in t {
-        let _ = writeln!(s, "3 {} {} {}", tri[0], tri[1], tri[2]);
-    }
-    feedtwin_core::vtk::write_atomic(path, s.as_bytes())?;
-    Ok(())
 }
 
 /// Regions as hexahedra with a `region` cell index, named in the file's title line order.

@@ -50,6 +50,25 @@ pub fn run(
     let mut last_line = vec![Instant::now(); n];
     let mut rows = Vec::new();
     for ev in rx {
+        // Progress is printed at most every 10 s per scenario.
+        if let Some(p) = ev.progress() {
+            if last_line[p.index].elapsed().as_secs_f64() >= 10.0 {
+                last_line[p.index] = Instant::now();
+                eprintln!(
+                    "[{}/{}] {}: {} t = {:.3}/{:.2} s, {} particles, {:.2e} particle-steps/s, ETA {:.0} s",
+                    done,
+                    infos.len(),
+                    infos[p.index].name,
+                    p.phase,
+                    p.sim_time,
+                    p.end_time,
+                    p.particles,
+                    p.particle_steps_per_s,
+                    p.eta_s
+                );
+            }
+            continue;
+        }
         match ev {
             Event::StudyStarted {
                 name,
@@ -69,29 +88,6 @@ pub fn run(
                     );
                 } else {
                     eprintln!("[{}/{}] {name}: started", done, infos.len());
-                }
-            }
-            Event::Progress {
-                index,
-                sim_time,
-                phase,
-                particles,
-                particle_steps_per_s,
-                eta_s,
-                end_time,
-            } => {
-                if last_line[index].elapsed().as_secs_f64() >= 10.0 {
-                    last_line[index] = Instant::now();
-                    let i = &infos[index];
-                    eprintln!(
-                        "[{}/{}] {}: {phase} t = {sim_time:.3}/{:.2} s, {particles} particles, {:.2e} particle-steps/s, ETA {:.0} s",
-                        done,
-                        infos.len(),
-                        i.name,
-                        end_time,
-                        particle_steps_per_s,
-                        eta_s
-                    );
                 }
             }
             Event::ScenarioFinished {
@@ -139,7 +135,7 @@ pub fn run(
                     start.elapsed().as_secs_f64()
                 );
             }
-            Event::Sample { .. } => {}
+            Event::Progress { .. } | Event::Sample { .. } => {}
             Event::Log(l) => eprintln!("{l}"),
         }
     }

@@ -8,23 +8,35 @@
 
 use super::{AnalysisError, Grid};
 
-/// Flow requirements (all kg/h); the seed's case: 25-30 kg/h, sd at most 2 kg/h.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Flow requirements of the favourable window (a study's `[requirements]`; all kg/h); the
+/// seed's case and the default: 25-30 kg/h, sd at most 2 kg/h.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub struct Requirements {
-    /// Lowest acceptable mean mass flow, kg/h.
-    pub flow_min: f64,
-    /// Highest acceptable mean mass flow, kg/h.
-    pub flow_max: f64,
-    /// Largest acceptable standard deviation of mass flow, kg/h.
-    pub sd_max: f64,
+    /// Lowest acceptable mean mass flow (kg/h).
+    pub flow_min_kg_h: f64,
+    /// Highest acceptable mean mass flow (kg/h).
+    pub flow_max_kg_h: f64,
+    /// Largest acceptable standard deviation of the mass flow (kg/h).
+    pub sd_max_kg_h: f64,
+}
+
+impl Default for Requirements {
+    fn default() -> Self {
+        Self {
+            flow_min_kg_h: 25.0,
+            flow_max_kg_h: 30.0,
+            sd_max_kg_h: 2.0,
+        }
+    }
 }
 
 impl Requirements {
     /// By how much (kg/h) a point with this mean and sd misses the requirements; 0 inside.
     pub fn violation(&self, mean: f64, sd: f64) -> f64 {
-        (self.flow_min - mean).max(0.0)
-            + (mean - self.flow_max).max(0.0)
-            + (sd - self.sd_max).max(0.0)
+        (self.flow_min_kg_h - mean).max(0.0)
+            + (mean - self.flow_max_kg_h).max(0.0)
+            + (sd - self.sd_max_kg_h).max(0.0)
     }
 }
 
@@ -71,7 +83,7 @@ impl OperatingWindow {
         let r = &self.requirements;
         let mut s = format!(
             "favourable window for mean flow {}-{} kg/h and sd <= {} kg/h:\n",
-            r.flow_min, r.flow_max, r.sd_max
+            r.flow_min_kg_h, r.flow_max_kg_h, r.sd_max_kg_h
         );
         if self.is_empty() {
             s.push_str("  no operating point meets the requirements; nearest points:\n");
@@ -182,9 +194,9 @@ mod tests {
     use crate::analysis::linspace;
 
     const SEED_CASE: Requirements = Requirements {
-        flow_min: 25.0,
-        flow_max: 30.0,
-        sd_max: 2.0,
+        flow_min_kg_h: 25.0,
+        flow_max_kg_h: 30.0,
+        sd_max_kg_h: 2.0,
     };
 
     /// mean = 0.12 * speed (kg/h), sd = 0.05 * ratio (kg/h): window is speed 208.3-250 and

@@ -362,9 +362,9 @@ mod tests {
         .unwrap();
         let grids = predict_grids(&s, (96.0, 243.0), (3.0, 35.0), 60, 60);
         let req = Requirements {
-            flow_min: 25.0,
-            flow_max: 30.0,
-            sd_max: 2.0,
+            flow_min_kg_h: 25.0,
+            flow_max_kg_h: 30.0,
+            sd_max_kg_h: 2.0,
         };
         let w = favourable_window(&grids[0], &grids[1], &req).unwrap();
         assert!(!w.is_empty());

@@ -1,0 +1,142 @@
+//! What a scenario is (machine-independent: powder, operating point, fidelity, seed), why one
+//! stops without results, and the step counts its phases, samples and checkpoints fall on.
+
+use super::fidelity::Fidelity;
+use super::powder::Powder;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What a scenario is: powder, operating point, fidelity and seed (the machine is the study's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scenario {
+    /// Directory-safe name.
+    pub name: String,
+    /// Powder.
+    pub powder: Powder,
+    /// Screw speed (rpm).
+    pub screw_rpm: f64,
+    /// Screw:agitator speed ratio.
+    pub ratio: f64,
+    /// Fidelity.
+    pub fidelity: Fidelity,
+    /// Seed of the factory.
+    pub seed: u64,
+    /// Worker threads inside the scenario.
+    pub threads: usize,
+}
+
+/// Why a scenario stopped without results.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// Set-up failed (geometry, materials, guards).
+    #[error("scenario `{scenario}`: {message}")]
+    Setup {
+        /// Scenario name.
+        scenario: String,
+        /// What failed.
+        message: String,
+    },
+    /// The engine stopped the run.
+    #[error("scenario `{scenario}` stopped at t = {time:.4} s in phase {phase}: {message}")]
+    Step {
+        /// Scenario name.
+        scenario: String,
+        /// Simulated time (s).
+        time: f64,
+        /// Phase.
+        phase: String,
+        /// The engine's message.
+        message: String,
+    },
+    /// A file could not be written or read.
+    #[error("{path}: {message}")]
+    Io {
+        /// Path.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A front end cancelled it; its last checkpoint is kept.
+    #[error("scenario `{0}` cancelled")]
+    Cancelled(String),
+}
+
+impl ScenarioError {
+    /// A set-up failure of scenario `s`.
+    pub(crate) fn setup(s: &Scenario, m: impl std::fmt::Display) -> Self {
+        ScenarioError::Setup {
+            scenario: s.name.clone(),
+            message: m.to_string(),
+        }
+    }
+
+    /// A file error at `path`.
+    pub(crate) fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        ScenarioError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// Simulated interval between factory insertions during filling (s).
+pub(crate) const INSERT_EVERY_S: f64 = 0.02;
+
+/// The whole number of steps of `dt` closest to `t`, at least one.
+pub(crate) fn steps_of(t: f64, dt: f64) -> u64 {
+    (t / dt).round().max(1.0) as u64
+}
+
+/// The step counts of a scenario's events: every phase boundary, sample, checkpoint and
+/// snapshot falls on one of them, so a resumed run takes exactly the steps an uninterrupted one
+/// takes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Steps {
+    /// Between factory insertions while filling.
+    pub insert: u64,
+    /// Of settling.
+    pub settle: u64,
+    /// Of feeding, from the first exit.
+    pub feed: u64,
+    /// The longest priming.
+    pub prime_max: u64,
+    /// Between samples (and between progress checks while settling).
+    pub sample: u64,
+    /// Between checkpoints (`u64::MAX`: none).
+    pub checkpoint: u64,
+    /// Between VTK snapshots and bed views while feeding (`u64::MAX`: none).
+    pub snapshot: u64,
+    /// Of the start-up a summary leaves out.
+    pub startup: u64,
+}
+
+impl Steps {
+    /// The step counts of fidelity `f`.
+    pub fn of(f: &Fidelity) -> Self {
+        let dt = f.dt_s;
+        let every = |t: f64| {
+            if t > 0.0 { steps_of(t, dt) } else { u64::MAX }
+        };
+        Steps {
+            insert: steps_of(INSERT_EVERY_S, dt),
+            settle: steps_of(f.settle_s, dt),
+            feed: steps_of(f.feed_s, dt),
+            prime_max: steps_of(f.prime_max_s, dt),
+            sample: steps_of(f.sample_s, dt),
+            checkpoint: every(f.checkpoint_s),
+            snapshot: every(f.vtk_s),
+            startup: steps_of(f.startup_s, dt),
+        }
+    }
+}
+
+/// The simulated time a scenario is expected to end at (s), for progress gauges: filling takes
+/// about a fall through the hopper (0.3 s) and priming, when on, about half a second.
+pub fn expected_end_time(f: &Fidelity) -> f64 {
+    let prime = if f.prime_max_s > 0.0 {
+        0.5f64.min(f.prime_max_s)
+    } else {
+        0.0
+    };
+    0.3 + f.settle_s + prime + f.feed_s
+}

@@ -1,0 +1,275 @@
+//! A scenario set up on its machine: the engine with the machine's parts as bodies and its
+//! sinks, the factory above the agitator, and the fill target; then the fill, settle and
+//! priming that bring it to the start of feeding.
+
+use super::fidelity::ParticleShape;
+use super::scenario::{Scenario, ScenarioError, Steps};
+use super::state::{Phase, State};
+use feedtwin_core::clumps::ClumpTemplate;
+use feedtwin_core::sdk::vec3;
+use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
+use feedtwin_geometry::{Assembly, Role, region};
+
+/// A fill that inserts nothing for this many tries in a row is refused.
+const MAX_STALLS: u32 = 200;
+
+/// The engine of a scenario with the handles of its driven bodies and its factory.
+pub(crate) struct ScenarioSim {
+    /// The engine.
+    pub sim: Simulation,
+    /// Each screw's body and its part index in the assembly.
+    pub screws: Vec<(BodyHandle, usize)>,
+    /// The agitator's body and part index, when the machine has one.
+    pub agitator: Option<(BodyHandle, usize)>,
+    /// The factory that fills the hopper.
+    pub factory: Factory,
+    /// Mass of the full hopper (kg), the fill level's reference.
+    pub full_mass_kg: f64,
+    /// Particles the fill inserts.
+    pub target: usize,
+}
+
+/// Builds the engine of scenario `s` on the machine `asm`, before any particle.
+pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, ScenarioError> {
+    let f = &s.fidelity;
+    let setup = |e: &dyn std::fmt::Display| ScenarioError::setup(s, e);
+    let table = s.powder.table(f).map_err(|e| setup(&e))?;
+    let law = s.powder.law(&table, f).map_err(|e| setup(&e))?;
+    let r = 0.5 * f.particle_diameter_m;
+    let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
+        .skin(0.4 * r)
+        .threads(s.threads.max(1))
+        .build()
+        .map_err(|e| setup(&e))?;
+    let mut screws = Vec::new();
+    let mut agitator = None;
+    for (k, part) in asm.parts.iter().enumerate() {
+        // The dividing wall of a simplified domain takes particle–particle parameters.
+        let species = if part.role == Role::DividingWall {
+            0
+        } else {
+            1
+        };
+        let h = sim
+            .add_body(part.body(species, 0.0))
+            .map_err(|e| setup(&e))?;
+        match part.role {
+            Role::Screw { .. } => screws.push((h, k)),
+            Role::Agitator { .. } => agitator = Some((h, k)),
+            _ => {}
+        }
+    }
+    for sink in &asm.sinks {
+        sim.add_sink(sink.clone());
+    }
+    let rho = s.powder.density_kg_m3;
+    let template = match f.shape {
+        ParticleShape::Sphere => ParticleTemplate::Sphere {
+            radius: r,
+            spread: 0.0,
+            density: rho,
+        },
+        ParticleShape::Bisphere { spacing } => {
+            let t = sim.add_clump_template(ClumpTemplate::bisphere(
+                r,
+                spacing * f.particle_diameter_m,
+                rho,
+            ));
+            ParticleTemplate::Clump { template: t }
+        }
+    };
+    let factory_box = asm
+        .region(region::FACTORY)
+        .ok_or_else(|| setup(&format!("geometry `{}` has no factory region", asm.name)))?
+        .aabb;
+    let mut factory = Factory::new(factory_box, template, 0, s.seed);
+    factory.gap = 0.05 * r;
+    // Thrown down at 0.5 m/s so the fill takes less simulated time than a fall from rest.
+    factory.velocity = [0.0, 0.0, -0.5];
+    let full_mass_kg = asm.full_volume_m3 * f.solid_fraction() * rho;
+    let target =
+        (f.fill_pct / 100.0 * full_mass_kg / (f.particle_volume_m3() * rho)).round() as usize;
+    if target == 0 {
+        return Err(setup(&format!(
+            "fill_pct = {} % of the {:.3} L hopper is less than one particle",
+            f.fill_pct,
+            asm.full_volume_m3 * 1e3
+        )));
+    }
+    let spheres = match f.shape {
+        ParticleShape::Sphere => target,
+        ParticleShape::Bisphere { .. } => 2 * target,
+    };
+    if spheres > f.max_particles {
+        return Err(setup(&format!(
+            "fill_pct = {} % needs {spheres} spheres, above max_particles = {} of fidelity `{}`; \
+             lower fill_pct or raise max_particles",
+            f.fill_pct, f.max_particles, f.name
+        )));
+    }
+    sim.reserve(spheres);
+    Ok(ScenarioSim {
+        sim,
+        screws,
+        agitator,
+        factory,
+        full_mass_kg,
+        target,
+    })
+}
+
+/// The engine of scenario `s` as set up, before any particle: a simulation that a checkpoint
+/// of [`primed`] restores into.
+pub fn simulation(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+    Ok(build(s, asm)?.sim)
+}
+
+/// Scenario `s` filled, settled and primed, with screws and agitator turning, as
+/// [`super::run()`] has it when the measured feeding begins (the same steps, so the same
+/// state), but without outputs: for benchmarks of the feeding phase.
+pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+    let mut m = build(s, asm)?;
+    let mut st = State::new(m.target, m.factory.rng_state());
+    let n = Steps::of(&s.fidelity);
+    let step_err =
+        |sim: &Simulation, phase: Phase, e: feedtwin_core::StepError| ScenarioError::Step {
+            scenario: s.name.clone(),
+            time: sim.time(),
+            phase: phase.name().into(),
+            message: e.to_string(),
+        };
+    loop {
+        insert(s, &mut m, &mut st)?;
+        if st.inserted >= st.target {
+            break;
+        }
+        m.sim
+            .run(n.insert)
+            .map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
+    }
+    m.sim
+        .run(n.settle)
+        .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
+    start_feed(s, asm, &mut m, &mut st);
+    if s.fidelity.prime_max_s > 0.0 {
+        let mut done = 0;
+        while m.sim.sink_log().len() == st.sink_seen && done < n.prime_max {
+            m.sim
+                .run(n.sample)
+                .map_err(|e| step_err(&m.sim, Phase::Prime, e))?;
+            done += n.sample;
+        }
+    }
+    Ok(m.sim)
+}
+
+/// [`primed`] run on through the preset's start-up: the state a summary starts measuring at.
+pub fn past_startup(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+    let mut sim = primed(s, asm)?;
+    sim.run(Steps::of(&s.fidelity).startup)
+        .map_err(|e| ScenarioError::Step {
+            scenario: s.name.clone(),
+            time: sim.time(),
+            phase: Phase::Feed.name().into(),
+            message: e.to_string(),
+        })?;
+    Ok(sim)
+}
+
+/// One factory insertion towards the fill target; a fill that stalls too long is refused.
+pub(crate) fn insert(
+    s: &Scenario,
+    m: &mut ScenarioSim,
+    st: &mut State,
+) -> Result<(), ScenarioError> {
+    let want = st.target - st.inserted;
+    let got = m
+        .factory
+        .insert(&mut m.sim, want, |_| 0)
+        .map_err(|e| ScenarioError::setup(s, e))?;
+    st.inserted += got;
+    st.factory_rng = m.factory.rng_state();
+    if got == 0 {
+        st.stalled_inserts += 1;
+        if st.stalled_inserts > MAX_STALLS {
+            return Err(ScenarioError::setup(
+                s,
+                format!(
+                    "the factory region could not take more particles for {MAX_STALLS} tries \
+                 ({} of {} inserted): the hopper is full below it; lower fill_pct",
+                    st.inserted, st.target
+                ),
+            ));
+        }
+    } else {
+        st.stalled_inserts = 0;
+    }
+    Ok(())
+}
+
+/// The box of region `name` of the machine, if it has one.
+pub(crate) fn in_region(asm: &Assembly, name: &str) -> Option<Aabb> {
+    asm.region(name).map(|r| r.aabb)
+}
+
+/// The rows of the alive particles of `sim` inside `b` (none without a box).
+pub(crate) fn rows_in(sim: &Simulation, b: Option<Aabb>) -> Vec<usize> {
+    let p = sim.particles();
+    match b {
+        Some(b) => (0..p.len())
+            .filter(|&i| p.alive[i] != 0 && b.contains(p.x[i]))
+            .collect(),
+        None => Vec::new(),
+    }
+}
+
+/// The end of settling: the bed tagged in height bands, the corner and front/back particles
+/// noted, screws and agitator started.
+pub(crate) fn start_feed(s: &Scenario, asm: &Assembly, m: &mut ScenarioSim, st: &mut State) {
+    let up = asm.up;
+    let f = &s.fidelity;
+    // Height bands of equal particle count over the settled bed (the seed's coloured layers).
+    let p = m.sim.particles();
+    let mut h: Vec<f64> = (0..p.len())
+        .filter(|&i| p.alive[i] != 0)
+        .map(|i| vec3::dot(p.x[i], up))
+        .collect();
+    h.sort_by(f64::total_cmp);
+    let nb = f.bands.max(1) as usize;
+    st.band_edges = (1..nb)
+        .map(|k| h[(k * h.len() / nb).min(h.len() - 1)])
+        .collect();
+    let edges = st.band_edges.clone();
+    m.sim.retag(move |x| {
+        let z = vec3::dot(x, up);
+        edges.partition_point(|&e| e <= z) as u32
+    });
+    let ids_in = |name: &str| -> Vec<u32> {
+        let p = m.sim.particles();
+        rows_in(&m.sim, in_region(asm, name))
+            .into_iter()
+            .map(|i| p.id[i])
+            .collect()
+    };
+    st.left_ids = ids_in(region::LEFT_CORNER);
+    st.right_ids = ids_in(region::RIGHT_CORNER);
+    st.front0 = ids_in(region::FRONT).len();
+    st.back0 = ids_in(region::BACK).len();
+    st.feed_start_s = m.sim.time();
+    st.sink_seen = m.sim.sink_log().len();
+    st.phase = Phase::Feed;
+    st.phase_steps = 0;
+    for &(h, k) in m.screws.iter().chain(m.agitator.iter()) {
+        let w = asm.parts[k].omega(s.screw_rpm, s.ratio, 0.0);
+        m.sim.set_body_speed(h, w);
+    }
+}
+
+/// Mass of the alive particles (kg).
+pub(crate) fn alive_mass(sim: &Simulation) -> f64 {
+    let p = sim.particles();
+    (0..p.len())
+        .filter(|&i| p.alive[i] != 0)
+        .map(|i| p.own_mass[i])
+        .sum()
+}
