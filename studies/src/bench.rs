@@ -1,5 +1,5 @@
-//! Benchmark cases for `studies bench`: the "sheared box bed" of `docs/BENCH_CASE.md`, built from its
-//! specification alone so the same case runs in LIGGGHTS beside it.
+//! Benchmark cases for `studies bench`: the "sheared box bed" of `docs/BENCH_CASE.md`, built
+//! from its specification alone so the same case runs in LIGGGHTS beside it.
 //!
 //! 20,000 spheres (d = 2 mm, ρ = 1500 kg/m³, E = 5 MPa, ν = 0.3, e = 0.5, μ = 0.5) on a jittered
 //! 25 × 25 × 32 lattice settle for 20,000 steps (variant a, untimed; the settled state is cached
@@ -418,9 +418,7 @@ points = [{ screw_rpm = 243, ratio = 3, material = "poor" }]
 
 [geometry]
 name = "brabender"
-
-[geometry.set]
-barrel_length_mm = 30
+set = { barrel_length_mm = 30 }
 
 [fidelity]
 preset = "quick"

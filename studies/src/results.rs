@@ -3,8 +3,8 @@
 //! read back, and the key a stored result or checkpoint is reused under ([`engine_key`],
 //! [`engine_fingerprint`]).
 
-use crate::feeder::Scenario;
 use crate::feeder::observe::{CatchScale, Sample};
+use crate::feeder::scenario::Scenario;
 use crate::measurements::MassSeries;
 use feedtwin_core::CoreError;
 use feedtwin_geometry::Assembly;

@@ -1,8 +1,8 @@
-//! Feeder simulations end to end at a reduced quick fidelity: exact mass balance, the feed
-//! factor of Eq. 3 equal to the mass flow over the screw speed, volumetric feeding (mass flow
-//! growing about in proportion to screw speed, feed factor falling with the fill level), and
-//! a cancelled-then-resumed scenario bit-identical to an uninterrupted one on another thread
-//! count.
+//! Feeder simulations end to end at a reduced quick fidelity: exact mass balance, the reported
+//! feed factor against the outlet's own records, volumetric feeding (the same mass per screw
+//! revolution at two speeds, feed factor falling with the fill level), the blade-passing
+//! frequency of the machine's own blade count, and a cancelled-then-resumed scenario
+//! bit-identical to an uninterrupted one on another thread count.
 
 use feedtwin_studies::events::{Command, Controls, Event};
 use feedtwin_studies::results::{SummaryFile, files, finished};
@@ -61,25 +61,56 @@ fn run(text: &str, out: &Path, jobs: usize) -> Vec<SummaryFile> {
         .collect()
 }
 
-fn timeseries(dir: &Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(dir.join(files::TIMESERIES))
+/// Every exit of a scenario directory: (time since the first exit, mass in kg).
+fn exits(dir: &Path) -> Vec<(f64, f64)> {
+    std::fs::read_to_string(dir.join(files::EXITS))
         .unwrap()
         .lines()
         .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|v| v.parse().unwrap()).collect();
+            (v[0], v[1])
+        })
         .collect()
 }
 
+/// Grams through the outlet per screw revolution between revolutions `from` and `to` after
+/// the first exit, counted from the outlet's own records.
+fn grams_per_rev(exits: &[(f64, f64)], rpm: f64, from: f64, to: f64) -> f64 {
+    let rev_s = rpm / 60.0;
+    let (t0, t1) = (from / rev_s, to / rev_s);
+    let kg: f64 = exits
+        .iter()
+        .filter(|(t, _)| *t > t0 && *t <= t1)
+        .map(|(_, m)| m)
+        .sum();
+    1000.0 * kg / (to - from)
+}
+
 #[test]
-fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
-    let out = out_dir("speed");
-    let text = study(
-        r#"{ screw_rpm = 96, ratio = 15, material = "free" }, { screw_rpm = 243, ratio = 15, material = "free" }"#,
-        1.2,
-        0.8,
-    );
-    let r = run(&text, &out, 2);
-    for f in &r {
+fn mass_balance_is_exact_and_feeding_is_volumetric() {
+    // Both speeds feed for the same four screw revolutions from the first exit, so they
+    // leave the hopper at the same fill and are compared over the same revolutions.
+    const REVS: f64 = 4.0;
+    let speeds = [96.0, 243.0];
+    let outs: Vec<PathBuf> = speeds
+        .iter()
+        .map(|rpm| out_dir(&format!("speed{rpm}")))
+        .collect();
+    let r: Vec<SummaryFile> = std::thread::scope(|scope| {
+        let runs: Vec<_> = speeds
+            .iter()
+            .zip(&outs)
+            .map(|(&rpm, out)| {
+                let point = format!(r#"{{ screw_rpm = {rpm}, ratio = 15, material = "free" }}"#);
+                let feed_s = (REVS + 0.05) / (rpm / 60.0);
+                scope.spawn(move || run(&study(&point, 1.2, feed_s), out, 1).remove(0))
+            })
+            .collect();
+        runs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let mut per_rev = Vec::new();
+    for (f, out) in r.iter().zip(&outs) {
         let b = f.balance;
         // Every sphere is inside or on the catch scale; the masses are sums of the same
         // per-sphere masses, so they agree to rounding.
@@ -112,44 +143,63 @@ fn mass_balance_is_exact_and_flow_grows_with_screw_speed() {
             .count();
         assert_eq!(pngs, 0, "no plots in {}", dir.display());
         assert!(!dir.join("vtk").exists(), "no VTK in {}", dir.display());
-        // Eq. 3 on every row: g/s over rev/s.
+        // The reported feed factor (Eq. 3 on the sampled Eq. 1 flow, after start-up) against
+        // the outlet's records over the same revolutions. The shallow bed hardly drains
+        // (a few grams of about 80), so every sample lies in the medium fill band; the two
+        // differ by the flow window's edges (0.25 s of the span) and by counting noise.
         let rpm = f.scenario.screw_rpm;
-        for row in timeseries(&out.join(&f.scenario.name)) {
-            let (flow, ff) = (row[2], row[4]);
-            let expect = flow * 1000.0 / 3600.0 / (rpm / 60.0);
-            assert!(
-                (ff - expect).abs() <= 1e-12 * expect.abs().max(1e-300),
-                "{row:?}"
-            );
-        }
+        let ex = exits(&dir);
+        let revs_of = |t: f64| t * rpm / 60.0;
+        let fid = &f.scenario.fidelity;
+        let counted = grams_per_rev(&ex, rpm, revs_of(fid.startup_s), revs_of(fid.feed_s));
+        let reported = f.summary.feed_factor_medium_g_rev;
+        assert!(
+            (reported / counted - 1.0).abs() < 0.15,
+            "{}: reported feed factor {reported} g/rev, counted {counted} g/rev",
+            f.scenario.name
+        );
+        per_rev.push(grams_per_rev(&ex, rpm, 1.0, REVS));
     }
+    // Volumetric feeding: filled screws deliver the same mass per revolution at any speed,
+    // so over the same revolutions of a primed record (the first revolution after the first
+    // exit left out, while the flights behind the outlet fill) flow ∝ rpm^α with α ≈ 1. The
+    // window is about twice the counting noise of the 3 mm spheres (some 70-150 per record,
+    // ±8-12 % each, so ±0.15 on α), which also holds the faster screws' slightly poorer
+    // filling.
+    let counted = per_rev[1] / per_rev[0];
+    let alpha = 1.0 + counted.ln() / (speeds[1] / speeds[0]).ln();
+    // The reported feed factors (after the time-based start-up, which at 96 rpm still holds
+    // part of the first revolution) agree as closely, with that revolution's shortfall.
     let (slow, fast) = (&r[0].summary, &r[1].summary);
-    // Volumetric feeding of a free-flowing powder over filled screws: the mass flow rises with
-    // the screw speed about in proportion, flow ∝ rpm^α with α between 0.5 and 1.6 (measured
-    // α ≈ 1.5: in a 0.8 s run from first exit the 96 rpm screws are still priming the end of
-    // the barrel, so their flow is low); the feed factors agree within a factor of two.
-    let ratio = fast.mean_flow_kg_h / slow.mean_flow_kg_h;
-    let alpha = ratio.ln() / (243.0f64 / 96.0).ln();
-    assert!(
-        (0.5..=1.6).contains(&alpha),
-        "flow ratio {ratio} (α = {alpha}): {slow:?} {fast:?}"
-    );
-    let ff = fast.feed_factor_medium_g_rev / slow.feed_factor_medium_g_rev;
-    assert!((0.5..=2.0).contains(&ff), "feed-factor ratio {ff}");
+    let reported = fast.feed_factor_medium_g_rev / slow.feed_factor_medium_g_rev;
     eprintln!(
-        "96 rpm: {:.2} kg/h, {:.3} g/rev; 243 rpm: {:.2} kg/h, {:.3} g/rev",
-        slow.mean_flow_kg_h,
+        "g/rev over revolutions 1-{REVS}: {:.3} at {} rpm, {:.3} at {} rpm (α = {alpha:.3}); \
+         reported {:.3} and {:.3} g/rev (ratio {reported:.3})",
+        per_rev[0],
+        speeds[0],
+        per_rev[1],
+        speeds[1],
         slow.feed_factor_medium_g_rev,
-        fast.mean_flow_kg_h,
         fast.feed_factor_medium_g_rev
     );
-    let _ = std::fs::remove_dir_all(&out);
+    assert!(
+        (0.65..=1.35).contains(&alpha),
+        "α = {alpha} (g/rev {per_rev:?})"
+    );
+    assert!(
+        (0.65..=1.45).contains(&reported),
+        "feed-factor ratio {reported}"
+    );
+    for out in &outs {
+        let _ = std::fs::remove_dir_all(out);
+    }
 }
 
 /// Snapshots while feeding fall at the times `vtk_s` chooses: VTK files of the particles and
 /// walls, and a bed view coloured by band, front and side, beside those of feed start and end.
+/// The machine has four agitator blades, and the summary's blade-passing frequency is theirs.
 #[test]
-fn snapshots_fall_at_the_chosen_times() {
+fn snapshots_fall_at_the_chosen_times_on_a_four_blade_machine() {
     let out = out_dir("snapshots");
     let text = study(
         r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#,
@@ -157,8 +207,19 @@ fn snapshots_fall_at_the_chosen_times() {
         0.25,
     )
     .replace("checkpoint_s = 0.1", "checkpoint_s = 0.1\nvtk_s = 0.1")
-    .replace("plots = false\nvtk = false", "plots = true\nvtk = true");
+    .replace("plots = false\nvtk = false", "plots = true\nvtk = true")
+    .replace(
+        "barrel_length_mm = 30",
+        "barrel_length_mm = 30\nagitator_blades = 4",
+    );
     let r = run(&text, &out, 2);
+    // 4 blades × 243 / 15 rpm of the agitator.
+    let four = 4.0 * 243.0 / 15.0 / 60.0;
+    assert!(
+        (r[0].summary.blade_freq_hz - four).abs() < 1e-12,
+        "blade frequency {} Hz, 4 blades give {four} Hz",
+        r[0].summary.blade_freq_hz
+    );
     let dir = out.join(&r[0].scenario.name);
     for t in ["t000.100", "t000.200"] {
         for f in [

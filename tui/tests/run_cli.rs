@@ -1,6 +1,7 @@
 //! `studies run` through the binary: a tiny study end to end (files, table, exit code), a
 //! study file error reported before anything runs, and `kill -9` in the middle of a study:
-//! nothing finished is lost, no partial file is read as a result, and the rerun resumes.
+//! nothing finished is lost, no partial file is read as a result, and the rerun resumes the
+//! interrupted scenario from its checkpoint to the result of an uninterrupted run.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -70,12 +71,35 @@ fn a_bad_study_file_is_refused_before_anything_runs() {
     assert!(!d.join("out").exists(), "nothing was started");
 }
 
+/// The simulated time the rerun says `scenario` resumed from, if it resumed.
+fn resumed_from(stderr: &str, scenario: &str) -> Option<f64> {
+    let tail = stderr
+        .lines()
+        .find_map(|l| l.split_once(&format!("{scenario}: resuming from t = ")))?
+        .1;
+    tail.trim_end_matches(" s").parse().ok()
+}
+
 #[test]
 fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
     let d = dir("kill");
     let f = d.join("cli.toml");
     std::fs::write(&f, STUDY).unwrap();
     let out = d.join("out");
+    // The second scenario alone, uninterrupted, beside the run that is killed: what the
+    // resumed scenario must reproduce.
+    let alone = d.join("cli-alone.toml");
+    std::fs::write(&alone, STUDY.replace("ratio = [3, 35]", "ratio = [35]")).unwrap();
+    let whole = d.join("whole");
+    let mut reference = studies()
+        .arg("run")
+        .arg(&alone)
+        .args(["--jobs", "1", "--out"])
+        .arg(&whole)
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
     // One worker: the scenarios run one after the other, so the first finishes while the
     // second is running when the process is killed.
     let mut child = studies()
@@ -86,20 +110,20 @@ fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
+    let second = "s243_r35_free_rep0";
     let t0 = Instant::now();
-    while summaries(&out).is_empty() {
+    // Killed once the first scenario has finished and the second has a checkpoint.
+    while summaries(&out).is_empty() || !out.join(second).join("checkpoint.bin").exists() {
         assert!(
             t0.elapsed() < Duration::from_secs(900),
-            "first scenario never finished"
+            "the first scenario never finished or the second never checkpointed"
         );
         assert!(
             child.try_wait().unwrap().is_none(),
             "the run ended before it was killed"
         );
-        std::thread::sleep(Duration::from_millis(100));
+        std::thread::sleep(Duration::from_millis(20));
     }
-    // Let the second scenario write a checkpoint or two.
-    std::thread::sleep(Duration::from_secs(3));
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let done = summaries(&out);
@@ -118,7 +142,36 @@ fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("already done"), "{err}");
+    let from = resumed_from(&err, second);
+    assert!(
+        from.is_some_and(|t| t > 0.0),
+        "{second} resumed from its checkpoint: {err}"
+    );
     assert_eq!(summaries(&out).len(), 2);
+    // The resumed scenario's results are the uninterrupted run's, byte for byte.
+    assert!(reference.wait().unwrap().success(), "the reference run");
+    for file in ["timeseries.csv", "exits.csv"] {
+        assert_eq!(
+            std::fs::read(out.join(second).join(file)).unwrap(),
+            std::fs::read(whole.join(second).join(file)).unwrap(),
+            "{file} of the resumed run"
+        );
+    }
+    let summary = |dir: &Path| -> serde_json::Value {
+        let p = dir.join(second).join("summary.json");
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        // What the run cost differs between any two runs.
+        for k in [
+            "wall_seconds",
+            "particle_steps_per_s",
+            "feed_particle_steps_per_s",
+        ] {
+            v["summary"][k] = serde_json::Value::Null;
+        }
+        v
+    };
+    assert_eq!(summary(&out), summary(&whole));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         stdout.contains("s243_r3_free_rep0") && stdout.contains("s243_r35_free_rep0"),

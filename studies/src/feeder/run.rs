@@ -70,13 +70,13 @@ pub fn run(
 struct Run<'a> {
     s: &'a Scenario,
     asm: &'a Assembly,
-    dir: &'a Path,
-    index: usize,
-    events: &'a Sender<Event>,
-    outputs: Outputs,
     m: ScenarioSim,
     st: State,
     n: Steps,
+    index: usize,
+    events: &'a Sender<Event>,
+    dir: &'a Path,
+    outputs: Outputs,
     checkpoint: PathBuf,
     /// What the checkpoint and the results are keyed by ([`results::engine_fingerprint`]).
     key: String,

@@ -352,14 +352,10 @@ mod tests {
             11.82, 11.45, 10.93, 20.71, 20.12, 19.04, 29.38, 28.61, 26.95,
         ];
         let sd = [0.61, 0.74, 1.12, 0.83, 1.05, 1.68, 1.02, 1.41, 2.37];
-        let s = ResponseSurface::fit(
-            &speed,
-            &ratio,
-            &[&mean, &sd],
-            Components::default(),
-            &PlsOptions::default(),
-        )
-        .unwrap();
+        let responses: [&[f64]; 2] = [&mean, &sd];
+        let opts = PlsOptions::default();
+        let s =
+            ResponseSurface::fit(&speed, &ratio, &responses, Components::default(), &opts).unwrap();
         let grids = predict_grids(&s, (96.0, 243.0), (3.0, 35.0), 60, 60);
         let req = Requirements {
             flow_min_kg_h: 25.0,
