@@ -114,7 +114,7 @@ impl<'a> Run<'a> {
         let key = results::engine_fingerprint(asm);
         let fresh = State::new(m.target, m.factory.rng_state());
         let st = match read_checkpoint(&checkpoint, &key, &mut m)? {
-            Restored::State(st) => st,
+            Restored::State(st) => *st,
             Restored::None => fresh,
             Restored::Stale(other) => {
                 let _ = events.send(Event::Log(format!(
@@ -175,7 +175,7 @@ impl<'a> Run<'a> {
     /// when the target is reached and settling begins.
     fn fill(&mut self) -> Result<bool, ScenarioError> {
         let st = &mut self.st;
-        if st.phase != Phase::Fill || st.phase_steps % self.n.insert != 0 {
+        if st.phase != Phase::Fill || !st.phase_steps.is_multiple_of(self.n.insert) {
             return Ok(false);
         }
         setup::insert(self.s, &mut self.m, st)?;
@@ -271,7 +271,7 @@ impl<'a> Run<'a> {
             fill_pct: last.fill_pct,
             feed_factor_g_rev: last.feed_factor_g_rev,
         });
-        if st.phase_steps % self.n.snapshot == 0 {
+        if st.phase_steps.is_multiple_of(self.n.snapshot) {
             let t = self.m.sim.time() - st.feed_start_s;
             self.snapshot(&files::snapshot_stem(t), t)?;
         }

@@ -119,7 +119,7 @@ pub(crate) enum Restored {
     /// A checkpoint of another engine or machine (its key), not to be resumed.
     Stale(String),
     /// The state, the engine restored into `m`.
-    State(State),
+    State(Box<State>),
 }
 
 /// Reads the checkpoint at `path` into `m` if it was made under `key`.
@@ -151,7 +151,7 @@ pub(crate) fn read_checkpoint(
     m.sim
         .restore_bytes(sim)
         .map_err(|e| ScenarioError::io(path, e))?;
-    Ok(Restored::State(st))
+    Ok(Restored::State(Box::new(st)))
 }
 
 /// A length-prefixed part and what follows it.
