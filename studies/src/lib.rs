@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod bench;
 pub mod compare;
 pub mod diagnose;
+pub mod effects;
 pub mod events;
 pub mod feeder;
 pub mod history;

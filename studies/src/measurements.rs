@@ -67,6 +67,10 @@ pub struct Conditions {
     /// (0.1 s) when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub startup_s: Option<f64>,
+    /// Blades of the feeder's agitator; absent, the compared model's count, or the Brabender's
+    /// default ([`default_agitator_blades`]) without a model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agitator_blades: Option<u32>,
     /// Free text.
     pub notes: String,
 }
@@ -77,10 +81,21 @@ impl Conditions {
         self.screw_rpm / self.ratio / 60.0
     }
 
-    /// Agitator blade-passing frequency (Hz): 6 blades × agitator rev/s.
-    pub fn blade_freq_hz(&self) -> f64 {
-        6.0 * self.agitator_rev_s()
+    /// Blades of the agitator: the given count, or [`default_agitator_blades`].
+    pub fn blades(&self) -> f64 {
+        self.agitator_blades
+            .map_or_else(default_agitator_blades, f64::from)
     }
+
+    /// Agitator blade-passing frequency (Hz): blades × agitator rev/s.
+    pub fn blade_freq_hz(&self) -> f64 {
+        self.blades() * self.agitator_rev_s()
+    }
+}
+
+/// The Brabender's default blade count (its `agitator_blades` dimension).
+pub fn default_agitator_blades() -> f64 {
+    feedtwin_brabender::dimensions().get("agitator_blades")
 }
 
 /// Time, mass delivered since the first sample and optional tracer fraction, evenly or
@@ -131,6 +146,7 @@ pub const CONDITION_KEYS: &[(&str, f64, f64, &str)] = &[
     ("hopper_capacity_kg", 1e-6, 1e4, "kg"),
     ("noise_sd_kg", 0.0, 10.0, "kg"),
     ("startup_s", 0.0, 3600.0, "s"),
+    ("agitator_blades", 1.0, 12.0, ""),
 ];
 
 fn at(file: &Path, line: usize, column: usize, message: String) -> MeasurementError {
@@ -244,6 +260,15 @@ pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, Measureme
     })?;
     let noise_sd_kg = num("noise_sd_kg")?;
     let startup_s = num("startup_s")?;
+    let agitator_blades = match num("agitator_blades")? {
+        Some(b) if b.fract() != 0.0 => {
+            return Err(err(
+                "agitator_blades",
+                format!("agitator_blades = {b} must be a whole number"),
+            ));
+        }
+        b => b.map(|b| b as u32),
+    };
     let string = |key: &str| match c.get(key) {
         None => Ok(None),
         Some(toml::Value::String(s)) => Ok(Some(s.clone())),
@@ -273,6 +298,7 @@ pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, Measureme
         scale,
         noise_sd_kg,
         startup_s,
+        agitator_blades,
         notes: string("notes")?.unwrap_or_default(),
     })
 }
@@ -545,8 +571,12 @@ pub fn write(
     time_s: &[f64],
     net_mass_kg: &[f64],
     tracer: Option<&[f64]>,
-) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)?;
+) -> Result<(), MeasurementError> {
+    let io = |path: &Path, e: &dyn std::fmt::Display| MeasurementError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
     let mut csv = String::from("time_s,net_mass_kg");
     if tracer.is_some() {
         csv.push_str(",tracer_fraction");
@@ -577,11 +607,18 @@ pub fn write(
     if let Some(s) = conditions.startup_s {
         t.push_str(&format!("startup_s = {s}\n"));
     }
+    if let Some(b) = conditions.agitator_blades {
+        t.push_str(&format!("agitator_blades = {b}\n"));
+    }
     if !conditions.notes.is_empty() {
         t.push_str(&format!("notes = {:?}\n", conditions.notes));
     }
-    feedtwin_core::vtk::write_atomic(&dir.join(format!("{name}.csv")), csv.as_bytes())?;
-    feedtwin_core::vtk::write_atomic(&dir.join(format!("{name}.toml")), t.as_bytes())?;
+    for (path, bytes) in [
+        (dir.join(format!("{name}.csv")), csv.as_bytes()),
+        (dir.join(format!("{name}.toml")), t.as_bytes()),
+    ] {
+        feedtwin_core::vtk::write_atomic(&path, bytes).map_err(|e| io(&path, &e))?;
+    }
     Ok(())
 }
 
@@ -619,6 +656,16 @@ mod tests {
         let c = parse_conditions(COND, Path::new("m.toml")).unwrap();
         assert_eq!(c.scale, ScaleKind::Catch);
         assert!((c.blade_freq_hz() - 6.0 * 24.3 / 60.0).abs() < 1e-12);
+        // A feeder with four blades says so; a fraction of a blade is refused.
+        let four = parse_conditions(&format!("{COND}agitator_blades = 4\n"), Path::new("m.toml"));
+        let four = four.unwrap();
+        assert_eq!(four.agitator_blades, Some(4));
+        assert!((four.blade_freq_hz() - 4.0 * 24.3 / 60.0).abs() < 1e-12);
+        let half = parse_conditions(
+            &format!("{COND}agitator_blades = 4.5\n"),
+            Path::new("m.toml"),
+        );
+        assert!(half.unwrap_err().to_string().contains("whole number"));
         let c = parse_conditions(
             &COND.replace("ratio = 10", "agitator_rpm = 24.3"),
             Path::new("m.toml"),

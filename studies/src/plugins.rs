@@ -211,6 +211,40 @@ impl fmt::Display for CheckReport {
     }
 }
 
+/// The outputs of one law call on a batch of one contact.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct OneContact {
+    /// Force on i (N).
+    pub force: [[f64; 3]; 1],
+    /// Torque on i (N m).
+    pub torque_i: [[f64; 3]; 1],
+    /// Torque on j (N m).
+    pub torque_j: [[f64; 3]; 1],
+    /// Signed normal force (N).
+    pub f_normal: [f64; 1],
+    /// Whether the law keeps the contact's history.
+    pub keep: [u8; 1],
+}
+
+impl OneContact {
+    /// Calls `law` on `batch` (one contact) with its `history`.
+    pub fn compute(law: &dyn ContactLaw, batch: &ContactBatch, history: &mut [f64]) -> Self {
+        let mut o = Self::default();
+        law.compute(
+            batch,
+            history,
+            &mut ContactOutput {
+                force: &mut o.force,
+                torque_i: &mut o.torque_i,
+                torque_j: &mut o.torque_j,
+                f_normal: &mut o.f_normal,
+                keep: &mut o.keep,
+            },
+        );
+        o
+    }
+}
+
 /// Integrates the head-on collision of two check spheres through `law`; `err` returns the
 /// first error a plugin recorded (checked after every step).
 pub fn head_on(
@@ -228,9 +262,8 @@ pub fn head_on(
     let inertia_inv = 1.0 / (0.4 * m * r * r);
     let mut history = vec![0.0; law.history_len()];
     let force = |delta: f64, v: f64, h: &mut [f64]| -> Result<(f64, u8), PluginError> {
-        let (mut fo, mut ti, mut tj, mut fnn, mut keep) =
-            ([[0.0; 3]], [[0.0; 3]], [[0.0; 3]], [0.0], [0u8]);
-        law.compute(
+        let out = OneContact::compute(
+            law,
             &ContactBatch {
                 delta: &[delta],
                 normal: &[[0.0, 0.0, 1.0]],
@@ -246,17 +279,10 @@ pub fn head_on(
                 dt,
             },
             h,
-            &mut ContactOutput {
-                force: &mut fo,
-                torque_i: &mut ti,
-                torque_j: &mut tj,
-                f_normal: &mut fnn,
-                keep: &mut keep,
-            },
         );
         match err() {
             Some(e) => Err(e),
-            None => Ok((fo[0][2], keep[0])),
+            None => Ok((out.force[0][2], out.keep[0])),
         }
     };
     // Start just before touching, approaching (v is the normal relative velocity of i).

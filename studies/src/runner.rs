@@ -4,8 +4,10 @@
 //! written when every scenario has ended.
 
 use crate::events::{Controls, Event, ScenarioInfo, ScenarioSummary};
+use crate::feeder::Scenario;
 use crate::feeder::run::{self, ScenarioError, SummaryFile};
-use crate::study::Study;
+use crate::study::{Outputs, Study};
+use feedtwin_geometry::Assembly;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::Sender;
@@ -31,6 +33,165 @@ pub fn split_threads(total: usize, n: usize) -> (usize, usize) {
     (concurrent, (total / concurrent).max(1))
 }
 
+/// Why a study could not be run (a scenario that fails is reported as an event instead).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The fidelity preset is not known.
+    #[error(transparent)]
+    Fidelity(#[from] crate::study::StudyError),
+    /// The machine could not be built.
+    #[error(transparent)]
+    Machine(#[from] crate::machines::MachineError),
+    /// The output directory could not be made.
+    #[error("{path}: {source}")]
+    Io {
+        /// The directory.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The study-level tables and plots could not be written.
+    #[error("{path}: study outputs: {message}")]
+    Outputs {
+        /// The study directory.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
+/// One scenario to run: the scenario, its directory, the machine it runs in and that
+/// machine's fingerprint (a stored result of another engine or machine is not reused).
+pub struct ScenarioJob<'a> {
+    /// The scenario, with its thread count.
+    pub scenario: Scenario,
+    /// Its output directory.
+    pub dir: PathBuf,
+    /// The machine.
+    pub asm: &'a Assembly,
+    /// [`run::engine_fingerprint`] of the machine.
+    pub engine: &'a str,
+    /// What the scenario writes besides its summary.
+    pub outputs: Outputs,
+}
+
+/// Runs `jobs`, `concurrent` at a time, each with its own thread count; a job finished before
+/// by the same engine is reused, an interrupted one resumes from its checkpoint. Events carry
+/// the job's index in `jobs`, and `controls` is indexed the same way. Returns each job's
+/// stored result (None when it failed or was cancelled).
+pub fn run_scenarios(
+    jobs: &[ScenarioJob],
+    concurrent: usize,
+    events: &Sender<Event>,
+    controls: &Controls,
+) -> Vec<Option<SummaryFile>> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<SummaryFile>>> = Mutex::new(vec![None; jobs.len()]);
+    std::thread::scope(|scope| {
+        for _ in 0..concurrent.max(1) {
+            let events = events.clone();
+            let (next, results) = (&next, &results);
+            scope.spawn(move || {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(i) else {
+                        break;
+                    };
+                    let (s, dir) = (&job.scenario, &job.dir);
+                    if let Some(done) = run::finished(dir)
+                        && same_scenario(&done.scenario, s)
+                        && done.engine == job.engine
+                    {
+                        let _ = events.send(Event::ScenarioFinished {
+                            index: i,
+                            summary: done.summary.clone(),
+                            resumed: true,
+                        });
+                        results.lock().expect("results lock")[i] = Some(done);
+                        continue;
+                    }
+                    match run::run(s, job.asm, dir, i, &events, controls, job.outputs) {
+                        Ok(summary) => {
+                            let _ = events.send(Event::ScenarioFinished {
+                                index: i,
+                                summary: summary.clone(),
+                                resumed: false,
+                            });
+                            results.lock().expect("results lock")[i] = run::finished(dir);
+                        }
+                        Err(ScenarioError::Cancelled(_)) => {}
+                        Err(e) => {
+                            let _ = events.send(Event::ScenarioFailed {
+                                index: i,
+                                message: e.to_string(),
+                            });
+                        }
+                    }
+                }
+            });
+        }
+    });
+    results.into_inner().expect("results lock")
+}
+
+/// A study made ready to run: its scenarios at a thread count, its machine and fingerprint.
+struct Prepared {
+    scenarios: Vec<Scenario>,
+    asm: Assembly,
+    engine: String,
+}
+
+/// Prepares `study` with `threads` per scenario and makes its output directory.
+fn prepare(study: &Study, threads: usize, out_dir: &Path) -> Result<Prepared, RunError> {
+    let scenarios = study.scenarios(threads);
+    let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
+    let engine = run::engine_fingerprint(&asm);
+    std::fs::create_dir_all(out_dir).map_err(|source| RunError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    Ok(Prepared {
+        scenarios,
+        asm,
+        engine,
+    })
+}
+
+/// The jobs of a prepared study writing into `out_dir`.
+fn jobs_of<'a>(p: &'a Prepared, study: &Study, out_dir: &Path) -> Vec<ScenarioJob<'a>> {
+    p.scenarios
+        .iter()
+        .map(|s| ScenarioJob {
+            scenario: s.clone(),
+            dir: out_dir.join(&s.name),
+            asm: &p.asm,
+            engine: &p.engine,
+            outputs: study.outputs,
+        })
+        .collect()
+}
+
+/// Writes the study-level tables, analysis and plots.
+fn write_study(
+    study: &Study,
+    out_dir: &Path,
+    results: &[Option<SummaryFile>],
+) -> Result<Vec<String>, RunError> {
+    crate::report::write_study(study, out_dir, results).map_err(|e| RunError::Outputs {
+        path: out_dir.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// Worker threads in total: `jobs`, or every core for 0.
+pub fn total_threads(jobs: usize) -> usize {
+    if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    }
+}
+
 /// Runs `study`; returns true when every scenario finished. Events go to `events`; `controls`
 /// pauses or cancels scenarios.
 pub fn run_study(
@@ -38,23 +199,17 @@ pub fn run_study(
     opts: &RunOptions,
     events: Sender<Event>,
     controls: Arc<Controls>,
-) -> anyhow::Result<bool> {
+) -> Result<bool, RunError> {
     let study = match &opts.fidelity {
         Some(p) => study.clone().with_fidelity(p)?,
         None => study.clone(),
     };
-    let total = if opts.jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        opts.jobs
-    };
+    let total = total_threads(opts.jobs);
     let n = study.scenarios(1).len();
     let (concurrent, threads) = split_threads(total, n);
-    let scenarios = study.scenarios(threads);
-    let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
-    let engine = run::engine_fingerprint(&asm);
-    std::fs::create_dir_all(&opts.out_dir)?;
-    let infos: Vec<ScenarioInfo> = scenarios
+    let prepared = prepare(&study, threads, &opts.out_dir)?;
+    let infos: Vec<ScenarioInfo> = prepared
+        .scenarios
         .iter()
         .enumerate()
         .map(|(index, s)| ScenarioInfo {
@@ -72,67 +227,60 @@ pub fn run_study(
         out_dir: opts.out_dir.display().to_string(),
         scenarios: infos,
     });
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<SummaryFile>>> = Mutex::new(vec![None; n]);
-    std::thread::scope(|scope| {
-        for _ in 0..concurrent {
-            let events = events.clone();
-            let controls = controls.clone();
-            let (next, results, scenarios, asm) = (&next, &results, &scenarios, &asm);
-            let engine = &engine;
-            let out = &opts.out_dir;
-            scope.spawn(move || {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= scenarios.len() {
-                        break;
-                    }
-                    let s = &scenarios[i];
-                    let dir = out.join(&s.name);
-                    if let Some(done) = run::finished(&dir)
-                        && same_scenario(&done.scenario, s)
-                        && done.engine == *engine
-                    {
-                        let _ = events.send(Event::ScenarioFinished {
-                            index: i,
-                            summary: done.summary.clone(),
-                            resumed: true,
-                        });
-                        results.lock().expect("results lock")[i] = Some(done);
-                        continue;
-                    }
-                    match run::run(s, asm, &dir, i, &events, &controls, study.outputs) {
-                        Ok(summary) => {
-                            let _ = events.send(Event::ScenarioFinished {
-                                index: i,
-                                summary: summary.clone(),
-                                resumed: false,
-                            });
-                            results.lock().expect("results lock")[i] = run::finished(&dir);
-                        }
-                        Err(ScenarioError::Cancelled(_)) => {}
-                        Err(e) => {
-                            let _ = events.send(Event::ScenarioFailed {
-                                index: i,
-                                message: e.to_string(),
-                            });
-                        }
-                    }
-                }
-            });
-        }
-    });
-    let results = results.into_inner().expect("results lock");
+    let jobs = jobs_of(&prepared, &study, &opts.out_dir);
+    let results = run_scenarios(&jobs, concurrent, &events, &controls);
     let ok = results.iter().all(Option::is_some);
-    let outputs = crate::report::write_study(&study, &opts.out_dir, &results)?;
+    let outputs = write_study(&study, &opts.out_dir, &results)?;
     let _ = events.send(Event::StudyFinished { ok, outputs });
     Ok(ok)
+}
+
+/// Runs several studies, each into its directory, as one list of scenarios: the threads are
+/// split between the studies as between the scenarios of one study ([`split_threads`]), and
+/// each study's share between its own scenarios, so a scenario gets the thread count it would
+/// get if the studies ran side by side. Events carry the index of the scenario in the list
+/// (the studies' scenarios in order; `offsets[k]` is where study k's begin). Returns, per
+/// study, whether every scenario finished.
+pub fn run_studies(
+    runs: &[(Study, PathBuf)],
+    jobs: usize,
+    events: &Sender<Event>,
+    controls: &Controls,
+) -> Result<Vec<bool>, RunError> {
+    let total = total_threads(jobs);
+    let (_, per) = split_threads(total, runs.len());
+    let mut prepared = Vec::with_capacity(runs.len());
+    for (study, dir) in runs {
+        let (_, threads) = split_threads(per, study.scenarios(1).len());
+        prepared.push(prepare(study, threads, dir)?);
+    }
+    let jobs: Vec<ScenarioJob> = prepared
+        .iter()
+        .zip(runs)
+        .flat_map(|(p, (study, dir))| jobs_of(p, study, dir))
+        .collect();
+    let (concurrent, _) = split_threads(total, jobs.len());
+    let results = run_scenarios(&jobs, concurrent, events, controls);
+    let mut ok = Vec::with_capacity(runs.len());
+    let mut at = 0;
+    for (p, (study, dir)) in prepared.iter().zip(runs) {
+        let mine = &results[at..at + p.scenarios.len()];
+        at += p.scenarios.len();
+        write_study(study, dir, mine)?;
+        ok.push(mine.iter().all(Option::is_some));
+    }
+    Ok(ok)
+}
+
+/// Number of scenarios of each study, in order: the sizes of [`run_studies`]' index ranges.
+pub fn scenario_counts(runs: &[(Study, PathBuf)]) -> Vec<usize> {
+    runs.iter().map(|(s, _)| s.scenarios(1).len()).collect()
 }
 
 /// A stored result counts for a scenario when everything but the thread count is the same
 /// (results do not depend on threads), and it was made by this engine on these meshes
 /// (checked beside this, by [`run::engine_fingerprint`]).
-fn same_scenario(a: &crate::feeder::Scenario, b: &crate::feeder::Scenario) -> bool {
+fn same_scenario(a: &Scenario, b: &Scenario) -> bool {
     let mut a = a.clone();
     a.threads = b.threads;
     &a == b

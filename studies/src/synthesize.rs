@@ -6,7 +6,7 @@
 //! The generator is what the diagnosis is tested against: the tests hide each candidate
 //! effect, a control with none, and an effect outside the candidate list (`density`).
 
-use crate::diagnose::Effect;
+use crate::effects::Effect;
 use crate::measurements::{self, Conditions, ScaleKind};
 use crate::study::Study;
 use serde::{Deserialize, Serialize};
@@ -116,6 +116,37 @@ pub fn artefacts(time: &[f64], mass: &[f64], art: &Artefacts, seed: u64) -> (Vec
     (ts, ms)
 }
 
+/// Why a measured set could not be synthesized.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthesizeError {
+    /// The study does not check.
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
+    /// The hidden effect could not be set.
+    #[error(transparent)]
+    Effect(#[from] crate::effects::EffectError),
+    /// The run could not be made.
+    #[error(transparent)]
+    Runs(#[from] crate::diagnose::RunsError),
+    /// The run did not finish.
+    #[error("the hidden-effect run in {} did not finish", .0.display())]
+    NotFinished(PathBuf),
+    /// The run's record could not be read.
+    #[error(transparent)]
+    Compare(#[from] crate::compare::CompareError),
+    /// The measured set could not be written.
+    #[error(transparent)]
+    Measurement(#[from] crate::measurements::MeasurementError),
+    /// A file could not be read or written.
+    #[error("{}: {message}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+}
+
 /// Runs `study` with `hidden` applied (or none) into `out/engine` and writes one measured run
 /// per scenario into `out`; returns the CSV files written.
 pub fn synthesize(
@@ -126,7 +157,7 @@ pub fn synthesize(
     art: &Artefacts,
     jobs: usize,
     out: &Path,
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>, SynthesizeError> {
     let base = crate::study::parse_study(study_text, study_file)?;
     let study: Study = match hidden {
         Some((e, s)) => e.apply(study_text, study_file, &base, s)?,
@@ -135,10 +166,7 @@ pub fn synthesize(
     let engine = out.join("engine");
     let ok = crate::diagnose::run_quiet(&study, &engine, jobs)?;
     if !ok {
-        anyhow::bail!(
-            "the hidden-effect run in {} did not finish",
-            engine.display()
-        );
+        return Err(SynthesizeError::NotFinished(engine));
     }
     let mut files = Vec::new();
     for (i, s) in study.scenarios(1).iter().enumerate() {
@@ -170,6 +198,13 @@ pub fn synthesize(
             // The record starts when the screws do, as the model's does; its start-up is the
             // study's.
             startup_s: Some(s.fidelity.startup_s),
+            // A count the study sets is the feeder's; the default one is left to the default.
+            agitator_blades: study
+                .geometry
+                .set
+                .iter()
+                .find(|(k, _)| k == "agitator_blades")
+                .map(|&(_, b)| b.round() as u32),
             notes: "synthesized by `studies synthesize` (see hidden.json)".into(),
         };
         let name = s.name.clone();
@@ -183,27 +218,34 @@ pub fn synthesize(
         artefacts: *art,
         study: study_file.into(),
     };
-    feedtwin_core::vtk::write_atomic(
-        &out.join("hidden.json"),
-        serde_json::to_string_pretty(&truth)?.as_bytes(),
-    )?;
+    let path = out.join("hidden.json");
+    let write = |e: &dyn std::fmt::Display| SynthesizeError::Write {
+        path: path.clone(),
+        message: e.to_string(),
+    };
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| write(&e))?;
+    feedtwin_core::vtk::write_atomic(&path, text.as_bytes()).map_err(|e| write(&e))?;
     Ok(files)
 }
 
-fn read_fill(dir: &Path) -> anyhow::Result<Vec<f64>> {
+fn read_fill(dir: &Path) -> Result<Vec<f64>, SynthesizeError> {
     let path = dir.join(crate::feeder::run::files::TIMESERIES);
-    let text = std::fs::read_to_string(&path)?;
+    let fail = |message: String| SynthesizeError::Write {
+        path: path.clone(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let i = header
         .iter()
         .position(|c| *c == "fill_pct")
-        .ok_or_else(|| anyhow::anyhow!("{}: no fill_pct column", path.display()))?;
+        .ok_or_else(|| fail("no fill_pct column".into()))?;
     let v: Vec<f64> = lines
         .filter_map(|l| l.split(',').nth(i).and_then(|x| x.parse().ok()))
         .collect();
     if v.is_empty() {
-        anyhow::bail!("{}: no rows", path.display());
+        return Err(fail("no rows".into()));
     }
     Ok(v)
 }

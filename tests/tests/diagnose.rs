@@ -1,5 +1,5 @@
-//! The measure-compare-diagnose loop on data made by the engine with a hidden effect
-//! (issue 8): the diagnosis ranks the hidden effect first, adding it makes the error fall by at
+//! The measure-compare-diagnose loop on data made by the engine with a hidden effect:
+//! the diagnosis ranks the hidden effect first, adding it makes the error fall by at
 //! least 70 %, control data flag nothing, and an effect outside the candidates is unexplained.
 //!
 //! Two baselines: `examples/hidden-effect/baseline.toml` (about 1800 coarse particles over
@@ -11,7 +11,8 @@
 //! model).
 
 use feedtwin_studies::compare::{self, CompareOptions};
-use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis, Effect};
+use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis};
+use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{measurements, synthesize};
 use std::path::{Path, PathBuf};
 

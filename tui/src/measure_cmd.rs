@@ -3,7 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use feedtwin_studies::compare::{self, CompareOptions};
-use feedtwin_studies::diagnose::{self, DiagnoseOptions, Effect};
+use feedtwin_studies::diagnose::{self, DiagnoseOptions};
+use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{history, measurements, synthesize};
 use std::path::{Path, PathBuf};
 

@@ -6,10 +6,10 @@
 //! slides throughout, the tangential impulse is μ times the normal impulse m(1+e)vn, so the
 //! centre's tangential velocity changes by μ(1+e)vn and the spin by 5μ(1+e)vn/(2R); sliding
 //! lasts to the end iff the initial contact-point slip is at least 3.5μ(1+e)vn.
-//! A "rigid" wall is the sphere's material with E × 1000 (VERIFICATION.md).
+//! A "rigid" wall is the sphere's material with E × 1000 (docs/VERIFICATION.md).
 //!
-//! Tolerances: 1 % for δmax, Fmax, tc and 0.5 % for the restitution (VERIFICATION.md "Hertz
-//! impact"); 2 % for the oblique tests (VERIFICATION.md gives 2 % for test 4 and none for 5-8;
+//! Tolerances: 1 % for δmax, Fmax, tc and 0.5 % for the restitution (docs/VERIFICATION.md "Hertz
+//! impact"); 2 % for the oblique tests (docs/VERIFICATION.md gives 2 % for test 4 and none for 5-8;
 //! the same 2 % is used because the deviations from the rigid-body limit have the same origin
 //! in all of them: the short stick phase while the Mindlin spring loads at the start of the
 //! contact). The Coulomb limit acts on the repulsive elastic force alone (composed.rs): the
@@ -20,7 +20,7 @@
 //! and a second row compares with the rigid-body value at a tolerance widened by δmax/R.
 
 use super::CheckRow;
-use super::util::{self, ContactRecord, follow_contact, hertz_impact};
+use super::util::{self, ContactRecord, HertzImpact, follow_contact, hertz_impact};
 use feedtwin_contact_sdk::vec3::Vec3;
 use feedtwin_contact_sdk::{Interaction, Species};
 use feedtwin_core::{Aabb, SphereSpec};
@@ -120,7 +120,7 @@ pub fn test1() -> Vec<CheckRow> {
         let (r, v) = (0.01, 10.0);
         let m = util::sphere_mass(r, sp.density);
         let es = util::e_star(&sp, &sp);
-        // Closed form (cross-check, VERIFICATION.md: glass 2.741e-4 m, 10.70 kN, 4.034e-5 s;
+        // Closed form (cross-check, docs/VERIFICATION.md: glass 2.741e-4 m, 10.70 kN, 4.034e-5 s;
         // limestone 3.683e-4 m, 7.108 kN, 5.420e-5 s).
         let closed = hertz_impact(es, 0.5 * r, 0.5 * m, 2.0 * v);
         let dt = closed.tc / STEPS_PER_CONTACT;
@@ -131,20 +131,15 @@ pub fn test1() -> Vec<CheckRow> {
         b.velocity = [-v, 0.0, 0.0];
         let table = util::table(vec![sp.clone()], util::interaction(1.0, 0.0, 0.0));
         let Some((out, vb)) = two_spheres(table, a, b, dt, 0.1) else {
-            rows.extend(util::failed_rows(
-                C,
-                &format!("{name} run did not complete"),
-            ));
+            rows.extend(incomplete(C, name));
             continue;
         };
-        rows.extend(util::impact_rows(C, name, &closed, &out.rec));
-        // e = 1: rebound speed = impact speed (0.5 %, the restitution tolerance).
-        rows.push(CheckRow::rel(
+        rows.extend(elastic_impact_rows(
             C,
-            &format!("{name} rebound/impact speed"),
-            1.0,
+            name,
+            &closed,
+            &out.rec,
             (vb[0] - out.v[0]) / (2.0 * v),
-            0.005,
         ));
         // Same curve on loading and unloading: the force at every sample is Hertz at that
         // sample's overlap (1e-6 of Fmax: rounding of the overlap from positions only).
@@ -156,6 +151,31 @@ pub fn test1() -> Vec<CheckRow> {
             1e-6,
         ));
     }
+    rows
+}
+
+/// The rows of a run of `name` that did not complete.
+fn incomplete(check: &str, name: &str) -> Vec<CheckRow> {
+    util::failed_rows(check, &format!("{name} run did not complete"))
+}
+
+/// The rows of an elastic (e = 1) impact: the closed-form Hertz rows, and the rebound over
+/// the impact speed against 1 (0.5 %, the restitution tolerance).
+fn elastic_impact_rows(
+    check: &str,
+    name: &str,
+    closed: &HertzImpact,
+    rec: &ContactRecord,
+    rebound_ratio: f64,
+) -> Vec<CheckRow> {
+    let mut rows = Vec::from(util::impact_rows(check, name, closed, rec));
+    rows.push(CheckRow::rel(
+        check,
+        &format!("{name} rebound/impact speed"),
+        1.0,
+        rebound_ratio,
+        0.005,
+    ));
     rows
 }
 
@@ -176,19 +196,15 @@ pub fn test2() -> Vec<CheckRow> {
             [0.0, 0.0, -v],
             [0.0; 3],
         ) else {
-            rows.extend(util::failed_rows(
-                C,
-                &format!("{name} run did not complete"),
-            ));
+            rows.extend(incomplete(C, name));
             continue;
         };
-        rows.extend(util::impact_rows(C, name, &closed, &out.rec));
-        rows.push(CheckRow::rel(
+        rows.extend(elastic_impact_rows(
             C,
-            &format!("{name} rebound/impact speed"),
-            1.0,
+            name,
+            &closed,
+            &out.rec,
             out.v[2] / v,
-            0.005,
         ));
     }
     rows
@@ -235,7 +251,7 @@ pub fn test4() -> Vec<CheckRow> {
     let sp = util::material("al-oxide");
     let (r, speed, mu, e) = (2.5e-3, 3.9, 0.092, 0.98);
     let mut rows = Vec::new();
-    // Cross-check (VERIFICATION.md): 45°: 0.8178, 502.3 rad/s; 60°: 0.8948, 355.2; 80°: 0.9679, 123.4.
+    // Cross-check (docs/VERIFICATION.md): 45°: 0.8178, 502.3 rad/s; 60°: 0.8948, 355.2; 80°: 0.9679, 123.4.
     for deg in [45.0f64, 60.0, 80.0] {
         let th = deg.to_radians();
         let (vt, vn) = (speed * th.sin(), speed * th.cos());
@@ -391,7 +407,7 @@ fn slip_ratio(r: f64, v0: Vec3, w0: Vec3, v: Vec3, w: Vec3) -> f64 {
 /// Test 6: sphere R = 0.1 m on a rigid plane, vn = 0.2 m/s, spin ω0 (Al alloy, nylon; e 0.5,
 /// μ 0.4); sliding for Rω0 ≥ 3.5μ(1+e)vn (ω0 ≥ 4.2 rad/s), where β = 3.5μ(1+e)vn/(Rω0) − 1.
 ///
-/// With e = 0.5 the unclipped normal force (VERIFICATION.md conventions) turns attractive near
+/// With e = 0.5 the unclipped normal force (docs/VERIFICATION.md conventions) turns attractive near
 /// the end of the contact; the Coulomb limit acts on the repulsive elastic force only (no
 /// damping part, composed.rs), whose impulse equals the total normal impulse m(1+e)vn because
 /// the damping impulse integrates to zero over the contact, so Jt = μJn exactly in gross sliding
@@ -434,7 +450,7 @@ pub fn test6() -> Vec<CheckRow> {
 }
 
 /// Test 7: two equal spheres R = 0.1 m at ±0.2 m/s (Al alloy, copper; e 0.5, μ 0.4), both with
-/// spin ω about z. NOTE: "equal and opposite spin" (VERIFICATION.md) is read as spins that move
+/// spin ω about z. NOTE: "equal and opposite spin" (docs/VERIFICATION.md) is read as spins that move
 /// the two contact surfaces in opposite directions, i.e. the same angular velocity vector; with
 /// opposite vectors the surfaces roll on each other without slip and nothing happens. The
 /// relative slip is 2Rω, sliding lasts iff Rω ≥ 3.5μ(1+e)v, and then (rigid-body limit, sphere
@@ -566,7 +582,7 @@ mod tests {
 
     #[test]
     fn closed_forms_reproduce_the_verification_tables() {
-        // The formulas used as expected values against VERIFICATION.md's numbers (given to 4
+        // The formulas used as expected values against docs/VERIFICATION.md's numbers (given to 4
         // digits, and the rigid wall is E × 1000, not infinite: 0.2 %).
         let g = util::material("glass");
         let m = util::sphere_mass(0.01, g.density);

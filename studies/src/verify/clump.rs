@@ -1,5 +1,5 @@
 //! Rigid bi-sphere clumps: torque-free rotation conserves angular momentum and kinetic energy,
-//! and a bi-sphere dropped on a plane comes to rest lying down (VERIFICATION.md "Clump").
+//! and a bi-sphere dropped on a plane comes to rest lying down (docs/VERIFICATION.md "Clump").
 //!
 //! Free rigid body: without torque L is constant and so is T = ½ Σ πk²/Ik (Euler's equations);
 //! the engine's splitting integrator (Dullweber, Leimkuhler & McLachlan 1997) keeps L to
@@ -41,7 +41,7 @@ fn add_bisphere(sim: &mut Simulation, d: f64, axis: Vec3, x: Vec3, omega: Vec3) 
 
 /// Torque-free tumbling of a bi-sphere (d = R, spin (30, 20, 10) rad/s: neither along nor normal
 /// to the symmetry axis x, so ω precesses by ~3 rad about L) for 10⁴ steps of 1e-5 s; the largest relative deviation of |ΔL| and of
-/// T over all steps (1e-6, VERIFICATION.md).
+/// T over all steps (1e-6, docs/VERIFICATION.md).
 pub fn clump_free_rotation() -> Vec<CheckRow> {
     const C: &str = "clump-free-rotation";
     let table = util::table(vec![material()], util::interaction(0.5, 0.5, 0.0));

@@ -1,4 +1,4 @@
-//! Engine invariants (VERIFICATION.md "Engine invariants"): energy conservation of an elastic,
+//! Engine invariants (docs/VERIFICATION.md "Engine invariants"): energy conservation of an elastic,
 //! frictionless gas, the neighbour search against brute force, bit-identical results on 1 and 2
 //! threads and across a checkpoint/restart, and the mass balance of a feeder run.
 //!
@@ -19,7 +19,7 @@ use feedtwin_core::{
     Aabb, Body, Factory, ParticleTemplate, Shape, Simulation, SimulationBuilder, SphereSpec,
 };
 
-/// The benchmark material of BENCH_CASE.md (R 1 mm, E 5e6 Pa, ν 0.3, ρ 1500 kg/m³).
+/// The benchmark material of docs/BENCH_CASE.md (R 1 mm, E 5e6 Pa, ν 0.3, ρ 1500 kg/m³).
 fn bench_material() -> Species {
     util::species("bench", 5.0e6, 0.3, 1500.0)
 }
@@ -93,7 +93,7 @@ fn gas_energy(sim: &Simulation, e_star: f64, l: f64) -> f64 {
 /// 1000 elastic (e = 1), frictionless spheres (R 1 mm, E 1e7 Pa) at 10 % solids in a closed box,
 /// random velocities up to 0.5 m/s per component, no gravity, 10⁴ steps of 2e-6 s (the contact
 /// at 1.5 m/s lasts 1.9e-4 s, ~95 steps): largest drift of E over 11 samples below 0.1 %
-/// (VERIFICATION.md). About 3-4 collisions per particle happen in the run.
+/// (docs/VERIFICATION.md). About 3-4 collisions per particle happen in the run.
 pub fn energy_gas() -> Vec<CheckRow> {
     const C: &str = "energy-gas";
     let sp = util::species("gas", 1.0e7, 0.3, 2500.0);
@@ -262,23 +262,65 @@ fn identity_rows(c: &str, a: &Simulation, b: &Simulation) -> Vec<CheckRow> {
     ]
 }
 
-/// The same bed (180 spheres) run 10⁴ steps with 1 and with 2 threads: bit-identical ids,
-/// positions and spins (abs 0).
+/// Fewest list entries per pair block in [`determinism`]: small enough that its bed of 180
+/// spheres cuts its list into the full [`PAIR_TASKS`] blocks, so each phase runs several
+/// blocks side by side on two threads and terms are held across them.
+const DETERMINISM_BLOCK: usize = 64;
+/// The blocks the pair stage aims at (`core/src/contacts.rs`), half in each phase.
+const PAIR_TASKS: usize = 16;
+
+/// Pair blocks per phase for `pairs` list entries and at least `least` entries per block, as
+/// the pair stage cuts its list (`core/src/contacts.rs`, `prepare`).
+fn blocks_per_phase(pairs: usize, least: usize) -> usize {
+    let task_len = least.max(pairs.div_ceil(PAIR_TASKS));
+    pairs.div_ceil(task_len).max(1) / 2
+}
+
+/// The same bed (180 spheres) run 10⁴ steps with 1 and with 2 threads, its pair stage cut into
+/// blocks of at least [`DETERMINISM_BLOCK`] entries so that every phase runs several blocks
+/// (the default block of 1024 entries would give this bed one): bit-identical ids, positions
+/// and spins (abs 0).
 pub fn determinism() -> Vec<CheckRow> {
     const C: &str = "determinism-threads";
     let mut a = bed(1, 6);
     let mut b = bed(2, 6);
-    if a.run(10_000).is_err() || b.run(10_000).is_err() {
-        return util::failed_rows(C, "run failed");
+    a.set_pair_block(DETERMINISM_BLOCK);
+    b.set_pair_block(DETERMINISM_BLOCK);
+    // The fewest blocks per phase seen after each 1000 steps, and whether any term was held
+    // for a row of another block (the merge's path).
+    let (mut fewest, mut held) = (usize::MAX, false);
+    for _ in 0..10 {
+        if a.run(1_000).is_err() || b.run(1_000).is_err() {
+            return util::failed_rows(C, "run failed");
+        }
+        let st = b.stats();
+        fewest = fewest.min(blocks_per_phase(st.pairs, DETERMINISM_BLOCK));
+        held |= st.held_terms > 0;
     }
     let mut rows = identity_rows(C, &a, &b);
-    rows.extend([CheckRow::abs(
-        C,
-        "bed in contact: contacts > 100 (1 = yes)",
-        1.0,
-        (a.stats().contacts > 100) as u8 as f64,
-        0.0,
-    )]);
+    rows.extend([
+        CheckRow::abs(
+            C,
+            "bed in contact: contacts > 100 (1 = yes)",
+            1.0,
+            (a.stats().contacts > 100) as u8 as f64,
+            0.0,
+        ),
+        CheckRow::abs(
+            C,
+            "pair blocks per phase >= 4 throughout (1 = yes)",
+            1.0,
+            (fewest >= 4 && fewest != usize::MAX) as u8 as f64,
+            0.0,
+        ),
+        CheckRow::abs(
+            C,
+            "terms held across blocks (1 = yes)",
+            1.0,
+            held as u8 as f64,
+            0.0,
+        ),
+    ]);
     rows
 }
 

@@ -4,10 +4,10 @@
 //!
 //! δmax = (15 m* v² / (16 E* √R*))^{2/5}, Fmax = 4/3 E* √R* δmax^{3/2},
 //! tc = 2.868 (m*² / (R* E*² v))^{1/5} (Johnson 1985, §11.4); with the EDEM damping
-//! (VERIFICATION.md "Conventions") the restitution equals e and tc(e)/tc(1) is that of the
+//! (docs/VERIFICATION.md "Conventions") the restitution equals e and tc(e)/tc(1) is that of the
 //! damped Hertz oscillator m* δ̈ = −4/3 E*√R* δ^{3/2} − 2√(5/6) β √(2E*√(R*δ) m*) δ̇, which in
 //! the units m* = 4/3 E*√R* = v = 1 reads δ̈ = −δ^{3/2} − 2√(5/6)(−β)√1.5 δ^{1/4} δ̇ and is
-//! integrated here independently (RK4), the VERIFICATION.md table being the cross-check.
+//! integrated here independently (RK4), the docs/VERIFICATION.md table being the cross-check.
 
 use super::CheckRow;
 use super::util::{self, follow_contact, hertz_impact, pair_probe};
@@ -17,7 +17,7 @@ use feedtwin_core::{Aabb, SphereSpec};
 
 const CHECK: &str = "hertz-impact";
 
-/// The damped tc(e)/tc(1) of VERIFICATION.md ("Hertz impact"), the cross-check of
+/// The damped tc(e)/tc(1) of docs/VERIFICATION.md ("Hertz impact"), the cross-check of
 /// [`reference_ratio`]: (e, ratio).
 const TABLE: [(f64, f64); 9] = [
     (0.1, 1.51),
@@ -113,7 +113,7 @@ pub fn hertz_impact_check() -> Vec<CheckRow> {
     let Some((d, f, tc1, e1)) = impact(1.0) else {
         return util::failed_rows(CHECK, "elastic impact did not complete");
     };
-    // Tolerances: VERIFICATION.md "Hertz impact" (1 % for δmax, Fmax, tc; 0.5 % for e).
+    // Tolerances: docs/VERIFICATION.md "Hertz impact" (1 % for δmax, Fmax, tc; 0.5 % for e).
     let mut rows = vec![
         CheckRow::rel(CHECK, "e=1 δmax (m)", closed.delta_max, d, 0.01),
         CheckRow::rel(CHECK, "e=1 Fmax (N)", closed.f_max, f, 0.01),
@@ -122,7 +122,7 @@ pub fn hertz_impact_check() -> Vec<CheckRow> {
     ];
     for (e, table_ratio) in TABLE {
         let expected = reference_ratio(e);
-        // The independent oscillator must reproduce the VERIFICATION.md table (rounded there to
+        // The independent oscillator must reproduce the docs/VERIFICATION.md table (rounded there to
         // 2-4 digits, so within 0.5 %) before it can serve as the expected value.
         debug_assert!((expected - table_ratio).abs() / table_ratio < 5e-3);
         match impact(e) {
@@ -157,7 +157,7 @@ mod tests {
 
     #[test]
     fn reference_oscillator_matches_the_table() {
-        // The RK4 reference against VERIFICATION.md's table (0.5 %: the table has 2-4 digits)
+        // The RK4 reference against docs/VERIFICATION.md's table (0.5 %: the table has 2-4 digits)
         // and its restitution against e (1e-5: the EDEM β reproduces e for Hertz).
         for (e, r) in TABLE {
             assert!((reference_ratio(e) - r).abs() / r < 5e-3, "e = {e}");

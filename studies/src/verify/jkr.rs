@@ -7,7 +7,7 @@
 //! beyond δc; γ = 0 gives Hertz; a cycle dissipates −∫_{δc}^{0} F dδ (the area between the
 //! loading branch, F = 0 in the gap, and the unloading branch).
 //!
-//! NOTE (discrepancy with VERIFICATION.md, which says "the force at the cut-off is
+//! NOTE (discrepancy with docs/VERIFICATION.md, which says "the force at the cut-off is
 //! −(3/2)πγR*"): −(3/2)πγR* (Eq. 9) is F(a_c) on the analytic curve, but a_c lies on the
 //! unstable branch (below the turning point a_t = (kR*/4)^{2/3}, k = √(4πγ/E*)). Under
 //! displacement control the contact follows the stable branch down to δc, where the force just
@@ -17,7 +17,7 @@
 use super::CheckRow;
 use super::util;
 use feedtwin_contact_sdk::vec3::{self, Vec3};
-use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, Interaction};
+use feedtwin_contact_sdk::{ContactBatch, ContactLaw, Interaction};
 use feedtwin_core::{Aabb, SphereSpec};
 use std::f64::consts::PI;
 
@@ -26,7 +26,7 @@ const R: f64 = 1e-3;
 /// Surface energy (J/m²).
 const GAMMA: f64 = 0.1;
 
-/// A cohesive-powder material (the benchmark material of BENCH_CASE.md) with surface energy γ,
+/// A cohesive-powder material (the benchmark material of docs/BENCH_CASE.md) with surface energy γ,
 /// e = 1 so that the measured force is the elastic–adhesive curve alone (with damping the force
 /// would carry −c v_n as well), and no friction (the motion is purely normal).
 fn table(gamma: f64) -> feedtwin_contact_sdk::MaterialTable {
@@ -130,23 +130,11 @@ fn eval(law: &dyn ContactLaw, delta: f64, history: &mut [f64]) -> (f64, bool) {
         pair: &[0],
         dt: 1e-6,
     };
-    let (mut f, mut ti, mut tj) = ([[0.0; 3]], [[0.0; 3]], [[0.0; 3]]);
-    let (mut fnn, mut keep) = ([0.0], [0u8]);
-    law.compute(
-        &batch,
-        history,
-        &mut ContactOutput {
-            force: &mut f,
-            torque_i: &mut ti,
-            torque_j: &mut tj,
-            f_normal: &mut fnn,
-            keep: &mut keep,
-        },
-    );
-    (fnn[0], keep[0] != 0)
+    let out = crate::plugins::OneContact::compute(law, &batch, history);
+    (out.f_normal[0], out.keep[0] != 0)
 }
 
-/// The force curve of law `hm_jkr`, evaluated directly (0.5 % where VERIFICATION.md gives it;
+/// The force curve of law `hm_jkr`, evaluated directly (0.5 % where docs/VERIFICATION.md gives it;
 /// the other rows are exact up to rounding).
 pub fn jkr_law() -> Vec<CheckRow> {
     const C: &str = "jkr-law";
@@ -268,7 +256,7 @@ fn drive(sim: &mut feedtwin_core::Simulation, ids: [u32; 2], vels: [Vec3; 2]) {
 
 /// A quasi-static cycle of two spheres through the engine: from a gap of |δc|/2 in to
 /// δ = 3|δc| and out to 1.5 δc, at 2·10⁻⁴ |δc| per step, position-controlled (see [`drive`]).
-/// Tolerance 1 % (VERIFICATION.md "quasi-static pull-off … within 1 %").
+/// Tolerance 1 % (docs/VERIFICATION.md "quasi-static pull-off … within 1 %").
 pub fn jkr_pull_off() -> Vec<CheckRow> {
     const C: &str = "jkr-pull-off";
     let cv = Curve::powder(GAMMA);

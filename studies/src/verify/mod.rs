@@ -1,4 +1,4 @@
-//! Physics verification: every analytical check of VERIFICATION.md (except the bulk section),
+//! Physics verification: every analytical check of docs/VERIFICATION.md (except the bulk section),
 //! each a function returning rows of (quantity, expected, got, tolerance), run by
 //! `studies verify` and, one by one, by the verification tests.
 
@@ -33,12 +33,8 @@ impl CheckRow {
     /// A row with a relative tolerance.
     pub fn rel(check: &str, quantity: &str, expected: f64, got: f64, tolerance: f64) -> Self {
         Self {
-            check: check.into(),
-            quantity: quantity.into(),
-            expected,
-            got,
-            tolerance,
             absolute: false,
+            ..Self::abs(check, quantity, expected, got, tolerance)
         }
     }
     /// A row with an absolute tolerance.
@@ -102,7 +98,7 @@ pub struct Check {
     pub run: fn() -> Vec<CheckRow>,
 }
 
-/// Every check, in the order of VERIFICATION.md.
+/// Every check, in the order of docs/VERIFICATION.md.
 pub fn all() -> Vec<Check> {
     vec![
         Check {
@@ -152,7 +148,7 @@ pub fn all() -> Vec<Check> {
         },
         Check {
             name: "jkr-law",
-            about: "hm_jkr curve: F(0) = −(8/3)πγR*, min −3πγR*, −1.832πγR* just above δc (VERIFICATION.md's −(3/2)πγR* is F(a_c), unstable branch), 0 beyond, γ=0 is Hertz",
+            about: "hm_jkr curve: F(0) = −(8/3)πγR*, min −3πγR*, −1.832πγR* just above δc (docs/VERIFICATION.md's −(3/2)πγR* is F(a_c), unstable branch), 0 beyond, γ=0 is Hertz",
             run: jkr::jkr_law,
         },
         Check {

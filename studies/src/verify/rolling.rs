@@ -1,4 +1,4 @@
-//! Rolling, sliding and free flight of one sphere on the plane z = 0 (VERIFICATION.md "Rolling,
+//! Rolling, sliding and free flight of one sphere on the plane z = 0 (docs/VERIFICATION.md "Rolling,
 //! sliding, free flight"), through the engine with gravity.
 //!
 //! Rigid-body results with rolling resistance M = μr Fn R (seed Eq. 16, type A) and Coulomb
@@ -44,20 +44,9 @@ fn ball() -> feedtwin_contact_sdk::Species {
 }
 
 /// A ball resting on the floor under gravity tilted by θ, at its static overlap, with velocity
-/// `v` along x and spin `w` about y, time step [`DT`]; returns the simulation and the ball's id.
+/// `v` along x and spin `w` about y, time step `dt` ([`DT`] but for the time-step study);
+/// returns the simulation and the ball's id.
 fn ball_on_floor(
-    law: &str,
-    mu_s: f64,
-    mu_r: f64,
-    theta: f64,
-    v: f64,
-    w: f64,
-) -> (Simulation, ParticleId) {
-    ball_on_floor_dt(law, mu_s, mu_r, theta, v, w, DT)
-}
-
-/// [`ball_on_floor`] with time step `dt`.
-fn ball_on_floor_dt(
     law: &str,
     mu_s: f64,
     mu_r: f64,
@@ -154,7 +143,7 @@ fn slope(pts: impl Iterator<Item = (f64, f64)>) -> f64 {
     (n * stv - st * sv) / (n * stt - st * st)
 }
 
-/// Rolling with resistance μr = 0.1 from v0 = 0.1 m/s, ω0 = v0/R (2 %, VERIFICATION.md;
+/// Rolling with resistance μr = 0.1 from v0 = 0.1 m/s, ω0 = v0/R (2 %, docs/VERIFICATION.md;
 /// 0.701 m/s², 7.14 mm, 0.143 s there), law `hertz_mindlin+rolling` (EPSD, at its Eq. 16 limit
 /// while rolling). The arm in the law is R − δ, δ/R ≈ 2e-3 here; the EPSD spring winds up over
 /// the first φ = μr Fn R/k_r ≈ 5e-3 rad (25 µm of travel) and rocks back by as much after the
@@ -167,7 +156,7 @@ pub fn rolling_resistance() -> Vec<CheckRow> {
         7.0 * v0 * v0 / (10.0 * mu_r * G),
         7.0 * v0 / (5.0 * mu_r * G),
     );
-    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, 0.0, v0, v0 / R);
+    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, 0.0, v0, v0 / R, DT);
     let n = (1.3 * t_stop / DT) as usize;
     let tr = trace(&mut sim, id, n);
     if tr.len() < n {
@@ -214,7 +203,7 @@ pub fn incline_rest() -> Vec<CheckRow> {
     let t_s = settle_time(mu_r, th);
     let n_s = (t_s / DT).ceil() as usize;
     let n = n_s + (0.1 / DT).round() as usize;
-    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0);
+    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0, DT);
     let tr = trace(&mut sim, id, n);
     if tr.len() < n {
         return util::failed_rows(C, "run stopped early");
@@ -245,7 +234,7 @@ pub fn incline_rest() -> Vec<CheckRow> {
     let t_end = 0.2;
     let n = (t_end / DT).round() as usize;
     let th = 0.2f64.atan();
-    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0);
+    let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", 0.5, mu_r, th, 0.0, 0.0, DT);
     let tr = trace(&mut sim, id, n);
     if tr.len() < n {
         return util::failed_rows(C, "run stopped early");
@@ -273,7 +262,7 @@ pub fn incline_rest_cdt() -> Vec<CheckRow> {
     let mut rows = Vec::new();
     for (dt, label) in [(DT, "dt"), (0.5 * DT, "dt/2")] {
         let n = (0.2 / dt).round() as usize;
-        let (mut sim, id) = ball_on_floor_dt("hertz_mindlin+cdt", 0.5, mu_r, th, 0.0, 0.0, dt);
+        let (mut sim, id) = ball_on_floor("hertz_mindlin+cdt", 0.5, mu_r, th, 0.0, 0.0, dt);
         let tr = trace(&mut sim, id, n);
         if tr.len() < n {
             return util::failed_rows(C, "run stopped early");
@@ -304,7 +293,7 @@ pub fn incline_roll() -> Vec<CheckRow> {
     let mut rows = Vec::new();
     for deg in [20.0f64, 30.0, 45.0, 60.0] {
         let th = deg.to_radians();
-        let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", mu_s, 0.0, th, 0.0, 0.0);
+        let (mut sim, id) = ball_on_floor("hertz_mindlin+rolling", mu_s, 0.0, th, 0.0, 0.0, DT);
         let tr = trace(&mut sim, id, n);
         if tr.len() < n {
             rows.extend(util::failed_rows(C, &format!("{deg}° run stopped early")));
@@ -351,7 +340,7 @@ pub fn incline_roll() -> Vec<CheckRow> {
 
 /// Free fall for 1 s with dt = 1e-4 s from rest and with a horizontal velocity: velocity Verlet
 /// integrates a constant force exactly, so only rounding remains (1e-9 relative,
-/// VERIFICATION.md).
+/// docs/VERIFICATION.md).
 pub fn free_fall() -> Vec<CheckRow> {
     const C: &str = "free-fall";
     let sp = ball();
@@ -421,7 +410,7 @@ pub fn rest_no_chatter() -> Vec<CheckRow> {
         ("hertz_mindlin+cdt", "cdt", 10_000),
     ] {
         // Exactly at rest nothing ever turns, so 10⁴ steps suffice for both.
-        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 0.0);
+        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 0.0, DT);
         let tr = trace(&mut sim, id, 10_000);
         if tr.len() < 10_000 {
             return util::failed_rows(C, &format!("{tag} run stopped early"));
@@ -434,7 +423,7 @@ pub fn rest_no_chatter() -> Vec<CheckRow> {
             w_max,
             1e-6,
         ));
-        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 1e-3);
+        let (mut sim, id) = ball_on_floor(law, 0.5, 0.1, 0.0, 0.0, 1e-3, DT);
         let tr = trace(&mut sim, id, n);
         if tr.len() < n {
             return util::failed_rows(C, &format!("{tag} run stopped early"));

@@ -1,7 +1,7 @@
 //! Shared set-up of the verification checks: the Chung & Ooi (2011) materials, the closed-form
 //! Hertz impact, small simulations and a recorder that follows one contact through the engine.
 //!
-//! Effective properties (VERIFICATION.md "Conventions"): 1/E* = (1−νi²)/Ei + (1−νj²)/Ej,
+//! Effective properties (docs/VERIFICATION.md "Conventions"): 1/E* = (1−νi²)/Ei + (1−νj²)/Ej,
 //! 1/R* = 1/Ri + 1/Rj, m* = (1/mi + 1/mj)⁻¹; they are recomputed here from the species so the
 //! expected values do not depend on the law's own precomputation.
 
@@ -24,7 +24,7 @@ pub(crate) fn species(name: &str, e: f64, nu: f64, rho: f64) -> Species {
     }
 }
 
-/// The materials of Chung & Ooi (2011), Granular Matter 13:643-656, as listed in VERIFICATION.md.
+/// The materials of Chung & Ooi (2011), Granular Matter 13:643-656, as listed in docs/VERIFICATION.md.
 pub(crate) fn material(name: &str) -> Species {
     let (e, nu, rho) = match name {
         "glass" => (4.8e10, 0.20, 2800.0),
@@ -42,7 +42,7 @@ pub(crate) fn material(name: &str) -> Species {
     species(name, e, nu, rho)
 }
 
-/// The "rigid" wall of VERIFICATION.md: the sphere's material with E × 1000.
+/// The "rigid" wall of docs/VERIFICATION.md: the sphere's material with E × 1000.
 pub(crate) fn rigid(s: &Species) -> Species {
     Species {
         name: format!("rigid-{}", s.name),
@@ -77,7 +77,7 @@ pub(crate) fn e_star(a: &Species, b: &Species) -> f64 {
         + (1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus)
 }
 
-/// The closed-form elastic Hertz impact (Johnson 1985, §11.4; VERIFICATION.md "Hertz impact").
+/// The closed-form elastic Hertz impact (Johnson 1985, §11.4; docs/VERIFICATION.md "Hertz impact").
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct HertzImpact {
     /// δmax = (15 m* v² / (16 E* √R*))^{2/5} (m).
@@ -239,7 +239,7 @@ pub(crate) fn failed_rows(check: &str, what: &str) -> Vec<super::CheckRow> {
 }
 
 /// The three rows comparing a simulated impact with the closed-form Hertz values: δmax, Fmax
-/// and tc within 1 % (VERIFICATION.md, "Hertz impact").
+/// and tc within 1 % (docs/VERIFICATION.md, "Hertz impact").
 pub(crate) fn impact_rows(
     check: &str,
     name: &str,

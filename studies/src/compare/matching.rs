@@ -1,0 +1,118 @@
+//! Which finished scenario a measured condition is compared with.
+
+use crate::measurements::Conditions;
+use std::path::{Path, PathBuf};
+
+/// The finished scenario a condition is compared with.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Matched {
+    /// Scenario name.
+    pub name: String,
+    /// Its directory.
+    pub dir: PathBuf,
+    /// Blades of its machine's agitator, from the blade-passing frequency it reported (None
+    /// without an agitator).
+    pub blades: Option<u32>,
+}
+
+/// Finds the scenario of `results` that matches a condition: the same screw rpm, ratio and
+/// material and, among those (a design that varies the fill level), the initial fill nearest
+/// the measured one, by ratio, because fill levels span decades.
+pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matched> {
+    let mut dirs: Vec<_> = std::fs::read_dir(results)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    dirs.sort();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
+    let mut best: Option<(f64, Matched)> = None;
+    for d in dirs {
+        let Some(f) = crate::feeder::run::finished(&d) else {
+            continue;
+        };
+        let s = &f.scenario;
+        if !(close(s.screw_rpm, c.screw_rpm)
+            && close(s.ratio, c.ratio)
+            && s.powder.name == c.material)
+        {
+            continue;
+        }
+        let miss = (s.fidelity.fill_pct / c.initial_fill_pct).ln().abs();
+        if best.as_ref().is_none_or(|b| miss < b.0) {
+            let blades = f.summary.blade_freq_hz / (s.screw_rpm / s.ratio / 60.0);
+            let blades = (blades.is_finite() && blades >= 0.5).then(|| blades.round() as u32);
+            let name = s.name.clone();
+            best = Some((
+                miss,
+                Matched {
+                    name,
+                    dir: d,
+                    blades,
+                },
+            ));
+        }
+    }
+    best.map(|(_, m)| m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::tests_support::cond;
+
+    #[test]
+    fn a_condition_matches_the_scenario_of_the_nearest_fill_level() {
+        let study = crate::study::parse_study(
+            include_str!("../../../examples/hidden-effect/two-fills.toml"),
+            "two-fills.toml",
+        )
+        .unwrap();
+        let root = std::env::temp_dir().join(format!("feedtwin-match-{}", std::process::id()));
+        for s in study.scenarios(1) {
+            let dir = root.join(&s.name);
+            std::fs::create_dir_all(&dir).unwrap();
+            // A four-blade agitator, as a study with `agitator_blades = 4` reports it.
+            let summary = crate::events::ScenarioSummary {
+                blade_freq_hz: 4.0 * (s.screw_rpm / s.ratio / 60.0),
+                ..Default::default()
+            };
+            let f = crate::feeder::run::SummaryFile {
+                scenario: s,
+                summary,
+                balance: Default::default(),
+                engine: String::new(),
+            };
+            let path = dir.join(crate::feeder::run::files::SUMMARY);
+            std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
+        }
+        let at = |fill: f64| {
+            let c = Conditions {
+                screw_rpm: 243.0,
+                ratio: 10.0,
+                material: "lactose".into(),
+                initial_fill_pct: fill,
+                ..cond()
+            };
+            matching_scenario(&root, &c).map(|m| m.name)
+        };
+        // A record starts a little below the fill the factory made (priming).
+        assert_eq!(at(0.55).as_deref(), Some("s243_r10_lactose_f0p6_rep0"));
+        assert_eq!(at(2.8).as_deref(), Some("s243_r10_lactose_f3_rep0"));
+        // Between them by ratio: √(0.6 × 3) = 1.34.
+        assert_eq!(at(1.2).as_deref(), Some("s243_r10_lactose_f0p6_rep0"));
+        assert_eq!(at(1.5).as_deref(), Some("s243_r10_lactose_f3_rep0"));
+        let c = Conditions {
+            screw_rpm: 243.0,
+            ratio: 10.0,
+            material: "lactose".into(),
+            ..cond()
+        };
+        assert_eq!(matching_scenario(&root, &c).unwrap().blades, Some(4));
+        let other = Conditions {
+            material: "other".into(),
+            ..cond()
+        };
+        assert!(matching_scenario(&root, &other).is_none());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}

@@ -1,0 +1,239 @@
+//! The linear attribution of a residual to candidate effects: each candidate's signature
+//! (the change of the error vector per unit strength), the one-parameter weighted
+//! least-squares fit along it, and the chord-Newton refinement from a run at the fitted
+//! strength.
+
+use super::{EXPLAINED_MIN, MISFIT_Z2, TARGETED_CHI2};
+use crate::compare::Comparison;
+use crate::effects::Effect;
+use serde::{Deserialize, Serialize};
+
+/// One ranked candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ranked {
+    /// Stable effect name.
+    pub effect: String,
+    /// Share of the residual χ² it explains (0-1).
+    pub explained: f64,
+    /// Fitted strength (absolute, in `unit`).
+    pub strength: f64,
+    /// Standard error of the strength.
+    pub uncertainty: f64,
+    /// Unit of the strength.
+    pub unit: String,
+    /// Strength in the baseline.
+    pub baseline_strength: f64,
+    /// Strength of the sensitivity run.
+    pub probe_strength: f64,
+    /// The fit left the probed interval (a linear extrapolation).
+    pub extrapolated: bool,
+    /// The overall error the linear model predicts with the fitted strength.
+    pub predicted_error: f64,
+    /// χ² the fit removes (χ²₀ − χ²), the likelihood-ratio statistic of this candidate.
+    #[serde(default)]
+    pub chi2_drop: f64,
+    /// Named as the missing effect.
+    pub flagged: bool,
+    /// Why it is or is not named.
+    pub note: String,
+    /// Refinement rounds, in order: the strength a run was made at and what it gave.
+    #[serde(default)]
+    pub refinements: Vec<Refinement>,
+}
+
+/// One refinement round of the named effect ([`refine`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Refinement {
+    /// Strength of the run.
+    pub strength: f64,
+    /// Its overall error against the measurement.
+    pub overall_error: f64,
+    /// Its rms error in units of the uncertainties.
+    pub rms_z: f64,
+    /// χ² it removes from the baseline's (on the baseline's observables and weights).
+    pub chi2_drop: f64,
+    /// The corrected strength.
+    pub next_strength: f64,
+}
+
+/// A comparison's errors per observable: (name, error, uncertainty).
+type ErrorVector = Vec<(String, f64, f64)>;
+
+/// A comparison's error vector, its errors and their weights 1/u².
+fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
+    let v = cmp.error_vector();
+    let e = v.iter().map(|x| x.1).collect();
+    let w = v.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
+    (v, e, w)
+}
+
+/// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
+/// observables missing in either run get 0, so they are left out of the fit.
+fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
+    base.iter()
+        .map(|(name, e, _)| {
+            other
+                .iter()
+                .find(|x| &x.0 == name)
+                .map_or(0.0, |p| (p.1 - e) / dt)
+        })
+        .collect()
+}
+
+/// One refinement round of `r` (the named effect): `at` is the comparison of a run at
+/// `r.strength`, `probe` the candidate's sensitivity comparison and `base` the baseline's.
+/// The residual left at the fitted strength is removed along the chord signature from the
+/// baseline to the probe (a chord-Newton step): a later run more than a probe step away
+/// would not give a better local slope, since the scatter between two runs of the same
+/// physics dominates a difference over a short interval. A saturating effect, whose chord
+/// is steeper than its slope at the fit, is approached from one side without overshoot.
+/// Updates the strength and its uncertainty, and sets the explained share and Δχ² to what the
+/// run really gave (not the linear prediction).
+pub fn refine(
+    r: &mut Ranked,
+    base: &Comparison,
+    probe: &Comparison,
+    at: &Comparison,
+    range: (f64, f64),
+) {
+    let (v0, e0, w) = residual(base);
+    let s = signature(
+        &v0,
+        &probe.error_vector(),
+        r.probe_strength - r.baseline_strength,
+    );
+    // The run's errors on the baseline's observables (missing ones keep the prediction).
+    let v1 = at.error_vector();
+    let d0 = r.strength - r.baseline_strength;
+    let e1: Vec<f64> = v0
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _, _))| {
+            v1.iter()
+                .find(|x| &x.0 == name)
+                .map_or(e0[k] + s[k] * d0, |p| p.1)
+        })
+        .collect();
+    let (d, sws) = fit(&e1, &w, &s);
+    let mut next = (r.strength + d).clamp(range.0, range.1);
+    let chi0 = chi2(&e0, &w, &s, 0.0);
+    // The run's own χ² (what the effect at that strength really removes), and the linear
+    // prediction for the corrected strength only for its uncertainty.
+    let c_run = chi2(&e1, &w, &s, 0.0);
+    let c = chi2(&e1, &w, &s, next - r.strength);
+    let n = e0.len().max(1);
+    let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+    let sigma = birge / sws.sqrt();
+    // A correction smaller than the strength's standard error is the scatter between runs,
+    // not information: the run's strength stands (converged).
+    if (next - r.strength).abs() < sigma {
+        next = r.strength;
+    }
+    let d = next - r.strength;
+    r.refinements.push(Refinement {
+        strength: r.strength,
+        overall_error: at.overall_error,
+        rms_z: at.rms_z,
+        chi2_drop: chi0 - c_run,
+        next_strength: next,
+    });
+    r.strength = next;
+    r.uncertainty = sigma;
+    r.explained = if chi0 > 0.0 {
+        (1.0 - c_run / chi0).max(0.0)
+    } else {
+        0.0
+    };
+    let pred: Vec<f64> = e1.iter().zip(&s).map(|(e, s)| e + s * d).collect();
+    r.predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+    r.chi2_drop = chi0 - c_run;
+    let (lo, hi) = (
+        r.baseline_strength.min(r.probe_strength),
+        r.baseline_strength.max(r.probe_strength),
+    );
+    r.extrapolated = next < lo - 1e-12 || next > hi + 1e-12;
+    let last = r.refinements.last().expect("pushed above");
+    let then = if next == last.strength {
+        "within its standard error of the measurement, kept".to_string()
+    } else {
+        format!("corrected to {next:.4}")
+    };
+    r.note = format!(
+        "a run at {:.4} explains {:.0} % (Δχ² {:.1}, error {:.3}); {then}",
+        last.strength,
+        100.0 * r.explained,
+        last.chi2_drop,
+        at.overall_error,
+    );
+}
+
+/// Fits one signature to the residual: (Δθ unclamped, χ² for a given Δθ closure inputs).
+fn fit(e0: &[f64], w: &[f64], s: &[f64]) -> (f64, f64) {
+    let sws: f64 = s.iter().zip(w).map(|(s, w)| w * s * s).sum();
+    let swe: f64 = s.iter().zip(w).zip(e0).map(|((s, w), e)| w * s * e).sum();
+    if sws <= 0.0 {
+        return (0.0, f64::INFINITY);
+    }
+    (-swe / sws, sws)
+}
+
+fn chi2(e0: &[f64], w: &[f64], s: &[f64], d: f64) -> f64 {
+    e0.iter()
+        .zip(w)
+        .zip(s)
+        .map(|((e, w), s)| w * (e + s * d).powi(2))
+        .sum()
+}
+
+/// Attributes the residual of `base` to candidates with sensitivity comparisons `probes`
+/// ((effect, θ₀, θₚ, comparison)); pure, so it is unit-tested on made-up vectors.
+pub fn attribute(
+    base: &Comparison,
+    probes: &[(Effect, f64, f64, Comparison)],
+) -> (Vec<Ranked>, bool, f64) {
+    let (v0, e0, w) = residual(base);
+    let n = e0.len().max(1);
+    let chi0 = chi2(&e0, &w, &vec![0.0; e0.len()], 0.0);
+    // The omnibus test; the targeted one is added once the candidates are fitted.
+    let misfit = chi0 / n as f64 > MISFIT_Z2;
+    let mut out = Vec::new();
+    for (effect, t0, tp, cmp) in probes {
+        let s = signature(&v0, &cmp.error_vector(), tp - t0);
+        let (d, sws) = fit(&e0, &w, &s);
+        let (lo, hi) = effect.range();
+        let strength = (t0 + d).clamp(lo, hi);
+        let d = strength - t0;
+        let c = chi2(&e0, &w, &s, d);
+        let explained = if chi0 > 0.0 {
+            (1.0 - c / chi0).max(0.0)
+        } else {
+            0.0
+        };
+        let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
+        let sigma = birge / sws.sqrt();
+        let pred: Vec<f64> = e0.iter().zip(&s).map(|(e, s)| e + s * d).collect();
+        let predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        let lo_p = t0.min(*tp);
+        let hi_p = t0.max(*tp);
+        out.push(Ranked {
+            effect: effect.name(),
+            explained,
+            strength,
+            uncertainty: sigma,
+            unit: effect.unit(),
+            baseline_strength: *t0,
+            probe_strength: *tp,
+            extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
+            predicted_error,
+            chi2_drop: chi0 - c,
+            flagged: false,
+            note: String::new(),
+            refinements: Vec::new(),
+        });
+    }
+    out.sort_by(|a, b| b.explained.total_cmp(&a.explained));
+    let targeted = out
+        .first()
+        .is_some_and(|b| b.chi2_drop >= TARGETED_CHI2 && b.explained >= EXPLAINED_MIN);
+    (out, misfit || targeted, chi0 / n as f64)
+}

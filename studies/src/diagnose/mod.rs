@@ -1,0 +1,286 @@
+//! Which physical effect is the model missing? Candidate effects (cohesion, rolling
+//! resistance, particle–wall friction, and plugin-declared effects) are each switched on at a
+//! probe strength in a sensitivity run; the change of the comparison's error vector per unit
+//! strength is the effect's signature; the baseline residual is attributed to each candidate
+//! by a one-parameter weighted least-squares fit along its signature; candidates are ranked by
+//! the share of the residual's χ² each removes, with the fitted strength and its standard
+//! error, and the verdict is "no candidate explains the misfit" when the best removes too
+//! little.
+//!
+//! Method (one-at-a-time local sensitivity analysis, Saltelli et al. 2008, *Global Sensitivity
+//! Analysis: The Primer*, ch. 1; residual attribution by linearised weighted least squares,
+//! Bevington & Robinson 2003, *Data Reduction and Error Analysis*, ch. 6-8):
+//!
+//! | symbol | meaning |
+//! |---|---|
+//! | e₀ | signed relative errors of the baseline model against the measurement (compare) |
+//! | u | their uncertainties; weights w = 1 / u² |
+//! | θ₀, θₚ | the effect's strength in the baseline and in the probe run |
+//! | s = (e(θₚ) − e₀) / (θₚ − θ₀) | the signature |
+//! | Δθ = −Σ w s e₀ / Σ w s² | the fitted change of strength (clamped to the allowed range) |
+//! | χ²₀ = Σ w e₀², χ² = Σ w (e₀ + s Δθ)² | misfit before and after |
+//! | explained = 1 − χ² / χ²₀ | share of the residual the effect explains |
+//! | σ_θ = √(1 / Σ w s²) · max(1, √(χ² / (n − 1))) | standard error (Birge-ratio scaled) |
+//!
+//! The misfit is significant when χ²₀ / n > [`MISFIT_Z2`] (the omnibus test), or when the
+//! best candidate alone removes Δχ² = χ²₀ − χ² ≥ [`TARGETED_CHI2`] (a one-parameter
+//! likelihood-ratio test, Bevington & Robinson ch. 11: against a named alternative it has far
+//! more power than the omnibus test, which spreads its threshold over every observable;
+//! at 3σ its false-alarm rate is 0.27 % per candidate, about 1 % over three or four);
+//! otherwise nothing is flagged. An effect is named only when it explains at least
+//! [`EXPLAINED_MIN`] and its strength change is at least [`STRENGTH_Z`] standard errors from
+//! zero.
+//!
+//! The one-probe fit is linear. Two things can fool it: candidates whose signatures are nearly
+//! collinear (cohesion, wall friction and rolling resistance all lower the flow), and effects
+//! that saturate (cohesion does), which it overestimates. With `--refine N` (one by default)
+//! every candidate that passed the gates is therefore run at its fitted strength, and the one
+//! whose real run removes the most χ² is named if that Δχ² is at least [`TARGETED_CHI2`]
+//! ([`choose_verified`]); otherwise no candidate explains the misfit. Each such run also
+//! corrects the strength along the same chord signature, θₖ₊₁ = θₖ − Σ w s e(θₖ) / Σ w s²
+//! ([`refine`], a chord-Newton step; Dennis & Schnabel 1996, *Numerical Methods for
+//! Unconstrained Optimization and Nonlinear Equations*, §5.4), and rounds 2..N refine the
+//! named effect alone. The explained share then comes from the real run.
+
+mod fit;
+mod runs;
+#[cfg(test)]
+mod tests;
+mod verdict;
+
+pub use crate::effects::Effect;
+pub use fit::{Ranked, Refinement, attribute, refine};
+pub use runs::{RunsError, run_many, run_quiet};
+pub use verdict::{ambiguous, choose_verified, verdict};
+
+use crate::compare::{self, CompareOptions, Comparison};
+use crate::effects::fmt_value;
+use crate::measurements::Measurement;
+use crate::study::{Study, parse_study};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use verdict::{named, passes_gates};
+
+/// Why a diagnosis could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum DiagnoseError {
+    /// The baseline study does not check.
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
+    /// A candidate could not be set in the study.
+    #[error(transparent)]
+    Effect(#[from] crate::effects::EffectError),
+    /// The runs did not finish.
+    #[error(transparent)]
+    Runs(#[from] runs::RunsError),
+    /// A run could not be compared with the measurement.
+    #[error(transparent)]
+    Compare(#[from] compare::CompareError),
+}
+
+/// Misfit threshold: mean squared error in units of its uncertainty (rms z > 2).
+pub const MISFIT_Z2: f64 = 4.0;
+/// Δχ² one candidate must remove for a significant misfit along it (3σ for one parameter).
+pub const TARGETED_CHI2: f64 = 9.0;
+/// Verified candidates whose runs remove within this much χ² of the best one's are reported
+/// as alternatives the data cannot tell apart (same number of parameters, so Δχ² is ΔAIC;
+/// Burnham & Anderson 2002, *Model Selection and Multimodel Inference*, §2.6: below 2 both
+/// models have substantial support).
+pub const AMBIGUOUS_CHI2: f64 = 2.0;
+/// Smallest share of the residual χ² an effect must remove to be named.
+pub const EXPLAINED_MIN: f64 = 0.6;
+/// Smallest |Δθ| / σ_θ for a named effect.
+pub const STRENGTH_Z: f64 = 2.0;
+
+/// How to diagnose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnoseOptions {
+    /// Directory of the baseline and sensitivity runs (reused when finished).
+    pub work_dir: PathBuf,
+    /// Worker threads in total (0 = all cores).
+    pub jobs: usize,
+    /// Comparison options.
+    pub compare: CompareOptions,
+    /// Effects declared by loaded plugins ([`Effect::from_plugin`]), probed like the built-in
+    /// candidates.
+    pub plugin_effects: Vec<Effect>,
+    /// One line on stderr per finished run.
+    pub progress: bool,
+    /// Verification and refinement rounds: round 1 runs every candidate that passed the gates
+    /// at its fitted strength and names the best real run ([`choose_verified`]); rounds 2..N
+    /// refine the named effect ([`refine`]); 0 keeps the one-probe linear fit.
+    pub refine: usize,
+}
+
+/// The diagnosis (`diagnosis.json`, `--json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// `explained` (an effect explains the misfit, or there is no misfit) or `unexplained`.
+    pub verdict: String,
+    /// The named effect, if any.
+    pub flagged: Option<String>,
+    /// Other candidates whose verification runs explain the misfit as well as the named one's
+    /// (within [`AMBIGUOUS_CHI2`]): these data cannot tell them apart.
+    #[serde(default)]
+    pub alternatives: Vec<String>,
+    /// Candidates, best first.
+    pub ranking: Vec<Ranked>,
+    /// The baseline's overall error (`Comparison::overall_error`, weighted).
+    pub baseline_error: f64,
+    /// The baseline's unweighted rms error (`Comparison::rms_error`).
+    #[serde(default)]
+    pub baseline_rms_error: f64,
+    /// The baseline's rms error in units of the uncertainties.
+    pub baseline_rms_z: f64,
+    /// Whether the baseline misfit is significant.
+    pub misfit: bool,
+    /// The conclusion in words.
+    pub message: String,
+    /// Where the baseline fails, from the comparison.
+    pub where_it_fails: Vec<String>,
+}
+
+/// Work directory name of a sensitivity run.
+pub fn probe_dir(work: &Path, effect: &Effect, strength: f64) -> PathBuf {
+    work.join(format!("{}_{}", effect.name(), fmt_value(strength)))
+}
+
+/// The whole diagnosis: baseline and sensitivity runs (reused when finished), comparisons,
+/// attribution and verdict.
+pub fn diagnose(
+    measured: &[Measurement],
+    study_text: &str,
+    study_file: &str,
+    opts: &DiagnoseOptions,
+) -> Result<(Diagnosis, Comparison), DiagnoseError> {
+    let base = parse_study(study_text, study_file)?;
+    let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
+    let mut probes = Vec::new();
+    let scale = base.fidelity.cohesion_scale();
+    for e in Effect::candidates()
+        .into_iter()
+        .chain(opts.plugin_effects.iter().cloned())
+        .map(|e| e.at_cohesion_scale(scale))
+    {
+        let t0 = e.strength_in(&base);
+        let (_, hi) = e.range();
+        let tp = (t0 + e.probe_step()).min(hi);
+        let s = e.apply(study_text, study_file, &base, tp)?;
+        runs.push((s, probe_dir(&opts.work_dir, &e, tp)));
+        probes.push((e, t0, tp));
+    }
+    run_many(&runs, opts.jobs, opts.progress)?;
+    let cmp0 = compare::compare(measured, &runs[0].1, &opts.compare)?;
+    let mut cmps = Vec::new();
+    for ((e, t0, tp), (_, dir)) in probes.into_iter().zip(runs.iter().skip(1)) {
+        cmps.push((e, t0, tp, compare::compare(measured, dir, &opts.compare)?));
+    }
+    let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
+    let (mut verdict, mut flagged, mut message) = verdict(&mut ranking, misfit, z2);
+    let mut alternatives = Vec::new();
+    if misfit && opts.refine > 0 && ranking.iter().any(passes_gates) {
+        let effect_of = |r: &Ranked| {
+            cmps.iter()
+                .find(|c| c.0.name() == r.effect)
+                .expect("a ranked effect was probed")
+        };
+        // Round 1: a run of every candidate that passed the linear gates, at its fitted
+        // strength; the one whose real run removes the most χ² is named, if that is
+        // significant. Nearly collinear signatures (cohesion, wall friction and rolling all
+        // lower the flow) are told apart here, not by the linear fit.
+        let gated: Vec<usize> = (0..ranking.len())
+            .filter(|&k| passes_gates(&ranking[k]))
+            .collect();
+        let runs: Vec<(Study, PathBuf)> = gated
+            .iter()
+            .map(|&k| {
+                let (e, ..) = effect_of(&ranking[k]);
+                let st = e.apply(study_text, study_file, &base, ranking[k].strength)?;
+                Ok((st, probe_dir(&opts.work_dir, e, ranking[k].strength)))
+            })
+            .collect::<Result<_, DiagnoseError>>()?;
+        run_many(&runs, opts.jobs, opts.progress)?;
+        for (&k, (_, dir)) in gated.iter().zip(&runs) {
+            let (e, _, _, probe) = effect_of(&ranking[k]);
+            let at = compare::compare(measured, dir, &opts.compare)?;
+            refine(&mut ranking[k], &cmp0, probe, &at, e.range());
+        }
+        (verdict, flagged, message) = choose_verified(&mut ranking, z2);
+        if let Some(b) = ranking.first_mut().filter(|b| b.flagged) {
+            // Further rounds refine the named effect alone.
+            let (e, _, _, probe) = effect_of(b);
+            for _ in 1..opts.refine {
+                let dir = probe_dir(&opts.work_dir, e, b.strength);
+                let st = e.apply(study_text, study_file, &base, b.strength)?;
+                run_many(&[(st, dir.clone())], opts.jobs, opts.progress)?;
+                let at = compare::compare(measured, &dir, &opts.compare)?;
+                refine(b, &cmp0, probe, &at, e.range());
+            }
+            message = named(b);
+        }
+        alternatives = ambiguous(&ranking);
+        if !alternatives.is_empty() {
+            // What more data would separate them depends on what was measured.
+            let advice = if measured.len() < 2 {
+                "one operating point cannot tell them apart, a second (another fill level or screw speed) would"
+            } else {
+                "these records cannot tell them apart; a condition where they act differently, or longer records or replicates of the noisiest, would"
+            };
+            message = format!(
+                "{message}; {} explain{} it as well (Δχ² within {AMBIGUOUS_CHI2}): {advice}",
+                alternatives
+                    .iter()
+                    .map(|a| format!("`{a}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if alternatives.len() == 1 { "s" } else { "" }
+            );
+        }
+    }
+    Ok((
+        Diagnosis {
+            verdict,
+            flagged,
+            alternatives,
+            ranking,
+            baseline_error: cmp0.overall_error,
+            baseline_rms_error: cmp0.rms_error,
+            baseline_rms_z: cmp0.rms_z,
+            misfit,
+            message,
+            where_it_fails: cmp0.where_it_fails.clone(),
+        },
+        cmp0,
+    ))
+}
+
+/// The diagnosis as text.
+pub fn table(d: &Diagnosis) -> String {
+    let mut s = format!(
+        "baseline overall_error {:.4} (weighted; unweighted rms {:.4}, rms z {:.2})\n",
+        d.baseline_error, d.baseline_rms_error, d.baseline_rms_z
+    );
+    s.push_str(&format!(
+        "{:<4} {:<14} {:>9} {:>10} {:>10} {:<5} {}\n",
+        "rank", "effect", "explained", "strength", "±", "unit", "note"
+    ));
+    for (i, r) in d.ranking.iter().enumerate() {
+        s.push_str(&format!(
+            "{:<4} {:<14} {:>8.1}% {:>10.4} {:>10.4} {:<5} {}{}\n",
+            i + 1,
+            r.effect,
+            100.0 * r.explained,
+            r.strength,
+            r.uncertainty,
+            r.unit,
+            r.note,
+            if r.extrapolated {
+                " (extrapolated beyond the probe)"
+            } else {
+                ""
+            }
+        ));
+    }
+    s.push_str(&format!("verdict: {} - {}\n", d.verdict, d.message));
+    s
+}

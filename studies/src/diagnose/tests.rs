@@ -1,0 +1,240 @@
+//! Attribution and verdict on made-up error vectors.
+
+use super::*;
+use crate::compare::{ConditionComparison, ObservableError, Observables};
+use crate::effects::Effect;
+
+fn obs() -> Observables {
+    Observables {
+        mean_flow_kg_h: 1.0,
+        mean_flow_se_kg_h: 0.0,
+        sd_flow_kg_h: 0.0,
+        sd_flow_se_kg_h: 0.0,
+        feed_factor: vec![],
+        feed_factor_trend: f64::NAN,
+        dominant: None,
+        blade_freq_hz: 1.0,
+        blade_amplitude_kg_h: 0.0,
+        blade_amplitude_se_kg_h: 0.0,
+        tracer_mean: None,
+        flow_window_s: 0.1,
+        startup_span_s: (0.0, 0.0),
+    }
+}
+
+fn cmp(errors: &[f64]) -> Comparison {
+    let errs = errors
+        .iter()
+        .enumerate()
+        .map(|(k, &e)| ObservableError {
+            observable: format!("o{k}"),
+            measured: 1.0,
+            model: 1.0 + e,
+            unit: "-".into(),
+            error: e,
+            uncertainty: 0.02,
+            measured_uncertainty: 0.02,
+            significant: e.abs() > 0.04,
+        })
+        .collect();
+    Comparison {
+        overall_error: 0.0,
+        rms_error: 0.0,
+        rms_z: 0.0,
+        conditions: vec![ConditionComparison {
+            name: "a".into(),
+            scenario: "s".into(),
+            conditions: crate::measurements::Conditions {
+                screw_rpm: 1.0,
+                ratio: 1.0,
+                material: "m".into(),
+                initial_fill_pct: 1.0,
+                hopper_capacity_kg: 1.0,
+                scale: crate::measurements::ScaleKind::Catch,
+                noise_sd_kg: None,
+                startup_s: None,
+                agitator_blades: None,
+                notes: String::new(),
+            },
+            measured: obs(),
+            model: obs(),
+            errors: errs,
+            where_it_fails: vec![],
+            error: 0.0,
+        }],
+        where_it_fails: vec![],
+        measured_dir: String::new(),
+        results_dir: String::new(),
+    }
+}
+
+/// The comparison of a probe run at θp = θ0 + 0.2 along signature `s`: errors e0 + 0.2 s.
+fn probe_run(e0: &[f64], s: &[f64]) -> Comparison {
+    cmp(&e0
+        .iter()
+        .zip(s)
+        .map(|(e, s)| e + 0.2 * s)
+        .collect::<Vec<_>>())
+}
+
+#[test]
+fn the_candidate_along_the_residual_explains_it_and_fits_its_strength() {
+    // Residual = 0.6 × signature A (per unit strength [−0.5, 0.2, 0.1]); B is orthogonal-ish.
+    let a = [-0.5, 0.2, 0.1];
+    let e0: Vec<f64> = a.iter().map(|x| -0.6 * x).collect();
+    let base = cmp(&e0);
+    let probe = |s: &[f64]| probe_run(&e0, s);
+    let b = [0.1, 0.3, -0.4];
+    let probes = vec![
+        (Effect::Rolling, 0.0, 0.2, probe(&b)),
+        (Effect::Cohesion, 0.0, 0.2, probe(&a)),
+    ];
+    let (mut r, misfit, z2) = attribute(&base, &probes);
+    assert!(misfit);
+    assert_eq!(r[0].effect, "cohesion");
+    assert!((r[0].strength - 0.6).abs() < 1e-9, "{:?}", r[0]);
+    assert!(r[0].explained > 0.999);
+    assert!(r[0].extrapolated);
+    assert!(r[1].explained < 0.3, "{:?}", r[1]);
+    let (v, f, _) = verdict(&mut r, misfit, z2);
+    assert_eq!((v.as_str(), f.as_deref()), ("explained", Some("cohesion")));
+}
+
+#[test]
+fn no_misfit_flags_nothing_and_an_unrelated_residual_is_unexplained() {
+    let small = cmp(&[0.01, -0.01, 0.005]);
+    let probes = vec![(Effect::Cohesion, 0.0, 0.2, cmp(&[0.11, -0.01, 0.005]))];
+    let (mut r, misfit, z2) = attribute(&small, &probes);
+    assert!(!misfit);
+    let (v, f, m) = verdict(&mut r, misfit, z2);
+    assert_eq!((v.as_str(), f), ("explained", None));
+    assert!(m.contains("no effect is flagged"), "{m}");
+    // A residual the signature could only reduce with a negative γ: clamped at 0.
+    let e0 = [-0.3, 0.0, 0.0];
+    let probes = vec![(Effect::Cohesion, 0.0, 0.2, cmp(&[-0.4, 0.0, 0.0]))];
+    let (mut r, misfit, z2) = attribute(&cmp(&e0), &probes);
+    assert!(misfit);
+    assert_eq!(r[0].strength, 0.0);
+    assert_eq!(r[0].explained, 0.0);
+    let (v, _, m) = verdict(&mut r, misfit, z2);
+    assert_eq!(v, "unexplained");
+    assert!(m.starts_with("no candidate explains the misfit"), "{m}");
+}
+
+/// A residual below the omnibus threshold (χ²₀ / n = 3.5 < 4) that lies along one
+/// candidate's signature is still a significant misfit (Δχ² = 10.5 ≥ 9); along no
+/// candidate it is not.
+#[test]
+fn a_residual_along_one_signature_is_found_below_the_omnibus_threshold() {
+    let a = [-0.5, 0.2, 0.1];
+    // χ²₀ = c² |a|² / u² = c² · 0.3 / 0.0004 = 10.5.
+    let c = (10.5f64 * 0.0004 / 0.3).sqrt();
+    let e0: Vec<f64> = a.iter().map(|x| -c * x).collect();
+    let probe = |s: &[f64]| probe_run(&e0, s);
+    let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Cohesion, 0.0, 0.2, probe(&a))]);
+    assert!((z2 - 3.5).abs() < 1e-9, "{z2}");
+    assert!(misfit);
+    assert!((r[0].chi2_drop - 10.5).abs() < 1e-6, "{:?}", r[0]);
+    let (_, f, _) = verdict(&mut r, misfit, z2);
+    assert_eq!(f.as_deref(), Some("cohesion"));
+    // The same residual against an orthogonal signature: nothing significant.
+    let b = [0.1, 0.0, 0.5];
+    let (mut r, misfit, z2) = attribute(&cmp(&e0), &[(Effect::Rolling, 0.0, 0.2, probe(&b))]);
+    assert!(!misfit, "{:?}", r[0]);
+    assert_eq!(verdict(&mut r, misfit, z2).1, None);
+}
+
+/// A saturating effect: errors(θ) = a (1 − e^(−θ/τ)) − a (1 − e^(−θ*/τ)) with τ = 0.1 and
+/// the hidden θ* = 0.15. The one-probe chord (0 → 0.2) overestimates θ*; chord-Newton
+/// rounds, each from a "run" at the current fit, approach it from above without overshoot.
+#[test]
+fn refinement_rounds_approach_a_saturating_effect_from_one_side() {
+    let a = [-0.5, 0.2, 0.1];
+    let g = |t: f64| 1.0 - (-t / 0.1f64).exp();
+    let run = |t: f64| cmp(&a.iter().map(|x| x * (g(t) - g(0.15))).collect::<Vec<_>>());
+    let base = run(0.0);
+    let probe = run(0.2);
+    let (mut r, misfit, z2) = attribute(&base, &[(Effect::Cohesion, 0.0, 0.2, probe.clone())]);
+    verdict(&mut r, misfit, z2);
+    let r = &mut r[0];
+    assert!(r.flagged);
+    // Chord slope (g(0.2) − g(0)) / 0.2 = 4.32 against the root's g(0.15) = 0.777: θ₁ = 0.180.
+    let first = r.strength;
+    assert!((first - g(0.15) / (g(0.2) / 0.2)).abs() < 1e-9, "{first}");
+    let mut last = first;
+    for _ in 0..4 {
+        let at = run(r.strength);
+        refine(r, &base, &probe, &at, Effect::Cohesion.range());
+        assert!(
+            r.strength <= last && r.strength > 0.15,
+            "{:?}",
+            r.refinements
+        );
+        last = r.strength;
+    }
+    assert_eq!(r.refinements.len(), 4);
+    assert_eq!(r.refinements[0].strength, first);
+    // θ₁ = 0.180 was 0.030 above θ*; the rounds move it down until the step is below the
+    // strength's standard error, then keep it.
+    assert!(r.refinements[0].next_strength < first - r.uncertainty);
+    assert!(last - 0.15 < 0.6 * (first - 0.15), "{last}");
+    let done = r.refinements.last().unwrap();
+    assert_eq!(done.next_strength, done.strength, "{:?}", r.refinements);
+    assert!(r.note.starts_with("a run at"), "{}", r.note);
+    // The explained share is the last run's: it removed most of the baseline's χ².
+    assert!(r.explained > 0.9 && r.explained < 1.0, "{}", r.explained);
+}
+
+/// Three candidates pass the linear gates; the verification runs decide: the one whose run
+/// removed the most χ² is named (rolling here, although the linear fit ranked it last),
+/// and when no run removes Δχ² ≥ 9 nothing is.
+#[test]
+fn verification_runs_decide_between_collinear_candidates() {
+    let ranked = |effect: &str, explained: f64, drop: Option<f64>| Ranked {
+        effect: effect.into(),
+        explained,
+        strength: 0.3,
+        uncertainty: 0.05,
+        unit: "-".into(),
+        baseline_strength: 0.0,
+        probe_strength: 0.3,
+        extrapolated: false,
+        predicted_error: 0.0,
+        chi2_drop: drop.unwrap_or(20.0),
+        flagged: effect == "cohesion",
+        note: String::new(),
+        refinements: drop
+            .map(|d| Refinement {
+                strength: 0.3,
+                overall_error: 0.1,
+                rms_z: 1.0,
+                chi2_drop: d,
+                next_strength: 0.3,
+            })
+            .into_iter()
+            .collect(),
+    };
+    let mut r = vec![
+        ranked("cohesion", 0.95, Some(-11.0)),
+        ranked("wall_friction", 0.93, Some(12.0)),
+        ranked("rolling", 0.88, Some(16.0)),
+        ranked("capillary", 0.2, None),
+    ];
+    let (v, f, m) = choose_verified(&mut r, 4.0);
+    assert_eq!((v.as_str(), f.as_deref()), ("explained", Some("rolling")));
+    let order: Vec<&str> = r.iter().map(|r| r.effect.as_str()).collect();
+    assert_eq!(order, ["rolling", "wall_friction", "cohesion", "capillary"]);
+    assert!(r[0].flagged && r.iter().skip(1).all(|r| !r.flagged));
+    assert!(m.contains("missing `rolling`"), "{m}");
+    assert!(ambiguous(&r).is_empty(), "16 against 12: apart");
+    r[1].chi2_drop = 14.5;
+    assert_eq!(ambiguous(&r), ["wall_friction"]);
+    let mut r = vec![
+        ranked("cohesion", 0.95, Some(3.0)),
+        ranked("rolling", 0.88, Some(5.0)),
+    ];
+    let (v, f, m) = choose_verified(&mut r, 4.0);
+    assert_eq!((v.as_str(), f), ("unexplained", None));
+    assert!(m.starts_with("no candidate explains the misfit"), "{m}");
+    assert!(m.contains("Δχ² = 5.00") && m.contains("by rolling"), "{m}");
+}

@@ -1,0 +1,126 @@
+//! The verdict: which candidate is named as the missing effect, or why none is, and the
+//! sentences that say so.
+
+use super::fit::Ranked;
+use super::{AMBIGUOUS_CHI2, EXPLAINED_MIN, STRENGTH_Z, TARGETED_CHI2};
+
+/// The linear fit's gates for naming a candidate: it explains enough of the residual, at a
+/// strength far enough from the baseline's.
+pub(super) fn passes_gates(r: &Ranked) -> bool {
+    r.explained >= EXPLAINED_MIN
+        && (r.strength - r.baseline_strength).abs() / r.uncertainty >= STRENGTH_Z
+}
+
+/// After a run of each gated candidate at its fitted strength ([`refine`] round 1): puts the
+/// verified candidates first, by the χ² their runs removed, and names the best if that is
+/// significant (Δχ² ≥ [`TARGETED_CHI2`]); otherwise no candidate explains the misfit.
+pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<String>, String) {
+    ranking.sort_by(|a, b| {
+        let key = |r: &Ranked| (!r.refinements.is_empty(), r.chi2_drop);
+        let (ka, kb) = (key(a), key(b));
+        kb.0.cmp(&ka.0).then(kb.1.total_cmp(&ka.1))
+    });
+    for r in ranking.iter_mut() {
+        r.flagged = false;
+    }
+    match ranking.first_mut().filter(|b| !b.refinements.is_empty()) {
+        Some(b) if b.chi2_drop >= TARGETED_CHI2 => name(b),
+        best => (
+            "unexplained".into(),
+            None,
+            format!(
+                "no candidate explains the misfit (rms z = {:.2}): a run at each fitted strength removes at most Δχ² = {:.2} (< {TARGETED_CHI2}){}",
+                z2.sqrt(),
+                best.as_ref().map_or(0.0, |b| b.chi2_drop),
+                best.as_ref()
+                    .map_or(String::new(), |b| format!(", by {}", b.effect))
+            ),
+        ),
+    }
+}
+
+/// The verified candidates whose runs remove within [`AMBIGUOUS_CHI2`] of the named one's χ².
+pub fn ambiguous(ranking: &[Ranked]) -> Vec<String> {
+    let Some(b) = ranking.first().filter(|b| b.flagged) else {
+        return Vec::new();
+    };
+    ranking[1..]
+        .iter()
+        .filter(|r| !r.refinements.is_empty() && b.chi2_drop - r.chi2_drop < AMBIGUOUS_CHI2)
+        .map(|r| r.effect.clone())
+        .collect()
+}
+
+/// Flags `b` and gives the verdict that names it.
+fn name(b: &mut Ranked) -> (String, Option<String>, String) {
+    b.flagged = true;
+    ("explained".into(), Some(b.effect.clone()), named(b))
+}
+
+/// The verdict's sentence for the named effect.
+pub(super) fn named(b: &Ranked) -> String {
+    let rounds = match b.refinements.len() {
+        0 => String::new(),
+        1 => "; checked by a run at the fitted strength".into(),
+        n => format!("; checked and refined over {n} runs"),
+    };
+    format!(
+        "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {}{rounds})",
+        b.effect,
+        100.0 * b.explained,
+        b.strength,
+        b.uncertainty,
+        b.unit,
+        b.baseline_strength
+    )
+}
+
+/// Names the effect, or none, and says why.
+pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option<String>, String) {
+    for r in ranking.iter_mut() {
+        let z = (r.strength - r.baseline_strength).abs() / r.uncertainty;
+        r.note = if !misfit {
+            "no significant misfit to explain".into()
+        } else if r.explained < EXPLAINED_MIN {
+            format!(
+                "explains {:.0} % of the residual (< {:.0} %)",
+                100.0 * r.explained,
+                100.0 * EXPLAINED_MIN
+            )
+        } else if z < STRENGTH_Z {
+            format!("strength change only {z:.1} standard errors from zero")
+        } else {
+            format!(
+                "explains {:.0} % of the residual; strength {:.1} standard errors from the baseline",
+                100.0 * r.explained,
+                z
+            )
+        };
+    }
+    if !misfit {
+        return (
+            "explained".into(),
+            None,
+            format!(
+                "the baseline matches the measurement within its uncertainty (rms z = {:.2}); no effect is flagged",
+                z2.sqrt()
+            ),
+        );
+    }
+    match ranking.first_mut() {
+        Some(b) if passes_gates(b) => name(b),
+        best => (
+            "unexplained".into(),
+            None,
+            format!(
+                "no candidate explains the misfit (rms z = {:.2}; best: {})",
+                z2.sqrt(),
+                best.map_or("none".into(), |b| format!(
+                    "{} explains {:.0} %",
+                    b.effect,
+                    100.0 * b.explained
+                ))
+            ),
+        ),
+    }
+}
