@@ -194,7 +194,10 @@ pub fn synthesize_cmd(
 
 /// The effects the `--plugin` libraries declare.
 fn plugin_effects(paths: &[String]) -> Result<Vec<Effect>> {
-    paths.iter().map(|p| Effect::from_plugin(p)).collect()
+    paths
+        .iter()
+        .map(|p| Effect::from_plugin(p).map_err(anyhow::Error::from))
+        .collect()
 }
 
 /// A built-in effect by its stable name, or a plugin's declared one.

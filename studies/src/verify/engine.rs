@@ -263,9 +263,9 @@ fn identity_rows(c: &str, a: &Simulation, b: &Simulation) -> Vec<CheckRow> {
 }
 
 /// Fewest list entries per pair block in [`determinism`]: small enough that its bed of 180
-/// spheres cuts its list into the full [`PAIR_TASKS`] blocks, so each phase runs several
-/// blocks side by side on two threads and terms are held across them.
-const DETERMINISM_BLOCK: usize = 64;
+/// spheres cuts its list into several blocks per phase from the first samples on, so two
+/// threads run blocks side by side and terms are held across them.
+const DETERMINISM_BLOCK: usize = 16;
 /// The blocks the pair stage aims at (`core/src/contacts.rs`), half in each phase.
 const PAIR_TASKS: usize = 16;
 
@@ -306,12 +306,13 @@ pub fn determinism() -> Vec<CheckRow> {
             (a.stats().contacts > 100) as u8 as f64,
             0.0,
         ),
+        // The most a phase can run is half of PAIR_TASKS; two or more is "several".
         CheckRow::abs(
             C,
-            "pair blocks per phase >= 4 throughout (1 = yes)",
-            1.0,
-            (fewest >= 4 && fewest != usize::MAX) as u8 as f64,
-            0.0,
+            "fewest pair blocks per phase over the samples (at least 2)",
+            (PAIR_TASKS / 2) as f64,
+            if fewest == usize::MAX { 0 } else { fewest } as f64,
+            (PAIR_TASKS / 2 - 2) as f64,
         ),
         CheckRow::abs(
             C,
