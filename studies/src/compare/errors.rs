@@ -177,6 +177,10 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
     }
     out
 }
+
+/// Root mean square of the errors, each weighted by 1/u² of its measured uncertainty
+/// ([`ObservableError::measured_uncertainty`]): sqrt(Σ wᵢeᵢ² / Σ wᵢ). An observable the
+/// measurement pins down counts more than one its noise leaves loose, as in the χ² the diagnosis
 /// fits; the weights come from the measured data alone, so a model cannot lower its error by
 /// being noisier, and the errors of successive iterations against one measured set compare.
 pub fn weighted_rms<'a>(errs: impl Iterator<Item = &'a ObservableError>) -> f64 {

@@ -68,10 +68,6 @@ pub fn where_it_fails(
     out.into_iter().map(|x| x.1).collect()
 }
 
-/// Root mean square of the errors, each weighted by 1/u² of its measured uncertainty
-/// ([`ObservableError::measured_uncertainty`]): sqrt(Σ wᵢeᵢ² / Σ wᵢ). An observable the
-/// measurement pins down counts more than one its noise leaves loose, as in the χ² the diagnosis
-
 #[cfg(test)]
 mod tests {
     use super::*;

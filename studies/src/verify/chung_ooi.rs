@@ -227,7 +227,7 @@ pub fn test3() -> Vec<CheckRow> {
             [0.0, 0.0, -v],
             [0.0; 3],
         ) else {
-            rows.extend(util::failed_rows(C, &format!("e={e} run did not complete")));
+            rows.extend(incomplete(C, &format!("e={e}")));
             continue;
         };
         rows.push(CheckRow::rel(
@@ -266,10 +266,7 @@ pub fn test4() -> Vec<CheckRow> {
             [vt, 0.0, -vn],
             [0.0; 3],
         ) else {
-            rows.extend(util::failed_rows(
-                C,
-                &format!("{deg}° run did not complete"),
-            ));
+            rows.extend(incomplete(C, &format!("{deg}°")));
             continue;
         };
         let et = 1.0 - mu * (1.0 + e) / th.tan();
@@ -346,10 +343,7 @@ pub fn test5() -> Vec<CheckRow> {
                 [vt, 0.0, -vn],
                 [0.0; 3],
             ) else {
-                rows.extend(util::failed_rows(
-                    C,
-                    &format!("{name} ψ={psi} run did not complete"),
-                ));
+                rows.extend(incomplete(C, &format!("{name} ψ={psi}")));
                 continue;
             };
             // Contact point at −R ẑ: v_c = v_x + (ω × (−R ẑ))_x = v_x − R ω_y.
@@ -422,10 +416,7 @@ pub fn test6() -> Vec<CheckRow> {
         for w0 in [6.0f64, 10.0, 21.0] {
             let (v0, om0) = ([0.0, 0.0, -vn], [0.0, w0, 0.0]);
             let Some(out) = on_plane(&sp, util::interaction(e, mu, 0.0), r, v0, om0) else {
-                rows.extend(util::failed_rows(
-                    C,
-                    &format!("{name} ω0={w0} run did not complete"),
-                ));
+                rows.extend(incomplete(C, &format!("{name} ω0={w0}")));
                 continue;
             };
             let expected = 3.5 * mu * (1.0 + e) * vn / (r * w0) - 1.0;
@@ -474,10 +465,7 @@ pub fn test7() -> Vec<CheckRow> {
             b.omega = [0.0, 0.0, w];
             let table = util::table(vec![sp.clone()], util::interaction(e, mu, 0.0));
             let Some((out, _)) = two_spheres(table, a, b, dt, 1.0) else {
-                rows.extend(util::failed_rows(
-                    C,
-                    &format!("{name} ω={w} run did not complete"),
-                ));
+                rows.extend(incomplete(C, &format!("{name} ω={w}")));
                 continue;
             };
             let w_exp = w - 2.5 * mu * (1.0 + e) * v / r;
@@ -521,10 +509,7 @@ pub fn test8() -> Vec<CheckRow> {
             a.omega = [0.0, w0, 0.0];
             let table = util::table(vec![sp.clone()], util::interaction(e, mu, 0.0));
             let Some((out, _)) = two_spheres(table, a, fixed, dt, 1.0) else {
-                rows.extend(util::failed_rows(
-                    C,
-                    &format!("{name} ω0={w0} run did not complete"),
-                ));
+                rows.extend(incomplete(C, &format!("{name} ω0={w0}")));
                 continue;
             };
             let expected = 3.5 * mu * (1.0 + e) * vn / (r1 * w0) - 1.0;
