@@ -254,18 +254,34 @@ pub fn write_scenario(
     atomic(files::SUMMARY, json.as_bytes())
 }
 
+/// A scenario's time series that cannot be read back.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}:{line}: {message}", path.display())]
+pub struct SeriesError {
+    /// The file.
+    pub path: PathBuf,
+    /// Line (1-based; 0 for the whole file).
+    pub line: usize,
+    /// What is wrong.
+    pub message: String,
+}
+
 /// Reads a scenario's `timeseries.csv` as a mass series (catch mass, tracer).
-pub fn read_model_series(scenario_dir: &Path) -> anyhow::Result<MassSeries> {
+pub fn read_model_series(scenario_dir: &Path) -> Result<MassSeries, SeriesError> {
     let path = scenario_dir.join(files::TIMESERIES);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
+    let fail = |line: usize, message: String| SeriesError {
+        path: path.clone(),
+        line,
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(0, format!("cannot read: {e}")))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let col = |name: &str| {
         header
             .iter()
             .position(|c| c.trim() == name)
-            .ok_or_else(|| anyhow::anyhow!("{}:1: no column `{name}`", path.display()))
+            .ok_or_else(|| fail(1, format!("no column `{name}`")))
     };
     let (ti, mi, xi) = (
         col("time_s")?,
@@ -278,12 +294,10 @@ pub fn read_model_series(scenario_dir: &Path) -> anyhow::Result<MassSeries> {
     };
     for (n, l) in lines.enumerate() {
         let f: Vec<&str> = l.split(',').collect();
-        let get = |i: usize| -> anyhow::Result<f64> {
+        let get = |i: usize| -> Result<f64, SeriesError> {
             f.get(i)
                 .and_then(|v| v.trim().parse::<f64>().ok())
-                .ok_or_else(|| {
-                    anyhow::anyhow!("{}:{}:{}: not a number", path.display(), n + 2, i + 1)
-                })
+                .ok_or_else(|| fail(n + 2, format!("column {}: not a number", i + 1)))
         };
         let t = get(ti)?;
         if s.time_s.last().is_some_and(|&p| t <= p) {

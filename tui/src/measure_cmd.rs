@@ -3,7 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use feedtwin_studies::compare::{self, CompareOptions};
-use feedtwin_studies::diagnose::{self, DiagnoseOptions, Effect};
+use feedtwin_studies::diagnose::{self, DiagnoseOptions};
+use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{history, measurements, synthesize};
 use std::path::{Path, PathBuf};
 
@@ -193,7 +194,10 @@ pub fn synthesize_cmd(
 
 /// The effects the `--plugin` libraries declare.
 fn plugin_effects(paths: &[String]) -> Result<Vec<Effect>> {
-    paths.iter().map(|p| Effect::from_plugin(p)).collect()
+    paths
+        .iter()
+        .map(|p| Effect::from_plugin(p).map_err(anyhow::Error::from))
+        .collect()
 }
 
 /// A built-in effect by its stable name, or a plugin's declared one.
