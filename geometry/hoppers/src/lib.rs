@@ -563,6 +563,14 @@ fn drum(d: &Dimensions) -> Result<Assembly, GeometryError> {
     })
 }
 
+/// The outlet sink: every centre below height `z` (m).
+fn outlet_below(z: f64) -> Sink {
+    Sink {
+        name: region::OUTLET.into(),
+        region: SinkRegion::Below { axis: 2, value: z },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -615,13 +623,5 @@ mod tests {
         );
         assert_eq!(m.open_edges(), 0);
         assert!(m.signed_volume() > 0.0);
-    }
-}
-
-/// The outlet sink: every centre below height `z` (m).
-fn outlet_below(z: f64) -> Sink {
-    Sink {
-        name: region::OUTLET.into(),
-        region: SinkRegion::Below { axis: 2, value: z },
     }
 }
