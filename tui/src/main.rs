@@ -8,6 +8,7 @@ mod run_cmd;
 
 mod geometry_cmd;
 mod plugins_cmd;
+mod study_file;
 mod tui;
 
 #[derive(Parser)]
@@ -24,7 +25,9 @@ struct Cli {
 /// The arguments of the commands that run a study (`run`, `tui`).
 #[derive(clap::Args)]
 struct StudyArgs {
-    /// The study file (TOML, see studies/STUDY.md); the embedded quick study if omitted.
+    /// The study file (TOML, see studies/STUDY.md), or the name of an example shipped with
+    /// studies (quick, full-factorial, paracetamol, tiny) when no such file is here; the
+    /// embedded quick study if omitted.
     file: Option<std::path::PathBuf>,
     /// Output directory (default: results/<study name>).
     #[arg(long)]
@@ -115,7 +118,7 @@ enum Command {
     ///
     /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
     Tui(StudyArgs),
-    /// Run the analytical physics checks of VERIFICATION.md and print a table.
+    /// Run the analytical physics checks of docs/VERIFICATION.md and print a table.
     ///
     /// Example: `studies verify` or `studies verify --only chung-ooi-1`
     Verify {
@@ -130,7 +133,7 @@ enum Command {
     ///
     /// Example: `studies bench --case sheared-box --variant a --threads 1`
     Bench {
-        /// The case: `sheared-box` (BENCH_CASE.md) or `feeder` (the quick brabender scenario,
+        /// The case: `sheared-box` (docs/BENCH_CASE.md) or `feeder` (the quick brabender scenario,
         /// feeding steps timed after an untimed, cached fill, settle, prime and start-up).
         #[arg(long, default_value = "sheared-box", value_parser = ["sheared-box", "feeder"])]
         case: String,
@@ -155,6 +158,21 @@ enum Command {
     Plugins {
         #[command(subcommand)]
         cmd: plugins_cmd::PluginsCmd,
+    },
+    /// Write an example study to start from (a commented study file; default: quick).
+    ///
+    /// Refuses to replace an existing file unless --force.
+    ///
+    /// Example: `studies init full-factorial --out my-study.toml`
+    Init {
+        /// The shipped example: quick, full-factorial, paracetamol or tiny.
+        example: Option<String>,
+        /// Where to write it (default: EXAMPLE.toml here).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// Replace the file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Export a geometry's parts (STL, VTK) or print its dimensions, volumes and clearances.
     ///
@@ -218,6 +236,19 @@ fn main() -> Result<()> {
             fidelity: a.fidelity,
             measured: a.measured,
         }),
+        Command::Init {
+            example,
+            out,
+            force,
+        } => {
+            let path = study_file::init(example.as_deref(), out.as_deref(), force)?;
+            println!("wrote {}", path.display());
+            eprintln!(
+                "run it with `studies run {}` (keys and units: studies/STUDY.md)",
+                path.display()
+            );
+            Ok(())
+        }
         Command::Plugins { cmd } => plugins_cmd::run(cmd),
         Command::Geometry { cmd } => geometry_cmd::run(cmd),
         Command::Verify { only, list } => verify(only.as_deref(), list),

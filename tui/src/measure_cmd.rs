@@ -71,9 +71,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
     let (work, apply, plugins) = (a.work.clone(), &a.apply, &a.plugins);
     let plugin_effects = plugin_effects(plugins)?;
     let m = measurements::load_dir(measured)?;
-    let text =
-        std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
-    let file = study.display().to_string();
+    let (text, file) = crate::study_file::read(study)?;
     let base = feedtwin_studies::study::parse_study(&text, &file)?;
     let work = work.unwrap_or_else(|| PathBuf::from("results").join("diagnose").join(&base.name));
     let opts = DiagnoseOptions {
@@ -139,8 +137,7 @@ pub fn synthesize_cmd(
     plugins: &[String],
 ) -> Result<()> {
     let plugin_effects = plugin_effects(plugins)?;
-    let text =
-        std::fs::read_to_string(study).with_context(|| format!("reading {}", study.display()))?;
+    let (text, file) = crate::study_file::read(study)?;
     let (effect, strength) = if hidden == "none" {
         (None, 0.0)
     } else if hidden == "random" {
@@ -173,7 +170,7 @@ pub fn synthesize_cmd(
     };
     let files = synthesize::synthesize(
         &text,
-        &study.display().to_string(),
+        &file,
         effect.as_ref().map(|e| (e, strength)),
         seed,
         &art,

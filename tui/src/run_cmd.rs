@@ -4,15 +4,15 @@
 use anyhow::{Result, bail};
 use feedtwin_studies::events::{Controls, Event, ScenarioInfo};
 use feedtwin_studies::runner::{RunOptions, run_study};
-use feedtwin_studies::study::{Study, default_study, load_study};
+use feedtwin_studies::study::{Study, default_study};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// Loads the study at `file`, or the embedded quick study.
+/// Loads the study at `file` (or the shipped example of that name), or the embedded quick study.
 pub fn study_of(file: Option<&Path>) -> Result<Study> {
     Ok(match file {
-        Some(p) => load_study(p)?,
+        Some(p) => crate::study_file::load(p)?,
         None => default_study(),
     })
 }

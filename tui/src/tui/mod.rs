@@ -8,10 +8,10 @@ pub mod terminal;
 pub mod views;
 
 use anyhow::{Context, Result, anyhow};
-use app::{App, Effect, Msg};
+use app::{App, Action, Msg};
 use feedtwin_studies::events::{Controls, Event};
 use feedtwin_studies::runner::{RunOptions, run_study};
-use feedtwin_studies::study::{Study, default_study, load_study};
+use feedtwin_studies::study::{Study, default_study};
 use ratatui::crossterm::event::{self, Event as TermEvent};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -45,7 +45,7 @@ pub fn run(opts: Options) -> Result<()> {
     // NOTE: everything that can fail on the user's input fails here, before the terminal
     // switches to the alternate screen, so the message stays readable.
     let study: Study = match &opts.file {
-        Some(p) => load_study(p).map_err(|e| anyhow!("{e}"))?,
+        Some(p) => crate::study_file::load(p)?,
         None => default_study(),
     };
     if let Some(f) = &opts.fidelity {
@@ -175,7 +175,7 @@ fn spawn_input(tx: Sender<Msg>, stop: Arc<AtomicBool>) -> Result<thread::JoinHan
         })?)
 }
 
-/// Applies messages and redraws until an [`Effect::Exit`].
+/// Applies messages and redraws until an [`Action::Exit`].
 fn event_loop(
     term: &mut terminal::Term,
     app: &mut App,
@@ -205,9 +205,9 @@ fn event_loop(
         while let Some(msg) = next {
             dirty = true;
             match app.update(msg) {
-                Some(Effect::Control { index, cmd }) => controls.set(index, cmd),
-                Some(Effect::CancelAll) => controls.cancel_all(),
-                Some(Effect::Exit) => return Ok(()),
+                Some(Action::Control { index, cmd }) => controls.set(index, cmd),
+                Some(Action::CancelAll) => controls.cancel_all(),
+                Some(Action::Exit) => return Ok(()),
                 None => {}
             }
             if last_draw.elapsed() >= FRAME {

@@ -1,49 +1,20 @@
-//! End-to-end test of `studies tui` in a real terminal: tmux runs the binary on
-//! examples/tiny.toml, the test reads the screen with `capture-pane` until the scenarios have
-//! finished, checks the gauges, sparklines and the results table, quits with `q` and checks
-//! that the shell got its screen back and that the result files are on disk.
+//! End-to-end test of `studies tui` in a real terminal: tmux runs the built binary on the
+//! shipped example `tiny.toml` from a scratch directory (so the name resolves to the example in
+//! the binary), the test reads the screen with `capture-pane` until the scenarios have finished,
+//! checks the gauges, sparklines and the results table, quits with `q` and checks that the shell
+//! got its screen back, that the result files are on disk, and that `studies run` of the same
+//! study finds them done.
 //!
-//! Skipped (with a message) when tmux is missing; `.ci/run` installs it.
+//! It needs tmux (`.ci/run` installs it) and fails without it; `FEEDTWIN_SKIP_TMUX=1` skips it
+//! on purpose, and the test says so.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
-/// The workspace root (this crate lives in `tests/`).
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("workspace root")
-        .to_path_buf()
-}
-
-/// Builds the `studies` binary in this test's own profile and returns its path.
-fn studies_binary() -> PathBuf {
-    // NOTE: a binary of another package is not built for this crate's tests; build it with the
-    // same cargo, target dir and profile (a no-op when it is fresh).
-    let exe = std::env::current_exe().expect("test executable");
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps/<test>");
-    let release = profile_dir.file_name().is_some_and(|n| n == "release");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let mut cmd = Command::new(cargo);
-    cmd.current_dir(root())
-        .args(["build", "-p", "feedtwin-tui", "--bin", "studies"]);
-    if release {
-        cmd.arg("--release");
-    }
-    if let Some(target) = profile_dir.parent() {
-        cmd.env("CARGO_TARGET_DIR", target);
-    }
-    let status = cmd.status().expect("run cargo build");
-    assert!(status.success(), "cargo build of the studies binary failed");
-    let bin = profile_dir.join(format!("studies{}", std::env::consts::EXE_SUFFIX));
-    assert!(bin.exists(), "{} missing after the build", bin.display());
-    bin
-}
+/// The variable that skips this test when set (to anything but empty or `0`).
+const SKIP: &str = "FEEDTWIN_SKIP_TMUX";
 
 /// A tmux server of our own (its own socket), killed when dropped.
 struct Tmux {
@@ -104,14 +75,20 @@ impl Drop for Tmux {
 
 #[test]
 fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
-    if Command::new("tmux").arg("-V").output().is_err() {
-        println!("SKIPPED tui_e2e: tmux is not installed (.ci/run installs it)");
+    if std::env::var(SKIP).is_ok_and(|v| !v.is_empty() && v != "0") {
+        println!("SKIPPED tui_e2e: {SKIP} is set");
         return;
     }
-    let bin = studies_binary();
-    let out =
+    assert!(
+        Command::new("tmux").arg("-V").output().is_ok(),
+        "tmux is not installed: install it (.ci/run does) or set {SKIP}=1 to skip this test"
+    );
+    let bin = Path::new(env!("CARGO_BIN_EXE_studies"));
+    let scratch =
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tui_e2e_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).expect("scratch directory");
+    let out = scratch.join("out");
 
     let tmux = Tmux {
         socket: format!("feedtwin-e2e-{}", std::process::id()),
@@ -131,8 +108,8 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
     ]);
     assert!(started.status.success(), "tmux new-session: {started:?}");
     let command = format!(
-        "cd '{}' && '{}' tui examples/tiny.toml --out '{}' --jobs 2",
-        root().display(),
+        "cd '{}' && '{}' tui tiny.toml --out '{}' --jobs 2",
+        scratch.display(),
         bin.display(),
         out.display()
     );
@@ -222,6 +199,10 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         |_| false,
     );
     println!("after quitting:\n{after}");
+    assert!(
+        after.contains("tiny.toml: not a file here; using the example shipped with studies"),
+        "the shipped example named on stderr:\n{after}"
+    );
     assert!(!after.contains("Scenarios│"), "UI left on screen:\n{after}");
     let alt = tmux.cmd(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"]);
     assert_eq!(
@@ -254,5 +235,17 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
             assert!(p.is_file(), "{} missing", p.display());
         }
     }
-    let _ = std::fs::remove_dir_all(&out);
+
+    // `studies run` of the same study, named by its repository path from elsewhere, finds
+    // both scenarios done and exits 0
+    let rerun = Command::new(bin)
+        .current_dir(&scratch)
+        .args(["run", "examples/tiny.toml", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run studies");
+    let err = String::from_utf8_lossy(&rerun.stderr);
+    assert!(rerun.status.success(), "studies run:\n{err}");
+    assert_eq!(err.matches("already done,").count(), 2, "{err}");
+    let _ = std::fs::remove_dir_all(&scratch);
 }
