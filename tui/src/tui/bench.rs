@@ -1,5 +1,5 @@
-//! Redraw benchmark (issue 7's target: under 16 ms a frame with 27 scenarios and 10⁴-point
-//! series). Ignored by default because it only prints figures; run it with
+//! Redraw benchmark: a frame should take under 16 ms with 27 scenarios and 10⁴-point series.
+//! Ignored by default because it only prints figures (timings are never asserted); run it with
 //! `cargo test --release -p feedtwin-tui redraw_benchmark -- --ignored --nocapture`.
 
 use super::app::tests::{key, study, summary};
