@@ -148,7 +148,10 @@ mod tests {
         assert_eq!(example("nosuch"), None);
         let of = |p: &str| example_for(Path::new(p)).map(|e| e.0);
         assert_eq!(of("full-factorial.toml"), Some("full-factorial.toml"));
-        assert_eq!(of("examples/full-factorial.toml"), Some("full-factorial.toml"));
+        assert_eq!(
+            of("examples/full-factorial.toml"),
+            Some("full-factorial.toml")
+        );
         assert_eq!(of("../repo/examples/quick"), Some("quick.toml"));
         assert_eq!(of("my-studies/quick.toml"), None);
     }

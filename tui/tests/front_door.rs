@@ -79,7 +79,10 @@ fn a_shipped_example_name_is_read_from_the_binary_anywhere() {
             && err.contains("unknown effect `no_such_effect`"),
         "{err}"
     );
-    assert!(!d.join("results").exists() && !d.join("x").exists(), "nothing ran");
+    assert!(
+        !d.join("results").exists() && !d.join("x").exists(),
+        "nothing ran"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -123,8 +126,15 @@ fn init_writes_an_example_and_replaces_a_file_only_with_force() {
     let o = studies(&d, &["init"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let quick = d.join("quick.toml");
-    assert_eq!(std::fs::read_to_string(&quick).unwrap(), example("quick.toml"));
-    assert!(stderr(&o).contains("studies run quick.toml"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(&quick).unwrap(),
+        example("quick.toml")
+    );
+    assert!(
+        stderr(&o).contains("studies run quick.toml"),
+        "{}",
+        stderr(&o)
+    );
 
     std::fs::write(&quick, "# edited\n").unwrap();
     let o = studies(&d, &["init"]);
@@ -137,7 +147,10 @@ fn init_writes_an_example_and_replaces_a_file_only_with_force() {
     assert_eq!(std::fs::read_to_string(&quick).unwrap(), "# edited\n");
     let o = studies(&d, &["init", "--force"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(std::fs::read_to_string(&quick).unwrap(), example("quick.toml"));
+    assert_eq!(
+        std::fs::read_to_string(&quick).unwrap(),
+        example("quick.toml")
+    );
 
     let o = studies(&d, &["init", "full-factorial", "--out", "mine.toml"]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -8,7 +8,7 @@ pub mod terminal;
 pub mod views;
 
 use anyhow::{Context, Result, anyhow};
-use app::{App, Action, Msg};
+use app::{Action, App, Msg};
 use feedtwin_studies::events::{Controls, Event};
 use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::{Study, default_study};
