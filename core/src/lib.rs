@@ -38,22 +38,6 @@ pub use sim::{Simulation, StepStats};
 pub use sink::{Sink, SinkRecord};
 pub use walls::{Body, BodyHandle, Motion, Shape};
 
-// Former paths, kept so that downstream crates build unchanged while they move to the paths
-// above; removed once they have.
-pub use contacts::walls as wall_contacts;
-pub use io::checkpoint;
-/// Former path of [`io::vtk`] and [`io::atomic::write_atomic`].
-pub mod vtk {
-    pub use crate::io::atomic::write_atomic;
-    pub use crate::io::vtk::*;
-}
-/// Former name of [`Error`] for set-up errors.
-pub type CoreError = Error;
-/// Former name of [`Error`] for the guards of a step.
-pub type StepError = Error;
-/// Former name of [`Error`] for plugin errors.
-pub type PluginError = Error;
-
 /// The trajectory version: a number raised whenever a change to the engine alters
 /// trajectories (contact geometry, summation order, integration, a law's arithmetic), so that
 /// a reader can tell stored results of different engines apart. Geometry changes are caught

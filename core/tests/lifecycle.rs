@@ -283,7 +283,7 @@ fn vtk_particles_and_walls_are_well_formed() {
     let dir = std::env::temp_dir().join(format!("feedtwin-vtk-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("particles.vtk");
-    feedtwin_core::vtk::write_particles(&s, &p).unwrap();
+    feedtwin_core::io::vtk::write_particles(&s, &p).unwrap();
     let text = std::fs::read_to_string(&p).unwrap();
     assert!(text.starts_with("# vtk DataFile Version 3.0"));
     assert!(text.contains("POINTS 5 double"));
@@ -297,7 +297,7 @@ fn vtk_particles_and_walls_are_well_formed() {
         assert!(text.contains(a), "missing {a}");
     }
     let w = dir.join("walls.vtk");
-    feedtwin_core::vtk::write_walls(&s, &w).unwrap();
+    feedtwin_core::io::vtk::write_walls(&s, &w).unwrap();
     let text = std::fs::read_to_string(&w).unwrap();
     assert!(text.contains("POLYGONS 2 8"));
     std::fs::remove_dir_all(&dir).ok();

@@ -17,7 +17,7 @@ use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::fnv1a;
 use feedtwin_core::timing::Phase;
 use feedtwin_core::{
-    Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, StepError,
+    Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, Error,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -263,7 +263,7 @@ pub type State = Vec<([f64; 3], [f64; 3], [f64; 3])>;
 
 /// The settled bed: from the cache when present, otherwise settled now (variant a, floor at
 /// rest, `settle` steps) and cached.
-pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result<State, StepError> {
+pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result<State, Error> {
     let path = cache_path(settle);
     if let Some(s) = load(&path) {
         log(&format!("settled bed from {}", path.display()));
@@ -327,7 +327,7 @@ pub fn sheared_box(
     settle: u64,
     steps: u64,
     log: &mut dyn FnMut(&str),
-) -> Result<BenchResult, StepError> {
+) -> Result<BenchResult, Error> {
     let state = settled(threads, settle, log)?;
     let mut sim = build(v, threads, 0.2, &state);
     drop(state);
@@ -485,7 +485,7 @@ pub fn feeder(
         let saved = std::fs::create_dir_all(path.parent().unwrap_or(std::path::Path::new(".")))
             .map_err(|e| e.to_string())
             .and_then(|()| {
-                feedtwin_core::vtk::write_atomic(&path, &sim.checkpoint_bytes())
+                feedtwin_core::io::atomic::write_atomic(&path, &sim.checkpoint_bytes())
                     .map_err(|e| e.to_string())
             });
         if let Err(e) = saved {
@@ -524,7 +524,7 @@ pub fn feeder(
 /// Times `steps` steps of `sim` after one untimed step (which builds lists and forces for a new
 /// or restored state, like LIGGGHTS' set-up phase). Particles count as the mean of the alive
 /// ones before and after, since an outlet removes some.
-fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchResult, StepError> {
+fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchResult, Error> {
     sim.run(1)?;
     let before = sim.stats();
     sim.time_phases(true);

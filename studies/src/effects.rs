@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 pub enum EffectError {
     /// The plugin could not be loaded.
     #[error(transparent)]
-    Plugin(#[from] feedtwin_core::plugin::PluginError),
+    Plugin(#[from] feedtwin_core::Error),
     /// The plugin declares no effect.
     #[error(
         "{path}: plugin `{plugin}` declares no effect, so it cannot be a candidate (see `studies plugins check {path}`)"

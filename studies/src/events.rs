@@ -2,10 +2,10 @@
 //! progress printer and the terminal UI), and the controls a front end can send back. Events are
 //! plain data sent over an `std::sync::mpsc` channel, so a front end never blocks a simulation.
 
+use crate::results::ScenarioSummary;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU8, Ordering};
 
-pub use crate::results::ScenarioSummary;
 
 /// What a study is made of, announced once before any scenario starts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

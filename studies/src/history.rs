@@ -41,7 +41,7 @@ pub fn record(file: &Path, label: &str, overall_error: f64) -> anyhow::Result<Ve
             overall_error,
         }),
     }
-    feedtwin_core::vtk::write_atomic(file, serde_json::to_string_pretty(&h)?.as_bytes())?;
+    feedtwin_core::io::atomic::write_atomic(file, serde_json::to_string_pretty(&h)?.as_bytes())?;
     Ok(h)
 }
 

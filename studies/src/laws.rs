@@ -36,7 +36,7 @@ use std::sync::Arc;
 
 // Former paths of the compositions, kept for downstream modules until they name
 // `feedtwin_core::plugin::compose`.
-pub use feedtwin_core::plugin::compose::WithEffect;
+use feedtwin_core::plugin::compose::WithEffect;
 
 /// Why a law spec could not be read or its law built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

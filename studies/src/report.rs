@@ -90,7 +90,7 @@ pub fn write_study(
         csv.push('\n');
     }
     let p_csv = out.join(files::SUMMARY_CSV);
-    feedtwin_core::vtk::write_atomic(&p_csv, csv.as_bytes()).map_err(|e| io(&p_csv, e))?;
+    feedtwin_core::io::atomic::write_atomic(&p_csv, csv.as_bytes()).map_err(|e| io(&p_csv, e))?;
 
     let done = results.iter().flatten().count();
     let mut md = format!(
@@ -152,14 +152,14 @@ pub fn write_study(
                 }
                 let p = out.join(files::analysis_json(&label));
                 let json = serde_json::to_string_pretty(&a.json(&label))?;
-                feedtwin_core::vtk::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
+                feedtwin_core::io::atomic::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
             }
             Err(e) => md.push_str(&format!("### {label}\n\nNo response surface: {e}\n\n")),
         }
     }
     let p_md = out.join(files::REPORT);
-    feedtwin_core::vtk::write_atomic(&p_md, md.as_bytes()).map_err(|e| io(&p_md, e))?;
+    feedtwin_core::io::atomic::write_atomic(&p_md, md.as_bytes()).map_err(|e| io(&p_md, e))?;
     outputs.insert(0, p_md.display().to_string());
     outputs.insert(0, p_csv.display().to_string());
     Ok(outputs)

@@ -6,7 +6,6 @@
 use crate::feeder::observe::{CatchScale, Sample};
 use crate::feeder::scenario::Scenario;
 use crate::measurements::MassSeries;
-use feedtwin_core::CoreError;
 use feedtwin_geometry::Assembly;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -67,10 +66,17 @@ pub mod files {
     }
 }
 
-/// What stored results and checkpoints are keyed by, besides the machine: a result made
-/// under another key is computed again rather than reused.
+/// What stored results and checkpoints are keyed by, besides the machine: the trajectory
+/// version (for the human reader) and the build-time hash of the engine's and the laws'
+/// sources ([`feedtwin_core::SOURCE_HASH`]), so that a change to that code which forgot to
+/// raise the version still does not reuse a stale run. A result made under another key is
+/// computed again rather than reused.
 pub fn engine_key() -> String {
-    format!("trajectory v{}", feedtwin_core::TRAJECTORY_VERSION)
+    format!(
+        "trajectory v{} sources {}",
+        feedtwin_core::TRAJECTORY_VERSION,
+        feedtwin_core::SOURCE_HASH
+    )
 }
 
 /// [`engine_key`] and a hash of the machine's parts (surfaces and axes), which a finished
@@ -221,8 +227,8 @@ pub fn write_scenario(
 ) -> Result<(), (PathBuf, String)> {
     let atomic = |name: &str, bytes: &[u8]| {
         let path = dir.join(name);
-        feedtwin_core::vtk::write_atomic(&path, bytes)
-            .map_err(|e: CoreError| (path.clone(), e.to_string()))
+        feedtwin_core::io::atomic::write_atomic(&path, bytes)
+            .map_err(|e: feedtwin_core::Error| (path.clone(), e.to_string()))
     };
     let mut ts = String::from(TIMESERIES_HEADER);
     for x in samples {

@@ -3,9 +3,11 @@
 //! resumes interrupted ones from their checkpoints; study-level tables, analysis and plots are
 //! written when every scenario has ended.
 
-use crate::events::{Controls, Event, ScenarioInfo, ScenarioSummary};
+use crate::events::{Controls, Event, ScenarioInfo};
+use crate::results::{ScenarioSummary, SummaryFile};
 use crate::feeder::Scenario;
-use crate::feeder::run::{self, ScenarioError, SummaryFile};
+use crate::feeder::ScenarioError;
+use crate::feeder::run;
 use crate::study::{Outputs, Study};
 use feedtwin_geometry::Assembly;
 use std::path::{Path, PathBuf};
@@ -69,7 +71,7 @@ pub struct ScenarioJob<'a> {
     pub dir: PathBuf,
     /// The machine.
     pub asm: &'a Assembly,
-    /// [`run::engine_fingerprint`] of the machine.
+    /// [`crate::results::engine_fingerprint`] of the machine.
     pub engine: &'a str,
     /// What the scenario writes besides its summary.
     pub outputs: Outputs,
@@ -98,7 +100,7 @@ pub fn run_scenarios(
                         break;
                     };
                     let (s, dir) = (&job.scenario, &job.dir);
-                    if let Some(done) = run::finished(dir)
+                    if let Some(done) = crate::results::finished(dir)
                         && same_scenario(&done.scenario, s)
                         && done.engine == job.engine
                     {
@@ -117,7 +119,7 @@ pub fn run_scenarios(
                                 summary: summary.clone(),
                                 resumed: false,
                             });
-                            results.lock().expect("results lock")[i] = run::finished(dir);
+                            results.lock().expect("results lock")[i] = crate::results::finished(dir);
                         }
                         Err(ScenarioError::Cancelled(_)) => {}
                         Err(e) => {
@@ -145,7 +147,7 @@ struct Prepared {
 fn prepare(study: &Study, threads: usize, out_dir: &Path) -> Result<Prepared, RunError> {
     let scenarios = study.scenarios(threads);
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
-    let engine = run::engine_fingerprint(&asm);
+    let engine = crate::results::engine_fingerprint(&asm);
     std::fs::create_dir_all(out_dir).map_err(|source| RunError::Io {
         path: out_dir.to_path_buf(),
         source,
@@ -219,7 +221,7 @@ pub fn run_study(
             screw_rpm: s.screw_rpm,
             ratio: s.ratio,
             replicate: study.seeds.iter().position(|&x| x == s.seed).unwrap_or(0) as u32,
-            end_time: crate::feeder::run::expected_end_time(&s.fidelity),
+            end_time: crate::feeder::scenario::expected_end_time(&s.fidelity),
         })
         .collect();
     let _ = events.send(Event::StudyStarted {
@@ -279,7 +281,7 @@ pub fn scenario_counts(runs: &[(Study, PathBuf)]) -> Vec<usize> {
 
 /// A stored result counts for a scenario when everything but the thread count is the same
 /// (results do not depend on threads), and it was made by this engine on these meshes
-/// (checked beside this, by [`run::engine_fingerprint`]).
+/// (checked beside this, by [`crate::results::engine_fingerprint`]).
 fn same_scenario(a: &Scenario, b: &Scenario) -> bool {
     let mut a = a.clone();
     a.threads = b.threads;
@@ -293,7 +295,7 @@ pub fn read_results(dir: &Path) -> Vec<(String, ScenarioSummary)> {
         let mut dirs: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).collect();
         dirs.sort();
         for d in dirs {
-            if let Some(f) = run::finished(&d) {
+            if let Some(f) = crate::results::finished(&d) {
                 out.push((f.scenario.name.clone(), f.summary));
             }
         }

@@ -224,12 +224,12 @@ pub fn synthesize(
         message: e.to_string(),
     };
     let text = serde_json::to_string_pretty(&truth).map_err(|e| write(&e))?;
-    feedtwin_core::vtk::write_atomic(&path, text.as_bytes()).map_err(|e| write(&e))?;
+    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| write(&e))?;
     Ok(files)
 }
 
 fn read_fill(dir: &Path) -> Result<Vec<f64>, SynthesizeError> {
-    let path = dir.join(crate::feeder::run::files::TIMESERIES);
+    let path = dir.join(crate::results::files::TIMESERIES);
     let fail = |message: String| SynthesizeError::Write {
         path: path.clone(),
         message,

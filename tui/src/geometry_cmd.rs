@@ -157,7 +157,7 @@ pub fn run(cmd: GeometryCmd) -> Result<()> {
                 let stl = out.join(format!("{}.stl", p.name));
                 write_stl(&stl, &v, &t, StlFormat::Binary)?;
                 let vtk = out.join(format!("{}.vtk", p.name));
-                feedtwin_core::vtk::write_walls(&engine_of(body, a.domain)?, &vtk)?;
+                feedtwin_core::io::vtk::write_walls(&engine_of(body, a.domain)?, &vtk)?;
                 println!(
                     "{} ({} triangles, angle {:.4} rad)",
                     stl.display(),
@@ -229,7 +229,7 @@ fn write_regions(path: &Path, a: &Assembly) -> Result<()> {
     for r in 0..n {
         let _ = writeln!(s, "{r}");
     }
-    feedtwin_core::vtk::write_atomic(path, s.as_bytes())?;
+    feedtwin_core::io::atomic::write_atomic(path, s.as_bytes())?;
     Ok(())
 }
 

@@ -94,7 +94,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         cmp0.overall_error,
     )?;
     let _ = h;
-    feedtwin_core::vtk::write_atomic(
+    feedtwin_core::io::atomic::write_atomic(
         &work.join("diagnosis.json"),
         serde_json::to_string_pretty(&d)?.as_bytes(),
     )?;
@@ -112,7 +112,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         );
         amended.push_str(&e.amend(&text, &base, strength)?);
         feedtwin_studies::study::parse_study(&amended, &out.display().to_string())?;
-        feedtwin_core::vtk::write_atomic(out, amended.as_bytes())?;
+        feedtwin_core::io::atomic::write_atomic(out, amended.as_bytes())?;
         eprintln!("wrote {}", out.display());
     }
     if json {

@@ -29,7 +29,6 @@ use crate::Error;
 
 pub mod compose;
 // Former path of the plugin error, kept for downstream crates until they use `crate::Error`.
-pub use crate::PluginError;
 
 /// The physical effect a plugin declares itself to be.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -27,7 +27,7 @@ pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matche
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
     let mut best: Option<(f64, Matched)> = None;
     for d in dirs {
-        let Some(f) = crate::feeder::run::finished(&d) else {
+        let Some(f) = crate::results::finished(&d) else {
             continue;
         };
         let s = &f.scenario;
@@ -72,17 +72,17 @@ mod tests {
             let dir = root.join(&s.name);
             std::fs::create_dir_all(&dir).unwrap();
             // A four-blade agitator, as a study with `agitator_blades = 4` reports it.
-            let summary = crate::events::ScenarioSummary {
+            let summary = crate::results::ScenarioSummary {
                 blade_freq_hz: 4.0 * (s.screw_rpm / s.ratio / 60.0),
                 ..Default::default()
             };
-            let f = crate::feeder::run::SummaryFile {
+            let f = crate::results::SummaryFile {
                 scenario: s,
                 summary,
                 balance: Default::default(),
                 engine: String::new(),
             };
-            let path = dir.join(crate::feeder::run::files::SUMMARY);
+            let path = dir.join(crate::results::files::SUMMARY);
             std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
         }
         let at = |fill: f64| {

@@ -29,9 +29,9 @@ pub use observables::{
     CompareOptions, FILL_SEGMENTS, MODEL_SCATTER, Observables, observables, windowed_flow,
 };
 pub use plots::write_outputs;
-pub use crate::results::read_model_series;
 pub use series::{overlap, resample};
 
+use crate::results::read_model_series;
 use crate::measurements::{Conditions, MassSeries, Measurement};
 use errors::rms;
 use matching::matching_scenario;

@@ -1,6 +1,7 @@
 //! What a comparison writes: `comparison.json` and one overlay plot per condition.
 
-use super::{CompareError, Comparison, read_model_series, resample, windowed_flow};
+use super::{CompareError, Comparison, resample, windowed_flow};
+use crate::results::read_model_series;
 use crate::measurements::{MassSeries, Measurement};
 use std::path::{Path, PathBuf};
 
@@ -19,7 +20,7 @@ pub fn write_outputs(
     let mut files = Vec::new();
     let json = out.join("comparison.json");
     let text = serde_json::to_string_pretty(cmp).map_err(|e| fail(&json, &e))?;
-    feedtwin_core::vtk::write_atomic(&json, text.as_bytes()).map_err(|e| fail(&json, &e))?;
+    feedtwin_core::io::atomic::write_atomic(&json, text.as_bytes()).map_err(|e| fail(&json, &e))?;
     files.push(json);
     for (c, m) in cmp.conditions.iter().zip(measured) {
         let Ok(series) = read_model_series(&Path::new(&cmp.results_dir).join(&c.scenario)) else {

@@ -57,9 +57,9 @@ pub(crate) fn snapshot(
 fn write_vtk(sim: &Simulation, dir: &Path, stem: &str) -> Result<(), ScenarioError> {
     std::fs::create_dir_all(dir).map_err(|e| ScenarioError::io(dir, e))?;
     let p = dir.join(files::particles_vtk(stem));
-    feedtwin_core::vtk::write_particles(sim, &p).map_err(|e| ScenarioError::io(&p, e))?;
+    feedtwin_core::io::vtk::write_particles(sim, &p).map_err(|e| ScenarioError::io(&p, e))?;
     let w = dir.join(files::walls_vtk(stem));
-    feedtwin_core::vtk::write_walls(sim, &w).map_err(|e| ScenarioError::io(&w, e))
+    feedtwin_core::io::vtk::write_walls(sim, &w).map_err(|e| ScenarioError::io(&w, e))
 }
 
 /// Front and side views of the bed coloured by band, at `t` s after the screws started.

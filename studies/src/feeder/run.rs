@@ -19,8 +19,8 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
-pub use super::scenario::{ScenarioError, expected_end_time};
-pub use crate::results::{SummaryFile, engine_fingerprint, files, finished};
+use super::scenario::ScenarioError;
+use crate::results::{SummaryFile, files};
 
 /// How often a running scenario reports progress (s of wall time).
 const PROGRESS_EVERY_S: f64 = 0.25;

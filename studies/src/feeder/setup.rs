@@ -132,7 +132,7 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError>
     let mut st = State::new(m.target, m.factory.rng_state());
     let n = Steps::of(&s.fidelity);
     let step_err =
-        |sim: &Simulation, phase: Phase, e: feedtwin_core::StepError| ScenarioError::Step {
+        |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| ScenarioError::Step {
             scenario: s.name.clone(),
             time: sim.time(),
             phase: phase.name().into(),

@@ -109,7 +109,7 @@ pub(crate) fn write_checkpoint(
         bytes.extend_from_slice(part);
     }
     bytes.extend_from_slice(&sim);
-    feedtwin_core::vtk::write_atomic(path, &bytes).map_err(|e| ScenarioError::io(path, e))
+    feedtwin_core::io::atomic::write_atomic(path, &bytes).map_err(|e| ScenarioError::io(path, e))
 }
 
 /// What reading a checkpoint found.

@@ -403,7 +403,7 @@ pub fn write(
         (dir.join(format!("{name}.csv")), csv.as_bytes()),
         (dir.join(format!("{name}.toml")), t.as_bytes()),
     ] {
-        feedtwin_core::vtk::write_atomic(&path, bytes).map_err(|e| io(&path, &e))?;
+        feedtwin_core::io::atomic::write_atomic(&path, bytes).map_err(|e| io(&path, &e))?;
     }
     Ok(())
 }

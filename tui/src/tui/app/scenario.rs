@@ -1,7 +1,8 @@
 //! One scenario as the UI knows it: where it is in its life, its live samples with their
 //! running statistics, and the favourable window its results are judged against.
 
-use feedtwin_studies::events::{ScenarioInfo, ScenarioSummary};
+use feedtwin_studies::events::ScenarioInfo;
+use feedtwin_studies::results::ScenarioSummary;
 
 /// Where a scenario is in its life.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,7 +1,7 @@
 //! The results table: its columns, their sort keys and the order of its rows.
 
 use super::{App, Scenario};
-use feedtwin_studies::events::ScenarioSummary;
+use feedtwin_studies::results::ScenarioSummary;
 
 /// A column of the results table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,7 +1,8 @@
 //! State transitions of [`App::update`], and the fixtures the view tests share.
 
 use super::*;
-use feedtwin_studies::events::{ScenarioInfo, ScenarioSummary};
+use feedtwin_studies::events::ScenarioInfo;
+use feedtwin_studies::results::ScenarioSummary;
 use ratatui::crossterm::event::{KeyCode, KeyEventKind, KeyModifiers};
 
 /// A study of `n` scenarios, a full factorial for n = 27: rpm 100/200/300 fastest, then
