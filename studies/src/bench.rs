@@ -16,9 +16,7 @@
 use feedtwin_contact_sdk::{ContactLaw, Interaction, MaterialTable, Species};
 use feedtwin_core::fnv1a;
 use feedtwin_core::timing::Phase;
-use feedtwin_core::{
-    Aabb, Body, Motion, Shape, Simulation, SimulationBuilder, SphereSpec, Error,
-};
+use feedtwin_core::{Aabb, Body, Error, Motion, Shape, Simulation, SimulationBuilder, SphereSpec};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;

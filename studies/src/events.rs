@@ -6,7 +6,6 @@ use crate::results::ScenarioSummary;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU8, Ordering};
 
-
 /// What a study is made of, announced once before any scenario starts.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioInfo {

@@ -10,11 +10,11 @@
 //! within the step limit, a restitution in (0, 1] (within 0.05 of the material's for a
 //! non-effect law) and a largest overlap below R/10.
 
-use feedtwin_core::plugin::compose::WithEffect;
 use feedtwin_contact_sdk::{
     ContactBatch, ContactLaw, ContactOutput, Interaction, MaterialTable, Species,
 };
 use feedtwin_core::Error as PluginError;
+use feedtwin_core::plugin::compose::WithEffect;
 use feedtwin_core::plugin::{Plugin, PluginInfo, PluginLaw};
 use std::fmt;
 use std::sync::Arc;

@@ -152,7 +152,8 @@ pub fn write_study(
                 }
                 let p = out.join(files::analysis_json(&label));
                 let json = serde_json::to_string_pretty(&a.json(&label))?;
-                feedtwin_core::io::atomic::write_atomic(&p, json.as_bytes()).map_err(|e| io(&p, e))?;
+                feedtwin_core::io::atomic::write_atomic(&p, json.as_bytes())
+                    .map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
             }
             Err(e) => md.push_str(&format!("### {label}\n\nNo response surface: {e}\n\n")),

@@ -4,10 +4,10 @@
 //! written when every scenario has ended.
 
 use crate::events::{Controls, Event, ScenarioInfo};
-use crate::results::{ScenarioSummary, SummaryFile};
 use crate::feeder::Scenario;
 use crate::feeder::ScenarioError;
 use crate::feeder::run;
+use crate::results::{ScenarioSummary, SummaryFile};
 use crate::study::{Outputs, Study};
 use feedtwin_geometry::Assembly;
 use std::path::{Path, PathBuf};
@@ -119,7 +119,8 @@ pub fn run_scenarios(
                                 summary: summary.clone(),
                                 resumed: false,
                             });
-                            results.lock().expect("results lock")[i] = crate::results::finished(dir);
+                            results.lock().expect("results lock")[i] =
+                                crate::results::finished(dir);
                         }
                         Err(ScenarioError::Cancelled(_)) => {}
                         Err(e) => {

@@ -118,49 +118,10 @@ pub struct SpeciesC {
     pub density: f64,
 }
 
-/// The interaction of one species pair (see `Interaction` in the SDK).
-#[repr(C)]
-#[derive(Debug, Clone, Copy)]
-pub struct InteractionC {
-    /// Restitution e (–).
-    pub restitution: f64,
-    /// Sliding friction μs (–).
-    pub sliding_friction: f64,
-    /// Rolling friction μr (–).
-    pub rolling_friction: f64,
-    /// Surface energy γ (J/m²).
-    pub surface_energy: f64,
-    /// Linear normal stiffness (N/m).
-    pub normal_stiffness: f64,
-    /// Tangential to normal stiffness ratio (–).
-    pub tangential_stiffness_ratio: f64,
-}
-
-impl From<&Interaction> for InteractionC {
-    fn from(p: &Interaction) -> Self {
-        Self {
-            restitution: p.restitution,
-            sliding_friction: p.sliding_friction,
-            rolling_friction: p.rolling_friction,
-            surface_energy: p.surface_energy,
-            normal_stiffness: p.normal_stiffness,
-            tangential_stiffness_ratio: p.tangential_stiffness_ratio,
-        }
-    }
-}
-
-impl From<&InteractionC> for Interaction {
-    fn from(c: &InteractionC) -> Self {
-        Self {
-            restitution: c.restitution,
-            sliding_friction: c.sliding_friction,
-            rolling_friction: c.rolling_friction,
-            surface_energy: c.surface_energy,
-            normal_stiffness: c.normal_stiffness,
-            tangential_stiffness_ratio: c.tangential_stiffness_ratio,
-        }
-    }
-}
+/// The interaction of one species pair: the SDK's [`Interaction`] itself, which is
+/// `#[repr(C)]` so that it crosses the plugin boundary as it is (six `f64` in declaration
+/// order).
+pub type InteractionC = Interaction;
 
 /// The material table: `n_species` species and `n_pairs = n_species²` interactions, pair
 /// (i, j) at index `i * n_species + j` (the index `pair` of [`BatchC`] refers to).

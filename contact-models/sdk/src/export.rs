@@ -15,9 +15,7 @@
 
 use crate::abi::{self, BatchC, EffectInfo, ErrorBuf, MaterialsC, OutputC, ParamInfo, status};
 use crate::parts::{DampingPart, NormalPart, RollingPart, TangentialPart};
-use crate::{
-    Composed, ContactBatch, ContactLaw, ContactOutput, Interaction, MaterialTable, Species,
-};
+use crate::{Composed, ContactBatch, ContactLaw, ContactOutput, MaterialTable, Species};
 use std::ffi::{CStr, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -306,7 +304,7 @@ unsafe fn materials_from(m: *const MaterialsC) -> Result<MaterialTable, Failure>
             })
         })
         .collect::<Result<Vec<_>, Failure>>()?;
-    let pairs = pairs.iter().map(Interaction::from).collect();
+    let pairs = pairs.to_vec();
     MaterialTable::new(species, pairs).map_err(|e| Failure::Params(e.to_string()))
 }
 

@@ -42,7 +42,9 @@ impl Species {
     }
 }
 
-/// Properties of the interaction of two species.
+/// Properties of the interaction of two species. `#[repr(C)]`: the plugin ABI passes it as
+/// it is (`abi::InteractionC`), so its fields and their order are part of the ABI.
+#[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interaction {
     /// Coefficient of restitution e in (0, 1].

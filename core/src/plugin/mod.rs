@@ -17,7 +17,7 @@
 #![allow(unsafe_code)]
 
 use feedtwin_contact_sdk::abi::{
-    self, BatchC, ErrorBuf, InteractionC, MaterialsC, OutputC, SpeciesC, VTable, status,
+    self, BatchC, ErrorBuf, MaterialsC, OutputC, SpeciesC, VTable, status,
 };
 use feedtwin_contact_sdk::{ContactBatch, ContactLaw, ContactOutput, MaterialTable, ParamSpec};
 use std::collections::HashMap;
@@ -308,7 +308,7 @@ impl Plugin {
         let mut pairs = Vec::with_capacity(n * n);
         for i in 0..n {
             for j in 0..n {
-                pairs.push(InteractionC::from(materials.interaction(i, j)));
+                pairs.push(*materials.interaction(i, j));
             }
         }
         let table = MaterialsC {

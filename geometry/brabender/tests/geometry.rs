@@ -1,4 +1,4 @@
-//! The feeder's geometric targets (issue 4): volumes from closed meshes, screw free volume per
+//! The feeder's geometric targets: volumes from closed meshes, screw free volume per
 //! revolution, clearances and the refusal of colliding dimensions, rotation sense and speed.
 
 use feedtwin_brabender::{
@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 #[test]
 fn bottom_section_and_extension_hold_the_seeds_volumes() {
     // Reference: seed, equipment section: "a bottom section of 2.5 L and a straight wall
-    // extension hopper of 5 L". Tolerance 3 % (issue 4).
+    // extension hopper of 5 L". Tolerance 3 %.
     let l = Layout::new(&dimensions()).unwrap();
     let v = volumes(&l, 0.5 * l.w);
     println!(
@@ -80,7 +80,7 @@ fn free_volume_reference(d: &feedtwin_geometry::Dimensions) -> f64 {
 
 #[test]
 fn screw_free_volume_per_revolution_matches_the_annulus_minus_flight() {
-    // Tolerance 2 % (issue 4); the mesh's facets make it smaller by about
+    // Tolerance 2 %; the mesh's facets make it smaller by about
     // 1 − sin(2π/n)·n/2π = 0.16 % at 64 segments.
     let mut other = dimensions();
     other
@@ -109,7 +109,7 @@ fn screw_free_volume_per_revolution_matches_the_annulus_minus_flight() {
 
 #[test]
 fn screw_meshes_stay_within_the_triangle_budget() {
-    // Issue 4: about 30 000 triangles per screw at most with the default 64 segments per turn.
+    // Target: about 30 000 triangles per screw at most with the default 64 segments per turn.
     let a = build(&dimensions(), &Options::default()).unwrap();
     for p in &a.parts {
         if let Shape::Mesh(m) = &p.shape {

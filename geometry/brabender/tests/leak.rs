@@ -1,4 +1,4 @@
-//! No leaks (issue 4): fill the feeder with 1500 coarse soft spheres, run the screws
+//! No leaks: fill the feeder with 1500 coarse soft spheres, run the screws
 //! and agitator at 243 rpm for one simulated second, and check that every particle is still
 //! inside the walls or was taken by the outlet, and that inserted = inside + removed exactly.
 //!

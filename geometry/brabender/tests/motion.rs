@@ -1,4 +1,4 @@
-//! Bodies turn at the asked speed and sense (issue 4): tracer points on an agitator blade and
+//! Bodies turn at the asked speed and sense: tracer points on an agitator blade and
 //! a screw flight, carried by the core's rotating bodies, against the closed-form rotation.
 
 use feedtwin_brabender::{Layout, Options, build, dimensions};

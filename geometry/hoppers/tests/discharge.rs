@@ -6,8 +6,8 @@
 //! (their fit; Nedderman, Statics and Kinematics of Granular Materials, 1992, §10 gives
 //! C = 0.55–0.65, k ≈ 1.5), ρ_b the bulk density of the bed, d the particle diameter. It holds
 //! for flat-bottomed bins and for hoppers flatter than the stagnant zone that forms over a
-//! flat floor, so the hopper here has a shallow cone (60° from the vertical). Tolerance ±15 %
-//! (issue 4). A run on 3 mm spheres (E = 5 MPa, μ = 0.5, e = 0.5), 72 mm bin, gave W/W_B =
+//! flat floor, so the hopper here has a shallow cone (60° from the vertical). Tolerance ±15 %.
+//! A run on 3 mm spheres (E = 5 MPa, μ = 0.5, e = 0.5), 72 mm bin, gave W/W_B =
 //! 0.858, 0.929, 0.930 for D₀ = 6, 7, 8 d (ρ_b ≈ 870–890 kg/m³ measured in the settled bed).
 
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};

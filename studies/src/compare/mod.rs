@@ -31,8 +31,8 @@ pub use observables::{
 pub use plots::write_outputs;
 pub use series::{overlap, resample};
 
-use crate::results::read_model_series;
 use crate::measurements::{Conditions, MassSeries, Measurement};
+use crate::results::read_model_series;
 use errors::rms;
 use matching::matching_scenario;
 use std::path::{Path, PathBuf};

@@ -1,8 +1,8 @@
 //! What a comparison writes: `comparison.json` and one overlay plot per condition.
 
 use super::{CompareError, Comparison, resample, windowed_flow};
-use crate::results::read_model_series;
 use crate::measurements::{MassSeries, Measurement};
+use crate::results::read_model_series;
 use std::path::{Path, PathBuf};
 
 /// Writes `comparison.json` and one overlay PNG per condition (mass flow against time,

@@ -131,13 +131,12 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError>
     let mut m = build(s, asm)?;
     let mut st = State::new(m.target, m.factory.rng_state());
     let n = Steps::of(&s.fidelity);
-    let step_err =
-        |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| ScenarioError::Step {
-            scenario: s.name.clone(),
-            time: sim.time(),
-            phase: phase.name().into(),
-            message: e.to_string(),
-        };
+    let step_err = |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| ScenarioError::Step {
+        scenario: s.name.clone(),
+        time: sim.time(),
+        phase: phase.name().into(),
+        message: e.to_string(),
+    };
     loop {
         insert(s, &mut m, &mut st)?;
         if st.inserted >= st.target {
