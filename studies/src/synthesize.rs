@@ -9,6 +9,7 @@
 use crate::effects::Effect;
 use crate::measurements::{self, Conditions, ScaleKind};
 use crate::study::Study;
+use feedtwin_core::rng::SplitMix64;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -51,27 +52,23 @@ pub struct Hidden {
     pub study: String,
 }
 
-/// SplitMix64 (Steele, Lea & Flood 2014): a tiny, well-mixed seeded generator, so the data
-/// are reproducible without a dependency.
+/// The artefacts' generator: core's SplitMix64 under a salted seed (so an artefact seed and
+/// an engine seed of the same number draw different streams), with a normal deviate on top.
 #[derive(Debug, Clone)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
     /// Seeded.
     pub fn new(seed: u64) -> Self {
-        Self(seed ^ 0x5EED_F00D_CAFE_0001)
+        Self(SplitMix64::new(seed ^ 0x5EED_F00D_CAFE_0001))
     }
     /// Next 64 bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
+        self.0.next_u64()
     }
     /// Uniform in [0, 1).
     pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+        self.0.uniform()
     }
     /// Standard normal (Box-Muller).
     pub fn normal(&mut self) -> f64 {

@@ -409,7 +409,7 @@ fn every_built_in_plugin_and_the_capillary_effect_pass_plugins_check() {
 /// key, and a bad plugin in a study file is refused at parse time with the file and key.
 #[test]
 fn a_plugin_effect_is_a_candidate_set_by_the_study_law_key() {
-    use feedtwin_studies::diagnose::Effect;
+    use feedtwin_studies::effects::Effect;
     use feedtwin_studies::study::parse_study;
     let study = |law: &str| {
         format!(

@@ -204,13 +204,19 @@ impl Dimensions {
 
     /// The declared key closest to `key` by edit distance, if it is reasonably close.
     pub fn nearest(&self, key: &str) -> Option<String> {
-        self.items
-            .iter()
-            .map(|d| (edit_distance(d.key, key), d.key))
-            .min()
-            .filter(|(dist, k)| *dist <= (k.len().max(key.len()) / 3).max(2))
-            .map(|(_, k)| k.to_string())
+        nearest(key, self.items.iter().map(|d| d.key)).map(str::to_string)
     }
+}
+
+/// The name in `known` closest to `key` by edit distance, if it is reasonably close (within a
+/// third of the longer name, at least 2 edits): the one rule of every "did you mean".
+pub fn nearest<'a>(key: &str, known: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    known
+        .into_iter()
+        .map(|k| (edit_distance(k, key), k))
+        .min()
+        .filter(|(d, k)| *d <= (k.len().max(key.len()) / 3).max(2))
+        .map(|(_, k)| k)
 }
 
 /// Levenshtein distance between two strings (for "did you mean" suggestions).

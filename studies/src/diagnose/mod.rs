@@ -48,7 +48,7 @@ mod runs;
 mod tests;
 mod verdict;
 
-pub use crate::effects::Effect;
+use crate::effects::Effect;
 pub use fit::{Ranked, Refinement, attribute, refine};
 pub use runs::{RunsError, run_many, run_quiet};
 pub use verdict::{ambiguous, choose_verified, verdict};

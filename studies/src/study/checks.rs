@@ -61,19 +61,10 @@ fn locate(text: &str, table: &str, key: &str) -> (usize, usize) {
     fallback
 }
 
-/// The known name closest to `key` by edit distance, if it is reasonably close.
-pub(crate) fn nearest<'a>(key: &str, known: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    known
-        .into_iter()
-        .map(|k| (feedtwin_geometry::edit_distance(k, key), k))
-        .min()
-        .filter(|(d, k)| *d <= (k.len().max(key.len()) / 3).max(2))
-        .map(|(_, k)| k)
-}
-
 /// "; did you mean `x`?" for the known name closest to `key`, or nothing.
 pub(crate) fn did_you_mean<'a>(key: &str, known: impl IntoIterator<Item = &'a str>) -> String {
-    nearest(key, known).map_or(String::new(), |n| format!("; did you mean `{n}`?"))
+    feedtwin_geometry::nearest(key, known)
+        .map_or(String::new(), |n| format!("; did you mean `{n}`?"))
 }
 
 /// Adds "did you mean" to serde's unknown-field messages.
@@ -83,7 +74,7 @@ fn improve(message: &str) -> String {
         && let Some((key, tail)) = rest.split_once('`')
     {
         let known: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
-        if let Some(n) = nearest(key, known.iter().copied()) {
+        if let Some(n) = feedtwin_geometry::nearest(key, known.iter().copied()) {
             return format!("{m}; did you mean `{n}`?");
         }
     }

@@ -189,23 +189,17 @@ pub fn test2() -> Vec<CheckRow> {
         let m = util::sphere_mass(r, sp.density);
         // Cross-check: Al 4.931e-5 m, 11.47 kN, 7.257e-4 s; Mg 5.212e-5 m, 7.233 kN, 7.671e-4 s.
         let closed = hertz_impact(util::e_star(&sp, &util::rigid(&sp)), r, m, v);
-        let Some(out) = on_plane(
+        let run = on_plane(
             &sp,
             util::interaction(1.0, 0.0, 0.0),
             r,
             [0.0, 0.0, -v],
             [0.0; 3],
-        ) else {
-            rows.extend(incomplete(C, name));
-            continue;
-        };
-        rows.extend(elastic_impact_rows(
-            C,
-            name,
-            &closed,
-            &out.rec,
-            out.v[2] / v,
-        ));
+        );
+        rows.extend(match run {
+            Some(out) => elastic_impact_rows(C, name, &closed, &out.rec, out.v[2] / v),
+            None => incomplete(C, name),
+        });
     }
     rows
 }
