@@ -7,12 +7,12 @@
 //! beyond δc; γ = 0 gives Hertz; a cycle dissipates −∫_{δc}^{0} F dδ (the area between the
 //! loading branch, F = 0 in the gap, and the unloading branch).
 //!
-//! NOTE (discrepancy with docs/VERIFICATION.md, which says "the force at the cut-off is
-//! −(3/2)πγR*"): −(3/2)πγR* (Eq. 9) is F(a_c) on the analytic curve, but a_c lies on the
-//! unstable branch (below the turning point a_t = (kR*/4)^{2/3}, k = √(4πγ/E*)). Under
-//! displacement control the contact follows the stable branch down to δc, where the force just
-//! before the break is F at the stable root of δ(a) = δc, −1.832πγR*; that is what these checks
-//! expect (computed here by bisection of Eq. 6), as contact-models/hm-jkr/src/normal.rs documents.
+//! The force at the break is not Eq. 9's −(3/2)πγR*: that is F(a_c) on the analytic curve,
+//! but a_c lies on the unstable branch (below the turning point a_t = (kR*/4)^{2/3},
+//! k = √(4πγ/E*)). Under displacement control the contact follows the stable branch down to
+//! δc, where the force just before the break is F at the stable root of δ(a) = δc,
+//! −1.832πγR*; that is what these checks expect (computed here by bisection of Eq. 6), as
+//! contact-models/hm-jkr/src/normal.rs and docs/VERIFICATION.md document.
 
 use super::CheckRow;
 use super::util;
