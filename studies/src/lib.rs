@@ -9,6 +9,7 @@ pub mod effects;
 pub mod events;
 pub mod feeder;
 pub mod history;
+pub mod instruments;
 pub mod laws;
 pub mod machines;
 pub mod measurements;

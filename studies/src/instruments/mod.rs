@@ -1,0 +1,69 @@
+//! Bulk-test instruments: the rotating drum, the blade rheometer and the discharge of a bin or
+//! hopper, each a machine, a procedure and its observables, run on one material at one
+//! particle size. A calibration runs them over a design of material parameters and fits the
+//! parameters to measured or reference observables.
+//!
+//! Every instrument is an [`Instrument`]: a test at fixed conditions (speeds, fill, vessel
+//! size) that runs on a [`Specimen`] (a material at a particle resolution and a seed) and
+//! returns named scalar observables. The same specimen and seed give the same observables on
+//! any thread count.
+
+use crate::feeder::{Fidelity, Powder};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Named scalar observables of one test run (e.g. `flowing_angle_deg`), in name order.
+pub type Observables = BTreeMap<String, f64>;
+
+/// A material at a particle resolution, and the seed of its random bed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Specimen {
+    /// The powder: law, density, particle–particle and particle–wall properties; its surface
+    /// energies are at the 1 mm reference size and are scaled by `particles.cohesion_scale()`.
+    pub powder: Powder,
+    /// Particle size, shape, stiffness, time step and the cohesion rule; the durations and
+    /// fill of a feeder preset are not used by an instrument.
+    pub particles: Fidelity,
+    /// Seed of the bed's random placement.
+    pub seed: u64,
+    /// Threads of the engine (the result does not depend on it).
+    pub threads: usize,
+}
+
+/// A bulk test at fixed conditions.
+pub trait Instrument: Send + Sync {
+    /// The kind as written in a study file (`drum`, `rheometer`, `discharge`).
+    fn kind(&self) -> &'static str;
+    /// The names of the observables [`Instrument::measure`] returns.
+    fn observable_names(&self) -> Vec<String>;
+    /// Runs the test on `specimen`, writing its records under `out` atomically, and returns
+    /// its observables. `progress` receives the completed fraction (0 to 1).
+    fn measure(
+        &self,
+        specimen: &Specimen,
+        out: &Path,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Observables, InstrumentError>;
+}
+
+/// Why an instrument run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum InstrumentError {
+    /// The engine refused the set-up or a step.
+    #[error("engine: {0}")]
+    Engine(#[from] feedtwin_core::Error),
+    /// The machine could not be built from its dimensions.
+    #[error("machine: {0}")]
+    Geometry(#[from] feedtwin_geometry::GeometryError),
+    /// The material or the conditions cannot make a run (what and why).
+    #[error("{0}")]
+    Setup(String),
+    /// A record could not be written or read.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+}
