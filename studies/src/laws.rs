@@ -7,9 +7,10 @@
 //! any number of additive effect plugins, joined by `+`:
 //!
 //! ```text
-//! spec    = base [ "+rolling" | "+cdt" ] { "+effect:" plugin }
+//! spec    = base [ "+rolling" | "+cdt" ] [ "+limit:" basis ] { "+effect:" plugin }
 //! base    = built-in name | "plugin:" plugin
 //! plugin  = PATH [ "{" key = value, ... "}" ]      (the plugin's parameters, numbers only)
+//! basis   = "repulsive" | "net" | "thornton"
 //! ```
 //!
 //! - `hertz_mindlin`, `hm_jkr+cdt`, ...: the compiled-in laws of [`BUILTIN`].
@@ -21,6 +22,10 @@
 //!   ABI's optional output columns), which the built-in rolling part scales with exactly as
 //!   inside a compiled-in law; the rolling part's history slots follow the plugin's. With the
 //!   built-in laws as plugins this is bit-identical to the compiled-in `+rolling` / `+cdt` laws.
+//! - `BASE+limit:BASIS` (built-in bases only): the normal force the Coulomb and rolling
+//!   limits scale with ([`LimitBasis`]): `repulsive` (the default: the JKR law's Hertz part),
+//!   `net` (the net elastic force) or `thornton` (net plus twice the pull-off force,
+//!   Thornton 1991), e.g. `hm_jkr+cdt+limit:thornton`. A plugin law computes its own limits.
 //! - `BASE+effect:PATH` ([`WithEffect`]): the effect plugin's force and torques are added to
 //!   the base law's for every contact; the contact stays active while either keeps it, its
 //!   history is the base's slots then the effect's, and the reach is the larger of the two
@@ -28,7 +33,7 @@
 //!
 //! Plugins are loaded once per process and never unloaded ([`feedtwin_core::plugin`]).
 
-use feedtwin_contact_sdk::{ContactLaw, MaterialError, MaterialTable};
+use feedtwin_contact_sdk::{ContactLaw, LimitBasis, MaterialError, MaterialTable};
 use feedtwin_core::plugin::compose::{WithRolling, check_normal_columns};
 use feedtwin_core::plugin::{Plugin, PluginLaw};
 use feedtwin_rolling::{ConstantTorque, ElasticPlastic};
@@ -68,6 +73,19 @@ pub enum LawError {
         /// The part out of place.
         part: String,
     },
+    /// `+limit:` names no basis, or is given to a plugin law.
+    #[error(
+        "law spec `{spec}`: `+limit:{basis}` {why} (bases: repulsive, net, thornton; for \
+         built-in laws only)"
+    )]
+    Limit {
+        /// The whole spec.
+        spec: String,
+        /// The basis as written.
+        basis: String,
+        /// What is wrong.
+        why: &'static str,
+    },
     /// A plugin could not be loaded or used.
     #[error("{0}")]
     Plugin(#[from] feedtwin_core::Error),
@@ -106,22 +124,33 @@ pub const BUILTIN: &[&str] = &[
     "linear_spring+cdt",
 ];
 
-/// Builds the built-in law `name` over `materials`.
+/// Builds the built-in law `name` over `materials`, its limits on the default basis.
 pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, LawError> {
+    builtin_with(name, materials, LimitBasis::default())
+}
+
+/// Builds the built-in law `name` over `materials` with the force basis `limit` of its
+/// Coulomb and rolling limits.
+pub fn builtin_with(
+    name: &str,
+    materials: &MaterialTable,
+    limit: LimitBasis,
+) -> Result<Arc<dyn ContactLaw>, LawError> {
+    use feedtwin_hertz_mindlin as hm;
+    use feedtwin_hm_jkr as jkr;
+    use feedtwin_linear_spring as ls;
     Ok(match name {
-        "hertz_mindlin" => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin(materials)),
-        "hertz_mindlin+rolling" => {
-            Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_rolling(materials))
-        }
-        "hertz_mindlin+cdt" => Arc::new(feedtwin_hertz_mindlin::hertz_mindlin_cdt(materials)),
-        "hm_jkr" => Arc::new(feedtwin_hm_jkr::hm_jkr(materials)),
-        "hm_jkr+rolling" => Arc::new(feedtwin_hm_jkr::hm_jkr_rolling(materials)),
-        "hm_jkr+cdt" => Arc::new(feedtwin_hm_jkr::hm_jkr_cdt(materials)),
-        "linear_spring" => Arc::new(feedtwin_linear_spring::linear_spring(materials)?),
+        "hertz_mindlin" => Arc::new(hm::hertz_mindlin(materials).with_limit(limit)),
+        "hertz_mindlin+rolling" => Arc::new(hm::hertz_mindlin_rolling(materials).with_limit(limit)),
+        "hertz_mindlin+cdt" => Arc::new(hm::hertz_mindlin_cdt(materials).with_limit(limit)),
+        "hm_jkr" => Arc::new(jkr::hm_jkr(materials).with_limit(limit)),
+        "hm_jkr+rolling" => Arc::new(jkr::hm_jkr_rolling(materials).with_limit(limit)),
+        "hm_jkr+cdt" => Arc::new(jkr::hm_jkr_cdt(materials).with_limit(limit)),
+        "linear_spring" => Arc::new(ls::linear_spring(materials)?.with_limit(limit)),
         "linear_spring+rolling" => {
-            Arc::new(feedtwin_linear_spring::linear_spring_rolling(materials)?)
+            Arc::new(ls::linear_spring_rolling(materials)?.with_limit(limit))
         }
-        "linear_spring+cdt" => Arc::new(feedtwin_linear_spring::linear_spring_cdt(materials)?),
+        "linear_spring+cdt" => Arc::new(ls::linear_spring_cdt(materials)?.with_limit(limit)),
         other => return Err(LawError::Unknown(other.to_string())),
     })
 }
@@ -250,6 +279,8 @@ pub struct LawSpec {
     pub base: Base,
     /// A host rolling part (only with a plugin base; a built-in names its own).
     pub rolling: Option<Rolling>,
+    /// The force basis of the limits when the spec names one (built-in bases only).
+    pub limit: Option<LimitBasis>,
     /// Additive effect plugins, in order.
     pub effects: Vec<PluginRef>,
 }
@@ -260,7 +291,10 @@ impl LawSpec {
     pub fn parse(spec: &str) -> Result<Self, LawError> {
         let mut parts: Vec<String> = Vec::new();
         for tok in spec.split('+') {
-            let keyword = tok == "rolling" || tok == "cdt" || tok.starts_with("effect:");
+            let keyword = tok == "rolling"
+                || tok == "cdt"
+                || tok.starts_with("effect:")
+                || tok.starts_with("limit:");
             match parts.last_mut() {
                 Some(last) if !keyword => {
                     last.push('+');
@@ -284,9 +318,21 @@ impl LawSpec {
             Base::Builtin(name)
         };
         let mut rolling = None;
+        let mut limit = None;
         let mut effects = Vec::new();
         for (k, r) in rest.iter().enumerate() {
             match r.as_str() {
+                l if l.starts_with("limit:") && effects.is_empty() && limit.is_none() => {
+                    let err = |why| LawError::Limit {
+                        spec: spec.to_string(),
+                        basis: l[6..].to_string(),
+                        why,
+                    };
+                    if matches!(base, Base::Plugin(_)) {
+                        return Err(err("is given to a plugin law"));
+                    }
+                    limit = Some(LimitBasis::from_name(&l[6..]).ok_or(err("is unknown"))?);
+                }
                 "rolling" | "cdt" if k == 0 && matches!(base, Base::Plugin(_)) => {
                     rolling = Some(if r == "rolling" {
                         Rolling::ElasticPlastic
@@ -306,6 +352,7 @@ impl LawSpec {
         Ok(Self {
             base,
             rolling,
+            limit,
             effects,
         })
     }
@@ -322,6 +369,10 @@ impl LawSpec {
             Some(Rolling::ElasticPlastic) => t.push_str("+rolling"),
             Some(Rolling::ConstantTorque) => t.push_str("+cdt"),
             None => {}
+        }
+        if let Some(l) = self.limit {
+            t.push_str("+limit:");
+            t.push_str(l.name());
         }
         for e in &self.effects {
             t.push_str("+effect:");
@@ -348,7 +399,7 @@ pub fn build_scaled(
 ) -> Result<Arc<dyn ContactLaw>, LawError> {
     let s = LawSpec::parse(spec)?;
     let mut law: Arc<dyn ContactLaw> = match &s.base {
-        Base::Builtin(name) => builtin(name, materials)?,
+        Base::Builtin(name) => builtin_with(name, materials, s.limit.unwrap_or_default())?,
         Base::Plugin(p) => {
             let pl = p
                 .load(materials, cohesion_scale)
@@ -449,11 +500,39 @@ mod tests {
     }
 
     #[test]
+    fn a_limit_basis_is_read_for_built_in_laws_only() {
+        for (name, basis) in LimitBasis::NAMES {
+            let s = LawSpec::parse(&format!("hm_jkr+cdt+limit:{name}")).unwrap();
+            assert_eq!(s.base, Base::Builtin("hm_jkr+cdt".into()));
+            assert_eq!(s.limit, Some(basis));
+        }
+        assert_eq!(LawSpec::parse("hm_jkr").unwrap().limit, None);
+        let e = LawSpec::parse("hm_jkr+limit:coulomb").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`+limit:coulomb` is unknown (bases: repulsive, net, thornton"),
+            "{e}"
+        );
+        let e = LawSpec::parse("plugin:/a.so+limit:net").unwrap_err();
+        assert!(e.to_string().contains("is given to a plugin law"), "{e}");
+        let e = LawSpec::parse("hm_jkr+effect:/b.so+limit:net").unwrap_err();
+        assert!(matches!(e, LawError::Misplaced { .. }), "{e:?}");
+        let e = LawSpec::parse("hm_jkr+limit:net+limit:net").unwrap_err();
+        assert!(matches!(e, LawError::Misplaced { .. }), "{e:?}");
+        let m = crate::plugins::check_materials();
+        assert_eq!(
+            build("hm_jkr+cdt+limit:net", &m).unwrap().name(),
+            "hm_jkr+cdt"
+        );
+    }
+
+    #[test]
     fn a_spec_prints_back_to_itself_and_its_effect_parameters_can_be_set() {
         for text in [
             "hm_jkr+cdt",
             "plugin:/a/lib+x.so+rolling+effect:/b/c.so{v = 1e-12, g = 2}",
             "hertz_mindlin+effect:/c.so",
+            "hm_jkr+cdt+limit:thornton+effect:/c.so",
         ] {
             let s = LawSpec::parse(text).unwrap();
             assert_eq!(s.to_spec(), text);

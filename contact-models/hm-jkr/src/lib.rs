@@ -143,4 +143,79 @@ mod tests {
         assert_eq!((force[1], f_normal[1]), ([0.0; 3], 0.0));
         assert_eq!(&history[5..], &[0.0; 5]);
     }
+    /// |Ft| in gross sliding of one contact at overlap `delta` under `law`.
+    fn sliding_force(law: &HmJkr, r_eff: f64, delta: f64) -> f64 {
+        let batch = ContactBatch {
+            delta: &[delta],
+            normal: &[[0.0, 0.0, 1.0]],
+            v_rel: &[[100.0, 0.0, 0.0]],
+            w_rel: &[[0.0; 3]],
+            r_eff: &[r_eff],
+            m_eff: &[1e-2],
+            arm_i: &[r_eff],
+            arm_j: &[r_eff],
+            inv_inertia_i: &[1.0],
+            inv_inertia_j: &[1.0],
+            pair: &[0],
+            dt: 1e-3,
+        };
+        let mut history = [1.0, 0.0, 0.0, 0.0, 0.0];
+        let (mut force, mut ti, mut tj) = ([[0.0; 3]; 1], [[0.0; 3]; 1], [[0.0; 3]; 1]);
+        let (mut f_normal, mut keep) = ([0.0; 1], [0u8; 1]);
+        law.compute(
+            &batch,
+            &mut history,
+            &mut ContactOutput::new(&mut force, &mut ti, &mut tj, &mut f_normal, &mut keep),
+        );
+        assert_eq!(keep, [1]);
+        force[0][0].hypot(force[0][1])
+    }
+
+    /// The Coulomb limit of each force basis against the closed-form JKR forces (module docs
+    /// of `normal`, Johnson, Kendall & Roberts 1971): at zero net load, a³ = 9πγR*²/E*, the
+    /// repulsive Hertz part is 12πγR* = 4 F_c; at the load-controlled pull-off,
+    /// a³ = 9πγR*²/(4E*), the net force is −F_c and the Hertz part F_c, with F_c = 3πγR*.
+    /// Tolerance 1e-9 relative: the contact radius is solved to round-off.
+    #[test]
+    fn the_coulomb_limit_follows_the_force_basis() {
+        use feedtwin_contact_sdk::LimitBasis;
+        use std::f64::consts::PI;
+        let t = MaterialTable::single(
+            Species::glass(),
+            Interaction {
+                sliding_friction: 0.5,
+                surface_energy: 0.5,
+                ..Interaction::default()
+            },
+        )
+        .unwrap();
+        let p = hm_jkr(&t).pairs()[0];
+        let r_eff = 5e-3;
+        let f_c = 3.0 * PI * p.gamma * r_eff;
+        // δ(a) = a²/R* − √(4πγa/E*) at the two contact radii.
+        let delta = |a3: f64| {
+            let a = a3.cbrt();
+            a * a / r_eff - (4.0 * PI * p.gamma * a / p.e_star).sqrt()
+        };
+        let zero_load = delta(9.0 * PI * p.gamma * r_eff * r_eff / p.e_star);
+        let pull_off = delta(2.25 * PI * p.gamma * r_eff * r_eff / p.e_star);
+        let mu = 0.5;
+        for (basis, at_zero, at_pull_off) in [
+            (LimitBasis::Repulsive, 4.0 * f_c, f_c),
+            (LimitBasis::Net, 0.0, 0.0),
+            (LimitBasis::NetPlusTwicePullOff, 2.0 * f_c, f_c),
+        ] {
+            let law = hm_jkr(&t).with_limit(basis);
+            assert_eq!(law.limit(), basis);
+            assert_eq!(LimitBasis::from_name(basis.name()), Some(basis));
+            for (d, want) in [(zero_load, at_zero), (pull_off, at_pull_off)] {
+                let got = sliding_force(&law, r_eff, d);
+                assert!(
+                    (got - mu * want).abs() <= 1e-9 * mu * f_c,
+                    "{basis:?} at δ = {d:e}: {got} vs {}",
+                    mu * want
+                );
+            }
+        }
+    }
 }

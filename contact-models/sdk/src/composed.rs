@@ -2,10 +2,15 @@
 //!
 //! 1. normal (elastic and adhesive force, contact state),
 //! 2. damping of the normal motion,
-//! 3. tangential (spring with history, damping, Coulomb limit on the repulsive elastic normal
-//!    force, without its damping part),
-//! 4. rolling resistance (limit on the same repulsive elastic force; it also receives the normal
-//!    stiffness `k_damping` and R* for an elastic rolling spring).
+//! 3. tangential (spring with history, damping, Coulomb limit μs F_b on a normal force F_b,
+//!    without its damping part),
+//! 4. rolling resistance (limit on the same F_b; it also receives the normal stiffness
+//!    `k_damping` and R* for an elastic rolling spring).
+//!
+//! The force basis F_b of both limits is the law's [`LimitBasis`]: the repulsive elastic part
+//! (the default), the net elastic force, or the net force plus twice the pull-off force
+//! (Thornton 1991). They differ only for adhesive laws, where at zero net load the repulsive
+//! JKR part is 12πγR*, four times the pull-off force 3πγR*.
 //!
 //! History layout per contact: `[normal | tangential | rolling]`, each part's slots in turn.
 
@@ -17,10 +22,77 @@ use crate::parts::{
 };
 use crate::vec3::{self, Vec3};
 
+/// The normal force F_b the Coulomb limit μs F_b and the rolling limit μr F_b Ri scale with.
+///
+/// With F the elastic normal force (adhesion included, damping excluded) and F_rep its
+/// repulsive part ([`crate::parts::NormalState`]), F_c = 3πγR* the JKR pull-off force
+/// (Johnson, Kendall & Roberts 1971, with γ per surface):
+///
+/// | basis | F_b | at zero net load | at pull-off (F = −F_c) |
+/// |---|---|---|---|
+/// | `Repulsive` | max(F_rep, 0) | 4 F_c | F_c |
+/// | `Net` | max(F, 0) | 0 | 0 |
+/// | `NetPlusTwicePullOff` | max(F + 2F_c, 0) | 2 F_c | F_c |
+///
+/// `Repulsive` is the EDEM-style JKR friction basis; `NetPlusTwicePullOff` is Thornton's
+/// sliding criterion T = μ (P + 2P_c) (Thornton 1991, J. Phys. D 24, 1942; Thornton & Yin
+/// 1991, Powder Technol. 65, 153); `Net` is the non-adhesive Coulomb law applied to the net
+/// force. For laws without adhesion (γ = 0) all three are the same force.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum LimitBasis {
+    /// The repulsive elastic part (the Hertz part of JKR).
+    #[default]
+    Repulsive,
+    /// The net elastic force, clipped at zero.
+    Net,
+    /// The net elastic force plus twice the pull-off force 3πγR*, clipped at zero.
+    NetPlusTwicePullOff,
+}
+
+impl LimitBasis {
+    /// Every basis with its name in a law spec (`+limit:NAME`).
+    pub const NAMES: [(&'static str, LimitBasis); 3] = [
+        ("repulsive", LimitBasis::Repulsive),
+        ("net", LimitBasis::Net),
+        ("thornton", LimitBasis::NetPlusTwicePullOff),
+    ];
+
+    /// The basis named `name` in a law spec.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, b)| *b)
+    }
+
+    /// The name of the basis in a law spec.
+    pub fn name(self) -> &'static str {
+        Self::NAMES
+            .iter()
+            .find(|(_, b)| *b == self)
+            .map_or("", |(n, _)| n)
+    }
+
+    /// F_b for elastic force `f_elastic`, its repulsive part `f_repulsive` and, for the
+    /// pull-off force 3πγR*, surface energy `gamma` and effective radius `r_eff`.
+    #[inline(always)]
+    pub fn force(self, f_elastic: f64, f_repulsive: f64, gamma: f64, r_eff: f64) -> f64 {
+        match self {
+            LimitBasis::Repulsive => f_repulsive,
+            LimitBasis::Net => f_elastic,
+            LimitBasis::NetPlusTwicePullOff => {
+                f_elastic + 6.0 * std::f64::consts::PI * gamma * r_eff
+            }
+        }
+        .max(0.0)
+    }
+}
+
 /// A law made of a normal part `N`, damping `D`, tangential part `T` and rolling part `R`.
 #[derive(Debug, Clone)]
 pub struct Composed<N, D, T, R> {
     name: String,
+    limit: LimitBasis,
     /// The normal part.
     pub normal: N,
     /// The damping part (used for the normal and the tangential springs).
@@ -45,6 +117,7 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
     ) -> Self {
         Self {
             name: name.to_string(),
+            limit: LimitBasis::default(),
             normal,
             damping,
             tangential,
@@ -52,6 +125,17 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
             pairs: materials.pair_constants(),
             n_species: materials.len(),
         }
+    }
+
+    /// The same law with the force basis `limit` of its Coulomb and rolling limits.
+    pub fn with_limit(mut self, limit: LimitBasis) -> Self {
+        self.limit = limit;
+        self
+    }
+
+    /// The force basis of the Coulomb and rolling limits.
+    pub fn limit(&self) -> LimitBasis {
+        self.limit
     }
 
     /// The precomputed constants of every species pair.
@@ -83,13 +167,15 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
         // NOTE: the total normal force is not clipped at zero (docs/VERIFICATION.md conventions):
         // clipping would change the restitution with impact speed.
         let f_n = ns.f_elastic - c_n * vn;
-        // The Coulomb and rolling limits scale with the repulsive elastic part alone. The
+        // The Coulomb and rolling limits scale with an elastic force, without damping. The
         // damping force integrates to zero over a contact (it is f(δ) dδ/dt, so its integral
         // is ∫f(δ) dδ over a path that returns to δ = 0), hence the friction impulse in gross
         // sliding is μ times the full normal impulse m(1+e)v for every e, as rigid-body impact
         // theory assumes (Chung & Ooi 2011, tests 4, 6-8). Using the damped force clipped at
         // zero instead gives 1.034 μ times the normal impulse at e = 0.5.
-        let f_limit_basis = ns.f_repulsive.max(0.0);
+        let f_limit_basis = self
+            .limit
+            .force(ns.f_elastic, ns.f_repulsive, p.gamma, b.r_eff[k]);
         let v_t = vec3::axpy(v, -vn, n);
         let ft = self.tangential.force(
             &self.damping,

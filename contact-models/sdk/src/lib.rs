@@ -21,7 +21,7 @@ pub mod parts;
 pub mod vec3;
 
 pub use batch::{ContactBatch, ContactOutput};
-pub use composed::Composed;
+pub use composed::{Composed, LimitBasis};
 pub use export::{ContactPlugin, ParamSpec, Params};
 pub use material::{Interaction, MaterialError, MaterialTable, PairConstants, Species};
 

@@ -17,8 +17,8 @@ pub struct NormalState {
     pub active: bool,
     /// Elastic (and adhesive) normal force, positive when repulsive (N).
     pub f_elastic: f64,
-    /// Repulsive part of `f_elastic` (the Hertz part for JKR), the basis of the Coulomb and
-    /// rolling limits (N).
+    /// Repulsive part of `f_elastic` (the Hertz part for JKR), the default basis of the
+    /// Coulomb and rolling limits ([`crate::LimitBasis`]) (N).
     pub f_repulsive: f64,
     /// Stiffness used by the damping part: Sn = 2E*a for Hertzian laws, k_n for linear (N/m).
     pub k_damping: f64,
@@ -65,7 +65,8 @@ pub struct TangentialInput {
     pub v_t: Vec3,
     /// Effective mass (kg).
     pub m_eff: f64,
-    /// Limit of the tangential force magnitude, μs times the repulsive normal force (N).
+    /// Limit of the tangential force magnitude, μs times the law's limit force basis
+    /// ([`crate::LimitBasis`]) (N).
     pub f_limit: f64,
     /// Time step (s).
     pub dt: f64,
@@ -93,8 +94,8 @@ pub struct RollingInput {
     pub normal: Vec3,
     /// ω_i − ω_j (rad/s).
     pub w_rel: Vec3,
-    /// Normal force the resistance scales with (N, ≥ 0): the repulsive elastic part
-    /// ([`NormalState::f_repulsive`], clipped at zero).
+    /// Normal force the resistance scales with (N, ≥ 0): the law's limit force basis
+    /// ([`crate::LimitBasis`]; by default [`NormalState::f_repulsive`], clipped at zero).
     pub f_normal: f64,
     /// Current normal contact stiffness ([`NormalState::k_damping`]: Sn = 2E*a for Hertzian
     /// laws, k_n for linear ones) (N/m); the basis of an elastic rolling stiffness.
