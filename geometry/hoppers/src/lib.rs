@@ -12,10 +12,18 @@
 pub mod bed;
 
 use feedtwin_core::sink::SinkRegion;
+use feedtwin_core::walls::Shape;
 use feedtwin_core::{Aabb, Sink, Vec3};
 use feedtwin_geometry::mesh::{self, MeshBuilder};
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Region, Role, dim, region};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Region, Role, dim, region};
 use std::f64::consts::TAU;
+
+/// The drum's shell part (its cylindrical wall).
+pub const DRUM_SHELL: &str = "drum";
+/// The drum's side wall at y = −length/2.
+pub const DRUM_SIDE_BACK: &str = "side_wall_back";
+/// The drum's side wall at y = +length/2.
+pub const DRUM_SIDE_FRONT: &str = "side_wall_front";
 
 /// The geometries of this crate, by name.
 pub const NAMES: &[&str] = &[
@@ -200,21 +208,21 @@ pub fn dimensions(name: &str) -> Result<Dimensions, GeometryError> {
         "drum" => vec![
             dim(
                 "drum_diameter_mm",
-                100.0,
+                84.0,
                 "mm",
                 5.0,
                 5000.0,
-                "inner diameter (GranuDrum-like calibration drum)",
+                "inner diameter; the GranuDrum's is 84 mm (Lumay et al. 2012)",
             ),
             dim(
                 "drum_length_mm",
-                30.0,
+                20.0,
                 "mm",
                 1.0,
                 5000.0,
-                "inner length along the axis (y)",
+                "inner width between the side walls along the axis (y); the GranuDrum's \
+                 cell is 20 mm wide (Lumay et al. 2012)",
             ),
-            seg,
         ],
         other => return Err(unknown(other)),
     };
@@ -528,21 +536,36 @@ fn wedge_screw(d: &Dimensions) -> Result<Assembly, GeometryError> {
     })
 }
 
+/// The drum: its shell, the exact inner surface of a cylinder of the drum's diameter about +y
+/// (`drum`), and two flat side walls closing it at y = ±length/2 (`side_wall_back` at −y,
+/// `side_wall_front` at +y), the glass windows of the GranuDrum's cell. All three are rotors
+/// about +y through the origin with sense +1, so the side walls turn with the drum as the
+/// windows of the real cell do; they are separate parts so an instrument can give them their
+/// own material. The side walls are planes: the shell keeps every particle within the drum's
+/// radius, so only the disc of the plane inside the shell is ever touched.
 fn drum(d: &Dimensions) -> Result<Assembly, GeometryError> {
     let name = "drum";
     let r = 0.5e-3 * d.get("drum_diameter_mm");
     let l = 1e-3 * d.get("drum_length_mm");
-    let n = d.get("segments").round() as usize;
-    // A closed cylinder about +y, its inside facing the particles.
-    let shell = mesh::outward(mesh::cylinder(
-        [0.0, -0.5 * l, 0.0],
-        [0.0, 0.5 * l, 0.0],
-        r,
-        n,
-    ));
-    let volume = shell.signed_volume();
-    let mut rotor = shell.flip().into_part(name, Role::Rotor { sense: 1 })?;
-    rotor.axis = [0.0, 1.0, 0.0];
+    let axis = [0.0, 1.0, 0.0];
+    let rotor = |part: &str, shape: Shape| Part {
+        name: part.into(),
+        shape,
+        role: Role::Rotor { sense: 1 },
+        origin: [0.0; 3],
+        axis,
+    };
+    let shell = Shape::Cylinder {
+        base: [0.0, -0.5 * l, 0.0],
+        axis,
+        radius: r,
+        length: l,
+        inside: true,
+    };
+    let side = |y: f64, ny: f64| Shape::Plane {
+        point: [0.0, y, 0.0],
+        normal: [0.0, ny, 0.0],
+    };
     let f = 0.6 * r;
     let y = 0.5 * l - 0.002f64.min(0.2 * l);
     Ok(Assembly {
@@ -552,13 +575,17 @@ fn drum(d: &Dimensions) -> Result<Assembly, GeometryError> {
             [-r - 0.01, -0.5 * l - 0.01, -r - 0.01],
             [r + 0.01, 0.5 * l + 0.01, r + 0.01],
         ),
-        parts: vec![rotor],
+        parts: vec![
+            rotor(DRUM_SHELL, shell),
+            rotor(DRUM_SIDE_BACK, side(-0.5 * l, 1.0)),
+            rotor(DRUM_SIDE_FRONT, side(0.5 * l, -1.0)),
+        ],
         regions: vec![
             region(region::FACTORY, [-f, -y, -f], [f, y, f]),
             region(region::HOPPER, [-r, -0.5 * l, -r], [r, 0.5 * l, r]),
         ],
         sinks: Vec::new(),
-        full_volume_m3: volume,
+        full_volume_m3: std::f64::consts::PI * r * r * l,
         up: [0.0, 0.0, 1.0],
     })
 }
@@ -590,7 +617,7 @@ mod tests {
                 pi * zc * (r * r + r * r0 + r0 * r0) / 3.0 + pi * r * r * 0.15,
             ),
             ("slot-bin", 0.12 * 0.06 * 0.15),
-            ("drum", pi * r * r * 0.03),
+            ("drum", pi * 0.042 * 0.042 * 0.02),
         ];
         for name in NAMES {
             let a = build(name, &dimensions(name).unwrap()).unwrap();
@@ -607,6 +634,53 @@ mod tests {
         }
         let e = dimensions("silo").unwrap_err();
         assert!(e.to_string().contains("known: cylindrical-bin"), "{e}");
+    }
+
+    /// The drum is a shell and two side walls, all turning about +y through the origin: the
+    /// shell's inner radius is the drum radius and the side walls face each other one drum
+    /// length apart; its volume is π R² L exactly (the shell is an exact cylinder).
+    #[test]
+    fn the_drum_is_a_shell_between_two_side_walls_turning_about_y() {
+        let mut d = dimensions("drum").unwrap();
+        assert_eq!(d.get("drum_diameter_mm"), 84.0);
+        assert_eq!(d.get("drum_length_mm"), 20.0);
+        d.set("drum_length_mm", 30.0).unwrap();
+        let a = build("drum", &d).unwrap();
+        let names: Vec<&str> = a.parts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, [DRUM_SHELL, DRUM_SIDE_BACK, DRUM_SIDE_FRONT]);
+        let (r, l) = (0.042, 0.03);
+        for p in &a.parts {
+            assert_eq!(p.role, Role::Rotor { sense: 1 }, "{}", p.name);
+            assert_eq!(p.axis, [0.0, 1.0, 0.0], "{}", p.name);
+            assert_eq!(p.origin, [0.0; 3], "{}", p.name);
+        }
+        match &a.part(DRUM_SHELL).unwrap().shape {
+            Shape::Cylinder {
+                base,
+                axis,
+                radius,
+                length,
+                inside,
+            } => {
+                assert_eq!((*base, *axis), ([0.0, -0.5 * l, 0.0], [0.0, 1.0, 0.0]));
+                assert!((radius - r).abs() < 1e-15 && (length - l).abs() < 1e-15 && *inside);
+            }
+            other => panic!("shell: {other:?}"),
+        }
+        // Each side wall's normal points into the cell, towards the other wall.
+        for (part, y, ny) in [
+            (DRUM_SIDE_BACK, -0.5 * l, 1.0),
+            (DRUM_SIDE_FRONT, 0.5 * l, -1.0),
+        ] {
+            match &a.part(part).unwrap().shape {
+                Shape::Plane { point, normal } => {
+                    assert!((point[1] - y).abs() < 1e-15, "{part}");
+                    assert_eq!(*normal, [0.0, ny, 0.0], "{part}");
+                }
+                other => panic!("{part}: {other:?}"),
+            }
+        }
+        assert!((a.full_volume_m3 / (std::f64::consts::PI * r * r * l) - 1.0).abs() < 1e-12);
     }
 
     #[test]
