@@ -8,6 +8,9 @@
 //! returns named scalar observables. The same specimen and seed give the same observables on
 //! any thread count.
 
+pub mod drum;
+pub mod drum_surface;
+
 use crate::feeder::{Fidelity, Powder};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
