@@ -319,8 +319,7 @@ mod tests {
         let frames: Vec<Interface> = (0..400)
             .map(|_| Interface {
                 x: x.clone(),
-                h: x
-                    .iter()
+                h: x.iter()
                     .map(|&x| Some(0.01 - 0.7 * x + sigma * normal()))
                     .collect(),
             })
@@ -343,7 +342,10 @@ mod tests {
         let (ci, n) = cohesive_index(&tilt).unwrap();
         let expect = 2f64.sqrt() * s * x[1..].iter().map(|x| x.abs()).sum::<f64>() / 30.0;
         assert_eq!(n, 30);
-        assert!((ci - expect).abs() < 1e-12 * expect.max(1.0), "{ci} vs {expect}");
+        assert!(
+            (ci - expect).abs() < 1e-12 * expect.max(1.0),
+            "{ci} vs {expect}"
+        );
         assert!(cohesive_index(&frames[..1]).is_none());
     }
 }
