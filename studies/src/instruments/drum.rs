@@ -1012,7 +1012,7 @@ mod tests {
     /// and 0.3; the means must rise in that order and 0.3 exceed 0.02 by more than the larger
     /// frame-to-frame deviation.
     #[test]
-    #[ignore = "3 runs of 1.2 min on 2 loaded cores; 2026-12-20: 42.7 ± 2.2°, 48.3 ± 2.7°, \
+    #[ignore = "3 runs in parallel, about 2 min on 2 loaded cores; 2026-12-20: 42.7 ± 2.2°, 48.3 ± 2.7°, \
                 50.0 ± 4.6° at rolling friction 0.02, 0.1, 0.3"]
     fn flowing_angle_rises_with_rolling_friction() {
         let t = quick_test();
