@@ -14,10 +14,10 @@
 //! loose solid fraction (particles inserted at seeded random positions in the drum's central
 //! box, in rounds while the earlier ones fall), settled until the mean kinetic energy per
 //! particle is below `settle_ke` × m g d (a cohesive powder is poured and settled without
-//! cohesion, then re-made at rest in the cohesive engine and settled again), then turned at each speed of `rpm` in order: a
-//! transient of `transient_rev` revolutions, then one frame every `frame_interval_s` for
-//! `record_rev` revolutions. Each frame's interface, flowing angle and the speed's cohesive
-//! index are those of [`super::drum_surface`].
+//! cohesion, then re-made at rest in the cohesive engine and settled again), then turned at
+//! each speed of `rpm` in order: a transient of `transient_rev` revolutions, then one frame
+//! every `frame_interval_s` for `record_rev` revolutions. Each frame's interface, flowing
+//! angle and the speed's cohesive index are those of [`super::drum_surface`].
 //!
 //! **Records** under the output directory, each written atomically: `drum_interfaces.csv`
 //! (every frame's interface), `drum_observables.csv`, per speed a VTK snapshot of the
