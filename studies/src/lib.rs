@@ -3,6 +3,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod calibrate;
 pub mod compare;
 pub mod diagnose;
 pub mod effects;

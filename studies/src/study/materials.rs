@@ -58,7 +58,7 @@ pub(crate) fn resolve(
 }
 
 /// Material `name`: a built-in level, or its table applied over the median powder.
-fn material(
+pub(crate) fn material(
     ctx: &Ctx,
     name: &str,
     keys: Option<&BTreeMap<String, toml::Value>>,

@@ -1,0 +1,748 @@
+//! Calibration of a coarse-grained material against bulk tests (`studies calibrate`,
+//! `studies/CALIBRATE.md`): a space-filling design over the material parameters to fit
+//! ([`design`]), every test's instrument run at every design point, a Gaussian-process
+//! surrogate per observable ([`surrogate`]), and the χ² valley of the surrogates against the
+//! targets ([`fit`]): the best set, its uncertainty, the other sets that fit as well, and
+//! whether the calibration is unique (in DEM calibration it often is not: Coetzee 2017,
+//! Powder Technology 310).
+//!
+//! The targets are measured values with their standard errors (a CSV per test) or the same
+//! instrument run on a reference material at a finer particle size, as the seed (Naranjo Gómez
+//! et al. 2024) calibrated its 1 mm particles against FT4 and GranuDrum measurements.
+//!
+//! Every run's observables are written atomically under the output directory, keyed by what
+//! made them (material, particles, seed, the instrument's table), so a rerun reuses every
+//! finished run and an interrupted one resumes where it stopped. Runs go in parallel within a
+//! thread budget; each run's result does not depend on the thread count, and the runs are
+//! combined in design order.
+
+pub mod design;
+pub mod file;
+pub mod fit;
+pub mod optimize;
+pub mod report;
+pub mod surrogate;
+
+pub use file::{MeasuredRow, Registry, no_instruments, parse_calibration, parse_measured};
+
+use crate::feeder::{Fidelity, Powder};
+use crate::instruments::{Instrument, InstrumentError, Observables, Specimen};
+use crate::study::StudyError;
+use crate::study::checks::Ctx;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// One material parameter to fit, over `min..max` (log-uniform when `log`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Parameter {
+    /// A key of [`crate::study::MATERIAL_KEYS`].
+    pub key: String,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
+    /// Whether the design and the surrogate work in its logarithm (for scale parameters
+    /// spanning decades, such as a surface energy).
+    pub log: bool,
+}
+
+impl Parameter {
+    /// The value at normalised coordinate `u` (0 to 1).
+    pub fn value(&self, u: f64) -> f64 {
+        if self.log {
+            (self.min.ln() + u * (self.max.ln() - self.min.ln())).exp()
+        } else {
+            self.min + u * (self.max - self.min)
+        }
+    }
+
+    /// The normalised coordinate of `v`.
+    pub fn unit(&self, v: f64) -> f64 {
+        if self.log {
+            (v.ln() - self.min.ln()) / (self.max.ln() - self.min.ln())
+        } else {
+            (v - self.min) / (self.max - self.min)
+        }
+    }
+}
+
+/// A reference material at a finer particle size.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    /// Its name (`[reference.NAME]`).
+    pub name: String,
+    /// Its particle resolution.
+    pub fidelity: Fidelity,
+    /// Its material.
+    pub powder: Powder,
+    /// Replicate seeds: their spread is the target's uncertainty.
+    pub seeds: Vec<u64>,
+}
+
+/// What a test's observables are fitted to.
+#[derive(Debug, Clone)]
+pub enum Target {
+    /// A measured CSV: observable, value, standard error.
+    Measured {
+        /// The CSV's path.
+        path: String,
+        /// Its rows.
+        rows: Vec<MeasuredRow>,
+    },
+    /// The same instrument run on a reference material.
+    Reference {
+        /// The reference's name.
+        name: String,
+        /// The observables fitted.
+        observables: Vec<String>,
+    },
+}
+
+/// A test: an instrument at its conditions and its target.
+pub struct Test {
+    /// Its name (a directory name).
+    pub name: String,
+    /// The `[instrument.NAME]` it runs.
+    pub instrument_name: String,
+    /// The instrument.
+    pub instrument: Box<dyn Instrument>,
+    /// The instrument's table as TOML, part of every run record's key.
+    pub conditions: String,
+    /// The target.
+    pub target: Target,
+    /// Weights per observable (1 when not given).
+    pub weights: BTreeMap<String, f64>,
+}
+
+impl Test {
+    /// The observables this test fits.
+    pub fn fitted(&self) -> Vec<String> {
+        match &self.target {
+            Target::Measured { rows, .. } => rows.iter().map(|r| r.0.clone()).collect(),
+            Target::Reference { observables, .. } => observables.clone(),
+        }
+    }
+}
+
+/// A checked calibration, ready to run.
+pub struct Calibration {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// Where it came from.
+    pub source: String,
+    /// The file's text (the material of every design point is built by the study's rule
+    /// from it).
+    pub text: String,
+    /// Replicate seeds of every design point.
+    pub seeds: Vec<u64>,
+    /// The particle resolution the material is fitted at.
+    pub fidelity: Fidelity,
+    /// The built-in material the start is based on, if any.
+    pub base: Option<String>,
+    /// The `[material]` keys.
+    pub material_keys: BTreeMap<String, toml::Value>,
+    /// The starting material.
+    pub start: Powder,
+    /// The parameters, in key order.
+    pub parameters: Vec<Parameter>,
+    /// The tests.
+    pub tests: Vec<Test>,
+    /// The reference materials.
+    pub references: BTreeMap<String, Reference>,
+    /// Design points of the first round.
+    pub points: usize,
+    /// Rounds (2: a second design around the first round's best set).
+    pub rounds: usize,
+    /// Whether to run the instruments at the best set and compare with the targets.
+    pub verify: bool,
+    /// Confidence of the acceptable region.
+    pub confidence: f64,
+}
+
+/// Why a calibration failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrateError {
+    /// The calibration file or a measured CSV is wrong.
+    #[error("{0}")]
+    File(#[from] StudyError),
+    /// A run failed.
+    #[error("{dir}: {source}")]
+    Run {
+        /// The run's directory.
+        dir: PathBuf,
+        /// The cause.
+        source: InstrumentError,
+    },
+    /// A record could not be written or read.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        message: String,
+    },
+    /// The fit could not be made (too few points, no variation).
+    #[error("fit: {0}")]
+    Fit(String),
+    /// A figure could not be drawn.
+    #[error("{0}")]
+    Plot(#[from] crate::plot::PlotError),
+}
+
+/// Loads the calibration file at `path` (its measured CSVs relative to its directory).
+pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> Result<Calibration, StudyError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
+        file: file.clone(),
+        line: 0,
+        column: 0,
+        message: format!("cannot read the calibration file: {e}"),
+    })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    parse_calibration(&text, &file, dir, registry)
+}
+
+impl Calibration {
+    /// The parameter values at normalised `u`.
+    pub fn values(&self, u: &[f64]) -> Vec<f64> {
+        self.parameters
+            .iter()
+            .zip(u)
+            .map(|(p, u)| p.value(*u))
+            .collect()
+    }
+
+    /// The starting material with the parameters at `values` (the wall's surface energy
+    /// follows the particles' unless the file or a parameter sets it, as in study files).
+    pub fn powder_at(&self, values: &[f64]) -> Result<Powder, StudyError> {
+        let mut keys = self.material_keys.clone();
+        for (p, v) in self.parameters.iter().zip(values) {
+            keys.insert(p.key.clone(), toml::Value::Float(*v));
+        }
+        let ctx = Ctx {
+            text: &self.text,
+            file: &self.source,
+        };
+        file::powder_of(&ctx, "material", self.base.as_deref(), &keys, &self.name)
+    }
+
+    /// Default output directory: `results/calibrate/<name>`.
+    pub fn default_out(&self) -> PathBuf {
+        PathBuf::from("results").join("calibrate").join(
+            self.name
+                .chars()
+                .map(|c| {
+                    if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                        c
+                    } else {
+                        '_'
+                    }
+                })
+                .collect::<String>(),
+        )
+    }
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Worker threads in total (0 = all cores).
+    pub jobs: usize,
+}
+
+/// One instrument run to do.
+struct Task<'a> {
+    dir: PathBuf,
+    test: &'a Test,
+    specimen: Specimen,
+}
+
+/// The record of a run: what made it and its observables.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Record {
+    key: String,
+    observables: Observables,
+}
+
+fn record_key(test: &Test, s: &Specimen) -> String {
+    serde_json::json!({
+        "instrument": test.conditions,
+        "powder": s.powder,
+        "particles": s.particles,
+        "seed": s.seed,
+    })
+    .to_string()
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> CalibrateError {
+    CalibrateError::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// The stored observables of a run at `dir` if they were made by this test and specimen.
+fn stored(dir: &Path, key: &str) -> Option<Observables> {
+    let text = std::fs::read_to_string(dir.join("observables.json")).ok()?;
+    let r: Record = serde_json::from_str(&text).ok()?;
+    (r.key == key).then_some(r.observables)
+}
+
+/// Progress lines of a calibration (one per finished run, and a run's own progress at most
+/// every 10 s).
+pub type Log<'a> = dyn Fn(&str) + Sync + 'a;
+
+/// Runs `tasks` (skipping finished ones) on `jobs` threads; returns their observables in
+/// task order, read back from their records so a fresh and a resumed run agree exactly.
+fn execute(
+    tasks: &[Task<'_>],
+    jobs: usize,
+    what: &str,
+    log: &Log<'_>,
+) -> Result<Vec<Observables>, CalibrateError> {
+    let jobs = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    let keys: Vec<String> = tasks
+        .iter()
+        .map(|t| record_key(t.test, &t.specimen))
+        .collect();
+    let todo: Vec<usize> = (0..tasks.len())
+        .filter(|&i| stored(&tasks[i].dir, &keys[i]).is_none())
+        .collect();
+    let reused = tasks.len() - todo.len();
+    log(&format!(
+        "{what}: {} runs, {reused} already done, {} to run",
+        tasks.len(),
+        todo.len()
+    ));
+    if !todo.is_empty() {
+        let concurrency = jobs.min(todo.len()).max(1);
+        let threads_each = (jobs / concurrency).max(1);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(concurrency)
+            .build()
+            .map_err(|e| CalibrateError::Fit(format!("thread pool: {e}")))?;
+        let done = AtomicUsize::new(0);
+        let start = Instant::now();
+        let first_error: Mutex<Option<CalibrateError>> = Mutex::new(None);
+        pool.install(|| {
+            use rayon::prelude::*;
+            todo.par_iter().for_each(|&i| {
+                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let t = &tasks[i];
+                let mut specimen = t.specimen.clone();
+                specimen.threads = threads_each;
+                let t0 = Instant::now();
+                let mut last = Instant::now();
+                let label = t.dir.display().to_string();
+                let mut progress = |f: f64| {
+                    if last.elapsed().as_secs_f64() >= 10.0 {
+                        last = Instant::now();
+                        log(&format!("  {label}: {:.0} %", 100.0 * f));
+                    }
+                };
+                let result = std::fs::create_dir_all(&t.dir)
+                    .map_err(|e| io_err(&t.dir, e))
+                    .and_then(|()| {
+                        t.test
+                            .instrument
+                            .measure(&specimen, &t.dir, &mut progress)
+                            .map_err(|source| CalibrateError::Run {
+                                dir: t.dir.clone(),
+                                source,
+                            })
+                    })
+                    .and_then(|observables| {
+                        let r = Record {
+                            key: keys[i].clone(),
+                            observables,
+                        };
+                        let path = t.dir.join("observables.json");
+                        let text =
+                            serde_json::to_string_pretty(&r).map_err(|e| io_err(&path, e))?;
+                        feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
+                            .map_err(|e| io_err(&path, e))
+                    });
+                match result {
+                    Ok(()) => {
+                        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+                        let elapsed = start.elapsed().as_secs_f64();
+                        let eta = elapsed / k as f64 * (todo.len() - k) as f64;
+                        log(&format!(
+                            "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
+                            todo.len(),
+                            t0.elapsed().as_secs_f64()
+                        ));
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e);
+                        }
+                    }
+                }
+            });
+        });
+        if let Some(e) = first_error.into_inner().ok().flatten() {
+            return Err(e);
+        }
+    }
+    tasks
+        .iter()
+        .zip(&keys)
+        .map(|(t, k)| {
+            stored(&t.dir, k).ok_or_else(|| {
+                io_err(
+                    &t.dir.join("observables.json"),
+                    "the run's record is missing or was made by another input",
+                )
+            })
+        })
+        .collect()
+}
+
+/// One design point: where, and the mean of each test's observables over the seeds.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PointResult {
+    /// Normalised coordinates.
+    pub u: Vec<f64>,
+    /// Parameter values.
+    pub values: Vec<f64>,
+    /// Per test, per observable, the mean over seeds.
+    pub observables: BTreeMap<String, Observables>,
+}
+
+/// The target of one observable.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ObservableTarget {
+    /// The test.
+    pub test: String,
+    /// The observable.
+    pub observable: String,
+    /// Target value.
+    pub value: f64,
+    /// Its standard error (measured sd, the reference's seed spread over √n, or the
+    /// fit-size run-to-run scatter for a single reference seed).
+    pub sigma: f64,
+    /// Weight.
+    pub weight: f64,
+}
+
+/// Runs the specimens of `points` (normalised) as point directories from `first` on.
+fn run_points(
+    cal: &Calibration,
+    opts: &RunOptions,
+    points: &[Vec<f64>],
+    first: usize,
+    what: &str,
+    log: &Log<'_>,
+) -> Result<Vec<PointResult>, CalibrateError> {
+    let mut tasks = Vec::new();
+    let mut powders = Vec::new();
+    for u in points {
+        powders.push(cal.powder_at(&cal.values(u))?);
+    }
+    for (k, powder) in powders.iter().enumerate() {
+        for test in &cal.tests {
+            for &seed in &cal.seeds {
+                tasks.push(Task {
+                    dir: opts
+                        .out
+                        .join("points")
+                        .join(format!("{:03}", first + k))
+                        .join(&test.name)
+                        .join(format!("seed-{seed}")),
+                    test,
+                    specimen: Specimen {
+                        powder: powder.clone(),
+                        particles: cal.fidelity.clone(),
+                        seed,
+                        threads: 1,
+                    },
+                });
+            }
+        }
+    }
+    let obs = execute(&tasks, opts.jobs, what, log)?;
+    let per_point = cal.tests.len() * cal.seeds.len();
+    Ok(points
+        .iter()
+        .enumerate()
+        .map(|(k, u)| {
+            let mut observables = BTreeMap::new();
+            for (ti, test) in cal.tests.iter().enumerate() {
+                let runs: Vec<&Observables> = (0..cal.seeds.len())
+                    .map(|s| &obs[k * per_point + ti * cal.seeds.len() + s])
+                    .collect();
+                observables.insert(test.name.clone(), mean_of(&runs).0);
+            }
+            PointResult {
+                u: u.clone(),
+                values: cal.values(u),
+                observables,
+            }
+        })
+        .collect())
+}
+
+/// The mean and sample standard deviation of each observable over `runs`.
+fn mean_of(runs: &[&Observables]) -> (Observables, Observables) {
+    let mut mean = Observables::new();
+    let mut sd = Observables::new();
+    if let Some(first) = runs.first() {
+        for k in first.keys() {
+            let v: Vec<f64> = runs.iter().filter_map(|r| r.get(k).copied()).collect();
+            let n = v.len() as f64;
+            let m = v.iter().sum::<f64>() / n;
+            let s = if v.len() > 1 {
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                f64::NAN
+            };
+            mean.insert(k.clone(), m);
+            sd.insert(k.clone(), s);
+        }
+    }
+    (mean, sd)
+}
+
+/// The fit of one round: the surrogates, the targets and the valley.
+pub struct RoundFit {
+    /// Per fitted observable (in target order), its surrogate.
+    pub surrogates: Vec<surrogate::Gp>,
+    /// The targets.
+    pub targets: Vec<ObservableTarget>,
+    /// The valley.
+    pub valley: fit::Valley,
+}
+
+/// The reference runs: per test with a reference target, per observable, (mean, sd, n).
+type ReferenceStats = BTreeMap<String, BTreeMap<String, (f64, f64, usize)>>;
+
+fn run_references(
+    cal: &Calibration,
+    opts: &RunOptions,
+    log: &Log<'_>,
+) -> Result<ReferenceStats, CalibrateError> {
+    let mut tasks = Vec::new();
+    for test in &cal.tests {
+        if let Target::Reference { name, .. } = &test.target {
+            let r = &cal.references[name];
+            for &seed in &r.seeds {
+                tasks.push(Task {
+                    dir: opts
+                        .out
+                        .join("reference")
+                        .join(name)
+                        .join(&test.name)
+                        .join(format!("seed-{seed}")),
+                    test,
+                    specimen: Specimen {
+                        powder: r.powder.clone(),
+                        particles: r.fidelity.clone(),
+                        seed,
+                        threads: 1,
+                    },
+                });
+            }
+        }
+    }
+    let mut stats = ReferenceStats::new();
+    if tasks.is_empty() {
+        return Ok(stats);
+    }
+    let obs = execute(&tasks, opts.jobs, "reference", log)?;
+    let mut at = 0;
+    for test in &cal.tests {
+        if let Target::Reference { name, .. } = &test.target {
+            let n = cal.references[name].seeds.len();
+            let runs: Vec<&Observables> = obs[at..at + n].iter().collect();
+            at += n;
+            let (m, s) = mean_of(&runs);
+            stats.insert(
+                test.name.clone(),
+                m.iter().map(|(k, v)| (k.clone(), (*v, s[k], n))).collect(),
+            );
+        }
+    }
+    Ok(stats)
+}
+
+/// Fits the surrogates to `points` and searches χ² against the targets.
+fn fit_round(
+    cal: &Calibration,
+    points: &[PointResult],
+    refs: &ReferenceStats,
+) -> Result<RoundFit, CalibrateError> {
+    let x: Vec<Vec<f64>> = points.iter().map(|p| p.u.clone()).collect();
+    let mut surrogates = Vec::new();
+    let mut targets = Vec::new();
+    for test in &cal.tests {
+        for obs in test.fitted() {
+            let y: Vec<f64> = points
+                .iter()
+                .map(|p| {
+                    p.observables[&test.name]
+                        .get(&obs)
+                        .copied()
+                        .unwrap_or(f64::NAN)
+                })
+                .collect();
+            let gp = surrogate::Gp::fit(&x, &y).ok_or_else(|| {
+                CalibrateError::Fit(format!(
+                    "{}/{obs}: the design's values cannot be fitted (missing or not finite)",
+                    test.name
+                ))
+            })?;
+            let (value, sigma) = match &test.target {
+                Target::Measured { rows, .. } => {
+                    let r = rows.iter().find(|r| r.0 == obs).expect("a fitted row");
+                    (r.1, r.2)
+                }
+                Target::Reference { .. } => {
+                    let (m, s, n) = refs[&test.name].get(&obs).copied().ok_or_else(|| {
+                        CalibrateError::Fit(format!(
+                            "{}: the reference runs did not return `{obs}`",
+                            test.name
+                        ))
+                    })?;
+                    // With replicates the target's standard error is their spread over
+                    // √n; a single reference run scatters like one run at the fit size.
+                    let sigma = if n > 1 && s > 0.0 {
+                        s / (n as f64).sqrt()
+                    } else {
+                        (gp.noise_variance() / cal.seeds.len() as f64)
+                            .sqrt()
+                            .max(1e-9 * m.abs().max(1e-300))
+                    };
+                    (m, sigma)
+                }
+            };
+            targets.push(ObservableTarget {
+                test: test.name.clone(),
+                observable: obs.clone(),
+                value,
+                sigma,
+                weight: test.weights.get(&obs).copied().unwrap_or(1.0),
+            });
+            surrogates.push(gp);
+        }
+    }
+    let terms: Vec<fit::Term<'_>> = surrogates
+        .iter()
+        .zip(&targets)
+        .map(|(g, t)| fit::Term {
+            model: g,
+            target: t.value,
+            target_var: t.sigma * t.sigma,
+            weight: t.weight,
+        })
+        .collect();
+    let valley = fit::search(&terms, cal.parameters.len(), cal.confidence);
+    Ok(RoundFit {
+        surrogates,
+        targets,
+        valley,
+    })
+}
+
+/// A finished calibration.
+pub struct Outcome {
+    /// Every design point, in run order.
+    pub points: Vec<PointResult>,
+    /// The last round's fit.
+    pub fit: RoundFit,
+    /// The verification runs at the best set: per test, the mean observables.
+    pub verification: Option<BTreeMap<String, Observables>>,
+    /// The best material.
+    pub best_powder: Powder,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs the calibration: references, design rounds, fit, verification and outputs.
+pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> Result<Outcome, CalibrateError> {
+    let p = cal.parameters.len();
+    let refs = run_references(cal, opts, log)?;
+    let design_seed = cal.seeds[0];
+    let u1 = design::maximin_lhs(cal.points, p, design_seed);
+    let mut points = run_points(cal, opts, &u1, 0, "round 1", log)?;
+    let mut fit = fit_round(cal, &points, &refs)?;
+    if cal.rounds >= 2 {
+        // A second design in a box around the best set: twice the first valley's extent,
+        // at least a fifth of every range.
+        let v = &fit.valley;
+        let (lo, hi): (Vec<f64>, Vec<f64>) = (0..p)
+            .map(|j| {
+                let half = (v.extent[j].1 - v.extent[j].0).max(0.1);
+                let c = v.best.u[j];
+                ((c - half).max(0.0), (c + half).min(1.0))
+            })
+            .unzip();
+        let n2 = cal.points.div_ceil(2).max(p + 2);
+        let u2 = design::maximin_lhs_in(n2, &lo, &hi, design_seed.wrapping_add(1));
+        let more = run_points(cal, opts, &u2, points.len(), "round 2", log)?;
+        points.extend(more);
+        fit = fit_round(cal, &points, &refs)?;
+    }
+    let best_values = cal.values(&fit.valley.best.u);
+    let best_powder = cal.powder_at(&best_values)?;
+    let verification = if cal.verify {
+        let mut tasks = Vec::new();
+        for test in &cal.tests {
+            for &seed in &cal.seeds {
+                tasks.push(Task {
+                    dir: opts
+                        .out
+                        .join("verify")
+                        .join(&test.name)
+                        .join(format!("seed-{seed}")),
+                    test,
+                    specimen: Specimen {
+                        powder: best_powder.clone(),
+                        particles: cal.fidelity.clone(),
+                        seed,
+                        threads: 1,
+                    },
+                });
+            }
+        }
+        let obs = execute(&tasks, opts.jobs, "verification at the best set", log)?;
+        let n = cal.seeds.len();
+        Some(
+            cal.tests
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let runs: Vec<&Observables> = obs[i * n..(i + 1) * n].iter().collect();
+                    (t.name.clone(), mean_of(&runs).0)
+                })
+                .collect(),
+        )
+    } else {
+        None
+    };
+    let mut outcome = Outcome {
+        points,
+        fit,
+        verification,
+        best_powder,
+        files: Vec::new(),
+    };
+    outcome.files = report::write_outputs(cal, &outcome, &opts.out)?;
+    Ok(outcome)
+}
+
+#[cfg(test)]
+mod tests;
