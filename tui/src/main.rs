@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod calibrate_cmd;
 mod measure_cmd;
 mod run_cmd;
 
@@ -101,6 +102,14 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
+    /// Calibrate material parameters against bulk tests: a design over the parameters, every
+    /// test at every point, a surrogate per observable, and the best set with its uncertainty
+    /// and the other sets that fit as well (studies/CALIBRATE.md).
+    ///
+    /// A rerun of the same command reuses every finished run.
+    ///
+    /// Example: `studies calibrate drum.toml --out results/cal --apply calibrated.toml`
+    Calibrate(calibrate_cmd::CalibrateArgs),
     /// Run a study headless: every scenario, then the summary table, analysis and plots.
     ///
     /// Without a file, runs the embedded quick study (examples/quick.toml). A rerun of the
@@ -213,6 +222,7 @@ fn main() -> Result<()> {
             json,
         } => measure_cmd::compare_cmd(&measured, &results, out, json),
         Command::Diagnose(a) => measure_cmd::diagnose_cmd(&a),
+        Command::Calibrate(a) => calibrate_cmd::run(&a),
         Command::Synthesize {
             study,
             hidden,

@@ -221,13 +221,16 @@ fn fidelity_at(
     })
 }
 
+/// A material table read: its built-in base, its other keys, and the powder they make.
+type MaterialOf = (Option<String>, BTreeMap<String, toml::Value>, Powder);
+
 /// The keys of a `[material]`-like table at `table` checked, then the powder they make.
 fn material_at(
     ctx: &Ctx,
     table: &str,
     keys: &BTreeMap<String, toml::Value>,
     name: &str,
-) -> Result<(Option<String>, BTreeMap<String, toml::Value>, Powder), StudyError> {
+) -> Result<MaterialOf, StudyError> {
     let mut base = None;
     let mut rest = BTreeMap::new();
     for (k, v) in keys {

@@ -11,7 +11,7 @@
 //! profile min over the other parameters of χ².
 //!
 //! Uniqueness: the calibration is called unique when the region is one connected piece of the
-//! grid, holds one local minimum, and spans at most half of every parameter's range; a valley
+//! grid and spans at most half of every parameter's range; a valley
 //! that runs across the box (one observable for two parameters, say) or several separate
 //! pieces is reported as not unique, with the ends of each piece as the other sets that fit.
 
@@ -79,7 +79,7 @@ pub struct Valley {
     pub delta: f64,
     /// Per parameter, the region's projection (normalised low, high).
     pub extent: Vec<(f64, f64)>,
-    /// Distinct local minima inside the region, best first (the best set among them).
+    /// The best set of each connected piece of the region, best first.
     pub minima: Vec<Set>,
     /// The ends of each connected piece of the region: per piece, its lowest and highest set
     /// along every parameter.
@@ -292,36 +292,48 @@ pub fn search(terms: &[Term<'_>], p: usize, confidence: f64) -> Valley {
         };
         extent.push((edge(lo, -1.0), edge(hi, 1.0)));
     }
+    // One minimum per piece: the lowest of those refined from the piece's nodes (a long
+    // valley's floor has many shallow grid minima that are one and the same set of fits).
+    let node_of = |u: &[f64]| {
+        index(
+            &u.iter()
+                .map(|x| (x / h).round() as usize)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let mut per_piece: Vec<Option<Set>> = vec![None; pieces];
+    for s in minima {
+        let k = piece[node_of(&s.u)];
+        if k < pieces && per_piece[k].as_ref().is_none_or(|b| s.chi2 < b.chi2) {
+            per_piece[k] = Some(s);
+        }
+    }
+    let mut minima: Vec<Set> = per_piece.into_iter().flatten().collect();
+    minima.sort_by(|a, b| a.chi2.total_cmp(&b.chi2));
+    if minima.first().is_none_or(|m| m.chi2 > best.chi2) {
+        minima.insert(0, best.clone());
+    }
     let widest = extent.iter().map(|(a, b)| b - a).fold(0.0, f64::max);
-    let (unique, reason) = if pieces > 1 {
-        (
-            false,
-            format!("the acceptable region has {pieces} separate pieces"),
-        )
-    } else if minima.len() > 1 {
-        (
-            false,
-            format!(
-                "{} distinct local minima fit within Δχ² = {delta:.2}",
-                minima.len()
-            ),
-        )
-    } else if widest > 0.5 {
-        (
-            false,
-            format!(
-                "the acceptable region spans {:.0} % of a parameter's range: the targets do not pin the parameters down jointly",
-                100.0 * widest
-            ),
+    let mut why = Vec::new();
+    if pieces > 1 {
+        why.push(format!(
+            "the acceptable region has {pieces} separate pieces, each with its own best set"
+        ));
+    }
+    if widest > 0.5 {
+        why.push(format!(
+            "the acceptable region spans {:.0} % of a parameter's range: the targets do not pin the parameters down jointly",
+            100.0 * widest
+        ));
+    }
+    let unique = why.is_empty();
+    let reason = if unique {
+        format!(
+            "one connected region, at most {:.0} % of any parameter's range",
+            100.0 * widest
         )
     } else {
-        (
-            true,
-            format!(
-                "one connected region with one minimum, at most {:.0} % of any parameter's range",
-                100.0 * widest
-            ),
-        )
+        why.join("; ")
     };
     Valley {
         best,

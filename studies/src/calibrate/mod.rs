@@ -176,7 +176,7 @@ pub enum CalibrateError {
         /// The run's directory.
         dir: PathBuf,
         /// The cause.
-        source: InstrumentError,
+        source: Box<InstrumentError>,
     },
     /// A record could not be written or read.
     #[error("{path}: {message}")]
@@ -361,7 +361,7 @@ fn execute(
                             .measure(&specimen, &t.dir, &mut progress)
                             .map_err(|source| CalibrateError::Run {
                                 dir: t.dir.clone(),
-                                source,
+                                source: Box::new(source),
                             })
                     })
                     .and_then(|observables| {

@@ -48,6 +48,15 @@ pub fn estimates(cal: &Calibration, out: &Outcome) -> Vec<Estimate> {
         .collect()
 }
 
+/// `x` to four significant digits (a surface energy of 0.001 and a density of 1540 alike).
+fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let d = (3 - x.abs().log10().floor() as i32).max(0) as usize;
+    format!("{x:.d$}")
+}
+
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CalibrateError> {
     feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| CalibrateError::Io {
         path: path.to_path_buf(),
@@ -212,8 +221,13 @@ fn markdown(
     for e in est {
         let _ = writeln!(
             s,
-            "| {} | {:.5} | {:.3} | {:.3} | {:.5} to {:.5} |",
-            e.key, e.best, e.minus, e.plus, e.low, e.high
+            "| {} | {} | {} | {} | {} to {} |",
+            e.key,
+            sig(e.best),
+            sig(e.minus),
+            sig(e.plus),
+            sig(e.low),
+            sig(e.high)
         );
     }
     let _ = writeln!(
@@ -233,11 +247,7 @@ fn markdown(
         );
         for (kind, sets) in [("local minimum", &v.minima), ("end of the region", &v.ends)] {
             for set in sets.iter() {
-                let vals: Vec<String> = cal
-                    .values(&set.u)
-                    .iter()
-                    .map(|x| format!("{x:.5}"))
-                    .collect();
+                let vals: Vec<String> = cal.values(&set.u).iter().map(|x| sig(*x)).collect();
                 let _ = writeln!(s, "| {kind} | {} | {:.3} |", vals.join(" | "), set.chi2);
             }
         }
@@ -328,7 +338,8 @@ impl Figure for TargetFigure {
         let (x0, x1) = bounds([self.x.as_slice(), &[0.0]], 0.03).ok_or("no x")?;
         let (y0, y1) =
             bounds([self.model.as_slice(), &self.loo, &band, &extra], 0.08).ok_or("no y")?;
-        let y1 = y1 + 0.15 * (y1 - y0);
+        // Headroom above the data for the legend.
+        let y1 = y1 + 0.4 * (y1 - y0);
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", crate::plot::TITLE_FONT))
             .margin(16)
@@ -452,7 +463,15 @@ pub fn material_table(cal: &Calibration, out: &Outcome) -> String {
         "# fitted: {}; χ²_min = {:.3}, {}.",
         estimates(cal, out)
             .iter()
-            .map(|e| format!("{} = {:.5} (−{:.3}/+{:.3})", e.key, e.best, e.minus, e.plus))
+            .map(|e| {
+                format!(
+                    "{} = {} (−{}/+{})",
+                    e.key,
+                    sig(e.best),
+                    sig(e.minus),
+                    sig(e.plus)
+                )
+            })
             .collect::<Vec<_>>()
             .join(", "),
         v.best.chi2,
