@@ -618,11 +618,13 @@ fn fit_round(
                         ))
                     })?;
                     // With replicates the target's standard error is their spread over
-                    // √n; a single reference run scatters like one run at the fit size.
+                    // √n; a single reference run scatters like one run at the fit size, and
+                    // the surrogate, fitted to means over the calibration's seeds, learns
+                    // that scatter divided by their number.
                     let sigma = if n > 1 && s > 0.0 {
                         s / (n as f64).sqrt()
                     } else {
-                        (gp.noise_variance() / cal.seeds.len() as f64)
+                        (gp.noise_variance() * cal.seeds.len() as f64)
                             .sqrt()
                             .max(1e-9 * m.abs().max(1e-300))
                     };
