@@ -184,7 +184,7 @@ mod tests {
 
     /// f(u, v) = 30 + 12 u + 8 sin(3 v) + 5 u v over [0, 1]², smooth and bent; from a
     /// 25-point maximin design, noise-free. At 200 held-out points of another design the
-    /// prediction error stays within 1 % of the function's range (the range is about 25), and
+    /// prediction error stays within 1 % of 25 (the function spans about 23 over the box), and
     /// the leave-one-out errors at the design points within 3 %.
     #[test]
     fn the_surrogate_reproduces_a_known_function_at_held_out_points() {
