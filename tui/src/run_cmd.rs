@@ -1,21 +1,19 @@
 //! `studies run`: a study headless, with one progress line per scenario on stderr and the
-//! results table at the end; the exit code says whether every scenario finished.
+//! results table at the end; the exit code says whether every scenario finished. A file with
+//! an `[instrument]` table is an instrument study (`studies/INSTRUMENTS.md`), run seed by seed
+//! with the table of its observables at the end.
 
 use anyhow::{Result, bail};
 use feedtwin_studies::events::{Controls, Event, ScenarioInfo};
+use feedtwin_studies::instruments::runner as instrument_runner;
+use feedtwin_studies::instruments::study::{
+    InstrumentStudy, is_instrument_study, parse_instrument_study,
+};
 use feedtwin_studies::runner::{RunOptions, run_study};
-use feedtwin_studies::study::{Study, default_study};
+use feedtwin_studies::study::default_study;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Loads the study at `file` (or the shipped example of that name), or the embedded quick study.
-pub fn study_of(file: Option<&Path>) -> Result<Study> {
-    Ok(match file {
-        Some(p) => crate::study_file::load(p)?,
-        None => default_study(),
-    })
-}
 
 /// Runs the study; returns an error unless every scenario finished.
 pub fn run(
@@ -25,7 +23,22 @@ pub fn run(
     fidelity: Option<String>,
     measured: Option<&Path>,
 ) -> Result<()> {
-    let study = study_of(file)?;
+    let study = match file {
+        Some(p) => {
+            let (text, name) = crate::study_file::read(p)?;
+            if is_instrument_study(&text) {
+                if fidelity.is_some() || measured.is_some() {
+                    bail!(
+                        "{name}: --fidelity and --measured are for feeder studies; an instrument \
+                         study sets its particles in [fidelity] (studies/INSTRUMENTS.md)"
+                    );
+                }
+                return run_instrument(&parse_instrument_study(&text, &name)?, out, jobs);
+            }
+            feedtwin_studies::study::parse_study(&text, &name)?
+        }
+        None => default_study(),
+    };
     // A bad measured set fails here, before any simulation.
     if let Some(m) = measured {
         feedtwin_studies::measurements::load_dir(m)?;
@@ -181,6 +194,74 @@ pub fn run(
         for f in files {
             eprintln!("wrote {}", f.display());
         }
+    }
+    Ok(())
+}
+
+/// Runs an instrument study: progress on stderr (a line when a seed starts, at most every 10 s
+/// while it runs, and when it ends), then the observables per seed with their mean ± sd.
+fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) -> Result<()> {
+    let out_dir = out.unwrap_or_else(|| study.default_out());
+    let n = study.seeds.len();
+    eprintln!(
+        "instrument study `{}` ({}): {n} seed{} -> {}",
+        study.name,
+        study.instrument.kind(),
+        if n == 1 { "" } else { "s" },
+        out_dir.display()
+    );
+    let start = Instant::now();
+    let last = std::sync::Mutex::new(std::collections::BTreeMap::<u64, Instant>::new());
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let on = |ev: instrument_runner::Event| match ev {
+        instrument_runner::Event::Started { seed } => {
+            last.lock().expect("lock").insert(seed, Instant::now());
+            eprintln!("seed {seed}: started");
+        }
+        instrument_runner::Event::Progress { seed, fraction } => {
+            let mut l = last.lock().expect("lock");
+            let t = l.entry(seed).or_insert_with(Instant::now);
+            if t.elapsed().as_secs_f64() >= 10.0 {
+                *t = Instant::now();
+                eprintln!(
+                    "seed {seed}: {:.0} % ({:.0} s since the start)",
+                    100.0 * fraction,
+                    start.elapsed().as_secs_f64()
+                );
+            }
+        }
+        instrument_runner::Event::Finished(r) => {
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            if r.resumed {
+                eprintln!("[{k}/{n}] seed {}: already done", r.seed);
+            } else {
+                eprintln!("[{k}/{n}] seed {}: done in {:.0} s", r.seed, r.wall_seconds);
+            }
+        }
+        instrument_runner::Event::Failed { seed, message } => {
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            eprintln!("[{k}/{n}] seed {seed}: FAILED: {message}");
+        }
+    };
+    let results = instrument_runner::run(study, &out_dir, jobs, &on);
+    let ok: Vec<_> = results.iter().filter_map(|r| r.as_ref().ok()).cloned().collect();
+    let names = study.instrument.observable_names();
+    if !ok.is_empty() {
+        let path = instrument_runner::write_table(&out_dir, &names, &ok)?;
+        eprintln!("wrote {}", path.display());
+        print!("{}", instrument_runner::table(&names, &ok));
+    }
+    eprintln!(
+        "study {} in {:.0} s",
+        if ok.len() == n { "finished" } else { "incomplete" },
+        start.elapsed().as_secs_f64()
+    );
+    if ok.len() < n {
+        bail!(
+            "{} of {n} seeds did not finish; rerun the same command to run them (finished seeds \
+             are kept)",
+            n - ok.len()
+        );
     }
     Ok(())
 }

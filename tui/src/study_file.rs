@@ -25,6 +25,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../examples/paracetamol.toml"),
     ),
     ("tiny.toml", include_str!("../../examples/tiny.toml")),
+    (
+        "discharge.toml",
+        include_str!("../../examples/discharge.toml"),
+    ),
 ];
 
 /// The example `studies init` writes without a name.
@@ -91,6 +95,9 @@ pub fn read(arg: &Path) -> Result<(String, String)> {
 /// The study `arg` names, loaded and checked (see [`read`]).
 pub fn load(arg: &Path) -> Result<Study> {
     let (text, file) = read(arg)?;
+    if feedtwin_studies::instruments::study::is_instrument_study(&text) {
+        bail!("{file}: an instrument study; run it with `studies run {file}`");
+    }
     Ok(parse_study(&text, &file)?)
 }
 
@@ -135,9 +142,16 @@ mod tests {
 
     #[test]
     fn every_shipped_example_is_a_valid_study_named_after_its_file() {
+        use feedtwin_studies::instruments::study::{is_instrument_study, parse_instrument_study};
         for (file, text) in EXAMPLES {
-            let s = parse_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
-            assert_eq!(format!("{}.toml", s.name), *file);
+            let name = if is_instrument_study(text) {
+                let s = parse_instrument_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+                s.name
+            } else {
+                let s = parse_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+                s.name
+            };
+            assert_eq!(format!("{name}.toml"), *file);
         }
     }
 

@@ -7,8 +7,19 @@
 //! size) that runs on a [`Specimen`] (a material at a particle resolution and a seed) and
 //! returns named scalar observables. The same specimen and seed give the same observables on
 //! any thread count.
+//!
+//! An instrument study file (`studies/INSTRUMENTS.md`) names one instrument kind with its
+//! conditions, the particle resolution and the material ([`study`]); [`runner`] runs it for
+//! every seed. A kind is one arm of [`parse_kind`].
+
+pub mod bed;
+pub mod discharge;
+pub mod runner;
+pub mod study;
 
 use crate::feeder::{Fidelity, Powder};
+use crate::study::checks::Ctx;
+use crate::study::StudyError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -44,6 +55,51 @@ pub trait Instrument: Send + Sync {
         out: &Path,
         progress: &mut dyn FnMut(f64),
     ) -> Result<Observables, InstrumentError>;
+    /// Why this instrument cannot run particles of `particles` (e.g. a shape its bed builder
+    /// does not make), or nothing; a study file reports it at its `[fidelity]` table.
+    fn check_particles(&self, particles: &Fidelity) -> Result<(), String> {
+        let _ = particles;
+        Ok(())
+    }
+}
+
+/// The instrument kinds a study file may name, each with its own table of conditions.
+pub const KINDS: &[&str] = &["discharge"];
+
+/// The instrument of kind `kind`, its conditions read from the file's `[kind]` table of `doc`
+/// (an empty table when absent); an unknown kind is refused at `[instrument] kind` with the
+/// known ones.
+pub(crate) fn parse_kind(
+    ctx: &Ctx,
+    kind: &str,
+    doc: &toml::Table,
+) -> Result<Box<dyn Instrument>, StudyError> {
+    let empty = toml::Table::new();
+    let table = |name: &str| -> Result<&toml::Table, StudyError> {
+        match doc.get(name) {
+            None => Ok(&empty),
+            Some(toml::Value::Table(t)) => Ok(t),
+            Some(v) => Err(ctx.err(
+                "",
+                name,
+                format!("`{name}` must be a table, found {}", v.type_str()),
+            )),
+        }
+    };
+    Ok(match kind {
+        "discharge" => Box::new(discharge::parse(ctx, "discharge", table("discharge")?)?),
+        other => {
+            let hint = crate::study::checks::did_you_mean(other, KINDS.iter().copied());
+            return Err(ctx.err(
+                "instrument",
+                "kind",
+                format!(
+                    "[instrument] kind = \"{other}\" is not a known instrument (known: {}){hint}",
+                    KINDS.join(", ")
+                ),
+            ));
+        }
+    })
 }
 
 /// Why an instrument run failed.

@@ -82,8 +82,10 @@ fn improve(message: &str) -> String {
 }
 
 /// The text being checked and its name, which every error is located in.
-pub(crate) struct Ctx<'a> {
+pub struct Ctx<'a> {
+    /// The file's text.
     pub text: &'a str,
+    /// The file's name as errors give it.
     pub file: &'a str,
 }
 

@@ -78,13 +78,26 @@ fn material(
             "material `{name}` has no [materials.{name}] table and is not a built-in level (free, intermediate, poor){hint}"
         )));
     };
+    apply(ctx, &table, &mut p, keys)?;
+    Ok(p)
+}
+
+/// The keys of material table `[table]` (any of [`MATERIAL_KEYS`] and `law`) applied over
+/// `p`; the wall's surface energy follows the particles' unless given, and a plugin law is
+/// built once so that its errors are the file's.
+pub(crate) fn apply(
+    ctx: &Ctx,
+    table: &str,
+    p: &mut Powder,
+    keys: &BTreeMap<String, toml::Value>,
+) -> Result<(), StudyError> {
     let mut wall_gamma_set = false;
     for (k, v) in keys {
         if k == "law" {
-            p.law = law_name(ctx, &table, v)?;
+            p.law = law_name(ctx, table, v)?;
             continue;
         }
-        let x = ctx.keyed_number(&table, k, v, MATERIAL_KEYS, "law")?;
+        let x = ctx.keyed_number(table, k, v, MATERIAL_KEYS, "law")?;
         match k.as_str() {
             "surface_energy_j_m2" => p.particle.surface_energy_j_m2 = x,
             "sliding_friction" => p.particle.sliding_friction = x,
@@ -111,10 +124,10 @@ fn material(
         // or an ABI mismatch is reported with the file and key before any simulation.
         let f = Fidelity::preset("quick").expect("the quick preset");
         if let Err(e) = p.table(&f).and_then(|t| p.law(&t, &f).map(|_| ())) {
-            return Err(ctx.err(&table, "law", format!("[{table}] law = \"{}\": {e}", p.law)));
+            return Err(ctx.err(table, "law", format!("[{table}] law = \"{}\": {e}", p.law)));
         }
     }
-    Ok(p)
+    Ok(())
 }
 
 /// The `law` key of `[table]`: a built-in law, a plugin, or either with effects.

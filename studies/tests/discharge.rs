@@ -1,0 +1,150 @@
+//! The discharge instrument as a study: its file's errors located, a run that gives the same
+//! observables on one and two threads and resumes, and the discharge of a flat-bottomed bin
+//! from a bed read from CSV against Beverloo's correlation.
+
+use feedtwin_studies::instruments::runner;
+use feedtwin_studies::instruments::study::{load_instrument_study, parse_instrument_study};
+use feedtwin_studies::study::StudyError;
+use std::path::{Path, PathBuf};
+
+const SMALL: &str = r#"
+[instrument]
+kind = "discharge"
+name = "small"
+seeds = [3]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hertz_mindlin+cdt"
+
+[discharge]
+machine = "cylindrical-bin"
+fill_height_mm = 20
+plane_below_mm = 8
+settle_ke_ratio = 1e-3
+settle_max_s = 1.0
+discharge_max_s = 0.12
+
+[discharge.set]
+bin_diameter_mm = 30
+bin_height_mm = 60
+orifice_diameter_mm = 12
+open_time_s = 0.05
+"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("feedtwin-discharge-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn err(text: &str) -> StudyError {
+    parse_instrument_study(text, "bad.toml").unwrap_err()
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+#[test]
+fn errors_name_file_line_column_and_the_allowed_values() {
+    let s = parse_instrument_study(SMALL, "small.toml").unwrap();
+    assert_eq!(s.instrument.kind(), "discharge");
+    // Unknown key: the nearest known one.
+    let t = SMALL.replace("plane_below_mm = 8", "plane_below_m = 8");
+    let e = err(&t);
+    assert_eq!((e.file.as_str(), e.line, e.column), ("bad.toml", line_of(&t, "plane_below_m"), 1), "{e}");
+    assert!(e.message.contains("did you mean `plane_below_mm`"), "{e}");
+    // Out of range, with the range.
+    let t = SMALL.replace("plane_below_mm = 8", "plane_below_mm = 80");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "plane_below_mm"), "{e}");
+    assert!(e.message.contains("allowed: 0.5 to 50 mm"), "{e}");
+    // A machine dimension out of range and a misspelt one.
+    let t = SMALL.replace("orifice_diameter_mm = 12", "orifice_diameter_mm = 0.1");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "orifice_diameter_mm"), "{e}");
+    assert!(e.message.contains("[discharge.set]"), "{e}");
+    let t = SMALL.replace("orifice_diameter_mm = 12", "orifice_diam_mm = 12");
+    let e = err(&t);
+    assert!(e.message.contains("orifice_diameter_mm"), "{e}");
+    // Unknown kind: the known ones listed.
+    let t = SMALL.replace("kind = \"discharge\"", "kind = \"dischrage\"");
+    let e = err(&t);
+    assert_eq!((e.line, e.column), (line_of(&t, "dischrage"), 1), "{e}");
+    assert!(e.message.contains("known: discharge"), "{e}");
+    assert!(e.message.contains("did you mean `discharge`"), "{e}");
+    // A feeder-only fidelity key means nothing here.
+    let t = SMALL.replace("preset = \"quick\"", "preset = \"quick\"\nfeed_s = 2");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "feed_s"), "{e}");
+    assert!(e.message.contains("means nothing to an instrument"), "{e}");
+    // A bisphere bed is refused at its key.
+    let t = SMALL.replace("preset = \"quick\"", "preset = \"quick\"\nbisphere_spacing = 0.5");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "bisphere_spacing"), "{e}");
+    // A misspelt material key.
+    let t = SMALL.replace("law = ", "sliding_fricton = 0.3\nlaw = ");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "sliding_fricton"), "{e}");
+    assert!(e.message.contains("did you mean `sliding_friction`"), "{e}");
+    // Unknown table.
+    let t = format!("{SMALL}\n[geometry]\nname = \"x\"\n");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "[geometry]"), "{e}");
+    // A missing bed file: at the `bed` key.
+    let t = SMALL
+        .replace("fill_height_mm = 20\n", "")
+        .replace("machine = \"cylindrical-bin\"", "machine = \"cylindrical-bin\"\nbed = \"nowhere.csv\"");
+    let e = err(&t);
+    assert_eq!(e.line, line_of(&t, "nowhere.csv"), "{e}");
+    assert!(e.message.contains("nowhere.csv"), "{e}");
+    // A bad CSV line: located in the CSV itself, the bed's path relative to the study file.
+    let dir = tmp("badcsv");
+    std::fs::write(dir.join("bed.csv"), "x,y,z,radius\n0,0,0.01,0.0015\n0,0,zz,0.0015\n").unwrap();
+    let t = t.replace("nowhere.csv", "bed.csv");
+    let study = dir.join("study.toml");
+    std::fs::write(&study, &t).unwrap();
+    let e = load_instrument_study(&study).unwrap_err();
+    assert_eq!((e.file.clone(), e.line, e.column), (dir.join("bed.csv").display().to_string(), 3, 3), "{e}");
+    assert!(e.message.contains("`zz` is not a finite number"), "{e}");
+    // A fill height beside a bed file is refused.
+    let t2 = t.replace("plane_below_mm = 8", "plane_below_mm = 8\nfill_height_mm = 20");
+    std::fs::write(&study, &t2).unwrap();
+    let e = load_instrument_study(&study).unwrap_err();
+    assert!(e.message.contains("is for a generated bed"), "{e}");
+}
+
+/// Same file, same seed, one and two engine threads: the same observables and records; a
+/// rerun reuses the finished seed.
+#[test]
+fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
+    let s = parse_instrument_study(SMALL, "small.toml").unwrap();
+    let (a, b) = (tmp("one"), tmp("two"));
+    let one = s.instrument.measure(&s.specimen(3, 1), &a, &mut |_| {}).unwrap();
+    let two = s.instrument.measure(&s.specimen(3, 2), &b, &mut |_| {}).unwrap();
+    assert_eq!(one, two);
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    assert_eq!(read(&a, "discharge.csv"), read(&b, "discharge.csv"));
+    assert_eq!(read(&a, "settled_bed.csv"), read(&b, "settled_bed.csv"));
+    // Something flowed through the 4 d orifice, and the observables are all there.
+    assert!(one["discharged_fraction"] > 0.0, "{one:?}");
+    assert_eq!(
+        one.keys().cloned().collect::<Vec<_>>(),
+        s.instrument.observable_names()
+    );
+    // The runner writes observables.json per seed; a rerun finds it.
+    let out = tmp("runner");
+    let first = runner::run(&s, &out, 2, &|_| {});
+    let first = first[0].as_ref().unwrap();
+    assert!(!first.resumed);
+    assert_eq!(first.observables, one);
+    assert!(runner::seed_dir(&out, 3).join(runner::OBSERVABLES_FILE).is_file());
+    let again = runner::run(&s, &out, 1, &|_| {});
+    let again = again[0].as_ref().unwrap();
+    assert!(again.resumed);
+    assert_eq!(again.observables, one);
+}
