@@ -148,3 +148,61 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
     assert!(again.resumed);
     assert_eq!(again.observables, one);
 }
+
+/// A flat-bottomed cylindrical bin (60 mm, 20 d) with a central 21 mm orifice (7 d), 3 mm soft
+/// spheres (E = 2 MPa, μ = 0.5 against each other and 0.4 against the walls, no rolling
+/// resistance), from the settled bed of `tests/fixtures/discharge-bin/bed.csv` (5800 spheres,
+/// made by `studies run` of the same bin with a generated lattice bed, seed 1; its
+/// `settled_bed.csv`). The rate fitted between 20 % and 80 % of the mass discharged in 0.5 s
+/// is compared with Beverloo, Leniger & van de Velde (1961), Chem. Eng. Sci. 15, 260–269:
+/// W = C ρ_b √g (D₀ − k d)^{5/2}, C = 0.58, k = 1.5, with ρ_b measured in the settled bed's
+/// central volume. Tolerance ±15 % (Nedderman 1992 §10 gives C = 0.55–0.65 across materials,
+/// ±6 % around 0.6; the rest is the scatter of one short discharge).
+#[test]
+fn a_flat_bin_discharges_at_beverloos_rate() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/discharge-bin");
+    let s = load_instrument_study(&dir.join("study.toml")).unwrap();
+    let out = tmp("beverloo");
+    let start = std::time::Instant::now();
+    let r = runner::run(&s, &out, 2, &|_| {});
+    let o = &r[0].as_ref().unwrap().observables;
+    let wall = start.elapsed().as_secs_f64();
+    let (w, wb, rho) = (
+        o["discharge_rate_g_s"],
+        o["beverloo_rate_g_s"],
+        o["bulk_density_kg_m3"],
+    );
+    println!(
+        "W = {w:.2} g/s, Beverloo {wb:.2} g/s, ratio {:.3}, rho_b = {rho:.0} kg/m³, fitted over \
+         {:.3}-{:.3} s, {:.0} particles, {wall:.0} s",
+        w / wb,
+        o["fit_start_s"],
+        o["fit_end_s"],
+        o["particles"]
+    );
+    // The record: discharged mass against time, never decreasing, ending at the discharged
+    // fraction of the bed's mass.
+    let csv = std::fs::read_to_string(runner::seed_dir(&out, 1).join("discharge.csv")).unwrap();
+    let rows: Vec<(f64, f64)> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let (t, m) = l.split_once(',').unwrap();
+            (t.parse().unwrap(), m.parse().unwrap())
+        })
+        .collect();
+    assert!(rows.len() > 50, "{} rows", rows.len());
+    assert!(rows.windows(2).all(|p| p[1].1 >= p[0].1 && p[1].0 > p[0].0));
+    // The fitted rate against the record's own mean slope over the fit window (a fit of a
+    // steady flow and the chord of its ends agree within a few per cent).
+    let at = |t: f64| rows.iter().find(|r| r.0 >= t - 1e-9).unwrap().1;
+    let chord = (at(o["fit_end_s"]) - at(o["fit_start_s"])) / (o["fit_end_s"] - o["fit_start_s"]);
+    assert!((chord / w - 1.0).abs() < 0.05, "chord {chord} g/s, fit {w} g/s");
+    // A random loose to poured bed of spheres: solid fraction 0.53-0.64.
+    assert!((0.53..0.64).contains(&(rho / 1540.0)), "rho_b = {rho}");
+    assert_eq!(o["arched"], 0.0);
+    assert!(
+        (w / wb - 1.0).abs() < 0.15,
+        "W = {w} g/s against Beverloo {wb} g/s"
+    );
+}

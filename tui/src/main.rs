@@ -26,8 +26,8 @@ struct Cli {
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The study file (TOML, see studies/STUDY.md), or the name of an example shipped with
-    /// studies (quick, full-factorial, paracetamol, tiny) when no such file is here; the
-    /// embedded quick study if omitted.
+    /// studies (quick, full-factorial, paracetamol, tiny, discharge) when no such file is
+    /// here; the embedded quick study if omitted.
     file: Option<std::path::PathBuf>,
     /// Output directory (default: results/<study name>).
     #[arg(long)]
@@ -104,7 +104,8 @@ enum Command {
     /// Run a study headless: every scenario, then the summary table, analysis and plots.
     ///
     /// Without a file, runs the embedded quick study (examples/quick.toml). A rerun of the
-    /// same command skips finished scenarios and resumes interrupted ones.
+    /// same command skips finished scenarios and resumes interrupted ones. A file with an
+    /// `[instrument]` table is an instrument study (studies/INSTRUMENTS.md), run once per seed.
     ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
     Run(StudyArgs),
