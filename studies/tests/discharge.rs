@@ -21,7 +21,7 @@ law = "hertz_mindlin+cdt"
 
 [discharge]
 machine = "cylindrical-bin"
-fill_height_mm = 20
+fill_height_mm = 35
 plane_below_mm = 8
 settle_ke_ratio = 1e-3
 settle_max_s = 1.0
@@ -29,7 +29,7 @@ discharge_max_s = 0.12
 
 [discharge.set]
 bin_diameter_mm = 30
-bin_height_mm = 60
+bin_height_mm = 80
 orifice_diameter_mm = 12
 open_time_s = 0.05
 "#;
@@ -56,7 +56,11 @@ fn errors_name_file_line_column_and_the_allowed_values() {
     // Unknown key: the nearest known one.
     let t = SMALL.replace("plane_below_mm = 8", "plane_below_m = 8");
     let e = err(&t);
-    assert_eq!((e.file.as_str(), e.line, e.column), ("bad.toml", line_of(&t, "plane_below_m"), 1), "{e}");
+    assert_eq!(
+        (e.file.as_str(), e.line, e.column),
+        ("bad.toml", line_of(&t, "plane_below_m"), 1),
+        "{e}"
+    );
     assert!(e.message.contains("did you mean `plane_below_mm`"), "{e}");
     // Out of range, with the range.
     let t = SMALL.replace("plane_below_mm = 8", "plane_below_mm = 80");
@@ -83,7 +87,10 @@ fn errors_name_file_line_column_and_the_allowed_values() {
     assert_eq!(e.line, line_of(&t, "feed_s"), "{e}");
     assert!(e.message.contains("means nothing to an instrument"), "{e}");
     // A bisphere bed is refused at its key.
-    let t = SMALL.replace("preset = \"quick\"", "preset = \"quick\"\nbisphere_spacing = 0.5");
+    let t = SMALL.replace(
+        "preset = \"quick\"",
+        "preset = \"quick\"\nbisphere_spacing = 0.5",
+    );
     let e = err(&t);
     assert_eq!(e.line, line_of(&t, "bisphere_spacing"), "{e}");
     // A misspelt material key.
@@ -96,23 +103,35 @@ fn errors_name_file_line_column_and_the_allowed_values() {
     let e = err(&t);
     assert_eq!(e.line, line_of(&t, "[geometry]"), "{e}");
     // A missing bed file: at the `bed` key.
-    let t = SMALL
-        .replace("fill_height_mm = 20\n", "")
-        .replace("machine = \"cylindrical-bin\"", "machine = \"cylindrical-bin\"\nbed = \"nowhere.csv\"");
+    let t = SMALL.replace("fill_height_mm = 35\n", "").replace(
+        "machine = \"cylindrical-bin\"",
+        "machine = \"cylindrical-bin\"\nbed = \"nowhere.csv\"",
+    );
     let e = err(&t);
     assert_eq!(e.line, line_of(&t, "nowhere.csv"), "{e}");
     assert!(e.message.contains("nowhere.csv"), "{e}");
     // A bad CSV line: located in the CSV itself, the bed's path relative to the study file.
     let dir = tmp("badcsv");
-    std::fs::write(dir.join("bed.csv"), "x,y,z,radius\n0,0,0.01,0.0015\n0,0,zz,0.0015\n").unwrap();
+    std::fs::write(
+        dir.join("bed.csv"),
+        "x,y,z,radius\n0,0,0.01,0.0015\n0,0,zz,0.0015\n",
+    )
+    .unwrap();
     let t = t.replace("nowhere.csv", "bed.csv");
     let study = dir.join("study.toml");
     std::fs::write(&study, &t).unwrap();
     let e = load_instrument_study(&study).unwrap_err();
-    assert_eq!((e.file.clone(), e.line, e.column), (dir.join("bed.csv").display().to_string(), 3, 3), "{e}");
+    assert_eq!(
+        (e.file.clone(), e.line, e.column),
+        (dir.join("bed.csv").display().to_string(), 3, 3),
+        "{e}"
+    );
     assert!(e.message.contains("`zz` is not a finite number"), "{e}");
     // A fill height beside a bed file is refused.
-    let t2 = t.replace("plane_below_mm = 8", "plane_below_mm = 8\nfill_height_mm = 20");
+    let t2 = t.replace(
+        "plane_below_mm = 8",
+        "plane_below_mm = 8\nfill_height_mm = 35",
+    );
     std::fs::write(&study, &t2).unwrap();
     let e = load_instrument_study(&study).unwrap_err();
     assert!(e.message.contains("is for a generated bed"), "{e}");
@@ -124,8 +143,14 @@ fn errors_name_file_line_column_and_the_allowed_values() {
 fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
     let s = parse_instrument_study(SMALL, "small.toml").unwrap();
     let (a, b) = (tmp("one"), tmp("two"));
-    let one = s.instrument.measure(&s.specimen(3, 1), &a, &mut |_| {}).unwrap();
-    let two = s.instrument.measure(&s.specimen(3, 2), &b, &mut |_| {}).unwrap();
+    let one = s
+        .instrument
+        .measure(&s.specimen(3, 1), &a, &mut |_| {})
+        .unwrap();
+    let two = s
+        .instrument
+        .measure(&s.specimen(3, 2), &b, &mut |_| {})
+        .unwrap();
     assert_eq!(one, two);
     let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
     assert_eq!(read(&a, "discharge.csv"), read(&b, "discharge.csv"));
@@ -142,7 +167,11 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
     let first = first[0].as_ref().unwrap();
     assert!(!first.resumed);
     assert_eq!(first.observables, one);
-    assert!(runner::seed_dir(&out, 3).join(runner::OBSERVABLES_FILE).is_file());
+    assert!(
+        runner::seed_dir(&out, 3)
+            .join(runner::OBSERVABLES_FILE)
+            .is_file()
+    );
     let again = runner::run(&s, &out, 1, &|_| {});
     let again = again[0].as_ref().unwrap();
     assert!(again.resumed);
@@ -157,7 +186,11 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
 /// is compared with Beverloo, Leniger & van de Velde (1961), Chem. Eng. Sci. 15, 260–269:
 /// W = C ρ_b √g (D₀ − k d)^{5/2}, C = 0.58, k = 1.5, with ρ_b measured in the settled bed's
 /// central volume. Tolerance ±15 % (Nedderman 1992 §10 gives C = 0.55–0.65 across materials,
-/// ±6 % around 0.6; the rest is the scatter of one short discharge).
+/// ±6 % around 0.6; the rest is the scatter of one short discharge). Measured 2026-12-20:
+/// W = 55.73 g/s, W_B = 57.75 g/s (ratio 0.965), ρ_b = 909 kg/m³, fitted over 0.10-0.28 s,
+/// 108 s in release on two loaded cores. The bin is narrower than the correlation asks
+/// (D − D₀ = 13 d, Nedderman's condition is about 30 d), so that it runs in CI; the same bed
+/// discharged for 0.6 s from its generation (fit 0.15-0.49 s) gave a ratio of 0.865.
 #[test]
 fn a_flat_bin_discharges_at_beverloos_rate() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/discharge-bin");
@@ -197,7 +230,10 @@ fn a_flat_bin_discharges_at_beverloos_rate() {
     // steady flow and the chord of its ends agree within a few per cent).
     let at = |t: f64| rows.iter().find(|r| r.0 >= t - 1e-9).unwrap().1;
     let chord = (at(o["fit_end_s"]) - at(o["fit_start_s"])) / (o["fit_end_s"] - o["fit_start_s"]);
-    assert!((chord / w - 1.0).abs() < 0.05, "chord {chord} g/s, fit {w} g/s");
+    assert!(
+        (chord / w - 1.0).abs() < 0.05,
+        "chord {chord} g/s, fit {w} g/s"
+    );
     // A random loose to poured bed of spheres: solid fraction 0.53-0.64.
     assert!((0.53..0.64).contains(&(rho / 1540.0)), "rho_b = {rho}");
     assert_eq!(o["arched"], 0.0);

@@ -244,7 +244,11 @@ fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) ->
         }
     };
     let results = instrument_runner::run(study, &out_dir, jobs, &on);
-    let ok: Vec<_> = results.iter().filter_map(|r| r.as_ref().ok()).cloned().collect();
+    let ok: Vec<_> = results
+        .iter()
+        .filter_map(|r| r.as_ref().ok())
+        .cloned()
+        .collect();
     let names = study.instrument.observable_names();
     if !ok.is_empty() {
         let path = instrument_runner::write_table(&out_dir, &names, &ok)?;
@@ -253,7 +257,11 @@ fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) ->
     }
     eprintln!(
         "study {} in {:.0} s",
-        if ok.len() == n { "finished" } else { "incomplete" },
+        if ok.len() == n {
+            "finished"
+        } else {
+            "incomplete"
+        },
         start.elapsed().as_secs_f64()
     );
     if ok.len() < n {

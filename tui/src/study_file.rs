@@ -145,7 +145,8 @@ mod tests {
         use feedtwin_studies::instruments::study::{is_instrument_study, parse_instrument_study};
         for (file, text) in EXAMPLES {
             let name = if is_instrument_study(text) {
-                let s = parse_instrument_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
+                let s =
+                    parse_instrument_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));
                 s.name
             } else {
                 let s = parse_study(text, file).unwrap_or_else(|e| panic!("{file}: {e}"));

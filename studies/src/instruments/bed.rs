@@ -273,7 +273,11 @@ pub fn generate(
                     }
                     layer.truncate(want);
                 }
-                out.extend(layer.into_iter().map(|position| BedSphere { position, radius }));
+                out.extend(
+                    layer
+                        .into_iter()
+                        .map(|position| BedSphere { position, radius }),
+                );
                 z += step;
             }
         }
@@ -380,10 +384,9 @@ mod tests {
                     if i != j {
                         let p = a[i].position;
                         let q = a[j].position;
-                        let d = ((p[0] - q[0]).powi(2)
-                            + (p[1] - q[1]).powi(2)
-                            + (p[2] - q[2]).powi(2))
-                        .sqrt();
+                        let d =
+                            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2))
+                                .sqrt();
                         closest = closest.min(d);
                     }
                 }

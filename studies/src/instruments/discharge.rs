@@ -158,9 +158,10 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
                 })?
             }
             "set" => {
-                set = Some(v.as_table().ok_or_else(|| {
-                    ctx.err(table, k, format!("[{table}] set must be a table"))
-                })?)
+                set =
+                    Some(v.as_table().ok_or_else(|| {
+                        ctx.err(table, k, format!("[{table}] set must be a table"))
+                    })?)
             }
             k if KEYS.iter().any(|e| e.0 == k) => {
                 num.insert(k.to_string(), ctx.keyed_number(table, k, v, KEYS, "set")?);
@@ -190,13 +191,16 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
     let set_table = format!("{table}.set");
     let mut dims = feedtwin_hoppers::dimensions(&machine).expect("a listed machine");
     for (k, v) in set.into_iter().flatten() {
-        let x = v.as_float().or(v.as_integer().map(|i| i as f64)).ok_or_else(|| {
-            ctx.err(
-                &set_table,
-                k,
-                format!("[{set_table}] {k} must be a number, found {}", v.type_str()),
-            )
-        })?;
+        let x = v
+            .as_float()
+            .or(v.as_integer().map(|i| i as f64))
+            .ok_or_else(|| {
+                ctx.err(
+                    &set_table,
+                    k,
+                    format!("[{set_table}] {k} must be a number, found {}", v.type_str()),
+                )
+            })?;
         dims.set(k, x)
             .map_err(|e| ctx.err(&set_table, k, format!("[{set_table}] {e}")))?;
     }
@@ -209,7 +213,9 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
                     return Err(ctx.err(
                         table,
                         k,
-                        format!("[{table}] {k} is for a generated bed; this one is read from `bed`"),
+                        format!(
+                            "[{table}] {k} is for a generated bed; this one is read from `bed`"
+                        ),
                     ));
                 }
             }
@@ -230,27 +236,33 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
                 e => ctx.err(table, "bed", format!("[{table}] bed = \"{p}\": {e}")),
             })?;
             if spheres.is_empty() {
-                return Err(ctx.err(table, "bed", format!("[{table}] bed = \"{p}\" has no sphere")));
+                return Err(ctx.err(
+                    table,
+                    "bed",
+                    format!("[{table}] bed = \"{p}\" has no sphere"),
+                ));
             }
             BedSource::File {
                 path,
                 spheres: Arc::new(spheres),
             }
         }
-        None => BedSource::Generated {
-            fill_height_m: 1e-3 * get("fill_height_mm", 60.0),
-            placement: match placement.as_deref() {
-                None | Some("lattice") => Placement::Lattice,
-                Some("random") => Placement::Random,
-                Some(o) => {
-                    return Err(ctx.err(
+        None => {
+            BedSource::Generated {
+                fill_height_m: 1e-3 * get("fill_height_mm", 60.0),
+                placement: match placement.as_deref() {
+                    None | Some("lattice") => Placement::Lattice,
+                    Some("random") => Placement::Random,
+                    Some(o) => {
+                        return Err(ctx.err(
                         table,
                         "placement",
                         format!("[{table}] placement = \"{o}\" is not known (allowed: lattice, random)"),
                     ));
-                }
-            },
-        },
+                    }
+                },
+            }
+        }
     };
     let order = |lo: &str, hi: &str| -> Result<(), StudyError> {
         if let (Some(a), Some(b)) = (num.get(lo), num.get(hi))
@@ -293,16 +305,25 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
             FitRange::Time { start, end }
         }
         (s, _) => {
-            let missing = if s.is_some() { "fit_end_s" } else { "fit_start_s" };
+            let missing = if s.is_some() {
+                "fit_end_s"
+            } else {
+                "fit_start_s"
+            };
             return Err(ctx.err(
                 table,
-                if s.is_some() { "fit_start_s" } else { "fit_end_s" },
+                if s.is_some() {
+                    "fit_start_s"
+                } else {
+                    "fit_end_s"
+                },
                 format!("[{table}] a time window needs {missing} too"),
             ));
         }
     };
     let critical = if find_critical {
-        let (Some(&min_mm), Some(&max_mm)) = (num.get("critical_min_mm"), num.get("critical_max_mm"))
+        let (Some(&min_mm), Some(&max_mm)) =
+            (num.get("critical_min_mm"), num.get("critical_max_mm"))
         else {
             return Err(ctx.err(
                 table,
@@ -325,7 +346,9 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
         return Err(ctx.err(
             table,
             "stop_window_s",
-            format!("[{table}] stop_window_s = {stop_window_s} must be at least sample_s = {sample_s}"),
+            format!(
+                "[{table}] stop_window_s = {stop_window_s} must be at least sample_s = {sample_s}"
+            ),
         ));
     }
     let (c, k) = if machine == "slot-bin" {
@@ -506,8 +529,8 @@ impl DischargeTest {
             .ok_or_else(|| setup("the settled bed is too shallow to measure its bulk density (under 5 particle diameters in the central volume)".into()))?;
         let live = |sim: &Simulation| -> Vec<BedSphere> {
             let p = sim.particles();
-            (0..p.len())
-                .filter(|&i| p.alive[i] != 0)
+            alive_by_id(sim)
+                .into_iter()
                 .map(|i| BedSphere {
                     position: p.x[i],
                     radius: p.radius[i],
@@ -544,10 +567,10 @@ impl DischargeTest {
             }
         }
         let end = sim.time() - t_open;
-        let crossings: Vec<(f64, f64)> = sim.sink_log()[seen0..]
-            .iter()
-            .map(|r| (r.time - t_open, r.mass))
-            .collect();
+        // In time and then id order, so sums do not depend on the order of removal within a step.
+        let mut log: Vec<_> = sim.sink_log()[seen0..].to_vec();
+        log.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.id.cmp(&b.id)));
+        let crossings: Vec<(f64, f64)> = log.iter().map(|r| (r.time - t_open, r.mass)).collect();
         let series = mass_series(&crossings, self.sample_s, end);
         let mut csv = String::from("time_s,discharged_g\n");
         for (t, m) in &series {
@@ -700,8 +723,9 @@ fn settle(
 fn bulk_density(sim: &Simulation, v: &Vessel, d: f64, density: f64) -> Option<f64> {
     let (inside, area, z0) = v.central(d);
     let p = sim.particles();
-    let rows: Vec<usize> = (0..p.len())
-        .filter(|&i| p.alive[i] != 0 && inside(p.x[i]))
+    let rows: Vec<usize> = alive_by_id(sim)
+        .into_iter()
+        .filter(|&i| inside(p.x[i]))
         .collect();
     let top = rows.iter().map(|&i| p.x[i][2]).fold(f64::MIN, f64::max);
     let z1 = top - 3.0 * d;
@@ -716,12 +740,18 @@ fn bulk_density(sim: &Simulation, v: &Vessel, d: f64, density: f64) -> Option<f6
     Some(density * solid / (area * (z1 - z0)))
 }
 
+/// The alive rows in particle-id order: sums over them do not depend on the store's row
+/// order, which may differ with the thread count.
+fn alive_by_id(sim: &Simulation) -> Vec<usize> {
+    let p = sim.particles();
+    let mut rows: Vec<usize> = (0..p.len()).filter(|&i| p.alive[i] != 0).collect();
+    rows.sort_by_key(|&i| p.id[i]);
+    rows
+}
+
 fn alive_mass(sim: &Simulation) -> f64 {
     let p = sim.particles();
-    (0..p.len())
-        .filter(|&i| p.alive[i] != 0)
-        .map(|i| p.own_mass[i])
-        .sum()
+    alive_by_id(sim).into_iter().map(|i| p.own_mass[i]).sum()
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), InstrumentError> {
@@ -818,7 +848,13 @@ mod tests {
 
     #[test]
     fn the_mass_series_counts_each_crossing_from_its_sample_on() {
-        let crossings = [(0.011, 1.0), (0.0, 0.5), (0.02, 2.0), (0.031, 4.0), (0.05, 8.0)];
+        let crossings = [
+            (0.011, 1.0),
+            (0.0, 0.5),
+            (0.02, 2.0),
+            (0.031, 4.0),
+            (0.05, 8.0),
+        ];
         let s = mass_series(&crossings, 0.01, 0.04);
         let masses: Vec<f64> = s.iter().map(|p| p.1).collect();
         // t = 0: the crossing at 0; 0.01: still 0.5; 0.02: + 1 + 2; 0.03: same; 0.04: + 4; the
@@ -837,14 +873,33 @@ mod tests {
                 let t = i as f64 * 0.005;
                 let ramp = (40.0 * (t - 0.1)).clamp(0.0, 40.0);
                 let ripple = if i % 2 == 0 { 0.2 } else { -0.2 };
-                (t, if ramp > 0.0 && ramp < 40.0 { ramp + ripple } else { ramp })
+                (
+                    t,
+                    if ramp > 0.0 && ramp < 40.0 {
+                        ramp + ripple
+                    } else {
+                        ramp
+                    },
+                )
             })
             .collect();
         let (w, t0, t1) = fit_rate(&series, FitRange::Mass { from: 0.2, to: 0.8 }).unwrap();
-        assert!((w - 40.0).abs() < 0.05, "{w}");
-        assert!(t0 > 0.29 && t0 < 0.31 && t1 > 0.89 && t1 < 0.91, "{t0} {t1}");
-        let (w, t0, t1) = fit_rate(&series, FitRange::Time { start: 0.5, end: 0.7 }).unwrap();
+        // The ripple moves the slope by 0.05 g/s (by hand, least squares over 121 samples).
         assert!((w - 40.0).abs() < 0.1, "{w}");
+        assert!(
+            t0 > 0.29 && t0 < 0.31 && t1 > 0.89 && t1 < 0.91,
+            "{t0} {t1}"
+        );
+        let (w, t0, t1) = fit_rate(
+            &series,
+            FitRange::Time {
+                start: 0.4975,
+                end: 0.7025,
+            },
+        )
+        .unwrap();
+        // 41 samples, the ripple's halves balanced: the slope itself.
+        assert!((w - 40.0).abs() < 1e-6, "{w}");
         assert!((t0 - 0.5).abs() < 1e-9 && (t1 - 0.7).abs() < 1e-9);
         // Fewer than three samples in range: no fit.
         assert!(fit_rate(&series[..2], FitRange::Mass { from: 0.0, to: 1.0 }).is_none());

@@ -18,8 +18,8 @@ pub mod runner;
 pub mod study;
 
 use crate::feeder::{Fidelity, Powder};
-use crate::study::checks::Ctx;
 use crate::study::StudyError;
+use crate::study::checks::Ctx;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

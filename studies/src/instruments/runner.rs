@@ -66,6 +66,9 @@ struct ObservablesFile {
     /// The engine's trajectory version and source hash.
     engine: String,
     observables: Observables,
+    /// The same values as Rust's shortest round-trip text, read back bit for bit (a JSON
+    /// number may be read back one unit in the last place off).
+    exact: std::collections::BTreeMap<String, String>,
 }
 
 /// The directory of seed `seed`'s run.
@@ -78,8 +81,13 @@ pub fn seed_dir(out: &Path, seed: u64) -> PathBuf {
 pub fn finished(study: &InstrumentStudy, out: &Path, seed: u64) -> Option<Observables> {
     let text = std::fs::read_to_string(seed_dir(out, seed).join(OBSERVABLES_FILE)).ok()?;
     let f: ObservablesFile = serde_json::from_str(&text).ok()?;
-    (f.digest == study.digest && f.engine == crate::results::engine_key() && f.seed == seed)
-        .then_some(f.observables)
+    if f.digest != study.digest || f.engine != crate::results::engine_key() || f.seed != seed {
+        return None;
+    }
+    f.observables
+        .keys()
+        .map(|k| Some((k.clone(), f.exact.get(k)?.parse::<f64>().ok()?)))
+        .collect()
 }
 
 /// Runs every seed of `study` under `out` on `jobs` threads in total (0 = all cores): as many
@@ -163,6 +171,10 @@ fn run_seed(
         digest: study.digest.clone(),
         engine: crate::results::engine_key(),
         observables: observables.clone(),
+        exact: observables
+            .iter()
+            .map(|(k, v)| (k.clone(), format!("{v:?}")))
+            .collect(),
     };
     let path = dir.join(OBSERVABLES_FILE);
     let text = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
@@ -214,7 +226,10 @@ pub fn table(names: &[String], results: &[SeedResult]) -> String {
     }
     s.push_str(&format!("{:<10}", "mean ± sd"));
     for (n, w) in names.iter().zip(&w) {
-        let xs: Vec<f64> = results.iter().filter_map(|r| r.observables.get(n).copied()).collect();
+        let xs: Vec<f64> = results
+            .iter()
+            .filter_map(|r| r.observables.get(n).copied())
+            .collect();
         let (m, sd) = mean_sd(&xs);
         s.push_str(&format!(" {:>w$}", format!("{} ± {}", num(m), num(sd))));
     }
@@ -247,7 +262,10 @@ pub fn write_table(
         }));
     }
     let stats = |n: &String| {
-        let xs: Vec<f64> = results.iter().filter_map(|r| r.observables.get(n).copied()).collect();
+        let xs: Vec<f64> = results
+            .iter()
+            .filter_map(|r| r.observables.get(n).copied())
+            .collect();
         mean_sd(&xs)
     };
     s.push_str(&row("mean".into(), &|n| stats(n).0));

@@ -114,7 +114,11 @@ pub fn parse_instrument_study(text: &str, file: &str) -> Result<InstrumentStudy,
     for (k, v) in &doc {
         if !TABLES.contains(&k.as_str()) && !KINDS.contains(&k.as_str()) {
             let hint = did_you_mean(k, TABLES.iter().chain(KINDS).copied());
-            let (t, key) = if v.is_table() { (k.as_str(), "") } else { ("", k.as_str()) };
+            let (t, key) = if v.is_table() {
+                (k.as_str(), "")
+            } else {
+                ("", k.as_str())
+            };
             return Err(ctx.err(
                 t,
                 key,
@@ -159,6 +163,10 @@ pub fn parse_instrument_study(text: &str, file: &str) -> Result<InstrumentStudy,
     };
     let kind = need(kind, "kind")?;
     let name = need(name, "name")?;
+    if !KINDS.contains(&kind.as_str()) {
+        // The unknown kind's error, with the known ones.
+        parse_kind(&ctx, &kind, &doc)?;
+    }
     for k in KINDS {
         if *k != kind && doc.contains_key(*k) {
             return Err(ctx.err(
