@@ -188,9 +188,9 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
 /// central volume. Tolerance ±15 % (Nedderman 1992 §10 gives C = 0.55–0.65 across materials,
 /// ±6 % around 0.6; the rest is the scatter of one short discharge). Measured 2026-12-20:
 /// W = 55.73 g/s, W_B = 57.75 g/s (ratio 0.965), ρ_b = 909 kg/m³, fitted over 0.10-0.28 s,
-/// 108 s in release on two loaded cores. The bin is narrower than the correlation asks
-/// (D − D₀ = 13 d, Nedderman's condition is about 30 d), so that it runs in CI; the same bed
-/// discharged for 0.6 s from its generation (fit 0.15-0.49 s) gave a ratio of 0.865.
+/// 46-108 s in release on two loaded cores. The bin is only 2.9 orifice diameters wide
+/// (D − D₀ = 13 d) so that it runs in CI; the same bed discharged for 0.6 s from its
+/// generation (fit 0.15-0.49 s) gave a ratio of 0.865, so the margin of a longer run is thin.
 #[test]
 fn a_flat_bin_discharges_at_beverloos_rate() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/discharge-bin");
