@@ -24,7 +24,7 @@ pub struct CalibrateArgs {
 
 /// Runs the calibration.
 pub fn run(a: &CalibrateArgs) -> Result<()> {
-    let cal = calibrate::load_calibration(&a.file, &calibrate::no_instruments)?;
+    let cal = calibrate::load_calibration(&a.file, &feedtwin_studies::instruments::build)?;
     let out = a.out.clone().unwrap_or_else(|| cal.default_out());
     eprintln!(
         "calibration `{}`: {} parameters, {} tests, {} design points × {} seeds -> {}",

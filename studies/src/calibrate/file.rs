@@ -15,22 +15,6 @@ use std::path::Path;
 pub type Registry<'r> =
     dyn Fn(&Ctx, &str, &toml::Table, &str) -> Result<Box<dyn Instrument>, StudyError> + 'r;
 
-/// A registry that knows no instrument: every kind is refused at its `kind` key.
-pub fn no_instruments(
-    ctx: &Ctx,
-    kind: &str,
-    _keys: &toml::Table,
-    table: &str,
-) -> Result<Box<dyn Instrument>, StudyError> {
-    Err(ctx.err(
-        table,
-        "kind",
-        format!(
-            "[{table}] kind = \"{kind}\": unknown instrument kind (no instrument is registered)"
-        ),
-    ))
-}
-
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileCalibration {

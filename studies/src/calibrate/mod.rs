@@ -23,7 +23,7 @@ pub mod optimize;
 pub mod report;
 pub mod surrogate;
 
-pub use file::{MeasuredRow, Registry, no_instruments, parse_calibration, parse_measured};
+pub use file::{MeasuredRow, Registry, parse_calibration, parse_measured};
 
 use crate::feeder::{Fidelity, Powder};
 use crate::instruments::{Instrument, InstrumentError, Observables, Specimen};

@@ -64,7 +64,7 @@ fn registry(
 ) -> impl Fn(&Ctx, &str, &toml::Table, &str) -> Result<Box<dyn Instrument>, StudyError> {
     move |ctx, kind, keys, table| {
         if kind != "mock" {
-            return no_instruments(ctx, kind, keys, table);
+            return crate::instruments::build(ctx, kind, keys, table);
         }
         let mut noise = 0.0;
         for (k, v) in keys {
@@ -377,7 +377,11 @@ fn bad_calibration_files_are_located() {
     let t = FILE.replace("kind = \"mock\"", "kind = \"drum\"");
     let e = bad(&t);
     assert_eq!(e.line, line_of(&t, "kind = \"drum\""), "{e}");
-    assert!(e.message.contains("unknown instrument kind"), "{e}");
+    assert!(
+        e.message
+            .contains("is not a known instrument (known: discharge, drum"),
+        "{e}"
+    );
 
     let t = FILE.replace("noise = 0.05", "noize = 0.05");
     let e = bad(&t);

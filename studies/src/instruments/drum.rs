@@ -145,7 +145,7 @@ pub const PER_SPEED: &[&str] = &[
 /// `[table]` of a study file as a drum test: every key checked against [`KEYS`] (unknown key
 /// with the nearest known one, type, range), located at its file, line and column.
 #[allow(dead_code, reason = "the study-file framework's [drum] table calls it")]
-pub(crate) fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DrumTest, StudyError> {
+pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DrumTest, StudyError> {
     let mut t = DrumTest::default();
     for (k, v) in keys {
         if k == "rpm" {
