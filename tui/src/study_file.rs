@@ -29,6 +29,7 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "discharge.toml",
         include_str!("../../examples/discharge.toml"),
     ),
+    ("drum.toml", include_str!("../../examples/drum.toml")),
 ];
 
 /// The example `studies init` writes without a name.
