@@ -140,6 +140,16 @@ impl Simulation {
             w.f64(b.angle);
             match b.motion {
                 Motion::Rotating { omega, .. } => w.f64(omega),
+                Motion::Helical {
+                    omega, axial_speed, ..
+                } => {
+                    w.f64(omega);
+                    // A helical body's pose is its base pose plus ω t and v t since its base step.
+                    for x in [axial_speed, b.shift, b.helix_base.0, b.helix_base.1] {
+                        w.f64(x);
+                    }
+                    w.u64(b.helix_base.2);
+                }
                 _ => w.f64(0.0),
             }
         }
@@ -315,8 +325,18 @@ impl Simulation {
             let angle = r.f64()?;
             let om = r.f64()?;
             b.set_angle(angle);
-            if let Motion::Rotating { omega, .. } = &mut b.motion {
-                *omega = om;
+            match &mut b.motion {
+                Motion::Rotating { omega, .. } => *omega = om,
+                Motion::Helical {
+                    omega, axial_speed, ..
+                } => {
+                    *omega = om;
+                    *axial_speed = r.f64()?;
+                    b.shift = r.f64()?;
+                    let base = (r.f64()?, r.f64()?);
+                    b.helix_base = (base.0, base.1, r.u64()?);
+                }
+                _ => {}
             }
         }
         let s = &mut self.store;

@@ -158,6 +158,7 @@ impl SimulationBuilder {
             templates: Vec::new(),
             hot: Vec::new(),
             timing: PhaseTimes::default(),
+            loads: Vec::new(),
         })
     }
 }

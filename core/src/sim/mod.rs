@@ -85,6 +85,8 @@ pub struct Simulation {
     hot: Vec<[f64; 4]>,
     /// Wall-clock time per stage, when switched on.
     timing: PhaseTimes,
+    /// Per body, the force and torque the particles exert on it in the last force evaluation.
+    loads: Vec<(Vec3, Vec3)>,
 }
 
 impl Simulation {
@@ -151,7 +153,9 @@ impl Simulation {
         body.prepare(&self.domain);
         let a = body.angle;
         body.set_angle(a);
+        body.helix_base = (a, body.shift, self.step);
         self.bodies.push(body);
+        self.loads.push(([0.0; 3], [0.0; 3]));
         self.need_rebuild = true;
         self.walls_stale = true;
         self.forces_valid = false;
@@ -165,6 +169,62 @@ impl Simulation {
             // The wall rows' motion bounds assume the speed of their refresh.
             self.need_rebuild = true;
             self.walls_stale = true;
+        }
+    }
+
+    /// Sets the angular and axial speeds of a helical body (rad/s, m/s) from now on; its pose
+    /// then advances from the present one as ω t and v t.
+    pub fn set_helical_speed(&mut self, h: BodyHandle, omega: f64, axial_speed: f64) {
+        let step = self.step;
+        let b = &mut self.bodies[h.0 as usize];
+        if let Motion::Helical {
+            omega: w,
+            axial_speed: v,
+            ..
+        } = &mut b.motion
+        {
+            (*w, *v) = (omega, axial_speed);
+            b.helix_base = (b.angle, b.shift, step);
+            self.need_rebuild = true;
+            self.walls_stale = true;
+        }
+    }
+
+    /// The force and torque (N, N·m) the particles exerted on body `h` in the last force
+    /// evaluation: minus the sum of its wall contacts' forces on the particles, and the sum of
+    /// (contact point − axis point) × that reaction plus the contacts' couples on the wall,
+    /// about the body's axis point now (a helical body's moved origin; the world origin for a
+    /// body without an axis). Summed in wall-list order, so it does not depend on the thread
+    /// count.
+    pub fn body_load(&self, h: BodyHandle) -> (Vec3, Vec3) {
+        self.loads[h.0 as usize]
+    }
+
+    /// Sums [`Simulation::body_load`] for every body, one pass over the wall entries in list
+    /// order.
+    fn sum_body_loads(&mut self) {
+        for l in &mut self.loads {
+            *l = ([0.0; 3], [0.0; 3]);
+        }
+        if self.loads.is_empty() {
+            return;
+        }
+        let origins: Vec<Vec3> = self
+            .bodies
+            .iter()
+            .map(|b| b.axis_now().map_or([0.0; 3], |(o, _)| o))
+            .collect();
+        let w = &self.walls;
+        for e in 0..w.len() {
+            if w.out.keep[e] == 0 || self.store.alive[w.row[e] as usize] == 0 {
+                continue;
+            }
+            let b = w.body[e] as usize;
+            let f = vec3::neg(w.out.force[e]);
+            let arm = vec3::sub(w.point[e], origins[b]);
+            let (lf, lt) = &mut self.loads[b];
+            *lf = vec3::add(*lf, f);
+            *lt = vec3::add(*lt, vec3::add(vec3::cross(arm, f), w.out.torque_j[e]));
         }
     }
 
@@ -349,9 +409,13 @@ impl Simulation {
         self.clumps.first_half(&mut self.store, dt);
         // 2. bodies and time.
         for b in &mut self.bodies {
-            if let Motion::Rotating { omega, .. } = b.motion {
-                let a = b.angle + omega * dt;
-                b.set_angle(a);
+            match b.motion {
+                Motion::Rotating { omega, .. } => {
+                    let a = b.angle + omega * dt;
+                    b.set_angle(a);
+                }
+                Motion::Helical { .. } => b.advance_helix(self.step + 1, dt),
+                Motion::Static | Motion::SurfaceVelocity { .. } => {}
             }
         }
         self.step += 1;
@@ -495,6 +559,7 @@ impl Simulation {
         );
         self.timing.lap(Phase::Walls);
         contacts::merge(&mut self.store, &self.pairs, &self.walls);
+        self.sum_body_loads();
         self.timing.lap(Phase::Merge);
         self.clumps.gather(&self.store);
         self.timing.lap(Phase::Clumps);

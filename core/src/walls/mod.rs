@@ -1,8 +1,10 @@
 //! Walls: analytic planes, cylinders and screws, and triangle meshes, each on a body that is
-//! static, rotating about an axis, or static with a moving surface (a belt).
+//! static, rotating about an axis, moving on a helix (turning about its axis while it
+//! translates along it, a rheometer blade), or static with a moving surface (a belt).
 //!
 //! Geometry is stored in the body frame; a rotating body's frame turns by its angle about its
-//! axis, so a particle is brought into the body frame (a rotation) before the query. Each body
+//! axis, and a helical body's frame also moves by its shift along the axis, so a particle is
+//! brought into the body frame (a rotation and a translation) before the query. Each body
 //! reports at most one contact per particle per feature set: planes and cylinders have one
 //! feature, screws two (core and flight, [`screw`]), meshes deduplicate contacts at shared
 //! edges and vertices ([`mesh`]).
@@ -70,6 +72,21 @@ pub enum Motion {
         /// Surface velocity (m/s).
         velocity: Vec3,
     },
+    /// Rotation at `omega` rad/s about the axis along unit `axis` while the axis moves along
+    /// itself at `axial_speed` m/s: every point of the body moves on a helix, with surface
+    /// velocity ω × r + v. `origin` is the axis point at shift zero; the body's angle and shift
+    /// are ω t and v t since the speeds took effect (computed from the step count, not summed),
+    /// and [`crate::Simulation::set_helical_speed`] changes them.
+    Helical {
+        /// A point on the axis at shift zero (m).
+        origin: Vec3,
+        /// Unit axis.
+        axis: Vec3,
+        /// Angular speed (rad/s), right-handed about `axis`.
+        omega: f64,
+        /// Speed of the axis along `axis` (m/s).
+        axial_speed: f64,
+    },
 }
 
 /// A wall body: one shape, its material and its motion.
@@ -83,8 +100,12 @@ pub struct Body {
     pub species: u16,
     /// Motion.
     pub motion: Motion,
-    /// Rotation angle so far (rad), for rotating bodies.
+    /// Rotation angle so far (rad), for rotating and helical bodies.
     pub angle: f64,
+    /// Displacement of a helical body along its axis so far (m); zero for other motions.
+    pub shift: f64,
+    /// A helical body's angle and shift when its present speeds took effect, and that step.
+    pub(crate) helix_base: (f64, f64, u64),
     /// Largest distance of the surface from the rotation axis (m), for the list refresh.
     pub(crate) bound_radius: f64,
     /// Extent of a rotating mesh along its axis from the axis origin (m): with
@@ -108,6 +129,8 @@ impl Body {
             species,
             motion: Motion::Static,
             angle: 0.0,
+            shift: 0.0,
+            helix_base: (0.0, 0.0, 0),
             bound_radius: 0.0,
             axial: (f64::NEG_INFINITY, f64::INFINITY),
             bounds: Aabb::new([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
@@ -156,6 +179,10 @@ impl Body {
                 words.extend(origin.iter().chain(&axis).map(|c| c.to_bits()));
             }
             Motion::SurfaceVelocity { .. } => words.push(12),
+            Motion::Helical { origin, axis, .. } => {
+                words.push(13);
+                words.extend(origin.iter().chain(&axis).map(|c| c.to_bits()));
+            }
         }
         crate::fnv1a(words.into_iter().flat_map(u64::to_le_bytes))
     }
@@ -166,9 +193,53 @@ impl Body {
         self.cos_sin = (angle.cos(), angle.sin());
     }
 
+    /// The axis point and unit axis of a rotating or helical body now (a helical body's
+    /// origin moved by its shift).
+    #[inline]
+    pub fn axis_now(&self) -> Option<(Vec3, Vec3)> {
+        match self.motion {
+            Motion::Rotating { origin, axis, .. } => Some((origin, axis)),
+            Motion::Helical { origin, axis, .. } => {
+                Some((vec3::axpy(origin, self.shift, axis), axis))
+            }
+            Motion::Static | Motion::SurfaceVelocity { .. } => None,
+        }
+    }
+
+    /// Moves a helical body to its pose `steps` steps of `dt` after its speeds took effect:
+    /// angle and shift are the base values plus ω t and v t with t = steps·dt, so they carry
+    /// no error summed over steps.
+    pub(crate) fn advance_helix(&mut self, step: u64, dt: f64) {
+        if let Motion::Helical {
+            omega, axial_speed, ..
+        } = self.motion
+        {
+            let (a0, s0, k0) = self.helix_base;
+            let t = step.saturating_sub(k0) as f64 * dt;
+            self.set_angle(a0 + omega * t);
+            self.shift = s0 + axial_speed * t;
+        }
+    }
+
     /// Prepares cached bounds; `domain` bounds unbounded shapes.
     pub(crate) fn prepare(&mut self, domain: &Aabb) {
-        self.bound_radius = match (&self.shape, self.motion) {
+        // A helical body sweeps what it would sweep rotating, along its axis, which the bounds
+        // below measure from the moving origin (`axis_now`).
+        let motion = match self.motion {
+            Motion::Helical {
+                origin,
+                axis,
+                omega,
+                ..
+            } => Motion::Rotating {
+                origin,
+                axis,
+                omega,
+            },
+            m => m,
+        };
+        let helical = matches!(self.motion, Motion::Helical { .. });
+        self.bound_radius = match (&self.shape, motion) {
             (_, Motion::Static | Motion::SurfaceVelocity { .. }) => 0.0,
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.bound_radius(origin, axis),
             (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => sc.swept(origin, axis).0,
@@ -184,14 +255,15 @@ impl Body {
                 }
             }
             (Shape::Plane { .. }, Motion::Rotating { .. }) => vec3::norm(domain.extent()),
+            (_, Motion::Helical { .. }) => unreachable!("mapped to Rotating above"),
         };
-        self.screw_lead = match (&self.shape, self.motion) {
-            (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => {
+        self.screw_lead = match (&self.shape, motion) {
+            (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) if !helical => {
                 sc.own_axis_lead(origin, axis)
             }
             _ => None,
         };
-        self.axial = match (&self.shape, self.motion) {
+        self.axial = match (&self.shape, motion) {
             (Shape::Mesh(m), Motion::Rotating { origin, axis, .. }) => m.axial_range(origin, axis),
             (Shape::Screw(sc), Motion::Rotating { origin, axis, .. }) => sc.swept(origin, axis).1,
             _ => (f64::NEG_INFINITY, f64::INFINITY),
@@ -223,7 +295,24 @@ impl Body {
     /// flight moved along the axis by hα (h = pitch/2π), so away from its two ends the
     /// distance of a point from either feature changes by at most h per radian turned, a
     /// third of the tip speed on the Brabender's screws.
+    ///
+    /// A helical body's surface also moves by |v| dt along its axis, and its swept cylinder
+    /// moves with it, so its bound is the turn at the largest radius a contact near `p` can have
+    /// plus |v| dt, whatever the distance (the radius from the axis does not change as it moves).
     pub(crate) fn surface_step_near(&self, p: Vec3, within: f64, dt: f64) -> f64 {
+        if let Motion::Helical {
+            origin,
+            axis,
+            omega,
+            axial_speed,
+        } = self.motion
+        {
+            let margin = 1.0 + 1e-9;
+            let turn = omega.abs() * dt * margin;
+            let d = vec3::sub(p, origin);
+            let rho = vec3::norm(vec3::axpy(d, -vec3::dot(d, axis), axis));
+            return turn * self.bound_radius.min(rho + within) + axial_speed.abs() * dt * margin;
+        }
         let Motion::Rotating {
             origin,
             axis,
@@ -271,9 +360,9 @@ impl Body {
     /// from the particle.
     #[inline]
     fn beyond(&self, p: Vec3, range: f64) -> bool {
-        let gap2 = match self.motion {
-            Motion::Rotating { origin, axis, .. } => self.swept_gap2(p, origin, axis).0,
-            Motion::Static | Motion::SurfaceVelocity { .. } => (0..3)
+        let gap2 = match self.axis_now() {
+            Some((origin, axis)) => self.swept_gap2(p, origin, axis).0,
+            None => (0..3)
                 .map(|k| {
                     let g = (self.bounds.min[k] - p[k])
                         .max(p[k] - self.bounds.max[k])
@@ -289,7 +378,9 @@ impl Body {
     #[inline]
     pub(crate) fn to_world_dir(&self, d: Vec3) -> Vec3 {
         match self.motion {
-            Motion::Rotating { axis, .. } => rotate(d, axis, self.cos_sin.0, self.cos_sin.1),
+            Motion::Rotating { axis, .. } | Motion::Helical { axis, .. } => {
+                rotate(d, axis, self.cos_sin.0, self.cos_sin.1)
+            }
             _ => d,
         }
     }
@@ -302,6 +393,13 @@ impl Body {
                 origin,
                 rotate(vec3::sub(p, origin), axis, self.cos_sin.0, -self.cos_sin.1),
             ),
+            Motion::Helical { origin, axis, .. } => {
+                let o = vec3::axpy(origin, self.shift, axis);
+                vec3::add(
+                    origin,
+                    rotate(vec3::sub(p, o), axis, self.cos_sin.0, -self.cos_sin.1),
+                )
+            }
             _ => p,
         }
     }
@@ -312,6 +410,10 @@ impl Body {
         match self.motion {
             Motion::Rotating { origin, axis, .. } => vec3::add(
                 origin,
+                rotate(vec3::sub(p, origin), axis, self.cos_sin.0, self.cos_sin.1),
+            ),
+            Motion::Helical { origin, axis, .. } => vec3::add(
+                vec3::axpy(origin, self.shift, axis),
                 rotate(vec3::sub(p, origin), axis, self.cos_sin.0, self.cos_sin.1),
             ),
             _ => p,
@@ -329,6 +431,18 @@ impl Body {
                 omega,
             } => vec3::scale(vec3::cross(axis, vec3::sub(p, origin)), omega),
             Motion::SurfaceVelocity { velocity } => velocity,
+            Motion::Helical {
+                origin,
+                axis,
+                omega,
+                axial_speed,
+            } => {
+                let o = vec3::axpy(origin, self.shift, axis);
+                vec3::add(
+                    vec3::scale(vec3::cross(axis, vec3::sub(p, o)), omega),
+                    vec3::scale(axis, axial_speed),
+                )
+            }
         }
     }
 
@@ -336,7 +450,9 @@ impl Body {
     #[inline]
     pub fn angular_velocity(&self) -> Vec3 {
         match self.motion {
-            Motion::Rotating { axis, omega, .. } => vec3::scale(axis, omega),
+            Motion::Rotating { axis, omega, .. } | Motion::Helical { axis, omega, .. } => {
+                vec3::scale(axis, omega)
+            }
             _ => [0.0; 3],
         }
     }
