@@ -1,7 +1,7 @@
 //! Generic hoppers and calibration vessels, each from named [`Dimensions`]: a flat-bottomed
 //! cylindrical bin with a central circular orifice (the classic Beverloo set-up), a conical
 //! hopper with a circular orifice, a flat-bottomed box with a slot, a wedge hopper over a single
-//! screw, and a rotating drum. Orifices are closed by a [`Role::Gate`] part that the scenario
+//! screw, a rotating drum, and a blade rheometer ([`rheometer`]). Orifices are closed by a [`Role::Gate`] part that the scenario
 //! opens at `open_time_s` ([`feedtwin_geometry::open_gate`]); [`bed`] starts a discharge from
 //! particle positions read from a CSV file.
 //!
@@ -10,6 +10,7 @@
 //! along +x to an outlet beyond x = hopper length; the drum turns about +y through the origin.
 
 pub mod bed;
+pub mod rheometer;
 
 use feedtwin_core::sink::SinkRegion;
 use feedtwin_core::walls::Shape;
@@ -32,6 +33,7 @@ pub const NAMES: &[&str] = &[
     "slot-bin",
     "wedge-screw",
     "drum",
+    rheometer::NAME,
 ];
 
 fn unknown(name: &str) -> GeometryError {
@@ -224,6 +226,7 @@ pub fn dimensions(name: &str) -> Result<Dimensions, GeometryError> {
                  cell is 20 mm wide (Lumay et al. 2012)",
             ),
         ],
+        rheometer::NAME => rheometer::dimensions(),
         other => return Err(unknown(other)),
     };
     Ok(Dimensions::new(name, items))
@@ -260,6 +263,7 @@ pub fn build(name: &str, dims: &Dimensions) -> Result<Assembly, GeometryError> {
         "slot-bin" => slot_bin(dims),
         "wedge-screw" => wedge_screw(dims),
         "drum" => drum(dims),
+        rheometer::NAME => rheometer::build(dims),
         other => Err(unknown(other)),
     }
 }
@@ -630,7 +634,8 @@ mod tests {
                 );
             }
             let gates = a.parts.iter().filter(|p| p.role == Role::Gate).count();
-            assert_eq!(gates, usize::from(*name != "drum"), "{name}");
+            let gated = !matches!(*name, "drum" | rheometer::NAME);
+            assert_eq!(gates, usize::from(gated), "{name}");
         }
         let e = dimensions("silo").unwrap_err();
         assert!(e.to_string().contains("known: cylindrical-bin"), "{e}");

@@ -10,6 +10,7 @@
 
 pub mod drum;
 pub mod drum_surface;
+pub mod rheometer;
 
 use crate::feeder::{Fidelity, Powder};
 use std::collections::BTreeMap;
