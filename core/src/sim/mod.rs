@@ -364,7 +364,8 @@ impl Simulation {
     ///
     /// 1. first half of velocity Verlet: half kick with last step's forces, drift, free
     ///    rotation of clumps;
-    /// 2. bodies advance their angles; time advances;
+    /// 2. bodies advance their angles (helical bodies their angle and shift, from the step
+    ///    count); time advances;
     /// 3. sinks take the particles that entered them (logged; out of every contact from now
     ///    on, compacted away at the next rebuild, which they do not force);
     /// 4. guards: particles outside the domain; rebuild the neighbour list (with spatial

@@ -266,10 +266,12 @@ impl RheometerTest {
             .region(region::FACTORY)
             .ok_or_else(|| InstrumentError::Setup("the rheometer has no factory region".into()))?
             .aabb;
+        // Placed from the floor up to well below the rim and dropped from rest, so no particle
+        // bounces out over the rim.
         region.min[2] = r;
+        region.max[2] = 0.7 * region.max[2];
         let mut factory = Factory::new(region, template, 0, sp.seed);
         factory.gap = 0.05 * r;
-        factory.velocity = [0.0, 0.0, -0.5];
         sim.check_time_step()?;
         let chunk = (0.01 / f.dt_s).ceil() as u64;
         let (mut made, mut stalls) = (0, 0);
