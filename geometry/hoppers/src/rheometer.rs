@@ -88,9 +88,9 @@ pub fn dimensions() -> Vec<feedtwin_geometry::Dimension> {
 }
 
 /// The blade's path: angular speed ω (rad/s, right-handed about +z) and axial speed v (m/s,
-/// + upwards) that move its tip (radius `tip_radius`, m) at `tip_speed` m/s around the axis on
-/// a helix of angle `helix_deg` to the horizontal: ω = U / R, v = U tan α, so the tip's path
-/// rises by tan α per unit length around (negative α: downwards).
+/// positive upwards) that move its tip (radius `tip_radius`, m) at `tip_speed` m/s around the
+/// axis on a helix of angle `helix_deg` to the horizontal: ω = U / R and v = U tan α, so the
+/// tip's path rises by tan α per unit length around (negative α: downwards).
 pub fn blade_path(tip_radius: f64, tip_speed: f64, helix_deg: f64) -> (f64, f64) {
     (
         tip_speed / tip_radius,
@@ -169,7 +169,8 @@ pub fn build(d: &Dimensions) -> Result<Assembly, GeometryError> {
         .flip()
         .into_part("vessel", Role::Wall)?;
     let top = centre[2] + 0.5 * hb + 0.005;
-    let f = 0.8 * rv;
+    // A box whose corners stay inside the vessel.
+    let f = 0.65 * rv;
     Ok(Assembly {
         name: NAME.into(),
         dims: d.clone(),

@@ -268,8 +268,10 @@ impl RheometerTest {
             .aabb;
         // Placed from the floor up to well below the rim and dropped from rest, so no particle
         // bounces out over the rim.
-        region.min[2] = r;
-        region.max[2] = 0.7 * region.max[2];
+        // The box lies inside the vessel with the particles' radius to spare at its corners.
+        let half = (rv - 1.05 * r) / std::f64::consts::SQRT_2;
+        region.min = [-half, -half, r];
+        region.max = [half, half, 0.7 * region.max[2]];
         let mut factory = Factory::new(region, template, 0, sp.seed);
         factory.gap = 0.05 * r;
         sim.check_time_step()?;
@@ -347,8 +349,9 @@ impl RheometerTest {
         let u = 1e-3 * self.tip_speed_mm_s;
         let (w, v) = machine::blade_path(rig.tip_radius, u, alpha_deg.abs());
         let down = to < Self::edge(rig);
-        // Downwards, a negative helix angle turns the blade forwards (+ω); a positive one turns
-        // it back. Upwards the same angle keeps the same turning sense.
+        // The blade's helicoids rise with +φ, so a path that rises with +φ (a positive helix
+        // angle: down turning backwards, or up turning forwards) slices along them, and a
+        // negative one (down turning forwards) pushes the powder ahead of them.
         let omega = if (alpha_deg < 0.0) == down { w } else { -w };
         let axial = if down { -v } else { v };
         rig.sim.set_helical_speed(rig.blade, omega, axial);
