@@ -149,6 +149,18 @@ pub(crate) fn parse(
     Ok(t)
 }
 
+/// The test of the `[rheometer]` table of study-file text `text` (named `file` in errors), as
+/// [`parse`] checks it.
+pub fn from_study_text(text: &str, file: &str) -> Result<RheometerTest, StudyError> {
+    let ctx = Ctx { text, file };
+    let doc: toml::Table = ctx.parse()?;
+    match doc.get("rheometer") {
+        Some(toml::Value::Table(keys)) => parse(&ctx, "rheometer", keys),
+        Some(_) => Err(ctx.err("", "rheometer", "rheometer must be a table".into())),
+        None => Err(ctx.err("", "", format!("{file} has no [rheometer] table"))),
+    }
+}
+
 /// The flow energy (J) of a traverse sampled at blade heights `h` (m) with torques `t` (N·m)
 /// and axial forces `f` (N), blade tip radius `r` (m) and helix angle `alpha_deg`: the
 /// trapezoidal rule for ∫ (T / (R tan|α|) + F) |dh| over the samples in their order (exact for

@@ -31,17 +31,8 @@ fn the_flow_energy_of_a_linear_signal_is_its_closed_form() {
     assert!((flow_energy(&h, &tq, &zero, r, -5.0) / (0.01 * turn) - 1.0).abs() < 1e-12);
 }
 
-fn ctx(text: &str) -> Ctx<'_> {
-    Ctx {
-        text,
-        file: "study.toml",
-    }
-}
-
 fn parse_text(text: &str) -> Result<RheometerTest, StudyError> {
-    let v: toml::Table = text.parse().unwrap();
-    let keys = v["rheometer"].as_table().unwrap().clone();
-    parse(&ctx(text), "rheometer", &keys)
+    from_study_text(text, "study.toml")
 }
 
 /// Defaults where not given; a value out of range, an unknown key, a vessel that is not an
@@ -71,6 +62,8 @@ fn the_rheometer_table_is_checked_key_by_key() {
     );
     let e = parse_text("[rheometer]\nbed_height_mm = 10\nend_height_mm = 12\n").unwrap_err();
     assert_eq!(e.line, 3, "{e}");
+    let e = parse_text("[drum]\nspeed_rpm = 10\n").unwrap_err();
+    assert!(e.message.contains("no [rheometer] table"), "{e}");
 }
 
 /// A specimen of 3 mm spheres (the `quick` preset) with sliding friction `mu` between
