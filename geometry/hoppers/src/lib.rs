@@ -1,9 +1,10 @@
 //! Generic hoppers and calibration vessels, each from named [`Dimensions`]: a flat-bottomed
 //! cylindrical bin with a central circular orifice (the classic Beverloo set-up), a conical
 //! hopper with a circular orifice, a flat-bottomed box with a slot, a wedge hopper over a single
-//! screw, a rotating drum, and a blade rheometer ([`rheometer`]). Orifices are closed by a [`Role::Gate`] part that the scenario
-//! opens at `open_time_s` ([`feedtwin_geometry::open_gate`]); [`bed`] starts a discharge from
-//! particle positions read from a CSV file.
+//! screw, a rotating drum, and a blade rheometer ([`rheometer`]). Orifices are closed by a
+//! [`Role::Gate`] part that the scenario opens at `open_time_s`
+//! ([`feedtwin_geometry::open_gate`]); [`bed`] starts a discharge from particle positions read
+//! from a CSV file.
 //!
 //! Coordinates: metres, z up (`up = [0, 0, 1]`). Bins and hoppers stand on the plane z = 0 with
 //! their orifice centred at x = y = 0 and discharge downwards; the wedge hopper's screw runs
