@@ -10,12 +10,13 @@
 //!
 //! An instrument study file (`studies/INSTRUMENTS.md`) names one instrument kind with its
 //! conditions, the particle resolution and the material ([`study`]); [`runner`] runs it for
-//! every seed. A kind is one arm of [`parse_kind`].
+//! every seed. A kind is one arm of [`build`], which calibration files use too.
 
 pub mod bed;
 pub mod discharge;
 pub mod drum;
 pub mod drum_surface;
+pub mod rheometer;
 pub mod runner;
 pub mod study;
 
@@ -66,7 +67,7 @@ pub trait Instrument: Send + Sync {
 }
 
 /// The instrument kinds a study or calibration file may name, each with its own conditions.
-pub const KINDS: &[&str] = &["discharge", "drum"];
+pub const KINDS: &[&str] = &["discharge", "drum", "rheometer"];
 
 /// The instrument of kind `kind` with conditions `keys` (the keys of `[table]`, where errors
 /// are located); an unknown kind is refused at `[table] kind` with the known ones. This is
@@ -80,6 +81,7 @@ pub fn build(
     Ok(match kind {
         "discharge" => Box::new(discharge::parse(ctx, table, keys)?),
         "drum" => Box::new(drum::parse(ctx, table, keys)?),
+        "rheometer" => Box::new(rheometer::parse(ctx, table, keys)?),
         other => return Err(unknown_kind(ctx, other, table)),
     })
 }
