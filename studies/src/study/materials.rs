@@ -135,18 +135,25 @@ fn law_name(ctx: &Ctx, table: &str, v: &toml::Value) -> Result<String, StudyErro
     let toml::Value::String(s) = v else {
         return Err(ctx.err(table, "law", format!("[{table}] law must be a string")));
     };
-    if !crate::laws::BUILTIN.contains(&s.as_str())
-        && !s.contains("plugin:")
-        && !s.contains("+effect:")
-    {
-        return Err(ctx.err(
+    let unknown = |why: String| {
+        ctx.err(
             table,
             "law",
             format!(
-                "[{table}] law = \"{s}\" is not a known contact law (allowed: {}, plugin:PATH[+rolling|+cdt], and any of them followed by +effect:PATH{{param = value}})",
+                "[{table}] law = \"{s}\" {why} (allowed: {}, each optionally followed by +limit:repulsive|net|thornton; plugin:PATH[+rolling|+cdt]; and any of them followed by +effect:PATH{{param = value}})",
                 crate::laws::BUILTIN.join(", ")
             ),
-        ));
+        )
+    };
+    match crate::laws::LawSpec::parse(s) {
+        Err(e) => return Err(unknown(format!("is not a valid law spec: {e}"))),
+        Ok(spec) => {
+            if let crate::laws::Base::Builtin(name) = &spec.base
+                && !crate::laws::BUILTIN.contains(&name.as_str())
+            {
+                return Err(unknown("is not a known contact law".into()));
+            }
+        }
     }
     Ok(s.clone())
 }

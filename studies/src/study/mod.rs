@@ -389,6 +389,25 @@ feed_s = 0.5
     }
 
     #[test]
+    fn a_law_spec_is_checked_with_its_limit_basis() {
+        let with = |law: &str| {
+            GOOD.replace(
+                "wall_sliding_friction = 0.3",
+                &format!("wall_sliding_friction = 0.3\nlaw = \"{law}\""),
+            )
+        };
+        let s = parse_study(&with("hm_jkr+cdt+limit:thornton"), "t.toml").unwrap();
+        assert_eq!(s.materials["mine"].law, "hm_jkr+cdt+limit:thornton");
+        let text = with("hm_jkr+cdt+limit:coulomb");
+        let line = text.lines().position(|l| l.starts_with("law = ")).unwrap() + 1;
+        let e = err(&text);
+        assert_eq!((e.line, e.column), (line, 1), "{e}");
+        assert!(e.message.contains("`+limit:coulomb` is unknown"), "{e}");
+        let e = err(&with("hertz+cdt"));
+        assert!(e.message.contains("is not a known contact law"), "{e}");
+    }
+
+    #[test]
     fn an_unused_material_table_is_named_at_its_header() {
         let text = format!("{GOOD}\n[materials.spare]\nsurface_energy_j_m2 = 0.1\n");
         let header = text.lines().position(|l| l == "[materials.spare]").unwrap() + 1;
