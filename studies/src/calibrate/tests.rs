@@ -374,12 +374,23 @@ fn bad_calibration_files_are_located() {
     );
     assert!(e.message.contains("must be greater than min = 0.6"), "{e}");
 
+    let t = FILE.replace("kind = \"mock\"", "kind = \"drums\"");
+    let e = bad(&t);
+    assert_eq!(e.line, line_of(&t, "kind = \"drums\""), "{e}");
+    assert!(
+        e.message.contains(
+            "is not a known instrument (known: discharge, drum, rheometer); did you mean `drum`?"
+        ),
+        "{e}"
+    );
+
+    // A known kind reads its own keys: the mock's `noise` is unknown to the drum.
     let t = FILE.replace("kind = \"mock\"", "kind = \"drum\"");
     let e = bad(&t);
-    assert_eq!(e.line, line_of(&t, "kind = \"drum\""), "{e}");
+    assert_eq!(e.line, line_of(&t, "noise"), "{e}");
     assert!(
         e.message
-            .contains("is not a known instrument (known: discharge, drum"),
+            .contains("unknown key `noise` in [instrument.tester]"),
         "{e}"
     );
 
