@@ -233,18 +233,9 @@ impl Calibration {
 
     /// Default output directory: `results/calibrate/<name>`.
     pub fn default_out(&self) -> PathBuf {
-        PathBuf::from("results").join("calibrate").join(
-            self.name
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect::<String>(),
-        )
+        PathBuf::from("results")
+            .join("calibrate")
+            .join(crate::study::file_name(&self.name))
     }
 }
 

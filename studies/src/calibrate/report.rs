@@ -441,17 +441,7 @@ pub fn material_table(cal: &Calibration, out: &Outcome) -> String {
     let p = &out.best_powder;
     let f = &cal.fidelity;
     let v = &out.fit.valley;
-    let name: String = cal
-        .name
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let name = crate::study::file_name(&cal.name);
     let mut s = String::new();
     let _ = writeln!(
         s,

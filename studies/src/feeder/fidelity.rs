@@ -166,6 +166,31 @@ impl Fidelity {
         (self.particle_diameter_m / Self::REFERENCE_DIAMETER_M).powf(self.cohesion_exponent)
     }
 
+    /// The engine's particle template for this size and shape at `density` (kg/m³); a
+    /// bi-sphere registers its clump template in `sim`.
+    pub fn particle_template(
+        &self,
+        sim: &mut feedtwin_core::Simulation,
+        density: f64,
+    ) -> feedtwin_core::ParticleTemplate {
+        let r = 0.5 * self.particle_diameter_m;
+        match self.shape {
+            ParticleShape::Sphere => feedtwin_core::ParticleTemplate::Sphere {
+                radius: r,
+                spread: 0.0,
+                density,
+            },
+            ParticleShape::Bisphere { spacing } => {
+                let t = sim.add_clump_template(feedtwin_core::clumps::ClumpTemplate::bisphere(
+                    r,
+                    spacing * self.particle_diameter_m,
+                    density,
+                ));
+                feedtwin_core::ParticleTemplate::Clump { template: t }
+            }
+        }
+    }
+
     /// Volume (m³) and equivalent radius of one particle.
     pub fn particle_volume_m3(&self) -> f64 {
         let r = 0.5 * self.particle_diameter_m;

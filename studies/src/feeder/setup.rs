@@ -5,9 +5,8 @@
 use super::fidelity::ParticleShape;
 use super::scenario::{Scenario, ScenarioError, Steps};
 use super::state::{Phase, State};
-use feedtwin_core::clumps::ClumpTemplate;
 use feedtwin_core::sdk::vec3;
-use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
+use feedtwin_core::{Aabb, BodyHandle, Factory, Simulation, SimulationBuilder};
 use feedtwin_geometry::{Assembly, Role, region};
 
 /// A fill that inserts nothing for this many tries in a row is refused.
@@ -63,21 +62,7 @@ pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, Scenari
         sim.add_sink(sink.clone());
     }
     let rho = s.powder.density_kg_m3;
-    let template = match f.shape {
-        ParticleShape::Sphere => ParticleTemplate::Sphere {
-            radius: r,
-            spread: 0.0,
-            density: rho,
-        },
-        ParticleShape::Bisphere { spacing } => {
-            let t = sim.add_clump_template(ClumpTemplate::bisphere(
-                r,
-                spacing * f.particle_diameter_m,
-                rho,
-            ));
-            ParticleTemplate::Clump { template: t }
-        }
-    };
+    let template = f.particle_template(&mut sim, rho);
     let factory_box = asm
         .region(region::FACTORY)
         .ok_or_else(|| setup(&format!("geometry `{}` has no factory region", asm.name)))?

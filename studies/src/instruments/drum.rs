@@ -29,7 +29,6 @@ use super::{Instrument, InstrumentError, Observables, Specimen};
 use crate::feeder::ParticleShape;
 use crate::study::checks::{Ctx, KeyTable, StudyError};
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
-use feedtwin_core::clumps::ClumpTemplate;
 use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
 use feedtwin_geometry::Assembly;
 use std::fmt::Write as _;
@@ -326,17 +325,7 @@ impl DrumTest {
             bodies.push(sim.add_body(part.body(species, 0.0))?);
         }
         let rho = s.powder.density_kg_m3;
-        let template = match f.shape {
-            ParticleShape::Sphere => ParticleTemplate::Sphere {
-                radius: 0.5 * d,
-                spread: 0.0,
-                density: rho,
-            },
-            ParticleShape::Bisphere { spacing } => {
-                let t = sim.add_clump_template(ClumpTemplate::bisphere(0.5 * d, spacing * d, rho));
-                ParticleTemplate::Clump { template: t }
-            }
-        };
+        let template = f.particle_template(&mut sim, rho);
         let target = (self.fill_fraction * asm.full_volume_m3 * f.solid_fraction()
             / f.particle_volume_m3())
         .round() as usize;

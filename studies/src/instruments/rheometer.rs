@@ -21,11 +21,9 @@
 //! over each `record_mm` of travel), written atomically when the run ends.
 
 use super::{Instrument, InstrumentError, Observables, Specimen};
-use crate::feeder::ParticleShape;
 use crate::study::StudyError;
 use crate::study::checks::{Ctx, KeyTable};
-use feedtwin_core::clumps::ClumpTemplate;
-use feedtwin_core::{BodyHandle, Factory, Motion, ParticleTemplate, Simulation, SimulationBuilder};
+use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
 use feedtwin_hoppers::rheometer as machine;
 use std::fmt::Write as _;
@@ -229,21 +227,7 @@ impl RheometerTest {
         let blade =
             blade.ok_or_else(|| InstrumentError::Setup("the rheometer has no blade".into()))?;
         let rho = sp.powder.density_kg_m3;
-        let template = match f.shape {
-            ParticleShape::Sphere => ParticleTemplate::Sphere {
-                radius: r,
-                spread: 0.0,
-                density: rho,
-            },
-            ParticleShape::Bisphere { spacing } => {
-                let t = sim.add_clump_template(ClumpTemplate::bisphere(
-                    r,
-                    spacing * f.particle_diameter_m,
-                    rho,
-                ));
-                ParticleTemplate::Clump { template: t }
-            }
-        };
+        let template = f.particle_template(&mut sim, rho);
         let rv = 0.5e-3 * self.vessel_diameter_mm;
         let bed = 1e-3 * self.bed_height_mm;
         let n = (std::f64::consts::PI * rv * rv * bed * f.solid_fraction() / f.particle_volume_m3())

@@ -71,18 +71,7 @@ impl InstrumentStudy {
 
     /// Default output directory: `results/<study name>`.
     pub fn default_out(&self) -> PathBuf {
-        let name: String = self
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        PathBuf::from("results").join(name)
+        PathBuf::from("results").join(crate::study::file_name(&self.name))
     }
 }
 
@@ -95,12 +84,7 @@ pub fn is_instrument_study(text: &str) -> bool {
 
 /// Loads and checks the instrument study at `path`.
 pub fn load_instrument_study(path: &Path) -> Result<InstrumentStudy, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
-        file: path.display().to_string(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the study file: {e}"),
-    })?;
+    let text = crate::study::read_study_file(path)?;
     parse_instrument_study(&text, &path.display().to_string())
 }
 

@@ -49,13 +49,17 @@ pub struct Study {
 
 /// Loads and checks the study file at `path`.
 pub fn load_study(path: &Path) -> Result<Study, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
+    parse_study(&read_study_file(path)?, &path.display().to_string())
+}
+
+/// The text of the study file at `path`, or why it cannot be read.
+pub fn read_study_file(path: &Path) -> Result<String, StudyError> {
+    std::fs::read_to_string(path).map_err(|e| StudyError {
         file: path.display().to_string(),
         line: 0,
         column: 0,
         message: format!("cannot read the study file: {e}"),
-    })?;
-    parse_study(&text, &path.display().to_string())
+    })
 }
 
 /// The embedded quick study.
@@ -258,7 +262,7 @@ impl Study {
 
     /// Default output directory: `results/<study name>`.
     pub fn default_out(&self) -> PathBuf {
-        PathBuf::from("results").join(sanitize(&self.name))
+        PathBuf::from("results").join(file_name(&self.name))
     }
 }
 
@@ -271,7 +275,7 @@ pub fn scenario_name(p: &Point, rep: usize) -> String {
         "s{}_r{}_{}{fill}_rep{rep}",
         num_label(p.screw_rpm),
         num_label(p.ratio),
-        sanitize(&p.material)
+        file_name(&p.material)
     )
 }
 
@@ -284,7 +288,9 @@ fn num_label(x: f64) -> String {
     }
 }
 
-fn sanitize(s: &str) -> String {
+/// `s` with every character but ASCII letters, digits, `-` and `_` replaced by `_`: a name
+/// safe as a file or directory name.
+pub fn file_name(s: &str) -> String {
     s.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
