@@ -253,7 +253,8 @@ fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) ->
     if !ok.is_empty() {
         let path = instrument_runner::write_table(&out_dir, &names, &ok)?;
         eprintln!("wrote {}", path.display());
-        print!("{}", instrument_runner::table(&names, &ok));
+        let cell = |name: &str, o: &_| study.instrument.cell(name, o);
+        print!("{}", instrument_runner::table(&names, &ok, &cell));
     }
     eprintln!(
         "study {} in {:.0} s",

@@ -15,6 +15,9 @@
 pub mod bed;
 pub mod discharge;
 pub mod drum;
+mod drum_records;
+pub mod drum_regime;
+pub mod drum_run;
 pub mod drum_surface;
 pub mod rheometer;
 pub mod runner;
@@ -63,6 +66,13 @@ pub trait Instrument: Send + Sync {
     fn check_particles(&self, particles: &Fidelity) -> Result<(), String> {
         let _ = particles;
         Ok(())
+    }
+    /// The text of observable `name` in a table of results where its number alone would
+    /// mislead (the name of a regime for its code; why a value is not reported where it is
+    /// NaN), or `None` to print the number.
+    fn cell(&self, name: &str, observables: &Observables) -> Option<String> {
+        let _ = (name, observables);
+        None
     }
 }
 

@@ -207,33 +207,75 @@ pub fn mean_sd(xs: &[f64]) -> (f64, f64) {
     (m, v.sqrt())
 }
 
-/// The observables `names` of `results` as a text table, a row per seed and a last row of
-/// mean ± sd over the seeds.
-pub fn table(names: &[String], results: &[SeedResult]) -> String {
-    let w = names.iter().map(|n| n.len().max(12)).collect::<Vec<_>>();
-    let mut s = format!("{:<10}", "seed");
-    for (n, w) in names.iter().zip(&w) {
-        s.push_str(&format!(" {n:>w$}"));
-    }
-    s.push('\n');
-    for r in results {
-        s.push_str(&format!("{:<10}", r.seed));
-        for (n, w) in names.iter().zip(&w) {
-            let v = r.observables.get(n).copied().unwrap_or(f64::NAN);
-            s.push_str(&format!(" {:>w$}", num(v)));
+/// The observables `names` of `results` as a text table: a row per observable, a column per
+/// seed and a last column of mean ± sd over the seeds. `cell(name, observables)` gives the
+/// text of a cell where the number alone would mislead ([`super::Instrument::cell`]); the
+/// last column then holds that text when every seed gives the same, else `mixed`.
+pub fn table(
+    names: &[String],
+    results: &[SeedResult],
+    cell: &dyn Fn(&str, &Observables) -> Option<String>,
+) -> String {
+    let rows: Vec<Vec<String>> = names
+        .iter()
+        .map(|n| {
+            let mut row = vec![n.clone()];
+            let texts: Vec<Option<String>> =
+                results.iter().map(|r| cell(n, &r.observables)).collect();
+            for (r, t) in results.iter().zip(&texts) {
+                let v = r.observables.get(n).copied().unwrap_or(f64::NAN);
+                row.push(t.clone().unwrap_or_else(|| num(v)));
+            }
+            let summary = if texts.iter().all(Option::is_some) && !texts.is_empty() {
+                if texts.iter().all(|t| *t == texts[0]) {
+                    texts[0].clone().unwrap_or_default()
+                } else {
+                    "mixed".into()
+                }
+            } else {
+                let xs: Vec<f64> = results
+                    .iter()
+                    .filter_map(|r| r.observables.get(n).copied())
+                    .collect();
+                let (m, sd) = mean_sd(&xs);
+                format!("{} ± {}", num(m), num(sd))
+            };
+            row.push(summary);
+            row
+        })
+        .collect();
+    let mut head = vec!["observable".to_string()];
+    head.extend(results.iter().map(|r| format!("seed {}", r.seed)));
+    head.push("mean ± sd".into());
+    let widths: Vec<usize> = (0..head.len())
+        .map(|k| {
+            rows.iter()
+                .map(|r| r[k].chars().count())
+                .chain(std::iter::once(head[k].chars().count()))
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let line = |cells: &[String]| {
+        let mut s = String::new();
+        for (k, (c, w)) in cells.iter().zip(&widths).enumerate() {
+            let pad = w - c.chars().count();
+            if k == 0 {
+                s.push_str(c);
+                s.push_str(&" ".repeat(pad));
+            } else {
+                s.push_str("  ");
+                s.push_str(&" ".repeat(pad));
+                s.push_str(c);
+            }
         }
         s.push('\n');
+        s
+    };
+    let mut s = line(&head);
+    for r in &rows {
+        s.push_str(&line(r));
     }
-    s.push_str(&format!("{:<10}", "mean ± sd"));
-    for (n, w) in names.iter().zip(&w) {
-        let xs: Vec<f64> = results
-            .iter()
-            .filter_map(|r| r.observables.get(n).copied())
-            .collect();
-        let (m, sd) = mean_sd(&xs);
-        s.push_str(&format!(" {:>w$}", format!("{} ± {}", num(m), num(sd))));
-    }
-    s.push('\n');
     s
 }
 
@@ -291,5 +333,39 @@ mod tests {
         // Σ (x − m)² = 5, over n − 1 = 3.
         assert!((sd - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
         assert_eq!(mean_sd(&[7.0]), (7.0, 0.0));
+    }
+
+    /// A row per observable and a column per seed; a cell the instrument names is its text,
+    /// and the summary is the common text or `mixed`.
+    #[test]
+    fn the_table_has_a_row_per_observable_and_the_instruments_texts() {
+        let seed = |seed: u64, a: f64, r: f64| SeedResult {
+            seed,
+            observables: [("a".to_string(), a), ("r".to_string(), r)].into(),
+            resumed: false,
+            wall_seconds: 0.0,
+        };
+        let cell = |n: &str, o: &Observables| (n == "r").then(|| format!("kind {}", o["r"]));
+        let t = table(
+            &["a".into(), "r".into()],
+            &[seed(1, 1.0, 2.0), seed(2, 3.0, 2.0)],
+            &cell,
+        );
+        // Cells are two or more spaces apart.
+        let cells = |line: &str| -> Vec<String> {
+            line.split("  ")
+                .map(str::trim)
+                .filter(|c| !c.is_empty())
+                .map(String::from)
+                .collect()
+        };
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 3, "{t}");
+        assert_eq!(cells(lines[0]), ["observable", "seed 1", "seed 2", "mean ± sd"]);
+        assert_eq!(cells(lines[1]), ["a", "1.0000", "3.0000", "2.0000 ± 1.4142"]);
+        assert_eq!(cells(lines[2]), ["r", "kind 2", "kind 2", "kind 2"]);
+        let t = table(&["r".into()], &[seed(1, 1.0, 2.0), seed(2, 3.0, 5.0)], &cell);
+        let last = t.lines().nth(1).unwrap();
+        assert_eq!(cells(last), ["r", "kind 2", "kind 5", "mixed"]);
     }
 }

@@ -9,6 +9,7 @@
 
 mod bed;
 mod contour_map;
+mod drum;
 mod feed_factor;
 mod lines;
 mod marching_squares;
@@ -17,6 +18,7 @@ mod xy;
 
 pub use bed::{BedViews, bed_views};
 pub use contour_map::{ContourMap, contour_map, contour_maps};
+pub use drum::{DrumLine, DrumPlot, distinct_colour, drum_profiles, time_colour};
 pub use feed_factor::{FeedFactorPlot, feed_factor};
 pub use marching_squares::{Segment, contour_segments};
 pub use time_series::{TimeSeriesPlot, time_series};

@@ -1,0 +1,630 @@
+//! The drum's procedure (module docs of [`super::drum`]): the engine with the drum's walls
+//! and the side walls' material, the fill at seeded random positions, the settling (a
+//! cohesive powder poured without cohesion and re-made at rest in the cohesive engine), and
+//! the rotation at each speed with one frame every `frame_interval_s`: each frame's solid
+//! fraction, interface, fitted line and bed motion ([`super::drum_surface`],
+//! [`super::drum_regime`]).
+
+use super::drum::DrumTest;
+use super::drum_regime::{self, FrameMotion, Moving, Regime, RegimeStats};
+use super::drum_surface::{self, Interface, Line, Projected};
+use super::{InstrumentError, Specimen};
+use crate::feeder::ParticleShape;
+use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
+use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
+use feedtwin_geometry::Assembly;
+use super::drum_records::mkdir;
+use std::path::Path;
+
+/// The engine of a drum test: the simulation, the drum's bodies, the particle count to fill.
+pub(crate) struct DrumSim {
+    /// The engine, walls added, no particle yet.
+    pub sim: Simulation,
+    /// The shell and side walls.
+    pub bodies: Vec<BodyHandle>,
+    /// The machine.
+    pub asm: Assembly,
+    /// Particles (clumps or spheres) of the fill.
+    pub target: usize,
+    /// What the fill inserts.
+    pub template: ParticleTemplate,
+}
+
+impl DrumTest {
+    /// The material table: the specimen's (powder 0, wall 1), with a side-wall species 2 when
+    /// a `side_wall_*` key is given.
+    fn table(&self, s: &Specimen, cohesion: bool) -> Result<MaterialTable, InstrumentError> {
+        let mut t = self.cohesive_table(s)?;
+        if !cohesion {
+            for i in 0..t.len() {
+                for j in i..t.len() {
+                    let without = Interaction {
+                        surface_energy: 0.0,
+                        ..*t.interaction(i, j)
+                    };
+                    t.set(i, j, without)
+                        .map_err(|e| InstrumentError::Setup(e.to_string()))?;
+                }
+            }
+        }
+        Ok(t)
+    }
+
+    fn cohesive_table(&self, s: &Specimen) -> Result<MaterialTable, InstrumentError> {
+        let base = s
+            .powder
+            .table(&s.particles)
+            .map_err(InstrumentError::Setup)?;
+        if self.side_wall.is_default() {
+            return Ok(base);
+        }
+        let sw = &self.side_wall;
+        let pw = *base.interaction(0, 1);
+        let side = Interaction {
+            restitution: sw.restitution.unwrap_or(pw.restitution),
+            sliding_friction: sw.sliding_friction.unwrap_or(pw.sliding_friction),
+            rolling_friction: sw.rolling_friction.unwrap_or(pw.rolling_friction),
+            surface_energy: sw
+                .surface_energy_j_m2
+                .map_or(pw.surface_energy, |g| g * s.particles.cohesion_scale()),
+            ..pw
+        };
+        let sp = base.species();
+        let glass = Species {
+            name: "side_wall".into(),
+            ..sp[1].clone()
+        };
+        let pp = *base.interaction(0, 0);
+        MaterialTable::new(
+            vec![sp[0].clone(), sp[1].clone(), glass],
+            vec![pp, pw, side, pw, pw, pw, side, pw, pw],
+        )
+        .map_err(|e| InstrumentError::Setup(e.to_string()))
+    }
+
+    /// The engine with the drum's walls, before any particle; without `cohesion` every
+    /// surface energy of the table is zero (the bed is prepared so).
+    pub(crate) fn build(&self, s: &Specimen, cohesion: bool) -> Result<DrumSim, InstrumentError> {
+        let f = &s.particles;
+        let d = f.particle_diameter_m;
+        let asm = self.machine()?;
+        let (r, l) = (0.5e-3 * self.drum_diameter_mm, 1e-3 * self.drum_length_mm);
+        let extent = match f.shape {
+            ParticleShape::Sphere => d,
+            ParticleShape::Bisphere { spacing } => d * (1.0 + spacing),
+        };
+        if l < 2.0 * extent || 2.0 * r < 10.0 * extent {
+            return Err(InstrumentError::Setup(format!(
+                "particles of {:.2} mm need a drum at least 10 particles across and 2 wide; \
+                 this one is {} × {} mm",
+                extent * 1e3,
+                self.drum_diameter_mm,
+                self.drum_length_mm
+            )));
+        }
+        let table = self.table(s, cohesion)?;
+        let custom_side = table.len() > 2;
+        let law = s
+            .powder
+            .law(&table, f)
+            .map_err(|e| InstrumentError::Setup(format!("law `{}`: {e}", s.powder.law)))?;
+        let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
+            .skin(0.2 * d)
+            .threads(s.threads.max(1))
+            .build()?;
+        let mut bodies = Vec::new();
+        for part in &asm.parts {
+            let side = part.name != feedtwin_hoppers::DRUM_SHELL;
+            let species = if side && custom_side { 2 } else { 1 };
+            bodies.push(sim.add_body(part.body(species, 0.0))?);
+        }
+        let rho = s.powder.density_kg_m3;
+        let template = f.particle_template(&mut sim, rho);
+        let target = (self.fill_fraction * asm.full_volume_m3 * f.solid_fraction()
+            / f.particle_volume_m3())
+        .round() as usize;
+        let spheres = match f.shape {
+            ParticleShape::Sphere => target,
+            ParticleShape::Bisphere { .. } => 2 * target,
+        };
+        if spheres > f.max_particles {
+            return Err(InstrumentError::Setup(format!(
+                "the fill needs {spheres} spheres, above max_particles = {}",
+                f.max_particles
+            )));
+        }
+        sim.reserve(spheres);
+        Ok(DrumSim {
+            sim,
+            bodies,
+            asm,
+            target,
+            template,
+        })
+    }
+
+}
+
+/// The steps of `t` seconds at time step `dt`, at least one.
+fn steps(t: f64, dt: f64) -> u64 {
+    ((t / dt).round() as u64).max(1)
+}
+
+/// Simulated time of one fill round: inserted particles fall clear of the insertion box.
+const FILL_ROUND_S: f64 = 0.02;
+/// Fill rounds in a row that insert nothing before the fill is refused.
+const MAX_STALLS: u32 = 50;
+/// Interval of the settling criterion's checks (s).
+const SETTLE_CHECK_S: f64 = 0.01;
+
+/// Fills the drum to its target at seeded random positions, in rounds.
+fn fill(m: &mut DrumSim, seed: u64) -> Result<(), InstrumentError> {
+    let (r, l) = (
+        0.5e-3 * m.asm.dims.get("drum_diameter_mm"),
+        1e-3 * m.asm.dims.get("drum_length_mm"),
+    );
+    // The largest box centred in the cross-section leaves a margin to the shell for the
+    // particles' radius; the side walls bound it along the axis.
+    let h = 0.7 * r;
+    let region = Aabb::new([-h, -0.5 * l, -h], [h, 0.5 * l, h]);
+    let mut factory = Factory::new(region, m.template.clone(), 0, seed);
+    factory.gap = 0.02 * l.min(r);
+    let dt = m.sim.dt();
+    m.sim.check_time_step()?;
+    let mut inserted = 0;
+    let mut stalls = 0;
+    while inserted < m.target {
+        let got = factory.insert(&mut m.sim, m.target - inserted, |_| 0)?;
+        inserted += got;
+        stalls = if got == 0 { stalls + 1 } else { 0 };
+        if stalls > MAX_STALLS {
+            return Err(InstrumentError::Setup(format!(
+                "the drum took {inserted} of {} particles; lower fill_fraction",
+                m.target
+            )));
+        }
+        m.sim.run(steps(FILL_ROUND_S, dt))?;
+    }
+    Ok(())
+}
+
+/// Runs until the mean kinetic energy per particle is below `limit` J; returns the time
+/// taken (s).
+fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> Result<f64, InstrumentError> {
+    let t0 = sim.time();
+    let chunk = steps(SETTLE_CHECK_S, sim.dt());
+    loop {
+        sim.run(chunk)?;
+        let ke = sim.kinetic_energy() / n as f64;
+        if ke < limit && sim.time() - t0 >= 5.0 * SETTLE_CHECK_S {
+            return Ok(sim.time() - t0);
+        }
+        if sim.time() - t0 > max_s {
+            return Err(InstrumentError::Setup(format!(
+                "the bed did not settle in settle_max_s = {max_s} s: mean kinetic energy \
+                 {ke:.3e} J per particle, the criterion {limit:.3e} J"
+            )));
+        }
+    }
+}
+
+/// The particles of `from` (its free spheres and its clumps, in id order) at rest in `to`,
+/// whose clump templates are registered in the same order.
+fn transfer(from: &Simulation, to: &mut Simulation) -> Result<(), InstrumentError> {
+    let p = from.particles();
+    let mut rows: Vec<usize> = (0..p.len())
+        .filter(|&i| p.alive[i] != 0 && p.clump[i] == feedtwin_core::particles::NO_CLUMP)
+        .collect();
+    rows.sort_by_key(|&i| p.id[i]);
+    for i in rows {
+        let rho = p.own_mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
+        to.add_sphere(&feedtwin_core::SphereSpec::at_rest(
+            p.x[i],
+            p.radius[i],
+            rho,
+            p.species[i],
+        ))?;
+    }
+    for c in from.clumps().clumps.iter().filter(|c| !c.removed) {
+        let frame = from.clump_template(0).1.frame;
+        to.add_clump(0, c.x, c.q * frame, [0.0; 3], [0.0; 3], 0, 0)?;
+    }
+    Ok(())
+}
+
+/// The alive spheres in particle-id order (so every sum over them is taken in the same order
+/// on any thread count).
+fn alive_by_id(sim: &Simulation) -> Vec<usize> {
+    let p = sim.particles();
+    let mut rows: Vec<usize> = (0..p.len()).filter(|&i| p.alive[i] != 0).collect();
+    rows.sort_by_key(|&i| p.id[i]);
+    rows
+}
+
+/// The alive spheres of density `rho` projected on the x–z plane, in particle-id order; a
+/// sphere's volume is its mass share over the density, which for a clump's sphere leaves out
+/// the lens it shares.
+pub(crate) fn project(sim: &Simulation, rho: f64) -> Vec<Projected> {
+    let p = sim.particles();
+    alive_by_id(sim)
+        .iter()
+        .map(|&i| (p.x[i][0], p.x[i][2], p.own_mass[i] / rho))
+        .collect()
+}
+
+/// The alive spheres with their velocities and masses in the x–z plane, in particle-id order.
+fn moving(sim: &Simulation) -> Vec<Moving> {
+    let p = sim.particles();
+    alive_by_id(sim)
+        .iter()
+        .map(|&i| Moving {
+            x: p.x[i][0],
+            z: p.x[i][2],
+            vx: p.v[i][0],
+            vz: p.v[i][2],
+            mass: p.own_mass[i],
+        })
+        .collect()
+}
+
+/// What one speed's record gives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedRecord {
+    /// The speed (rpm).
+    pub rpm: f64,
+    /// Frame times (s, from the start of the record).
+    pub times: Vec<f64>,
+    /// Each frame's interface.
+    pub frames: Vec<Interface>,
+    /// Each frame's line fitted over the middle of its interface (`None` where there is none).
+    pub fits: Vec<Option<Line>>,
+    /// Each frame's bed motion.
+    pub motions: Vec<FrameMotion>,
+}
+
+/// A speed's regime and surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedSummary {
+    /// The regime.
+    pub regime: Regime,
+    /// What it was read from.
+    pub stats: RegimeStats,
+    /// Mean and sample sd over frames of the fitted surface angle (degrees; frames without a
+    /// fit left out), whatever the regime.
+    pub angle: (f64, f64),
+    /// The mean of the frames' fitted lines, the cohesive index's reference.
+    pub mean_line: Option<Line>,
+    /// The cohesive index (m) and the probes it averages, whatever the regime.
+    pub cohesive_index: Option<(f64, usize)>,
+}
+
+impl SpeedRecord {
+    /// Each frame's flowing angle (degrees; NaN where none was fitted).
+    pub fn angles(&self) -> Vec<f64> {
+        self.fits
+            .iter()
+            .map(|f| f.map_or(f64::NAN, |l| l.angle_deg()))
+            .collect()
+    }
+
+    /// The regime, the surface angle and the cohesive index, with probes `spacing` (m) apart
+    /// inside the radius `reach` (m).
+    pub fn summary(&self, spacing: f64, reach: f64) -> SpeedSummary {
+        let omega = self.rpm * std::f64::consts::TAU / 60.0;
+        let angles = self.angles();
+        let (regime, stats) = drum_regime::classify(&self.motions, &self.times, &angles, omega);
+        let ok: Vec<f64> = angles.iter().copied().filter(|a| a.is_finite()).collect();
+        let lines: Vec<Line> = self.fits.iter().flatten().copied().collect();
+        let mean_line = drum_surface::mean_line(&lines);
+        let cohesive_index = mean_line
+            .and_then(|l| drum_surface::cohesive_index(&self.frames, &l, spacing, reach));
+        SpeedSummary {
+            regime,
+            stats,
+            angle: drum_surface::mean_sd(&ok),
+            mean_line,
+            cohesive_index,
+        }
+    }
+}
+
+/// The end of a drum run.
+pub struct RunEnd {
+    /// Each speed's record, in the order run.
+    pub records: Vec<SpeedRecord>,
+    /// Particles (clumps or spheres) in the drum.
+    pub particles: usize,
+    /// Time spent settling (s), both settlings of a cohesive powder.
+    pub settle_s: f64,
+    /// Simulated time of the whole run, the cohesionless preparation included (s).
+    pub simulated_s: f64,
+    /// The engine at the end.
+    pub sim: Simulation,
+}
+impl DrumTest {
+    /// The procedure (module docs). Writes a VTK snapshot at each speed's last frame under
+    /// `out`.
+    pub fn run(
+        &self,
+        s: &Specimen,
+        out: &Path,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<RunEnd, InstrumentError> {
+        let mut m = self.build(s, true)?;
+        let dt = m.sim.dt();
+        let rev_s = |rpm: f64| 60.0 / rpm;
+        let total: f64 = self
+            .rpm
+            .iter()
+            .map(|&w| (self.transient_rev + self.record_rev) * rev_s(w))
+            .sum();
+        let f = &s.particles;
+        let mass = f.particle_volume_m3() * s.powder.density_kg_m3;
+        let limit = self.settle_ke * mass * 9.81 * f.particle_diameter_m;
+        let t = m.sim.materials();
+        let cohesive =
+            (0..t.len()).any(|i| (0..t.len()).any(|j| t.interaction(i, j).surface_energy > 0.0));
+        let mut settle_s = 0.0;
+        let mut prep_s = 0.0;
+        if cohesive {
+            // Particles that stick on first contact would build a loose deposit that fills
+            // the drum: the bed is poured and settled without cohesion, then re-made at rest
+            // in the cohesive engine, where it settles again.
+            let mut prep = self.build(s, false)?;
+            fill(&mut prep, s.seed)?;
+            settle_s += settle(&mut prep.sim, prep.target, limit, self.settle_max_s)?;
+            transfer(&prep.sim, &mut m.sim)?;
+            prep_s = prep.sim.time();
+        } else {
+            fill(&mut m, s.seed)?;
+        }
+        progress(0.05);
+        m.sim.check_time_step()?;
+        settle_s += settle(&mut m.sim, m.target, limit, self.settle_max_s)?;
+        progress(0.1);
+        let grid = self.grid(s);
+        let u_star = drum_regime::FLOW_SPEED * (9.81 * f.particle_diameter_m).sqrt();
+        let mut done = 0.0;
+        let mut records = Vec::new();
+        mkdir(out)?;
+        for &rpm in &self.rpm {
+            let omega = rpm * std::f64::consts::TAU / 60.0;
+            for &h in &m.bodies {
+                m.sim.set_body_speed(h, omega);
+            }
+            m.sim.run(steps(self.transient_rev * rev_s(rpm), dt))?;
+            done += self.transient_rev * rev_s(rpm);
+            progress(0.1 + 0.9 * done / total);
+            let n = self.frames_at(rpm);
+            let every = steps(self.frame_interval_s, dt);
+            let t0 = m.sim.time();
+            let mut rec = SpeedRecord {
+                rpm,
+                times: Vec::with_capacity(n),
+                frames: Vec::with_capacity(n),
+                fits: Vec::with_capacity(n),
+                motions: Vec::with_capacity(n),
+            };
+            for j in 0..n {
+                if j > 0 {
+                    m.sim.run(every)?;
+                }
+                let field = grid.field(&project(&m.sim, s.powder.density_kg_m3));
+                let iface = grid.interface(&field);
+                let dilute = |x: f64, z: f64| field.at(x, z) < 0.25 * field.bulk;
+                let motion = drum_regime::frame_motion(&moving(&m.sim), omega, u_star, dilute);
+                rec.times.push(m.sim.time() - t0);
+                rec.fits.push(drum_surface::fit(&iface, self.fit_fraction));
+                rec.motions.push(motion);
+                rec.frames.push(iface);
+            }
+            done += self.record_rev * rev_s(rpm);
+            progress(0.1 + 0.9 * done / total);
+            let vtk = out.join(format!("drum_{rpm}rpm.vtk"));
+            feedtwin_core::io::vtk::write_particles(&m.sim, &vtk)?;
+            records.push(rec);
+        }
+        Ok(RunEnd {
+            records,
+            particles: m.target,
+            settle_s,
+            simulated_s: prep_s + m.sim.time(),
+            sim: m.sim,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::feeder::{Fidelity, Powder};
+    use crate::instruments::{Instrument, Observables};
+
+    /// 4 mm spheres (the `quick` stiffness, the time step at the same share of the Rayleigh
+    /// time as its 3 mm) of the median powder with rolling friction `rolling` and surface
+    /// energy `gamma` between particles (J/m² at 1 mm); the walls (sliding friction 0.4,
+    fn specimen(name: &str, rolling: f64, gamma: f64, threads: usize) -> Specimen {
+        let mut particles = Fidelity::preset("quick").unwrap();
+        particles.particle_diameter_m = 4e-3;
+        particles.dt_s = 3.3e-5;
+        let mut powder = Powder::median(name, gamma);
+        powder.particle.rolling_friction = rolling;
+        powder.wall.surface_energy_j_m2 = 0.0;
+        Specimen {
+            powder,
+            particles,
+            seed: 5,
+            threads,
+        }
+    }
+
+    /// The drum's bodies turn as a rigid drum: at ω about +y the shell's surface at the
+    /// bottom of the rim, (0, 0, −R), moves at ω R towards −x (ω ŷ × (−R ẑ) = −ω R x̂), the
+    /// side walls' surface at (R/2, ±L/2, 0) at ω R/2 downwards, and after n steps every
+    /// body has turned by ω n dt.
+    #[test]
+    fn the_drum_turns_at_its_speed() {
+        let t = DrumTest::default();
+        let s = specimen("free", 0.1, 0.0, 1);
+        let mut m = t.build(&s, true).unwrap();
+        assert_eq!(m.bodies.len(), 3);
+        let omega = 30.0 * std::f64::consts::TAU / 60.0;
+        for &h in &m.bodies {
+            m.sim.set_body_speed(h, omega);
+        }
+        let (r, l) = (0.042, 0.02);
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-12);
+        let b = m.sim.bodies();
+        let shell = &b[m.bodies[0].0 as usize];
+        assert!(close(
+            shell.surface_velocity([0.0, 0.0, -r]),
+            [-omega * r, 0.0, 0.0]
+        ));
+        for (k, y) in [(1, -0.5 * l), (2, 0.5 * l)] {
+            let side = &b[m.bodies[k].0 as usize];
+            assert!(close(
+                side.surface_velocity([0.5 * r, y, 0.0]),
+                [0.0, 0.0, -0.5 * omega * r]
+            ));
+        }
+        let n = 200;
+        m.sim.run(n).unwrap();
+        let turned = omega * n as f64 * m.sim.dt();
+        for &h in &m.bodies {
+            let a = m.sim.bodies()[h.0 as usize].angle;
+            assert!((a - turned).abs() < 1e-12 * turned, "{a} vs {turned}");
+        }
+        // A specimen whose particles cannot fit across the drum's width is refused.
+        let narrow = DrumTest {
+            drum_length_mm: 6.0,
+            ..DrumTest::default()
+        };
+        assert!(narrow.build(&s, true).is_err());
+    }
+
+    /// 30 rpm, a quarter revolution of transient, half a revolution recorded at 20 frames
+    /// per second: 20 frames.
+    fn quick_test() -> DrumTest {
+        DrumTest {
+            rpm: vec![30.0],
+            transient_rev: 0.25,
+            record_rev: 0.5,
+            frame_interval_s: 0.05,
+            ..DrumTest::default()
+        }
+    }
+
+    fn out_dir(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("feedtwin-drum-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    /// Runs `t` on each specimen on its own thread; returns the observables in order.
+    fn run_all(t: &DrumTest, specimens: &[Specimen]) -> Vec<Observables> {
+        std::thread::scope(|sc| {
+            let handles: Vec<_> = specimens
+                .iter()
+                .map(|s| {
+                    sc.spawn(move || {
+                        let dir = out_dir(&format!("{}-{}", s.powder.name, s.threads));
+                        let clock = std::time::Instant::now();
+                        let o = t.measure(s, &dir, &mut |_| {}).unwrap();
+                        println!(
+                            "{} on {} thread(s): {:.1} s wall, {o:?}",
+                            s.powder.name,
+                            s.threads,
+                            clock.elapsed().as_secs_f64()
+                        );
+                        for f in [
+                            "drum_interfaces.csv",
+                            "drum_observables.csv",
+                            "drum_walls.vtk",
+                        ] {
+                            assert!(dir.join(f).is_file(), "{f}");
+                        }
+                        o
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        })
+    }
+
+    fn angle(o: &Observables) -> (f64, f64) {
+        (
+            o["flowing_angle_deg@30rpm"],
+            o["flowing_angle_sd_deg@30rpm"],
+        )
+    }
+
+    /// A real drum run at 30 rpm in the 84 × 20 mm cell half full of 4 mm spheres (959 of
+    /// them), a cohesionless powder (sliding friction 0.5, rolling friction 0.02) against the
+    /// same with a surface energy of 0.005 J/m² at 1 mm between particles (0.08 J/m² at 4 mm
+    /// by the Bond rule, a granular Bond number F_pull-off / m g of 0.75). Cohesion raises the
+    /// flowing angle of a drum and the fluctuations of its surface, the cohesive index
+    /// (Lumay et al. 2012): the cohesive angle must exceed the cohesionless one by more than
+    /// the larger frame-to-frame deviation, and its cohesive index must be the larger.
+    /// Measured (2026-12-20): 42.7 ± 2.2° and cohesive index 1.79 mm without cohesion,
+    /// 48.6 ± 5.0° and 3.96 mm with it.
+    #[test]
+    fn flowing_angle_and_cohesive_index_rise_with_cohesion() {
+        let t = quick_test();
+        let o = run_all(
+            &t,
+            &[
+                specimen("free", 0.02, 0.0, 1),
+                specimen("cohesive", 0.02, COHESIVE_GAMMA, 1),
+            ],
+        );
+        let ((a0, s0), (a1, s1)) = (angle(&o[0]), angle(&o[1]));
+        assert_eq!(o[0]["frames@30rpm"], 20.0);
+        assert_eq!(o[0]["particles"], 959.0);
+        assert!(a1 - a0 > s0.max(s1), "{a1} ± {s1} vs {a0} ± {s0}");
+        let ci = |o: &Observables| o["cohesive_index_mm@30rpm"];
+        assert!(ci(&o[1]) > ci(&o[0]), "{} vs {}", ci(&o[1]), ci(&o[0]));
+    }
+
+    /// The same specimen and seed give the same observables on one and two threads, through
+    /// the cohesionless preparation, the transfer and the rotation (a short record of a
+    /// cohesive powder: 4 frames).
+    #[test]
+    fn the_drum_gives_the_same_result_on_any_thread_count() {
+        let t = DrumTest {
+            transient_rev: 0.05,
+            record_rev: 0.1,
+            ..quick_test()
+        };
+        let o = run_all(
+            &t,
+            &[
+                specimen("cohesive", 0.02, COHESIVE_GAMMA, 1),
+                specimen("cohesive", 0.02, COHESIVE_GAMMA, 2),
+            ],
+        );
+        assert_eq!(o[0]["frames@30rpm"], 4.0);
+        assert_eq!(o[0], o[1]);
+    }
+
+    /// Rolling resistance raises the flowing angle of a rolling bed (Zhou et al. 2002,
+    /// Powder Technol. 125, 45, for heaps; Yang et al. 2003, Powder Technol. 130, 138, in DEM
+    /// drums): the cohesionless powder of
+    /// [`flowing_angle_and_cohesive_index_rise_with_cohesion`] at rolling friction 0.02, 0.1
+    /// and 0.3; the means must rise in that order and 0.3 exceed 0.02 by more than the larger
+    /// frame-to-frame deviation.
+    #[test]
+    #[ignore = "3 runs in parallel, about 2 min on 2 loaded cores; 2026-12-20: 42.7 ± 2.2°, 48.3 ± 2.7°, \
+                50.0 ± 4.6° at rolling friction 0.02, 0.1, 0.3"]
+    fn flowing_angle_rises_with_rolling_friction() {
+        let t = quick_test();
+        let o = run_all(
+            &t,
+            &[0.02, 0.1, 0.3].map(|mr| specimen(&format!("rolling{mr}"), mr, 0.0, 1)),
+        );
+        let a: Vec<(f64, f64)> = o.iter().map(angle).collect();
+        assert!(a[0].0 < a[1].0 && a[1].0 < a[2].0, "{a:?}");
+        assert!(a[2].0 - a[0].0 > a[0].1.max(a[2].1), "{a:?}");
+    }
+
+    const COHESIVE_GAMMA: f64 = 0.005;
+}
