@@ -1,6 +1,9 @@
-//! The machines a study file and `studies geometry` can name: the Brabender feeder and every
-//! vessel of the hoppers crate, each by its builder's name, with its dimension overrides
-//! checked, built into an [`Assembly`]; and the facts a run reads from a built machine.
+//! The machines a study file and `studies geometry` can name: the Brabender feeder and the
+//! hoppers crate's vessels a feeder study can run ([`names`]), and the instruments' vessels
+//! ([`instrument_names`]: the rotating drum and the rheometer, which `studies geometry`
+//! shows but a feeder study refuses; an instrument study names its instrument by kind), each
+//! by its builder's name, with its dimension overrides checked, built into an [`Assembly`];
+//! and the facts a run reads from a built machine.
 
 use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Role};
 use serde::{Deserialize, Serialize};
@@ -23,10 +26,26 @@ pub struct GeometrySpec {
 #[derive(Debug, thiserror::Error)]
 pub enum MachineError {
     /// No builder has that name.
-    #[error("unknown geometry `{name}` (allowed: {})", names().join(", "))]
+    #[error(
+        "unknown geometry `{name}` (allowed: {}; instrument vessels: {})",
+        names().join(", "),
+        instrument_names().join(", ")
+    )]
     Unknown {
         /// The name given.
         name: String,
+    },
+    /// The machine is an instrument's vessel, not a feeder.
+    #[error(
+        "`{name}` is an instrument's vessel, not a feeder (feeders: {}); run it as an \
+         instrument study (`[instrument] kind = \"{kind}\"`, studies/INSTRUMENTS.md)",
+        names().join(", ")
+    )]
+    Instrument {
+        /// The name given.
+        name: String,
+        /// The instrument kind that runs it.
+        kind: &'static str,
     },
     /// The builder refused the dimensions or the options.
     #[error("{message}")]
@@ -53,11 +72,29 @@ impl From<GeometryError> for MachineError {
     }
 }
 
-/// The names of every machine, the Brabender first, then the vessels in their crate's order.
+/// The instruments' vessels with the instrument kind that runs each.
+const INSTRUMENT_VESSELS: &[(&str, &str)] = &[
+    ("drum", "drum"),
+    (feedtwin_hoppers::rheometer::NAME, "rheometer"),
+];
+
+/// The machines a feeder study can name: the Brabender first, then the hoppers crate's
+/// vessels in its order, without the instruments' vessels.
 pub fn names() -> Vec<&'static str> {
     std::iter::once(feedtwin_brabender::NAME)
-        .chain(feedtwin_hoppers::NAMES.iter().copied())
+        .chain(
+            feedtwin_hoppers::NAMES
+                .iter()
+                .copied()
+                .filter(|n| !instrument_names().contains(n)),
+        )
         .collect()
+}
+
+/// The instruments' vessels (the rotating drum, the rheometer's vessel), which
+/// `studies geometry` shows and builds but a feeder study refuses.
+pub fn instrument_names() -> Vec<&'static str> {
+    INSTRUMENT_VESSELS.iter().map(|v| v.0).collect()
 }
 
 fn is_brabender(name: &str) -> bool {
@@ -90,8 +127,15 @@ fn dims_of(spec: &GeometrySpec) -> Result<Dimensions, MachineError> {
     Ok(d)
 }
 
-/// Checks the name, the options and the overrides without building meshes.
+/// Checks a feeder study's machine: the name (an instrument's vessel is refused), the options
+/// and the overrides, without building meshes.
 pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
+    if let Some(&(name, kind)) = INSTRUMENT_VESSELS.iter().find(|v| v.0 == spec.name) {
+        return Err(MachineError::Instrument {
+            name: name.into(),
+            kind,
+        });
+    }
     dims_of(spec).map(|_| ())
 }
 
@@ -155,27 +199,38 @@ mod tests {
         }
     }
 
+    /// The feeder machines are the Brabender and the hoppers crate's vessels but the
+    /// instruments'; every one checks. The drum and the rheometer are refused as feeders
+    /// with the instrument kind that runs them, and still build for `studies geometry`.
     #[test]
     fn every_machine_is_named_and_checks() {
         let all = names();
-        assert_eq!(all[0], "brabender");
-        for name in [
-            "cylindrical-bin",
-            "conical-hopper",
-            "slot-bin",
-            "wedge-screw",
-            "drum",
-        ] {
-            assert!(all.contains(&name), "{name} in {all:?}");
-        }
+        assert_eq!(
+            all,
+            [
+                "brabender",
+                "cylindrical-bin",
+                "conical-hopper",
+                "slot-bin",
+                "wedge-screw"
+            ]
+        );
+        assert_eq!(instrument_names(), ["drum", "rheometer"]);
         for name in &all {
             check(&spec(name, &[])).unwrap();
         }
         let e = check(&spec("hopper", &[])).unwrap_err().to_string();
         assert!(e.contains("allowed: brabender, cylindrical-bin"), "{e}");
-        let e = check(&GeometrySpec {
+        assert!(e.contains("instrument vessels: drum, rheometer"), "{e}");
+        for (name, kind) in [("drum", "drum"), ("rheometer", "rheometer")] {
+            let e = check(&spec(name, &[])).unwrap_err().to_string();
+            assert!(e.contains("not a feeder"), "{e}");
+            assert!(e.contains(&format!("kind = \"{kind}\"")), "{e}");
+            build_unsized(&spec(name, &[])).unwrap();
+        }
+        let e = build_unsized(&GeometrySpec {
             simplified: true,
-            ..spec("drum", &[])
+            ..spec("cylindrical-bin", &[])
         })
         .unwrap_err();
         assert!(e.to_string().contains("brabender geometry only"), "{e}");

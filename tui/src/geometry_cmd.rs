@@ -15,8 +15,8 @@ use std::path::{Path, PathBuf};
 /// The machine a geometry subcommand builds.
 #[derive(clap::Args)]
 pub struct MachineArgs {
-    /// Geometry: one of the machines a study can name (the Brabender feeder or a vessel; an
-    /// unknown name lists them).
+    /// Geometry: a feeder machine a study can name (the Brabender feeder or a vessel) or an
+    /// instrument's vessel (drum, rheometer); an unknown name lists both.
     name: String,
     /// Override a dimension, e.g. `--set screw_pitch_mm=25` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]

@@ -355,7 +355,11 @@ mod tests {
         assert_eq!(d.side_wall.sliding_friction, Some(0.2));
         assert_eq!(d.drum_diameter_mm, 84.0);
         let names = d.observable_names();
-        for n in ["regime@10rpm", "flowing_angle_deg@30rpm", "bed_rotation@30rpm"] {
+        for n in [
+            "regime@10rpm",
+            "flowing_angle_deg@30rpm",
+            "bed_rotation@30rpm",
+        ] {
             assert!(names.contains(&n.to_string()), "{n} in {names:?}");
         }
         assert_eq!(names.len(), 2 * PER_SPEED.len() + 3);

@@ -110,7 +110,14 @@ pub(crate) fn write_records(
     feedtwin_core::io::vtk::write_walls(sim, &out.join("drum_walls.vtk"))?;
     let r = 0.5e-3 * t.drum_diameter_mm;
     for (rec, sum) in records {
-        speed_figure(t, s, r, rec, sum, &out.join(format!("drum_{}rpm.png", rec.rpm)))?;
+        speed_figure(
+            t,
+            s,
+            r,
+            rec,
+            sum,
+            &out.join(format!("drum_{}rpm.png", rec.rpm)),
+        )?;
     }
     speeds_figure(s, r, records, &out.join("drum_speeds.png"))
 }

@@ -174,9 +174,9 @@ impl Regime {
     pub fn why_not(self) -> Option<&'static str> {
         match self {
             Regime::Rolling | Regime::Slumping => None,
-            Regime::BlockRotation => {
-                Some("the bed turns with the drum without a flowing layer; its surface angle turns with it")
-            }
+            Regime::BlockRotation => Some(
+                "the bed turns with the drum without a flowing layer; its surface angle turns with it",
+            ),
             Regime::Cataracting => Some("particles fly off the bed; the surface is not a line"),
             Regime::Slipping => Some("the bed slides on the wall without flowing"),
         }

@@ -6,6 +6,7 @@
 //! [`super::drum_regime`]).
 
 use super::drum::DrumTest;
+use super::drum_records::mkdir;
 use super::drum_regime::{self, FrameMotion, Moving, Regime, RegimeStats};
 use super::drum_surface::{self, Interface, Line, Projected};
 use super::{InstrumentError, Specimen};
@@ -13,7 +14,6 @@ use crate::feeder::ParticleShape;
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
 use feedtwin_geometry::Assembly;
-use super::drum_records::mkdir;
 use std::path::Path;
 
 /// The engine of a drum test: the simulation, the drum's bodies, the particle count to fill.
@@ -142,7 +142,6 @@ impl DrumTest {
             template,
         })
     }
-
 }
 
 /// The steps of `t` seconds at time step `dt`, at least one.
@@ -316,8 +315,8 @@ impl SpeedRecord {
         let ok: Vec<f64> = angles.iter().copied().filter(|a| a.is_finite()).collect();
         let lines: Vec<Line> = self.fits.iter().flatten().copied().collect();
         let mean_line = drum_surface::mean_line(&lines);
-        let cohesive_index = mean_line
-            .and_then(|l| drum_surface::cohesive_index(&self.frames, &l, spacing, reach));
+        let cohesive_index =
+            mean_line.and_then(|l| drum_surface::cohesive_index(&self.frames, &l, spacing, reach));
         SpeedSummary {
             regime,
             stats,

@@ -158,10 +158,11 @@ impl SurfaceGrid {
             return Interface::default();
         }
         let inner = self.radius_m - self.wall_layer_m;
-        let segs: Vec<[(f64, f64); 2]> = crate::plot::contour_segments(&field.grid, 0.5 * field.bulk)
-            .into_iter()
-            .filter(|s| s.iter().all(|p| p.0.hypot(p.1) <= inner) && s[0] != s[1])
-            .collect();
+        let segs: Vec<[(f64, f64); 2]> =
+            crate::plot::contour_segments(&field.grid, 0.5 * field.bulk)
+                .into_iter()
+                .filter(|s| s.iter().all(|p| p.0.hypot(p.1) <= inner) && s[0] != s[1])
+                .collect();
         let Some(mut line) = chains(&segs)
             .into_iter()
             .max_by(|a, b| length(a).total_cmp(&length(b)))
@@ -231,7 +232,11 @@ fn chains(segs: &[[(f64, f64); 2]]) -> Vec<Vec<(f64, f64)>> {
         let mut line = vec![segs[start][0], segs[start][1]];
         for forward in [true, false] {
             loop {
-                let end = if forward { line[line.len() - 1] } else { line[0] };
+                let end = if forward {
+                    line[line.len() - 1]
+                } else {
+                    line[0]
+                };
                 let next = at[&key(end)].iter().copied().find(|&k| !used[k]);
                 let Some(k) = next else { break };
                 used[k] = true;
@@ -257,7 +262,8 @@ fn length(line: &[(f64, f64)]) -> f64 {
 
 /// The part of `line` between the lengths `a` and `b` along it (a < b).
 fn part(line: &[(f64, f64)], a: f64, b: f64) -> Vec<(f64, f64)> {
-    let lerp = |p: (f64, f64), q: (f64, f64), t: f64| (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
+    let lerp =
+        |p: (f64, f64), q: (f64, f64), t: f64| (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
     let mut out = Vec::new();
     let mut s = 0.0;
     for w in line.windows(2) {
@@ -298,16 +304,24 @@ pub fn fit(iface: &Interface, fit_fraction: f64) -> Option<Line> {
         let l = (b.0 - a.0).hypot(b.1 - a.1);
         sx += l * 0.5 * (a.0 + b.0);
         sz += l * 0.5 * (a.1 + b.1);
-        let second = |p: f64, q: f64, r: f64, s: f64| l * (2.0 * p * r + p * s + q * r + 2.0 * q * s) / 6.0;
+        let second =
+            |p: f64, q: f64, r: f64, s: f64| l * (2.0 * p * r + p * s + q * r + 2.0 * q * s) / 6.0;
         sxx += second(a.0, b.0, a.0, b.0);
         szz += second(a.1, b.1, a.1, b.1);
         sxz += second(a.0, b.0, a.1, b.1);
     }
     let (cx, cz) = (sx / len, sz / len);
-    let (vxx, vzz, vxz) = (sxx / len - cx * cx, szz / len - cz * cz, sxz / len - cx * cz);
+    let (vxx, vzz, vxz) = (
+        sxx / len - cx * cx,
+        szz / len - cz * cz,
+        sxz / len - cx * cz,
+    );
     let phi = 0.5 * (2.0 * vxz).atan2(vxx - vzz);
     let mut dir = (phi.cos(), phi.sin());
-    let chord = (mid[mid.len() - 1].0 - mid[0].0, mid[mid.len() - 1].1 - mid[0].1);
+    let chord = (
+        mid[mid.len() - 1].0 - mid[0].0,
+        mid[mid.len() - 1].1 - mid[0].1,
+    );
     if dir.0 * chord.0 + dir.1 * chord.1 < 0.0 {
         dir = (-dir.0, -dir.1);
     }
@@ -450,10 +464,11 @@ mod tests {
     }
 
     /// The solid side of the line through the origin at flowing angle θ: the right of its
-    /// direction u = (cos θ, −sin θ), where p · (u_z, −u_x) ≥ 0.
+    /// direction u = (cos θ, −sin θ), where p · (u_z, −u_x) ≥ 0 (a lattice point on the line,
+    /// within rounding, counts as solid on all of it).
     fn below(theta_deg: f64) -> impl Fn(f64, f64) -> bool {
         let t = theta_deg.to_radians();
-        move |x, z| x * (-t.sin()) + z * (-t.cos()) >= 0.0
+        move |x, z| x * (-t.sin()) + z * (-t.cos()) >= -1e-12
     }
 
     /// A packed bed: spheres of d = 3 mm on a simple cubic lattice of spacing d with its top
@@ -478,7 +493,10 @@ mod tests {
         let p = &iface.points;
         assert!(p[0].0 < p[p.len() - 1].0, "oriented along +x");
         let span = p[p.len() - 1].0 - p[0].0;
-        assert!((span - chord).abs() < 2.0 * g.spacing_m, "{span} vs {chord}");
+        assert!(
+            (span - chord).abs() < 2.0 * g.spacing_m,
+            "{span} vs {chord}"
+        );
         assert!(frame_angle_deg(&iface, 0.5).unwrap().abs() < 0.1);
         // No interface without particles.
         assert!(g.interface_of(&[]).points.is_empty());

@@ -14,6 +14,7 @@
 
 pub mod bed;
 pub mod discharge;
+mod discharge_run;
 pub mod drum;
 mod drum_records;
 pub mod drum_regime;

@@ -361,10 +361,20 @@ mod tests {
         };
         let lines: Vec<&str> = t.lines().collect();
         assert_eq!(lines.len(), 3, "{t}");
-        assert_eq!(cells(lines[0]), ["observable", "seed 1", "seed 2", "mean ± sd"]);
-        assert_eq!(cells(lines[1]), ["a", "1.0000", "3.0000", "2.0000 ± 1.4142"]);
+        assert_eq!(
+            cells(lines[0]),
+            ["observable", "seed 1", "seed 2", "mean ± sd"]
+        );
+        assert_eq!(
+            cells(lines[1]),
+            ["a", "1.0000", "3.0000", "2.0000 ± 1.4142"]
+        );
         assert_eq!(cells(lines[2]), ["r", "kind 2", "kind 2", "kind 2"]);
-        let t = table(&["r".into()], &[seed(1, 1.0, 2.0), seed(2, 3.0, 5.0)], &cell);
+        let t = table(
+            &["r".into()],
+            &[seed(1, 1.0, 2.0), seed(2, 3.0, 5.0)],
+            &cell,
+        );
         let last = t.lines().nth(1).unwrap();
         assert_eq!(cells(last), ["r", "kind 2", "kind 5", "mixed"]);
     }

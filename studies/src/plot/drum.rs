@@ -101,7 +101,9 @@ impl Figure for DrumPlot<'_> {
             let chart = self.frame(1.0).draw(&probe)?;
             chart.plotting_area().dim_in_pixel()
         };
-        let mut chart = self.frame(f64::from(ph) / f64::from(pw.max(1))).draw(root)?;
+        let mut chart = self
+            .frame(f64::from(ph) / f64::from(pw.max(1)))
+            .draw(root)?;
         let r = self.radius_mm;
         let wall = (0..=180).map(|k| {
             let a = std::f64::consts::TAU * f64::from(k) / 180.0;
@@ -133,7 +135,9 @@ impl Figure for DrumPlot<'_> {
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels.
 pub fn drum_profiles(path: &Path, plot: &DrumPlot<'_>, size: (u32, u32)) -> Result<(), PlotError> {
     if !(plot.radius_mm > 0.0) {
-        return Err(PlotError::Data("a drum figure needs a positive radius".into()));
+        return Err(PlotError::Data(
+            "a drum figure needs a positive radius".into(),
+        ));
     }
     if let Some(l) = plot.lines.iter().find(|l| l.x.len() != l.z.len()) {
         return Err(PlotError::Data(format!(
