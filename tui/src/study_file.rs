@@ -30,6 +30,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         include_str!("../../examples/discharge.toml"),
     ),
     ("drum.toml", include_str!("../../examples/drum.toml")),
+    (
+        "drum-cohesive.toml",
+        include_str!("../../examples/drum-cohesive.toml"),
+    ),
 ];
 
 /// The example `studies init` writes without a name.

@@ -579,6 +579,8 @@ mod tests {
         let ((a0, s0), (a1, s1)) = (angle(&o[0]), angle(&o[1]));
         assert_eq!(o[0]["frames@30rpm"], 20.0);
         assert_eq!(o[0]["particles"], 959.0);
+        // Froude number ω² R / g = 0.04: a cohesionless bed rolls (Mellmann 2001).
+        assert_eq!(o[0]["regime@30rpm"], Regime::Rolling.code(), "{:?}", o[0]);
         assert!(a1 - a0 > s0.max(s1), "{a1} ± {s1} vs {a0} ± {s0}");
         let ci = |o: &Observables| o["cohesive_index_mm@30rpm"];
         assert!(ci(&o[1]) > ci(&o[0]), "{} vs {}", ci(&o[1]), ci(&o[0]));
@@ -602,7 +604,11 @@ mod tests {
             ],
         );
         assert_eq!(o[0]["frames@30rpm"], 4.0);
-        assert_eq!(o[0], o[1]);
+        // Bit for bit, NaN (a value the regime does not give) included.
+        let bits = |o: &Observables| -> Vec<(String, u64)> {
+            o.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect()
+        };
+        assert_eq!(bits(&o[0]), bits(&o[1]));
     }
 
     /// Rolling resistance raises the flowing angle of a rolling bed (Zhou et al. 2002,
