@@ -122,6 +122,9 @@ pub(crate) fn write_records(
     speeds_figure(s, r, records, &out.join("drum_speeds.png"))
 }
 
+/// A figure line before it borrows: label, (x, z) in mm, colour, stroke width.
+type Owned = (String, (Vec<f64>, Vec<f64>), (u8, u8, u8), u32);
+
 /// An interface in mm.
 fn mm(f: &Interface) -> (Vec<f64>, Vec<f64>) {
     f.points.iter().map(|p| (p.0 * 1e3, p.1 * 1e3)).unzip()
@@ -173,7 +176,7 @@ fn speed_figure(
 ) -> Result<(), InstrumentError> {
     let n = rec.frames.len();
     let shown = n.min(8);
-    let mut data: Vec<(String, (Vec<f64>, Vec<f64>), (u8, u8, u8), u32)> = (0..shown)
+    let mut data: Vec<Owned> = (0..shown)
         .map(|k| {
             let j = k * n / shown;
             let tint = time_colour(k as f64 / (shown.max(2) - 1) as f64);
@@ -225,7 +228,7 @@ fn speeds_figure(
     path: &Path,
 ) -> Result<(), InstrumentError> {
     let n = records.len();
-    let mut data = Vec::new();
+    let mut data: Vec<Owned> = Vec::new();
     for (k, (rec, sum)) in records.iter().enumerate() {
         let colour = distinct_colour(k, n);
         if let Some(last) = rec.frames.last() {

@@ -134,7 +134,7 @@ impl Figure for DrumPlot<'_> {
 
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels.
 pub fn drum_profiles(path: &Path, plot: &DrumPlot<'_>, size: (u32, u32)) -> Result<(), PlotError> {
-    if !(plot.radius_mm > 0.0) {
+    if plot.radius_mm.is_nan() || plot.radius_mm <= 0.0 {
         return Err(PlotError::Data(
             "a drum figure needs a positive radius".into(),
         ));
