@@ -27,8 +27,8 @@ struct Cli {
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The study file (TOML, see studies/STUDY.md), or the name of an example shipped with
-    /// studies (quick, full-factorial, paracetamol, tiny, discharge) when no such file is
-    /// here; the embedded quick study if omitted.
+    /// studies (quick, full-factorial, paracetamol, tiny, discharge, drum, drum-cohesive) when
+    /// no such file is here; the embedded quick study if omitted.
     file: Option<std::path::PathBuf>,
     /// Output directory (default: results/<study name>).
     #[arg(long)]
