@@ -307,7 +307,14 @@ fn info(a: &Assembly, simplified: bool) -> Result<String> {
             2.0 * sv.free_m3 * 1e6
         );
     }
-    let c = feedtwin_brabender::clearances(a);
+    // The clearance search reads a feeder's screw layout; an instrument's rotor (the
+    // rheometer's blade) has none.
+    let instrument = machines::instrument_names().contains(&a.name.as_str());
+    let c = if instrument {
+        Vec::new()
+    } else {
+        feedtwin_brabender::clearances(a)
+    };
     if !c.is_empty() {
         let _ = writeln!(
             s,
