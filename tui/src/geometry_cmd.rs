@@ -390,6 +390,22 @@ mod tests {
         assembly(&args("brabender", sets, particle_mm))
     }
 
+    /// The instruments' vessels are shown: their info lists their parts (the rheometer's
+    /// blade a rotor) without a feeder's clearance search.
+    #[test]
+    fn instrument_vessels_are_shown() {
+        for name in ["drum", "rheometer"] {
+            let a = assembly(&MachineArgs {
+                screws: None,
+                ..args(name, &[], None)
+            })
+            .unwrap();
+            let text = info(&a, false).unwrap();
+            assert!(text.starts_with(&format!("geometry {name}")), "{text}");
+            assert!(!text.contains("clearances"), "{text}");
+        }
+    }
+
     #[test]
     fn a_particle_size_exports_the_mesh_a_run_uses() {
         // 3 mm particles on the 20 mm screws: 32 segments per turn (segments_for), the mesh
