@@ -426,7 +426,7 @@ fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> Result<f64,
 
 /// The particles of `from` (its free spheres and its clumps, in id order) at rest in `to`,
 /// whose clump templates are registered in the same order.
-fn transfer(from: &Simulation, to: &mut Simulation) -> Result<(), InstrumentError> {
+pub(crate) fn transfer(from: &Simulation, to: &mut Simulation) -> Result<(), InstrumentError> {
     let p = from.particles();
     let mut rows: Vec<usize> = (0..p.len())
         .filter(|&i| p.alive[i] != 0 && p.clump[i] == feedtwin_core::particles::NO_CLUMP)

@@ -7,7 +7,9 @@
 //! The procedure: the vessel (`feedtwin_hoppers::rheometer`, 25 mm or 50 mm, with the FT4's
 //! 23.5 mm or 48 mm blade) is filled with the particle count that makes the stated bed height
 //! at the loose packing fraction of the particle shape (seeded placement), and settled until
-//! the mean kinetic energy per particle is below `settle_ke_ratio` × m g d. The FT4 then
+//! the mean kinetic energy per particle is below `settle_ke_ratio` × m g d; a cohesive
+//! specimen is poured and settled without cohesion, re-made at rest in the cohesive engine and
+//! settled again, since particles that stick on first contact jam the fill. The FT4 then
 //! splits the vessel to level the bed; this instrument does not, and starts the traverse
 //! with the blade's lower edge `start_clearance_mm` above the highest particle. With
 //! `conditioning = true` the blade first makes one conditioning pass: down to the test's end
@@ -23,11 +25,14 @@
 use super::{Instrument, InstrumentError, Observables, Specimen};
 use crate::study::StudyError;
 use crate::study::checks::{Ctx, KeyTable};
+use feedtwin_contact_sdk::Interaction;
 use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
 use feedtwin_hoppers::rheometer as machine;
-use std::fmt::Write as _;
+use record::{Bytes, Reader, Record};
 use std::path::Path;
+
+mod record;
 
 /// The number keys of `[rheometer]`, with their allowed ranges and units.
 pub const KEYS: &KeyTable = &[
@@ -178,6 +183,8 @@ struct Rig {
     tip_radius: f64,
     edge0: f64,
     particles: usize,
+    /// The factory region of the machine (the fill is placed in a box inside it).
+    fill_box: feedtwin_core::Aabb,
 }
 
 impl RheometerTest {
@@ -196,10 +203,25 @@ impl RheometerTest {
         Ok(d)
     }
 
-    fn rig(&self, sp: &Specimen) -> Result<Rig, InstrumentError> {
+    /// The engine with the vessel and the blade in its built pose and no particles; without
+    /// `cohesion` every surface energy of the specimen's table is zero.
+    fn engine(&self, sp: &Specimen, cohesion: bool) -> Result<Rig, InstrumentError> {
         let f = &sp.particles;
         let asm = feedtwin_hoppers::build(machine::NAME, &self.dims()?)?;
-        let table = sp.powder.table(f).map_err(InstrumentError::Setup)?;
+        let mut table = sp.powder.table(f).map_err(InstrumentError::Setup)?;
+        if !cohesion {
+            for i in 0..table.len() {
+                for j in i..table.len() {
+                    let without = Interaction {
+                        surface_energy: 0.0,
+                        ..*table.interaction(i, j)
+                    };
+                    table
+                        .set(i, j, without)
+                        .map_err(|e| InstrumentError::Setup(e.to_string()))?;
+                }
+            }
+        }
         let law = sp.powder.law(&table, f).map_err(InstrumentError::Setup)?;
         let r = 0.5 * f.particle_diameter_m;
         let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
@@ -226,8 +248,29 @@ impl RheometerTest {
         }
         let blade =
             blade.ok_or_else(|| InstrumentError::Setup("the rheometer has no blade".into()))?;
+        Ok(Rig {
+            sim,
+            blade,
+            tip_radius: 0.5e-3 * asm.dims.get("blade_diameter_mm"),
+            edge0,
+            particles: 0,
+            fill_box: asm
+                .region(region::FACTORY)
+                .ok_or_else(|| {
+                    InstrumentError::Setup("the rheometer has no factory region".into())
+                })?
+                .aabb,
+        })
+    }
+
+    /// Fills the rig's vessel with the bed's particle count, placed at random by the seed and
+    /// dropped from rest.
+    fn fill(&self, rig: &mut Rig, sp: &Specimen) -> Result<(), InstrumentError> {
+        let f = &sp.particles;
+        let r = 0.5 * f.particle_diameter_m;
+        let sim = &mut rig.sim;
         let rho = sp.powder.density_kg_m3;
-        let template = f.particle_template(&mut sim, rho);
+        let template = f.particle_template(sim, rho);
         let rv = 0.5e-3 * self.vessel_diameter_mm;
         let bed = 1e-3 * self.bed_height_mm;
         let n = (std::f64::consts::PI * rv * rv * bed * f.solid_fraction() / f.particle_volume_m3())
@@ -242,10 +285,7 @@ impl RheometerTest {
                 f.max_particles
             )));
         }
-        let mut region = asm
-            .region(region::FACTORY)
-            .ok_or_else(|| InstrumentError::Setup("the rheometer has no factory region".into()))?
-            .aabb;
+        let mut region = rig.fill_box;
         // Placed from the floor up to well below the rim and dropped from rest, so no particle
         // bounces out over the rim.
         // The box lies inside the vessel with the particles' radius to spare at its corners.
@@ -258,7 +298,7 @@ impl RheometerTest {
         let chunk = (0.01 / f.dt_s).ceil() as u64;
         let (mut made, mut stalls) = (0, 0);
         while made < n {
-            let got = factory.insert(&mut sim, n - made, |_| 0)?;
+            let got = factory.insert(sim, n - made, |_| 0)?;
             made += got;
             stalls = if got == 0 { stalls + 1 } else { 0 };
             if stalls > 200 {
@@ -269,13 +309,8 @@ impl RheometerTest {
             sim.check_time_step()?;
             sim.run(chunk)?;
         }
-        Ok(Rig {
-            sim,
-            blade,
-            tip_radius: 0.5e-3 * asm.dims.get("blade_diameter_mm"),
-            edge0,
-            particles: n,
-        })
+        rig.particles = n;
+        Ok(())
     }
 
     /// Settles the bed on the kinetic-energy criterion.
@@ -317,15 +352,10 @@ impl RheometerTest {
         rig.edge0 + rig.sim.bodies()[rig.blade.0 as usize].shift
     }
 
-    /// Moves the blade at helix angle `alpha_deg` (its sign: turning sense relative to the
-    /// blade's twist) from its edge height now to `to` (m), calling `each` after every step.
-    fn traverse(
-        &self,
-        rig: &mut Rig,
-        alpha_deg: f64,
-        to: f64,
-        each: &mut dyn FnMut(&Rig),
-    ) -> Result<(), InstrumentError> {
+    /// The blade's turning speed (rad/s), axial speed (m/s) and step count of a traverse at
+    /// helix angle `alpha_deg` (its sign: turning sense relative to the blade's twist) from its
+    /// edge height now to `to` (m).
+    fn path(&self, rig: &Rig, alpha_deg: f64, to: f64) -> (f64, f64, u64) {
         let u = 1e-3 * self.tip_speed_mm_s;
         let (w, v) = machine::blade_path(rig.tip_radius, u, alpha_deg.abs());
         let down = to < Self::edge(rig);
@@ -334,13 +364,15 @@ impl RheometerTest {
         // negative one (down turning forwards) pushes the powder ahead of them.
         let omega = if (alpha_deg < 0.0) == down { w } else { -w };
         let axial = if down { -v } else { v };
+        let steps = ((to - Self::edge(rig)).abs() / (v * rig.sim.dt())).round() as u64;
+        (omega, axial, steps)
+    }
+
+    /// Moves the blade at helix angle `alpha_deg` from its edge height now to `to` (m).
+    fn traverse(&self, rig: &mut Rig, alpha_deg: f64, to: f64) -> Result<(), InstrumentError> {
+        let (omega, axial, steps) = self.path(rig, alpha_deg, to);
         rig.sim.set_helical_speed(rig.blade, omega, axial);
-        let dt = rig.sim.dt();
-        let steps = ((to - Self::edge(rig)).abs() / (v * dt)).round() as u64;
-        for _ in 0..steps {
-            rig.sim.step()?;
-            each(rig);
-        }
+        rig.sim.run(steps)?;
         rig.sim.set_helical_speed(rig.blade, 0.0, 0.0);
         Ok(())
     }
@@ -375,7 +407,151 @@ impl Instrument for RheometerTest {
         out: &Path,
         progress: &mut dyn FnMut(f64),
     ) -> Result<Observables, InstrumentError> {
-        let mut rig = self.rig(specimen)?;
+        std::fs::create_dir_all(out).map_err(|source| InstrumentError::Io {
+            path: out.to_path_buf(),
+            source,
+        })?;
+        let ckpt = out.join(CHECKPOINT);
+        let key = format!(
+            "{self:?}|{:?}|{:?}|{}",
+            specimen.powder, specimen.particles, specimen.seed
+        );
+        let (mut rig, mut at) = match self.resume(specimen, &ckpt, &key) {
+            Some(resumed) => resumed,
+            None => self.prepare(specimen, progress)?,
+        };
+        progress(0.5);
+        let (omega, axial, _) = self.path(&rig, self.helix_angle_deg, at.end_m);
+        let steps = at.steps;
+        // A checkpoint every millimetre of travel (and one before the first step).
+        let every = ((1e-3 / axial.abs()) / rig.sim.dt()).round().max(1.0) as u64;
+        if at.steps_done == 0 {
+            // Setting the blade's speed re-bases its helix and forces a neighbour rebuild: it
+            // is done once, before the first checkpoint, and a resumed run takes the motion
+            // from its checkpoint, so that it continues bit for bit.
+            rig.sim.set_helical_speed(rig.blade, omega, axial);
+            write_checkpoint(&ckpt, &key, &rig, &at)?;
+        }
+        while at.steps_done < steps {
+            rig.sim.step()?;
+            let (tk, fk) = resisting(&rig.sim, rig.blade);
+            at.record.push(Self::edge(&rig), tk, fk);
+            at.steps_done += 1;
+            if at.steps_done % every == 0 && at.steps_done < steps {
+                write_checkpoint(&ckpt, &key, &rig, &at)?;
+                progress(0.5 + 0.45 * at.steps_done as f64 / steps as f64);
+            }
+        }
+        rig.sim.set_helical_speed(rig.blade, 0.0, 0.0);
+        progress(0.95);
+        let csv = at.record.finish();
+        feedtwin_core::io::atomic::write_atomic(&out.join("rheometer.csv"), csv.as_bytes())?;
+        let (mean_t, mean_f) = at.record.means();
+        let obs = Observables::from([
+            ("flow_energy_mj".into(), at.record.energy() * 1e3),
+            ("mean_torque_nm".into(), mean_t),
+            ("mean_axial_force_n".into(), mean_f),
+            ("bed_top_mm".into(), at.top_m * 1e3),
+        ]);
+        // The run's observables are complete: its checkpoint is no longer needed.
+        let _ = std::fs::remove_file(&ckpt);
+        progress(1.0);
+        Ok(obs)
+    }
+}
+
+/// A run's checkpoint in its output directory: the traverse state and the engine's.
+const CHECKPOINT: &str = "checkpoint.bin";
+
+/// Where a run stands in its test traverse.
+#[derive(Debug)]
+struct Progress {
+    /// The highest particle's top when the traverse started (m).
+    top_m: f64,
+    /// The height of the blade's lower edge where the traverse ends (m).
+    end_m: f64,
+    /// Steps of the whole traverse, and those done.
+    steps: u64,
+    steps_done: u64,
+    /// The record so far.
+    record: Record,
+}
+
+/// Writes the checkpoint atomically, in one file so that a traverse state never goes with
+/// another state's engine: the run's key, the particle count and the traverse state as
+/// little-endian bits, then the engine's checkpoint.
+fn write_checkpoint(
+    path: &Path,
+    key: &str,
+    rig: &Rig,
+    at: &Progress,
+) -> Result<(), InstrumentError> {
+    let mut w = Bytes::default();
+    w.str(key);
+    w.u64(rig.particles as u64);
+    w.f64(at.top_m);
+    w.f64(at.end_m);
+    w.u64(at.steps);
+    w.u64(at.steps_done);
+    at.record.write(&mut w);
+    w.0.extend_from_slice(&rig.sim.checkpoint_bytes());
+    Ok(feedtwin_core::io::atomic::write_atomic(path, &w.0)?)
+}
+
+impl RheometerTest {
+    /// The rig and traverse state of a checkpoint made by this test on this specimen, or
+    /// `None` (no checkpoint, another run's, or one the engine refuses): the run starts over.
+    fn resume(&self, sp: &Specimen, path: &Path, key: &str) -> Option<(Rig, Progress)> {
+        let bytes = std::fs::read(path).ok()?;
+        let mut r = Reader {
+            bytes: &bytes,
+            at: 0,
+        };
+        if r.str()? != key {
+            return None;
+        }
+        let particles = usize::try_from(r.u64()?).ok()?;
+        let at = Progress {
+            top_m: r.f64()?,
+            end_m: r.f64()?,
+            steps: r.u64()?,
+            steps_done: r.u64()?,
+            record: Record::read(&mut r)?,
+        };
+        let mut rig = self.engine(sp, true).ok()?;
+        // The particle templates are registered as the fill registers them.
+        let _ = sp
+            .particles
+            .particle_template(&mut rig.sim, sp.powder.density_kg_m3);
+        rig.sim.restore_bytes(&bytes[r.at..]).ok()?;
+        rig.particles = particles;
+        Some((rig, at))
+    }
+
+    /// Fills and settles the bed, runs the conditioning pass if asked, and places the blade
+    /// above the bed: the state the test traverse starts from.
+    fn prepare(
+        &self,
+        specimen: &Specimen,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<(Rig, Progress), InstrumentError> {
+        let mut rig = self.engine(specimen, true)?;
+        let t = rig.sim.materials();
+        let cohesive =
+            (0..t.len()).any(|i| (0..t.len()).any(|j| t.interaction(i, j).surface_energy > 0.0));
+        if cohesive {
+            // Particles that stick on first contact jam the fill box and build a loose
+            // deposit: the bed is poured and settled without cohesion, then re-made at rest in
+            // the cohesive engine (as in the drum), where it settles again.
+            let mut prep = self.engine(specimen, false)?;
+            self.fill(&mut prep, specimen)?;
+            self.settle(&mut prep, specimen)?;
+            super::drum::transfer(&prep.sim, &mut rig.sim)?;
+            rig.particles = prep.particles;
+            rig.sim.check_time_step()?;
+        } else {
+            self.fill(&mut rig, specimen)?;
+        }
         progress(0.2);
         self.settle(&mut rig, specimen)?;
         progress(0.3);
@@ -385,11 +561,10 @@ impl Instrument for RheometerTest {
             let at = Self::bed_top(&rig.sim) + clear;
             Self::place(&mut rig, at);
             let top = Self::edge(&rig);
-            self.traverse(&mut rig, CONDITIONING_HELIX_DEG, end, &mut |_| {})?;
-            self.traverse(&mut rig, CONDITIONING_HELIX_DEG, top, &mut |_| {})?;
+            self.traverse(&mut rig, CONDITIONING_HELIX_DEG, end)?;
+            self.traverse(&mut rig, CONDITIONING_HELIX_DEG, top)?;
             self.settle(&mut rig, specimen)?;
         }
-        progress(0.5);
         let top = Self::bed_top(&rig.sim);
         Self::place(&mut rig, top + clear);
         if Self::edge(&rig) <= end {
@@ -399,59 +574,20 @@ impl Instrument for RheometerTest {
                 self.end_height_mm
             )));
         }
-        let (mut h, mut t, mut f) = (Vec::new(), Vec::new(), Vec::new());
-        h.push(Self::edge(&rig));
+        let mut record = Record::new(rig.tip_radius, self.helix_angle_deg, self.record_mm);
         let (t0, f0) = resisting(&rig.sim, rig.blade);
-        t.push(t0);
-        f.push(f0);
-        self.traverse(&mut rig, self.helix_angle_deg, end, &mut |rig| {
-            h.push(Self::edge(rig));
-            let (tk, fk) = resisting(&rig.sim, rig.blade);
-            t.push(tk);
-            f.push(fk);
-        })?;
-        progress(0.95);
-        let e = flow_energy(&h, &t, &f, rig.tip_radius, self.helix_angle_deg);
-        let n = t.len() as f64;
-        // Records: means over each `record_mm` of travel, with the energy so far.
-        let mut csv = String::from("height_mm,torque_nm,axial_force_n,energy_mj\n");
-        let bin = 1e-3 * self.record_mm;
-        let (mut k0, mut acc) = (0, 0.0);
-        for k in 1..h.len() {
-            if (h[k0] - h[k] >= bin - 1e-12) || k + 1 == h.len() {
-                let part = flow_energy(
-                    &h[k0..=k],
-                    &t[k0..=k],
-                    &f[k0..=k],
-                    rig.tip_radius,
-                    self.helix_angle_deg,
-                );
-                acc += part;
-                let m = (k - k0 + 1) as f64;
-                let mean = |x: &[f64]| x.iter().sum::<f64>() / m;
-                let _ = writeln!(
-                    csv,
-                    "{:.6},{:.9e},{:.9e},{:.9e}",
-                    0.5e3 * (h[k0] + h[k]),
-                    mean(&t[k0..=k]),
-                    mean(&f[k0..=k]),
-                    acc * 1e3
-                );
-                k0 = k;
-            }
-        }
-        std::fs::create_dir_all(out).map_err(|source| InstrumentError::Io {
-            path: out.to_path_buf(),
-            source,
-        })?;
-        feedtwin_core::io::atomic::write_atomic(&out.join("rheometer.csv"), csv.as_bytes())?;
-        progress(1.0);
-        Ok(Observables::from([
-            ("flow_energy_mj".into(), e * 1e3),
-            ("mean_torque_nm".into(), t.iter().sum::<f64>() / n),
-            ("mean_axial_force_n".into(), f.iter().sum::<f64>() / n),
-            ("bed_top_mm".into(), top * 1e3),
-        ]))
+        record.push(Self::edge(&rig), t0, f0);
+        let (_, _, steps) = self.path(&rig, self.helix_angle_deg, end);
+        Ok((
+            rig,
+            Progress {
+                top_m: top,
+                end_m: end,
+                steps,
+                steps_done: 0,
+                record,
+            },
+        ))
     }
 }
 

@@ -117,14 +117,17 @@ fn the_blade_moves_at_the_ft4_tip_speed_and_helix_angle() {
         ..small()
     };
     let sp = specimen(0.3, 1, 1);
-    let mut rig = t.rig(&sp).unwrap();
+    let mut rig = t.engine(&sp, true).unwrap();
+    t.fill(&mut rig, &sp).unwrap();
     let start = RheometerTest::edge(&rig);
-    let mut seen = Vec::new();
     let target = start - 2e-4;
-    t.traverse(&mut rig, -5.0, target, &mut |rig| {
+    let (w, v, steps) = t.path(&rig, -5.0, target);
+    let mut seen = Vec::new();
+    rig.sim.set_helical_speed(rig.blade, w, v);
+    for _ in 0..steps {
+        rig.sim.step().unwrap();
         seen.push(rig.sim.bodies()[rig.blade.0 as usize].motion);
-    })
-    .unwrap();
+    }
     let Some(Motion::Helical {
         omega, axial_speed, ..
     }) = seen.first().copied()
@@ -197,4 +200,46 @@ fn the_rheometer_gives_the_same_result_on_one_and_two_threads() {
     assert_eq!(a, b);
     assert_eq!(ca, cb);
     assert!(a["flow_energy_mj"] > 0.0);
+}
+
+/// A run stopped in its test traverse resumes from its last checkpoint (it reports no progress
+/// of the fill and settle again) and ends with the observables and records of a run that was
+/// never stopped, bit for bit; the finished run leaves no checkpoint. The specimen is cohesive
+/// (0.02 J/m² at 1 mm), so the cohesionless pour and the transfer into the cohesive engine are
+/// part of what is compared.
+#[test]
+fn an_interrupted_run_resumes_to_the_same_result() {
+    let t = small();
+    let mut sp = specimen(0.5, 4, 1);
+    sp.powder.particle.surface_energy_j_m2 = 0.02;
+    sp.powder.wall.surface_energy_j_m2 = 0.01;
+    let (whole, csv_whole) = run(&t, &sp, "whole");
+    let dir =
+        std::env::temp_dir().join(format!("feedtwin-rheometer-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        t.measure(&sp, &dir, &mut |p| {
+            if p > 0.6 && p < 0.95 {
+                panic!("stopped in the traverse");
+            }
+        })
+    }));
+    assert!(stopped.is_err(), "the run was not stopped");
+    assert!(dir.join(CHECKPOINT).exists(), "no checkpoint was left");
+    let mut earliest = f64::INFINITY;
+    let resumed = t
+        .measure(&sp, &dir, &mut |p| earliest = earliest.min(p))
+        .unwrap();
+    let csv = std::fs::read_to_string(dir.join("rheometer.csv")).unwrap();
+    assert!(
+        earliest >= 0.5,
+        "the resumed run prepared the bed again ({earliest})"
+    );
+    assert_eq!(resumed, whole);
+    assert_eq!(csv, csv_whole);
+    assert!(
+        !dir.join(CHECKPOINT).exists(),
+        "the finished run left its checkpoint"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
