@@ -268,6 +268,7 @@ fn record_key(test: &Test, s: &Specimen) -> String {
         "powder": s.powder,
         "particles": s.particles,
         "seed": s.seed,
+        "engine": crate::results::engine_key(),
     })
     .to_string()
 }

@@ -178,6 +178,10 @@ struct Rig {
     tip_radius: f64,
     edge0: f64,
     particles: usize,
+    /// Height of the vessel's rim (m).
+    rim: f64,
+    /// Particles the blade threw out over the rim (removed).
+    spilled: usize,
 }
 
 impl RheometerTest {
@@ -275,6 +279,8 @@ impl RheometerTest {
             tip_radius: 0.5e-3 * asm.dims.get("blade_diameter_mm"),
             edge0,
             particles: n,
+            rim: 1e-3 * asm.dims.get("vessel_height_mm"),
+            spilled: 0,
         })
     }
 
@@ -312,6 +318,23 @@ impl RheometerTest {
             .fold(0.0, f64::max)
     }
 
+    /// The settled bed's solid fraction: the particles' volume over the vessel's volume up to
+    /// twice their mean centre height, the height of a uniform bed with that mean. Every
+    /// particle counts, so it scatters far less than the top, which is one particle.
+    fn solid_fraction(sim: &Simulation, particle_volume: f64, vessel_radius: f64) -> f64 {
+        let p = sim.particles();
+        let z: Vec<f64> = (0..p.len())
+            .filter(|&i| p.alive[i] != 0)
+            .map(|i| p.x[i][2])
+            .collect();
+        if z.is_empty() {
+            return 0.0;
+        }
+        let mean = z.iter().sum::<f64>() / z.len() as f64;
+        z.len() as f64 * particle_volume
+            / (std::f64::consts::PI * vessel_radius * vessel_radius * 2.0 * mean)
+    }
+
     /// The blade's lower edge height now (m).
     fn edge(rig: &Rig) -> f64 {
         rig.edge0 + rig.sim.bodies()[rig.blade.0 as usize].shift
@@ -337,8 +360,21 @@ impl RheometerTest {
         rig.sim.set_helical_speed(rig.blade, omega, axial);
         let dt = rig.sim.dt();
         let steps = ((to - Self::edge(rig)).abs() / (v * dt)).round() as u64;
-        for _ in 0..steps {
+        // A particle the blade throws a diameter above the rim has left the vessel, as it
+        // would spill from an FT4's; it is removed before it can leave the engine's domain.
+        let out_at = rig.rim
+            + 2.0
+                * rig
+                    .sim
+                    .particles()
+                    .radius
+                    .iter()
+                    .fold(0.0, |a: f64, &r| a.max(r));
+        for k in 0..steps {
             rig.sim.step()?;
+            if k % 10 == 9 {
+                rig.spilled += rig.sim.remove_where(|x| x[2] > out_at);
+            }
             each(rig);
         }
         rig.sim.set_helical_speed(rig.blade, 0.0, 0.0);
@@ -364,6 +400,8 @@ impl Instrument for RheometerTest {
             "mean_torque_nm",
             "mean_axial_force_n",
             "bed_top_mm",
+            "bed_solid_fraction",
+            "spilled_particles",
         ]
         .map(String::from)
         .to_vec()
@@ -391,6 +429,11 @@ impl Instrument for RheometerTest {
         }
         progress(0.5);
         let top = Self::bed_top(&rig.sim);
+        let phi = Self::solid_fraction(
+            &rig.sim,
+            specimen.particles.particle_volume_m3(),
+            0.5e-3 * self.vessel_diameter_mm,
+        );
         Self::place(&mut rig, top + clear);
         if Self::edge(&rig) <= end {
             return Err(InstrumentError::Setup(format!(
@@ -451,6 +494,8 @@ impl Instrument for RheometerTest {
             ("mean_torque_nm".into(), t.iter().sum::<f64>() / n),
             ("mean_axial_force_n".into(), f.iter().sum::<f64>() / n),
             ("bed_top_mm".into(), top * 1e3),
+            ("bed_solid_fraction".into(), phi),
+            ("spilled_particles".into(), rig.spilled as f64),
         ]))
     }
 }
