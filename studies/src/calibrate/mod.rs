@@ -263,9 +263,13 @@ struct Record {
 }
 
 fn record_key(test: &Test, s: &Specimen) -> String {
+    // The material's name (the calibration's) does not change a run: calibrations that share
+    // a design at the same conditions share its runs.
+    let mut powder = s.powder.clone();
+    powder.name.clear();
     serde_json::json!({
         "instrument": test.conditions,
-        "powder": s.powder,
+        "powder": powder,
         "particles": s.particles,
         "seed": s.seed,
         "engine": crate::results::engine_key(),

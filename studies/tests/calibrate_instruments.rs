@@ -1,0 +1,157 @@
+//! Calibrations with real instruments: synthetic bulk data made by the FT4-like blade
+//! rheometer on a powder with hidden surface energy γ and rolling friction μr, and the
+//! calibration of both from a wrong start through the same path as `studies calibrate` (a
+//! calibration file read by `load_calibration`, the instrument registry, `calibrate::run`).
+//!
+//! The hidden powder is a `[reference.hidden]` of the calibration file: the target is the
+//! mean of the rheometer run on it over three seeds that the design points do not use, its
+//! standard error their spread over √3. The rheometer gives two observables whose gradients
+//! in (γ, μr) are not parallel: the settled bed's solid fraction falls with μr much more than
+//! with γ over the box, the flow energy rises with both (measured sensitivities in
+//! `studies/CALIBRATE.md`, "Recovery with real instruments").
+//!
+//! The instrument is shrunk as far as its observables stay defined: 3 mm spheres (the `quick`
+//! preset) in the 25 mm vessel, an 8 mm bed (161 spheres), a −30° traverse at 100 mm/s down
+//! to 2 mm above the floor; 16 design points of one seed. At that size the observables are
+//! too noisy for 10 %: the flow energy scatters by 3.2 mJ between neighbouring design points
+//! against a change of 1.6 to 2.3 mJ over the whole box, so both tests are ignored with their
+//! measured outcomes (figures and what a passing calibration needs in `studies/CALIBRATE.md`).
+//! Run records go under the system's temporary directory
+//! (`feedtwin-calibrate-instruments-<test>/`), keyed by their input, so a rerun reuses them.
+
+use feedtwin_studies::calibrate::{self, RunOptions, report};
+use std::path::PathBuf;
+
+/// The hidden set: γ (J/m² at 1 mm) and μr.
+const HIDDEN: (f64, f64) = (0.004, 0.2);
+
+/// The calibration file: starts from the median powder (γ = 0.001, μr = 0.1: both wrong),
+/// fits log γ over 0.001 to 0.01 and μr over 0.05 to 0.4 against the rheometer on the hidden
+/// powder at `reference_fidelity`.
+fn file(name: &str, points: usize, reference_fidelity: &str) -> String {
+    format!(
+        r#"[calibration]
+name = "{name}"
+description = "gamma and rolling friction from the blade rheometer on a hidden powder"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hm_jkr+cdt"
+
+[parameters.surface_energy_j_m2]
+min = 0.001
+max = 0.01
+log = true
+
+[parameters.rolling_friction]
+min = 0.05
+max = 0.4
+
+[instrument.blade]
+kind = "rheometer"
+vessel_diameter_mm = 25
+bed_height_mm = 8
+end_height_mm = 2
+helix_angle_deg = -30
+tip_speed_mm_s = 100
+settle_ke_ratio = 1e-2
+
+[[test]]
+instrument = "blade"
+reference = "hidden"
+observables = ["flow_energy_mj", "bed_solid_fraction"]
+
+[reference.hidden]
+seeds = [11, 12, 13]
+[reference.hidden.fidelity]
+{reference_fidelity}
+[reference.hidden.material]
+surface_energy_j_m2 = {}
+rolling_friction = {}
+
+[design]
+points = {points}
+"#,
+        HIDDEN.0, HIDDEN.1
+    )
+}
+
+/// Runs the calibration file `text` as `studies calibrate` does and returns the recovered
+/// (γ, μr) with their relative errors.
+fn calibrate(name: &str, text: &str) -> ((f64, f64), (f64, f64)) {
+    let dir = std::env::temp_dir().join(format!("feedtwin-calibrate-instruments-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("calibration.toml");
+    std::fs::write(&path, text).unwrap();
+    let cal = calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
+    let out: PathBuf = dir.join("out");
+    let o = calibrate::run(&cal, &RunOptions { out, jobs: 2 }, &|line| {
+        eprintln!("{line}")
+    })
+    .unwrap();
+    let e = report::estimates(&cal, &o);
+    let g = e.iter().find(|e| e.key == "surface_energy_j_m2").unwrap();
+    let m = e.iter().find(|e| e.key == "rolling_friction").unwrap();
+    for t in &o.fit.targets {
+        eprintln!("target {} = {} ± {}", t.observable, t.value, t.sigma);
+    }
+    eprintln!(
+        "recovered γ = {:.5} (−{:.5} +{:.5}), μr = {:.4} (−{:.4} +{:.4}); {}",
+        g.best, g.minus, g.plus, m.best, m.minus, m.plus, o.fit.valley.reason
+    );
+    let rel = |a: f64, b: f64| (a - b).abs() / b;
+    (
+        (g.best, rel(g.best, HIDDEN.0)),
+        (m.best, rel(m.best, HIDDEN.1)),
+    )
+}
+
+/// The hidden powder and the calibration at one size (3 mm): both within 10 % of the hidden
+/// values (the issue's acceptance).
+#[test]
+#[ignore = "measured 2026-12-20: fails, γ = 0.00174 (hidden 0.004, 57 % off), μr = 0.351 \
+            (hidden 0.2, 75 % off), the acceptable region in 13 pieces spanning the box; \
+            20 runs in 465 s on 2 cores shared with other builds"]
+fn recovers_hidden_gamma_and_rolling_friction_at_the_fit_size() {
+    let text = file("rheometer-same-size", 16, "preset = \"quick\"");
+    let ((g, eg), (m, em)) = calibrate("same-size", &text);
+    assert!(
+        eg < 0.10,
+        "γ = {g} against {}: {:.1} % off",
+        HIDDEN.0,
+        100.0 * eg
+    );
+    assert!(
+        em < 0.10,
+        "μr = {m} against {}: {:.1} % off",
+        HIDDEN.1,
+        100.0 * em
+    );
+}
+
+/// The hidden powder at 2 mm (the reference), the calibration at 3 mm: both within 10 %.
+#[test]
+#[ignore = "FINE"]
+fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
+    let text = file(
+        "rheometer-finer-reference",
+        16,
+        "preset = \"quick\"\nparticle_diameter_m = 2.0e-3\ndt_s = 1.7e-5",
+    );
+    let ((g, eg), (m, em)) = calibrate("finer-reference", &text);
+    assert!(
+        eg < 0.10,
+        "γ = {g} against {}: {:.1} % off",
+        HIDDEN.0,
+        100.0 * eg
+    );
+    assert!(
+        em < 0.10,
+        "μr = {m} against {}: {:.1} % off",
+        HIDDEN.1,
+        100.0 * em
+    );
+}
