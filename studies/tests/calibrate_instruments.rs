@@ -134,7 +134,9 @@ fn recovers_hidden_gamma_and_rolling_friction_at_the_fit_size() {
 
 /// The hidden powder at 2 mm (the reference), the calibration at 3 mm: both within 10 %.
 #[test]
-#[ignore = "FINE"]
+#[ignore = "measured 2026-12-20: fails, γ = 0.00433 (hidden 0.004, 8 % off), μr = 0.087 \
+            (hidden 0.2, 57 % off), reported unique; the 2 mm flow energy is half the 3 mm one \
+            at the hidden set; 20 runs in 1098 s on 2 cores shared with other builds"]
 fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
     let text = file(
         "rheometer-finer-reference",
