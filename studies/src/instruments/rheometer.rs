@@ -143,6 +143,20 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<RheometerTest
     Ok(t)
 }
 
+/// The solid fraction of a bed of particles of volume `particle_volume` (m³) with centre
+/// heights `z` (m) above the floor of a vessel of radius `vessel_radius` (m): their volume over
+/// the vessel's up to twice their mean centre height, the height of a uniform bed with that
+/// mean. Every particle counts, so it scatters far less than the bed's top, which is one
+/// particle. 0 for no particles.
+pub fn solid_fraction(z: &[f64], particle_volume: f64, vessel_radius: f64) -> f64 {
+    if z.is_empty() {
+        return 0.0;
+    }
+    let mean = z.iter().sum::<f64>() / z.len() as f64;
+    z.len() as f64 * particle_volume
+        / (std::f64::consts::PI * vessel_radius * vessel_radius * 2.0 * mean)
+}
+
 /// The flow energy (J) of a traverse sampled at blade heights `h` (m) with torques `t` (N·m)
 /// and axial forces `f` (N), blade tip radius `r` (m) and helix angle `alpha_deg`: the
 /// trapezoidal rule for ∫ (T / (R tan|α|) + F) |dh| over the samples in their order (exact for
@@ -318,21 +332,14 @@ impl RheometerTest {
             .fold(0.0, f64::max)
     }
 
-    /// The settled bed's solid fraction: the particles' volume over the vessel's volume up to
-    /// twice their mean centre height, the height of a uniform bed with that mean. Every
-    /// particle counts, so it scatters far less than the top, which is one particle.
-    fn solid_fraction(sim: &Simulation, particle_volume: f64, vessel_radius: f64) -> f64 {
+    /// The settled bed's solid fraction ([`solid_fraction`]) of the particles alive in `sim`.
+    fn bed_solid_fraction(sim: &Simulation, particle_volume: f64, vessel_radius: f64) -> f64 {
         let p = sim.particles();
         let z: Vec<f64> = (0..p.len())
             .filter(|&i| p.alive[i] != 0)
             .map(|i| p.x[i][2])
             .collect();
-        if z.is_empty() {
-            return 0.0;
-        }
-        let mean = z.iter().sum::<f64>() / z.len() as f64;
-        z.len() as f64 * particle_volume
-            / (std::f64::consts::PI * vessel_radius * vessel_radius * 2.0 * mean)
+        solid_fraction(&z, particle_volume, vessel_radius)
     }
 
     /// The blade's lower edge height now (m).
@@ -429,7 +436,7 @@ impl Instrument for RheometerTest {
         }
         progress(0.5);
         let top = Self::bed_top(&rig.sim);
-        let phi = Self::solid_fraction(
+        let phi = Self::bed_solid_fraction(
             &rig.sim,
             specimen.particles.particle_volume_m3(),
             0.5e-3 * self.vessel_diameter_mm,

@@ -43,6 +43,22 @@ fn the_flow_energy_of_a_linear_signal_is_its_closed_form() {
     assert!((flow_energy(&h, &tq, &zero, r, -5.0) / (0.01 * turn) - 1.0).abs() < 1e-12);
 }
 
+/// A simple cubic packing of spheres of diameter d in n layers, centres at d/2, 3d/2, …: its
+/// mean centre height is n d / 2, so the solid fraction is the spheres' volume over the
+/// vessel's up to n d, exactly.
+#[test]
+fn the_solid_fraction_of_a_layered_bed_is_its_volume_over_its_height() {
+    let (d, n, per_layer) = (3e-3, 5, 40);
+    let z: Vec<f64> = (0..n)
+        .flat_map(|l| std::iter::repeat_n((l as f64 + 0.5) * d, per_layer))
+        .collect();
+    let v = std::f64::consts::PI / 6.0 * d * d * d;
+    let r = 12.5e-3;
+    let exact = (n * per_layer) as f64 * v / (std::f64::consts::PI * r * r * n as f64 * d);
+    assert!((solid_fraction(&z, v, r) - exact).abs() < 1e-12 * exact);
+    assert_eq!(solid_fraction(&[], v, r), 0.0);
+}
+
 fn parse_text(text: &str) -> Result<RheometerTest, StudyError> {
     from_study_text(text, "study.toml")
 }
