@@ -148,6 +148,20 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<RheometerTest
     Ok(t)
 }
 
+/// The solid fraction of a bed of particles of volume `particle_volume` (m³) with centre
+/// heights `z` (m) above the floor of a vessel of radius `vessel_radius` (m): their volume over
+/// the vessel's up to twice their mean centre height, the height of a uniform bed with that
+/// mean. Every particle counts, so it scatters far less than the bed's top, which is one
+/// particle. 0 for no particles.
+pub fn solid_fraction(z: &[f64], particle_volume: f64, vessel_radius: f64) -> f64 {
+    if z.is_empty() {
+        return 0.0;
+    }
+    let mean = z.iter().sum::<f64>() / z.len() as f64;
+    z.len() as f64 * particle_volume
+        / (std::f64::consts::PI * vessel_radius * vessel_radius * 2.0 * mean)
+}
+
 /// The flow energy (J) of a traverse sampled at blade heights `h` (m) with torques `t` (N·m)
 /// and axial forces `f` (N), blade tip radius `r` (m) and helix angle `alpha_deg`: the
 /// trapezoidal rule for ∫ (T / (R tan|α|) + F) |dh| over the samples in their order (exact for
@@ -185,6 +199,10 @@ struct Rig {
     particles: usize,
     /// The factory region of the machine (the fill is placed in a box inside it).
     fill_box: feedtwin_core::Aabb,
+    /// Height of the vessel's rim (m).
+    rim: f64,
+    /// Particles the blade threw out over the rim (removed).
+    spilled: usize,
 }
 
 impl RheometerTest {
@@ -254,6 +272,8 @@ impl RheometerTest {
             tip_radius: 0.5e-3 * asm.dims.get("blade_diameter_mm"),
             edge0,
             particles: 0,
+            rim: 1e-3 * asm.dims.get("vessel_height_mm"),
+            spilled: 0,
             fill_box: asm
                 .region(region::FACTORY)
                 .ok_or_else(|| {
@@ -347,6 +367,16 @@ impl RheometerTest {
             .fold(0.0, f64::max)
     }
 
+    /// The settled bed's solid fraction ([`solid_fraction`]) of the particles alive in `sim`.
+    fn bed_solid_fraction(sim: &Simulation, particle_volume: f64, vessel_radius: f64) -> f64 {
+        let p = sim.particles();
+        let z: Vec<f64> = (0..p.len())
+            .filter(|&i| p.alive[i] != 0)
+            .map(|i| p.x[i][2])
+            .collect();
+        solid_fraction(&z, particle_volume, vessel_radius)
+    }
+
     /// The blade's lower edge height now (m).
     fn edge(rig: &Rig) -> f64 {
         rig.edge0 + rig.sim.bodies()[rig.blade.0 as usize].shift
@@ -372,9 +402,29 @@ impl RheometerTest {
     fn traverse(&self, rig: &mut Rig, alpha_deg: f64, to: f64) -> Result<(), InstrumentError> {
         let (omega, axial, steps) = self.path(rig, alpha_deg, to);
         rig.sim.set_helical_speed(rig.blade, omega, axial);
-        rig.sim.run(steps)?;
+        for k in 0..steps {
+            rig.sim.step()?;
+            if k % 10 == 9 {
+                Self::spill(rig);
+            }
+        }
         rig.sim.set_helical_speed(rig.blade, 0.0, 0.0);
         Ok(())
+    }
+
+    /// Removes the particles the blade threw a diameter above the rim: they have left the
+    /// vessel, as they would spill from an FT4's, and are removed before they can leave the
+    /// engine's domain.
+    fn spill(rig: &mut Rig) {
+        let out_at = rig.rim
+            + 2.0
+                * rig
+                    .sim
+                    .particles()
+                    .radius
+                    .iter()
+                    .fold(0.0, |a: f64, &r| a.max(r));
+        rig.spilled += rig.sim.remove_where(|x| x[2] > out_at);
     }
 
     /// Places the blade (not in contact, above the bed) with its lower edge at `at` (m).
@@ -396,6 +446,8 @@ impl Instrument for RheometerTest {
             "mean_torque_nm",
             "mean_axial_force_n",
             "bed_top_mm",
+            "bed_solid_fraction",
+            "spilled_particles",
         ]
         .map(String::from)
         .to_vec()
@@ -434,9 +486,12 @@ impl Instrument for RheometerTest {
         }
         while at.steps_done < steps {
             rig.sim.step()?;
+            at.steps_done += 1;
+            if at.steps_done % 10 == 0 {
+                Self::spill(&mut rig);
+            }
             let (tk, fk) = resisting(&rig.sim, rig.blade);
             at.record.push(Self::edge(&rig), tk, fk);
-            at.steps_done += 1;
             if at.steps_done % every == 0 && at.steps_done < steps {
                 write_checkpoint(&ckpt, &key, &rig, &at)?;
                 progress(0.5 + 0.45 * at.steps_done as f64 / steps as f64);
@@ -452,6 +507,8 @@ impl Instrument for RheometerTest {
             ("mean_torque_nm".into(), mean_t),
             ("mean_axial_force_n".into(), mean_f),
             ("bed_top_mm".into(), at.top_m * 1e3),
+            ("bed_solid_fraction".into(), at.solid_fraction),
+            ("spilled_particles".into(), rig.spilled as f64),
         ]);
         // The run's observables are complete: its checkpoint is no longer needed.
         let _ = std::fs::remove_file(&ckpt);
@@ -470,6 +527,8 @@ struct Progress {
     top_m: f64,
     /// The height of the blade's lower edge where the traverse ends (m).
     end_m: f64,
+    /// The settled bed's solid fraction ([`solid_fraction`]).
+    solid_fraction: f64,
     /// Steps of the whole traverse, and those done.
     steps: u64,
     steps_done: u64,
@@ -489,8 +548,10 @@ fn write_checkpoint(
     let mut w = Bytes::default();
     w.str(key);
     w.u64(rig.particles as u64);
+    w.u64(rig.spilled as u64);
     w.f64(at.top_m);
     w.f64(at.end_m);
+    w.f64(at.solid_fraction);
     w.u64(at.steps);
     w.u64(at.steps_done);
     at.record.write(&mut w);
@@ -511,9 +572,11 @@ impl RheometerTest {
             return None;
         }
         let particles = usize::try_from(r.u64()?).ok()?;
+        let spilled = usize::try_from(r.u64()?).ok()?;
         let at = Progress {
             top_m: r.f64()?,
             end_m: r.f64()?,
+            solid_fraction: r.f64()?,
             steps: r.u64()?,
             steps_done: r.u64()?,
             record: Record::read(&mut r)?,
@@ -525,6 +588,7 @@ impl RheometerTest {
             .particle_template(&mut rig.sim, sp.powder.density_kg_m3);
         rig.sim.restore_bytes(&bytes[r.at..]).ok()?;
         rig.particles = particles;
+        rig.spilled = spilled;
         Some((rig, at))
     }
 
@@ -566,6 +630,11 @@ impl RheometerTest {
             self.settle(&mut rig, specimen)?;
         }
         let top = Self::bed_top(&rig.sim);
+        let phi = Self::bed_solid_fraction(
+            &rig.sim,
+            specimen.particles.particle_volume_m3(),
+            0.5e-3 * self.vessel_diameter_mm,
+        );
         Self::place(&mut rig, top + clear);
         if Self::edge(&rig) <= end {
             return Err(InstrumentError::Setup(format!(
@@ -583,6 +652,7 @@ impl RheometerTest {
             Progress {
                 top_m: top,
                 end_m: end,
+                solid_fraction: phi,
                 steps,
                 steps_done: 0,
                 record,
