@@ -1,5 +1,5 @@
 //! Triangle-mesh walls: the BVH candidate search against brute force, one contact per touching
-//! region at faces, edges and vertices (flat, convex and concave meshes), tangential history
+//! region at faces, edges and vertices (flat, convex, concave and shallow concave meshes), tangential history
 //! carried across triangle edges, and STL round trips.
 //!
 //! Material: E = 10⁷ Pa, ν = 0.3, ρ = 2500 kg/m³, sphere R = 5 mm (the wall has the same
@@ -296,6 +296,42 @@ fn concave_corner_gives_two_contacts() {
     let (f, x1, n) = press(mesh_body(m), x);
     assert_eq!(n, 2, "{n} contacts");
     let expect = [hertz(R - x1[0]), 0.0, hertz(R - x1[2])];
+    let err = vec3::norm(vec3::sub(f, expect)) / vec3::norm(expect);
+    assert!(err < 1e-9, "force {f:?}, expected {expect:?} ({err:e})");
+}
+
+/// (e) A shallow concave join, as between two facets of a 32-segment trough (11.25°): a floor
+/// (x < 0) and a face rising from x = 0. A sphere pressed into both, over the join (its centre
+/// projects into the interior of both faces: a face point on each), touches one curved surface:
+/// exactly one contact, the deeper face's, with the Hertz force along that face's normal
+/// (10⁻⁹ relative). Two contacts would nearly double the force there, and a sphere crossing
+/// into that sliver would feel the wall's push jump.
+#[test]
+fn shallow_concave_join_gives_one_contact() {
+    let (l, a) = (0.05, 11.25f64.to_radians());
+    let (c, s) = (a.cos(), a.sin());
+    let m = TriMeshWall::new(
+        vec![
+            [-l, -l, 0.0],
+            [0.0, -l, 0.0],
+            [0.0, l, 0.0],
+            [-l, l, 0.0],
+            [l * c, -l, l * s],
+            [l * c, l, l * s],
+        ],
+        vec![[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]],
+    )
+    .unwrap();
+    let normal_b = [-s, 0.0, c];
+    let x = [-2e-4, 0.003, R - 1e-4];
+    // Both faces overlap the sphere and hold its projection: the join's sliver.
+    assert!(x[0] < 0.0 && x[0] * c + x[2] * s > 0.0);
+    assert!(vec3::dot(x, normal_b) < R);
+    let (f, x1, n) = press(mesh_body(m), x);
+    assert_eq!(n, 1, "{n} contacts");
+    let dist_b = vec3::dot(x1, normal_b);
+    assert!(dist_b < x1[2], "the rising face is the deeper");
+    let expect = vec3::scale(normal_b, hertz(R - dist_b));
     let err = vec3::norm(vec3::sub(f, expect)) / vec3::norm(expect);
     assert!(err < 1e-9, "force {f:?}, expected {expect:?} ({err:e})");
 }

@@ -376,6 +376,7 @@ mod tests {
                     },
                     scenario: s,
                     balance: Default::default(),
+                    settling: Default::default(),
                     engine: String::new(),
                 }
             })

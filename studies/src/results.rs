@@ -26,7 +26,10 @@ pub mod files {
     pub const MASS_FLOW_PNG: &str = "mass_flow.png";
     /// The feed factor against the fill level (PNG).
     pub const FEED_FACTOR_PNG: &str = "feed_factor.png";
-    /// The snapshot stem at the start of feeding.
+    /// The snapshot stem of the settled bed, when the screws and agitator start.
+    pub const SETTLED: &str = "settled";
+    /// The snapshot stem at the start of the measured feeding: after priming (the first
+    /// exit), or the settled bed when the scenario does not prime.
     pub const FEED_START: &str = "feed_start";
     /// The snapshot stem at the end of the run.
     pub const END: &str = "end";
@@ -190,6 +193,17 @@ pub struct Balance {
     pub mass_out_kg: f64,
 }
 
+/// How a scenario's settling ended (`feeder::setup::SETTLED_KE_PER_MGD` is the criterion).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Settling {
+    /// Settling time from the last insertion to the start of the screws (s).
+    pub settle_s: f64,
+    /// The bed's kinetic energy then, over M g d (M the bed's mass, d the particle diameter).
+    pub ke_per_mgd: f64,
+    /// Whether the criterion was met within the fidelity's longest settle (`settle_s`).
+    pub settled: bool,
+}
+
 /// The result file of a finished scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryFile {
@@ -200,6 +214,9 @@ pub struct SummaryFile {
     /// Where every sphere went.
     #[serde(default)]
     pub balance: Balance,
+    /// How settling ended.
+    #[serde(default)]
+    pub settling: Settling,
     /// The engine and machine that produced it ([`engine_fingerprint`]): a stored result is
     /// reused only by the same engine on the same meshes.
     #[serde(default)]
@@ -364,6 +381,7 @@ mod tests {
             scenario: crate::study::default_study().scenarios(1)[0].clone(),
             summary: ScenarioSummary::default(),
             balance: Balance::default(),
+            settling: Settling::default(),
             engine: engine_key(),
         };
         write_scenario(&dir, &samples, &CatchScale::default(), &file).unwrap();

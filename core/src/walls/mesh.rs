@@ -31,10 +31,13 @@
 //!    tolerance would merge points that are far apart;
 //! 3. of the survivors, keeps the first (by triangle index) of those that lie on the same
 //!    edge or vertex or whose points coincide within the tolerance (one point reported by
-//!    several triangles, possibly classified differently by rounding).
+//!    several triangles, possibly classified differently by rounding);
+//! 4. of survivors whose normals (q minus the point) differ by less than [`SMOOTH_JOIN_DEG`],
+//!    keeps the deepest: such faces are facets of one curved surface, whose contact is one (two
+//!    would double the force on a sphere pressed into a concave facet join, and launch it).
 //!
 //! A concave corner keeps one contact per face, a convex edge or vertex one contact, a flat
-//! mesh one contact wherever the sphere is. The tolerance is 10⁻⁹ of the sphere radius (or
+//! or finely tessellated curved mesh one contact wherever the sphere is. The tolerance is 10⁻⁹ of the sphere radius (or
 //! 10⁻¹² of the mesh size if larger): far above rounding, far below any contact's size.
 //!
 //! # STL
@@ -458,8 +461,27 @@ impl TriMeshWall {
                 keep[k] = false;
             }
         }
+        // 4: one contact per smooth region, the deepest (first by index on a tie).
+        let cos_join = SMOOTH_JOIN_DEG.to_radians().cos();
+        let d = |k: usize| vec3::sub(q, found[k].point);
+        for k in 0..tris.len() {
+            if !keep[k] {
+                continue;
+            }
+            let (dk, lk) = (d(k), vec3::norm(d(k)));
+            keep[k] = !(0..tris.len()).any(|m| {
+                m != k && keep[m] && {
+                    let (dm, lm) = (d(m), vec3::norm(d(m)));
+                    vec3::dot(dk, dm) > cos_join * lk * lm && (lm < lk || (lm == lk && m < k))
+                }
+            });
+        }
     }
 }
+
+/// Normals closer than this (degrees) are one contact (rule 4 of the module docs): it merges the
+/// facets of circles of 16 or more segments a turn and keeps the hopper's 33° corners as two.
+pub const SMOOTH_JOIN_DEG: f64 = 25.0;
 
 /// Twice the area of triangle `t` of `v` (m²).
 fn triangle_area2(v: &[Vec3], t: &[u32; 3]) -> f64 {

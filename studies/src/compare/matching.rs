@@ -80,6 +80,7 @@ mod tests {
                 scenario: s,
                 summary,
                 balance: Default::default(),
+                settling: Default::default(),
                 engine: String::new(),
             };
             let path = dir.join(crate::results::files::SUMMARY);

@@ -218,26 +218,54 @@ impl<'a> Run<'a> {
         match self.st.phase {
             Phase::Fill => Ok(false),
             Phase::Settle => {
-                if self.st.phase_steps >= self.n.settle {
-                    setup::start_feed(self.s, self.asm, &mut self.m, &mut self.st);
-                    if self.s.fidelity.prime_max_s > 0.0 {
-                        self.st.phase = Phase::Prime;
-                    }
-                    self.snapshot(files::FEED_START, 0.0)?;
-                }
+                self.settled()?;
                 Ok(false)
             }
             Phase::Prime => {
-                self.primed();
+                self.primed()?;
                 Ok(false)
             }
             Phase::Feed => self.sample(),
         }
     }
 
+    /// Settling ends when the bed's kinetic energy falls below [`setup::SETTLED_KE_PER_MGD`]
+    /// (checked at every sampling interval) or, with a warning, at the longest settle
+    /// `settle_s`; then the screws and agitator start from the bed as it is.
+    fn settled(&mut self) -> Result<(), ScenarioError> {
+        let f = &self.s.fidelity;
+        let ke = setup::kinetic_energy_per_mgd(&self.m.sim, f.particle_diameter_m);
+        let settled = ke < setup::SETTLED_KE_PER_MGD;
+        if !settled && self.st.phase_steps < self.n.settle {
+            return Ok(());
+        }
+        if !settled {
+            let _ = self.events.send(Event::Log(format!(
+                "{}: the bed did not settle within settle_s = {} s (kinetic energy {ke:.3} M g d, \
+                 criterion {} M g d); feeding starts from it as it is",
+                self.s.name,
+                f.settle_s,
+                setup::SETTLED_KE_PER_MGD
+            )));
+        }
+        self.st.settling = results::Settling {
+            settle_s: self.st.phase_steps as f64 * f.dt_s,
+            ke_per_mgd: ke,
+            settled,
+        };
+        setup::start_feed(self.s, self.asm, &mut self.m, &mut self.st);
+        self.snapshot(files::SETTLED, 0.0)?;
+        if f.prime_max_s > 0.0 {
+            self.st.phase = Phase::Prime;
+        } else {
+            self.snapshot(files::FEED_START, 0.0)?;
+        }
+        Ok(())
+    }
+
     /// Priming ends when the outlet delivers its first particle: the catch scale is tared
     /// there, as in the experiments (tare, fill, prime, then measure).
-    fn primed(&mut self) {
+    fn primed(&mut self) -> Result<(), ScenarioError> {
         let (st, f) = (&mut self.st, &self.s.fidelity);
         let log = self.m.sim.sink_log();
         if log.len() > st.sink_seen || st.phase_steps >= self.n.prime_max {
@@ -253,7 +281,9 @@ impl<'a> Run<'a> {
             st.feed_start_s = self.m.sim.time();
             st.phase = Phase::Feed;
             st.phase_steps = 0;
+            self.snapshot(files::FEED_START, 0.0)?;
         }
+        Ok(())
     }
 
     /// One sample while feeding, sent to the front ends, with a snapshot at the times `vtk_s`
@@ -354,6 +384,7 @@ impl<'a> Run<'a> {
             scenario: self.s.clone(),
             summary: summary.clone(),
             balance: summary::balance(&self.m, &self.st),
+            settling: self.st.settling,
             engine: self.key,
         };
         results::write_scenario(self.dir, &self.st.samples, &self.st.scale, &file)

@@ -13,6 +13,24 @@ use feedtwin_geometry::{Assembly, Role, region};
 /// A fill that inserts nothing for this many tries in a row is refused.
 const MAX_STALLS: u32 = 200;
 
+/// The settle criterion: the bed is at rest when its kinetic energy (translation and rotation)
+/// per unit mass is below this fraction of g d, i.e. when the mean particle carries less kinetic
+/// energy than a fall through 1 % of its own diameter would give it (an rms speed of
+/// √(0.02 g d), 24 mm/s for 3 mm particles, a tenth of the quick preset's flight tip speed at
+/// 243 rpm). A bed still landing from the factory is far above it (a particle arriving at
+/// 1 m/s carries about 17 m g d at d = 3 mm).
+pub const SETTLED_KE_PER_MGD: f64 = 0.01;
+
+/// The bed's kinetic energy relative to M g d (M its mass, d the particle diameter): the
+/// measure [`SETTLED_KE_PER_MGD`] bounds. Zero for an empty machine.
+pub fn kinetic_energy_per_mgd(sim: &Simulation, particle_diameter_m: f64) -> f64 {
+    let m = alive_mass(sim);
+    if m <= 0.0 {
+        return 0.0;
+    }
+    sim.kinetic_energy() / (m * vec3::norm(sim.gravity()) * particle_diameter_m)
+}
+
 /// The engine of a scenario with the handles of its driven bodies and its factory.
 pub(crate) struct ScenarioSim {
     /// The engine.
@@ -146,9 +164,19 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError>
             .run(n.insert)
             .map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
     }
-    m.sim
-        .run(n.settle)
-        .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
+    // Settling in the chunks [`super::run()`] takes, ending at the same check.
+    let mut done = 0;
+    loop {
+        let chunk = (n.settle - done).min(n.sample);
+        m.sim
+            .run(chunk)
+            .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
+        done += chunk;
+        let ke = kinetic_energy_per_mgd(&m.sim, s.fidelity.particle_diameter_m);
+        if ke < SETTLED_KE_PER_MGD || done >= n.settle {
+            break;
+        }
+    }
     start_feed(s, asm, &mut m, &mut st);
     if s.fidelity.prime_max_s > 0.0 {
         let mut done = 0;

@@ -5,6 +5,7 @@
 use super::observe::{CatchScale, Sample};
 use super::scenario::ScenarioError;
 use super::setup::ScenarioSim;
+use crate::results::Settling;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -58,6 +59,8 @@ pub(crate) struct State {
     pub wall_seconds: f64,
     pub feed_particle_steps: f64,
     pub feed_wall_seconds: f64,
+    /// How settling ended (zero until it has).
+    pub settling: Settling,
 }
 
 impl State {
@@ -85,11 +88,15 @@ impl State {
             wall_seconds: 0.0,
             feed_particle_steps: 0.0,
             feed_wall_seconds: 0.0,
+            settling: Settling::default(),
         }
     }
 }
 
-const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN3";
+const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN4";
+/// The magic's first bytes, shared by every version of the format: a checkpoint of another
+/// version is stale, not corrupt.
+const CHECKPOINT_FAMILY: &[u8; 7] = b"FTWNSCN";
 
 /// Writes the checkpoint of `m` and `st` to `path`, keyed by `key`
 /// ([`crate::results::engine_fingerprint`]).
@@ -137,9 +144,13 @@ pub(crate) fn read_checkpoint(
             format!("not a scenario checkpoint ({what}); delete it to start over"),
         )
     };
-    let rest = bytes
-        .strip_prefix(CHECKPOINT_MAGIC.as_slice())
-        .ok_or_else(|| bad("bad header"))?;
+    let Some(rest) = bytes.strip_prefix(CHECKPOINT_MAGIC.as_slice()) else {
+        if bytes.starts_with(CHECKPOINT_FAMILY) && bytes.len() >= 8 {
+            let version = String::from_utf8_lossy(&bytes[..8]).into_owned();
+            return Ok(Restored::Stale(format!("checkpoint format {version}")));
+        }
+        return Err(bad("bad header"));
+    };
     let (stored_key, rest) = split_part(rest).ok_or_else(|| bad("truncated"))?;
     if stored_key != key.as_bytes() {
         return Ok(Restored::Stale(
