@@ -125,12 +125,46 @@ fn assemble(spec: &GeometrySpec, particle_m: Option<f64>) -> Result<Assembly, Ma
             let n = feedtwin_brabender::segments_for(screw, dp);
             d.set(SEGMENTS, n)?;
         }
+        // A gap between a moving part and another surface that is narrower than a particle
+        // squeezes the particle the part drives into it (it cannot pass, and a soft contact
+        // lets the part ride over it): overlaps of a third of a diameter, forces 10⁴ times
+        // the weight, released as speeds of metres per second. Real powder is far finer than
+        // these gaps and flows through them, so each gap the study does not set is at least
+        // CLEAR_SHARE particle diameters.
+        for (key, base) in CLEARANCES {
+            if spec.set.iter().any(|(k, _)| k == key) {
+                continue;
+            }
+            let min_mm = CLEAR_SHARE * dp * 1e3;
+            let gap = d.get(key) - base(&d);
+            if gap < min_mm {
+                d.set(key, base(&d) + min_mm)?;
+            }
+        }
         // Moving parts must clear everything by at least half a particle, so no particle
         // can wedge into a gap it does not fit through.
         opts.min_clearance_m = 0.5 * dp.min(1.0e-3);
     }
     Ok(feedtwin_brabender::build(&d, &opts)?)
 }
+
+/// Gaps at moving parts in particle diameters, when the study does not set them ([`build`]).
+pub const CLEAR_SHARE: f64 = 1.1;
+
+/// The Brabender's gaps at moving parts: each key with the part of its value that is not gap
+/// (mm), so the gap is the value minus it: the flight tips to the trough and barrel, the
+/// flight tips to the other screw's core, the screw ends to the back wall, the blades to the
+/// screw tips and to the hopper walls.
+type Base = fn(&Dimensions) -> f64;
+const CLEARANCES: [(&str, Base); 5] = [
+    ("barrel_clearance_mm", |_| 0.0),
+    ("screw_centre_distance_mm", |d| {
+        0.5 * (d.get("screw_diameter_mm") + d.get("screw_core_diameter_mm"))
+    }),
+    ("screw_end_gap_mm", |_| 0.0),
+    ("agitator_screw_gap_mm", |_| 0.0),
+    ("agitator_wall_gap_mm", |_| 0.0),
+];
 
 /// The agitator's blade count of a built machine; `None` when it has no agitator.
 pub fn agitator_blades(asm: &Assembly) -> Option<u32> {

@@ -47,7 +47,10 @@ pub struct Fidelity {
     pub dt_s: f64,
     /// Initial hopper fill level (% of the full hopper, seed Eq. 2).
     pub fill_pct: f64,
-    /// Settling time after the last insertion (s).
+    /// Longest settling after the last insertion (s): settling ends as soon as the bed's
+    /// kinetic energy is below `feeder::setup::SETTLED_KE_PER_MGD` M g d, and a bed that has
+    /// not come to rest by this time is fed as it is, with a warning (`Settling` in the
+    /// summary records which).
     pub settle_s: f64,
     /// Longest priming (s): with priming, the screws and agitator start after settling and the
     /// catch scale is tared when the first particle leaves the outlet, so `feed_s` counts from
@@ -98,7 +101,7 @@ impl Fidelity {
                 youngs_modulus_pa: 2.0e6,
                 dt_s: 2.5e-5,
                 fill_pct: 1.0,
-                settle_s: 0.15,
+                settle_s: 0.6,
                 prime_max_s: 8.0,
                 feed_s: 1.5,
                 sample_s: 0.01,
@@ -122,7 +125,7 @@ impl Fidelity {
                 youngs_modulus_pa: 2.0e6,
                 dt_s: 2.5e-5,
                 fill_pct: 10.0,
-                settle_s: 0.3,
+                settle_s: 1.0,
                 prime_max_s: 8.0,
                 feed_s: 3.0,
                 sample_s: 0.01,
