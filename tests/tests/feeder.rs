@@ -1,10 +1,13 @@
 //! Feeder simulations end to end at a reduced quick fidelity: exact mass balance, the reported
 //! feed factor against the outlet's own records, volumetric feeding (the same mass per screw
 //! revolution at two speeds, feed factor falling with the fill level), the blade-passing
-//! frequency of the machine's own blade count, and a cancelled-then-resumed scenario
-//! bit-identical to an uninterrupted one on another thread count.
+//! frequency of the machine's own blade count, a cancelled-then-resumed scenario
+//! bit-identical to an uninterrupted one on another thread count, feeding from a settled bed,
+//! and screws that convey without launching particles.
 
+use feedtwin_core::sdk::vec3;
 use feedtwin_studies::events::{Command, Controls, Event};
+use feedtwin_studies::feeder::setup::SETTLED_KE_PER_MGD;
 use feedtwin_studies::results::{SummaryFile, files, finished};
 use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::parse_study;
@@ -125,6 +128,16 @@ fn mass_balance_is_exact_and_feeding_is_volumetric() {
             f.scenario.name
         );
         assert!((b.mass_in_kg - b.mass_inside_kg - b.mass_out_kg).abs() <= 1e-12 * b.mass_in_kg);
+        // Feeding starts from a bed at rest: the settle criterion was met, not the longest
+        // settle.
+        let set = f.settling;
+        eprintln!("{}: {set:?}", f.scenario.name);
+        assert!(
+            set.settled && set.ke_per_mgd < SETTLED_KE_PER_MGD,
+            "{}: {set:?}",
+            f.scenario.name
+        );
+        assert!(set.settle_s < f.scenario.fidelity.settle_s + 1e-9);
         // The run's cost is recorded, the feeding phase apart.
         assert_eq!(f.summary.threads, f.scenario.threads);
         let feed = f.summary.feed_particle_steps_per_s;
@@ -236,7 +249,7 @@ fn snapshots_fall_at_the_chosen_times_on_a_four_blade_machine() {
             );
         }
     }
-    for f in ["bed_feed_start.png", "bed_end.png"] {
+    for f in ["bed_settled.png", "bed_feed_start.png", "bed_end.png"] {
         assert!(dir.join(f).exists(), "{f}");
     }
     // Only the chosen times: none at 0.3 s, past the 0.25 s of feeding.
@@ -353,4 +366,71 @@ fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
     );
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&parts);
+}
+
+/// While feeding, the screws convey the particles without launching them. A small bed (0.6 %
+/// fill, about 1900 spheres of 3 mm) is settled and primed at 243 rpm, then fed for 0.15 s
+/// (0.6 screw revolutions), every step checked:
+/// - in the trough and barrel (below the top of the trough walls), no particle moves faster
+///   than twice the flight tip speed ω R = 0.254 m/s, except downwards: a particle that drops
+///   into a void the screws opened falls under gravity (some 0.9 m/s after 40 mm), which is no
+///   launch; its horizontal and upward speed is bounded all the same;
+/// - no particle rises more than 20 mm above the highest particle of the primed bed.
+///
+/// With gaps at the moving parts narrower than a particle (the Brabender's 1 mm), particles
+/// wedged between a flight tip and the trough were squeezed out at up to 5.2 m/s.
+#[test]
+fn screws_convey_without_launching_particles() {
+    let text = study(
+        r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#,
+        0.6,
+        0.3,
+    );
+    let study = parse_study(&text, "test.toml").unwrap();
+    let sc = study.scenarios(2).remove(0);
+    let asm = feedtwin_studies::machines::build(&study.geometry, sc.fidelity.particle_diameter_m)
+        .unwrap();
+    let trough_top = 1e-3 * asm.dims.get("trough_wall_height_mm");
+    let tip = 2.0 * std::f64::consts::PI * sc.screw_rpm / 60.0
+        * 0.5e-3
+        * asm.dims.get("screw_diameter_mm");
+    let mut sim = feedtwin_studies::feeder::primed(&sc, &asm).unwrap();
+    let alive = |sim: &feedtwin_core::Simulation| {
+        let p = sim.particles();
+        (0..p.len())
+            .filter(|&i| p.alive[i] != 0)
+            .collect::<Vec<_>>()
+    };
+    let p = sim.particles();
+    let top = alive(&sim)
+        .iter()
+        .map(|&i| p.x[i][2])
+        .fold(f64::MIN, f64::max);
+    let (mut launch, mut fall, mut highest) = (0.0f64, 0.0f64, f64::MIN);
+    for _ in 0..(0.15 / sc.fidelity.dt_s) as u64 {
+        sim.step().unwrap();
+        let p = sim.particles();
+        for i in alive(&sim) {
+            highest = highest.max(p.x[i][2]);
+            if p.x[i][2] < trough_top {
+                let v = p.v[i];
+                fall = fall.max(vec3::norm(v));
+                launch = launch.max(vec3::norm([v[0], v[1], v[2].max(0.0)]));
+            }
+        }
+    }
+    eprintln!(
+        "tip {tip:.3} m/s: fastest in the trough and barrel {fall:.3} m/s, {launch:.3} m/s \
+         leaving out falls; highest particle {:.1} mm above the bed top",
+        1e3 * (highest - top)
+    );
+    assert!(
+        launch <= 2.0 * tip,
+        "{launch} m/s against a tip speed of {tip} m/s"
+    );
+    assert!(
+        highest - top <= 0.020,
+        "{} mm above the bed",
+        1e3 * (highest - top)
+    );
 }
