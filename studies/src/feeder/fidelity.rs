@@ -11,7 +11,10 @@
 //! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
-//! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights. The
+//! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights, and the
+//! machine's gaps at moving parts are at least 1.1 particle diameters unless a study sets them
+//! (`crate::machines::build`), so a flight or blade never squeezes a particle into a gap it
+//! cannot pass. The
 //! machine's meshes follow the particle size unless the study sets `screw_segments`: the
 //! coarsest tessellation whose facets stay within 2 % of a particle diameter of the true
 //! screw and trough circles (32 segments per turn for the 3 mm particles of `quick` and
