@@ -378,7 +378,9 @@ fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
 /// - no particle rises more than 20 mm above the highest particle of the primed bed.
 ///
 /// With gaps at the moving parts narrower than a particle (the Brabender's 1 mm), particles
-/// wedged between a flight tip and the trough were squeezed out at up to 5.2 m/s.
+/// wedged between a flight tip and the trough were squeezed out at up to 5.2 m/s. Measured
+/// (2026-12-20, `cargo test --release -p feedtwin-tests --test feeder -- --nocapture`):
+/// fastest 0.484 m/s (0.434 m/s leaving out falls), none above the primed bed's top.
 #[test]
 fn screws_convey_without_launching_particles() {
     let text = study(
