@@ -3,6 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod calibrate_cmd;
 mod measure_cmd;
 mod run_cmd;
 
@@ -26,8 +27,8 @@ struct Cli {
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The study file (TOML, see studies/STUDY.md), or the name of an example shipped with
-    /// studies (quick, full-factorial, paracetamol, tiny) when no such file is here; the
-    /// embedded quick study if omitted.
+    /// studies (quick, full-factorial, paracetamol, tiny, discharge) when no such file is
+    /// here; the embedded quick study if omitted.
     file: Option<std::path::PathBuf>,
     /// Output directory (default: results/<study name>).
     #[arg(long)]
@@ -101,10 +102,19 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
+    /// Calibrate material parameters against bulk tests: a design over the parameters, every
+    /// test at every point, a surrogate per observable, and the best set with its uncertainty
+    /// and the other sets that fit as well (studies/CALIBRATE.md).
+    ///
+    /// A rerun of the same command reuses every finished run.
+    ///
+    /// Example: `studies calibrate drum.toml --out results/cal --apply calibrated.toml`
+    Calibrate(calibrate_cmd::CalibrateArgs),
     /// Run a study headless: every scenario, then the summary table, analysis and plots.
     ///
     /// Without a file, runs the embedded quick study (examples/quick.toml). A rerun of the
-    /// same command skips finished scenarios and resumes interrupted ones.
+    /// same command skips finished scenarios and resumes interrupted ones. A file with an
+    /// `[instrument]` table is an instrument study (studies/INSTRUMENTS.md), run once per seed.
     ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
     Run(StudyArgs),
@@ -213,6 +223,7 @@ fn main() -> Result<()> {
             json,
         } => measure_cmd::compare_cmd(&measured, &results, out, json),
         Command::Diagnose(a) => measure_cmd::diagnose_cmd(&a),
+        Command::Calibrate(a) => calibrate_cmd::run(&a),
         Command::Synthesize {
             study,
             hidden,

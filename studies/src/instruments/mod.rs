@@ -7,8 +7,22 @@
 //! size) that runs on a [`Specimen`] (a material at a particle resolution and a seed) and
 //! returns named scalar observables. The same specimen and seed give the same observables on
 //! any thread count.
+//!
+//! An instrument study file (`studies/INSTRUMENTS.md`) names one instrument kind with its
+//! conditions, the particle resolution and the material ([`study`]); [`runner`] runs it for
+//! every seed. A kind is one arm of [`build`], which calibration files use too.
+
+pub mod bed;
+pub mod discharge;
+pub mod drum;
+pub mod drum_surface;
+pub mod rheometer;
+pub mod runner;
+pub mod study;
 
 use crate::feeder::{Fidelity, Powder};
+use crate::study::StudyError;
+use crate::study::checks::Ctx;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -44,6 +58,71 @@ pub trait Instrument: Send + Sync {
         out: &Path,
         progress: &mut dyn FnMut(f64),
     ) -> Result<Observables, InstrumentError>;
+    /// Why this instrument cannot run particles of `particles` (e.g. a shape its bed builder
+    /// does not make), or nothing; a study file reports it at its `[fidelity]` table.
+    fn check_particles(&self, particles: &Fidelity) -> Result<(), String> {
+        let _ = particles;
+        Ok(())
+    }
+}
+
+/// The instrument kinds a study or calibration file may name, each with its own conditions.
+pub const KINDS: &[&str] = &["discharge", "drum", "rheometer"];
+
+/// The instrument of kind `kind` with conditions `keys` (the keys of `[table]`, where errors
+/// are located); an unknown kind is refused at `[table] kind` with the known ones. This is
+/// the registry a calibration file's `[instrument.NAME]` tables are read with.
+pub fn build(
+    ctx: &Ctx,
+    kind: &str,
+    keys: &toml::Table,
+    table: &str,
+) -> Result<Box<dyn Instrument>, StudyError> {
+    Ok(match kind {
+        "discharge" => Box::new(discharge::parse(ctx, table, keys)?),
+        "drum" => Box::new(drum::parse(ctx, table, keys)?),
+        "rheometer" => Box::new(rheometer::parse(ctx, table, keys)?),
+        other => return Err(unknown_kind(ctx, other, table)),
+    })
+}
+
+/// An unknown kind, refused at `[table] kind` with the known ones.
+fn unknown_kind(ctx: &Ctx, kind: &str, table: &str) -> StudyError {
+    let hint = crate::study::checks::did_you_mean(kind, KINDS.iter().copied());
+    ctx.err(
+        table,
+        "kind",
+        format!(
+            "[{table}] kind = \"{kind}\" is not a known instrument (known: {}){hint}",
+            KINDS.join(", ")
+        ),
+    )
+}
+
+/// The instrument of kind `kind` of a study file, its conditions read from the file's
+/// `[kind]` table of `doc` (an empty table when absent); an unknown kind is refused at
+/// `[instrument] kind` with the known ones.
+pub(crate) fn parse_kind(
+    ctx: &Ctx,
+    kind: &str,
+    doc: &toml::Table,
+) -> Result<Box<dyn Instrument>, StudyError> {
+    if !KINDS.contains(&kind) {
+        return Err(unknown_kind(ctx, kind, "instrument"));
+    }
+    let empty = toml::Table::new();
+    let keys = match doc.get(kind) {
+        None => &empty,
+        Some(toml::Value::Table(t)) => t,
+        Some(v) => {
+            return Err(ctx.err(
+                "",
+                kind,
+                format!("`{kind}` must be a table, found {}", v.type_str()),
+            ));
+        }
+    };
+    build(ctx, kind, keys, kind)
 }
 
 /// Why an instrument run failed.

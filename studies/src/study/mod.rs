@@ -49,13 +49,17 @@ pub struct Study {
 
 /// Loads and checks the study file at `path`.
 pub fn load_study(path: &Path) -> Result<Study, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
+    parse_study(&read_study_file(path)?, &path.display().to_string())
+}
+
+/// The text of the study file at `path`, or why it cannot be read.
+pub fn read_study_file(path: &Path) -> Result<String, StudyError> {
+    std::fs::read_to_string(path).map_err(|e| StudyError {
         file: path.display().to_string(),
         line: 0,
         column: 0,
         message: format!("cannot read the study file: {e}"),
-    })?;
-    parse_study(&text, &path.display().to_string())
+    })
 }
 
 /// The embedded quick study.
@@ -258,7 +262,7 @@ impl Study {
 
     /// Default output directory: `results/<study name>`.
     pub fn default_out(&self) -> PathBuf {
-        PathBuf::from("results").join(sanitize(&self.name))
+        PathBuf::from("results").join(file_name(&self.name))
     }
 }
 
@@ -271,7 +275,7 @@ pub fn scenario_name(p: &Point, rep: usize) -> String {
         "s{}_r{}_{}{fill}_rep{rep}",
         num_label(p.screw_rpm),
         num_label(p.ratio),
-        sanitize(&p.material)
+        file_name(&p.material)
     )
 }
 
@@ -284,7 +288,9 @@ fn num_label(x: f64) -> String {
     }
 }
 
-fn sanitize(s: &str) -> String {
+/// `s` with every character but ASCII letters, digits, `-` and `_` replaced by `_`: a name
+/// safe as a file or directory name.
+pub fn file_name(s: &str) -> String {
     s.chars()
         .map(|c| {
             if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
@@ -386,6 +392,25 @@ feed_s = 0.5
 
     fn err(text: &str) -> StudyError {
         parse_study(text, "bad.toml").unwrap_err()
+    }
+
+    #[test]
+    fn a_law_spec_is_checked_with_its_limit_basis() {
+        let with = |law: &str| {
+            GOOD.replace(
+                "wall_sliding_friction = 0.3",
+                &format!("wall_sliding_friction = 0.3\nlaw = \"{law}\""),
+            )
+        };
+        let s = parse_study(&with("hm_jkr+cdt+limit:thornton"), "t.toml").unwrap();
+        assert_eq!(s.materials["mine"].law, "hm_jkr+cdt+limit:thornton");
+        let text = with("hm_jkr+cdt+limit:coulomb");
+        let line = text.lines().position(|l| l.starts_with("law = ")).unwrap() + 1;
+        let e = err(&text);
+        assert_eq!((e.line, e.column), (line, 1), "{e}");
+        assert!(e.message.contains("`+limit:coulomb` is unknown"), "{e}");
+        let e = err(&with("hertz+cdt"));
+        assert!(e.message.contains("is not a known contact law"), "{e}");
     }
 
     #[test]
