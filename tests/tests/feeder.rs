@@ -5,8 +5,8 @@
 //! bit-identical to an uninterrupted one on another thread count, feeding from a settled bed,
 //! and screws that convey without launching particles.
 
-use feedtwin_core::sdk::vec3;
 use feedtwin_studies::events::{Command, Controls, Event};
+use feedtwin_studies::feeder::conveying;
 use feedtwin_studies::feeder::setup::SETTLED_KE_PER_MGD;
 use feedtwin_studies::results::{SummaryFile, files, finished};
 use feedtwin_studies::runner::{RunOptions, run_study};
@@ -90,28 +90,32 @@ fn grams_per_rev(exits: &[(f64, f64)], rpm: f64, from: f64, to: f64) -> f64 {
     1000.0 * kg / (to - from)
 }
 
+/// One set of runs shared by several checks: 96 and 243 rpm at 1.2 % fill, and 243 rpm at
+/// 0.35 % fill, each for the same four screw revolutions from the first exit.
 #[test]
-fn mass_balance_is_exact_and_feeding_is_volumetric() {
+fn mass_balance_volumetric_feeding_and_the_fill_level() {
     // Both speeds feed for the same four screw revolutions from the first exit, so they
     // leave the hopper at the same fill and are compared over the same revolutions.
     const REVS: f64 = 4.0;
-    let speeds = [96.0, 243.0];
-    let outs: Vec<PathBuf> = speeds
+    let runs = [(96.0, 1.2), (243.0, 1.2), (243.0, 0.35)];
+    let outs: Vec<PathBuf> = runs
         .iter()
-        .map(|rpm| out_dir(&format!("speed{rpm}")))
+        .map(|(rpm, fill)| out_dir(&format!("speed{rpm}-fill{fill}")))
         .collect();
-    let r: Vec<SummaryFile> = std::thread::scope(|scope| {
-        let runs: Vec<_> = speeds
+    let mut r: Vec<SummaryFile> = std::thread::scope(|scope| {
+        let runs: Vec<_> = runs
             .iter()
             .zip(&outs)
-            .map(|(&rpm, out)| {
+            .map(|(&(rpm, fill), out)| {
                 let point = format!(r#"{{ screw_rpm = {rpm}, ratio = 15, material = "free" }}"#);
                 let feed_s = (REVS + 0.05) / (rpm / 60.0);
-                scope.spawn(move || run(&study(&point, 1.2, feed_s), out, 1).remove(0))
+                scope.spawn(move || run(&study(&point, fill, feed_s), out, 1).remove(0))
             })
             .collect();
         runs.into_iter().map(|h| h.join().unwrap()).collect()
     });
+    let low = r.pop().unwrap();
+    let speeds = [runs[0].0, runs[1].0];
     let mut per_rev = Vec::new();
     for (f, out) in r.iter().zip(&outs) {
         let b = f.balance;
@@ -203,6 +207,16 @@ fn mass_balance_is_exact_and_feeding_is_volumetric() {
         (0.65..=1.45).contains(&reported),
         "feed-factor ratio {reported}"
     );
+    // The screws are starved at the lower fill (feed-factor decay as the hopper empties).
+    let (lo, hi) = (&low.summary, fast);
+    eprintln!(
+        "feed factor at 0.35 % fill {:.3} g/rev, at 1.2 % fill {:.3} g/rev",
+        lo.feed_factor_medium_g_rev, hi.feed_factor_medium_g_rev
+    );
+    assert!(
+        lo.feed_factor_medium_g_rev < 0.9 * hi.feed_factor_medium_g_rev,
+        "{lo:?} {hi:?}"
+    );
     for out in &outs {
         let _ = std::fs::remove_dir_all(out);
     }
@@ -255,25 +269,6 @@ fn snapshots_fall_at_the_chosen_times_on_a_four_blade_machine() {
     // Only the chosen times: none at 0.3 s, past the 0.25 s of feeding.
     assert!(!dir.join("bed_t000.300.png").exists());
     let _ = std::fs::remove_dir_all(&out);
-}
-
-#[test]
-fn feed_factor_falls_with_the_fill_level() {
-    let point = r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#;
-    let (lo_dir, hi_dir) = (out_dir("fill-lo"), out_dir("fill-hi"));
-    let lo = &run(&study(point, 0.35, 0.6), &lo_dir, 2)[0].summary;
-    let hi = &run(&study(point, 1.2, 0.6), &hi_dir, 2)[0].summary;
-    eprintln!(
-        "feed factor at 0.35 % fill {:.3} g/rev, at 1.2 % fill {:.3} g/rev",
-        lo.feed_factor_medium_g_rev, hi.feed_factor_medium_g_rev
-    );
-    // The screws are starved at the lower fill (feed-factor decay as the hopper empties).
-    assert!(
-        lo.feed_factor_medium_g_rev < 0.9 * hi.feed_factor_medium_g_rev,
-        "{lo:?} {hi:?}"
-    );
-    let _ = std::fs::remove_dir_all(&lo_dir);
-    let _ = std::fs::remove_dir_all(&hi_dir);
 }
 
 #[test]
@@ -370,17 +365,23 @@ fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
 
 /// While feeding, the screws convey the particles without launching them. A small bed (0.6 %
 /// fill, about 1900 spheres of 3 mm) is settled and primed at 243 rpm, then fed for 0.15 s
-/// (0.6 screw revolutions), every step checked:
+/// (0.6 screw revolutions), every particle checked at every step
+/// (`feedtwin_studies::feeder::conveying::watch`):
 /// - in the trough and barrel (below the top of the trough walls), no particle moves faster
 ///   than twice the flight tip speed ω R = 0.254 m/s, except downwards: a particle that drops
 ///   into a void the screws opened falls under gravity (some 0.9 m/s after 40 mm), which is no
 ///   launch; its horizontal and upward speed is bounded all the same;
 /// - no particle rises more than 20 mm above the highest particle of the primed bed.
 ///
-/// With gaps at the moving parts narrower than a particle (the Brabender's 1 mm), particles
-/// wedged between a flight tip and the trough were squeezed out at up to 5.2 m/s. Measured
-/// (2026-12-20, `cargo test --release -p feedtwin-tests --test feeder -- --nocapture`):
-/// fastest 0.484 m/s (0.434 m/s leaving out falls), none above the primed bed's top.
+/// A screw drives a particle at most at its tip speed, so twice that is a launch by a contact
+/// the particle was squeezed into, whatever its details. With the Brabender's 1 mm gaps at
+/// the moving parts and 3 mm particles, particles wedged between a flight tip and the trough
+/// were squeezed out at up to 5.2 m/s; with only the flight–trough gap at its 1 mm (the other
+/// gaps widened) still at 5.17 m/s. Measured (2026-12-20, `cargo test --release -p
+/// feedtwin-tests --test feeder -- --nocapture`): fastest 0.484 m/s (0.434 m/s leaving out
+/// falls), none above the primed bed's top; in the intermeshing zone the largest pair overlap
+/// 0.243 mm (8 % of a diameter), the largest wall force 0.143 N (screw_1), the fastest
+/// particle 0.484 m/s.
 #[test]
 fn screws_convey_without_launching_particles() {
     let text = study(
@@ -392,47 +393,22 @@ fn screws_convey_without_launching_particles() {
     let sc = study.scenarios(2).remove(0);
     let asm = feedtwin_studies::machines::build(&study.geometry, sc.fidelity.particle_diameter_m)
         .unwrap();
-    let trough_top = 1e-3 * asm.dims.get("trough_wall_height_mm");
-    let tip = 2.0 * std::f64::consts::PI * sc.screw_rpm / 60.0
-        * 0.5e-3
-        * asm.dims.get("screw_diameter_mm");
     let mut sim = feedtwin_studies::feeder::primed(&sc, &asm).unwrap();
-    let alive = |sim: &feedtwin_core::Simulation| {
-        let p = sim.particles();
-        (0..p.len())
-            .filter(|&i| p.alive[i] != 0)
-            .collect::<Vec<_>>()
-    };
-    let p = sim.particles();
-    let top = alive(&sim)
-        .iter()
-        .map(|&i| p.x[i][2])
-        .fold(f64::MIN, f64::max);
-    let (mut launch, mut fall, mut highest) = (0.0f64, 0.0f64, f64::MIN);
-    for _ in 0..(0.15 / sc.fidelity.dt_s) as u64 {
-        sim.step().unwrap();
-        let p = sim.particles();
-        for i in alive(&sim) {
-            highest = highest.max(p.x[i][2]);
-            if p.x[i][2] < trough_top {
-                let v = p.v[i];
-                fall = fall.max(vec3::norm(v));
-                launch = launch.max(vec3::norm([v[0], v[1], v[2].max(0.0)]));
-            }
-        }
-    }
+    let steps = (0.15 / sc.fidelity.dt_s) as u64;
+    let c = conveying::watch(&mut sim, &asm, sc.screw_rpm, steps).unwrap();
     eprintln!(
-        "tip {tip:.3} m/s: fastest in the trough and barrel {fall:.3} m/s, {launch:.3} m/s \
-         leaving out falls; highest particle {:.1} mm above the bed top",
-        1e3 * (highest - top)
+        "tip {:.3} m/s: fastest in the trough and barrel {:.3} m/s, {:.3} m/s leaving out \
+         falls; highest particle {:.1} mm above the bed top; intermeshing zone: largest pair \
+         overlap {:.3} mm, largest wall force {:.3} N ({}), fastest {:.3} m/s",
+        c.tip_speed_m_s,
+        c.fastest_m_s,
+        c.fastest_not_falling_m_s,
+        1e3 * c.highest_rise_m,
+        1e3 * c.intermesh_pair_overlap_m,
+        c.intermesh_wall_force_n,
+        c.intermesh_wall_part,
+        c.intermesh_fastest_m_s
     );
-    assert!(
-        launch <= 2.0 * tip,
-        "{launch} m/s against a tip speed of {tip} m/s"
-    );
-    assert!(
-        highest - top <= 0.020,
-        "{} mm above the bed",
-        1e3 * (highest - top)
-    );
+    assert!(c.fastest_not_falling_m_s <= 2.0 * c.tip_speed_m_s, "{c:?}");
+    assert!(c.highest_rise_m <= 0.020, "{c:?}");
 }

@@ -7,6 +7,7 @@
 //! [`run()`] steps it through its stages, [`summary`] measures it and [`outputs`] writes its
 //! snapshots and plots; the results files themselves are [`crate::results`].
 
+pub mod conveying;
 pub mod fidelity;
 pub mod observe;
 pub mod outputs;
