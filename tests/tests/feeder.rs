@@ -161,14 +161,25 @@ fn mass_balance_volumetric_feeding_and_the_fill_level() {
         assert_eq!(pngs, 0, "no plots in {}", dir.display());
         assert!(!dir.join("vtk").exists(), "no VTK in {}", dir.display());
         // The reported feed factor (Eq. 3 on the sampled Eq. 1 flow, after start-up) against
-        // the outlet's records over the same revolutions. The shallow bed hardly drains
-        // (a few grams of about 80), so every sample lies in the medium fill band; the two
-        // differ by the flow window's edges (0.25 s of the span) and by counting noise.
+        // the outlet's records. The Eq. 1 flow of a sample at t is the mean rate over the
+        // window (t − w, t], so the mean of the samples from start-up to the end measures the
+        // exits over the same span shifted back by half a window: exact for a rate that
+        // varies linearly in time, as it does while the flights behind the outlet still fill
+        // (the first 0.25 s deliver a fifth of the later rate at 243 rpm, so an unshifted count
+        // differs from it by 15 %). The shallow bed hardly drains (a few grams of about 80), so
+        // every sample lies in the medium fill band; what remains is counting noise and the
+        // rate's curvature (measured: 0.3 % at 96 rpm, 2.7 % at 243 rpm).
         let rpm = f.scenario.screw_rpm;
         let ex = exits(&dir);
         let revs_of = |t: f64| t * rpm / 60.0;
         let fid = &f.scenario.fidelity;
-        let counted = grams_per_rev(&ex, rpm, revs_of(fid.startup_s), revs_of(fid.feed_s));
+        let half = 0.5 * fid.flow_window_s;
+        let counted = grams_per_rev(
+            &ex,
+            rpm,
+            revs_of(fid.startup_s - half),
+            revs_of(fid.feed_s - half),
+        );
         let reported = f.summary.feed_factor_medium_g_rev;
         assert!(
             (reported / counted - 1.0).abs() < 0.15,
