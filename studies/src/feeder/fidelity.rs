@@ -23,10 +23,11 @@
 //! The bed at feed start must cover the screws, or they are starved whatever the operating
 //! point. The quick preset's 1 % fill is about 75 cm³ of bulk, less than the trough under the
 //! hopper holds up to the agitator's blades (155 cm³ with the 3.3 mm gaps of 3 mm particles):
-//! by volume a free-flowing powder needs about 2.5 %. A cohesive powder packs loosely and reaches the
-//! blades at 1 %, but only under the bulk-strength rule k = 1: at k = 2 a third of the quick
-//! bed of the `poor` powder reaches the trough and the rest hangs on the sloped walls, so the
-//! quick study (`examples/quick.toml`) sets k = 1 (`studies/STUDY.md` has the measured beds).
+//! by volume a free-flowing powder needs about 2.5 %. A cohesive powder packs loosely and
+//! reaches the blades at 1 %, but only under the bulk-strength rule k = 1: at k = 2 a third of
+//! the quick bed of the `poor` powder reaches the trough and the rest hangs on the sloped
+//! walls, so the quick study (`examples/quick.toml`) sets k = 1 (`studies/STUDY.md` has the
+//! measured beds).
 
 use serde::{Deserialize, Serialize};
 
