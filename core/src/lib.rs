@@ -43,7 +43,7 @@ pub use walls::{Body, BodyHandle, Motion, Shape};
 /// a reader can tell stored results of different engines apart. Geometry changes are caught
 /// apart, by [`Body::fingerprint`]; what keys stored results and checkpoints by the code
 /// itself is [`SOURCE_HASH`].
-pub const TRAJECTORY_VERSION: u32 = 4;
+pub const TRAJECTORY_VERSION: u32 = 5;
 
 /// FNV-1a (64 bits, 16 hex digits) of the engine's and the contact laws' Rust sources, taken
 /// at build time: every `.rs` file under `core/src` and the `src` of the SDK and the built-in

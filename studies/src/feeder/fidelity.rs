@@ -11,11 +11,23 @@
 //! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
-//! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights. The
+//! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights, and the
+//! machine's gaps at moving parts are at least 1.1 particle diameters unless a study sets them
+//! (`crate::machines::build`), so a flight or blade never squeezes a particle into a gap it
+//! cannot pass. The
 //! machine's meshes follow the particle size unless the study sets `screw_segments`: the
 //! coarsest tessellation whose facets stay within 2 % of a particle diameter of the true
 //! screw and trough circles (32 segments per turn for the 3 mm particles of `quick` and
 //! `standard`, 52 for the 1 mm of `paper`; `feedtwin_brabender::segments_for`).
+//!
+//! The bed at feed start must cover the screws, or they are starved whatever the operating
+//! point. The quick preset's 1 % fill is about 75 cm³ of bulk, less than the trough under the
+//! hopper holds up to the agitator's blades (155 cm³ with the 3.3 mm gaps of 3 mm particles):
+//! by volume a free-flowing powder needs about 2.5 %. A cohesive powder packs loosely and
+//! reaches the blades at 1 %, but only under the bulk-strength rule k = 1: at k = 2 a third of
+//! the quick bed of the `poor` powder reaches the trough and the rest hangs on the sloped
+//! walls, so the quick study (`examples/quick.toml`) sets k = 1 (`studies/STUDY.md` has the
+//! measured beds).
 
 use serde::{Deserialize, Serialize};
 
@@ -47,7 +59,10 @@ pub struct Fidelity {
     pub dt_s: f64,
     /// Initial hopper fill level (% of the full hopper, seed Eq. 2).
     pub fill_pct: f64,
-    /// Settling time after the last insertion (s).
+    /// Longest settling after the last insertion (s): settling ends as soon as the bed's
+    /// kinetic energy is below `feeder::setup::SETTLED_KE_PER_MGD` M g d, and a bed that has
+    /// not come to rest by this time is fed as it is, with a warning (`Settling` in the
+    /// summary records which).
     pub settle_s: f64,
     /// Longest priming (s): with priming, the screws and agitator start after settling and the
     /// catch scale is tared when the first particle leaves the outlet, so `feed_s` counts from
@@ -98,7 +113,7 @@ impl Fidelity {
                 youngs_modulus_pa: 2.0e6,
                 dt_s: 2.5e-5,
                 fill_pct: 1.0,
-                settle_s: 0.15,
+                settle_s: 0.6,
                 prime_max_s: 8.0,
                 feed_s: 1.5,
                 sample_s: 0.01,
@@ -122,7 +137,7 @@ impl Fidelity {
                 youngs_modulus_pa: 2.0e6,
                 dt_s: 2.5e-5,
                 fill_pct: 10.0,
-                settle_s: 0.3,
+                settle_s: 1.0,
                 prime_max_s: 8.0,
                 feed_s: 3.0,
                 sample_s: 0.01,
