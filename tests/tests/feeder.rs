@@ -1,10 +1,13 @@
 //! Feeder simulations end to end at a reduced quick fidelity: exact mass balance, the reported
 //! feed factor against the outlet's own records, volumetric feeding (the same mass per screw
 //! revolution at two speeds, feed factor falling with the fill level), the blade-passing
-//! frequency of the machine's own blade count, and a cancelled-then-resumed scenario
-//! bit-identical to an uninterrupted one on another thread count.
+//! frequency of the machine's own blade count, a cancelled-then-resumed scenario
+//! bit-identical to an uninterrupted one on another thread count, feeding from a settled bed,
+//! and screws that convey without launching particles.
 
 use feedtwin_studies::events::{Command, Controls, Event};
+use feedtwin_studies::feeder::conveying;
+use feedtwin_studies::feeder::setup::SETTLED_KE_PER_MGD;
 use feedtwin_studies::results::{SummaryFile, files, finished};
 use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::parse_study;
@@ -87,28 +90,32 @@ fn grams_per_rev(exits: &[(f64, f64)], rpm: f64, from: f64, to: f64) -> f64 {
     1000.0 * kg / (to - from)
 }
 
+/// One set of runs shared by several checks: 96 and 243 rpm at 1.2 % fill, and 243 rpm at
+/// 0.35 % fill, each for the same four screw revolutions from the first exit.
 #[test]
-fn mass_balance_is_exact_and_feeding_is_volumetric() {
+fn mass_balance_volumetric_feeding_and_the_fill_level() {
     // Both speeds feed for the same four screw revolutions from the first exit, so they
     // leave the hopper at the same fill and are compared over the same revolutions.
     const REVS: f64 = 4.0;
-    let speeds = [96.0, 243.0];
-    let outs: Vec<PathBuf> = speeds
+    let runs = [(96.0, 1.2), (243.0, 1.2), (243.0, 0.35)];
+    let outs: Vec<PathBuf> = runs
         .iter()
-        .map(|rpm| out_dir(&format!("speed{rpm}")))
+        .map(|(rpm, fill)| out_dir(&format!("speed{rpm}-fill{fill}")))
         .collect();
-    let r: Vec<SummaryFile> = std::thread::scope(|scope| {
-        let runs: Vec<_> = speeds
+    let mut r: Vec<SummaryFile> = std::thread::scope(|scope| {
+        let runs: Vec<_> = runs
             .iter()
             .zip(&outs)
-            .map(|(&rpm, out)| {
+            .map(|(&(rpm, fill), out)| {
                 let point = format!(r#"{{ screw_rpm = {rpm}, ratio = 15, material = "free" }}"#);
                 let feed_s = (REVS + 0.05) / (rpm / 60.0);
-                scope.spawn(move || run(&study(&point, 1.2, feed_s), out, 1).remove(0))
+                scope.spawn(move || run(&study(&point, fill, feed_s), out, 1).remove(0))
             })
             .collect();
         runs.into_iter().map(|h| h.join().unwrap()).collect()
     });
+    let low = r.pop().unwrap();
+    let speeds = [runs[0].0, runs[1].0];
     let mut per_rev = Vec::new();
     for (f, out) in r.iter().zip(&outs) {
         let b = f.balance;
@@ -125,6 +132,16 @@ fn mass_balance_is_exact_and_feeding_is_volumetric() {
             f.scenario.name
         );
         assert!((b.mass_in_kg - b.mass_inside_kg - b.mass_out_kg).abs() <= 1e-12 * b.mass_in_kg);
+        // Feeding starts from a bed at rest: the settle criterion was met, not the longest
+        // settle.
+        let set = f.settling;
+        eprintln!("{}: {set:?}", f.scenario.name);
+        assert!(
+            set.settled && set.ke_per_mgd < SETTLED_KE_PER_MGD,
+            "{}: {set:?}",
+            f.scenario.name
+        );
+        assert!(set.settle_s < f.scenario.fidelity.settle_s + 1e-9);
         // The run's cost is recorded, the feeding phase apart.
         assert_eq!(f.summary.threads, f.scenario.threads);
         let feed = f.summary.feed_particle_steps_per_s;
@@ -144,14 +161,25 @@ fn mass_balance_is_exact_and_feeding_is_volumetric() {
         assert_eq!(pngs, 0, "no plots in {}", dir.display());
         assert!(!dir.join("vtk").exists(), "no VTK in {}", dir.display());
         // The reported feed factor (Eq. 3 on the sampled Eq. 1 flow, after start-up) against
-        // the outlet's records over the same revolutions. The shallow bed hardly drains
-        // (a few grams of about 80), so every sample lies in the medium fill band; the two
-        // differ by the flow window's edges (0.25 s of the span) and by counting noise.
+        // the outlet's records. The Eq. 1 flow of a sample at t is the mean rate over the
+        // window (t − w, t], so the mean of the samples from start-up to the end measures the
+        // exits over the same span shifted back by half a window: exact for a rate that
+        // varies linearly in time, as it does while the flights behind the outlet still fill
+        // (the first 0.25 s deliver a fifth of the later rate at 243 rpm, so an unshifted count
+        // differs from it by 15 %). The shallow bed hardly drains (a few grams of about 80), so
+        // every sample lies in the medium fill band; what remains is counting noise and the
+        // rate's curvature (measured: 0.3 % at 96 rpm, 2.7 % at 243 rpm).
         let rpm = f.scenario.screw_rpm;
         let ex = exits(&dir);
         let revs_of = |t: f64| t * rpm / 60.0;
         let fid = &f.scenario.fidelity;
-        let counted = grams_per_rev(&ex, rpm, revs_of(fid.startup_s), revs_of(fid.feed_s));
+        let half = 0.5 * fid.flow_window_s;
+        let counted = grams_per_rev(
+            &ex,
+            rpm,
+            revs_of(fid.startup_s - half),
+            revs_of(fid.feed_s - half),
+        );
         let reported = f.summary.feed_factor_medium_g_rev;
         assert!(
             (reported / counted - 1.0).abs() < 0.15,
@@ -189,6 +217,16 @@ fn mass_balance_is_exact_and_feeding_is_volumetric() {
     assert!(
         (0.65..=1.45).contains(&reported),
         "feed-factor ratio {reported}"
+    );
+    // The screws are starved at the lower fill (feed-factor decay as the hopper empties).
+    let (lo, hi) = (&low.summary, fast);
+    eprintln!(
+        "feed factor at 0.35 % fill {:.3} g/rev, at 1.2 % fill {:.3} g/rev",
+        lo.feed_factor_medium_g_rev, hi.feed_factor_medium_g_rev
+    );
+    assert!(
+        lo.feed_factor_medium_g_rev < 0.9 * hi.feed_factor_medium_g_rev,
+        "{lo:?} {hi:?}"
     );
     for out in &outs {
         let _ = std::fs::remove_dir_all(out);
@@ -236,31 +274,12 @@ fn snapshots_fall_at_the_chosen_times_on_a_four_blade_machine() {
             );
         }
     }
-    for f in ["bed_feed_start.png", "bed_end.png"] {
+    for f in ["bed_settled.png", "bed_feed_start.png", "bed_end.png"] {
         assert!(dir.join(f).exists(), "{f}");
     }
     // Only the chosen times: none at 0.3 s, past the 0.25 s of feeding.
     assert!(!dir.join("bed_t000.300.png").exists());
     let _ = std::fs::remove_dir_all(&out);
-}
-
-#[test]
-fn feed_factor_falls_with_the_fill_level() {
-    let point = r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#;
-    let (lo_dir, hi_dir) = (out_dir("fill-lo"), out_dir("fill-hi"));
-    let lo = &run(&study(point, 0.35, 0.6), &lo_dir, 2)[0].summary;
-    let hi = &run(&study(point, 1.2, 0.6), &hi_dir, 2)[0].summary;
-    eprintln!(
-        "feed factor at 0.35 % fill {:.3} g/rev, at 1.2 % fill {:.3} g/rev",
-        lo.feed_factor_medium_g_rev, hi.feed_factor_medium_g_rev
-    );
-    // The screws are starved at the lower fill (feed-factor decay as the hopper empties).
-    assert!(
-        lo.feed_factor_medium_g_rev < 0.9 * hi.feed_factor_medium_g_rev,
-        "{lo:?} {hi:?}"
-    );
-    let _ = std::fs::remove_dir_all(&lo_dir);
-    let _ = std::fs::remove_dir_all(&hi_dir);
 }
 
 #[test]
@@ -353,4 +372,54 @@ fn a_cancelled_scenario_resumes_bit_identically_on_another_thread_count() {
     );
     let _ = std::fs::remove_dir_all(&whole);
     let _ = std::fs::remove_dir_all(&parts);
+}
+
+/// While feeding, the screws convey the particles without launching them. A small bed (0.6 %
+/// fill, about 1900 spheres of 3 mm) is settled and primed at 243 rpm, then fed for 0.15 s
+/// (0.6 screw revolutions), every particle checked at every step
+/// (`feedtwin_studies::feeder::conveying::watch`):
+/// - in the trough and barrel (below the top of the trough walls), no particle moves faster
+///   than twice the flight tip speed ω R = 0.254 m/s, except downwards: a particle that drops
+///   into a void the screws opened falls under gravity (some 0.9 m/s after 40 mm), which is no
+///   launch; its horizontal and upward speed is bounded all the same;
+/// - no particle rises more than 20 mm above the highest particle of the primed bed.
+///
+/// A screw drives a particle at most at its tip speed, so twice that is a launch by a contact
+/// the particle was squeezed into, whatever its details. With the Brabender's 1 mm gaps at
+/// the moving parts and 3 mm particles, particles wedged between a flight tip and the trough
+/// were squeezed out at up to 5.2 m/s; with only the flight–trough gap at its 1 mm (the other
+/// gaps widened) still at 5.17 m/s. Measured (2026-12-20, `cargo test --release -p
+/// feedtwin-tests --test feeder -- --nocapture`): fastest 0.484 m/s (0.434 m/s leaving out
+/// falls), none above the primed bed's top; in the intermeshing zone the largest pair overlap
+/// 0.243 mm (8 % of a diameter), the largest wall force 0.143 N (screw_1), the fastest
+/// particle 0.484 m/s.
+#[test]
+fn screws_convey_without_launching_particles() {
+    let text = study(
+        r#"{ screw_rpm = 243, ratio = 15, material = "free" }"#,
+        0.6,
+        0.3,
+    );
+    let study = parse_study(&text, "test.toml").unwrap();
+    let sc = study.scenarios(2).remove(0);
+    let asm = feedtwin_studies::machines::build(&study.geometry, sc.fidelity.particle_diameter_m)
+        .unwrap();
+    let mut sim = feedtwin_studies::feeder::primed(&sc, &asm).unwrap();
+    let steps = (0.15 / sc.fidelity.dt_s) as u64;
+    let c = conveying::watch(&mut sim, &asm, sc.screw_rpm, steps).unwrap();
+    eprintln!(
+        "tip {:.3} m/s: fastest in the trough and barrel {:.3} m/s, {:.3} m/s leaving out \
+         falls; highest particle {:.1} mm above the bed top; intermeshing zone: largest pair \
+         overlap {:.3} mm, largest wall force {:.3} N ({}), fastest {:.3} m/s",
+        c.tip_speed_m_s,
+        c.fastest_m_s,
+        c.fastest_not_falling_m_s,
+        1e3 * c.highest_rise_m,
+        1e3 * c.intermesh_pair_overlap_m,
+        c.intermesh_wall_force_n,
+        c.intermesh_wall_part,
+        c.intermesh_fastest_m_s
+    );
+    assert!(c.fastest_not_falling_m_s <= 2.0 * c.tip_speed_m_s, "{c:?}");
+    assert!(c.highest_rise_m <= 0.020, "{c:?}");
 }
