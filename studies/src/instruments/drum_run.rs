@@ -563,10 +563,11 @@ mod tests {
     /// by the Bond rule, a granular Bond number F_pull-off / m g of 0.75). Cohesion raises the
     /// flowing angle of a drum and the fluctuations of its surface, the cohesive index
     /// (Lumay et al. 2012). Both beds roll (Froude number ω² R / g = 0.04); the cohesive
-    /// mean angle must lie above the cohesionless bed's band of frame-to-frame deviation (its
-    /// mean plus its sd), and its cohesive index must be the larger. The cohesive bed's own sd
-    /// is not in the criterion: the contour interface follows its steep, intermittent faces,
-    /// so its angle spreads widely (the spread the cohesive index measures).
+    /// mean angle must exceed the cohesionless one by more than three standard errors of the
+    /// difference of the two means, √((s₀² + s₁²)/n) over the n = 20 frames of each (frames
+    /// taken as independent samples: 0.05 s apart the drum has turned 9°, longer than a
+    /// surface fluctuation of a rolling bed lasts), and its cohesive index must be the
+    /// larger.
     /// Measured (2026-12-20): 45.6 ± 3.5°, cohesive index 1.30 mm, rolling (flowing layer in
     /// every frame, 19 % of the mass, bed rotation 0.92) without cohesion; 53.4 ± 8.8°,
     /// 2.80 mm, rolling (17 %, 0.99) with it.
@@ -587,7 +588,9 @@ mod tests {
         for o in &o {
             assert_eq!(o["regime@30rpm"], Regime::Rolling.code(), "{o:?}");
         }
-        assert!(a1 - a0 > s0, "{a1} ± {s1} vs {a0} ± {s0}");
+        let n = o[0]["frames@30rpm"];
+        let se = ((s0 * s0 + s1 * s1) / n).sqrt();
+        assert!(a1 - a0 > 3.0 * se, "{a1} ± {s1} vs {a0} ± {s0}, se {se}");
         let ci = |o: &Observables| o["cohesive_index_mm@30rpm"];
         assert!(ci(&o[1]) > ci(&o[0]), "{} vs {}", ci(&o[1]), ci(&o[0]));
     }
