@@ -489,7 +489,9 @@ feed_s = 0.5
     #[test]
     fn the_example_studies_parse() {
         let q = default_study();
-        assert_eq!(q.fidelity.name, "quick");
+        // The quick preset with the bulk-strength cohesion rule (examples/quick.toml).
+        assert_eq!(q.fidelity.name, "quick+custom");
+        assert_eq!(q.fidelity.cohesion_exponent, 1.0);
         let ff = parse_study(
             include_str!("../../../examples/full-factorial.toml"),
             "full-factorial.toml",
