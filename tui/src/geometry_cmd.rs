@@ -409,10 +409,27 @@ mod tests {
     #[test]
     fn a_particle_size_exports_the_mesh_a_run_uses() {
         // 3 mm particles on the 20 mm screws: 32 segments per turn (segments_for), the mesh
-        // of a quick or standard run; without a size the 64-segment default.
+        // of a quick or standard run; without a size the 64-segment default. A size also
+        // widens the gaps at moving parts to 1.1 particle diameters (machines::build), so the
+        // unsized builds compared with it are given the same gaps.
         let sized = build(&[], Some(3.0)).unwrap();
-        let explicit = build(&["screw_segments=32"], None).unwrap();
-        let default = build(&[], None).unwrap();
+        let gaps: Vec<String> = [
+            "barrel_clearance_mm",
+            "screw_centre_distance_mm",
+            "screw_end_gap_mm",
+            "agitator_screw_gap_mm",
+            "agitator_wall_gap_mm",
+        ]
+        .iter()
+        .map(|k| format!("{k}={}", sized.dims.get(k)))
+        .collect();
+        let with_gaps = |segments: &str| {
+            let mut sets: Vec<&str> = gaps.iter().map(String::as_str).collect();
+            sets.push(segments);
+            build(&sets, None).unwrap()
+        };
+        let explicit = with_gaps("screw_segments=32");
+        let default = with_gaps("screw_segments=64");
         for part in ["screw_0", "trough"] {
             assert_eq!(
                 triangles(&sized, part),
