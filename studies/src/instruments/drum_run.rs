@@ -36,16 +36,7 @@ impl DrumTest {
     fn table(&self, s: &Specimen, cohesion: bool) -> Result<MaterialTable, InstrumentError> {
         let mut t = self.cohesive_table(s)?;
         if !cohesion {
-            for i in 0..t.len() {
-                for j in i..t.len() {
-                    let without = Interaction {
-                        surface_energy: 0.0,
-                        ..*t.interaction(i, j)
-                    };
-                    t.set(i, j, without)
-                        .map_err(|e| InstrumentError::Setup(e.to_string()))?;
-                }
-            }
+            super::without_cohesion(&mut t)?;
         }
         Ok(t)
     }
@@ -361,8 +352,7 @@ impl DrumTest {
         let mass = f.particle_volume_m3() * s.powder.density_kg_m3;
         let limit = self.settle_ke * mass * 9.81 * f.particle_diameter_m;
         let t = m.sim.materials();
-        let cohesive =
-            (0..t.len()).any(|i| (0..t.len()).any(|j| t.interaction(i, j).surface_energy > 0.0));
+        let cohesive = super::is_cohesive(t);
         let mut settle_s = 0.0;
         let mut prep_s = 0.0;
         if cohesive {

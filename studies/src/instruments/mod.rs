@@ -30,6 +30,30 @@ use crate::study::checks::Ctx;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Whether any pair of species in `t` attracts (a surface energy above zero): such a bed is
+/// poured without cohesion and re-made cohesive, since particles that stick on first contact
+/// jam a fill and build a loose deposit.
+pub(crate) fn is_cohesive(t: &feedtwin_contact_sdk::MaterialTable) -> bool {
+    (0..t.len()).any(|i| (0..t.len()).any(|j| t.interaction(i, j).surface_energy > 0.0))
+}
+
+/// `t` with every surface energy set to zero: the table a cohesive bed is poured with.
+pub(crate) fn without_cohesion(
+    t: &mut feedtwin_contact_sdk::MaterialTable,
+) -> Result<(), InstrumentError> {
+    for i in 0..t.len() {
+        for j in i..t.len() {
+            let without = feedtwin_contact_sdk::Interaction {
+                surface_energy: 0.0,
+                ..*t.interaction(i, j)
+            };
+            t.set(i, j, without)
+                .map_err(|e| InstrumentError::Setup(e.to_string()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Named scalar observables of one test run (e.g. `flowing_angle_deg`), in name order.
 pub type Observables = BTreeMap<String, f64>;
 

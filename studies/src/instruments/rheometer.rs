@@ -25,7 +25,6 @@
 use super::{Instrument, InstrumentError, Observables, Specimen};
 use crate::study::StudyError;
 use crate::study::checks::{Ctx, KeyTable};
-use feedtwin_contact_sdk::Interaction;
 use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
 use feedtwin_hoppers::rheometer as machine;
@@ -228,17 +227,7 @@ impl RheometerTest {
         let asm = feedtwin_hoppers::build(machine::NAME, &self.dims()?)?;
         let mut table = sp.powder.table(f).map_err(InstrumentError::Setup)?;
         if !cohesion {
-            for i in 0..table.len() {
-                for j in i..table.len() {
-                    let without = Interaction {
-                        surface_energy: 0.0,
-                        ..*table.interaction(i, j)
-                    };
-                    table
-                        .set(i, j, without)
-                        .map_err(|e| InstrumentError::Setup(e.to_string()))?;
-                }
-            }
+            super::without_cohesion(&mut table)?;
         }
         let law = sp.powder.law(&table, f).map_err(InstrumentError::Setup)?;
         let r = 0.5 * f.particle_diameter_m;
@@ -600,10 +589,7 @@ impl RheometerTest {
         progress: &mut dyn FnMut(f64),
     ) -> Result<(Rig, Progress), InstrumentError> {
         let mut rig = self.engine(specimen, true)?;
-        let t = rig.sim.materials();
-        let cohesive =
-            (0..t.len()).any(|i| (0..t.len()).any(|j| t.interaction(i, j).surface_energy > 0.0));
-        if cohesive {
+        if super::is_cohesive(rig.sim.materials()) {
             // Particles that stick on first contact jam the fill box and build a loose
             // deposit: the bed is poured and settled without cohesion, then re-made at rest in
             // the cohesive engine (as in the drum), where it settles again.
