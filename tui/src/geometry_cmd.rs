@@ -307,13 +307,12 @@ fn info(a: &Assembly, simplified: bool) -> Result<String> {
             2.0 * sv.free_m3 * 1e6
         );
     }
-    // The clearance search reads a feeder's screw layout; an instrument's rotor (the
-    // rheometer's blade) has none.
-    let instrument = machines::instrument_names().contains(&a.name.as_str());
-    let c = if instrument {
-        Vec::new()
-    } else {
+    // The clearance search reads the Brabender's layout: the other machines (the wedge screw,
+    // the bins, the drum, the rheometer) have none.
+    let c = if a.name == feedtwin_brabender::NAME {
         feedtwin_brabender::clearances(a)
+    } else {
+        Vec::new()
     };
     if !c.is_empty() {
         let _ = writeln!(
@@ -390,11 +389,14 @@ mod tests {
         assembly(&args("brabender", sets, particle_mm))
     }
 
-    /// The instruments' vessels are shown: their info lists their parts (the rheometer's
-    /// blade a rotor) without a feeder's clearance search.
+    /// Every machine but the Brabender is shown without the Brabender's clearance search:
+    /// the instruments' vessels (the rheometer's blade a rotor), the bins and the wedge screw.
     #[test]
-    fn instrument_vessels_are_shown() {
-        for name in ["drum", "rheometer"] {
+    fn every_machine_is_shown() {
+        let names = machines::names()
+            .into_iter()
+            .chain(machines::instrument_names());
+        for name in names.filter(|&n| n != feedtwin_brabender::NAME) {
             let a = assembly(&MachineArgs {
                 screws: None,
                 ..args(name, &[], None)

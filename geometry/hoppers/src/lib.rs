@@ -325,7 +325,9 @@ fn disc(r0: f64, n: usize) -> MeshBuilder {
 }
 
 /// A bin of revolution standing on z = 0 with a gated orifice of radius `r0`: `walls` is the
-/// wall profile (r, z) from the orifice edge up, `cavity` the closed profile of the inside.
+/// wall profile (r, z) from the orifice edge up, ending in a vertical segment at radius `r`
+/// (part `bin_side`, an exact cylinder; the rest is the mesh part `bin`), `cavity` the closed
+/// profile of the inside.
 fn round_bin(
     name: &str,
     dims: &Dimensions,
@@ -337,8 +339,27 @@ fn round_bin(
     let n = dims.get("segments").round() as usize;
     let h = cavity.iter().fold(0.0f64, |m, p| m.max(p[1]));
     let drop = 0.05f64.max(4.0 * r0);
+    // The vertical part of the wall at the bin's radius is the exact cylinder: a polygon would
+    // put its facet joins where the bed presses hardest, and the measured rates should not
+    // depend on how finely a circle is cut.
+    let k = walls.len() - 1;
+    let [z0, z1] = [walls[k - 1][1], walls[k][1]];
+    let side = Part {
+        name: "bin_side".into(),
+        shape: Shape::Cylinder {
+            base: [0.0, 0.0, z0],
+            axis: [0.0, 0.0, 1.0],
+            radius: r,
+            length: z1 - z0,
+            inside: true,
+        },
+        role: Role::Wall,
+        origin: [0.0; 3],
+        axis: [0.0, 0.0, 1.0],
+    };
     let parts = vec![
-        revolve(walls, n).flip().into_part("bin", Role::Wall)?,
+        revolve(&walls[..k], n).flip().into_part("bin", Role::Wall)?,
+        side,
         disc(r0, n).into_part("gate", Role::Gate)?,
     ];
     let f = 0.65 * r;
