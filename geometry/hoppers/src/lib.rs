@@ -358,7 +358,9 @@ fn round_bin(
         axis: [0.0, 0.0, 1.0],
     };
     let parts = vec![
-        revolve(&walls[..k], n).flip().into_part("bin", Role::Wall)?,
+        revolve(&walls[..k], n)
+            .flip()
+            .into_part("bin", Role::Wall)?,
         side,
         disc(r0, n).into_part("gate", Role::Gate)?,
     ];
