@@ -191,8 +191,10 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
 /// kg/m³, fitted over 0.10-0.28 s, 58 s in release on two loaded cores. One discharge of this
 /// bed is chaotic at the 5 % level: the same bed gave ratios of 0.846 and 0.965 with a
 /// 64-segment mesh side wall (with and without merging the contacts of a smooth facet join)
-/// and 0.833 with the exact wall and no merging. The bin is only 2.9 orifice diameters wide
-/// (D − D₀ = 13 d) so that it runs in CI.
+/// and 0.833 with the exact wall and no merging; three beds generated from seeds 1-3
+/// (`fill_height_mm = 50` in place of `bed`) gave 0.876, 0.873 and 0.927, 0.892 ± 0.030
+/// (an effective C of 0.52). The bin is only 2.9 orifice diameters wide (D − D₀ = 13 d) so
+/// that it runs in CI.
 #[test]
 fn a_flat_bin_discharges_at_beverloos_rate() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/discharge-bin");
