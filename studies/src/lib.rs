@@ -19,6 +19,7 @@ pub mod plugins;
 pub mod report;
 pub mod results;
 pub mod runner;
+pub mod slurm;
 pub mod study;
 pub mod synthesize;
 pub mod verify;

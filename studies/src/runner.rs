@@ -60,6 +60,22 @@ pub enum RunError {
         /// Why.
         message: String,
     },
+    /// A scenario index beyond the study's scenarios.
+    #[error("scenario index {index} is out of range: the study has {count} scenarios (0-{last})", last = count.saturating_sub(1))]
+    Index {
+        /// The index asked for.
+        index: usize,
+        /// How many scenarios the study has.
+        count: usize,
+    },
+    /// A scheduler command failed or said something that could not be read.
+    #[error("`{command}`: {message}")]
+    Scheduler {
+        /// The command line.
+        command: String,
+        /// What went wrong (its stderr, or why its output is not understood).
+        message: String,
+    },
 }
 
 /// One scenario to run: the scenario, its directory, the machine it runs in and that
@@ -203,10 +219,7 @@ pub fn run_study(
     events: Sender<Event>,
     controls: Arc<Controls>,
 ) -> Result<bool, RunError> {
-    let study = match &opts.fidelity {
-        Some(p) => study.clone().with_fidelity(p)?,
-        None => study.clone(),
-    };
+    let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
     let total = total_threads(opts.jobs);
     let n = study.scenarios(1).len();
     let (concurrent, threads) = split_threads(total, n);
@@ -236,6 +249,81 @@ pub fn run_study(
     let outputs = write_study(&study, &opts.out_dir, &results)?;
     let _ = events.send(Event::StudyFinished { ok, outputs });
     Ok(ok)
+}
+
+/// `study` with the fidelity preset `fidelity` in place of its own, if given.
+pub fn study_with_fidelity(study: &Study, fidelity: Option<&str>) -> Result<Study, RunError> {
+    Ok(match fidelity {
+        Some(p) => study.clone().with_fidelity(p)?,
+        None => study.clone(),
+    })
+}
+
+/// Runs scenario `index` of `study` alone with `opts.jobs` threads inside it, into its
+/// directory below `opts.out_dir`, exactly as the local pool runs it (the same reuse of a
+/// finished result and resume from a checkpoint); the unit of work of a scheduler's task.
+/// Its events carry index 0 and `controls` has one slot, the scenario's. Returns the stored
+/// result, or None when the scenario failed (the failure is an event).
+pub fn run_one(
+    study: &Study,
+    opts: &RunOptions,
+    index: usize,
+    events: &Sender<Event>,
+    controls: &Controls,
+) -> Result<Option<SummaryFile>, RunError> {
+    let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
+    let count = study.scenarios(1).len();
+    if index >= count {
+        return Err(RunError::Index { index, count });
+    }
+    let prepared = prepare(&study, total_threads(opts.jobs), &opts.out_dir)?;
+    let mut jobs = jobs_of(&prepared, &study, &opts.out_dir);
+    let job = jobs.swap_remove(index);
+    let mut result = run_scenarios(std::slice::from_ref(&job), 1, events, controls);
+    Ok(result.pop().flatten())
+}
+
+/// What a study directory holds: each scenario's stored result (None when missing), in the
+/// study's order, and the names of the missing ones.
+pub struct Collected {
+    /// Per scenario, its result when finished by this engine.
+    pub results: Vec<Option<SummaryFile>>,
+    /// The names of the scenarios without a result.
+    pub missing: Vec<String>,
+    /// The study-level files written (empty when some scenario is missing).
+    pub outputs: Vec<String>,
+}
+
+/// Gathers the results of `study` in `opts.out_dir`, however its scenarios were run, and when
+/// every scenario is done writes the study-level tables, analysis and plots as [`run_study`]
+/// does at its end; a result of another engine or another scenario counts as missing.
+pub fn collect(study: &Study, opts: &RunOptions) -> Result<Collected, RunError> {
+    let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
+    let prepared = prepare(&study, 1, &opts.out_dir)?;
+    let jobs = jobs_of(&prepared, &study, &opts.out_dir);
+    let results: Vec<Option<SummaryFile>> = jobs
+        .iter()
+        .map(|j| {
+            crate::results::finished(&j.dir)
+                .filter(|d| same_scenario(&d.scenario, &j.scenario) && d.engine == j.engine)
+        })
+        .collect();
+    let missing: Vec<String> = jobs
+        .iter()
+        .zip(&results)
+        .filter(|(_, r)| r.is_none())
+        .map(|(j, _)| j.scenario.name.clone())
+        .collect();
+    let outputs = if missing.is_empty() {
+        write_study(&study, &opts.out_dir, &results)?
+    } else {
+        Vec::new()
+    };
+    Ok(Collected {
+        results,
+        missing,
+        outputs,
+    })
 }
 
 /// Runs several studies, each into its directory, as one list of scenarios: the threads are

@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod calibrate_cmd;
 mod measure_cmd;
 mod run_cmd;
+mod slurm_cmd;
 
 mod geometry_cmd;
 mod plugins_cmd;
@@ -43,6 +44,15 @@ struct StudyArgs {
     /// comparison is written to OUT/compare and appended to the set's history.
     #[arg(long)]
     measured: Option<std::path::PathBuf>,
+}
+
+/// The arguments of `studies run`: the study, and where its scenarios run.
+#[derive(clap::Args)]
+struct RunArgs {
+    #[command(flatten)]
+    study: StudyArgs,
+    #[command(flatten)]
+    exec: slurm_cmd::ExecutorArgs,
 }
 
 #[derive(Subcommand)]
@@ -116,8 +126,44 @@ enum Command {
     /// same command skips finished scenarios and resumes interrupted ones. A file with an
     /// `[instrument]` table is an instrument study (studies/INSTRUMENTS.md), run once per seed.
     ///
+    /// With `--executor slurm` the scenarios run as a Slurm job array, one task per scenario
+    /// (README, "Running on a cluster").
+    ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
-    Run(StudyArgs),
+    Run(RunArgs),
+    /// Build a study directory's summary table, report and plots when every scenario is done,
+    /// or say which are missing (what `studies run --executor slurm` does at its end).
+    ///
+    /// Example: `studies collect results/ff`
+    Collect {
+        /// The study's output directory.
+        dir: std::path::PathBuf,
+        /// The study file, for a directory the local pool wrote (a Slurm submission keeps its
+        /// own copy in DIR/slurm/study.toml).
+        #[arg(long)]
+        study: Option<std::path::PathBuf>,
+        /// The fidelity preset the study ran with, if it replaced the study's.
+        #[arg(long, value_parser = ["quick", "standard", "paper"])]
+        fidelity: Option<String>,
+    },
+    /// One scenario of a study, by index: what each Slurm array task runs.
+    #[command(hide = true)]
+    Task {
+        /// The study file.
+        file: std::path::PathBuf,
+        /// The study's output directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// The scenario's index in the study (0-based).
+        #[arg(long)]
+        index: usize,
+        /// Threads of the scenario.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// The fidelity preset replacing the study's.
+        #[arg(long, value_parser = ["quick", "standard", "paper"])]
+        fidelity: Option<String>,
+    },
     /// Run a study under a live terminal UI: progress gauges, mass-flow sparklines, results
     /// table, heat maps and a detail view per scenario.
     ///
@@ -233,13 +279,26 @@ fn main() -> Result<()> {
             jobs,
             plugins,
         } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs, &plugins),
-        Command::Run(a) => run_cmd::run(
+        Command::Run(RunArgs { study: a, exec }) => run_cmd::run(
             a.file.as_deref(),
             a.out,
             a.jobs,
             a.fidelity,
             a.measured.as_deref(),
+            &exec,
         ),
+        Command::Collect {
+            dir,
+            study,
+            fidelity,
+        } => slurm_cmd::collect(&dir, study.as_deref(), fidelity),
+        Command::Task {
+            file,
+            out,
+            index,
+            jobs,
+            fidelity,
+        } => slurm_cmd::task(&file, out, index, jobs, fidelity),
         Command::Tui(a) => tui::run(tui::Options {
             file: a.file,
             out: a.out,

@@ -3,17 +3,57 @@
 //! an `[instrument]` table is an instrument study (`studies/INSTRUMENTS.md`), run seed by seed
 //! with the table of its observables at the end.
 
+use crate::slurm_cmd::{Executor, ExecutorArgs};
 use anyhow::{Result, bail};
 use feedtwin_studies::events::{Controls, Event, ScenarioInfo};
 use feedtwin_studies::instruments::runner as instrument_runner;
 use feedtwin_studies::instruments::study::{
     InstrumentStudy, is_instrument_study, parse_instrument_study,
 };
+use feedtwin_studies::results::ScenarioSummary;
 use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::default_study;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
+
+/// The results table: per scenario (name, screw rpm, ratio, summary) one row.
+pub fn print_table(rows: &[(&str, f64, f64, &ScenarioSummary)]) {
+    println!(
+        "{:<28} {:>8} {:>6} {:>10} {:>9} {:>10} {:>10}",
+        "scenario", "rpm", "ratio", "mean kg/h", "sd kg/h", "FF g/rev", "L/R diff"
+    );
+    for (name, rpm, ratio, s) in rows {
+        println!(
+            "{:<28} {:>8} {:>6} {:>10.2} {:>9.2} {:>10.3} {:>9.1}%",
+            name,
+            rpm,
+            ratio,
+            s.mean_flow_kg_h,
+            s.sd_flow_kg_h,
+            s.feed_factor_medium_g_rev,
+            100.0 * s.force_diff_rel
+        );
+    }
+}
+
+/// Compares the finished study in `out_dir` with the measured set `m` and records it.
+fn compare_measured(m: &Path, out_dir: &Path) -> Result<()> {
+    let (cmp, h, files) = feedtwin_studies::compare::compare_and_record(
+        m,
+        out_dir,
+        &out_dir.join("compare"),
+        &Default::default(),
+    )?;
+    println!("\nagainst the measurements in {}:", m.display());
+    print!("{}", feedtwin_studies::compare::table(&cmp));
+    println!("history:");
+    print!("{}", feedtwin_studies::history::table(&h));
+    for f in files {
+        eprintln!("wrote {}", f.display());
+    }
+    Ok(())
+}
 
 /// Runs the study; returns an error unless every scenario finished.
 pub fn run(
@@ -22,11 +62,17 @@ pub fn run(
     jobs: usize,
     fidelity: Option<String>,
     measured: Option<&Path>,
+    exec: &ExecutorArgs,
 ) -> Result<()> {
-    let study = match file {
+    let (study, text) = match file {
         Some(p) => {
             let (text, name) = crate::study_file::read(p)?;
             if is_instrument_study(&text) {
+                if exec.executor != Executor::Local {
+                    bail!(
+                        "{name}: an instrument study runs on this machine only (--executor local)"
+                    );
+                }
                 if fidelity.is_some() || measured.is_some() {
                     bail!(
                         "{name}: --fidelity and --measured are for feeder studies; an instrument \
@@ -35,15 +81,25 @@ pub fn run(
                 }
                 return run_instrument(&parse_instrument_study(&text, &name)?, out, jobs);
             }
-            feedtwin_studies::study::parse_study(&text, &name)?
+            (feedtwin_studies::study::parse_study(&text, &name)?, text)
         }
-        None => default_study(),
+        None => (
+            default_study(),
+            feedtwin_studies::study::DEFAULT_STUDY.to_string(),
+        ),
     };
     // A bad measured set fails here, before any simulation.
     if let Some(m) = measured {
         feedtwin_studies::measurements::load_dir(m)?;
     }
     let out_dir = out.unwrap_or_else(|| study.default_out());
+    if exec.executor == Executor::Slurm {
+        crate::slurm_cmd::run(&study, &text, out_dir.clone(), fidelity, exec)?;
+        if let Some(m) = measured {
+            compare_measured(m, &out_dir)?;
+        }
+        return Ok(());
+    }
     let opts = RunOptions {
         out_dir: out_dir.clone(),
         jobs,
@@ -156,23 +212,14 @@ pub fn run(
         .join()
         .map_err(|_| anyhow::anyhow!("the runner panicked"))??;
     rows.sort_by_key(|r| r.0);
-    println!(
-        "{:<28} {:>8} {:>6} {:>10} {:>9} {:>10} {:>10}",
-        "scenario", "rpm", "ratio", "mean kg/h", "sd kg/h", "FF g/rev", "L/R diff"
-    );
-    for (i, s) in &rows {
-        let info = &infos[*i];
-        println!(
-            "{:<28} {:>8} {:>6} {:>10.2} {:>9.2} {:>10.3} {:>9.1}%",
-            info.name,
-            info.screw_rpm,
-            info.ratio,
-            s.mean_flow_kg_h,
-            s.sd_flow_kg_h,
-            s.feed_factor_medium_g_rev,
-            100.0 * s.force_diff_rel
-        );
-    }
+    let table: Vec<_> = rows
+        .iter()
+        .map(|(i, s)| {
+            let info = &infos[*i];
+            (info.name.as_str(), info.screw_rpm, info.ratio, s)
+        })
+        .collect();
+    print_table(&table);
     if !ok {
         bail!(
             "{} of {} scenarios did not finish; rerun the same command to resume",
@@ -181,19 +228,7 @@ pub fn run(
         );
     }
     if let Some(m) = measured {
-        let (cmp, h, files) = feedtwin_studies::compare::compare_and_record(
-            m,
-            &out_dir,
-            &out_dir.join("compare"),
-            &Default::default(),
-        )?;
-        println!("\nagainst the measurements in {}:", m.display());
-        print!("{}", feedtwin_studies::compare::table(&cmp));
-        println!("history:");
-        print!("{}", feedtwin_studies::history::table(&h));
-        for f in files {
-            eprintln!("wrote {}", f.display());
-        }
+        compare_measured(m, &out_dir)?;
     }
     Ok(())
 }

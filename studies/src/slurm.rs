@@ -1,0 +1,584 @@
+//! A study as a Slurm job array: one array task per scenario, each running this binary on one
+//! scenario index ([`task`], the same [`runner::run_one`] the local pool's workers run) into
+//! the same output directory, with the same atomic writes and checkpoints. [`submit_and_wait`]
+//! submits the scenarios not yet done, follows the tasks (`squeue` while they are queued or
+//! running, the job-completion log for how an ended one ended), resubmits a task that ended
+//! without a result so that it resumes from its checkpoint, up to a limit, and finally
+//! collects the study ([`runner::collect`]).
+//!
+//! The submission's files live in `OUT/slurm/`: the study as it was submitted (`study.toml`,
+//! and `fidelity` when a preset replaced the study's), the task script (`task.sh`), the
+//! list of submitted array jobs (`jobs.txt`, one `JOBID INDEX,INDEX,...` a line, which a later
+//! `studies run --executor slurm` reattaches to instead of submitting twice) and each task's
+//! output (`JOBID_INDEX.out`). Each running scenario writes `progress.json` into its own
+//! directory, which is what the submitting command shows.
+
+use crate::events::{Controls, Event};
+use crate::results::files;
+use crate::runner::{self, RunError, RunOptions};
+use crate::study::Study;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+/// The directory of a submission's own files, inside the study's output directory.
+pub const SLURM_DIR: &str = "slurm";
+/// The study text as submitted.
+pub const STUDY_FILE: &str = "study.toml";
+/// The fidelity preset that replaced the study's, when one did.
+pub const FIDELITY_FILE: &str = "fidelity";
+/// The submitted array jobs.
+pub const JOBS_FILE: &str = "jobs.txt";
+/// A running scenario's progress, in its directory.
+pub const PROGRESS_FILE: &str = "progress.json";
+
+/// How a study is submitted.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SlurmOptions {
+    /// `--partition`.
+    pub partition: Option<String>,
+    /// `--time` of each task (Slurm's formats, e.g. `30`, `2:00:00`).
+    pub time: Option<String>,
+    /// CPUs of each task, which are its scenario's threads.
+    pub cpus_per_task: usize,
+    /// Tasks running at once (`%K` of the array), 0 for no limit.
+    pub max_parallel: usize,
+    /// Further `sbatch` arguments, passed as they are.
+    pub sbatch_args: Vec<String>,
+    /// Submissions of one scenario at most (the first included).
+    pub max_attempts: u32,
+    /// Seconds between looks at the scheduler.
+    pub poll_s: f64,
+}
+
+/// What a running scenario last reported, written atomically into its directory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+pub struct ProgressFile {
+    /// The task's process id and host.
+    pub pid: u32,
+    /// Host name.
+    pub host: String,
+    /// `running`, `done` or `failed`.
+    pub state: String,
+    /// Current phase.
+    pub phase: String,
+    /// Simulated time reached (s).
+    pub sim_time: f64,
+    /// Simulated time it is expected to end at (s).
+    pub end_time: f64,
+    /// Particles.
+    pub particles: usize,
+    /// Estimated wall seconds left.
+    pub eta_s: f64,
+    /// The failure, when failed.
+    pub message: String,
+}
+
+/// The progress of the scenario in `dir`, if it wrote any.
+pub fn read_progress(dir: &Path) -> Option<ProgressFile> {
+    serde_json::from_str(&std::fs::read_to_string(dir.join(PROGRESS_FILE)).ok()?).ok()
+}
+
+fn write_progress(dir: &Path, p: &ProgressFile) {
+    // Progress is advisory: a failed write costs a stale line in a front end, not a result.
+    if let Ok(text) = serde_json::to_string(p) {
+        let _ = feedtwin_core::io::atomic::write_atomic(&dir.join(PROGRESS_FILE), text.as_bytes());
+    }
+}
+
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|h| h.trim().to_string())
+        .unwrap_or_default()
+}
+
+/// One array task: scenario `index` of `study` run into `opts.out_dir` as the local pool runs
+/// it (resumed from its checkpoint, or reused when finished), its progress written to
+/// [`PROGRESS_FILE`] and its events to stderr (the task's output file). True when the
+/// scenario has its result.
+pub fn task(study: &Study, opts: &RunOptions, index: usize) -> Result<bool, RunError> {
+    let s = runner::study_with_fidelity(study, opts.fidelity.as_deref())?;
+    let name = s
+        .scenarios(1)
+        .get(index)
+        .map(|x| x.name.clone())
+        .ok_or(RunError::Index {
+            index,
+            count: s.scenarios(1).len(),
+        })?;
+    let dir = opts.out_dir.join(&name);
+    std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
+        path: dir.clone(),
+        source,
+    })?;
+    let (tx, rx) = std::sync::mpsc::channel();
+    let printer = std::thread::spawn({
+        let (dir, name) = (dir.clone(), name.clone());
+        move || follow(rx, &dir, &name)
+    });
+    let result = runner::run_one(study, opts, index, &tx, &Controls::new(1));
+    drop(tx);
+    let _ = printer.join();
+    Ok(result?.is_some())
+}
+
+/// Prints a task's events and keeps its progress file current.
+fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
+    let mut p = ProgressFile {
+        pid: std::process::id(),
+        host: host(),
+        state: "running".into(),
+        ..Default::default()
+    };
+    write_progress(dir, &p);
+    let mut last = Instant::now();
+    for ev in rx {
+        match ev {
+            Event::Progress {
+                sim_time,
+                phase,
+                particles,
+                eta_s,
+                end_time,
+                ..
+            } => {
+                (p.sim_time, p.phase, p.particles) = (sim_time, phase, particles);
+                (p.eta_s, p.end_time) = (eta_s, end_time);
+                if last.elapsed() >= Duration::from_secs(1) {
+                    write_progress(dir, &p);
+                    last = Instant::now();
+                }
+            }
+            Event::ScenarioStarted { from_time, .. } if from_time > 0.0 => {
+                eprintln!("{name}: resuming from t = {from_time:.3} s");
+            }
+            Event::ScenarioStarted { .. } => eprintln!("{name}: started"),
+            Event::ScenarioFinished {
+                summary, resumed, ..
+            } => {
+                p.state = "done".into();
+                write_progress(dir, &p);
+                eprintln!(
+                    "{name}: {} mean {:.2} kg/h ({:.0} s)",
+                    if resumed { "already done," } else { "done," },
+                    summary.mean_flow_kg_h,
+                    summary.wall_seconds
+                );
+            }
+            Event::ScenarioFailed { message, .. } => {
+                p.state = "failed".into();
+                p.message = message.clone();
+                write_progress(dir, &p);
+                eprintln!("{name}: FAILED: {message}");
+            }
+            Event::Log(l) => eprintln!("{l}"),
+            _ => {}
+        }
+    }
+}
+
+/// Runs `cmd`, returning its stdout, or a [`RunError::Scheduler`] with its stderr.
+fn output(cmd: &mut Command) -> Result<String, RunError> {
+    let line = format!("{cmd:?}").replace('"', "");
+    let o = cmd.output().map_err(|e| RunError::Scheduler {
+        command: line.clone(),
+        message: format!("{e} (is Slurm's client installed and on PATH?)"),
+    })?;
+    if !o.status.success() {
+        return Err(RunError::Scheduler {
+            command: line,
+            message: String::from_utf8_lossy(&o.stderr).trim().to_string(),
+        });
+    }
+    Ok(String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Writes `bytes` to `path` atomically.
+fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
+    feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| RunError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    })
+}
+
+/// A shell word: `s` in single quotes.
+fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+/// Writes the submission's study copy and task script into `OUT/slurm/`; returns the script.
+pub fn write_submission(
+    study_text: &str,
+    opts: &RunOptions,
+    exe: &Path,
+) -> Result<PathBuf, RunError> {
+    let d = opts.out_dir.join(SLURM_DIR);
+    std::fs::create_dir_all(&d).map_err(io_err(&d))?;
+    let d = d.canonicalize().map_err(io_err(&d))?;
+    let out = d.parent().unwrap_or(&d).to_path_buf();
+    let study = d.join(STUDY_FILE);
+    write(&study, study_text.as_bytes())?;
+    let fid = d.join(FIDELITY_FILE);
+    let mut fidelity_arg = String::new();
+    match &opts.fidelity {
+        Some(f) => {
+            write(&fid, f.as_bytes())?;
+            fidelity_arg = format!(" --fidelity {}", quote(f));
+        }
+        None => {
+            let _ = std::fs::remove_file(&fid);
+        }
+    }
+    let script = d.join("task.sh");
+    let text = format!(
+        "#!/bin/sh\n# One scenario of the study per array task (written by `studies run --executor slurm`).\n\
+         exec {} task {} --out {} --index \"$SLURM_ARRAY_TASK_ID\" --jobs \"${{SLURM_CPUS_PER_TASK:-1}}\"{fidelity_arg}\n",
+        quote(&exe.display().to_string()),
+        quote(&study.display().to_string()),
+        quote(&out.display().to_string()),
+    );
+    write(&script, text.as_bytes())?;
+    Ok(script)
+}
+
+/// The study and fidelity a submission in `out` was made with (for `studies collect`).
+pub fn submitted_study(out: &Path) -> Result<(String, Option<String>), RunError> {
+    let d = out.join(SLURM_DIR);
+    let p = d.join(STUDY_FILE);
+    let text = std::fs::read_to_string(&p).map_err(io_err(&p))?;
+    let fidelity = std::fs::read_to_string(d.join(FIDELITY_FILE))
+        .ok()
+        .map(|f| f.trim().to_string());
+    Ok((text, fidelity))
+}
+
+/// The `--array` value of `indices` (`0-3`, `1,4,7`) with `%max_parallel`.
+pub fn array_spec(indices: &[usize], max_parallel: usize) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < indices.len() {
+        let mut j = i;
+        while j + 1 < indices.len() && indices[j + 1] == indices[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j > i {
+            format!("{}-{}", indices[i], indices[j])
+        } else {
+            indices[i].to_string()
+        });
+        i = j + 1;
+    }
+    let mut s = parts.join(",");
+    if max_parallel > 0 {
+        s.push_str(&format!("%{max_parallel}"));
+    }
+    s
+}
+
+/// Submits the array tasks `indices` of `script`; returns the array job's id.
+fn sbatch(
+    script: &Path,
+    out: &Path,
+    name: &str,
+    indices: &[usize],
+    o: &SlurmOptions,
+) -> Result<String, RunError> {
+    let d = out.join(SLURM_DIR);
+    let mut cmd = Command::new("sbatch");
+    cmd.arg("--parsable")
+        .arg(format!("--array={}", array_spec(indices, o.max_parallel)))
+        .arg(format!("--job-name=feedtwin-{name}"))
+        .arg(format!("--output={}/%A_%a.out", d.display()))
+        .arg(format!("--cpus-per-task={}", o.cpus_per_task.max(1)));
+    if let Some(p) = &o.partition {
+        cmd.arg(format!("--partition={p}"));
+    }
+    if let Some(t) = &o.time {
+        cmd.arg(format!("--time={t}"));
+    }
+    cmd.args(&o.sbatch_args).arg(script);
+    let text = output(&mut cmd)?;
+    // `--parsable` prints `JOBID` or `JOBID;CLUSTER`.
+    let id = text.trim().split(';').next().unwrap_or("").to_string();
+    if id.is_empty() || !id.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(RunError::Scheduler {
+            command: "sbatch --parsable".into(),
+            message: format!("expected a job id, got `{}`", text.trim()),
+        });
+    }
+    let list = indices
+        .iter()
+        .map(usize::to_string)
+        .collect::<Vec<_>>()
+        .join(",");
+    let jobs = d.join(JOBS_FILE);
+    let mut all = std::fs::read_to_string(&jobs).unwrap_or_default();
+    all.push_str(&format!("{id} {list}\n"));
+    write(&jobs, all.as_bytes())?;
+    Ok(id)
+}
+
+/// The array jobs submitted into `out` before, each with its indices.
+fn submitted_jobs(out: &Path) -> Vec<(String, Vec<usize>)> {
+    let text = std::fs::read_to_string(out.join(SLURM_DIR).join(JOBS_FILE)).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| {
+            let (id, list) = l.split_once(' ')?;
+            let idx = list.split(',').filter_map(|x| x.parse().ok()).collect();
+            Some((id.to_string(), idx))
+        })
+        .collect()
+}
+
+/// The array tasks of `jobs` that the scheduler still holds (queued, running, completing,
+/// requeued or suspended), keyed by (job, index), with their state.
+pub fn active_tasks(jobs: &[String]) -> Result<BTreeMap<(String, usize), String>, RunError> {
+    let mut active = BTreeMap::new();
+    if jobs.is_empty() {
+        return Ok(active);
+    }
+    let mut cmd = Command::new("squeue");
+    cmd.args(["-h", "-r", "-o", "%i %T", "-j"])
+        .arg(jobs.join(","));
+    let text = match output(&mut cmd) {
+        Ok(t) => t,
+        // Jobs the controller has forgotten are simply no longer active.
+        Err(RunError::Scheduler { message, .. }) if message.contains("Invalid job id") => {
+            String::new()
+        }
+        Err(e) => return Err(e),
+    };
+    for line in text.lines() {
+        let Some((id, state)) = line.trim().split_once(' ') else {
+            continue;
+        };
+        let Some((job, idx)) = id.split_once('_') else {
+            continue;
+        };
+        let Ok(idx) = idx.parse::<usize>() else {
+            continue;
+        };
+        let ended = [
+            "COMPLETED",
+            "FAILED",
+            "CANCELLED",
+            "TIMEOUT",
+            "PREEMPTED",
+            "NODE_FAIL",
+            "OUT_OF_MEMORY",
+            "BOOT_FAIL",
+            "DEADLINE",
+        ];
+        if !ended.iter().any(|e| state.starts_with(e)) {
+            active.insert((job.to_string(), idx), state.to_string());
+        }
+    }
+    Ok(active)
+}
+
+/// The job-completion log's file, when the cluster keeps one as text (`jobcomp/filetxt`).
+fn jobcomp_log() -> Option<PathBuf> {
+    let text = output(Command::new("scontrol").args(["show", "config"])).ok()?;
+    let get = |key: &str| {
+        text.lines().find_map(|l| {
+            let (k, v) = l.split_once('=')?;
+            (k.trim() == key).then(|| v.trim().to_string())
+        })
+    };
+    if get("JobCompType")? != "jobcomp/filetxt" {
+        return None;
+    }
+    get("JobCompLoc").map(PathBuf::from)
+}
+
+/// How array task `job_idx` ended, from the job-completion log: `STATE (exit CODE)`.
+fn ended_as(log: Option<&Path>, job: &str, idx: usize) -> Option<String> {
+    let text = std::fs::read_to_string(log?).ok()?;
+    let want = (format!("ArrayJobId={job}"), format!("ArrayTaskId={idx}"));
+    text.lines().rev().find_map(|l| {
+        let fields: Vec<&str> = l.split_whitespace().collect();
+        if !fields.contains(&want.0.as_str()) || !fields.contains(&want.1.as_str()) {
+            return None;
+        }
+        let get = |k: &str| fields.iter().find_map(|f| f.strip_prefix(k));
+        Some(format!(
+            "{} (exit {})",
+            get("JobState=")?,
+            get("ExitCode=").unwrap_or("?")
+        ))
+    })
+}
+
+/// What [`submit_and_wait`] reports as it goes.
+pub enum Report<'a> {
+    /// Tasks submitted: the array job and the scenario indices.
+    Submitted(&'a str, &'a [usize]),
+    /// Scenario `index` (named) is done.
+    Done(usize, &'a str),
+    /// A task ended without a result: scenario, how it ended, and whether it is resubmitted.
+    Ended {
+        /// Scenario name.
+        name: &'a str,
+        /// `JOBID_INDEX`.
+        task: String,
+        /// `STATE (exit CODE)` from the job-completion log, or `unknown`.
+        how: String,
+        /// The attempt that is submitted next, or None when the limit is reached.
+        next: Option<u32>,
+    },
+    /// A running scenario's progress.
+    Progress(&'a str, &'a ProgressFile),
+}
+
+/// Submits the scenarios of `study` in `opts.out_dir` that are not done (reattaching to tasks
+/// of an earlier submission that are still queued or running), then, when `wait`, follows them
+/// to their ends, resubmitting a task that ended without a result up to
+/// `o.max_attempts` times, and collects the study. Returns the collected study when it
+/// waited.
+pub fn submit_and_wait(
+    study: &Study,
+    study_text: &str,
+    opts: &RunOptions,
+    o: &SlurmOptions,
+    wait: bool,
+    report: &mut dyn FnMut(Report),
+) -> Result<Option<runner::Collected>, RunError> {
+    let exe = std::env::current_exe().map_err(io_err(Path::new("studies")))?;
+    let script = write_submission(study_text, opts, &exe)?;
+    let out = opts.out_dir.as_path();
+    let before = runner::collect(study, opts)?;
+    let names: Vec<String> = runner::study_with_fidelity(study, opts.fidelity.as_deref())?
+        .scenarios(1)
+        .into_iter()
+        .map(|s| s.name)
+        .collect();
+    // Scenario index -> (its current task's job, attempts so far).
+    let mut flight: BTreeMap<usize, (String, u32)> = BTreeMap::new();
+    let earlier: Vec<String> = submitted_jobs(out).into_iter().map(|j| j.0).collect();
+    for (job, idx) in active_tasks(&earlier)?.into_keys() {
+        if before.results.get(idx).is_some_and(Option::is_none) {
+            flight.insert(idx, (job, 1));
+        }
+    }
+    let todo: Vec<usize> = (0..names.len())
+        .filter(|i| before.results[*i].is_none() && !flight.contains_key(i))
+        .collect();
+    if !todo.is_empty() {
+        let id = sbatch(&script, out, &study.name, &todo, o)?;
+        report(Report::Submitted(&id, &todo));
+        for &i in &todo {
+            flight.insert(i, (id.clone(), 1));
+        }
+    }
+    if !wait {
+        return Ok(None);
+    }
+    let log = jobcomp_log();
+    let mut shown = Instant::now();
+    while !flight.is_empty() {
+        std::thread::sleep(Duration::from_secs_f64(o.poll_s.max(0.1)));
+        let jobs: BTreeSet<String> = flight.values().map(|f| f.0.clone()).collect();
+        let active = active_tasks(&jobs.into_iter().collect::<Vec<_>>())?;
+        let mut again = Vec::new();
+        for (&idx, (job, attempts)) in &flight {
+            if active.contains_key(&(job.clone(), idx)) {
+                continue;
+            }
+            let dir = out.join(&names[idx]);
+            if dir.join(files::SUMMARY).exists() {
+                report(Report::Done(idx, &names[idx]));
+                again.push((idx, None));
+                continue;
+            }
+            let next = (*attempts < o.max_attempts).then_some(*attempts + 1);
+            report(Report::Ended {
+                name: &names[idx],
+                task: format!("{job}_{idx}"),
+                how: ended_as(log.as_deref(), job, idx).unwrap_or_else(|| "unknown".into()),
+                next,
+            });
+            again.push((idx, next));
+        }
+        let resubmit: Vec<usize> = again
+            .iter()
+            .filter(|(_, n)| n.is_some())
+            .map(|x| x.0)
+            .collect();
+        let id = if resubmit.is_empty() {
+            None
+        } else {
+            Some(sbatch(&script, out, &study.name, &resubmit, o)?)
+        };
+        if let Some(id) = &id {
+            report(Report::Submitted(id, &resubmit));
+        }
+        for (idx, next) in again {
+            match (next, &id) {
+                (Some(n), Some(id)) => {
+                    flight.insert(idx, (id.clone(), n));
+                }
+                _ => {
+                    flight.remove(&idx);
+                }
+            }
+        }
+        if shown.elapsed() >= Duration::from_secs(10) {
+            shown = Instant::now();
+            for &idx in flight.keys() {
+                if let Some(p) = read_progress(&out.join(&names[idx]))
+                    && p.state == "running"
+                {
+                    report(Report::Progress(&names[idx], &p));
+                }
+            }
+        }
+    }
+    runner::collect(study, opts).map(Some)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn array_specs_join_runs_of_indices() {
+        assert_eq!(array_spec(&[0, 1, 2, 3], 2), "0-3%2");
+        assert_eq!(array_spec(&[1, 4, 5, 7], 0), "1,4-5,7");
+        assert_eq!(array_spec(&[3], 1), "3%1");
+    }
+
+    #[test]
+    fn a_shell_word_survives_quotes() {
+        assert_eq!(quote("a b"), "'a b'");
+        assert_eq!(quote("it's"), r"'it'\''s'");
+    }
+
+    #[test]
+    fn the_completion_log_names_how_a_task_ended() {
+        let d = std::env::temp_dir().join(format!("feedtwin-jobcomp-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let log = d.join("jobcomp.log");
+        std::fs::write(
+            &log,
+            "JobId=2 UserId=root(0) JobState=COMPLETED ArrayJobId=1 ArrayTaskId=0 ExitCode=0:0\n\
+             JobId=3 UserId=root(0) JobState=FAILED ArrayJobId=1 ArrayTaskId=1 ExitCode=0:9\n",
+        )
+        .unwrap();
+        assert_eq!(
+            ended_as(Some(&log), "1", 1).as_deref(),
+            Some("FAILED (exit 0:9)")
+        );
+        assert_eq!(ended_as(Some(&log), "1", 2), None);
+        assert_eq!(ended_as(Some(&log), "11", 1), None);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
