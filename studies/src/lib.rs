@@ -14,6 +14,7 @@ pub mod instruments;
 pub mod laws;
 pub mod machines;
 pub mod measurements;
+pub mod plan;
 pub mod plot;
 pub mod plugins;
 pub mod report;

@@ -299,20 +299,13 @@ pub struct Collected {
 /// does at its end; a result of another engine or another scenario counts as missing.
 pub fn collect(study: &Study, opts: &RunOptions) -> Result<Collected, RunError> {
     let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
-    let prepared = prepare(&study, 1, &opts.out_dir)?;
-    let jobs = jobs_of(&prepared, &study, &opts.out_dir);
-    let results: Vec<Option<SummaryFile>> = jobs
-        .iter()
-        .map(|j| {
-            crate::results::finished(&j.dir)
-                .filter(|d| same_scenario(&d.scenario, &j.scenario) && d.engine == j.engine)
-        })
-        .collect();
-    let missing: Vec<String> = jobs
+    let results = collect_results(&study, opts)?;
+    let missing: Vec<String> = study
+        .scenarios(1)
         .iter()
         .zip(&results)
         .filter(|(_, r)| r.is_none())
-        .map(|(j, _)| j.scenario.name.clone())
+        .map(|(s, _)| s.name.clone())
         .collect();
     let outputs = if missing.is_empty() {
         write_study(&study, &opts.out_dir, &results)?
@@ -324,6 +317,25 @@ pub fn collect(study: &Study, opts: &RunOptions) -> Result<Collected, RunError> 
         missing,
         outputs,
     })
+}
+
+/// Each scenario's stored result in `opts.out_dir` (None when missing, or made by another
+/// engine or for another scenario), in the study's order; `study` is taken as it is
+/// (`opts.fidelity` is not applied) and nothing is written.
+pub fn collect_results(
+    study: &Study,
+    opts: &RunOptions,
+) -> Result<Vec<Option<SummaryFile>>, RunError> {
+    let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
+    let engine = crate::results::engine_fingerprint(&asm);
+    Ok(study
+        .scenarios(1)
+        .iter()
+        .map(|s| {
+            crate::results::finished(&opts.out_dir.join(&s.name))
+                .filter(|d| same_scenario(&d.scenario, s) && d.engine == engine)
+        })
+        .collect())
 }
 
 /// Runs several studies, each into its directory, as one list of scenarios: the threads are

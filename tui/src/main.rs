@@ -131,6 +131,14 @@ enum Command {
     ///
     /// Example: `studies run examples/full-factorial.toml --fidelity quick --out results/ff`
     Run(RunArgs),
+    /// The cost of a study before it runs: per scenario the particles, time step, steps,
+    /// particle-steps, memory and wall time on this machine, the total and the executor that
+    /// fits. The wall time comes from the last finished scenario of the same kind in the
+    /// output directory, or a timed probe (the first scenario's fill and 300 steps of its
+    /// bed), kept for the `studies run` that follows.
+    ///
+    /// Example: `studies plan examples/quick.toml`
+    Plan(StudyArgs),
     /// Build a study directory's summary table, report and plots when every scenario is done,
     /// or say which are missing (what `studies run --executor slurm` does at its end).
     ///
@@ -287,6 +295,7 @@ fn main() -> Result<()> {
             a.measured.as_deref(),
             &exec,
         ),
+        Command::Plan(a) => run_cmd::plan(a.file.as_deref(), a.out, a.jobs, a.fidelity),
         Command::Collect {
             dir,
             study,

@@ -55,6 +55,27 @@ fn compare_measured(m: &Path, out_dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// `studies plan`: the cost plan of a feeder study, probed when nothing measured is at hand.
+pub fn plan(
+    file: Option<&Path>,
+    out: Option<PathBuf>,
+    jobs: usize,
+    fidelity: Option<String>,
+) -> Result<()> {
+    let study = match file {
+        Some(p) => crate::study_file::load(p)?,
+        None => default_study(),
+    };
+    let opts = RunOptions {
+        out_dir: out.unwrap_or_else(|| study.default_out()),
+        jobs,
+        fidelity,
+    };
+    let p = feedtwin_studies::plan::plan(&study, &opts, true, &mut |m| eprintln!("{m}"))?;
+    print!("{}", feedtwin_studies::plan::table(&p));
+    Ok(())
+}
+
 /// Runs the study; returns an error unless every scenario finished.
 pub fn run(
     file: Option<&Path>,
@@ -93,6 +114,16 @@ pub fn run(
         feedtwin_studies::measurements::load_dir(m)?;
     }
     let out_dir = out.unwrap_or_else(|| study.default_out());
+    let opts = RunOptions {
+        out_dir: out_dir.clone(),
+        jobs: match exec.executor {
+            Executor::Local => jobs,
+            Executor::Slurm => exec.cpus_per_task as usize,
+        },
+        fidelity: fidelity.clone(),
+    };
+    let p = feedtwin_studies::plan::plan(&study, &opts, false, &mut |m| eprintln!("{m}"))?;
+    eprint!("{}", feedtwin_studies::plan::table(&p));
     if exec.executor == Executor::Slurm {
         crate::slurm_cmd::run(&study, &text, out_dir.clone(), fidelity, exec)?;
         if let Some(m) = measured {
@@ -100,11 +131,6 @@ pub fn run(
         }
         return Ok(());
     }
-    let opts = RunOptions {
-        out_dir: out_dir.clone(),
-        jobs,
-        fidelity,
-    };
     let (tx, rx) = std::sync::mpsc::channel();
     let n = study.scenarios(1).len();
     let controls = Arc::new(Controls::new(n));

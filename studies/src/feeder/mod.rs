@@ -23,5 +23,5 @@ pub use outputs::Outputs;
 pub use powder::{PairProps, Powder};
 pub use run::run;
 pub use scenario::{Scenario, ScenarioError, expected_end_time};
-pub use setup::{past_startup, primed, simulation};
+pub use setup::{Probe, past_startup, primed, probe, simulation};
 pub use summary::blade_freq_hz;

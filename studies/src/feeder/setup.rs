@@ -46,6 +46,21 @@ pub(crate) struct ScenarioSim {
     pub target: usize,
 }
 
+/// Particles the fill of fidelity `f` inserts into the machine `asm` with a powder of density
+/// `rho`: `fill_pct` of the full hopper's mass at the fidelity's solid fraction.
+pub fn fill_target(f: &super::Fidelity, asm: &Assembly, rho: f64) -> usize {
+    let full_mass_kg = asm.full_volume_m3 * f.solid_fraction() * rho;
+    (f.fill_pct / 100.0 * full_mass_kg / (f.particle_volume_m3() * rho)).round() as usize
+}
+
+/// The spheres of `particles` particles of fidelity `f`'s shape.
+pub fn spheres_of(f: &super::Fidelity, particles: usize) -> usize {
+    match f.shape {
+        ParticleShape::Sphere => particles,
+        ParticleShape::Bisphere { .. } => 2 * particles,
+    }
+}
+
 /// Builds the engine of scenario `s` on the machine `asm`, before any particle.
 pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, ScenarioError> {
     let f = &s.fidelity;
@@ -90,8 +105,7 @@ pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, Scenari
     // Thrown down at 0.5 m/s so the fill takes less simulated time than a fall from rest.
     factory.velocity = [0.0, 0.0, -0.5];
     let full_mass_kg = asm.full_volume_m3 * f.solid_fraction() * rho;
-    let target =
-        (f.fill_pct / 100.0 * full_mass_kg / (f.particle_volume_m3() * rho)).round() as usize;
+    let target = fill_target(f, asm, rho);
     if target == 0 {
         return Err(setup(&format!(
             "fill_pct = {} % of the {:.3} L hopper is less than one particle",
@@ -99,10 +113,7 @@ pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, Scenari
             asm.full_volume_m3 * 1e3
         )));
     }
-    let spheres = match f.shape {
-        ParticleShape::Sphere => target,
-        ParticleShape::Bisphere { .. } => 2 * target,
-    };
+    let spheres = spheres_of(f, target);
     if spheres > f.max_particles {
         return Err(setup(&format!(
             "fill_pct = {} % needs {spheres} spheres, above max_particles = {} of fidelity `{}`; \
@@ -284,4 +295,62 @@ pub(crate) fn alive_mass(sim: &Simulation) -> f64 {
         .filter(|&i| p.alive[i] != 0)
         .map(|i| p.own_mass[i])
         .sum()
+}
+
+/// What [`probe`] measured: the real fill of a scenario, then steps of its filled bed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Probe {
+    /// Particles (spheres) in the filled bed.
+    pub particles: usize,
+    /// Steps the fill took.
+    pub fill_steps: u64,
+    /// Wall seconds of the fill.
+    pub fill_seconds: f64,
+    /// Steps timed on the filled bed.
+    pub bed_steps: u64,
+    /// Wall seconds of those steps.
+    pub bed_seconds: f64,
+    /// Engine memory per particle (bytes).
+    pub bytes_per_particle: f64,
+}
+
+/// Fills scenario `s` as [`super::run()`] does (the same insertions, timed) and then times
+/// `bed_steps` steps of the filled bed with the screws and agitator turning: a run's cost
+/// measured on this machine at the scenario's thread count.
+pub fn probe(s: &Scenario, asm: &Assembly, bed_steps: u64) -> Result<Probe, ScenarioError> {
+    let mut m = build(s, asm)?;
+    let mut st = State::new(m.target, m.factory.rng_state());
+    let n = Steps::of(&s.fidelity);
+    let step_err = |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| ScenarioError::Step {
+        scenario: s.name.clone(),
+        time: sim.time(),
+        phase: phase.name().into(),
+        message: e.to_string(),
+    };
+    let t = std::time::Instant::now();
+    loop {
+        insert(s, &mut m, &mut st)?;
+        if st.inserted >= st.target {
+            break;
+        }
+        m.sim
+            .run(n.insert)
+            .map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
+    }
+    let fill_seconds = t.elapsed().as_secs_f64();
+    let fill_steps = m.sim.step_count();
+    start_feed(s, asm, &mut m, &mut st);
+    let t = std::time::Instant::now();
+    m.sim
+        .run(bed_steps)
+        .map_err(|e| step_err(&m.sim, Phase::Feed, e))?;
+    let stats = m.sim.stats();
+    Ok(Probe {
+        particles: stats.particles,
+        fill_steps,
+        fill_seconds,
+        bed_steps,
+        bed_seconds: t.elapsed().as_secs_f64(),
+        bytes_per_particle: stats.bytes as f64 / stats.particles.max(1) as f64,
+    })
 }
