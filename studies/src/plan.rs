@@ -4,10 +4,11 @@
 //!
 //! The wall time comes from the throughput of the last finished scenario of the same kind in
 //! the study's output directory (same engine, same fidelity) when there is one, otherwise from
-//! a timed probe of the first scenario to run: its real fill, then [`PROBE_STEPS`] steps of
-//! the filled bed with the screws turning ([`crate::feeder::probe`]). A run's cost is its fill
-//! (the probe's, scaled by the particle count) plus its settle, prime and feed steps at the
-//! bed's throughput. A finished scenario costs nothing: the run reuses it.
+//! a timed probe of the first scenario to run: its real fill and settling, then
+//! [`PROBE_STEPS`] steps of the settled bed with the screws turning
+//! ([`crate::feeder::probe`]). A run's cost is its fill and settling (the probe's, scaled by
+//! the particle count) plus its expected priming and its feeding at the bed's throughput. A
+//! finished scenario costs nothing: the run reuses it.
 
 use crate::feeder::scenario::{Scenario, Steps, steps_of};
 use crate::feeder::setup::{fill_target, spheres_of};
@@ -45,7 +46,7 @@ pub struct ScenarioPlan {
     pub particles: usize,
     /// Time step (s).
     pub dt_s: f64,
-    /// Steps of the whole run (fill, the longest settle, the expected priming, feed).
+    /// Steps of the whole run (fill, settle as probed, the expected priming, feed).
     pub steps: u64,
     /// Particle-steps of the run.
     pub particle_steps: f64,
@@ -76,44 +77,45 @@ pub struct Plan {
     pub reason: String,
 }
 
-/// The throughput model: wall seconds of a fill of `particles` and of one bed particle-step.
+/// The throughput model: per particle the wall seconds and steps of the fill and settling, and
+/// the wall seconds of one particle-step of the bed with the screws turning.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct Rates {
     fill_s_per_particle: f64,
     fill_steps_per_particle: f64,
+    settle_steps: u64,
     bed_s_per_particle_step: f64,
     bytes_per_particle: f64,
 }
 
-/// The steps of scenario `s` after its fill: the longest settle, the expected priming
+/// The steps of scenario `s` after its settling: the expected priming
 /// ([`crate::feeder::expected_end_time`]'s) and the feeding.
-fn steps_after_fill(s: &Scenario) -> u64 {
+fn steps_after_settle(s: &Scenario) -> u64 {
     let f = &s.fidelity;
-    let n = Steps::of(f);
     let prime = if f.prime_max_s > 0.0 {
         steps_of(0.5f64.min(f.prime_max_s), f.dt_s)
     } else {
         0
     };
-    n.settle + prime + n.feed
+    prime + Steps::of(f).feed
 }
 
-/// Rates from a finished scenario: its whole run's particle-steps over its wall time, split
-/// between fill and bed as the model splits them.
+/// Rates from a finished scenario: its whole run's particle-steps over its wall time, with
+/// its settling as it was, the fill counted in with it.
 fn stored_rates(done: &SummaryFile) -> Rates {
     let s = &done.scenario;
     let m = &done.summary;
-    let total_ps = m.particle_steps_per_s * m.wall_seconds;
+    let per = 1.0 / m.particle_steps_per_s.max(1e-30);
     let n = m.particles.max(1) as f64;
-    let after = steps_after_fill(s) as f64 * n;
-    // The fill's particle-steps at its mean particle count, half the target.
-    let fill_ps = (total_ps - after).max(0.0);
-    let per = m.wall_seconds / total_ps.max(1.0);
+    let settle_steps = steps_of(done.settling.settle_s, s.fidelity.dt_s);
+    let after = steps_after_settle(s) as f64;
+    let before = (m.wall_seconds * m.particle_steps_per_s / n - after).max(0.0);
     Rates {
-        fill_s_per_particle: fill_ps * per / n,
-        fill_steps_per_particle: 2.0 * fill_ps / (n * n),
+        fill_s_per_particle: before * per,
+        fill_steps_per_particle: 0.0,
+        settle_steps,
         bed_s_per_particle_step: per,
-        bytes_per_particle: 0.0,
+        bytes_per_particle: f64::NAN,
     }
 }
 
@@ -144,15 +146,16 @@ fn run_probe(
     let bed = p.bed_seconds / (n * p.bed_steps as f64);
     Ok((
         Rates {
-            fill_s_per_particle: p.fill_seconds / n,
+            fill_s_per_particle: (p.fill_seconds + p.settle_seconds) / n,
             fill_steps_per_particle: p.fill_steps as f64 / n,
+            settle_steps: p.settle_steps,
             bed_s_per_particle_step: bed,
             bytes_per_particle: p.bytes_per_particle,
         },
         format!(
-            "a probe of {}: fill {:.1} s, then {:.2e} particle-steps/s on the bed",
+            "a probe of {}: fill and settle {:.1} s, then {:.2e} particle-steps/s on the bed",
             first.name,
-            p.fill_seconds,
+            p.fill_seconds + p.settle_seconds,
             1.0 / bed
         ),
     ))
@@ -231,13 +234,17 @@ pub fn plan(
             let f = &s.fidelity;
             let n = spheres_of(f, fill_target(f, &asm, s.powder.density_kg_m3));
             let nf = n as f64;
-            // Without rates the fill is taken as expected_end_time's 0.3 s.
-            let fill_steps = match &rates {
-                Some(r) => (r.fill_steps_per_particle * nf).round() as u64,
-                None => steps_of(0.3, f.dt_s),
+            // Without rates the fill is taken as expected_end_time's 0.3 s and settling as
+            // its longest.
+            let (fill_steps, settle_steps) = match &rates {
+                Some(r) => (
+                    (r.fill_steps_per_particle * nf).round() as u64,
+                    r.settle_steps,
+                ),
+                None => (steps_of(0.3, f.dt_s), Steps::of(f).settle),
             };
-            let after = steps_after_fill(s);
-            let particle_steps = 0.5 * nf * fill_steps as f64 + nf * after as f64;
+            let after = steps_after_settle(s);
+            let particle_steps = 0.5 * nf * fill_steps as f64 + nf * (settle_steps + after) as f64;
             let (wall, memory) = match &rates {
                 Some(r) => (
                     r.fill_s_per_particle * nf + r.bed_s_per_particle_step * nf * after as f64,
@@ -249,7 +256,7 @@ pub fn plan(
                 name: s.name.clone(),
                 particles: n,
                 dt_s: f.dt_s,
-                steps: fill_steps + after,
+                steps: fill_steps + settle_steps + after,
                 particle_steps,
                 memory_bytes: memory,
                 wall_s: if done.is_some() { 0.0 } else { wall },

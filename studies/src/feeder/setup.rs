@@ -306,6 +306,10 @@ pub struct Probe {
     pub fill_steps: u64,
     /// Wall seconds of the fill.
     pub fill_seconds: f64,
+    /// Steps the settling took (to the run's criterion, at most `settle_s`).
+    pub settle_steps: u64,
+    /// Wall seconds of the settling.
+    pub settle_seconds: f64,
     /// Steps timed on the filled bed.
     pub bed_steps: u64,
     /// Wall seconds of those steps.
@@ -314,9 +318,10 @@ pub struct Probe {
     pub bytes_per_particle: f64,
 }
 
-/// Fills scenario `s` as [`super::run()`] does (the same insertions, timed) and then times
-/// `bed_steps` steps of the filled bed with the screws and agitator turning: a run's cost
-/// measured on this machine at the scenario's thread count.
+/// Fills and settles scenario `s` as [`super::run()`] does (the same insertions and the same
+/// settling criterion, each timed) and then times `bed_steps` steps of the settled bed with
+/// the screws and agitator turning: a run's cost measured on this machine at the scenario's
+/// thread count.
 pub fn probe(s: &Scenario, asm: &Assembly, bed_steps: u64) -> Result<Probe, ScenarioError> {
     let mut m = build(s, asm)?;
     let mut st = State::new(m.target, m.factory.rng_state());
@@ -339,6 +344,20 @@ pub fn probe(s: &Scenario, asm: &Assembly, bed_steps: u64) -> Result<Probe, Scen
     }
     let fill_seconds = t.elapsed().as_secs_f64();
     let fill_steps = m.sim.step_count();
+    let t = std::time::Instant::now();
+    let mut settle_steps = 0;
+    loop {
+        let chunk = (n.settle - settle_steps).min(n.sample);
+        m.sim
+            .run(chunk)
+            .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
+        settle_steps += chunk;
+        let ke = kinetic_energy_per_mgd(&m.sim, s.fidelity.particle_diameter_m);
+        if ke < SETTLED_KE_PER_MGD || settle_steps >= n.settle {
+            break;
+        }
+    }
+    let settle_seconds = t.elapsed().as_secs_f64();
     start_feed(s, asm, &mut m, &mut st);
     let t = std::time::Instant::now();
     m.sim
@@ -349,6 +368,8 @@ pub fn probe(s: &Scenario, asm: &Assembly, bed_steps: u64) -> Result<Probe, Scen
         particles: stats.particles,
         fill_steps,
         fill_seconds,
+        settle_steps,
+        settle_seconds,
         bed_steps,
         bed_seconds: t.elapsed().as_secs_f64(),
         bytes_per_particle: stats.bytes as f64 / stats.particles.max(1) as f64,
