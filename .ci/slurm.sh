@@ -59,8 +59,13 @@ CONF
 
 start() {
     install
-    write_conf
     export SLURM_CONF=$CONF
+    if [ -s "$D/slurmctld.pid" ] && kill -0 "$(cat "$D/slurmctld.pid")" 2>/dev/null \
+        && sinfo -h >/dev/null 2>&1; then
+        echo "slurm: already running; SLURM_CONF=$CONF"
+        return
+    fi
+    write_conf
     if [ ! -s "$D/munge/munge.key" ]; then
         if [ -s /etc/munge/munge.key ]; then
             cp /etc/munge/munge.key "$D/munge/munge.key"

@@ -6,7 +6,7 @@
 //! the study's output directory (same engine, same fidelity) when there is one, otherwise from
 //! a timed probe of the first scenario to run: its real fill and settling, then
 //! [`PROBE_STEPS`] steps of the settled bed with the screws turning
-//! ([`crate::feeder::probe`]). A run's cost is its fill and settling (the probe's, scaled by
+//! ([`crate::feeder::probe`]), as many copies at once as the pool runs scenarios at once. A run's cost is its fill and settling (the probe's, scaled by
 //! the particle count) plus its expected priming and its feeding at the bed's throughput. A
 //! finished scenario costs nothing: the run reuses it.
 
@@ -21,11 +21,12 @@ use serde::{Deserialize, Serialize};
 /// `studies run` after a `studies plan` shows the same wall times without probing again.
 pub const PROBE_FILE: &str = "plan_probe.json";
 
-/// A probe's rates and what they hold for: engine, fidelity and threads.
+/// A probe's rates and what they hold for: engine, fidelity, scenarios at once and threads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct ProbeCache {
     engine: String,
     fidelity: crate::feeder::Fidelity,
+    concurrent: usize,
     threads: usize,
     source: String,
     rates: Rates,
@@ -124,7 +125,7 @@ fn run_probe(
     scenarios: &[Scenario],
     collected: &[Option<SummaryFile>],
     asm: &feedtwin_geometry::Assembly,
-    threads: usize,
+    (concurrent, threads): (usize, usize),
     opts: &RunOptions,
     log: &mut dyn FnMut(&str),
 ) -> Result<(Rates, String), RunError> {
@@ -134,14 +135,40 @@ fn run_probe(
         .find(|(_, r)| r.is_none())
         .map_or(&scenarios[0], |x| x.0);
     log(&format!(
-        "probing {}: its fill and {PROBE_STEPS} steps of the filled bed on {threads} thread{}",
+        "probing {}: its fill, its settling and {PROBE_STEPS} steps of the settled bed, {concurrent} \
+         at once on {threads} thread{} each",
         first.name,
         if threads == 1 { "" } else { "s" }
     ));
-    let p = crate::feeder::probe(first, asm, PROBE_STEPS).map_err(|e| RunError::Outputs {
-        path: opts.out_dir.clone(),
-        message: format!("probe: {e}"),
-    })?;
+    // As many copies side by side as the pool runs scenarios at once, so that the probe
+    // meets the contention for cores and memory the run will meet; their times are averaged.
+    let probes: Vec<_> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..concurrent.max(1))
+            .map(|_| scope.spawn(|| crate::feeder::probe(first, asm, PROBE_STEPS)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("probe thread"))
+            .collect()
+    });
+    let mut p = None::<crate::feeder::Probe>;
+    let k = probes.len() as f64;
+    for r in probes {
+        let r = r.map_err(|e| RunError::Outputs {
+            path: opts.out_dir.clone(),
+            message: format!("probe: {e}"),
+        })?;
+        let mean = p.get_or_insert(crate::feeder::Probe {
+            fill_seconds: 0.0,
+            settle_seconds: 0.0,
+            bed_seconds: 0.0,
+            ..r
+        });
+        mean.fill_seconds += r.fill_seconds / k;
+        mean.settle_seconds += r.settle_seconds / k;
+        mean.bed_seconds += r.bed_seconds / k;
+    }
+    let p = p.expect("at least one probe");
     let n = p.particles.max(1) as f64;
     let bed = p.bed_seconds / (n * p.bed_steps as f64);
     Ok((
@@ -198,7 +225,9 @@ pub fn plan(
                 .ok()
                 .and_then(|t| serde_json::from_str::<ProbeCache>(&t).ok())
                 .filter(|c| {
-                    c.engine == engine && c.fidelity == study.fidelity && c.threads == threads
+                    c.engine == engine
+                        && c.fidelity == study.fidelity
+                        && (c.concurrent, c.threads) == (concurrent, threads)
                 });
             match cached {
                 Some(c) => (Some(c.rates), c.source),
@@ -207,11 +236,18 @@ pub fn plan(
                     "nothing yet: `studies plan` times a probe".to_string(),
                 ),
                 None => {
-                    let (rates, source) =
-                        run_probe(&scenarios, &collected, &asm, threads, opts, log)?;
+                    let (rates, source) = run_probe(
+                        &scenarios,
+                        &collected,
+                        &asm,
+                        (concurrent, threads),
+                        opts,
+                        log,
+                    )?;
                     let c = ProbeCache {
                         engine,
                         fidelity: study.fidelity.clone(),
+                        concurrent,
                         threads,
                         source: source.clone(),
                         rates: rates.clone(),

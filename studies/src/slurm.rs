@@ -34,6 +34,9 @@ pub const JOBS_FILE: &str = "jobs.txt";
 /// A running scenario's progress, in its directory.
 pub const PROGRESS_FILE: &str = "progress.json";
 
+/// Looks at the scheduler in a row that may fail before the wait gives up.
+const SILENT_POLLS: u32 = 30;
+
 /// How a study is submitted.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SlurmOptions {
@@ -432,7 +435,8 @@ pub enum Report<'a> {
         task: String,
         /// `STATE (exit CODE)` from the job-completion log, or `unknown`.
         how: String,
-        /// The attempt that is submitted next, or None when the limit is reached.
+        /// The attempt that is submitted next, or None when the limit is reached or the
+        /// scenario stopped with an error of its own.
         next: Option<u32>,
     },
     /// A running scenario's progress.
@@ -441,8 +445,9 @@ pub enum Report<'a> {
 
 /// Submits the scenarios of `study` in `opts.out_dir` that are not done (reattaching to tasks
 /// of an earlier submission that are still queued or running), then, when `wait`, follows them
-/// to their ends, resubmitting a task that ended without a result up to
-/// `o.max_attempts` times, and collects the study. Returns the collected study when it
+/// to their ends, resubmitting a task that ended without a result (killed, pre-empted, out of
+/// time; not one whose scenario stopped with an error) up to `o.max_attempts` submissions, and
+/// collects the study. Returns the collected study when it
 /// waited.
 pub fn submit_and_wait(
     study: &Study,
@@ -484,10 +489,23 @@ pub fn submit_and_wait(
     }
     let log = jobcomp_log();
     let mut shown = Instant::now();
+    let mut silent = 0;
     while !flight.is_empty() {
         std::thread::sleep(Duration::from_secs_f64(o.poll_s.max(0.1)));
         let jobs: BTreeSet<String> = flight.values().map(|f| f.0.clone()).collect();
-        let active = active_tasks(&jobs.into_iter().collect::<Vec<_>>())?;
+        // A controller that does not answer for a while (a restart, a busy moment) is waited
+        // for; one that stays silent for [`SILENT_POLLS`] looks in a row ends the wait.
+        let active = match active_tasks(&jobs.into_iter().collect::<Vec<_>>()) {
+            Ok(a) => {
+                silent = 0;
+                a
+            }
+            Err(e) if silent + 1 >= SILENT_POLLS => return Err(e),
+            Err(_) => {
+                silent += 1;
+                continue;
+            }
+        };
         let mut again = Vec::new();
         for (&idx, (job, attempts)) in &flight {
             if active.contains_key(&(job.clone(), idx)) {
@@ -499,11 +517,18 @@ pub fn submit_and_wait(
                 again.push((idx, None));
                 continue;
             }
-            let next = (*attempts < o.max_attempts).then_some(*attempts + 1);
+            // A scenario that stopped with an error of its own would stop the same way again
+            // (same input, same bits); only a task that was ended from outside is resubmitted.
+            let failed = read_progress(&dir).filter(|p| p.state == "failed");
+            let next = (*attempts < o.max_attempts && failed.is_none()).then_some(*attempts + 1);
+            let mut how = ended_as(log.as_deref(), job, idx).unwrap_or_else(|| "unknown".into());
+            if let Some(p) = failed {
+                how.push_str(&format!(": {}", p.message));
+            }
             report(Report::Ended {
                 name: &names[idx],
                 task: format!("{job}_{idx}"),
-                how: ended_as(log.as_deref(), job, idx).unwrap_or_else(|| "unknown".into()),
+                how,
                 next,
             });
             again.push((idx, next));

@@ -134,8 +134,8 @@ enum Command {
     /// The cost of a study before it runs: per scenario the particles, time step, steps,
     /// particle-steps, memory and wall time on this machine, the total and the executor that
     /// fits. The wall time comes from the last finished scenario of the same kind in the
-    /// output directory, or a timed probe (the first scenario's fill and 300 steps of its
-    /// bed), kept for the `studies run` that follows.
+    /// output directory, or a timed probe (the first scenario's fill and settling, then 300
+    /// steps of its bed with the screws turning), kept for the `studies run` that follows.
     ///
     /// Example: `studies plan examples/quick.toml`
     Plan(StudyArgs),

@@ -96,8 +96,8 @@ pub fn run(
                 o.max_attempts
             ),
             None => eprintln!(
-                "{name}: task {task} ended without a result ({how}); {} attempts made, not \
-                 resubmitted (see {}/slurm/{task}.out)",
+                "{name}: task {task} ended without a result ({how}); not resubmitted (at most \
+                 {} attempts, none after an error of the scenario's own; see {}/slurm/{task}.out)",
                 o.max_attempts,
                 out_dir.display()
             ),
