@@ -34,12 +34,16 @@ pub enum Variant {
 
 impl Variant {
     /// Parses `a`, `b` or `c`.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    pub fn parse(s: &str) -> crate::Result<Self> {
         match s {
             "a" => Ok(Variant::A),
             "b" => Ok(Variant::B),
             "c" => Ok(Variant::C),
-            other => Err(format!("unknown variant `{other}`; known: a, b, c")),
+            other => Err(crate::Error::Unknown {
+                what: "variant",
+                name: other.to_string(),
+                known: "a, b, c".into(),
+            }),
         }
     }
 }
@@ -366,8 +370,8 @@ pub fn sheared_box_ab(
     steps: u64,
     rounds: usize,
     log: &mut dyn FnMut(&str),
-) -> Result<AbResult, String> {
-    let state = settled(threads, settle, log).map_err(|e| e.to_string())?;
+) -> crate::Result<AbResult> {
+    let state = settled(threads, settle, log)?;
     let m = materials(v);
     let spec_law = crate::laws::build(spec, &m)?;
     let mut out = AbResult {
@@ -375,11 +379,11 @@ pub fn sheared_box_ab(
         spec: Vec::new(),
         contacts: 0,
     };
-    let time = |l: Arc<dyn ContactLaw>| -> Result<(f64, usize), String> {
+    let time = |l: Arc<dyn ContactLaw>| -> crate::Result<(f64, usize)> {
         let mut sim = build_with(m.clone(), l, threads, 0.2, &state);
-        sim.run(1).map_err(|e| e.to_string())?;
+        sim.run(1)?;
         let t = Instant::now();
-        sim.run(steps).map_err(|e| e.to_string())?;
+        sim.run(steps)?;
         let s = sim.stats();
         Ok((t.elapsed().as_secs_f64(), s.contacts + s.wall_contacts))
     };

@@ -6,38 +6,6 @@
 use crate::study::{Study, parse_study};
 use serde::{Deserialize, Serialize};
 
-/// Why an effect could not be made or set in a study.
-#[derive(Debug, thiserror::Error)]
-pub enum EffectError {
-    /// The plugin could not be loaded.
-    #[error(transparent)]
-    Plugin(#[from] feedtwin_core::Error),
-    /// The plugin declares no effect.
-    #[error(
-        "{path}: plugin `{plugin}` declares no effect, so it cannot be a candidate (see `studies plugins check {path}`)"
-    )]
-    NoEffect {
-        /// The plugin library.
-        path: String,
-        /// Its name.
-        plugin: String,
-    },
-    /// The declared strength parameter is not among the plugin's parameters.
-    #[error("{path}: strength parameter `{param}` is not declared")]
-    NoParam {
-        /// The plugin library.
-        path: String,
-        /// The parameter.
-        param: String,
-    },
-    /// A material's law does not parse.
-    #[error("{0}")]
-    Law(String),
-    /// The amended study does not check.
-    #[error(transparent)]
-    Study(#[from] crate::study::StudyError),
-}
-
 /// A physical effect the model may be missing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -78,20 +46,23 @@ impl Effect {
 
     /// The effect a plugin at `path` declares; an error names the path when it cannot be
     /// loaded or declares none.
-    pub fn from_plugin(path: &str) -> Result<Effect, EffectError> {
-        let pl = feedtwin_core::plugin::Plugin::load(path)?;
+    pub fn from_plugin(path: &str) -> crate::Result<Effect> {
+        let pl = feedtwin_core::plugin::Plugin::load(path).map_err(crate::Error::Plugin)?;
         let info = pl.info();
-        let e = info.effect.as_ref().ok_or_else(|| EffectError::NoEffect {
+        let e = info.effect.as_ref().ok_or_else(|| crate::Error::Effect {
             path: path.into(),
-            plugin: info.name.clone(),
+            message: format!(
+                "plugin `{}` declares no effect, so it cannot be a candidate (see `studies plugins check {path}`)",
+                info.name
+            ),
         })?;
         let p = info
             .params
             .iter()
             .find(|p| p.name == e.strength_param)
-            .ok_or_else(|| EffectError::NoParam {
+            .ok_or_else(|| crate::Error::Effect {
                 path: path.into(),
-                param: e.strength_param.clone(),
+                message: format!("strength parameter `{}` is not declared", e.strength_param),
             })?;
         Ok(Effect::Plugin {
             name: e.name.clone(),
@@ -246,18 +217,17 @@ impl Effect {
         file: &str,
         base: &Study,
         strength: f64,
-    ) -> Result<Study, EffectError> {
+    ) -> crate::Result<Study> {
         let amended = self.amend(text, base, strength)?;
         Ok(parse_study(&amended, file)?)
     }
 
     /// The study text with this effect at `strength` in every material of `base`.
-    pub fn amend(&self, text: &str, base: &Study, strength: f64) -> Result<String, EffectError> {
+    pub fn amend(&self, text: &str, base: &Study, strength: f64) -> crate::Result<String> {
         let mut t = text.to_string();
         if let Effect::Plugin { path, param, .. } = self {
             for (m, p) in &base.materials {
-                let mut spec = crate::laws::LawSpec::parse(&p.law)
-                    .map_err(|e| EffectError::Law(e.to_string()))?;
+                let mut spec = crate::laws::LawSpec::parse(&p.law)?;
                 match spec.effects.iter_mut().find(|e| &e.path == path) {
                     Some(e) => e.set_param(param, strength),
                     None => {

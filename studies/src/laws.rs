@@ -33,7 +33,7 @@
 //!
 //! Plugins are loaded once per process and never unloaded ([`feedtwin_core::plugin`]).
 
-use feedtwin_contact_sdk::{ContactLaw, LimitBasis, MaterialError, MaterialTable};
+use feedtwin_contact_sdk::{ContactLaw, LimitBasis, MaterialTable};
 use feedtwin_core::plugin::compose::{WithRolling, check_normal_columns};
 use feedtwin_core::plugin::{Plugin, PluginLaw};
 use feedtwin_rolling::{ConstantTorque, ElasticPlastic};
@@ -42,72 +42,6 @@ use std::sync::Arc;
 // Former paths of the compositions, kept for downstream modules until they name
 // `feedtwin_core::plugin::compose`.
 use feedtwin_core::plugin::compose::WithEffect;
-
-/// Why a law spec could not be read or its law built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum LawError {
-    /// The name is neither a built-in law nor a plugin spec.
-    #[error(
-        "unknown contact law `{0}`; known: {known}, plugin:PATH[+rolling|+cdt], and any of them \
-         followed by +effect:PATH",
-        known = BUILTIN.join(", ")
-    )]
-    Unknown(String),
-    /// The material table does not suit the built-in law.
-    #[error("{0}")]
-    Material(#[from] MaterialError),
-    /// A plugin's parameter list is not closed.
-    #[error("plugin `{0}`: parameters must end with `}}`")]
-    UnclosedParameters(String),
-    /// `plugin:` without a path.
-    #[error("`plugin:` needs a path")]
-    MissingPath,
-    /// A `+` part where the grammar does not allow it.
-    #[error(
-        "law spec `{spec}`: `+{part}` is not allowed here (a rolling part comes right after the \
-         base, effects after it)"
-    )]
-    Misplaced {
-        /// The whole spec.
-        spec: String,
-        /// The part out of place.
-        part: String,
-    },
-    /// `+limit:` names no basis, or is given to a plugin law.
-    #[error(
-        "law spec `{spec}`: `+limit:{basis}` {why} (bases: repulsive, net, thornton; for \
-         built-in laws only)"
-    )]
-    Limit {
-        /// The whole spec.
-        spec: String,
-        /// The basis as written.
-        basis: String,
-        /// What is wrong.
-        why: &'static str,
-    },
-    /// A plugin could not be loaded or used.
-    #[error("{0}")]
-    Plugin(#[from] feedtwin_core::Error),
-    /// A plugin refused parameters that were coarse-grained (a value in range at 1 mm can
-    /// leave the plugin's range once scaled).
-    #[error(
-        "{error} (surface-energy parameters are multiplied by {scale:.4} for the particle size: \
-         the cohesion coarse-graining rule of [fidelity])"
-    )]
-    Scaled {
-        /// The plugin's error.
-        error: feedtwin_core::Error,
-        /// The factor surface energies were multiplied by.
-        scale: f64,
-    },
-}
-
-impl From<LawError> for String {
-    fn from(e: LawError) -> Self {
-        e.to_string()
-    }
-}
 
 /// Keywords of the built-in laws. `+rolling` is the elastic–plastic spring-dashpot rolling
 /// resistance (EPSD, holds statics), `+cdt` the constant directional torque (as LIGGGHTS `cdt`);
@@ -125,7 +59,7 @@ pub const BUILTIN: &[&str] = &[
 ];
 
 /// Builds the built-in law `name` over `materials`, its limits on the default basis.
-pub fn builtin(name: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, LawError> {
+pub fn builtin(name: &str, materials: &MaterialTable) -> crate::Result<Arc<dyn ContactLaw>> {
     builtin_with(name, materials, LimitBasis::default())
 }
 
@@ -135,7 +69,7 @@ pub fn builtin_with(
     name: &str,
     materials: &MaterialTable,
     limit: LimitBasis,
-) -> Result<Arc<dyn ContactLaw>, LawError> {
+) -> crate::Result<Arc<dyn ContactLaw>> {
     use feedtwin_hertz_mindlin as hm;
     use feedtwin_hm_jkr as jkr;
     use feedtwin_linear_spring as ls;
@@ -151,7 +85,14 @@ pub fn builtin_with(
             Arc::new(ls::linear_spring_rolling(materials)?.with_limit(limit))
         }
         "linear_spring+cdt" => Arc::new(ls::linear_spring_cdt(materials)?.with_limit(limit)),
-        other => return Err(LawError::Unknown(other.to_string())),
+        other => {
+            return Err(crate::Error::UnknownLaw {
+                name: other.to_string(),
+                known: BUILTIN.join(", "),
+                nearest: feedtwin_geometry::nearest(other, BUILTIN.iter().copied())
+                    .map(|n| n.to_string()),
+            });
+        }
     })
 }
 
@@ -165,14 +106,22 @@ pub struct PluginRef {
 }
 
 impl PluginRef {
-    fn parse(s: &str) -> Result<Self, LawError> {
+    fn parse(s: &str) -> crate::Result<Self> {
         let (path, params) = match s.find('{') {
             Some(i) if s.ends_with('}') => (&s[..i], &s[i + 1..s.len() - 1]),
-            Some(_) => return Err(LawError::UnclosedParameters(s.to_string())),
+            Some(_) => {
+                return Err(crate::Error::LawSpec {
+                    spec: s.to_string(),
+                    why: "the plugin's parameters must end with `}`".into(),
+                });
+            }
             None => (s, ""),
         };
         if path.is_empty() {
-            return Err(LawError::MissingPath);
+            return Err(crate::Error::LawSpec {
+                spec: s.to_string(),
+                why: "a `plugin:` or `effect:` part needs a path".into(),
+            });
         }
         let params = params
             .split(',')
@@ -288,7 +237,7 @@ pub struct LawSpec {
 impl LawSpec {
     /// Parses a spec. A `+` that does not start `rolling`, `cdt` or `effect:` belongs to the
     /// path before it (so paths may contain `+`).
-    pub fn parse(spec: &str) -> Result<Self, LawError> {
+    pub fn parse(spec: &str) -> crate::Result<Self> {
         let mut parts: Vec<String> = Vec::new();
         for tok in spec.split('+') {
             let keyword = tok == "rolling"
@@ -323,10 +272,13 @@ impl LawSpec {
         for (k, r) in rest.iter().enumerate() {
             match r.as_str() {
                 l if l.starts_with("limit:") && effects.is_empty() && limit.is_none() => {
-                    let err = |why| LawError::Limit {
+                    let err = |why: &str| crate::Error::LawSpec {
                         spec: spec.to_string(),
-                        basis: l[6..].to_string(),
-                        why,
+                        why: format!(
+                            "`+limit:{}` {why} (bases: repulsive, net, thornton; for built-in \
+                             laws only)",
+                            &l[6..]
+                        ),
                     };
                     if matches!(base, Base::Plugin(_)) {
                         return Err(err("is given to a plugin law"));
@@ -342,9 +294,12 @@ impl LawSpec {
                 }
                 e if e.starts_with("effect:") => effects.push(PluginRef::parse(&e[7..])?),
                 other => {
-                    return Err(LawError::Misplaced {
+                    return Err(crate::Error::LawSpec {
                         spec: spec.to_string(),
-                        part: other.to_string(),
+                        why: format!(
+                            "`+{other}` is not allowed here (a rolling part comes right after \
+                             the base, effects after it)"
+                        ),
                     });
                 }
             }
@@ -383,7 +338,7 @@ impl LawSpec {
 }
 
 /// Builds the law a spec names over `materials` (see the module doc).
-pub fn build(spec: &str, materials: &MaterialTable) -> Result<Arc<dyn ContactLaw>, LawError> {
+pub fn build(spec: &str, materials: &MaterialTable) -> crate::Result<Arc<dyn ContactLaw>> {
     build_scaled(spec, materials, 1.0)
 }
 
@@ -396,7 +351,7 @@ pub fn build_scaled(
     spec: &str,
     materials: &MaterialTable,
     cohesion_scale: f64,
-) -> Result<Arc<dyn ContactLaw>, LawError> {
+) -> crate::Result<Arc<dyn ContactLaw>> {
     let s = LawSpec::parse(spec)?;
     let mut law: Arc<dyn ContactLaw> = match &s.base {
         Base::Builtin(name) => builtin_with(name, materials, s.limit.unwrap_or_default())?,
@@ -407,7 +362,7 @@ pub fn build_scaled(
             match s.rolling {
                 None => pl,
                 Some(r) => {
-                    check_normal_columns(&pl)?;
+                    check_normal_columns(&pl).map_err(crate::Error::Plugin)?;
                     match r {
                         Rolling::ElasticPlastic => Arc::new(WithRolling::new(
                             pl,
@@ -433,11 +388,11 @@ pub fn build_scaled(
 }
 
 /// A plugin error, saying when parameters were coarse-grained.
-fn scaled_err(error: feedtwin_core::Error, cohesion_scale: f64) -> LawError {
+fn scaled_err(error: feedtwin_core::Error, cohesion_scale: f64) -> crate::Error {
     if cohesion_scale == 1.0 {
-        LawError::Plugin(error)
+        crate::Error::Plugin(error)
     } else {
-        LawError::Scaled {
+        crate::Error::PluginScaled {
             error,
             scale: cohesion_scale,
         }
@@ -477,14 +432,17 @@ mod tests {
         assert_eq!(s.effects[0].params, "v = 1e-12\ng = 2\n");
         let e = LawSpec::parse("plugin:/a.so+effect:/b.so+cdt").unwrap_err();
         assert!(
-            matches!(&e, LawError::Misplaced { part, .. } if part == "cdt"),
+            matches!(&e, crate::Error::LawSpec { why, .. } if why.starts_with("`+cdt`")),
             "{e:?}"
         );
         assert!(e.to_string().contains("`+cdt` is not allowed here"), "{e}");
         let e = build("hertz", &crate::plugins::check_materials())
             .err()
             .unwrap();
-        assert_eq!(e, LawError::Unknown("hertz".into()));
+        assert!(
+            matches!(&e, crate::Error::UnknownLaw { name, .. } if name == "hertz"),
+            "{e:?}"
+        );
         assert!(e.to_string().contains("unknown contact law `hertz`"), "{e}");
         let e = build("plugin:/no/such.so", &crate::plugins::check_materials())
             .err()
@@ -492,7 +450,7 @@ mod tests {
         assert!(
             matches!(
                 e,
-                LawError::Plugin(feedtwin_core::Error::FileMissing { .. })
+                crate::Error::Plugin(feedtwin_core::Error::FileMissing { .. })
             ),
             "{e:?}"
         );
@@ -516,9 +474,9 @@ mod tests {
         let e = LawSpec::parse("plugin:/a.so+limit:net").unwrap_err();
         assert!(e.to_string().contains("is given to a plugin law"), "{e}");
         let e = LawSpec::parse("hm_jkr+effect:/b.so+limit:net").unwrap_err();
-        assert!(matches!(e, LawError::Misplaced { .. }), "{e:?}");
+        assert!(matches!(e, crate::Error::LawSpec { .. }), "{e:?}");
         let e = LawSpec::parse("hm_jkr+limit:net+limit:net").unwrap_err();
-        assert!(matches!(e, LawError::Misplaced { .. }), "{e:?}");
+        assert!(matches!(e, crate::Error::LawSpec { .. }), "{e:?}");
         let m = crate::plugins::check_materials();
         assert_eq!(
             build("hm_jkr+cdt+limit:net", &m).unwrap().name(),

@@ -7,6 +7,7 @@ pub mod calibrate;
 pub mod compare;
 pub mod diagnose;
 pub mod effects;
+mod error;
 pub mod events;
 pub mod feeder;
 pub mod history;
@@ -22,3 +23,5 @@ pub mod runner;
 pub mod study;
 pub mod synthesize;
 pub mod verify;
+
+pub use error::{Error, Located, Result};

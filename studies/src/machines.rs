@@ -5,7 +5,7 @@
 //! by its builder's name, with its dimension overrides checked, built into an [`Assembly`];
 //! and the facts a run reads from a built machine.
 
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Role};
+use feedtwin_geometry::{Assembly, Dimensions, Role};
 use serde::{Deserialize, Serialize};
 
 /// The machine of a study (`[geometry]`), or of a `studies geometry` command.
@@ -20,56 +20,6 @@ pub struct GeometrySpec {
     pub analytic_screws: bool,
     /// Dimension overrides, key → value in the key's unit.
     pub set: Vec<(String, f64)>,
-}
-
-/// Why a machine could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum MachineError {
-    /// No builder has that name.
-    #[error(
-        "unknown geometry `{name}` (allowed: {}; instrument vessels: {})",
-        names().join(", "),
-        instrument_names().join(", ")
-    )]
-    Unknown {
-        /// The name given.
-        name: String,
-    },
-    /// The machine is an instrument's vessel, not a feeder.
-    #[error(
-        "`{name}` is an instrument's vessel, not a feeder (feeders: {}); run it as an \
-         instrument study (`[instrument] kind = \"{kind}\"`, studies/INSTRUMENTS.md)",
-        names().join(", ")
-    )]
-    Instrument {
-        /// The name given.
-        name: String,
-        /// The instrument kind that runs it.
-        kind: &'static str,
-    },
-    /// The builder refused the dimensions or the options.
-    #[error("{message}")]
-    Geometry {
-        /// The dimension key at fault, when there is one.
-        key: Option<String>,
-        /// The builder's message.
-        message: String,
-    },
-}
-
-impl From<GeometryError> for MachineError {
-    fn from(e: GeometryError) -> Self {
-        let key = match &e {
-            GeometryError::UnknownKey { key, .. } | GeometryError::OutOfRange { key, .. } => {
-                Some(key.clone())
-            }
-            _ => None,
-        };
-        MachineError::Geometry {
-            key,
-            message: e.to_string(),
-        }
-    }
 }
 
 /// The instruments' vessels with the instrument kind that runs each.
@@ -102,21 +52,25 @@ fn is_brabender(name: &str) -> bool {
 }
 
 /// The default dimensions of machine `name`.
-pub fn dimensions(name: &str) -> Result<Dimensions, MachineError> {
+pub fn dimensions(name: &str) -> crate::Result<Dimensions> {
     if is_brabender(name) {
         Ok(feedtwin_brabender::dimensions())
     } else if feedtwin_hoppers::NAMES.contains(&name) {
         Ok(feedtwin_hoppers::dimensions(name)?)
     } else {
-        Err(MachineError::Unknown { name: name.into() })
+        Err(crate::Error::UnknownMachine {
+            name: name.into(),
+            feeders: names().join(", "),
+            vessels: instrument_names().join(", "),
+        })
     }
 }
 
-fn dims_of(spec: &GeometrySpec) -> Result<Dimensions, MachineError> {
+fn dims_of(spec: &GeometrySpec) -> crate::Result<Dimensions> {
     let mut d = dimensions(&spec.name)?;
     d.apply(spec.set.iter().map(|(k, v)| (k.as_str(), *v)))?;
     if spec.simplified && !is_brabender(&spec.name) {
-        return Err(MachineError::Geometry {
+        return Err(crate::Error::Geometry {
             key: None,
             message: format!(
                 "the simplified domain applies to the {} geometry only",
@@ -129,10 +83,11 @@ fn dims_of(spec: &GeometrySpec) -> Result<Dimensions, MachineError> {
 
 /// Checks a feeder study's machine: the name (an instrument's vessel is refused), the options
 /// and the overrides, without building meshes.
-pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
+pub fn check(spec: &GeometrySpec) -> crate::Result<()> {
     if let Some(&(name, kind)) = INSTRUMENT_VESSELS.iter().find(|v| v.0 == spec.name) {
-        return Err(MachineError::Instrument {
+        return Err(crate::Error::NotAFeeder {
             name: name.into(),
+            feeders: names().join(", "),
             kind,
         });
     }
@@ -142,17 +97,17 @@ pub fn check(spec: &GeometrySpec) -> Result<(), MachineError> {
 /// Builds the machine for particles of diameter `particle_diameter_m`: clearances must exceed
 /// a particle diameter where particles must pass (the builder names the pair otherwise), and
 /// a mesh resolution the study does not set follows the particle size.
-pub fn build(spec: &GeometrySpec, particle_diameter_m: f64) -> Result<Assembly, MachineError> {
+pub fn build(spec: &GeometrySpec, particle_diameter_m: f64) -> crate::Result<Assembly> {
     assemble(spec, Some(particle_diameter_m))
 }
 
 /// Builds the machine at its builder's own resolution and clearances, for no particular
 /// particle size (what `studies geometry` shows without `--particle-mm`).
-pub fn build_unsized(spec: &GeometrySpec) -> Result<Assembly, MachineError> {
+pub fn build_unsized(spec: &GeometrySpec) -> crate::Result<Assembly> {
     assemble(spec, None)
 }
 
-fn assemble(spec: &GeometrySpec, particle_m: Option<f64>) -> Result<Assembly, MachineError> {
+fn assemble(spec: &GeometrySpec, particle_m: Option<f64>) -> crate::Result<Assembly> {
     let mut d = dims_of(spec)?;
     if !is_brabender(&spec.name) {
         return Ok(feedtwin_hoppers::build(&spec.name, &d)?);

@@ -181,7 +181,7 @@ pub struct MaterialAnalysis {
 }
 
 /// Fits the response surfaces of one material's scenarios and finds its window.
-pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis, String> {
+pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> crate::Result<MaterialAnalysis> {
     let pts: Vec<(f64, f64, f64, f64)> = rows
         .iter()
         .map(|r| {
@@ -198,10 +198,11 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
     distinct.sort_by(|a, b| a.partial_cmp(b).expect("finite factors"));
     distinct.dedup();
     if distinct.len() < 3 {
-        return Err(format!(
-            "{} distinct operating points finished; a surface needs at least 3",
-            distinct.len()
-        ));
+        return Err(crate::Error::TooFewPoints {
+            what: "a response surface over the distinct operating points that finished",
+            needed: 3,
+            found: distinct.len(),
+        });
     }
     let col = |k: usize| -> Vec<f64> { pts.iter().map(|p| [p.0, p.1, p.2, p.3][k]).collect() };
     let (speed, ratio, mean, sd) = (col(0), col(1), col(2), col(3));
@@ -211,8 +212,7 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
         &[&mean, &sd],
         Components::default(),
         &PlsOptions::default(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let effects = [
         factor_p_values(&speed, &ratio, &mean).ok(),
         factor_p_values(&speed, &ratio, &sd).ok(),
@@ -224,8 +224,7 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
     };
     let g = predict_grids(&surface, lo_hi(&speed), lo_hi(&ratio), 61, 65);
     let grids = [g[0].clone(), g[1].clone()];
-    let window =
-        favourable_window(&grids[0], &grids[1], &study.requirements).map_err(|e| e.to_string())?;
+    let window = favourable_window(&grids[0], &grids[1], &study.requirements)?;
     Ok(MaterialAnalysis {
         points: pts,
         surface,

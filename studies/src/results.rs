@@ -277,22 +277,10 @@ pub fn write_scenario(
     atomic(files::SUMMARY, json.as_bytes())
 }
 
-/// A scenario's time series that cannot be read back.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}:{line}: {message}", path.display())]
-pub struct SeriesError {
-    /// The file.
-    pub path: PathBuf,
-    /// Line (1-based; 0 for the whole file).
-    pub line: usize,
-    /// What is wrong.
-    pub message: String,
-}
-
 /// Reads a scenario's `timeseries.csv` as a mass series (catch mass, tracer).
-pub fn read_model_series(scenario_dir: &Path) -> Result<MassSeries, SeriesError> {
+pub fn read_model_series(scenario_dir: &Path) -> crate::Result<MassSeries> {
     let path = scenario_dir.join(files::TIMESERIES);
-    let fail = |line: usize, message: String| SeriesError {
+    let fail = |line: usize, message: String| crate::Error::Malformed {
         path: path.clone(),
         line,
         message,
@@ -317,7 +305,7 @@ pub fn read_model_series(scenario_dir: &Path) -> Result<MassSeries, SeriesError>
     };
     for (n, l) in lines.enumerate() {
         let f: Vec<&str> = l.split(',').collect();
-        let get = |i: usize| -> Result<f64, SeriesError> {
+        let get = |i: usize| -> crate::Result<f64> {
             f.get(i)
                 .and_then(|v| v.trim().parse::<f64>().ok())
                 .ok_or_else(|| fail(n + 2, format!("column {}: not a number", i + 1)))

@@ -5,7 +5,6 @@
 
 use crate::events::{Controls, Event, ScenarioInfo};
 use crate::feeder::Scenario;
-use crate::feeder::ScenarioError;
 use crate::feeder::run;
 use crate::results::{ScenarioSummary, SummaryFile};
 use crate::study::{Outputs, Study};
@@ -33,33 +32,6 @@ pub fn split_threads(total: usize, n: usize) -> (usize, usize) {
     let total = total.max(1);
     let concurrent = n.clamp(1, total);
     (concurrent, (total / concurrent).max(1))
-}
-
-/// Why a study could not be run (a scenario that fails is reported as an event instead).
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// The fidelity preset is not known.
-    #[error(transparent)]
-    Fidelity(#[from] crate::study::StudyError),
-    /// The machine could not be built.
-    #[error(transparent)]
-    Machine(#[from] crate::machines::MachineError),
-    /// The output directory could not be made.
-    #[error("{path}: {source}")]
-    Io {
-        /// The directory.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The study-level tables and plots could not be written.
-    #[error("{path}: study outputs: {message}")]
-    Outputs {
-        /// The study directory.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
 }
 
 /// One scenario to run: the scenario, its directory, the machine it runs in and that
@@ -122,7 +94,7 @@ pub fn run_scenarios(
                             results.lock().expect("results lock")[i] =
                                 crate::results::finished(dir);
                         }
-                        Err(ScenarioError::Cancelled(_)) => {}
+                        Err(crate::Error::Cancelled(_)) => {}
                         Err(e) => {
                             let _ = events.send(Event::ScenarioFailed {
                                 index: i,
@@ -145,13 +117,13 @@ struct Prepared {
 }
 
 /// Prepares `study` with `threads` per scenario and makes its output directory.
-fn prepare(study: &Study, threads: usize, out_dir: &Path) -> Result<Prepared, RunError> {
+fn prepare(study: &Study, threads: usize, out_dir: &Path) -> crate::Result<Prepared> {
     let scenarios = study.scenarios(threads);
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
     let engine = crate::results::engine_fingerprint(&asm);
-    std::fs::create_dir_all(out_dir).map_err(|source| RunError::Io {
+    std::fs::create_dir_all(out_dir).map_err(|source| crate::Error::Io {
         path: out_dir.to_path_buf(),
-        source,
+        message: source.to_string(),
     })?;
     Ok(Prepared {
         scenarios,
@@ -179,10 +151,10 @@ fn write_study(
     study: &Study,
     out_dir: &Path,
     results: &[Option<SummaryFile>],
-) -> Result<Vec<String>, RunError> {
-    crate::report::write_study(study, out_dir, results).map_err(|e| RunError::Outputs {
+) -> crate::Result<Vec<String>> {
+    crate::report::write_study(study, out_dir, results).map_err(|e| crate::Error::Io {
         path: out_dir.to_path_buf(),
-        message: e.to_string(),
+        message: format!("study outputs: {e}"),
     })
 }
 
@@ -202,7 +174,7 @@ pub fn run_study(
     opts: &RunOptions,
     events: Sender<Event>,
     controls: Arc<Controls>,
-) -> Result<bool, RunError> {
+) -> crate::Result<bool> {
     let study = match &opts.fidelity {
         Some(p) => study.clone().with_fidelity(p)?,
         None => study.clone(),
@@ -249,7 +221,7 @@ pub fn run_studies(
     jobs: usize,
     events: &Sender<Event>,
     controls: &Controls,
-) -> Result<Vec<bool>, RunError> {
+) -> crate::Result<Vec<bool>> {
     let total = total_threads(jobs);
     let (_, per) = split_threads(total, runs.len());
     let mut prepared = Vec::with_capacity(runs.len());

@@ -113,37 +113,6 @@ pub fn artefacts(time: &[f64], mass: &[f64], art: &Artefacts, seed: u64) -> (Vec
     (ts, ms)
 }
 
-/// Why a measured set could not be synthesized.
-#[derive(Debug, thiserror::Error)]
-pub enum SynthesizeError {
-    /// The study does not check.
-    #[error(transparent)]
-    Study(#[from] crate::study::StudyError),
-    /// The hidden effect could not be set.
-    #[error(transparent)]
-    Effect(#[from] crate::effects::EffectError),
-    /// The run could not be made.
-    #[error(transparent)]
-    Runs(#[from] crate::diagnose::RunsError),
-    /// The run did not finish.
-    #[error("the hidden-effect run in {} did not finish", .0.display())]
-    NotFinished(PathBuf),
-    /// The run's record could not be read.
-    #[error(transparent)]
-    Series(#[from] crate::results::SeriesError),
-    /// The measured set could not be written.
-    #[error(transparent)]
-    Measurement(#[from] crate::measurements::MeasurementError),
-    /// A file could not be read or written.
-    #[error("{}: {message}", path.display())]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
-}
-
 /// Runs `study` with `hidden` applied (or none) into `out/engine` and writes one measured run
 /// per scenario into `out`; returns the CSV files written.
 pub fn synthesize(
@@ -154,7 +123,7 @@ pub fn synthesize(
     art: &Artefacts,
     jobs: usize,
     out: &Path,
-) -> Result<Vec<PathBuf>, SynthesizeError> {
+) -> crate::Result<Vec<PathBuf>> {
     let base = crate::study::parse_study(study_text, study_file)?;
     let study: Study = match hidden {
         Some((e, s)) => e.apply(study_text, study_file, &base, s)?,
@@ -163,7 +132,7 @@ pub fn synthesize(
     let engine = out.join("engine");
     let ok = crate::diagnose::run_quiet(&study, &engine, jobs)?;
     if !ok {
-        return Err(SynthesizeError::NotFinished(engine));
+        return Err(crate::Error::NotFinished(engine));
     }
     let mut files = Vec::new();
     for (i, s) in study.scenarios(1).iter().enumerate() {
@@ -216,7 +185,7 @@ pub fn synthesize(
         study: study_file.into(),
     };
     let path = out.join("hidden.json");
-    let write = |e: &dyn std::fmt::Display| SynthesizeError::Write {
+    let write = |e: &dyn std::fmt::Display| crate::Error::Io {
         path: path.clone(),
         message: e.to_string(),
     };
@@ -225,9 +194,9 @@ pub fn synthesize(
     Ok(files)
 }
 
-fn read_fill(dir: &Path) -> Result<Vec<f64>, SynthesizeError> {
+fn read_fill(dir: &Path) -> crate::Result<Vec<f64>> {
     let path = dir.join(crate::results::files::TIMESERIES);
-    let fail = |message: String| SynthesizeError::Write {
+    let fail = |message: String| crate::Error::Io {
         path: path.clone(),
         message,
     };

@@ -2,9 +2,9 @@
 //! observables on one and two threads and resumes, and the discharge of a flat-bottomed bin
 //! from a bed read from CSV against Beverloo's correlation.
 
+use feedtwin_studies::Located;
 use feedtwin_studies::instruments::runner;
 use feedtwin_studies::instruments::study::{load_instrument_study, parse_instrument_study};
-use feedtwin_studies::study::StudyError;
 use std::path::{Path, PathBuf};
 
 const SMALL: &str = r#"
@@ -41,8 +41,11 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn err(text: &str) -> StudyError {
-    parse_instrument_study(text, "bad.toml").unwrap_err()
+fn err(text: &str) -> Located {
+    let e = parse_instrument_study(text, "bad.toml").unwrap_err();
+    e.located()
+        .cloned()
+        .unwrap_or_else(|| panic!("not located: {e}"))
 }
 
 fn line_of(text: &str, needle: &str) -> usize {
@@ -121,6 +124,7 @@ fn errors_name_file_line_column_and_the_allowed_values() {
     let study = dir.join("study.toml");
     std::fs::write(&study, &t).unwrap();
     let e = load_instrument_study(&study).unwrap_err();
+    let e = e.located().expect("a located error");
     assert_eq!(
         (e.file.clone(), e.line, e.column),
         (dir.join("bed.csv").display().to_string(), 3, 3),
@@ -134,6 +138,7 @@ fn errors_name_file_line_column_and_the_allowed_values() {
     );
     std::fs::write(&study, &t2).unwrap();
     let e = load_instrument_study(&study).unwrap_err();
+    let e = e.located().expect("a located error");
     assert!(e.message.contains("is for a generated bed"), "{e}");
 }
 

@@ -342,7 +342,10 @@ fn a_runtime_error_code_is_reported_with_the_plugin_message() {
         .err()
         .unwrap();
     assert!(
-        matches!(e, laws::LawError::Plugin(Error::Runtime { code: 2, .. })),
+        matches!(
+            e,
+            feedtwin_studies::Error::Plugin(Error::Runtime { code: 2, .. })
+        ),
         "{e:?}"
     );
     assert!(
@@ -491,7 +494,7 @@ fn coarse_graining_scales_a_plugins_surface_tension() {
     // naming the rule.
     let e = laws::build_scaled(&spec(0.5), &m, 9.0).err().unwrap();
     assert!(
-        matches!(&e, laws::LawError::Scaled { scale, .. } if *scale == 9.0),
+        matches!(&e, feedtwin_studies::Error::PluginScaled { scale, .. } if *scale == 9.0),
         "{e:?}"
     );
     assert!(e.to_string().contains("coarse-graining"), "{e}");

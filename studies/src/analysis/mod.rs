@@ -8,7 +8,6 @@
 //! operating ranges -> [`favourable_window`] for the flow requirements; [`factor_p_values`]
 //! gives each factor's significance by ordinary least squares on the same terms.
 
-mod error;
 mod grid;
 mod pls;
 mod significance;
@@ -17,7 +16,6 @@ mod stats;
 mod surface;
 mod window;
 
-pub use error::AnalysisError;
 pub use grid::{Grid, linspace, predict_grids};
 pub use pls::{Pls, PlsOptions, choose_components, loo_q2};
 pub use significance::{FactorEffects, OlsFit, factor_p_values, ols};

@@ -24,8 +24,6 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::AnalysisError;
-
 /// Iteration controls of the NIPALS inner loop (scikit-learn's `max_iter` and `tol`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlsOptions {
@@ -74,11 +72,11 @@ fn autoscale(m: &DMatrix<f64>) -> (DMatrix<f64>, DVector<f64>, DVector<f64>) {
     (scaled, mean, std)
 }
 
-fn check_finite(m: &DMatrix<f64>, what: &'static str) -> Result<(), AnalysisError> {
+fn check_finite(m: &DMatrix<f64>, what: &'static str) -> crate::Result<()> {
     if m.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(AnalysisError::NonFinite { what })
+        Err(crate::Error::NonFinite { what })
     }
 }
 
@@ -92,15 +90,15 @@ impl Pls {
         y: &DMatrix<f64>,
         n_components: usize,
         options: &PlsOptions,
-    ) -> Result<Self, AnalysisError> {
+    ) -> crate::Result<Self> {
         let (n, p, q) = (x.nrows(), x.ncols(), y.ncols());
-        AnalysisError::check_points("PLS", 2, n)?;
-        AnalysisError::check_len("PLS responses (rows)", n, y.nrows())?;
+        crate::Error::check_points("PLS", 2, n)?;
+        crate::Error::check_len("PLS responses (rows)", n, y.nrows())?;
         check_finite(x, "PLS factors")?;
         check_finite(y, "PLS responses")?;
         let max = n.min(p);
         if n_components == 0 || n_components > max {
-            return Err(AnalysisError::TooManyComponents {
+            return Err(crate::Error::TooManyComponents {
                 requested: n_components,
                 max,
             });
@@ -178,7 +176,7 @@ impl Pls {
             Some(inv) => inv,
             None => ptw
                 .pseudo_inverse(1e-15)
-                .map_err(|_| AnalysisError::RankDeficient {
+                .map_err(|_| crate::Error::RankDeficient {
                     rank: 0,
                     columns: k,
                 })?,
@@ -277,10 +275,10 @@ pub fn loo_q2(
     y: &DMatrix<f64>,
     n_components: usize,
     options: &PlsOptions,
-) -> Result<f64, AnalysisError> {
+) -> crate::Result<f64> {
     let n = x.nrows();
-    AnalysisError::check_points("leave-one-out cross-validation", 3, n)?;
-    AnalysisError::check_len("PLS responses (rows)", n, y.nrows())?;
+    crate::Error::check_points("leave-one-out cross-validation", 3, n)?;
+    crate::Error::check_len("PLS responses (rows)", n, y.nrows())?;
     let (_, _, y_std) = autoscale(y);
     let y_mean: Vec<f64> = y.column_iter().map(|c| c.sum() / n as f64).collect();
     let (mut press, mut ss) = (0.0, 0.0);
@@ -305,11 +303,11 @@ pub fn choose_components(
     y: &DMatrix<f64>,
     max_components: usize,
     options: &PlsOptions,
-) -> Result<(usize, Vec<f64>), AnalysisError> {
+) -> crate::Result<(usize, Vec<f64>)> {
     let n = x.nrows();
     let cap = max_components.min(x.ncols()).min(n.saturating_sub(1));
     if cap == 0 {
-        return Err(AnalysisError::TooFewPoints {
+        return Err(crate::Error::TooFewPoints {
             what: "choosing PLS components",
             needed: 3,
             found: n,
@@ -352,7 +350,7 @@ mod tests {
         let e = Pls::fit(&x, &y, 3, &PlsOptions::default()).unwrap_err();
         assert_eq!(
             e,
-            AnalysisError::TooManyComponents {
+            crate::Error::TooManyComponents {
                 requested: 3,
                 max: 2
             }
@@ -360,7 +358,7 @@ mod tests {
         let bad = DMatrix::from_fn(4, 1, |i, _| if i == 2 { f64::NAN } else { 0.0 });
         assert!(matches!(
             Pls::fit(&x, &bad, 1, &PlsOptions::default()),
-            Err(AnalysisError::NonFinite { .. })
+            Err(crate::Error::NonFinite { .. })
         ));
     }
 }

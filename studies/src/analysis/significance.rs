@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
 
-use super::{AnalysisError, quadratic_terms};
+use super::quadratic_terms;
 
 /// An ordinary least-squares fit with coefficient tests.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,12 +38,12 @@ pub struct OlsFit {
 }
 
 /// Fits `y` on the columns of `a` (include a column of ones for an intercept).
-pub fn ols(a: &DMatrix<f64>, y: &[f64]) -> Result<OlsFit, AnalysisError> {
+pub fn ols(a: &DMatrix<f64>, y: &[f64]) -> crate::Result<OlsFit> {
     let (n, p) = (a.nrows(), a.ncols());
-    AnalysisError::check_len("OLS response", n, y.len())?;
-    AnalysisError::check_points("OLS with residual degrees of freedom", p + 1, n)?;
+    crate::Error::check_len("OLS response", n, y.len())?;
+    crate::Error::check_points("OLS with residual degrees of freedom", p + 1, n)?;
     if !y.iter().chain(a.iter()).all(|v| v.is_finite()) {
-        return Err(AnalysisError::NonFinite { what: "OLS data" });
+        return Err(crate::Error::NonFinite { what: "OLS data" });
     }
     let yv = DVector::from_column_slice(y);
     // SVD: robust for the badly scaled columns of speed² (1e4) next to ratio (1-35).
@@ -52,11 +52,11 @@ pub fn ols(a: &DMatrix<f64>, y: &[f64]) -> Result<OlsFit, AnalysisError> {
     let tol = smax * (n.max(p) as f64) * f64::EPSILON;
     let rank = svd.singular_values.iter().filter(|s| **s > tol).count();
     if rank < p {
-        return Err(AnalysisError::RankDeficient { rank, columns: p });
+        return Err(crate::Error::RankDeficient { rank, columns: p });
     }
     let beta = svd
         .solve(&yv, tol)
-        .map_err(|_| AnalysisError::RankDeficient { rank, columns: p })?;
+        .map_err(|_| crate::Error::RankDeficient { rank, columns: p })?;
     let resid = &yv - a * &beta;
     let rss = resid.norm_squared();
     let dof = n - p;
@@ -100,20 +100,16 @@ pub struct FactorEffects {
 }
 
 /// Factor p-values of `y` over the design points (`speed`, `ratio`), see the module doc.
-pub fn factor_p_values(
-    speed: &[f64],
-    ratio: &[f64],
-    y: &[f64],
-) -> Result<FactorEffects, AnalysisError> {
+pub fn factor_p_values(speed: &[f64], ratio: &[f64], y: &[f64]) -> crate::Result<FactorEffects> {
     let n = speed.len();
-    AnalysisError::check_len("ratio", n, ratio.len())?;
+    crate::Error::check_len("ratio", n, ratio.len())?;
     let row = |i: usize| {
         let t = quadratic_terms(speed[i], ratio[i]);
         [1.0, t[0], t[1], t[2], t[3], t[4]]
     };
     let full_a = DMatrix::from_fn(n, 6, |i, j| row(i)[j]);
     let full = ols(&full_a, y)?;
-    let partial = |keep: [usize; 3]| -> Result<f64, AnalysisError> {
+    let partial = |keep: [usize; 3]| -> crate::Result<f64> {
         let a = DMatrix::from_fn(n, 3, |i, j| row(i)[keep[j]]);
         let reduced = ols(&a, y)?;
         let q = 3.0;

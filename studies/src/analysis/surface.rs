@@ -7,7 +7,7 @@
 
 use nalgebra::DMatrix;
 
-use super::{AnalysisError, Pls, PlsOptions, choose_components};
+use super::{Pls, PlsOptions, choose_components};
 
 /// Names of the model terms, in the order of [`quadratic_terms`] and of the coefficients.
 pub const TERM_NAMES: [&str; 5] = ["speed", "ratio", "speed*ratio", "speed^2", "ratio^2"];
@@ -52,12 +52,12 @@ impl ResponseSurface {
         responses: &[&[f64]],
         components: Components,
         options: &PlsOptions,
-    ) -> Result<Self, AnalysisError> {
+    ) -> crate::Result<Self> {
         let n = speed.len();
-        AnalysisError::check_len("ratio", n, ratio.len())?;
-        AnalysisError::check_points("response surface (responses)", 1, responses.len())?;
+        crate::Error::check_len("ratio", n, ratio.len())?;
+        crate::Error::check_points("response surface (responses)", 1, responses.len())?;
         for r in responses {
-            AnalysisError::check_len("response", n, r.len())?;
+            crate::Error::check_len("response", n, r.len())?;
         }
         let x = DMatrix::from_fn(n, 5, |i, j| quadratic_terms(speed[i], ratio[i])[j]);
         let y = DMatrix::from_fn(n, responses.len(), |i, j| responses[j][i]);

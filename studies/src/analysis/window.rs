@@ -6,7 +6,7 @@
 //! smallest violation (kg/h by which the requirements are missed, summed over the three
 //! limits) are given instead, one per speed, best first.
 
-use super::{AnalysisError, Grid};
+use super::Grid;
 
 /// Flow requirements of the favourable window (a study's `[requirements]`; all kg/h); the
 /// seed's case and the default: 25-30 kg/h, sd at most 2 kg/h.
@@ -117,17 +117,17 @@ pub fn favourable_window(
     mean: &Grid,
     sd: &Grid,
     requirements: &Requirements,
-) -> Result<OperatingWindow, AnalysisError> {
+) -> crate::Result<OperatingWindow> {
     let (nx, ny) = (mean.x.len(), mean.y.len());
     if mean.z.len() != nx * ny {
-        return Err(AnalysisError::ShapeMismatch {
+        return Err(crate::Error::ShapeMismatch {
             what: "mean grid values",
             expected: nx * ny,
             found: mean.z.len(),
         });
     }
     if sd.x != mean.x || sd.y != mean.y || sd.z.len() != mean.z.len() {
-        return Err(AnalysisError::ShapeMismatch {
+        return Err(crate::Error::ShapeMismatch {
             what: "sd grid (axes must equal the mean grid's)",
             expected: mean.z.len(),
             found: sd.z.len(),
@@ -273,7 +273,7 @@ mod tests {
         let sd = Grid::from_fn(vec![1.0], vec![1.0], |_, _| 0.0);
         assert!(matches!(
             favourable_window(&mean, &sd, &SEED_CASE),
-            Err(AnalysisError::ShapeMismatch { .. })
+            Err(crate::Error::ShapeMismatch { .. })
         ));
     }
 }

@@ -1,10 +1,11 @@
 //! The calibration file (`studies/CALIBRATE.md`) and measured-target CSVs: parsed and checked
 //! in full before any run, every error located by file, line and column as in study files.
 
+use super::measured::read_measured;
 use super::{Calibration, Parameter, Reference, Target, Test};
 use crate::feeder::{Fidelity, Powder};
 use crate::instruments::Instrument;
-use crate::study::checks::{Ctx, FIDELITY_KEYS, StudyError, did_you_mean};
+use crate::study::checks::{Ctx, FIDELITY_KEYS, Located, did_you_mean};
 use crate::study::materials::MATERIAL_KEYS;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -13,7 +14,7 @@ use std::path::Path;
 /// The instrument registry: builds the instrument of `kind` from its table's keys (`table`
 /// names the table for error locations, e.g. `instrument.drum_slow`).
 pub type Registry<'r> =
-    dyn Fn(&Ctx, &str, &toml::Table, &str) -> Result<Box<dyn Instrument>, StudyError> + 'r;
+    dyn Fn(&Ctx, &str, &toml::Table, &str) -> crate::Result<Box<dyn Instrument>> + 'r;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -135,7 +136,7 @@ impl Default for FileSurrogate {
 
 /// An error at `key` of the `index`-th `[[test]]` (0-based), or at its header when `key` is
 /// empty or not written there.
-fn test_err(ctx: &Ctx, index: usize, key: &str, message: String) -> StudyError {
+fn test_err(ctx: &Ctx, index: usize, key: &str, message: String) -> crate::Error {
     let mut seen = None;
     let mut at = (0, 0);
     for (n, raw) in ctx.text.lines().enumerate() {
@@ -161,12 +162,13 @@ fn test_err(ctx: &Ctx, index: usize, key: &str, message: String) -> StudyError {
             break;
         }
     }
-    StudyError {
+    Located {
         file: ctx.file.to_string(),
         line: at.0,
         column: at.1,
         message,
     }
+    .into()
 }
 
 /// Checks the keys of a `[fidelity]`-like table at `table` before the study's rule applies
@@ -175,7 +177,7 @@ fn fidelity_at(
     ctx: &Ctx,
     table: &str,
     keys: &BTreeMap<String, toml::Value>,
-) -> Result<Fidelity, StudyError> {
+) -> crate::Result<Fidelity> {
     for (k, v) in keys {
         if k == "preset" {
             let Some(name) = v.as_str() else {
@@ -196,12 +198,13 @@ fn fidelity_at(
         }
         ctx.keyed_number(table, k, v, FIDELITY_KEYS, "preset")?;
     }
-    crate::study::checks::fidelity(ctx, keys).map_err(|mut e| {
-        // Only the joint rule (sample_s against dt_s) can remain; it belongs to this table.
-        let at = ctx.err(table, "sample_s", String::new());
-        e.message = e.message.replace("[fidelity]", &format!("[{table}]"));
-        (e.line, e.column) = (at.line, at.column);
-        e
+    crate::study::checks::fidelity(ctx, keys).map_err(|e| {
+        e.relocated(|e| {
+            // Only the joint rule (sample_s against dt_s) can remain; it belongs to this table.
+            let at = ctx.at(table, "sample_s", String::new());
+            e.message = e.message.replace("[fidelity]", &format!("[{table}]"));
+            (e.line, e.column) = (at.line, at.column);
+        })
     })
 }
 
@@ -214,7 +217,7 @@ fn material_at(
     table: &str,
     keys: &BTreeMap<String, toml::Value>,
     name: &str,
-) -> Result<MaterialOf, StudyError> {
+) -> crate::Result<MaterialOf> {
     let mut base = None;
     let mut rest = BTreeMap::new();
     for (k, v) in keys {
@@ -253,17 +256,18 @@ pub(crate) fn powder_of(
     base: Option<&str>,
     keys: &BTreeMap<String, toml::Value>,
     name: &str,
-) -> Result<Powder, StudyError> {
+) -> crate::Result<Powder> {
     // A name that is no built-in level starts from the median powder.
     let level = base.unwrap_or("median powder");
-    let mut p = crate::study::materials::material(ctx, level, Some(keys)).map_err(|mut e| {
-        // The numeric keys were checked at this table; what remains is the law's.
-        let at = ctx.err(table, "law", String::new());
-        e.message = e
-            .message
-            .replace(&format!("[materials.{level}]"), &format!("[{table}]"));
-        (e.line, e.column) = (at.line, at.column);
-        e
+    let mut p = crate::study::materials::material(ctx, level, Some(keys)).map_err(|e| {
+        e.relocated(|e| {
+            // The numeric keys were checked at this table; what remains is the law's.
+            let at = ctx.at(table, "law", String::new());
+            e.message = e
+                .message
+                .replace(&format!("[materials.{level}]"), &format!("[{table}]"));
+            (e.line, e.column) = (at.line, at.column);
+        })
     })?;
     p.name = name.to_string();
     Ok(p)
@@ -276,7 +280,7 @@ pub fn parse_calibration(
     file: &str,
     dir: &Path,
     registry: &Registry<'_>,
-) -> Result<Calibration, StudyError> {
+) -> crate::Result<Calibration> {
     let ctx = Ctx { text, file };
     let raw: FileCalibration = ctx.parse()?;
     if raw.calibration.seeds.is_empty() {
@@ -480,7 +484,7 @@ pub fn parse_calibration(
             ));
         }
         let names = instrument.observable_names();
-        let check_obs = |key: &str, o: &str| -> Result<(), StudyError> {
+        let check_obs = |key: &str, o: &str| -> crate::Result<()> {
             if names.iter().any(|n| n == o) {
                 Ok(())
             } else {
@@ -603,116 +607,4 @@ pub fn parse_calibration(
         verify: raw.design.verify,
         confidence: raw.surrogate.confidence,
     })
-}
-
-/// One row of a measured CSV: observable, value, standard error.
-pub type MeasuredRow = (String, f64, f64);
-
-/// Reads a measured-target CSV (`observable,value,sd`, `#` comments), checking every
-/// observable against `names`; errors are located by line and column.
-pub fn read_measured(path: &Path, names: &[String]) -> Result<Vec<MeasuredRow>, StudyError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the measured CSV: {e}"),
-    })?;
-    parse_measured(&text, &file, names)
-}
-
-/// [`read_measured`] on text.
-pub fn parse_measured(
-    text: &str,
-    file: &str,
-    names: &[String],
-) -> Result<Vec<MeasuredRow>, StudyError> {
-    let err = |line: usize, column: usize, message: String| StudyError {
-        file: file.to_string(),
-        line,
-        column,
-        message,
-    };
-    let mut rows: Vec<MeasuredRow> = Vec::new();
-    let mut header = false;
-    for (n, raw) in text.lines().enumerate() {
-        let line = n + 1;
-        if raw.trim().is_empty() || raw.trim_start().starts_with('#') {
-            continue;
-        }
-        // Fields with their 1-based starting columns.
-        let mut fields = Vec::new();
-        let mut start = 0;
-        for part in raw.split(',') {
-            let lead = part.len() - part.trim_start().len();
-            fields.push((part.trim(), raw[..start + lead].chars().count() + 1));
-            start += part.len() + 1;
-        }
-        if !header {
-            let names_row: Vec<&str> = fields.iter().map(|f| f.0).collect();
-            if names_row != ["observable", "value", "sd"] {
-                return Err(err(
-                    line,
-                    1,
-                    format!(
-                        "the header must be `observable,value,sd`, found `{}`",
-                        raw.trim()
-                    ),
-                ));
-            }
-            header = true;
-            continue;
-        }
-        if fields.len() != 3 {
-            let col = fields.get(3).map_or(raw.chars().count() + 1, |f| f.1);
-            return Err(err(
-                line,
-                col,
-                format!(
-                    "expected 3 fields (observable,value,sd), found {}",
-                    fields.len()
-                ),
-            ));
-        }
-        let (obs, oc) = fields[0];
-        if !names.iter().any(|x| x == obs) {
-            return Err(err(
-                line,
-                oc,
-                format!(
-                    "`{obs}` is not an observable of this test's instrument (allowed: {}){}",
-                    names.join(", "),
-                    did_you_mean(obs, names.iter().map(String::as_str))
-                ),
-            ));
-        }
-        if rows.iter().any(|r| r.0 == obs) {
-            return Err(err(line, oc, format!("`{obs}` is given twice")));
-        }
-        let num = |(s, c): (&str, usize), what: &str| -> Result<f64, StudyError> {
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| err(line, c, format!("{what} `{s}` is not a finite number")))
-        };
-        let value = num(fields[1], "value")?;
-        let sd = num(fields[2], "sd")?;
-        if sd <= 0.0 {
-            return Err(err(
-                line,
-                fields[2].1,
-                format!("sd = {sd} must be positive (the standard error of the measured value)"),
-            ));
-        }
-        rows.push((obs.to_string(), value, sd));
-    }
-    if rows.is_empty() {
-        return Err(err(
-            0,
-            0,
-            "no measured rows (expected a header `observable,value,sd` and one row per observable)"
-                .into(),
-        ));
-    }
-    Ok(rows)
 }

@@ -19,15 +19,17 @@
 pub mod design;
 pub mod file;
 pub mod fit;
+pub mod measured;
 pub mod optimize;
 pub mod report;
 pub mod surrogate;
 
-pub use file::{MeasuredRow, Registry, parse_calibration, parse_measured};
+pub use file::{Registry, parse_calibration};
+pub use measured::{MeasuredRow, parse_measured};
 
 use crate::feeder::{Fidelity, Powder};
-use crate::instruments::{Instrument, InstrumentError, Observables, Specimen};
-use crate::study::StudyError;
+use crate::instruments::{Instrument, Observables, Specimen};
+use crate::study::Located;
 use crate::study::checks::Ctx;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -164,40 +166,10 @@ pub struct Calibration {
     pub confidence: f64,
 }
 
-/// Why a calibration failed.
-#[derive(Debug, thiserror::Error)]
-pub enum CalibrateError {
-    /// The calibration file or a measured CSV is wrong.
-    #[error("{0}")]
-    File(#[from] StudyError),
-    /// A run failed.
-    #[error("{dir}: {source}")]
-    Run {
-        /// The run's directory.
-        dir: PathBuf,
-        /// The cause.
-        source: Box<InstrumentError>,
-    },
-    /// A record could not be written or read.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        message: String,
-    },
-    /// The fit could not be made (too few points, no variation).
-    #[error("fit: {0}")]
-    Fit(String),
-    /// A figure could not be drawn.
-    #[error("{0}")]
-    Plot(#[from] crate::plot::PlotError),
-}
-
 /// Loads the calibration file at `path` (its measured CSVs relative to its directory).
-pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> Result<Calibration, StudyError> {
+pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> crate::Result<Calibration> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
+    let text = std::fs::read_to_string(path).map_err(|e| Located {
         file: file.clone(),
         line: 0,
         column: 0,
@@ -219,7 +191,7 @@ impl Calibration {
 
     /// The starting material with the parameters at `values` (the wall's surface energy
     /// follows the particles' unless the file or a parameter sets it, as in study files).
-    pub fn powder_at(&self, values: &[f64]) -> Result<Powder, StudyError> {
+    pub fn powder_at(&self, values: &[f64]) -> crate::Result<Powder> {
         let mut keys = self.material_keys.clone();
         for (p, v) in self.parameters.iter().zip(values) {
             keys.insert(p.key.clone(), toml::Value::Float(*v));
@@ -277,8 +249,8 @@ fn record_key(test: &Test, s: &Specimen) -> String {
     .to_string()
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CalibrateError {
-    CalibrateError::Io {
+fn io_err(path: &Path, e: impl std::fmt::Display) -> crate::Error {
+    crate::Error::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
     }
@@ -302,7 +274,7 @@ fn execute(
     jobs: usize,
     what: &str,
     log: &Log<'_>,
-) -> Result<Vec<Observables>, CalibrateError> {
+) -> crate::Result<Vec<Observables>> {
     let jobs = if jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -327,10 +299,10 @@ fn execute(
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(concurrency)
             .build()
-            .map_err(|e| CalibrateError::Fit(format!("thread pool: {e}")))?;
+            .map_err(|e| crate::Error::Fit(format!("thread pool: {e}")))?;
         let done = AtomicUsize::new(0);
         let start = Instant::now();
-        let first_error: Mutex<Option<CalibrateError>> = Mutex::new(None);
+        let first_error: Mutex<Option<crate::Error>> = Mutex::new(None);
         pool.install(|| {
             use rayon::prelude::*;
             todo.par_iter().for_each(|&i| {
@@ -355,7 +327,7 @@ fn execute(
                         t.test
                             .instrument
                             .measure(&specimen, &t.dir, &mut progress)
-                            .map_err(|source| CalibrateError::Run {
+                            .map_err(|source| crate::Error::Run {
                                 dir: t.dir.clone(),
                                 source: Box::new(source),
                             })
@@ -443,7 +415,7 @@ fn run_points(
     first: usize,
     what: &str,
     log: &Log<'_>,
-) -> Result<Vec<PointResult>, CalibrateError> {
+) -> crate::Result<Vec<PointResult>> {
     let mut tasks = Vec::new();
     let mut powders = Vec::new();
     for u in points {
@@ -530,7 +502,7 @@ fn run_references(
     cal: &Calibration,
     opts: &RunOptions,
     log: &Log<'_>,
-) -> Result<ReferenceStats, CalibrateError> {
+) -> crate::Result<ReferenceStats> {
     let mut tasks = Vec::new();
     for test in &cal.tests {
         if let Target::Reference { name, .. } = &test.target {
@@ -580,7 +552,7 @@ fn fit_round(
     cal: &Calibration,
     points: &[PointResult],
     refs: &ReferenceStats,
-) -> Result<RoundFit, CalibrateError> {
+) -> crate::Result<RoundFit> {
     let x: Vec<Vec<f64>> = points.iter().map(|p| p.u.clone()).collect();
     let mut surrogates = Vec::new();
     let mut targets = Vec::new();
@@ -596,7 +568,7 @@ fn fit_round(
                 })
                 .collect();
             let gp = surrogate::Gp::fit(&x, &y).ok_or_else(|| {
-                CalibrateError::Fit(format!(
+                crate::Error::Fit(format!(
                     "{}/{obs}: the design's values cannot be fitted (missing or not finite)",
                     test.name
                 ))
@@ -608,7 +580,7 @@ fn fit_round(
                 }
                 Target::Reference { .. } => {
                     let (m, s, n) = refs[&test.name].get(&obs).copied().ok_or_else(|| {
-                        CalibrateError::Fit(format!(
+                        crate::Error::Fit(format!(
                             "{}: the reference runs did not return `{obs}`",
                             test.name
                         ))
@@ -670,7 +642,7 @@ pub struct Outcome {
 }
 
 /// Runs the calibration: references, design rounds, fit, verification and outputs.
-pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> Result<Outcome, CalibrateError> {
+pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result<Outcome> {
     let p = cal.parameters.len();
     let refs = run_references(cal, opts, log)?;
     let design_seed = cal.seeds[0];

@@ -2,7 +2,7 @@
 //! target against model over the design points, and the material table a study can use
 //! ([`apply`]). Every file is written atomically.
 
-use super::{CalibrateError, Calibration, Outcome};
+use super::{Calibration, Outcome};
 use crate::plot::{Figure, bounds, save, series_colour, tick_label};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -57,8 +57,8 @@ fn sig(x: f64) -> String {
     format!("{x:.d$}")
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), CalibrateError> {
-    feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| CalibrateError::Io {
+fn write_file(path: &Path, bytes: &[u8]) -> crate::Result<()> {
+    feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| crate::Error::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
     })
@@ -124,11 +124,7 @@ fn observable_rows(out: &Outcome) -> Vec<serde_json::Value> {
 }
 
 /// Writes calibration.json, report.md and the figures into `dir`; returns the files.
-pub fn write_outputs(
-    cal: &Calibration,
-    out: &Outcome,
-    dir: &Path,
-) -> Result<Vec<PathBuf>, CalibrateError> {
+pub fn write_outputs(cal: &Calibration, out: &Outcome, dir: &Path) -> crate::Result<Vec<PathBuf>> {
     let v = &out.fit.valley;
     let est = estimates(cal, out);
     let rows = observable_rows(out);
@@ -162,7 +158,7 @@ pub fn write_outputs(
     write_file(
         &path,
         serde_json::to_string_pretty(&json)
-            .map_err(|e| CalibrateError::Fit(e.to_string()))?
+            .map_err(|e| crate::Error::Fit(e.to_string()))?
             .as_bytes(),
     )?;
     files.push(path);
@@ -293,7 +289,7 @@ struct TargetFigure {
     surrogate: (f64, f64),
 }
 
-fn figure(out: &Outcome, i: usize) -> Result<TargetFigure, CalibrateError> {
+fn figure(out: &Outcome, i: usize) -> crate::Result<TargetFigure> {
     let t = &out.fit.targets[i];
     let g = &out.fit.surrogates[i];
     let best = &out.fit.valley.best.u;
@@ -332,12 +328,13 @@ fn figure(out: &Outcome, i: usize) -> Result<TargetFigure, CalibrateError> {
 }
 
 impl Figure for TargetFigure {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         let band = [self.target.0 - self.target.1, self.target.0 + self.target.1];
         let extra = [self.verified.unwrap_or(f64::NAN), self.surrogate.0];
-        let (x0, x1) = bounds([self.x.as_slice(), &[0.0]], 0.03).ok_or("no x")?;
-        let (y0, y1) =
-            bounds([self.model.as_slice(), &self.loo, &band, &extra], 0.08).ok_or("no y")?;
+        let (x0, x1) =
+            bounds([self.x.as_slice(), &[0.0]], 0.03).ok_or_else(|| crate::Error::plot("no x"))?;
+        let (y0, y1) = bounds([self.model.as_slice(), &self.loo, &band, &extra], 0.08)
+            .ok_or_else(|| crate::Error::plot("no y"))?;
         // Headroom above the data for the legend.
         let y1 = y1 + 0.4 * (y1 - y0);
         let mut chart = ChartBuilder::on(root)
@@ -346,7 +343,7 @@ impl Figure for TargetFigure {
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         let (xs, ys) = (x1 - x0, y1 - y0);
         chart
             .configure_mesh()
@@ -358,14 +355,14 @@ impl Figure for TargetFigure {
             .x_label_formatter(&|v| tick_label(*v, xs))
             .y_label_formatter(&|v| tick_label(*v, ys))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         let grey = RGBColor(150, 150, 150);
         chart
             .draw_series(std::iter::once(Rectangle::new(
                 [(x0, band[0]), (x1, band[1])],
                 grey.mix(0.3).filled(),
             )))
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("target ± σ")
             .legend(move |(x, y)| {
                 Rectangle::new([(x, y - 5), (x + 20, y + 5)], grey.mix(0.3).filled())
@@ -375,7 +372,7 @@ impl Figure for TargetFigure {
                 [(x0, self.target.0), (x1, self.target.0)],
                 BLACK.stroke_width(2),
             ))
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         let c0 = series_colour(0);
         chart
             .draw_series(
@@ -384,7 +381,7 @@ impl Figure for TargetFigure {
                     .zip(&self.model)
                     .map(|(x, y)| Circle::new((*x, *y), 4, c0.filled())),
             )
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("model at the design points")
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c0.filled()));
         let c1 = series_colour(1);
@@ -395,7 +392,7 @@ impl Figure for TargetFigure {
                     .zip(&self.loo)
                     .map(|(x, y)| Circle::new((*x, *y), 6, c1.stroke_width(2))),
             )
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("surrogate, leave-one-out")
             .legend(move |(x, y)| Circle::new((x + 10, y), 6, c1.stroke_width(2)));
         let c2 = series_colour(2);
@@ -405,21 +402,21 @@ impl Figure for TargetFigure {
                 [(0.0, m - s), (0.0, m + s)],
                 c2.stroke_width(2),
             )])
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         chart
             .draw_series(std::iter::once(TriangleMarker::new(
                 (0.0, m),
                 9,
                 c2.filled(),
             )))
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("surrogate at the best set ± sd")
             .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 7, c2.filled()));
         if let Some(v) = self.verified {
             let c3 = series_colour(3);
             chart
                 .draw_series(std::iter::once(Cross::new((0.0, v), 9, c3.stroke_width(3))))
-                .map_err(|e| e.to_string())?
+                .map_err(crate::Error::plot)?
                 .label("model at the best set (verification)")
                 .legend(move |(x, y)| Cross::new((x + 10, y), 7, c3.stroke_width(3)));
         }
@@ -430,7 +427,7 @@ impl Figure for TargetFigure {
             .border_style(BLACK.mix(0.4))
             .label_font(("sans-serif", crate::plot::TICK_FONT))
             .draw()
-            .map_err(|e| e.to_string())
+            .map_err(crate::Error::plot)
     }
 }
 
@@ -504,6 +501,6 @@ pub fn material_table(cal: &Calibration, out: &Outcome) -> String {
 }
 
 /// Writes [`material_table`] to `path` atomically.
-pub fn apply(cal: &Calibration, out: &Outcome, path: &Path) -> Result<(), CalibrateError> {
+pub fn apply(cal: &Calibration, out: &Outcome, path: &Path) -> crate::Result<()> {
     write_file(path, material_table(cal, out).as_bytes())
 }

@@ -37,7 +37,7 @@ impl Instrument for Mock {
         s: &Specimen,
         _out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError> {
+    ) -> crate::Result<Observables> {
         self.calls.fetch_add(1, Ordering::SeqCst);
         let d = s.particles.particle_diameter_m / Fidelity::REFERENCE_DIAMETER_M;
         let gamma = s.powder.particle.surface_energy_j_m2 * s.particles.cohesion_scale() / (d * d);
@@ -61,7 +61,7 @@ impl Instrument for Mock {
 /// The registry of the tests: `mock` with its `noise` key.
 fn registry(
     calls: Arc<AtomicUsize>,
-) -> impl Fn(&Ctx, &str, &toml::Table, &str) -> Result<Box<dyn Instrument>, StudyError> {
+) -> impl Fn(&Ctx, &str, &toml::Table, &str) -> crate::Result<Box<dyn Instrument>> {
     move |ctx, kind, keys, table| {
         if kind != "mock" {
             return crate::instruments::build(ctx, kind, keys, table);
@@ -321,14 +321,14 @@ fn a_rerun_resumes_without_measuring_and_results_do_not_depend_on_threads() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-fn bad(text: &str) -> StudyError {
+fn bad(text: &str) -> Located {
     let dir = temp("bad");
     write_target(&dir, &["angle_deg", "energy_mj"]);
     let calls = Arc::new(AtomicUsize::new(0));
     let reg = registry(calls);
     let e = match parse_calibration(text, "cal.toml", &dir, &reg) {
         Ok(_) => panic!("accepted"),
-        Err(e) => e,
+        Err(e) => e.located().cloned().expect("a located error"),
     };
     std::fs::remove_dir_all(&dir).unwrap();
     e
@@ -415,8 +415,11 @@ fn bad_calibration_files_are_located() {
 #[test]
 fn bad_measured_csvs_are_located() {
     let names = vec!["angle_deg".to_string(), "energy_mj".to_string()];
-    let e =
-        parse_measured("observable,value,sd\nangle_deg,abc,0.1\n", "t.csv", &names).unwrap_err();
+    let e = parse_measured("observable,value,sd\nangle_deg,abc,0.1\n", "t.csv", &names)
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!((e.file.as_str(), e.line, e.column), ("t.csv", 2, 11), "{e}");
     assert!(e.message.contains("`abc` is not a finite number"), "{e}");
     let e = parse_measured(
@@ -424,16 +427,30 @@ fn bad_measured_csvs_are_located() {
         "t.csv",
         &names,
     )
-    .unwrap_err();
+    .unwrap_err()
+    .located()
+    .cloned()
+    .unwrap();
     assert_eq!((e.line, e.column), (3, 1), "{e}");
     assert!(e.message.contains("did you mean `angle_deg`"), "{e}");
-    let e = parse_measured("observable,value,sd\nangle_deg,1, 0\n", "t.csv", &names).unwrap_err();
+    let e = parse_measured("observable,value,sd\nangle_deg,1, 0\n", "t.csv", &names)
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!((e.line, e.column), (2, 14), "{e}");
     assert!(e.message.contains("must be positive"), "{e}");
-    let e = parse_measured("observable,value\nangle_deg,1\n", "t.csv", &names).unwrap_err();
+    let e = parse_measured("observable,value\nangle_deg,1\n", "t.csv", &names)
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!((e.line, e.column), (1, 1), "{e}");
-    let e =
-        parse_measured("observable,value,sd\nangle_deg,1,0.1,9\n", "t.csv", &names).unwrap_err();
+    let e = parse_measured("observable,value,sd\nangle_deg,1,0.1,9\n", "t.csv", &names)
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!((e.line, e.column), (2, 17), "{e}");
     // Through a calibration file the CSV's own name and line are reported.
     let dir = temp("badcsv");
@@ -445,6 +462,7 @@ fn bad_measured_csvs_are_located() {
     let reg = registry(Arc::new(AtomicUsize::new(0)));
     let e = parse_calibration(FILE, "cal.toml", &dir, &reg)
         .err()
+        .and_then(|e| e.located().cloned())
         .unwrap();
     assert!(
         e.file.ends_with("target.csv") && e.line == 3 && e.column == 11,

@@ -37,65 +37,16 @@ use errors::rms;
 use matching::matching_scenario;
 use std::path::{Path, PathBuf};
 
-/// Why a comparison could not be made or written.
-#[derive(Debug, thiserror::Error)]
-pub enum CompareError {
-    /// The measured set could not be loaded.
-    #[error(transparent)]
-    Measurements(#[from] crate::measurements::MeasurementError),
-    /// No finished scenario matches a measured condition.
-    #[error(
-        "{}: no finished scenario in {} has screw_rpm = {screw_rpm}, ratio = {ratio}, material = {material}",
-        csv.display(),
-        results.display()
-    )]
-    NoScenario {
-        /// The measured record.
-        csv: PathBuf,
-        /// The results directory.
-        results: PathBuf,
-        /// Its screw speed.
-        screw_rpm: f64,
-        /// Its ratio.
-        ratio: f64,
-        /// Its material.
-        material: String,
-    },
-    /// The model record covers too few measured samples.
-    #[error(
-        "{}: the model record in {} overlaps the measured times in fewer than 8 samples",
-        csv.display(),
-        dir.display()
-    )]
-    TooShort {
-        /// The measured record.
-        csv: PathBuf,
-        /// The scenario directory.
-        dir: PathBuf,
-    },
-    /// A model time series could not be read.
-    #[error(transparent)]
-    Series(#[from] crate::results::SeriesError),
-    /// An output could not be written.
-    #[error("{}: {message}", path.display())]
-    Write {
-        /// The file or directory.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
-}
-
 /// Compares the measured runs with the finished scenarios in `results`.
 pub fn compare(
     measured: &[Measurement],
     results: &Path,
     opts: &CompareOptions,
-) -> Result<Comparison, CompareError> {
+) -> crate::Result<Comparison> {
     let mut conditions = Vec::new();
     for m in measured {
         let c = &m.conditions;
-        let matched = matching_scenario(results, c).ok_or_else(|| CompareError::NoScenario {
+        let matched = matching_scenario(results, c).ok_or_else(|| crate::Error::NoScenario {
             csv: m.csv.clone(),
             results: results.to_path_buf(),
             screw_rpm: c.screw_rpm,
@@ -106,7 +57,7 @@ pub fn compare(
         let series = read_model_series(&dir)?;
         let model = resample(&series, &m.series.time_s);
         if model.time_s.len() < 8 {
-            return Err(CompareError::TooShort {
+            return Err(crate::Error::TooShort {
                 csv: m.csv.clone(),
                 dir,
             });
@@ -172,19 +123,19 @@ pub fn compare_and_record(
     results: &Path,
     out: &Path,
     opts: &CompareOptions,
-) -> Result<(Comparison, Vec<crate::history::Entry>, Vec<PathBuf>), CompareError> {
+) -> crate::Result<(Comparison, Vec<crate::history::Entry>, Vec<PathBuf>)> {
     let m = crate::measurements::load_dir(measured_dir)?;
     let mut cmp = compare(&m, results, opts)?;
     cmp.measured_dir = measured_dir.display().to_string();
     let mut files = write_outputs(&cmp, &m, out)?;
     let history = crate::history::path(measured_dir);
     let h = crate::history::record(&history, &results.display().to_string(), cmp.overall_error)
-        .map_err(|e| CompareError::Write {
+        .map_err(|e| crate::Error::Io {
             path: history,
             message: e.to_string(),
         })?;
     let png = measured_dir.join("history.png");
-    crate::history::plot(&h, &png).map_err(|e| CompareError::Write {
+    crate::history::plot(&h, &png).map_err(|e| crate::Error::Io {
         path: png.clone(),
         message: e.to_string(),
     })?;

@@ -1,6 +1,6 @@
 //! What a comparison writes: `comparison.json` and one overlay plot per condition.
 
-use super::{CompareError, Comparison, resample, windowed_flow};
+use super::{Comparison, resample, windowed_flow};
 use crate::measurements::{MassSeries, Measurement};
 use crate::results::read_model_series;
 use std::path::{Path, PathBuf};
@@ -11,8 +11,8 @@ pub fn write_outputs(
     cmp: &Comparison,
     measured: &[Measurement],
     out: &Path,
-) -> Result<Vec<PathBuf>, CompareError> {
-    let fail = |path: &Path, e: &dyn std::fmt::Display| CompareError::Write {
+) -> crate::Result<Vec<PathBuf>> {
+    let fail = |path: &Path, e: &dyn std::fmt::Display| crate::Error::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
     };

@@ -50,7 +50,7 @@ mod verdict;
 
 use crate::effects::Effect;
 pub use fit::{Ranked, Refinement, attribute, refine};
-pub use runs::{RunsError, run_many, run_quiet};
+pub use runs::{run_many, run_quiet};
 pub use verdict::{ambiguous, choose_verified, verdict};
 
 use crate::compare::{self, CompareOptions, Comparison};
@@ -60,23 +60,6 @@ use crate::study::{Study, parse_study};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use verdict::{named, passes_gates};
-
-/// Why a diagnosis could not be made.
-#[derive(Debug, thiserror::Error)]
-pub enum DiagnoseError {
-    /// The baseline study does not check.
-    #[error(transparent)]
-    Study(#[from] crate::study::StudyError),
-    /// A candidate could not be set in the study.
-    #[error(transparent)]
-    Effect(#[from] crate::effects::EffectError),
-    /// The runs did not finish.
-    #[error(transparent)]
-    Runs(#[from] runs::RunsError),
-    /// A run could not be compared with the measurement.
-    #[error(transparent)]
-    Compare(#[from] compare::CompareError),
-}
 
 /// Misfit threshold: mean squared error in units of its uncertainty (rms z > 2).
 pub const MISFIT_Z2: f64 = 4.0;
@@ -152,7 +135,7 @@ pub fn diagnose(
     study_text: &str,
     study_file: &str,
     opts: &DiagnoseOptions,
-) -> Result<(Diagnosis, Comparison), DiagnoseError> {
+) -> crate::Result<(Diagnosis, Comparison)> {
     let base = parse_study(study_text, study_file)?;
     let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
     let mut probes = Vec::new();
@@ -198,7 +181,7 @@ pub fn diagnose(
                 let st = e.apply(study_text, study_file, &base, ranking[k].strength)?;
                 Ok((st, probe_dir(&opts.work_dir, e, ranking[k].strength)))
             })
-            .collect::<Result<_, DiagnoseError>>()?;
+            .collect::<crate::Result<_>>()?;
         run_many(&runs, opts.jobs, opts.progress)?;
         for (&k, (_, dir)) in gated.iter().zip(&runs) {
             let (e, _, _, probe) = effect_of(&ranking[k]);

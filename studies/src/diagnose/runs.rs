@@ -3,26 +3,15 @@
 //! runner ([`crate::runner::run_studies`]).
 
 use crate::events::{Controls, Event};
-use crate::runner::{RunError, run_studies, scenario_counts};
+use crate::runner::{run_studies, scenario_counts};
 use crate::study::Study;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 use std::time::Instant;
 
-/// Why the runs of a diagnosis did not all finish.
-#[derive(Debug, thiserror::Error)]
-pub enum RunsError {
-    /// A study could not be run at all.
-    #[error(transparent)]
-    Run(#[from] RunError),
-    /// Scenarios failed or did not finish; one line per study directory.
-    #[error("sensitivity runs failed: {}", .0.join("; "))]
-    Failed(Vec<String>),
-}
-
 /// Runs `study` into `dir` without a front end; true when every scenario finished. A scenario
 /// this engine finished before is reused (the runner skips it).
-pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> Result<bool, RunsError> {
+pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> crate::Result<bool> {
     run_many(&[(study.clone(), dir.to_path_buf())], jobs, false).map(|()| true)
 }
 
@@ -41,7 +30,7 @@ struct Tally {
 
 /// Runs several studies, their scenarios as one list through the runner; with `progress`,
 /// one line on stderr as each study ends (the runs take minutes and say nothing otherwise).
-pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> Result<(), RunsError> {
+pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> crate::Result<()> {
     let counts = scenario_counts(runs);
     let n: usize = counts.iter().sum();
     let (tx, rx) = std::sync::mpsc::channel();
@@ -65,7 +54,7 @@ pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> Resul
     if failed.is_empty() {
         Ok(())
     } else {
-        Err(RunsError::Failed(failed))
+        Err(crate::Error::RunsFailed(failed))
     }
 }
 

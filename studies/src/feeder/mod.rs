@@ -22,6 +22,6 @@ pub use fidelity::{Fidelity, ParticleShape};
 pub use outputs::Outputs;
 pub use powder::{PairProps, Powder};
 pub use run::run;
-pub use scenario::{Scenario, ScenarioError, expected_end_time};
+pub use scenario::{Scenario, expected_end_time};
 pub use setup::{past_startup, primed, simulation};
 pub use summary::blade_freq_hz;

@@ -2,7 +2,7 @@
 //! views at the same moments, and its time-series plots, each as [`Outputs`] asks.
 
 use super::observe::Sample;
-use super::scenario::{Scenario, ScenarioError};
+use super::scenario::Scenario;
 use crate::results::files;
 use feedtwin_core::Simulation;
 use feedtwin_geometry::Assembly;
@@ -44,7 +44,7 @@ pub(crate) fn snapshot(
     outputs: Outputs,
     stem: &str,
     t: f64,
-) -> Result<(), ScenarioError> {
+) -> crate::Result<()> {
     if outputs.vtk {
         write_vtk(sim, &dir.join(files::VTK_DIR), stem)?;
     }
@@ -54,12 +54,12 @@ pub(crate) fn snapshot(
     Ok(())
 }
 
-fn write_vtk(sim: &Simulation, dir: &Path, stem: &str) -> Result<(), ScenarioError> {
-    std::fs::create_dir_all(dir).map_err(|e| ScenarioError::io(dir, e))?;
+fn write_vtk(sim: &Simulation, dir: &Path, stem: &str) -> crate::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
     let p = dir.join(files::particles_vtk(stem));
-    feedtwin_core::io::vtk::write_particles(sim, &p).map_err(|e| ScenarioError::io(&p, e))?;
+    feedtwin_core::io::vtk::write_particles(sim, &p).map_err(|e| crate::Error::io(&p, e))?;
     let w = dir.join(files::walls_vtk(stem));
-    feedtwin_core::io::vtk::write_walls(sim, &w).map_err(|e| ScenarioError::io(&w, e))
+    feedtwin_core::io::vtk::write_walls(sim, &w).map_err(|e| crate::Error::io(&w, e))
 }
 
 /// Front and side views of the bed coloured by band, at `t` s after the screws started.
@@ -69,7 +69,7 @@ fn bed_png(
     sim: &Simulation,
     path: &Path,
     t: f64,
-) -> Result<(), ScenarioError> {
+) -> crate::Result<()> {
     let p = sim.particles();
     let rows: Vec<usize> = (0..p.len()).filter(|&i| p.alive[i] != 0).collect();
     let x: Vec<[f64; 3]> = rows.iter().map(|&i| p.x[i]).collect();
@@ -95,7 +95,7 @@ fn bed_png(
         },
         (1400, 650),
     )
-    .map_err(|e| ScenarioError::io(path, e))
+    .map_err(|e| crate::Error::io(path, e))
 }
 
 /// Times (s) at which an agitator blade passes a fixed direction: the angle crosses a multiple
@@ -124,7 +124,7 @@ pub(crate) fn scenario_plots(
     asm: &Assembly,
     dir: &Path,
     samples: &[Sample],
-) -> Result<(), ScenarioError> {
+) -> crate::Result<()> {
     let t: Vec<f64> = samples.iter().map(|x| x.time_s).collect();
     let flow: Vec<f64> = samples.iter().map(|x| x.mass_flow_kg_h).collect();
     let title = format!("{}, {} rpm, ratio {}", s.powder.name, s.screw_rpm, s.ratio);
@@ -146,7 +146,7 @@ pub(crate) fn scenario_plots(
         },
         (1200, 600),
     )
-    .map_err(|e| ScenarioError::io(&p, e))?;
+    .map_err(|e| crate::Error::io(&p, e))?;
     let fill: Vec<f64> = samples.iter().map(|x| x.fill_pct).collect();
     let ff: Vec<f64> = samples.iter().map(|x| x.feed_factor_g_rev).collect();
     let p = dir.join(files::FEED_FACTOR_PNG);
@@ -162,7 +162,7 @@ pub(crate) fn scenario_plots(
         },
         (1000, 600),
     )
-    .map_err(|e| ScenarioError::io(&p, e))
+    .map_err(|e| crate::Error::io(&p, e))
 }
 
 #[cfg(test)]

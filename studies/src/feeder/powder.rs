@@ -74,7 +74,7 @@ impl Powder {
     /// The material table at `fidelity`: powder (0) and wall (1). A zero wall modulus takes
     /// twice the particles' (walls much stiffer than particles behave alike once the contact
     /// compliance is dominated by the particle).
-    pub fn table(&self, fidelity: &Fidelity) -> Result<MaterialTable, String> {
+    pub fn table(&self, fidelity: &Fidelity) -> crate::Result<MaterialTable> {
         let e = fidelity.youngs_modulus_pa;
         let wall_e = if self.wall_youngs_modulus_pa > 0.0 {
             self.wall_youngs_modulus_pa
@@ -108,7 +108,7 @@ impl Powder {
             ],
             vec![pp, pw, pw, pp],
         )
-        .map_err(|e| e.to_string())
+        .map_err(crate::Error::from)
     }
 
     /// The contact law over `table` at `fidelity`, plugin surface energies coarse-grained as
@@ -117,8 +117,8 @@ impl Powder {
         &self,
         table: &MaterialTable,
         fidelity: &Fidelity,
-    ) -> Result<Arc<dyn ContactLaw>, String> {
-        crate::laws::build_scaled(&self.law, table, fidelity.cohesion_scale()).map_err(String::from)
+    ) -> crate::Result<Arc<dyn ContactLaw>> {
+        crate::laws::build_scaled(&self.law, table, fidelity.cohesion_scale())
     }
 }
 

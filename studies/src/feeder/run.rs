@@ -19,7 +19,6 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::Sender;
 use std::time::{Duration, Instant};
 
-use super::scenario::ScenarioError;
 use crate::results::{SummaryFile, files};
 
 /// How often a running scenario reports progress (s of wall time).
@@ -35,7 +34,7 @@ pub fn run(
     events: &Sender<Event>,
     controls: &Controls,
     outputs: Outputs,
-) -> Result<ScenarioSummary, ScenarioError> {
+) -> crate::Result<ScenarioSummary> {
     let mut r = Run::start(s, asm, dir, index, events, outputs)?;
     loop {
         // 1. Front-end commands, between chunks of steps: pause waits, cancel checkpoints.
@@ -107,8 +106,8 @@ impl<'a> Run<'a> {
         index: usize,
         events: &'a Sender<Event>,
         outputs: Outputs,
-    ) -> Result<Self, ScenarioError> {
-        std::fs::create_dir_all(dir).map_err(|e| ScenarioError::io(dir, e))?;
+    ) -> crate::Result<Self> {
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
         let mut m = setup::build(s, asm)?;
         let checkpoint = dir.join(files::CHECKPOINT);
         let key = results::engine_fingerprint(asm);
@@ -160,7 +159,7 @@ impl<'a> Run<'a> {
     }
 
     /// Stage 1, cancel: the state checkpointed, the front ends told.
-    fn cancel(&mut self) -> ScenarioError {
+    fn cancel(&mut self) -> crate::Error {
         self.st.wall_seconds = self.wall_seconds();
         if let Err(e) = write_checkpoint(&self.checkpoint, &self.key, &self.m, &self.st) {
             return e;
@@ -168,12 +167,12 @@ impl<'a> Run<'a> {
         let _ = self
             .events
             .send(Event::ScenarioCancelled { index: self.index });
-        ScenarioError::Cancelled(self.s.name.clone())
+        crate::Error::Cancelled(self.s.name.clone())
     }
 
     /// Stage 2: while filling, an insertion at each multiple of the insertion interval; true
     /// when the target is reached and settling begins.
-    fn fill(&mut self) -> Result<bool, ScenarioError> {
+    fn fill(&mut self) -> crate::Result<bool> {
         let st = &mut self.st;
         if st.phase != Phase::Fill || !st.phase_steps.is_multiple_of(self.n.insert) {
             return Ok(false);
@@ -189,7 +188,7 @@ impl<'a> Run<'a> {
     }
 
     /// Stage 3: the engine run to the phase's next event; returns the steps taken.
-    fn advance(&mut self) -> Result<u64, ScenarioError> {
+    fn advance(&mut self) -> crate::Result<u64> {
         let (st, n) = (&mut self.st, &self.n);
         let chunk = match st.phase {
             Phase::Fill => n.insert - st.phase_steps % n.insert,
@@ -201,7 +200,7 @@ impl<'a> Run<'a> {
         self.chunk_particles = np;
         self.chunk_start = Instant::now();
         let sim = &mut self.m.sim;
-        sim.run(chunk).map_err(|e| ScenarioError::Step {
+        sim.run(chunk).map_err(|e| crate::Error::Stopped {
             scenario: self.s.name.clone(),
             time: sim.time(),
             phase: st.phase.name().into(),
@@ -214,7 +213,7 @@ impl<'a> Run<'a> {
     }
 
     /// Stage 4: the event the chunk led to; true when feeding has ended.
-    fn phase_event(&mut self) -> Result<bool, ScenarioError> {
+    fn phase_event(&mut self) -> crate::Result<bool> {
         match self.st.phase {
             Phase::Fill => Ok(false),
             Phase::Settle => {
@@ -232,7 +231,7 @@ impl<'a> Run<'a> {
     /// Settling ends when the bed's kinetic energy falls below [`setup::SETTLED_KE_PER_MGD`]
     /// (checked at every sampling interval) or, with a warning, at the longest settle
     /// `settle_s`; then the screws and agitator start from the bed as it is.
-    fn settled(&mut self) -> Result<(), ScenarioError> {
+    fn settled(&mut self) -> crate::Result<()> {
         let f = &self.s.fidelity;
         let ke = setup::kinetic_energy_per_mgd(&self.m.sim, f.particle_diameter_m);
         let settled = ke < setup::SETTLED_KE_PER_MGD;
@@ -265,7 +264,7 @@ impl<'a> Run<'a> {
 
     /// Priming ends when the outlet delivers its first particle: the catch scale is tared
     /// there, as in the experiments (tare, fill, prime, then measure).
-    fn primed(&mut self) -> Result<(), ScenarioError> {
+    fn primed(&mut self) -> crate::Result<()> {
         let (st, f) = (&mut self.st, &self.s.fidelity);
         let log = self.m.sim.sink_log();
         if log.len() > st.sink_seen || st.phase_steps >= self.n.prime_max {
@@ -288,7 +287,7 @@ impl<'a> Run<'a> {
 
     /// One sample while feeding, sent to the front ends, with a snapshot at the times `vtk_s`
     /// chooses; true when the feeding time is over or the hopper is empty.
-    fn sample(&mut self) -> Result<bool, ScenarioError> {
+    fn sample(&mut self) -> crate::Result<bool> {
         summary::record(self.s, self.asm, &mut self.m, &mut self.st);
         let st = &mut self.st;
         st.feed_particle_steps += self.chunk_particles * self.chunk_steps as f64;
@@ -310,7 +309,7 @@ impl<'a> Run<'a> {
         Ok(st.phase_steps >= self.n.feed || net <= 0.005 * st.mass_in_kg)
     }
 
-    fn snapshot(&self, stem: &str, t: f64) -> Result<(), ScenarioError> {
+    fn snapshot(&self, stem: &str, t: f64) -> crate::Result<()> {
         outputs::snapshot(
             self.s,
             self.asm,
@@ -323,7 +322,7 @@ impl<'a> Run<'a> {
     }
 
     /// Stage 5: a checkpoint when the chunk crossed a multiple of the interval.
-    fn checkpoint(&mut self, chunk: u64) -> Result<(), ScenarioError> {
+    fn checkpoint(&mut self, chunk: u64) -> crate::Result<()> {
         if self.m.sim.step_count() % self.n.checkpoint < chunk {
             self.st.factory_rng = self.m.factory.rng_state();
             self.st.wall_seconds = self.wall_seconds();
@@ -372,7 +371,7 @@ impl<'a> Run<'a> {
 
     /// Stage 7: the last snapshot, the summary and plots, the results written (summary
     /// last), the checkpoint removed.
-    fn finish(mut self) -> Result<ScenarioSummary, ScenarioError> {
+    fn finish(mut self) -> crate::Result<ScenarioSummary> {
         self.st.wall_seconds = self.wall_seconds();
         let t_end = self.m.sim.time() - self.st.feed_start_s;
         self.snapshot(files::END, t_end)?;
@@ -388,7 +387,7 @@ impl<'a> Run<'a> {
             engine: self.key,
         };
         results::write_scenario(self.dir, &self.st.samples, &self.st.scale, &file)
-            .map_err(|(path, e)| ScenarioError::io(&path, e))?;
+            .map_err(|(path, e)| crate::Error::io(&path, e))?;
         let _ = std::fs::remove_file(&self.checkpoint);
         Ok(summary)
     }

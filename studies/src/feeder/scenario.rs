@@ -4,7 +4,6 @@
 use super::fidelity::Fidelity;
 use super::powder::Powder;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 /// What a scenario is: powder, operating point, fidelity and seed (the machine is the study's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -25,57 +24,11 @@ pub struct Scenario {
     pub threads: usize,
 }
 
-/// Why a scenario stopped without results.
-#[derive(Debug, thiserror::Error)]
-pub enum ScenarioError {
-    /// Set-up failed (geometry, materials, guards).
-    #[error("scenario `{scenario}`: {message}")]
-    Setup {
-        /// Scenario name.
-        scenario: String,
-        /// What failed.
-        message: String,
-    },
-    /// The engine stopped the run.
-    #[error("scenario `{scenario}` stopped at t = {time:.4} s in phase {phase}: {message}")]
-    Step {
-        /// Scenario name.
-        scenario: String,
-        /// Simulated time (s).
-        time: f64,
-        /// Phase.
-        phase: String,
-        /// The engine's message.
-        message: String,
-    },
-    /// A file could not be written or read.
-    #[error("{path}: {message}")]
-    Io {
-        /// Path.
-        path: String,
-        /// What went wrong.
-        message: String,
-    },
-    /// A front end cancelled it; its last checkpoint is kept.
-    #[error("scenario `{0}` cancelled")]
-    Cancelled(String),
-}
-
-impl ScenarioError {
-    /// A set-up failure of scenario `s`.
-    pub(crate) fn setup(s: &Scenario, m: impl std::fmt::Display) -> Self {
-        ScenarioError::Setup {
-            scenario: s.name.clone(),
-            message: m.to_string(),
-        }
-    }
-
-    /// A file error at `path`.
-    pub(crate) fn io(path: &Path, e: impl std::fmt::Display) -> Self {
-        ScenarioError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        }
+/// A set-up failure of scenario `s`.
+pub(crate) fn setup_error(s: &Scenario, m: impl std::fmt::Display) -> crate::Error {
+    crate::Error::Setup {
+        scenario: s.name.clone(),
+        message: m.to_string(),
     }
 }
 

@@ -3,7 +3,7 @@
 //! priming that bring it to the start of feeding.
 
 use super::fidelity::ParticleShape;
-use super::scenario::{Scenario, ScenarioError, Steps};
+use super::scenario::{Scenario, Steps};
 use super::state::{Phase, State};
 use feedtwin_core::sdk::vec3;
 use feedtwin_core::{Aabb, BodyHandle, Factory, Simulation, SimulationBuilder};
@@ -47,9 +47,9 @@ pub(crate) struct ScenarioSim {
 }
 
 /// Builds the engine of scenario `s` on the machine `asm`, before any particle.
-pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, ScenarioError> {
+pub(crate) fn build(s: &Scenario, asm: &Assembly) -> crate::Result<ScenarioSim> {
     let f = &s.fidelity;
-    let setup = |e: &dyn std::fmt::Display| ScenarioError::setup(s, e);
+    let setup = |e: &dyn std::fmt::Display| crate::feeder::scenario::setup_error(s, e);
     let table = s.powder.table(f).map_err(|e| setup(&e))?;
     let law = s.powder.law(&table, f).map_err(|e| setup(&e))?;
     let r = 0.5 * f.particle_diameter_m;
@@ -123,23 +123,24 @@ pub(crate) fn build(s: &Scenario, asm: &Assembly) -> Result<ScenarioSim, Scenari
 
 /// The engine of scenario `s` as set up, before any particle: a simulation that a checkpoint
 /// of [`primed`] restores into.
-pub fn simulation(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+pub fn simulation(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     Ok(build(s, asm)?.sim)
 }
 
 /// Scenario `s` filled, settled and primed, with screws and agitator turning, as
 /// [`super::run()`] has it when the measured feeding begins (the same steps, so the same
 /// state), but without outputs: for benchmarks of the feeding phase.
-pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+pub fn primed(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     let mut m = build(s, asm)?;
     let mut st = State::new(m.target, m.factory.rng_state());
     let n = Steps::of(&s.fidelity);
-    let step_err = |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| ScenarioError::Step {
-        scenario: s.name.clone(),
-        time: sim.time(),
-        phase: phase.name().into(),
-        message: e.to_string(),
-    };
+    let step_err =
+        |sim: &Simulation, phase: Phase, e: feedtwin_core::Error| crate::Error::Stopped {
+            scenario: s.name.clone(),
+            time: sim.time(),
+            phase: phase.name().into(),
+            message: e.to_string(),
+        };
     loop {
         insert(s, &mut m, &mut st)?;
         if st.inserted >= st.target {
@@ -176,10 +177,10 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError>
 }
 
 /// [`primed`] run on through the preset's start-up: the state a summary starts measuring at.
-pub fn past_startup(s: &Scenario, asm: &Assembly) -> Result<Simulation, ScenarioError> {
+pub fn past_startup(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     let mut sim = primed(s, asm)?;
     sim.run(Steps::of(&s.fidelity).startup)
-        .map_err(|e| ScenarioError::Step {
+        .map_err(|e| crate::Error::Stopped {
             scenario: s.name.clone(),
             time: sim.time(),
             phase: Phase::Feed.name().into(),
@@ -189,22 +190,18 @@ pub fn past_startup(s: &Scenario, asm: &Assembly) -> Result<Simulation, Scenario
 }
 
 /// One factory insertion towards the fill target; a fill that stalls too long is refused.
-pub(crate) fn insert(
-    s: &Scenario,
-    m: &mut ScenarioSim,
-    st: &mut State,
-) -> Result<(), ScenarioError> {
+pub(crate) fn insert(s: &Scenario, m: &mut ScenarioSim, st: &mut State) -> crate::Result<()> {
     let want = st.target - st.inserted;
     let got = m
         .factory
         .insert(&mut m.sim, want, |_| 0)
-        .map_err(|e| ScenarioError::setup(s, e))?;
+        .map_err(|e| crate::feeder::scenario::setup_error(s, e))?;
     st.inserted += got;
     st.factory_rng = m.factory.rng_state();
     if got == 0 {
         st.stalled_inserts += 1;
         if st.stalled_inserts > MAX_STALLS {
-            return Err(ScenarioError::setup(
+            return Err(crate::feeder::scenario::setup_error(
                 s,
                 format!(
                     "the factory region could not take more particles for {MAX_STALLS} tries \

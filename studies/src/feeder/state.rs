@@ -3,7 +3,6 @@
 //! and machine that made them, so a killed run resumes where it stopped.
 
 use super::observe::{CatchScale, Sample};
-use super::scenario::ScenarioError;
 use super::setup::ScenarioSim;
 use crate::results::Settling;
 use serde::{Deserialize, Serialize};
@@ -105,9 +104,9 @@ pub(crate) fn write_checkpoint(
     key: &str,
     m: &ScenarioSim,
     st: &State,
-) -> Result<(), ScenarioError> {
+) -> crate::Result<()> {
     // bincode, not JSON: the state holds NaN samples, which JSON cannot carry.
-    let state = bincode::serialize(st).map_err(|e| ScenarioError::io(path, e))?;
+    let state = bincode::serialize(st).map_err(|e| crate::Error::io(path, e))?;
     let sim = m.sim.checkpoint_bytes();
     let mut bytes = Vec::with_capacity(24 + key.len() + state.len() + sim.len());
     bytes.extend_from_slice(CHECKPOINT_MAGIC);
@@ -116,7 +115,7 @@ pub(crate) fn write_checkpoint(
         bytes.extend_from_slice(part);
     }
     bytes.extend_from_slice(&sim);
-    feedtwin_core::io::atomic::write_atomic(path, &bytes).map_err(|e| ScenarioError::io(path, e))
+    feedtwin_core::io::atomic::write_atomic(path, &bytes).map_err(|e| crate::Error::io(path, e))
 }
 
 /// What reading a checkpoint found.
@@ -134,12 +133,12 @@ pub(crate) fn read_checkpoint(
     path: &Path,
     key: &str,
     m: &mut ScenarioSim,
-) -> Result<Restored, ScenarioError> {
+) -> crate::Result<Restored> {
     let Ok(bytes) = std::fs::read(path) else {
         return Ok(Restored::None);
     };
     let bad = |what: &str| {
-        ScenarioError::io(
+        crate::Error::io(
             path,
             format!("not a scenario checkpoint ({what}); delete it to start over"),
         )
@@ -161,7 +160,7 @@ pub(crate) fn read_checkpoint(
     let st: State = bincode::deserialize(state).map_err(|e| bad(&e.to_string()))?;
     m.sim
         .restore_bytes(sim)
-        .map_err(|e| ScenarioError::io(path, e))?;
+        .map_err(|e| crate::Error::io(path, e))?;
     Ok(Restored::State(Box::new(st)))
 }
 

@@ -16,9 +16,9 @@
 
 use super::bed::Placement;
 use super::study::string;
-use super::{Instrument, InstrumentError, Observables, Specimen};
+use super::{Instrument, Observables, Specimen};
 use crate::feeder::{Fidelity, ParticleShape};
-use crate::study::StudyError;
+use crate::study::Located;
 use crate::study::checks::{Ctx, KeyTable, did_you_mean};
 use feedtwin_geometry::{Dimensions, GeometryError};
 use feedtwin_hoppers::bed::BedSphere;
@@ -138,7 +138,7 @@ pub struct DischargeTest {
 }
 
 /// Reads `[table]` (the conditions) and `[table.set]` (the machine's dimensions).
-pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest, StudyError> {
+pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> crate::Result<DischargeTest> {
     let mut num = std::collections::BTreeMap::new();
     let mut machine = "cylindrical-bin".to_string();
     let mut bed_path = None;
@@ -225,12 +225,13 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
                     line,
                     column,
                     message,
-                } => StudyError {
+                } => Located {
                     file: path,
                     line,
                     column,
                     message: format!("bed of [{table}]: {message}"),
-                },
+                }
+                .into(),
                 e => ctx.err(table, "bed", format!("[{table}] bed = \"{p}\": {e}")),
             })?;
             if spheres.is_empty() {
@@ -262,7 +263,7 @@ pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DischargeTest
             }
         }
     };
-    let order = |lo: &str, hi: &str| -> Result<(), StudyError> {
+    let order = |lo: &str, hi: &str| -> crate::Result<()> {
         if let (Some(a), Some(b)) = (num.get(lo), num.get(hi))
             && b <= a
         {
@@ -465,10 +466,8 @@ impl Instrument for DischargeTest {
         specimen: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError> {
-        if let Err(m) = self.check_particles(&specimen.particles) {
-            return Err(InstrumentError::Setup(m));
-        }
+    ) -> crate::Result<Observables> {
+        self.check_particles(&specimen.particles)?;
         match self.critical {
             Some(cr) => self.critical(cr, specimen, out, progress),
             None => Ok(self
@@ -477,13 +476,13 @@ impl Instrument for DischargeTest {
         }
     }
 
-    fn check_particles(&self, particles: &Fidelity) -> Result<(), String> {
+    fn check_particles(&self, particles: &Fidelity) -> crate::Result<()> {
         match particles.shape {
             ParticleShape::Sphere => Ok(()),
-            ParticleShape::Bisphere { .. } => Err(
+            ParticleShape::Bisphere { .. } => Err(crate::Error::Conditions(
                 "a discharge bed is of spheres; set bisphere_spacing = 0 (or a preset of spheres)"
                     .into(),
-            ),
+            )),
         }
     }
 }

@@ -5,7 +5,7 @@
 
 use super::bed::{self, Vessel};
 use super::discharge::*;
-use super::{InstrumentError, Observables, Specimen};
+use super::{Observables, Specimen};
 use feedtwin_core::sink::SinkRegion;
 use feedtwin_core::{Simulation, SimulationBuilder, Sink};
 use feedtwin_geometry::{Dimensions, Role, open_gate};
@@ -35,13 +35,13 @@ impl DischargeTest {
         s: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Outcome, InstrumentError> {
+    ) -> crate::Result<Outcome> {
         let f = &s.particles;
-        let setup = |m: String| InstrumentError::Setup(m);
+        let setup = |m: String| crate::Error::Conditions(m);
         let asm = feedtwin_hoppers::build(&self.machine, dims)?;
         let vessel = Vessel::of(&self.machine, dims).expect("a discharge machine");
-        let table = s.powder.table(f).map_err(setup)?;
-        let law = s.powder.law(&table, f).map_err(setup)?;
+        let table = s.powder.table(f)?;
+        let law = s.powder.law(&table, f)?;
         let spheres: Vec<BedSphere> = match &self.bed {
             BedSource::File { spheres, .. } => spheres.to_vec(),
             BedSource::Generated {
@@ -206,11 +206,11 @@ impl DischargeTest {
         s: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError> {
+    ) -> crate::Result<Observables> {
         let key = self.orifice_key();
         let steps = ((cr.max_mm - cr.min_mm) / cr.tol_mm).log2().ceil().max(0.0) + 2.0;
         let mut done = 0.0;
-        let mut probe = |mm: f64, done: &mut f64| -> Result<bool, InstrumentError> {
+        let mut probe = |mm: f64, done: &mut f64| -> crate::Result<bool> {
             let dir = out.join(format!("probe_{mm:.3}mm"));
             let marker = dir.join("probe.json");
             let arched = if let Some(a) = std::fs::read_to_string(&marker)
@@ -233,12 +233,12 @@ impl DischargeTest {
         };
         let (mut lo, mut hi) = (cr.min_mm, cr.max_mm);
         if !probe(lo, &mut done)? {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the smallest orifice {lo} mm (critical_min_mm) flows: lower it"
             )));
         }
         if probe(hi, &mut done)? {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the largest orifice {hi} mm (critical_max_mm) arches: raise it"
             )));
         }
@@ -272,12 +272,12 @@ fn settle(
     d: f64,
     open_at: f64,
     progress: &mut dyn FnMut(f64),
-) -> Result<f64, InstrumentError> {
+) -> crate::Result<f64> {
     loop {
         sim.run(chunk)?;
         let n = sim.particles().alive_count();
         if n == 0 {
-            return Err(InstrumentError::Setup(
+            return Err(crate::Error::Conditions(
                 "every particle left the vessel while the gate was closed".into(),
             ));
         }
@@ -288,7 +288,7 @@ fn settle(
             return Ok(sim.time());
         }
         if sim.time() >= t.settle_max_s {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the bed did not settle within settle_max_s = {} s (kinetic energy per particle \
                  {ratio:.2e} m g d, settled below settle_ke_ratio = {:.2e})",
                 t.settle_max_s, t.settle_ke_ratio
@@ -334,10 +334,10 @@ fn alive_mass(sim: &Simulation) -> f64 {
     alive_by_id(sim).into_iter().map(|i| p.own_mass[i]).sum()
 }
 
-fn write(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), InstrumentError> {
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> crate::Result<()> {
     let path = dir.join(name);
-    feedtwin_core::io::atomic::write_atomic(&path, bytes).map_err(|e| InstrumentError::Io {
-        source: std::io::Error::other(e.to_string()),
+    feedtwin_core::io::atomic::write_atomic(&path, bytes).map_err(|e| crate::Error::Io {
+        message: e.to_string(),
         path,
     })
 }

@@ -28,8 +28,8 @@ use super::drum_records;
 use super::drum_regime::Regime;
 use super::drum_run::{RunEnd, SpeedRecord, SpeedSummary};
 use super::drum_surface::SurfaceGrid;
-use super::{Instrument, InstrumentError, Observables, Specimen};
-use crate::study::checks::{Ctx, KeyTable, StudyError};
+use super::{Instrument, Observables, Specimen};
+use crate::study::checks::{Ctx, KeyTable};
 use feedtwin_geometry::Assembly;
 use std::path::Path;
 
@@ -153,7 +153,7 @@ pub const PER_SPEED: &[&str] = &[
 /// `[table]` of a study file as a drum test: every key checked against [`KEYS`] (unknown key
 /// with the nearest known one, type, range), located at its file, line and column.
 #[allow(dead_code, reason = "the study-file framework's [drum] table calls it")]
-pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<DrumTest, StudyError> {
+pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> crate::Result<DrumTest> {
     let mut t = DrumTest::default();
     for (k, v) in keys {
         if k == "rpm" {
@@ -225,7 +225,7 @@ impl DrumTest {
     }
 
     /// The drum machine at these dimensions.
-    pub fn machine(&self) -> Result<Assembly, InstrumentError> {
+    pub fn machine(&self) -> crate::Result<Assembly> {
         let mut d = feedtwin_hoppers::dimensions("drum")?;
         d.set("drum_diameter_mm", self.drum_diameter_mm)?;
         d.set("drum_length_mm", self.drum_length_mm)?;
@@ -267,7 +267,7 @@ impl Instrument for DrumTest {
         specimen: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError> {
+    ) -> crate::Result<Observables> {
         let RunEnd {
             records,
             particles,

@@ -7,26 +7,24 @@
 use super::drum::DrumTest;
 use super::drum_run::{SpeedRecord, SpeedSummary};
 use super::drum_surface::{Interface, Line};
-use super::{InstrumentError, Observables, Specimen};
+use super::{Observables, Specimen};
 use crate::plot::{DrumLine, DrumPlot, distinct_colour, drum_profiles, time_colour};
 use feedtwin_core::Simulation;
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// Creates `dir` and its parents.
-pub(crate) fn mkdir(dir: &Path) -> Result<(), InstrumentError> {
-    std::fs::create_dir_all(dir).map_err(|source| InstrumentError::Io {
+pub(crate) fn mkdir(dir: &Path) -> crate::Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| crate::Error::Io {
         path: dir.to_path_buf(),
-        source,
+        message: source.to_string(),
     })
 }
 
-fn write(path: &Path, text: &str) -> Result<(), InstrumentError> {
-    feedtwin_core::io::atomic::write_atomic(path, text.as_bytes()).map_err(|e| {
-        InstrumentError::Io {
-            path: path.to_path_buf(),
-            source: std::io::Error::other(e.to_string()),
-        }
+fn write(path: &Path, text: &str) -> crate::Result<()> {
+    feedtwin_core::io::atomic::write_atomic(path, text.as_bytes()).map_err(|e| crate::Error::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
     })
 }
 
@@ -47,7 +45,7 @@ pub(crate) fn write_records(
     records: &[(SpeedRecord, SpeedSummary)],
     obs: &Observables,
     sim: &Simulation,
-) -> Result<(), InstrumentError> {
+) -> crate::Result<()> {
     mkdir(out)?;
     let mut csv = String::from(
         "rpm,frame,time_s,flowing_angle_deg,flowing_share,bed_rotation,airborne_share,\
@@ -143,10 +141,10 @@ fn chord(line: &Line, r: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     })
 }
 
-fn plot_error(path: &Path, e: crate::plot::PlotError) -> InstrumentError {
-    InstrumentError::Io {
+fn plot_error(path: &Path, e: crate::Error) -> crate::Error {
+    crate::Error::Io {
         path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
+        message: e.to_string(),
     }
 }
 
@@ -173,7 +171,7 @@ fn speed_figure(
     rec: &SpeedRecord,
     sum: &SpeedSummary,
     path: &Path,
-) -> Result<(), InstrumentError> {
+) -> crate::Result<()> {
     let n = rec.frames.len();
     let shown = n.min(8);
     let mut data: Vec<Owned> = (0..shown)
@@ -226,7 +224,7 @@ fn speeds_figure(
     r: f64,
     records: &[(SpeedRecord, SpeedSummary)],
     path: &Path,
-) -> Result<(), InstrumentError> {
+) -> crate::Result<()> {
     let n = records.len();
     let mut data: Vec<Owned> = Vec::new();
     for (k, (rec, sum)) in records.iter().enumerate() {

@@ -5,11 +5,11 @@
 //! fraction, interface, fitted line and bed motion ([`super::drum_surface`],
 //! [`super::drum_regime`]).
 
+use super::Specimen;
 use super::drum::DrumTest;
 use super::drum_records::mkdir;
 use super::drum_regime::{self, FrameMotion, Moving, Regime, RegimeStats};
 use super::drum_surface::{self, Interface, Line, Projected};
-use super::{InstrumentError, Specimen};
 use crate::feeder::ParticleShape;
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
@@ -33,7 +33,7 @@ pub(crate) struct DrumSim {
 impl DrumTest {
     /// The material table: the specimen's (powder 0, wall 1), with a side-wall species 2 when
     /// a `side_wall_*` key is given.
-    fn table(&self, s: &Specimen, cohesion: bool) -> Result<MaterialTable, InstrumentError> {
+    fn table(&self, s: &Specimen, cohesion: bool) -> crate::Result<MaterialTable> {
         let mut t = self.cohesive_table(s)?;
         if !cohesion {
             super::without_cohesion(&mut t)?;
@@ -41,11 +41,8 @@ impl DrumTest {
         Ok(t)
     }
 
-    fn cohesive_table(&self, s: &Specimen) -> Result<MaterialTable, InstrumentError> {
-        let base = s
-            .powder
-            .table(&s.particles)
-            .map_err(InstrumentError::Setup)?;
+    fn cohesive_table(&self, s: &Specimen) -> crate::Result<MaterialTable> {
+        let base = s.powder.table(&s.particles)?;
         if self.side_wall.is_default() {
             return Ok(base);
         }
@@ -70,12 +67,12 @@ impl DrumTest {
             vec![sp[0].clone(), sp[1].clone(), glass],
             vec![pp, pw, side, pw, pw, pw, side, pw, pw],
         )
-        .map_err(|e| InstrumentError::Setup(e.to_string()))
+        .map_err(|e| crate::Error::Conditions(e.to_string()))
     }
 
     /// The engine with the drum's walls, before any particle; without `cohesion` every
     /// surface energy of the table is zero (the bed is prepared so).
-    pub(crate) fn build(&self, s: &Specimen, cohesion: bool) -> Result<DrumSim, InstrumentError> {
+    pub(crate) fn build(&self, s: &Specimen, cohesion: bool) -> crate::Result<DrumSim> {
         let f = &s.particles;
         let d = f.particle_diameter_m;
         let asm = self.machine()?;
@@ -85,7 +82,7 @@ impl DrumTest {
             ParticleShape::Bisphere { spacing } => d * (1.0 + spacing),
         };
         if l < 2.0 * extent || 2.0 * r < 10.0 * extent {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "particles of {:.2} mm need a drum at least 10 particles across and 2 wide; \
                  this one is {} × {} mm",
                 extent * 1e3,
@@ -98,7 +95,7 @@ impl DrumTest {
         let law = s
             .powder
             .law(&table, f)
-            .map_err(|e| InstrumentError::Setup(format!("law `{}`: {e}", s.powder.law)))?;
+            .map_err(|e| crate::Error::Conditions(format!("law `{}`: {e}", s.powder.law)))?;
         let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
             .skin(0.2 * d)
             .threads(s.threads.max(1))
@@ -119,7 +116,7 @@ impl DrumTest {
             ParticleShape::Bisphere { .. } => 2 * target,
         };
         if spheres > f.max_particles {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the fill needs {spheres} spheres, above max_particles = {}",
                 f.max_particles
             )));
@@ -148,7 +145,7 @@ const MAX_STALLS: u32 = 50;
 const SETTLE_CHECK_S: f64 = 0.01;
 
 /// Fills the drum to its target at seeded random positions, in rounds.
-fn fill(m: &mut DrumSim, seed: u64) -> Result<(), InstrumentError> {
+fn fill(m: &mut DrumSim, seed: u64) -> crate::Result<()> {
     let (r, l) = (
         0.5e-3 * m.asm.dims.get("drum_diameter_mm"),
         1e-3 * m.asm.dims.get("drum_length_mm"),
@@ -168,7 +165,7 @@ fn fill(m: &mut DrumSim, seed: u64) -> Result<(), InstrumentError> {
         inserted += got;
         stalls = if got == 0 { stalls + 1 } else { 0 };
         if stalls > MAX_STALLS {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the drum took {inserted} of {} particles; lower fill_fraction",
                 m.target
             )));
@@ -180,7 +177,7 @@ fn fill(m: &mut DrumSim, seed: u64) -> Result<(), InstrumentError> {
 
 /// Runs until the mean kinetic energy per particle is below `limit` J; returns the time
 /// taken (s).
-fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> Result<f64, InstrumentError> {
+fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> crate::Result<f64> {
     let t0 = sim.time();
     let chunk = steps(SETTLE_CHECK_S, sim.dt());
     loop {
@@ -190,7 +187,7 @@ fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> Result<f64,
             return Ok(sim.time() - t0);
         }
         if sim.time() - t0 > max_s {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the bed did not settle in settle_max_s = {max_s} s: mean kinetic energy \
                  {ke:.3e} J per particle, the criterion {limit:.3e} J"
             )));
@@ -200,7 +197,7 @@ fn settle(sim: &mut Simulation, n: usize, limit: f64, max_s: f64) -> Result<f64,
 
 /// The particles of `from` (its free spheres and its clumps, in id order) at rest in `to`,
 /// whose clump templates are registered in the same order.
-pub(crate) fn transfer(from: &Simulation, to: &mut Simulation) -> Result<(), InstrumentError> {
+pub(crate) fn transfer(from: &Simulation, to: &mut Simulation) -> crate::Result<()> {
     let p = from.particles();
     let mut rows: Vec<usize> = (0..p.len())
         .filter(|&i| p.alive[i] != 0 && p.clump[i] == feedtwin_core::particles::NO_CLUMP)
@@ -339,7 +336,7 @@ impl DrumTest {
         s: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<RunEnd, InstrumentError> {
+    ) -> crate::Result<RunEnd> {
         let mut m = self.build(s, true)?;
         let dt = m.sim.dt();
         let rev_s = |rpm: f64| 60.0 / rpm;

@@ -25,10 +25,9 @@ pub mod runner;
 pub mod study;
 
 use crate::feeder::{Fidelity, Powder};
-use crate::study::StudyError;
 use crate::study::checks::Ctx;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Whether any pair of species in `t` attracts (a surface energy above zero): such a bed is
 /// poured without cohesion and re-made cohesive, since particles that stick on first contact
@@ -38,9 +37,7 @@ pub(crate) fn is_cohesive(t: &feedtwin_contact_sdk::MaterialTable) -> bool {
 }
 
 /// `t` with every surface energy set to zero: the table a cohesive bed is poured with.
-pub(crate) fn without_cohesion(
-    t: &mut feedtwin_contact_sdk::MaterialTable,
-) -> Result<(), InstrumentError> {
+pub(crate) fn without_cohesion(t: &mut feedtwin_contact_sdk::MaterialTable) -> crate::Result<()> {
     for i in 0..t.len() {
         for j in i..t.len() {
             let without = feedtwin_contact_sdk::Interaction {
@@ -48,7 +45,7 @@ pub(crate) fn without_cohesion(
                 ..*t.interaction(i, j)
             };
             t.set(i, j, without)
-                .map_err(|e| InstrumentError::Setup(e.to_string()))?;
+                .map_err(|e| crate::Error::Conditions(e.to_string()))?;
         }
     }
     Ok(())
@@ -85,10 +82,10 @@ pub trait Instrument: Send + Sync {
         specimen: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError>;
+    ) -> crate::Result<Observables>;
     /// Why this instrument cannot run particles of `particles` (e.g. a shape its bed builder
     /// does not make), or nothing; a study file reports it at its `[fidelity]` table.
-    fn check_particles(&self, particles: &Fidelity) -> Result<(), String> {
+    fn check_particles(&self, particles: &Fidelity) -> crate::Result<()> {
         let _ = particles;
         Ok(())
     }
@@ -112,7 +109,7 @@ pub fn build(
     kind: &str,
     keys: &toml::Table,
     table: &str,
-) -> Result<Box<dyn Instrument>, StudyError> {
+) -> crate::Result<Box<dyn Instrument>> {
     Ok(match kind {
         "discharge" => Box::new(discharge::parse(ctx, table, keys)?),
         "drum" => Box::new(drum::parse(ctx, table, keys)?),
@@ -122,7 +119,7 @@ pub fn build(
 }
 
 /// An unknown kind, refused at `[table] kind` with the known ones.
-fn unknown_kind(ctx: &Ctx, kind: &str, table: &str) -> StudyError {
+fn unknown_kind(ctx: &Ctx, kind: &str, table: &str) -> crate::Error {
     let hint = crate::study::checks::did_you_mean(kind, KINDS.iter().copied());
     ctx.err(
         table,
@@ -141,7 +138,7 @@ pub(crate) fn parse_kind(
     ctx: &Ctx,
     kind: &str,
     doc: &toml::Table,
-) -> Result<Box<dyn Instrument>, StudyError> {
+) -> crate::Result<Box<dyn Instrument>> {
     if !KINDS.contains(&kind) {
         return Err(unknown_kind(ctx, kind, "instrument"));
     }
@@ -158,26 +155,4 @@ pub(crate) fn parse_kind(
         }
     };
     build(ctx, kind, keys, kind)
-}
-
-/// Why an instrument run failed.
-#[derive(Debug, thiserror::Error)]
-pub enum InstrumentError {
-    /// The engine refused the set-up or a step.
-    #[error("engine: {0}")]
-    Engine(#[from] feedtwin_core::Error),
-    /// The machine could not be built from its dimensions.
-    #[error("machine: {0}")]
-    Geometry(#[from] feedtwin_geometry::GeometryError),
-    /// The material or the conditions cannot make a run (what and why).
-    #[error("{0}")]
-    Setup(String),
-    /// A record could not be written or read.
-    #[error("{path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
 }

@@ -22,8 +22,7 @@
 //! edge above the floor. Records: `rheometer.csv` (h, T, F and the running energy, averaged
 //! over each `record_mm` of travel), written atomically when the run ends.
 
-use super::{Instrument, InstrumentError, Observables, Specimen};
-use crate::study::StudyError;
+use super::{Instrument, Observables, Specimen};
 use crate::study::checks::{Ctx, KeyTable};
 use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
@@ -94,7 +93,7 @@ impl Default for RheometerTest {
 
 /// The test of `[table]` with keys `keys`: defaults for keys not given; each number within its
 /// range, `conditioning` a boolean, the vessel 25 or 50 mm, the end below the bed.
-pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> Result<RheometerTest, StudyError> {
+pub fn parse(ctx: &Ctx, table: &str, keys: &toml::Table) -> crate::Result<RheometerTest> {
     let mut t = RheometerTest::default();
     for (k, v) in keys {
         if k == "conditioning" {
@@ -205,7 +204,7 @@ struct Rig {
 }
 
 impl RheometerTest {
-    fn dims(&self) -> Result<feedtwin_geometry::Dimensions, InstrumentError> {
+    fn dims(&self) -> crate::Result<feedtwin_geometry::Dimensions> {
         let mut d = feedtwin_hoppers::dimensions(machine::NAME)?;
         let blade = if self.vessel_diameter_mm == 25.0 {
             23.5
@@ -222,14 +221,14 @@ impl RheometerTest {
 
     /// The engine with the vessel and the blade in its built pose and no particles; without
     /// `cohesion` every surface energy of the specimen's table is zero.
-    fn engine(&self, sp: &Specimen, cohesion: bool) -> Result<Rig, InstrumentError> {
+    fn engine(&self, sp: &Specimen, cohesion: bool) -> crate::Result<Rig> {
         let f = &sp.particles;
         let asm = feedtwin_hoppers::build(machine::NAME, &self.dims()?)?;
-        let mut table = sp.powder.table(f).map_err(InstrumentError::Setup)?;
+        let mut table = sp.powder.table(f)?;
         if !cohesion {
             super::without_cohesion(&mut table)?;
         }
-        let law = sp.powder.law(&table, f).map_err(InstrumentError::Setup)?;
+        let law = sp.powder.law(&table, f)?;
         let r = 0.5 * f.particle_diameter_m;
         let mut sim = SimulationBuilder::new(table, law, asm.domain, f.dt_s)
             .skin(0.4 * r)
@@ -254,7 +253,7 @@ impl RheometerTest {
             }
         }
         let blade =
-            blade.ok_or_else(|| InstrumentError::Setup("the rheometer has no blade".into()))?;
+            blade.ok_or_else(|| crate::Error::Conditions("the rheometer has no blade".into()))?;
         Ok(Rig {
             sim,
             blade,
@@ -266,7 +265,7 @@ impl RheometerTest {
             fill_box: asm
                 .region(region::FACTORY)
                 .ok_or_else(|| {
-                    InstrumentError::Setup("the rheometer has no factory region".into())
+                    crate::Error::Conditions("the rheometer has no factory region".into())
                 })?
                 .aabb,
         })
@@ -274,7 +273,7 @@ impl RheometerTest {
 
     /// Fills the rig's vessel with the bed's particle count, placed at random by the seed and
     /// dropped from rest.
-    fn fill(&self, rig: &mut Rig, sp: &Specimen) -> Result<(), InstrumentError> {
+    fn fill(&self, rig: &mut Rig, sp: &Specimen) -> crate::Result<()> {
         let f = &sp.particles;
         let r = 0.5 * f.particle_diameter_m;
         let sim = &mut rig.sim;
@@ -285,7 +284,7 @@ impl RheometerTest {
         let n = (std::f64::consts::PI * rv * rv * bed * f.solid_fraction() / f.particle_volume_m3())
             .round() as usize;
         if n == 0 || n > f.max_particles {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "a {} mm bed in the {} mm vessel takes {n} particles of {} mm; allowed 1 to \
                  max_particles = {}",
                 self.bed_height_mm,
@@ -311,7 +310,7 @@ impl RheometerTest {
             made += got;
             stalls = if got == 0 { stalls + 1 } else { 0 };
             if stalls > 200 {
-                return Err(InstrumentError::Setup(format!(
+                return Err(crate::Error::Conditions(format!(
                     "the vessel took {made} of {n} particles; lower bed_height_mm"
                 )));
             }
@@ -323,7 +322,7 @@ impl RheometerTest {
     }
 
     /// Settles the bed on the kinetic-energy criterion.
-    fn settle(&self, rig: &mut Rig, sp: &Specimen) -> Result<(), InstrumentError> {
+    fn settle(&self, rig: &mut Rig, sp: &Specimen) -> crate::Result<()> {
         let f = &sp.particles;
         let m = f.particle_volume_m3() * sp.powder.density_kg_m3;
         let limit = self.settle_ke_ratio * m * 9.81 * f.particle_diameter_m;
@@ -338,7 +337,7 @@ impl RheometerTest {
                 return Ok(());
             }
             if done >= max {
-                return Err(InstrumentError::Setup(format!(
+                return Err(crate::Error::Conditions(format!(
                     "the bed still moves after settle_max_s = {} s (kinetic energy {per:.3e} J \
                      per particle, criterion {limit:.3e} J); raise settle_max_s or settle_ke_ratio",
                     self.settle_max_s
@@ -388,7 +387,7 @@ impl RheometerTest {
     }
 
     /// Moves the blade at helix angle `alpha_deg` from its edge height now to `to` (m).
-    fn traverse(&self, rig: &mut Rig, alpha_deg: f64, to: f64) -> Result<(), InstrumentError> {
+    fn traverse(&self, rig: &mut Rig, alpha_deg: f64, to: f64) -> crate::Result<()> {
         let (omega, axial, steps) = self.path(rig, alpha_deg, to);
         rig.sim.set_helical_speed(rig.blade, omega, axial);
         for k in 0..steps {
@@ -447,10 +446,10 @@ impl Instrument for RheometerTest {
         specimen: &Specimen,
         out: &Path,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<Observables, InstrumentError> {
-        std::fs::create_dir_all(out).map_err(|source| InstrumentError::Io {
+    ) -> crate::Result<Observables> {
+        std::fs::create_dir_all(out).map_err(|source| crate::Error::Io {
             path: out.to_path_buf(),
-            source,
+            message: source.to_string(),
         })?;
         let ckpt = out.join(CHECKPOINT);
         let key = format!(
@@ -528,12 +527,7 @@ struct Progress {
 /// Writes the checkpoint atomically, in one file so that a traverse state never goes with
 /// another state's engine: the run's key, the particle count and the traverse state as
 /// little-endian bits, then the engine's checkpoint.
-fn write_checkpoint(
-    path: &Path,
-    key: &str,
-    rig: &Rig,
-    at: &Progress,
-) -> Result<(), InstrumentError> {
+fn write_checkpoint(path: &Path, key: &str, rig: &Rig, at: &Progress) -> crate::Result<()> {
     let mut w = Bytes::default();
     w.str(key);
     w.u64(rig.particles as u64);
@@ -587,7 +581,7 @@ impl RheometerTest {
         &self,
         specimen: &Specimen,
         progress: &mut dyn FnMut(f64),
-    ) -> Result<(Rig, Progress), InstrumentError> {
+    ) -> crate::Result<(Rig, Progress)> {
         let mut rig = self.engine(specimen, true)?;
         if super::is_cohesive(rig.sim.materials()) {
             // Particles that stick on first contact jam the fill box and build a loose
@@ -623,7 +617,7 @@ impl RheometerTest {
         );
         Self::place(&mut rig, top + clear);
         if Self::edge(&rig) <= end {
-            return Err(InstrumentError::Setup(format!(
+            return Err(crate::Error::Conditions(format!(
                 "the bed's top ({:.2} mm) is below end_height_mm = {}",
                 top * 1e3,
                 self.end_height_mm

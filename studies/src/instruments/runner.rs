@@ -3,8 +3,8 @@
 //! the same study text and engine reuses it), seeds in parallel on a thread budget, and the
 //! table of observables per seed with the mean ± sd over seeds (`OUT/observables.csv`).
 
+use super::Observables;
 use super::study::InstrumentStudy;
-use super::{InstrumentError, Observables};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -98,7 +98,7 @@ pub fn run(
     out: &Path,
     jobs: usize,
     on: &(dyn Fn(Event) + Sync),
-) -> Vec<Result<SeedResult, String>> {
+) -> Vec<crate::Result<SeedResult>> {
     let jobs = if jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -108,7 +108,8 @@ pub fn run(
     let workers = jobs.min(n).max(1);
     let threads = (jobs / workers).max(1);
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<SeedResult, String>>>> = Mutex::new(vec![None; n]);
+    let results: Mutex<Vec<Option<crate::Result<SeedResult>>>> =
+        Mutex::new((0..n).map(|_| None).collect());
     std::thread::scope(|sc| {
         for _ in 0..workers {
             sc.spawn(|| {
@@ -123,7 +124,7 @@ pub fn run(
                         Ok(s) => on(Event::Finished(s.clone())),
                         Err(m) => on(Event::Failed {
                             seed,
-                            message: m.clone(),
+                            message: m.to_string(),
                         }),
                     }
                     results.lock().expect("no panic holds the lock")[k] = Some(r);
@@ -145,7 +146,7 @@ fn run_seed(
     seed: u64,
     threads: usize,
     on: &(dyn Fn(Event) + Sync),
-) -> Result<SeedResult, String> {
+) -> crate::Result<SeedResult> {
     if let Some(observables) = finished(study, out, seed) {
         return Ok(SeedResult {
             seed,
@@ -158,12 +159,9 @@ fn run_seed(
     let start = Instant::now();
     let dir = seed_dir(out, seed);
     let specimen = study.specimen(seed, threads);
-    let observables = study
-        .instrument
-        .measure(&specimen, &dir, &mut |fraction| {
-            on(Event::Progress { seed, fraction })
-        })
-        .map_err(|e| e.to_string())?;
+    let observables = study.instrument.measure(&specimen, &dir, &mut |fraction| {
+        on(Event::Progress { seed, fraction })
+    })?;
     let file = ObservablesFile {
         study: study.name.clone(),
         kind: study.instrument.kind().to_string(),
@@ -177,14 +175,9 @@ fn run_seed(
             .collect(),
     };
     let path = dir.join(OBSERVABLES_FILE);
-    let text = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
-    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| {
-        InstrumentError::Io {
-            source: std::io::Error::other(e.to_string()),
-            path: path.clone(),
-        }
-        .to_string()
-    })?;
+    let text = serde_json::to_string_pretty(&file).map_err(|e| crate::Error::io(&path, e))?;
+    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
+        .map_err(|e| crate::Error::io(&path, e))?;
     Ok(SeedResult {
         seed,
         observables,
@@ -288,11 +281,7 @@ fn num(v: f64) -> String {
 }
 
 /// Writes `OUT/observables.csv`: a row per seed, then `mean` and `sd` rows.
-pub fn write_table(
-    out: &Path,
-    names: &[String],
-    results: &[SeedResult],
-) -> Result<PathBuf, InstrumentError> {
+pub fn write_table(out: &Path, names: &[String], results: &[SeedResult]) -> crate::Result<PathBuf> {
     let mut s = format!("seed,{}\n", names.join(","));
     let row = |label: String, f: &dyn Fn(&String) -> f64| {
         let cells: Vec<String> = names.iter().map(|n| format!("{}", f(n))).collect();
@@ -313,12 +302,8 @@ pub fn write_table(
     s.push_str(&row("mean".into(), &|n| stats(n).0));
     s.push_str(&row("sd".into(), &|n| stats(n).1));
     let path = out.join(TABLE_FILE);
-    feedtwin_core::io::atomic::write_atomic(&path, s.as_bytes()).map_err(|e| {
-        InstrumentError::Io {
-            source: std::io::Error::other(e.to_string()),
-            path: path.clone(),
-        }
-    })?;
+    feedtwin_core::io::atomic::write_atomic(&path, s.as_bytes())
+        .map_err(|e| crate::Error::io(&path, e))?;
     Ok(path)
 }
 

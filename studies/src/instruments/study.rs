@@ -7,7 +7,7 @@
 use super::{Instrument, KINDS, Specimen, parse_kind};
 use crate::feeder::{Fidelity, Powder};
 use crate::study::checks::{self, Ctx, did_you_mean};
-use crate::study::{BUILTIN_MATERIALS, StudyError, materials};
+use crate::study::{BUILTIN_MATERIALS, materials};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -83,14 +83,14 @@ pub fn is_instrument_study(text: &str) -> bool {
 }
 
 /// Loads and checks the instrument study at `path`.
-pub fn load_instrument_study(path: &Path) -> Result<InstrumentStudy, StudyError> {
+pub fn load_instrument_study(path: &Path) -> crate::Result<InstrumentStudy> {
     let text = crate::study::read_study_file(path)?;
     parse_instrument_study(&text, &path.display().to_string())
 }
 
 /// Parses and checks instrument-study text; `file` names it in errors and is the directory
 /// relative file names of the study (a bed CSV) are read from.
-pub fn parse_instrument_study(text: &str, file: &str) -> Result<InstrumentStudy, StudyError> {
+pub fn parse_instrument_study(text: &str, file: &str) -> crate::Result<InstrumentStudy> {
     let ctx = Ctx { text, file };
     // 1. The TOML itself.
     let doc: toml::Table = ctx.parse()?;
@@ -206,11 +206,7 @@ pub fn parse_instrument_study(text: &str, file: &str) -> Result<InstrumentStudy,
 }
 
 /// `[name]` of `doc`, or an empty table.
-fn sub_table<'a>(
-    ctx: &Ctx,
-    doc: &'a toml::Table,
-    name: &str,
-) -> Result<&'a toml::Table, StudyError> {
+fn sub_table<'a>(ctx: &Ctx, doc: &'a toml::Table, name: &str) -> crate::Result<&'a toml::Table> {
     static EMPTY: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
     match doc.get(name) {
         None => Ok(EMPTY.get_or_init(toml::Table::new)),
@@ -224,12 +220,7 @@ fn sub_table<'a>(
 }
 
 /// The string value of `key` in `[table]`.
-pub(crate) fn string(
-    ctx: &Ctx,
-    table: &str,
-    key: &str,
-    v: &toml::Value,
-) -> Result<String, StudyError> {
+pub(crate) fn string(ctx: &Ctx, table: &str, key: &str, v: &toml::Value) -> crate::Result<String> {
     v.as_str().map(str::to_string).ok_or_else(|| {
         ctx.err(
             table,
@@ -239,7 +230,7 @@ pub(crate) fn string(
     })
 }
 
-fn seed_list(ctx: &Ctx, v: &toml::Value) -> Result<Vec<u64>, StudyError> {
+fn seed_list(ctx: &Ctx, v: &toml::Value) -> crate::Result<Vec<u64>> {
     let bad = |m: &str| ctx.err("instrument", "seeds", format!("[instrument] seeds {m}"));
     let arr = v
         .as_array()
@@ -264,7 +255,7 @@ fn seed_list(ctx: &Ctx, v: &toml::Value) -> Result<Vec<u64>, StudyError> {
 
 /// `[material]`: `base` (a built-in level; the median powder without it), then any material
 /// key and `law`, as in a feeder study's `[materials.NAME]`.
-fn material(ctx: &Ctx, t: &toml::Table) -> Result<Powder, StudyError> {
+fn material(ctx: &Ctx, t: &toml::Table) -> crate::Result<Powder> {
     let mut keys: BTreeMap<String, toml::Value> =
         t.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
     let (name, gamma) = match keys.remove("base") {

@@ -1,7 +1,7 @@
 //! The operating conditions of a measured run: the TOML file beside its CSV, its keys and
 //! their ranges, parsed and checked with every error located in the file.
 
-use super::{MeasurementError, at};
+use super::at;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -92,7 +92,7 @@ fn locate(text: &str, key: &str) -> (usize, usize) {
 }
 
 /// Parses a conditions TOML (`[conditions]` table); `file` names it in errors.
-pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, MeasurementError> {
+pub fn parse_conditions(text: &str, file: &Path) -> crate::Result<Conditions> {
     let value: toml::Table = toml::from_str(text).map_err(|e| {
         let (line, column) = e.span().map_or((1, 1), |s| {
             let before = &text[..s.start.min(text.len())];
@@ -110,7 +110,7 @@ pub fn parse_conditions(text: &str, file: &Path) -> Result<Conditions, Measureme
         let (l, c) = locate(text, key);
         at(file, l, c, m)
     };
-    let num = |key: &str| -> Result<Option<f64>, MeasurementError> {
+    let num = |key: &str| -> crate::Result<Option<f64>> {
         let Some(v) = c.get(key) else { return Ok(None) };
         let x = match v {
             toml::Value::Float(f) => *f,

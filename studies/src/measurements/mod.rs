@@ -15,31 +15,6 @@ pub use conditions::{
 
 use std::path::{Path, PathBuf};
 
-/// A measured-data error, located in its file.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum MeasurementError {
-    /// A file could not be read or the directory holds no data set.
-    #[error("{path}: {message}")]
-    Io {
-        /// File or directory.
-        path: String,
-        /// What went wrong.
-        message: String,
-    },
-    /// A value is wrong at a place in a file (CSV cell or TOML key).
-    #[error("{file}:{line}:{column}: {message}")]
-    At {
-        /// File.
-        file: String,
-        /// Line (1-based).
-        line: usize,
-        /// Column (1-based; for a CSV, the field number).
-        column: usize,
-        /// What is wrong and what is allowed.
-        message: String,
-    },
-}
-
 /// Time, mass delivered since the first sample and optional tracer fraction, evenly or
 /// unevenly sampled but sorted.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -80,13 +55,14 @@ pub const GAP_FACTOR: f64 = 2.5;
 pub const NEGATIVE_FLOW_SIGMAS: f64 = 6.0;
 
 /// An error at `line`, `column` of `file`.
-pub(crate) fn at(file: &Path, line: usize, column: usize, message: String) -> MeasurementError {
-    MeasurementError::At {
+pub(crate) fn at(file: &Path, line: usize, column: usize, message: String) -> crate::Error {
+    crate::Located {
         file: file.display().to_string(),
         line,
         column,
         message,
     }
+    .into()
 }
 
 /// Parses a measured CSV; `file` names it in errors. Returns the series as mass delivered.
@@ -94,7 +70,7 @@ pub fn parse_csv(
     text: &str,
     file: &Path,
     scale: ScaleKind,
-) -> Result<(MassSeries, Vec<usize>), MeasurementError> {
+) -> crate::Result<(MassSeries, Vec<usize>)> {
     let mut lines = text
         .lines()
         .enumerate()
@@ -161,7 +137,7 @@ pub fn parse_csv(
                 format!("{} fields where the header has {}", f.len(), cols.len()),
             ));
         }
-        let cell = |i: usize| -> Result<f64, MeasurementError> {
+        let cell = |i: usize| -> crate::Result<f64> {
             f[i].parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
@@ -265,7 +241,7 @@ fn check_negative_flow(
     mass_col: usize,
     noise: f64,
     file: &Path,
-) -> Result<(), MeasurementError> {
+) -> crate::Result<()> {
     let tol = NEGATIVE_FLOW_SIGMAS * noise + 1e-9;
     let mut max = f64::NEG_INFINITY;
     let mut at_max = 0;
@@ -292,11 +268,11 @@ fn check_negative_flow(
 }
 
 /// Loads one measured run: `csv` and the `.toml` of the same stem beside it.
-pub fn load(csv: &Path) -> Result<Measurement, MeasurementError> {
+pub fn load(csv: &Path) -> crate::Result<Measurement> {
     let toml_path = csv.with_extension("toml");
     let read = |p: &Path| {
-        std::fs::read_to_string(p).map_err(|e| MeasurementError::Io {
-            path: p.display().to_string(),
+        std::fs::read_to_string(p).map_err(|e| crate::Error::Io {
+            path: p.to_path_buf(),
             message: format!("cannot read: {e}"),
         })
     };
@@ -330,9 +306,9 @@ pub fn load(csv: &Path) -> Result<Measurement, MeasurementError> {
 }
 
 /// Loads every `*.csv` of `dir` (each with its `.toml`), sorted by name.
-pub fn load_dir(dir: &Path) -> Result<Vec<Measurement>, MeasurementError> {
-    let rd = std::fs::read_dir(dir).map_err(|e| MeasurementError::Io {
-        path: dir.display().to_string(),
+pub fn load_dir(dir: &Path) -> crate::Result<Vec<Measurement>> {
+    let rd = std::fs::read_dir(dir).map_err(|e| crate::Error::Io {
+        path: dir.to_path_buf(),
         message: format!("cannot read the measured-data directory: {e}"),
     })?;
     let mut csvs: Vec<PathBuf> = rd
@@ -341,8 +317,8 @@ pub fn load_dir(dir: &Path) -> Result<Vec<Measurement>, MeasurementError> {
         .collect();
     csvs.sort();
     if csvs.is_empty() {
-        return Err(MeasurementError::Io {
-            path: dir.display().to_string(),
+        return Err(crate::Error::Io {
+            path: dir.to_path_buf(),
             message: "no measured data: expected NAME.csv files, each with NAME.toml beside it (studies/MEASUREMENTS.md)".into(),
         });
     }
@@ -357,11 +333,8 @@ pub fn write(
     time_s: &[f64],
     net_mass_kg: &[f64],
     tracer: Option<&[f64]>,
-) -> Result<(), MeasurementError> {
-    let io = |path: &Path, e: &dyn std::fmt::Display| MeasurementError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
+) -> crate::Result<()> {
+    let io = |path: &Path, e: &dyn std::fmt::Display| crate::Error::io(path, e);
     std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
     let mut csv = String::from("time_s,net_mass_kg");
     if tracer.is_some() {

@@ -3,7 +3,6 @@
 //! along +y), side by side, particles drawn back to front so the nearest hide the others.
 
 use super::{Figure, LABEL_FONT, TITLE_FONT, save, series_colour};
-use crate::plot::PlotError;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -26,8 +25,8 @@ pub struct BedViews<'a> {
 }
 
 impl Figure for BedViews<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        let e = |r: Result<(), DrawingAreaErrorKind<DB::ErrorType>>| r.map_err(|e| e.to_string());
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
+        let e = |r: Result<(), DrawingAreaErrorKind<DB::ErrorType>>| r.map_err(crate::Error::plot);
         let (head, body) = root.split_vertically(50);
         e(head
             .titled(self.title, ("sans-serif", TITLE_FONT))
@@ -53,21 +52,21 @@ impl BedViews<'_> {
         near_is_small: bool,
         lo: [f64; 3],
         hi: [f64; 3],
-    ) -> Result<(), String> {
+    ) -> crate::Result<()> {
         let mut chart = ChartBuilder::on(area)
             .caption(caption, ("sans-serif", LABEL_FONT))
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d(lo[across] * 1e3..hi[across] * 1e3, lo[2] * 1e3..hi[2] * 1e3)
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         chart
             .configure_mesh()
             .disable_mesh()
             .x_desc(if across == 0 { "x (mm)" } else { "y (mm)" })
             .y_desc("z (mm)")
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         let mut order: Vec<usize> = (0..self.x.len()).collect();
         // Far particles first.
         order.sort_by(|&a, &b| {
@@ -91,11 +90,11 @@ impl BedViews<'_> {
                     series_colour(self.band[i] as usize).filled(),
                 )
             }))
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         for b in 0..self.bands {
             chart
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                .map_err(|e| e.to_string())?
+                .map_err(crate::Error::plot)?
                 .label(if b + 1 == self.bands {
                     format!("band {b} (top, tracer)")
                 } else {
@@ -112,12 +111,12 @@ impl BedViews<'_> {
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
             .draw()
-            .map_err(|e| e.to_string())
+            .map_err(crate::Error::plot)
     }
 }
 
 /// Writes the front and side views of the bed to `path` (`.png` or `.svg`).
-pub fn bed_views(path: &Path, views: &BedViews<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+pub fn bed_views(path: &Path, views: &BedViews<'_>, size: (u32, u32)) -> crate::Result<()> {
     save(views, path, size)
 }
 

@@ -9,9 +9,7 @@ use plotters::prelude::*;
 use plotters::style::colors::colormaps::{ColorMap, ViridisRGB};
 
 use super::lines::draw_legend;
-use super::{
-    Figure, LABEL_FONT, PlotError, TICK_FONT, TITLE_FONT, contour_segments, save, tick_label,
-};
+use super::{Figure, LABEL_FONT, TICK_FONT, TITLE_FONT, contour_segments, save, tick_label};
 use crate::analysis::Grid;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
@@ -97,9 +95,11 @@ fn cell_edges(axis: &[f64]) -> Vec<(f64, f64)> {
 fn draw_panel<DB: DrawingBackend>(
     map: &ContourMap<'_>,
     area: &DrawingArea<DB, Shift>,
-) -> Result<(), String> {
+) -> crate::Result<()> {
     let g = map.grid;
-    let (zmin, zmax) = g.range().ok_or("the grid has no finite value")?;
+    let (zmin, zmax) = g
+        .range()
+        .ok_or_else(|| crate::Error::plot("the grid has no finite value"))?;
     let (zmin, zmax) = if zmax > zmin {
         (zmin, zmax)
     } else {
@@ -108,7 +108,7 @@ fn draw_panel<DB: DrawingBackend>(
     let area = area
         .margin(8, 0, 0, 0)
         .titled(map.title, ("sans-serif", TITLE_FONT))
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     let (w, _) = area.dim_in_pixel();
     let bar_width = 120.min(w / 3);
     let (main, bar) = area.split_horizontally(w - bar_width);
@@ -120,7 +120,7 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(50)
         .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     chart
         .configure_mesh()
         .disable_mesh()
@@ -131,7 +131,7 @@ fn draw_panel<DB: DrawingBackend>(
         .axis_desc_style(("sans-serif", LABEL_FONT))
         .label_style(("sans-serif", TICK_FONT))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     let (xe, ye) = (cell_edges(&g.x), cell_edges(&g.y));
     let nx = g.x.len();
     chart
@@ -145,14 +145,14 @@ fn draw_panel<DB: DrawingBackend>(
                     Rectangle::new([(xe[i].0, ye[j].0), (xe[i].1, ye[j].1)], c.filled())
                 }),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     if let Some(mask) = map.window {
         if mask.len() != g.z.len() {
-            return Err(format!(
+            return Err(crate::Error::plot(format!(
                 "window mask has {} cells, grid {}",
                 mask.len(),
                 g.z.len()
-            ));
+            )));
         }
         let s = chart
             .draw_series(mask.iter().enumerate().filter(|(_, m)| **m).map(|(k, _)| {
@@ -162,7 +162,7 @@ fn draw_panel<DB: DrawingBackend>(
                     WINDOW_PINK.mix(0.45).filled(),
                 )
             }))
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         if mask.iter().any(|m| *m) {
             s.label("favourable window").legend(|(x, y)| {
                 Rectangle::new(
@@ -181,7 +181,7 @@ fn draw_panel<DB: DrawingBackend>(
         for [a, b] in contour_segments(&indicator, 0.5) {
             chart
                 .draw_series(LineSeries::new([a, b], WINDOW_PINK.stroke_width(3)))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
         }
     }
     let levels = nice_levels(zmin, zmax, map.levels);
@@ -192,7 +192,7 @@ fn draw_panel<DB: DrawingBackend>(
         for [a, b] in &segs {
             let s = chart
                 .draw_series(LineSeries::new([*a, *b], BLACK.mix(0.8).stroke_width(1)))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
             if !labelled {
                 s.label("contour").legend(|(x, y)| {
                     PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(1))
@@ -211,7 +211,7 @@ fn draw_panel<DB: DrawingBackend>(
                     p,
                     ("sans-serif", TICK_FONT).into_font().color(&BLACK),
                 )))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
         }
     }
     if !map.design.is_empty() {
@@ -221,14 +221,14 @@ fn draw_panel<DB: DrawingBackend>(
                     .iter()
                     .map(|p| Circle::new(*p, 6, WHITE.filled())),
             )
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         chart
             .draw_series(
                 map.design
                     .iter()
                     .map(|p| Circle::new(*p, 4, BLACK.filled())),
             )
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("DEM scenario")
             .legend(|(x, y)| Circle::new((x + 10, y), 4, BLACK.filled()));
     }
@@ -240,14 +240,14 @@ fn draw_panel<DB: DrawingBackend>(
         .margin_left(4)
         .right_y_label_area_size(bar_width - 58)
         .build_cartesian_2d(0.0..1.0, zmin..zmax)
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_label_formatter(&|v| tick_label(*v, zmax - zmin))
         .label_style(("sans-serif", TICK_FONT))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(crate::Error::plot)?;
     let steps = 200;
     cb.draw_series((0..steps).map(|k| {
         let a = zmin + (zmax - zmin) * k as f64 / steps as f64;
@@ -255,7 +255,7 @@ fn draw_panel<DB: DrawingBackend>(
         let c = ViridisRGB.get_color_normalized(0.5 * (a + b), zmin, zmax);
         Rectangle::new([(0.0, a), (1.0, b)], c.filled())
     }))
-    .map_err(|e| e.to_string())?;
+    .map_err(crate::Error::plot)?;
     // The bar's label, reading bottom to top along its right edge (plotters would put an
     // axis description on the left, over the neighbouring panel).
     let (bw, bh) = bar.dim_in_pixel();
@@ -269,13 +269,13 @@ fn draw_panel<DB: DrawingBackend>(
         (bw as i32 - 14, (bh as i32 - 50) / 2),
         style,
     ))
-    .map_err(|e| e.to_string())?;
+    .map_err(crate::Error::plot)?;
     cb.draw_series(
         levels
             .iter()
             .map(|l| PathElement::new([(0.0, *l), (1.0, *l)], BLACK.mix(0.8).stroke_width(1))),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(crate::Error::plot)?;
     Ok(())
 }
 
@@ -283,7 +283,7 @@ fn draw_panel<DB: DrawingBackend>(
 struct Panels<'a>(&'a [ContourMap<'a>]);
 
 impl Figure for Panels<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         let areas = root.split_evenly((1, self.0.len()));
         for (map, area) in self.0.iter().zip(&areas) {
             draw_panel(map, area)?;
@@ -292,10 +292,10 @@ impl Figure for Panels<'_> {
     }
 }
 
-fn check(map: &ContourMap<'_>) -> Result<(), PlotError> {
+fn check(map: &ContourMap<'_>) -> crate::Result<()> {
     let g = map.grid;
     if g.x.len() < 2 || g.y.len() < 2 || g.z.len() != g.x.len() * g.y.len() {
-        return Err(PlotError::Data(format!(
+        return Err(crate::Error::PlotData(format!(
             "{}: grid of {} x {} nodes with {} values",
             map.title,
             g.x.len(),
@@ -307,18 +307,14 @@ fn check(map: &ContourMap<'_>) -> Result<(), PlotError> {
 }
 
 /// Writes one contour map to `path` (`.png` or `.svg`) of `size` pixels (e.g. 900 x 700).
-pub fn contour_map(path: &Path, map: &ContourMap<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+pub fn contour_map(path: &Path, map: &ContourMap<'_>, size: (u32, u32)) -> crate::Result<()> {
     contour_maps(path, std::slice::from_ref(map), size)
 }
 
 /// Writes the maps side by side in one figure (e.g. 1800 x 700 for mean and sd).
-pub fn contour_maps(
-    path: &Path,
-    maps: &[ContourMap<'_>],
-    size: (u32, u32),
-) -> Result<(), PlotError> {
+pub fn contour_maps(path: &Path, maps: &[ContourMap<'_>], size: (u32, u32)) -> crate::Result<()> {
     if maps.is_empty() {
-        return Err(PlotError::Data("no contour map to draw".into()));
+        return Err(crate::Error::PlotData("no contour map to draw".into()));
     }
     maps.iter().try_for_each(check)?;
     save(&Panels(maps), path, size)

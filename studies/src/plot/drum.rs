@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::lines::{Frame, draw_legend};
-use super::{Figure, PlotError, save};
+use super::{Figure, save};
 
 /// One line of a drum figure (mm).
 #[derive(Debug, Clone, Copy)]
@@ -91,7 +91,7 @@ impl DrumPlot<'_> {
 }
 
 impl Figure for DrumPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         // The plotting area's shape, from the same frame drawn into memory: the y range is
         // the x range scaled by its height over its width, so both axes have one scale.
         let (w, h) = root.dim_in_pixel();
@@ -112,7 +112,7 @@ impl Figure for DrumPlot<'_> {
         let grey = RGBColor(120, 120, 120);
         chart
             .draw_series(LineSeries::new(wall, grey.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label("drum wall")
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], grey.stroke_width(2)));
         for l in self.lines {
@@ -121,7 +121,7 @@ impl Figure for DrumPlot<'_> {
             let pts = l.x.iter().copied().zip(l.z.iter().copied());
             let drawn = chart
                 .draw_series(LineSeries::new(pts, style))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
             if !l.label.is_empty() {
                 drawn
                     .label(l.label)
@@ -133,14 +133,14 @@ impl Figure for DrumPlot<'_> {
 }
 
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels.
-pub fn drum_profiles(path: &Path, plot: &DrumPlot<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+pub fn drum_profiles(path: &Path, plot: &DrumPlot<'_>, size: (u32, u32)) -> crate::Result<()> {
     if plot.radius_mm.is_nan() || plot.radius_mm <= 0.0 {
-        return Err(PlotError::Data(
+        return Err(crate::Error::PlotData(
             "a drum figure needs a positive radius".into(),
         ));
     }
     if let Some(l) = plot.lines.iter().find(|l| l.x.len() != l.z.len()) {
-        return Err(PlotError::Data(format!(
+        return Err(crate::Error::PlotData(format!(
             "line `{}`: {} x against {} z values",
             l.label,
             l.x.len(),

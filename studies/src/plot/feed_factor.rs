@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::lines::{Frame, draw_legend, draw_lines};
-use super::{Figure, PlotError, Series, check_series, save};
+use super::{Figure, Series, check_series, save};
 
 /// What [`feed_factor`] draws: `x` fill level in %, `y` feed factor in g/rev.
 #[derive(Debug, Clone, Copy)]
@@ -20,7 +20,7 @@ pub struct FeedFactorPlot<'a> {
 }
 
 impl Figure for FeedFactorPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         let ((x0, x1), y) = Frame::ranges(self.series, 0.02, 0.1, 0.0)?;
         let frame = Frame {
             title: self.title,
@@ -37,11 +37,7 @@ impl Figure for FeedFactorPlot<'_> {
 }
 
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels (e.g. 900 x 600).
-pub fn feed_factor(
-    path: &Path,
-    plot: &FeedFactorPlot<'_>,
-    size: (u32, u32),
-) -> Result<(), PlotError> {
+pub fn feed_factor(path: &Path, plot: &FeedFactorPlot<'_>, size: (u32, u32)) -> crate::Result<()> {
     check_series(plot.series)?;
     save(plot, path, size)
 }

@@ -32,9 +32,11 @@ impl Frame<'_> {
         pad_x: f64,
         pad_y: f64,
         headroom: f64,
-    ) -> Result<Ranges, String> {
-        let x = bounds(series.iter().map(|s| s.x), pad_x).ok_or("no finite x value")?;
-        let (y0, y1) = bounds(series.iter().map(|s| s.y), pad_y).ok_or("no finite y value")?;
+    ) -> crate::Result<Ranges> {
+        let x = bounds(series.iter().map(|s| s.x), pad_x)
+            .ok_or_else(|| crate::Error::plot("no finite x value"))?;
+        let (y0, y1) = bounds(series.iter().map(|s| s.y), pad_y)
+            .ok_or_else(|| crate::Error::plot("no finite y value"))?;
         Ok((x, (y0, y1 + headroom * (y1 - y0))))
     }
 
@@ -42,7 +44,7 @@ impl Frame<'_> {
     pub fn draw<'a, DB: DrawingBackend>(
         &self,
         root: &'a DrawingArea<DB, Shift>,
-    ) -> Result<Chart<'a, DB>, String> {
+    ) -> crate::Result<Chart<'a, DB>> {
         let (x0, x1) = self.x;
         let (y0, y1) = self.y;
         let mut chart = ChartBuilder::on(root)
@@ -51,7 +53,7 @@ impl Frame<'_> {
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         let (xs, ys) = ((x1 - x0).abs(), (y1 - y0).abs());
         chart
             .configure_mesh()
@@ -63,7 +65,7 @@ impl Frame<'_> {
             .x_label_formatter(&|v| tick_label(*v, xs))
             .y_label_formatter(&|v| tick_label(*v, ys))
             .draw()
-            .map_err(|e| e.to_string())?;
+            .map_err(crate::Error::plot)?;
         Ok(chart)
     }
 }
@@ -73,19 +75,19 @@ pub(crate) fn draw_lines<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     series: &[Series<'_>],
     points: bool,
-) -> Result<(), String> {
+) -> crate::Result<()> {
     for (i, s) in series.iter().enumerate() {
         let colour = series_colour(i);
         let pts = s.x.iter().copied().zip(s.y.iter().copied());
         chart
             .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .map_err(crate::Error::plot)?
             .label(s.label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
         if points {
             chart
                 .draw_series(pts.map(|p| Circle::new(p, 3, colour.filled())))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
         }
     }
     Ok(())
@@ -95,7 +97,7 @@ pub(crate) fn draw_lines<'a, DB: DrawingBackend + 'a>(
 pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     position: SeriesLabelPosition,
-) -> Result<(), String> {
+) -> crate::Result<()> {
     chart
         .configure_series_labels()
         .position(position)
@@ -103,5 +105,5 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
         .border_style(BLACK.mix(0.4))
         .label_font(("sans-serif", TICK_FONT))
         .draw()
-        .map_err(|e| e.to_string())
+        .map_err(crate::Error::plot)
 }

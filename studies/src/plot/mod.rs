@@ -45,36 +45,6 @@ pub struct Series<'a> {
     pub y: &'a [f64],
 }
 
-/// Why a figure could not be written.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotError {
-    /// Creating, writing or renaming the file failed.
-    #[error("writing {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
-    /// plotters refused to draw (the message is its own).
-    #[error("drawing {path}: {message}")]
-    Draw {
-        /// The file.
-        path: PathBuf,
-        /// plotters' message.
-        message: String,
-    },
-    /// The data cannot be drawn (empty, mismatched lengths, no finite value).
-    #[error("{0}")]
-    Data(String),
-    /// The extension is neither png nor svg.
-    #[error("{path}: unknown figure format (expected .png or .svg)")]
-    Format {
-        /// The file.
-        path: PathBuf,
-    },
-}
-
 /// Registers the embedded font for every family plotters asks for; idempotent and cheap after
 /// the first call. Called by every plot function, so callers need not.
 pub fn register_fonts() {
@@ -93,7 +63,7 @@ pub fn register_fonts() {
 /// A figure that can draw itself on any plotters backend.
 pub(crate) trait Figure {
     /// Draws on `root` (already cleared to white).
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()>;
 }
 
 /// A unique temporary name next to `path`, keeping the extension (the PNG encoder picks the
@@ -109,21 +79,21 @@ fn temp_path(path: &Path, ext: &str) -> PathBuf {
 }
 
 /// Draws `figure` into `path` (`size` in pixels), atomically.
-pub(crate) fn save(figure: &impl Figure, path: &Path, size: (u32, u32)) -> Result<(), PlotError> {
+pub(crate) fn save(figure: &impl Figure, path: &Path, size: (u32, u32)) -> crate::Result<()> {
     register_fonts();
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     if ext != "png" && ext != "svg" {
-        return Err(PlotError::Format {
+        return Err(crate::Error::FigureFormat {
             path: path.to_path_buf(),
         });
     }
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|source| PlotError::Io {
+        std::fs::create_dir_all(dir).map_err(|source| crate::Error::Io {
             path: dir.to_path_buf(),
-            source,
+            message: source.to_string(),
         })?;
     }
     let tmp = temp_path(path, &ext);
@@ -133,14 +103,14 @@ pub(crate) fn save(figure: &impl Figure, path: &Path, size: (u32, u32)) -> Resul
         draw_on(SVGBackend::new(&tmp, size).into_drawing_area(), figure)
     };
     let result = drawn
-        .map_err(|message| PlotError::Draw {
+        .map_err(|e| crate::Error::Draw {
             path: path.to_path_buf(),
-            message,
+            message: e.to_string(),
         })
         .and_then(|()| {
-            std::fs::rename(&tmp, path).map_err(|source| PlotError::Io {
+            std::fs::rename(&tmp, path).map_err(|source| crate::Error::Io {
                 path: path.to_path_buf(),
-                source,
+                message: source.to_string(),
             })
         });
     if result.is_err() {
@@ -152,11 +122,11 @@ pub(crate) fn save(figure: &impl Figure, path: &Path, size: (u32, u32)) -> Resul
 fn draw_on<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     figure: &impl Figure,
-) -> Result<(), String> {
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
+) -> crate::Result<()> {
+    root.fill(&WHITE).map_err(crate::Error::plot)?;
     figure.draw(&root)?;
     // present() writes the file; dropping the area would too, but silently on error.
-    root.present().map_err(|e| e.to_string())
+    root.present().map_err(crate::Error::plot)
 }
 
 /// Smallest and largest finite value over all slices, widened when they coincide and padded
@@ -196,10 +166,10 @@ pub(crate) fn tick_label(v: f64, span: f64) -> String {
 }
 
 /// Checks that each series has as many `x` as `y` and at least one point.
-pub(crate) fn check_series(series: &[Series<'_>]) -> Result<(), PlotError> {
+pub(crate) fn check_series(series: &[Series<'_>]) -> crate::Result<()> {
     for s in series {
         if s.x.len() != s.y.len() {
-            return Err(PlotError::Data(format!(
+            return Err(crate::Error::PlotData(format!(
                 "series '{}': {} x values but {} y values",
                 s.label,
                 s.x.len(),
@@ -208,7 +178,7 @@ pub(crate) fn check_series(series: &[Series<'_>]) -> Result<(), PlotError> {
         }
     }
     if series.iter().all(|s| s.x.is_empty()) {
-        return Err(PlotError::Data(
+        return Err(crate::Error::PlotData(
             "nothing to plot: every series is empty".into(),
         ));
     }

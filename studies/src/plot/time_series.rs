@@ -8,7 +8,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::lines::{Frame, draw_legend, draw_lines};
-use super::{Figure, PlotError, Series, check_series, save};
+use super::{Figure, Series, check_series, save};
 
 /// What [`time_series`] draws.
 #[derive(Debug, Clone, Copy)]
@@ -26,7 +26,7 @@ pub struct TimeSeriesPlot<'a> {
 }
 
 impl Figure for TimeSeriesPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         let all: Vec<Series> = std::iter::once(self.flow).chain(self.overlay).collect();
         // Headroom for the legend, so it does not hide the signal.
         let (x, (y0, y1)) = Frame::ranges(&all, 0.0, 0.08, 0.25)?;
@@ -48,7 +48,7 @@ impl Figure for TimeSeriesPlot<'_> {
         for &t in self.markers.iter().filter(|t| (x.0..=x.1).contains(*t)) {
             let s = chart
                 .draw_series(LineSeries::new([(t, y0), (t, y1)], grey.stroke_width(1)))
-                .map_err(|e| e.to_string())?;
+                .map_err(crate::Error::plot)?;
             if first && !self.marker_label.is_empty() {
                 s.label(self.marker_label).legend(move |(x, y)| {
                     PathElement::new([(x + 10, y - 8), (x + 10, y + 8)], grey.stroke_width(1))
@@ -62,11 +62,7 @@ impl Figure for TimeSeriesPlot<'_> {
 }
 
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels (e.g. 1000 x 500).
-pub fn time_series(
-    path: &Path,
-    plot: &TimeSeriesPlot<'_>,
-    size: (u32, u32),
-) -> Result<(), PlotError> {
+pub fn time_series(path: &Path, plot: &TimeSeriesPlot<'_>, size: (u32, u32)) -> crate::Result<()> {
     let all: Vec<Series> = std::iter::once(plot.flow).chain(plot.overlay).collect();
     check_series(&all)?;
     save(plot, path, size)
@@ -128,7 +124,7 @@ mod tests {
         };
         assert!(matches!(
             time_series(&dir.join("a.png"), &plot, (400, 300)),
-            Err(PlotError::Data(_))
+            Err(crate::Error::PlotData(_))
         ));
         let ok = TimeSeriesPlot {
             flow: Series {
@@ -140,7 +136,7 @@ mod tests {
         };
         assert!(matches!(
             time_series(&dir.join("a.jpg"), &ok, (400, 300)),
-            Err(PlotError::Format { .. })
+            Err(crate::Error::FigureFormat { .. })
         ));
         // Refused before anything is written: the directory stays empty.
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);

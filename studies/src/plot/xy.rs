@@ -6,7 +6,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::lines::{Frame, draw_legend, draw_lines};
-use super::{Figure, PlotError, Series, check_series, save};
+use super::{Figure, Series, check_series, save};
 
 /// What [`xy_lines`] draws.
 #[derive(Debug, Clone, Copy)]
@@ -27,7 +27,7 @@ pub struct XyPlot<'a> {
 }
 
 impl Figure for XyPlot<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> crate::Result<()> {
         let (x, y) = Frame::ranges(self.series, 0.02, 0.08, 0.1)?;
         let frame = Frame {
             title: self.title,
@@ -44,7 +44,7 @@ impl Figure for XyPlot<'_> {
                     [(a, y.0), (b, y.1)],
                     grey.filled(),
                 )))
-                .map_err(|e| e.to_string())?
+                .map_err(crate::Error::plot)?
                 .label(label)
                 .legend(move |(px, py)| {
                     Rectangle::new([(px, py - 5), (px + 20, py + 5)], grey.filled())
@@ -56,7 +56,7 @@ impl Figure for XyPlot<'_> {
 }
 
 /// Writes the figure to `path` (`.png` or `.svg`) of `size` pixels (e.g. 900 x 600).
-pub fn xy_lines(path: &Path, plot: &XyPlot<'_>, size: (u32, u32)) -> Result<(), PlotError> {
+pub fn xy_lines(path: &Path, plot: &XyPlot<'_>, size: (u32, u32)) -> crate::Result<()> {
     check_series(plot.series)?;
     save(plot, path, size)
 }

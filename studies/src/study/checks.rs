@@ -6,19 +6,7 @@ use super::schema::{FileGeometry, GeometrySpec, Requirements};
 use crate::feeder::{Fidelity, ParticleShape, fidelity::PRESETS};
 use std::collections::BTreeMap;
 
-/// A study-file error, located in its file.
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("{file}:{line}:{column}: {message}")]
-pub struct StudyError {
-    /// File name.
-    pub file: String,
-    /// Line (1-based; 0 when not known).
-    pub line: usize,
-    /// Column (1-based).
-    pub column: usize,
-    /// What is wrong and what is allowed.
-    pub message: String,
-}
+pub use crate::error::Located;
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
@@ -94,22 +82,28 @@ pub type KeyTable = [(&'static str, f64, f64, &'static str)];
 
 impl Ctx<'_> {
     /// The text parsed into the schema type `T`, serde's errors located.
-    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> Result<T, StudyError> {
+    pub fn parse<T: serde::de::DeserializeOwned>(&self) -> crate::Result<T> {
         toml::from_str(self.text).map_err(|e| {
             let (line, column) = e.span().map_or((0, 0), |s| line_col(self.text, s.start));
-            StudyError {
+            Located {
                 file: self.file.to_string(),
                 line,
                 column,
                 message: improve(e.message()),
             }
+            .into()
         })
     }
 
     /// An error at `key` of `[table]` (its header when `key` is empty).
-    pub fn err(&self, table: &str, key: &str, message: String) -> StudyError {
+    pub fn err(&self, table: &str, key: &str, message: String) -> crate::Error {
+        self.at(table, key, message).into()
+    }
+
+    /// The place of `key` in `[table]` (its header when `key` is empty), with `message`.
+    pub fn at(&self, table: &str, key: &str, message: String) -> Located {
         let (line, column) = locate(self.text, table, key);
-        StudyError {
+        Located {
             file: self.file.to_string(),
             line,
             column,
@@ -126,7 +120,7 @@ impl Ctx<'_> {
         lo: f64,
         hi: f64,
         unit: &str,
-    ) -> Result<(), StudyError> {
+    ) -> crate::Result<()> {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
@@ -147,7 +141,7 @@ impl Ctx<'_> {
         v: &toml::Value,
         keys: &KeyTable,
         other: &'static str,
-    ) -> Result<f64, StudyError> {
+    ) -> crate::Result<f64> {
         let Some(&(_, lo, hi, unit)) = keys.iter().find(|e| e.0 == k) else {
             let hint = did_you_mean(k, keys.iter().map(|e| e.0).chain([other]));
             return Err(self.err(table, k, format!("unknown key `{k}` in [{table}]{hint}")));
@@ -193,10 +187,7 @@ pub const FIDELITY_KEYS: &KeyTable = &[
 ];
 
 /// The fidelity of `[fidelity]`: its preset with the other keys applied.
-pub(crate) fn fidelity(
-    ctx: &Ctx,
-    over: &BTreeMap<String, toml::Value>,
-) -> Result<Fidelity, StudyError> {
+pub(crate) fn fidelity(ctx: &Ctx, over: &BTreeMap<String, toml::Value>) -> crate::Result<Fidelity> {
     let mut f = preset_of(ctx, over)?;
     apply_fidelity(ctx, &mut f, over)?;
     Ok(f)
@@ -206,7 +197,7 @@ fn apply_fidelity(
     ctx: &Ctx,
     f: &mut Fidelity,
     over: &BTreeMap<String, toml::Value>,
-) -> Result<(), StudyError> {
+) -> crate::Result<()> {
     for (k, v) in over {
         if k == "preset" {
             continue;
@@ -261,7 +252,7 @@ pub(crate) fn unknown_preset(name: &str) -> String {
     )
 }
 
-fn preset_of(ctx: &Ctx, over: &BTreeMap<String, toml::Value>) -> Result<Fidelity, StudyError> {
+fn preset_of(ctx: &Ctx, over: &BTreeMap<String, toml::Value>) -> crate::Result<Fidelity> {
     let name = match over.get("preset") {
         None => "quick".to_string(),
         Some(toml::Value::String(s)) => s.clone(),
@@ -277,7 +268,7 @@ fn preset_of(ctx: &Ctx, over: &BTreeMap<String, toml::Value>) -> Result<Fidelity
 }
 
 /// `[requirements]`: a non-empty flow window and a non-negative deviation.
-pub(crate) fn requirements(ctx: &Ctx, r: &Requirements) -> Result<(), StudyError> {
+pub(crate) fn requirements(ctx: &Ctx, r: &Requirements) -> crate::Result<()> {
     let t = "requirements";
     ctx.range(t, "flow_min_kg_h", r.flow_min_kg_h, 0.0, 1.0e4, "kg/h")?;
     ctx.range(
@@ -292,7 +283,7 @@ pub(crate) fn requirements(ctx: &Ctx, r: &Requirements) -> Result<(), StudyError
 }
 
 /// `[geometry]` as a machine that builds: a known name, screws kind and dimension overrides.
-pub(crate) fn geometry(ctx: &Ctx, g: &FileGeometry) -> Result<GeometrySpec, StudyError> {
+pub(crate) fn geometry(ctx: &Ctx, g: &FileGeometry) -> crate::Result<GeometrySpec> {
     let analytic_screws = match g.screws.as_str() {
         "mesh" => false,
         "analytic" => true,
@@ -312,7 +303,7 @@ pub(crate) fn geometry(ctx: &Ctx, g: &FileGeometry) -> Result<GeometrySpec, Stud
     };
     crate::machines::check(&spec).map_err(|e| {
         let key = match &e {
-            crate::machines::MachineError::Geometry { key: Some(k), .. } => k.clone(),
+            crate::Error::Geometry { key: Some(k), .. } => k.clone(),
             _ => "name".to_string(),
         };
         let table = if key == "name" {

@@ -3,7 +3,7 @@
 //! surface energy following the particles' unless given, and a plugin law built once so that
 //! its errors are the file's.
 
-use super::checks::{Ctx, KeyTable, StudyError, did_you_mean};
+use super::checks::{Ctx, KeyTable, did_you_mean};
 use super::schema::Point;
 use crate::feeder::{Fidelity, Powder};
 use std::collections::BTreeMap;
@@ -34,7 +34,7 @@ pub(crate) fn resolve(
     ctx: &Ctx,
     points: &[Point],
     tables: &BTreeMap<String, BTreeMap<String, toml::Value>>,
-) -> Result<BTreeMap<String, Powder>, StudyError> {
+) -> crate::Result<BTreeMap<String, Powder>> {
     let mut materials = BTreeMap::new();
     for p in points {
         if !materials.contains_key(&p.material) {
@@ -62,7 +62,7 @@ pub(crate) fn material(
     ctx: &Ctx,
     name: &str,
     keys: Option<&BTreeMap<String, toml::Value>>,
-) -> Result<Powder, StudyError> {
+) -> crate::Result<Powder> {
     let table = format!("materials.{name}");
     let base = BUILTIN_MATERIALS
         .iter()
@@ -90,7 +90,7 @@ pub(crate) fn apply(
     table: &str,
     p: &mut Powder,
     keys: &BTreeMap<String, toml::Value>,
-) -> Result<(), StudyError> {
+) -> crate::Result<()> {
     let mut wall_gamma_set = false;
     for (k, v) in keys {
         if k == "law" {
@@ -131,7 +131,7 @@ pub(crate) fn apply(
 }
 
 /// The `law` key of `[table]`: a built-in law, a plugin, or either with effects.
-fn law_name(ctx: &Ctx, table: &str, v: &toml::Value) -> Result<String, StudyError> {
+fn law_name(ctx: &Ctx, table: &str, v: &toml::Value) -> crate::Result<String> {
     let toml::Value::String(s) = v else {
         return Err(ctx.err(table, "law", format!("[{table}] law must be a string")));
     };

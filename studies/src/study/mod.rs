@@ -7,7 +7,7 @@ pub mod checks;
 pub mod materials;
 pub mod schema;
 
-pub use checks::{FIDELITY_KEYS, StudyError};
+pub use checks::{FIDELITY_KEYS, Located};
 pub use materials::{BUILTIN_MATERIALS, MATERIAL_KEYS};
 pub use schema::{GeometrySpec, Outputs, Point, Requirements};
 
@@ -48,17 +48,20 @@ pub struct Study {
 }
 
 /// Loads and checks the study file at `path`.
-pub fn load_study(path: &Path) -> Result<Study, StudyError> {
+pub fn load_study(path: &Path) -> crate::Result<Study> {
     parse_study(&read_study_file(path)?, &path.display().to_string())
 }
 
 /// The text of the study file at `path`, or why it cannot be read.
-pub fn read_study_file(path: &Path) -> Result<String, StudyError> {
-    std::fs::read_to_string(path).map_err(|e| StudyError {
-        file: path.display().to_string(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the study file: {e}"),
+pub fn read_study_file(path: &Path) -> crate::Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        Located {
+            file: path.display().to_string(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read the study file: {e}"),
+        }
+        .into()
     })
 }
 
@@ -69,7 +72,7 @@ pub fn default_study() -> Study {
 
 /// Parses and checks study text; `file` names it in errors. The checks run in the file's
 /// order of dependence, so the first error reported is the first a reader would fix.
-pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
+pub fn parse_study(text: &str, file: &str) -> crate::Result<Study> {
     let ctx = Ctx { text, file };
     // 1. The schema: tables, keys and types.
     let raw: FileStudy = ctx.parse()?;
@@ -107,7 +110,7 @@ pub fn parse_study(text: &str, file: &str) -> Result<Study, StudyError> {
 
 /// The points of `[design]`: every combination of a full-factorial design (materials, then
 /// fill levels, screw speeds and ratios), or the explicit points; each checked in range.
-fn design_points(ctx: &Ctx, d: &FileDesign) -> Result<Vec<Point>, StudyError> {
+fn design_points(ctx: &Ctx, d: &FileDesign) -> crate::Result<Vec<Point>> {
     let points = match d.kind.as_str() {
         "full-factorial" => full_factorial(ctx, d)?,
         "points" => {
@@ -147,7 +150,7 @@ fn design_points(ctx: &Ctx, d: &FileDesign) -> Result<Vec<Point>, StudyError> {
     Ok(points)
 }
 
-fn full_factorial(ctx: &Ctx, d: &FileDesign) -> Result<Vec<Point>, StudyError> {
+fn full_factorial(ctx: &Ctx, d: &FileDesign) -> crate::Result<Vec<Point>> {
     for (k, v) in [
         ("screw_rpm", d.screw_rpm.len()),
         ("ratio", d.ratio.len()),
@@ -188,8 +191,8 @@ fn full_factorial(ctx: &Ctx, d: &FileDesign) -> Result<Vec<Point>, StudyError> {
 impl Study {
     /// Switches to preset `name` (the `--fidelity` option); the file's other fidelity keys are
     /// dropped, because they were chosen for the file's own preset.
-    pub fn with_fidelity(mut self, name: &str) -> Result<Self, StudyError> {
-        self.fidelity = Fidelity::preset(name).ok_or_else(|| StudyError {
+    pub fn with_fidelity(mut self, name: &str) -> crate::Result<Self> {
+        self.fidelity = Fidelity::preset(name).ok_or_else(|| Located {
             file: "--fidelity".into(),
             line: 0,
             column: 0,
@@ -383,15 +386,27 @@ feed_s = 0.5
         assert_eq!(sc[1].name, "s243_r10_mine_rep0");
         assert_eq!(sc[1].fidelity.fill_pct, s.fidelity.fill_pct);
         let bad = text.replace("fill_pct = 3", "fill_pct = 300");
-        let e = parse_study(&bad, "pts.toml").unwrap_err();
+        let e = parse_study(&bad, "pts.toml")
+            .unwrap_err()
+            .located()
+            .cloned()
+            .unwrap();
         assert!(e.message.contains("fill_pct = 300 is out of range"), "{e}");
         let mixed = text.replace("kind = \"points\"", "kind = \"points\"\nfill_pct = [1]");
-        let e = parse_study(&mixed, "pts.toml").unwrap_err();
+        let e = parse_study(&mixed, "pts.toml")
+            .unwrap_err()
+            .located()
+            .cloned()
+            .unwrap();
         assert!(e.message.contains("give fill_pct in each point"), "{e}");
     }
 
-    fn err(text: &str) -> StudyError {
-        parse_study(text, "bad.toml").unwrap_err()
+    fn err(text: &str) -> Located {
+        parse_study(text, "bad.toml")
+            .unwrap_err()
+            .located()
+            .cloned()
+            .unwrap()
     }
 
     #[test]

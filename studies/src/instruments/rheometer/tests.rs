@@ -6,7 +6,7 @@ use crate::feeder::{Fidelity, Powder};
 
 /// The test of the `[rheometer]` table of study-file text `text` (named `file` in errors), as
 /// [`parse`] checks it.
-fn from_study_text(text: &str, file: &str) -> Result<RheometerTest, StudyError> {
+fn from_study_text(text: &str, file: &str) -> crate::Result<RheometerTest> {
     let ctx = Ctx { text, file };
     let doc: toml::Table = ctx.parse()?;
     match doc.get("rheometer") {
@@ -59,7 +59,7 @@ fn the_solid_fraction_of_a_layered_bed_is_its_volume_over_its_height() {
     assert_eq!(solid_fraction(&[], v, r), 0.0);
 }
 
-fn parse_text(text: &str) -> Result<RheometerTest, StudyError> {
+fn parse_text(text: &str) -> crate::Result<RheometerTest> {
     from_study_text(text, "study.toml")
 }
 
@@ -73,24 +73,48 @@ fn the_rheometer_table_is_checked_key_by_key() {
     assert!(t.conditioning);
     assert_eq!(t.helix_angle_deg, -5.0);
     assert_eq!(t.tip_speed_mm_s, 100.0);
-    let e = parse_text("[rheometer]\nbed_height_mm = 20\n  helix_angle_deg = 5\n").unwrap_err();
+    let e = parse_text("[rheometer]\nbed_height_mm = 20\n  helix_angle_deg = 5\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!((e.line, e.column), (3, 3), "{e}");
     assert!(
         e.message
             .contains("helix_angle_deg = 5 is out of range (allowed: -30 to -1 deg)")
     );
-    let e = parse_text("[rheometer]\nbed_heigth_mm = 20\n").unwrap_err();
+    let e = parse_text("[rheometer]\nbed_heigth_mm = 20\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert!(e.message.contains("did you mean `bed_height_mm`"), "{e}");
-    let e = parse_text("[rheometer]\nvessel_diameter_mm = 30\n").unwrap_err();
+    let e = parse_text("[rheometer]\nvessel_diameter_mm = 30\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert!(e.message.contains("allowed: 25 or 50 mm"), "{e}");
-    let e = parse_text("[rheometer]\nconditioning = 1\n").unwrap_err();
+    let e = parse_text("[rheometer]\nconditioning = 1\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert!(
         e.message.contains("conditioning must be true or false"),
         "{e}"
     );
-    let e = parse_text("[rheometer]\nbed_height_mm = 10\nend_height_mm = 12\n").unwrap_err();
+    let e = parse_text("[rheometer]\nbed_height_mm = 10\nend_height_mm = 12\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert_eq!(e.line, 3, "{e}");
-    let e = parse_text("[drum]\nspeed_rpm = 10\n").unwrap_err();
+    let e = parse_text("[drum]\nspeed_rpm = 10\n")
+        .unwrap_err()
+        .located()
+        .cloned()
+        .unwrap();
     assert!(e.message.contains("no [rheometer] table"), "{e}");
 }
 
