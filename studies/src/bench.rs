@@ -459,13 +459,13 @@ pub fn feeder(
     steps: u64,
     analytic: bool,
     log: &mut dyn FnMut(&str),
-) -> anyhow::Result<BenchResult> {
+) -> crate::Result<BenchResult> {
     let study = crate::study::parse_study(FEEDER_STUDY, "<feeder bench>")?;
     let s = study
         .scenarios(threads.max(1))
         .into_iter()
         .next()
-        .ok_or_else(|| anyhow::anyhow!("the feeder bench study has no scenario"))?;
+        .ok_or_else(|| crate::Error::Conditions("the feeder bench study has no scenario".into()))?;
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
     let path = feeder_cache_path();
     let mut sim = crate::feeder::simulation(&s, &asm)?;
@@ -509,7 +509,9 @@ pub fn feeder(
             if let feedtwin_geometry::Role::Screw { .. } = part.role {
                 let h = (0..sim.bodies().len())
                     .find(|&i| sim.bodies()[i].name == part.name)
-                    .ok_or_else(|| anyhow::anyhow!("no body `{}` to replace", part.name))?;
+                    .ok_or_else(|| {
+                        crate::Error::Conditions(format!("no body `{}` to replace", part.name))
+                    })?;
                 sim.body_mut(feedtwin_core::walls::BodyHandle(h as u16))
                     .shape = part.shape.clone();
             }

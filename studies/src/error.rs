@@ -45,7 +45,8 @@ pub enum Error {
         /// What failed.
         message: String,
     },
-    /// The material or the conditions of an instrument run cannot make a run (what and why).
+    /// A run cannot be made from its inputs (the material, the conditions, the machine): what
+    /// and why.
     #[error("{0}")]
     Conditions(String),
     /// The engine refused an instrument's set-up or a step.

@@ -31,7 +31,7 @@ pub fn read(file: &Path) -> Vec<Entry> {
 
 /// Appends a compare, or replaces the entry of the same label (a repeated compare of the same
 /// results is the same iteration), and writes the history atomically.
-pub fn record(file: &Path, label: &str, overall_error: f64) -> anyhow::Result<Vec<Entry>> {
+pub fn record(file: &Path, label: &str, overall_error: f64) -> crate::Result<Vec<Entry>> {
     let mut h = read(file);
     match h.iter_mut().find(|e| e.label == label) {
         Some(e) => e.overall_error = overall_error,
@@ -41,7 +41,9 @@ pub fn record(file: &Path, label: &str, overall_error: f64) -> anyhow::Result<Ve
             overall_error,
         }),
     }
-    feedtwin_core::io::atomic::write_atomic(file, serde_json::to_string_pretty(&h)?.as_bytes())?;
+    let text = serde_json::to_string_pretty(&h).map_err(|e| crate::Error::io(file, e))?;
+    feedtwin_core::io::atomic::write_atomic(file, text.as_bytes())
+        .map_err(|e| crate::Error::io(file, e))?;
     Ok(h)
 }
 
@@ -81,7 +83,7 @@ pub fn table(h: &[Entry]) -> String {
 }
 
 /// The history as a PNG line plot.
-pub fn plot(h: &[Entry], png: &Path) -> anyhow::Result<()> {
+pub fn plot(h: &[Entry], png: &Path) -> crate::Result<()> {
     let x: Vec<f64> = h.iter().map(|e| e.iteration as f64).collect();
     let y: Vec<f64> = h.iter().map(|e| e.overall_error).collect();
     let series = [crate::plot::Series {

@@ -61,8 +61,8 @@ fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
     ]
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow::anyhow!("{}: {e}", path.display())
+fn io(path: &Path, e: impl std::fmt::Display) -> crate::Error {
+    crate::Error::io(path, e)
 }
 
 /// Writes `summary.csv` and `report.md` for the finished scenarios (`None` = not finished);
@@ -71,7 +71,7 @@ pub fn write_study(
     study: &Study,
     out: &Path,
     results: &[Option<SummaryFile>],
-) -> anyhow::Result<Vec<String>> {
+) -> crate::Result<Vec<String>> {
     let mut csv = String::from("scenario,material,screw_rpm,ratio,fill_pct,seed");
     for c in COLUMNS {
         csv.push(',');
@@ -151,7 +151,7 @@ pub fn write_study(
                     outputs.push(out.join(&png).display().to_string());
                 }
                 let p = out.join(files::analysis_json(&label));
-                let json = serde_json::to_string_pretty(&a.json(&label))?;
+                let json = serde_json::to_string_pretty(&a.json(&label)).map_err(|e| io(&p, e))?;
                 feedtwin_core::io::atomic::write_atomic(&p, json.as_bytes())
                     .map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
@@ -283,7 +283,7 @@ impl MaterialAnalysis {
     }
 
     /// Mean and sd contour maps side by side, the window shaded, the design points marked.
-    fn plot(&self, material: &str, path: &Path) -> anyhow::Result<()> {
+    fn plot(&self, material: &str, path: &Path) -> crate::Result<()> {
         let design: Vec<(f64, f64)> = self.points.iter().map(|p| (p.0, p.1)).collect();
         let t_mean = format!("{material}: mean mass flow");
         let t_sd = format!("{material}: sd of mass flow");

@@ -1,5 +1,5 @@
-//! Observables against observables: the signed relative error of each with its uncertainty,
-//! and the error types of a comparison and of one condition.
+//! Observables against observables: the misfit of each (its signed relative error with its
+//! uncertainty) and the records of a comparison and of one condition.
 
 use super::Observables;
 use crate::measurements::Conditions;
@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// One compared observable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ObservableError {
+pub struct ObservableMisfit {
     /// Observable name (`mean_flow`, `sd_flow`, `feed_factor@fill`, `blade_amplitude`,
     /// `tracer_mean`).
     pub observable: String,
@@ -44,7 +44,7 @@ pub struct ConditionComparison {
     /// Model observables.
     pub model: Observables,
     /// Errors per observable.
-    pub errors: Vec<ObservableError>,
+    pub errors: Vec<ObservableMisfit>,
     /// Where the model fails here, in words.
     pub where_it_fails: Vec<String>,
     /// This condition's errors combined as `overall_error` combines all ([`weighted_rms`]).
@@ -98,7 +98,7 @@ fn obs_err(
     reference: f64,
     (u_meas, u_model): (f64, f64),
     floor: f64,
-) -> Option<ObservableError> {
+) -> Option<ObservableMisfit> {
     if !(measured.is_finite() && model.is_finite() && reference.abs() > 0.0) {
         return None;
     }
@@ -108,7 +108,7 @@ fn obs_err(
     // it, and a fitted strength one ulp off names a new run, which a chaotic bed makes differ.
     let u_abs = (u_meas * u_meas + u_model * u_model).sqrt();
     let uncertainty = (rel(u_abs).powi(2) + floor * floor).sqrt();
-    Some(ObservableError {
+    Some(ObservableMisfit {
         observable,
         measured,
         model,
@@ -121,7 +121,7 @@ fn obs_err(
 }
 
 /// Compares observables; `floor` is the model-scatter floor.
-pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<ObservableError> {
+pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<ObservableMisfit> {
     let q = meas.mean_flow_kg_h;
     let mut out = Vec::new();
     out.extend(obs_err(
@@ -179,11 +179,11 @@ pub fn errors(meas: &Observables, model: &Observables, floor: f64) -> Vec<Observ
 }
 
 /// Root mean square of the errors, each weighted by 1/u² of its measured uncertainty
-/// ([`ObservableError::measured_uncertainty`]): sqrt(Σ wᵢeᵢ² / Σ wᵢ). An observable the
+/// ([`ObservableMisfit::measured_uncertainty`]): sqrt(Σ wᵢeᵢ² / Σ wᵢ). An observable the
 /// measurement pins down counts more than one its noise leaves loose, as in the χ² the diagnosis
 /// fits; the weights come from the measured data alone, so a model cannot lower its error by
 /// being noisier, and the errors of successive iterations against one measured set compare.
-pub fn weighted_rms<'a>(errs: impl Iterator<Item = &'a ObservableError>) -> f64 {
+pub fn weighted_rms<'a>(errs: impl Iterator<Item = &'a ObservableMisfit>) -> f64 {
     let (mut s, mut w) = (0.0, 0.0);
     for e in errs {
         let wi = 1.0 / e.measured_uncertainty.max(1e-9).powi(2);
@@ -226,9 +226,9 @@ mod tests {
         });
         assert!((weighted_rms(e.iter()) - (num / den).sqrt()).abs() < 1e-12);
         // Two errors 0.1 ± 0.01 and 0.5 ± 0.1: sqrt((100 + 25) / 10100) = 0.11125.
-        let two: Vec<ObservableError> = [(0.1, 0.01), (0.5, 0.1)]
+        let two: Vec<ObservableMisfit> = [(0.1, 0.01), (0.5, 0.1)]
             .iter()
-            .map(|&(error, u)| ObservableError {
+            .map(|&(error, u)| ObservableMisfit {
                 observable: "o".into(),
                 measured: 1.0,
                 model: 1.0 + error,

@@ -1,14 +1,14 @@
 //! "Where it fails" in words: the significant errors of a condition named by the feature
 //! they show (an offset, a trend with fill, a cyclic part, variability, tracer response).
 
-use super::{ObservableError, Observables};
+use super::{ObservableMisfit, Observables};
 
 /// "Where it fails" in words, for one condition: the significant errors by feature.
 pub fn where_it_fails(
     name: &str,
     meas: &Observables,
     model: &Observables,
-    errs: &[ObservableError],
+    errs: &[ObservableMisfit],
 ) -> Vec<String> {
     let mut out: Vec<(f64, String)> = Vec::new();
     let get = |n: &str| errs.iter().find(|e| e.observable == n);
@@ -21,7 +21,7 @@ pub fn where_it_fails(
             e.measured
         )));
     }
-    let ff: Vec<&ObservableError> = errs
+    let ff: Vec<&ObservableMisfit> = errs
         .iter()
         .filter(|e| e.observable.starts_with("feed_factor@"))
         .collect();
@@ -104,10 +104,10 @@ mod tests {
     fn a_trend_with_fill_is_named_only_beyond_the_segments_uncertainty() {
         let opts = CompareOptions::default();
         let obs = observables(&record(36.0, 0.0), &cond(), 0.0, &opts);
-        let seg = |errs: [f64; 3], u: f64| -> Vec<ObservableError> {
+        let seg = |errs: [f64; 3], u: f64| -> Vec<ObservableMisfit> {
             errs.iter()
                 .zip(["0.57%", "0.55%", "0.53%"])
-                .map(|(&error, fill)| ObservableError {
+                .map(|(&error, fill)| ObservableMisfit {
                     observable: format!("feed_factor@{fill}"),
                     measured: 1.0,
                     model: 1.0 + error,
@@ -119,7 +119,7 @@ mod tests {
                 })
                 .collect()
         };
-        let trend = |e: &[ObservableError]| {
+        let trend = |e: &[ObservableMisfit]| {
             where_it_fails("a", &obs, &obs, e)
                 .iter()
                 .any(|w| w.contains("trend with fill"))

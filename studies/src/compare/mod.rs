@@ -23,7 +23,7 @@ mod series;
 #[cfg(test)]
 mod tests_support;
 
-pub use errors::{Comparison, ConditionComparison, ObservableError, errors, weighted_rms};
+pub use errors::{Comparison, ConditionComparison, ObservableMisfit, errors, weighted_rms};
 pub use failures::where_it_fails;
 pub use observables::{
     CompareOptions, FILL_SEGMENTS, MODEL_SCATTER, Observables, observables, windowed_flow,
@@ -94,7 +94,7 @@ pub fn compare(
             where_it_fails: words,
         });
     }
-    let all: Vec<&ObservableError> = conditions.iter().flat_map(|c| c.errors.iter()).collect();
+    let all: Vec<&ObservableMisfit> = conditions.iter().flat_map(|c| c.errors.iter()).collect();
     let mut words: Vec<String> = conditions
         .iter()
         .flat_map(|c| c.where_it_fails.clone())
@@ -129,16 +129,9 @@ pub fn compare_and_record(
     cmp.measured_dir = measured_dir.display().to_string();
     let mut files = write_outputs(&cmp, &m, out)?;
     let history = crate::history::path(measured_dir);
-    let h = crate::history::record(&history, &results.display().to_string(), cmp.overall_error)
-        .map_err(|e| crate::Error::Io {
-            path: history,
-            message: e.to_string(),
-        })?;
+    let h = crate::history::record(&history, &results.display().to_string(), cmp.overall_error)?;
     let png = measured_dir.join("history.png");
-    crate::history::plot(&h, &png).map_err(|e| crate::Error::Io {
-        path: png.clone(),
-        message: e.to_string(),
-    })?;
+    crate::history::plot(&h, &png)?;
     files.push(png);
     Ok((cmp, h, files))
 }

@@ -1,7 +1,7 @@
 //! Attribution and verdict on made-up error vectors.
 
 use super::*;
-use crate::compare::{ConditionComparison, ObservableError, Observables};
+use crate::compare::{ConditionComparison, ObservableMisfit, Observables};
 use crate::effects::Effect;
 
 fn obs() -> Observables {
@@ -26,7 +26,7 @@ fn cmp(errors: &[f64]) -> Comparison {
     let errs = errors
         .iter()
         .enumerate()
-        .map(|(k, &e)| ObservableError {
+        .map(|(k, &e)| ObservableMisfit {
             observable: format!("o{k}"),
             measured: 1.0,
             model: 1.0 + e,

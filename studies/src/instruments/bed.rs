@@ -235,7 +235,7 @@ pub fn generate(
     n: usize,
     radius: f64,
     seed: u64,
-) -> Result<Vec<BedSphere>, String> {
+) -> crate::Result<Vec<BedSphere>> {
     let mut rng = SplitMix64::new(seed);
     let c = 1.05 * radius;
     let (hx, hy) = vessel.half_extent();
@@ -247,12 +247,12 @@ pub fn generate(
             let mut z = c + 0.1 * radius;
             while out.len() < n {
                 if z > vessel.height() - c {
-                    return Err(format!(
+                    return Err(crate::Error::Conditions(format!(
                         "the loose lattice of {n} spheres does not fit in the vessel ({} placed \
                          below its top at {:.1} mm); raise its height or lower fill_height_mm",
                         out.len(),
                         vessel.height() * 1e3
-                    ));
+                    )));
                 }
                 let mut layer = Vec::new();
                 for i in -nx..=nx {
@@ -301,12 +301,12 @@ pub fn generate(
             while out.len() < n {
                 tries += 1;
                 if tries > 500 * n.max(1) {
-                    return Err(format!(
+                    return Err(crate::Error::Conditions(format!(
                         "random placement found room for {} of {n} spheres below {:.1} mm; \
                          raise the vessel's height or use placement = \"lattice\"",
                         out.len(),
                         z_max * 1e3
-                    ));
+                    )));
                 }
                 let p = [rng.range(-hx, hx), rng.range(-hy, hy), rng.range(c, z_max)];
                 if !vessel.inside(p, c) {
@@ -396,7 +396,7 @@ mod tests {
             assert_ne!(a, generate(&v, placement, n, r, 8).unwrap());
         }
         let e = generate(&v, Placement::Lattice, 100 * n, r, 1).unwrap_err();
-        assert!(e.contains("does not fit"), "{e}");
+        assert!(e.to_string().contains("does not fit"), "{e}");
     }
 
     #[test]

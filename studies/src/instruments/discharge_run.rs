@@ -57,7 +57,7 @@ impl DischargeTest {
                         f.max_particles
                     )));
                 }
-                bed::generate(&vessel, *placement, n, r, s.seed).map_err(setup)?
+                bed::generate(&vessel, *placement, n, r, s.seed)?
             }
         };
         if spheres.len() > f.max_particles {

@@ -141,13 +141,6 @@ fn chord(line: &Line, r: f64) -> Option<(Vec<f64>, Vec<f64>)> {
     })
 }
 
-fn plot_error(path: &Path, e: crate::Error) -> crate::Error {
-    crate::Error::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
 /// What a speed's label says of its surface: the flowing angle, or why there is none.
 fn surface_label(sum: &SpeedSummary) -> String {
     if sum.regime.surface_valid() {
@@ -214,7 +207,7 @@ fn speed_figure(
         radius_mm: r * 1e3,
         lines: &lines,
     };
-    drum_profiles(path, &plot, (900, 860)).map_err(|e| plot_error(path, e))
+    drum_profiles(path, &plot, (900, 860))
 }
 
 /// Every speed's last interface and, where the regime has one, its mean fitted line (thin),
@@ -259,5 +252,5 @@ fn speeds_figure(
         radius_mm: r * 1e3,
         lines: &lines,
     };
-    drum_profiles(path, &plot, (900, 860)).map_err(|e| plot_error(path, e))
+    drum_profiles(path, &plot, (900, 860))
 }
