@@ -1,5 +1,6 @@
-//! The simulation: its state, what may be added to it, and [`Simulation::step`], the numbered
-//! list of stages each step runs; set-up is [`builder::SimulationBuilder`].
+//! The simulation: its state, its bodies and sinks, and [`Simulation::step`], the numbered
+//! list of stages each step runs; set-up is [`builder::SimulationBuilder`], and inserting,
+//! removing and re-tagging particles is in `population`.
 
 use crate::clumps::{ClumpSet, ClumpTemplate, MassProperties};
 use crate::contacts::walls::WallList;

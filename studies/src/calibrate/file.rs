@@ -1,5 +1,6 @@
-//! The calibration file (`studies/CALIBRATE.md`) and measured-target CSVs: parsed and checked
-//! in full before any run, every error located by file, line and column as in study files.
+//! The calibration file (`studies/CALIBRATE.md`): parsed and checked in full before any run,
+//! its measured-target CSVs read through [`super::measured`], every error located by file, line
+//! and column as in study files.
 
 use super::measured::read_measured;
 use super::{Calibration, Parameter, Reference, Target, Test};

@@ -4,6 +4,7 @@
 use super::*;
 use crate::study::checks::did_you_mean;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The mock bulk test. Its cohesion enters through the Bond-number-invariant surface energy
 /// γ · cohesion_scale / (d / 1 mm)² (equal to γ under the default rule k = 2), so a reference

@@ -1,0 +1,189 @@
+//! The instrument runs of a calibration: each run's record keyed by what made it (the
+//! instrument's table, the material, the particles, the seed and the engine), so a finished
+//! run is reused and an interrupted calibration resumes; the runs go in parallel within a
+//! thread budget, and their observables are read back from the records in task order, so a
+//! fresh and a resumed calibration agree exactly.
+
+use crate::instruments::{Instrument, Observables, Specimen};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// One instrument run to do.
+pub(super) struct Task<'a> {
+    /// The run's directory.
+    pub dir: PathBuf,
+    /// The instrument at its conditions.
+    pub instrument: &'a dyn Instrument,
+    /// The instrument's table as TOML, part of the run record's key.
+    pub conditions: &'a str,
+    /// The material, particles and seed.
+    pub specimen: Specimen,
+}
+
+/// The record of a run: what made it and its observables.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Record {
+    key: String,
+    observables: Observables,
+}
+
+fn record_key(conditions: &str, s: &Specimen) -> String {
+    // The material's name (the calibration's) does not change a run: calibrations that share
+    // a design at the same conditions share its runs.
+    let mut powder = s.powder.clone();
+    powder.name.clear();
+    serde_json::json!({
+        "instrument": conditions,
+        "powder": powder,
+        "particles": s.particles,
+        "seed": s.seed,
+        "engine": crate::results::engine_key(),
+    })
+    .to_string()
+}
+
+/// The stored observables of a run at `dir` if they were made by this test and specimen.
+fn stored(dir: &Path, key: &str) -> Option<Observables> {
+    let text = std::fs::read_to_string(dir.join("observables.json")).ok()?;
+    let r: Record = serde_json::from_str(&text).ok()?;
+    (r.key == key).then_some(r.observables)
+}
+
+/// Progress lines of a calibration (one per finished run, and a run's own progress at most
+/// every 10 s).
+pub type Log<'a> = dyn Fn(&str) + Sync + 'a;
+
+/// Runs `tasks` (skipping finished ones) on `jobs` threads; returns their observables in
+/// task order, read back from their records so a fresh and a resumed run agree exactly.
+pub(super) fn execute(
+    tasks: &[Task<'_>],
+    jobs: usize,
+    what: &str,
+    log: &Log<'_>,
+) -> crate::Result<Vec<Observables>> {
+    let jobs = if jobs == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        jobs
+    };
+    let keys: Vec<String> = tasks
+        .iter()
+        .map(|t| record_key(t.conditions, &t.specimen))
+        .collect();
+    let todo: Vec<usize> = (0..tasks.len())
+        .filter(|&i| stored(&tasks[i].dir, &keys[i]).is_none())
+        .collect();
+    let reused = tasks.len() - todo.len();
+    log(&format!(
+        "{what}: {} runs, {reused} already done, {} to run",
+        tasks.len(),
+        todo.len()
+    ));
+    if !todo.is_empty() {
+        let concurrency = jobs.min(todo.len()).max(1);
+        let threads_each = (jobs / concurrency).max(1);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(concurrency)
+            .build()
+            .map_err(|e| crate::Error::Fit(format!("thread pool: {e}")))?;
+        let done = AtomicUsize::new(0);
+        let start = Instant::now();
+        let first_error: Mutex<Option<crate::Error>> = Mutex::new(None);
+        pool.install(|| {
+            use rayon::prelude::*;
+            todo.par_iter().for_each(|&i| {
+                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                    return;
+                }
+                let t = &tasks[i];
+                let mut specimen = t.specimen.clone();
+                specimen.threads = threads_each;
+                let t0 = Instant::now();
+                let mut last = Instant::now();
+                let label = t.dir.display().to_string();
+                let mut progress = |f: f64| {
+                    if last.elapsed().as_secs_f64() >= 10.0 {
+                        last = Instant::now();
+                        log(&format!("  {label}: {:.0} %", 100.0 * f));
+                    }
+                };
+                let result = std::fs::create_dir_all(&t.dir)
+                    .map_err(|e| crate::Error::io(&t.dir, e))
+                    .and_then(|()| {
+                        t.instrument
+                            .measure(&specimen, &t.dir, &mut progress)
+                            .map_err(|source| crate::Error::Run {
+                                dir: t.dir.clone(),
+                                source: Box::new(source),
+                            })
+                    })
+                    .and_then(|observables| {
+                        let r = Record {
+                            key: keys[i].clone(),
+                            observables,
+                        };
+                        let path = t.dir.join("observables.json");
+                        let text = serde_json::to_string_pretty(&r)
+                            .map_err(|e| crate::Error::io(&path, e))?;
+                        feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
+                            .map_err(|e| crate::Error::io(&path, e))
+                    });
+                match result {
+                    Ok(()) => {
+                        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+                        let elapsed = start.elapsed().as_secs_f64();
+                        let eta = elapsed / k as f64 * (todo.len() - k) as f64;
+                        log(&format!(
+                            "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
+                            todo.len(),
+                            t0.elapsed().as_secs_f64()
+                        ));
+                    }
+                    Err(e) => {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e);
+                        }
+                    }
+                }
+            });
+        });
+        if let Some(e) = first_error.into_inner().ok().flatten() {
+            return Err(e);
+        }
+    }
+    tasks
+        .iter()
+        .zip(&keys)
+        .map(|(t, k)| {
+            stored(&t.dir, k).ok_or_else(|| {
+                crate::Error::io(
+                    &t.dir.join("observables.json"),
+                    "the run's record is missing or was made by another input",
+                )
+            })
+        })
+        .collect()
+}
+
+/// The mean and sample standard deviation of each observable over `runs`.
+pub(super) fn mean_of(runs: &[&Observables]) -> (Observables, Observables) {
+    let mut mean = Observables::new();
+    let mut sd = Observables::new();
+    if let Some(first) = runs.first() {
+        for k in first.keys() {
+            let v: Vec<f64> = runs.iter().filter_map(|r| r.get(k).copied()).collect();
+            let n = v.len() as f64;
+            let m = v.iter().sum::<f64>() / n;
+            let s = if v.len() > 1 {
+                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+            } else {
+                f64::NAN
+            };
+            mean.insert(k.clone(), m);
+            sd.insert(k.clone(), s);
+        }
+    }
+    (mean, sd)
+}
