@@ -129,8 +129,8 @@ fn assembly(m: &MachineArgs) -> Result<Assembly> {
 fn engine_of(body: feedtwin_core::Body, domain: feedtwin_core::Aabb) -> Result<Simulation> {
     let f = Fidelity::preset("quick").context("the quick fidelity preset")?;
     let powder = Powder::median("free", 0.001);
-    let table = powder.table(&f).map_err(anyhow::Error::msg)?;
-    let law = powder.law(&table, &f).map_err(anyhow::Error::msg)?;
+    let table = powder.table(&f)?;
+    let law = powder.law(&table, &f)?;
     let mut sim = SimulationBuilder::new(table, law, domain, f.dt_s).build()?;
     sim.add_body(body)?;
     Ok(sim)

@@ -91,12 +91,11 @@ pub fn run(cmd: PluginsCmd) -> Result<()> {
             settle_steps,
             rounds,
         } => {
-            let v = bench::Variant::parse(&variant).map_err(anyhow::Error::msg)?;
+            let v = bench::Variant::parse(&variant)?;
             let r =
                 bench::sheared_box_ab(v, &law, threads, settle_steps, steps, rounds, &mut |m| {
                     eprintln!("{m}")
-                })
-                .map_err(anyhow::Error::msg)?;
+                })?;
             let (a, b) = (bench::median(&r.compiled), bench::median(&r.spec));
             let range = |x: &[f64]| {
                 let lo = x.iter().copied().fold(f64::INFINITY, f64::min);

@@ -11,6 +11,7 @@
 //! along +x to an outlet beyond x = hopper length; the drum turns about +y through the origin.
 
 pub mod bed;
+mod parts;
 pub mod rheometer;
 mod wedge;
 
@@ -19,6 +20,7 @@ use feedtwin_core::walls::Shape;
 use feedtwin_core::{Aabb, Sink, Vec3};
 use feedtwin_geometry::mesh::{self, MeshBuilder};
 use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Region, Role, dim, region};
+use parts::{need, region};
 use std::f64::consts::TAU;
 
 /// The drum's shell part (its cylindrical wall).
@@ -267,24 +269,6 @@ pub fn build(name: &str, dims: &Dimensions) -> Result<Assembly, GeometryError> {
         "drum" => drum(dims),
         rheometer::NAME => rheometer::build(dims),
         other => Err(unknown(other)),
-    }
-}
-
-fn need(name: &str, ok: bool, message: &str) -> Result<(), GeometryError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(GeometryError::Inconsistent {
-            geometry: name.to_string(),
-            message: message.to_string(),
-        })
-    }
-}
-
-fn region(name: &str, min: Vec3, max: Vec3) -> Region {
-    Region {
-        name: name.into(),
-        aabb: Aabb::new(min, max),
     }
 }
 

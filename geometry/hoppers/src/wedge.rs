@@ -2,11 +2,11 @@
 //! sloped side walls up to the hopper's top, a front wall with the tube's opening, the barrel
 //! tube from the hopper to the outlet, the screw along +x, and a gate closing the tube's end.
 
-use super::{need, region};
+use crate::parts::{need, region};
 use feedtwin_core::sink::SinkRegion;
 use feedtwin_core::{Aabb, Sink};
 use feedtwin_geometry::mesh;
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Role};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Role, region};
 use std::f64::consts::TAU;
 
 pub(super) fn wedge_screw(d: &Dimensions) -> Result<Assembly, GeometryError> {
