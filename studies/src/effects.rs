@@ -219,7 +219,7 @@ impl Effect {
         strength: f64,
     ) -> crate::Result<Study> {
         let amended = self.amend(text, base, strength)?;
-        Ok(parse_study(&amended, file)?)
+        parse_study(&amended, file)
     }
 
     /// The study text with this effect at `strength` in every material of `base`.

@@ -17,9 +17,9 @@ mod wedge;
 
 use feedtwin_core::sink::SinkRegion;
 use feedtwin_core::walls::Shape;
-use feedtwin_core::{Aabb, Sink, Vec3};
+use feedtwin_core::{Aabb, Sink};
 use feedtwin_geometry::mesh::{self, MeshBuilder};
-use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Region, Role, dim, region};
+use feedtwin_geometry::{Assembly, Dimensions, GeometryError, Part, Role, dim, region};
 use parts::{need, region};
 use std::f64::consts::TAU;
 
