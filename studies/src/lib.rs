@@ -1,5 +1,6 @@
 //! feedtwin-studies: what the `studies` binary runs, without any terminal code: the physics
-//! verification checks ([`verify`]) and the benchmark cases ([`bench`]).
+//! verification checks ([`verify`]) and the benchmark cases ([`bench`]). Every operation fails
+//! with the one [`Error`] of the crate.
 
 pub mod analysis;
 pub mod bench;

@@ -1,7 +1,7 @@
 //! The measured-target CSV of a calibration test (`observable,value,sd`, `#` comments): read
 //! and checked row by row, every error located by line and column.
 
-use crate::study::checks::{Located, did_you_mean};
+use crate::study::checks::{Located, did_you_mean, read_text};
 use std::path::Path;
 
 /// One row of a measured CSV: observable, value, standard error.
@@ -10,14 +10,8 @@ pub type MeasuredRow = (String, f64, f64);
 /// Reads a measured-target CSV (`observable,value,sd`, `#` comments), checking every
 /// observable against `names`; errors are located by line and column.
 pub fn read_measured(path: &Path, names: &[String]) -> crate::Result<Vec<MeasuredRow>> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Located {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the measured CSV: {e}"),
-    })?;
-    parse_measured(&text, &file, names)
+    let text = read_text(path, "measured CSV")?;
+    parse_measured(&text, &path.display().to_string(), names)
 }
 
 /// [`read_measured`] on text.

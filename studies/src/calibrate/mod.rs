@@ -31,7 +31,6 @@ pub use measured::{MeasuredRow, parse_measured};
 
 use crate::feeder::{Fidelity, Powder};
 use crate::instruments::{Instrument, Observables, Specimen};
-use crate::study::Located;
 use crate::study::checks::Ctx;
 use execute::{Task, execute, mean_of};
 use std::collections::BTreeMap;
@@ -168,15 +167,9 @@ pub struct Calibration {
 
 /// Loads the calibration file at `path` (its measured CSVs relative to its directory).
 pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> crate::Result<Calibration> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Located {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the calibration file: {e}"),
-    })?;
+    let text = crate::study::checks::read_text(path, "calibration file")?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    parse_calibration(&text, &file, dir, registry)
+    parse_calibration(&text, &path.display().to_string(), dir, registry)
 }
 
 impl Calibration {

@@ -2,6 +2,7 @@
 //! functions of the surface energy γ and the rolling friction μr plus seeded noise.
 
 use super::*;
+use crate::Located;
 use crate::study::checks::did_you_mean;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};

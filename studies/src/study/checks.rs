@@ -49,6 +49,20 @@ fn locate(text: &str, table: &str, key: &str) -> (usize, usize) {
     fallback
 }
 
+/// The text of the file at `path`, or an error at the file as a whole naming the `what` that
+/// cannot be read.
+pub(crate) fn read_text(path: &std::path::Path, what: &str) -> crate::Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        Located {
+            file: path.display().to_string(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read the {what}: {e}"),
+        }
+        .into()
+    })
+}
+
 /// "; did you mean `x`?" for the known name closest to `key`, or nothing.
 pub(crate) fn did_you_mean<'a>(key: &str, known: impl IntoIterator<Item = &'a str>) -> String {
     feedtwin_geometry::nearest(key, known)

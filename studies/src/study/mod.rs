@@ -54,15 +54,7 @@ pub fn load_study(path: &Path) -> crate::Result<Study> {
 
 /// The text of the study file at `path`, or why it cannot be read.
 pub fn read_study_file(path: &Path) -> crate::Result<String> {
-    std::fs::read_to_string(path).map_err(|e| {
-        Located {
-            file: path.display().to_string(),
-            line: 0,
-            column: 0,
-            message: format!("cannot read the study file: {e}"),
-        }
-        .into()
-    })
+    checks::read_text(path, "study file")
 }
 
 /// The embedded quick study.
