@@ -1,5 +1,6 @@
 //! feedtwin-studies: what the `studies` binary runs, without any terminal code: the physics
-//! verification checks ([`verify`]) and the benchmark cases ([`bench`]).
+//! verification checks ([`verify`]) and the benchmark cases ([`bench`]). Every operation fails
+//! with the one [`Error`] of the crate.
 
 pub mod analysis;
 pub mod bench;
@@ -7,6 +8,7 @@ pub mod calibrate;
 pub mod compare;
 pub mod diagnose;
 pub mod effects;
+mod error;
 pub mod events;
 pub mod feeder;
 pub mod history;
@@ -24,3 +26,5 @@ pub mod slurm;
 pub mod study;
 pub mod synthesize;
 pub mod verify;
+
+pub use error::{Error, Located, Result};

@@ -10,10 +10,11 @@
 //! the particle count) plus its expected priming and its feeding at the bed's throughput. A
 //! finished scenario costs nothing: the run reuses it.
 
+use crate::Error;
 use crate::feeder::scenario::{Scenario, Steps, steps_of};
 use crate::feeder::setup::{fill_target, spheres_of};
 use crate::results::SummaryFile;
-use crate::runner::{self, RunError, RunOptions};
+use crate::runner::{self, RunOptions};
 use crate::study::Study;
 use serde::{Deserialize, Serialize};
 
@@ -128,7 +129,7 @@ fn run_probe(
     (concurrent, threads): (usize, usize),
     opts: &RunOptions,
     log: &mut dyn FnMut(&str),
-) -> Result<(Rates, String), RunError> {
+) -> crate::Result<(Rates, String)> {
     let first = scenarios
         .iter()
         .zip(collected)
@@ -154,10 +155,7 @@ fn run_probe(
     let mut p = None::<crate::feeder::Probe>;
     let k = probes.len() as f64;
     for r in probes {
-        let r = r.map_err(|e| RunError::Outputs {
-            path: opts.out_dir.clone(),
-            message: format!("probe: {e}"),
-        })?;
+        let r = r.map_err(|e| Error::io(&opts.out_dir, format!("probe: {e}")))?;
         let mean = p.get_or_insert(crate::feeder::Probe {
             fill_seconds: 0.0,
             settle_seconds: 0.0,
@@ -196,7 +194,7 @@ pub fn plan(
     opts: &RunOptions,
     probe: bool,
     log: &mut dyn FnMut(&str),
-) -> Result<Plan, RunError> {
+) -> crate::Result<Plan> {
     let study = runner::study_with_fidelity(study, opts.fidelity.as_deref())?;
     let count = study.scenarios(1).len();
     let (concurrent, threads) = runner::split_threads(runner::total_threads(opts.jobs), count);

@@ -61,8 +61,8 @@ fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
     ]
 }
 
-fn io(path: &Path, e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow::anyhow!("{}: {e}", path.display())
+fn io(path: &Path, e: impl std::fmt::Display) -> crate::Error {
+    crate::Error::io(path, e)
 }
 
 /// Writes `summary.csv` and `report.md` for the finished scenarios (`None` = not finished);
@@ -71,7 +71,7 @@ pub fn write_study(
     study: &Study,
     out: &Path,
     results: &[Option<SummaryFile>],
-) -> anyhow::Result<Vec<String>> {
+) -> crate::Result<Vec<String>> {
     let mut csv = String::from("scenario,material,screw_rpm,ratio,fill_pct,seed");
     for c in COLUMNS {
         csv.push(',');
@@ -151,7 +151,7 @@ pub fn write_study(
                     outputs.push(out.join(&png).display().to_string());
                 }
                 let p = out.join(files::analysis_json(&label));
-                let json = serde_json::to_string_pretty(&a.json(&label))?;
+                let json = serde_json::to_string_pretty(&a.json(&label)).map_err(|e| io(&p, e))?;
                 feedtwin_core::io::atomic::write_atomic(&p, json.as_bytes())
                     .map_err(|e| io(&p, e))?;
                 outputs.push(p.display().to_string());
@@ -181,7 +181,7 @@ pub struct MaterialAnalysis {
 }
 
 /// Fits the response surfaces of one material's scenarios and finds its window.
-pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis, String> {
+pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> crate::Result<MaterialAnalysis> {
     let pts: Vec<(f64, f64, f64, f64)> = rows
         .iter()
         .map(|r| {
@@ -198,10 +198,11 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
     distinct.sort_by(|a, b| a.partial_cmp(b).expect("finite factors"));
     distinct.dedup();
     if distinct.len() < 3 {
-        return Err(format!(
-            "{} distinct operating points finished; a surface needs at least 3",
-            distinct.len()
-        ));
+        return Err(crate::Error::TooFewPoints {
+            what: "a response surface over the distinct operating points that finished",
+            needed: 3,
+            found: distinct.len(),
+        });
     }
     let col = |k: usize| -> Vec<f64> { pts.iter().map(|p| [p.0, p.1, p.2, p.3][k]).collect() };
     let (speed, ratio, mean, sd) = (col(0), col(1), col(2), col(3));
@@ -211,8 +212,7 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
         &[&mean, &sd],
         Components::default(),
         &PlsOptions::default(),
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let effects = [
         factor_p_values(&speed, &ratio, &mean).ok(),
         factor_p_values(&speed, &ratio, &sd).ok(),
@@ -224,8 +224,7 @@ pub fn analyse(study: &Study, rows: &[&SummaryFile]) -> Result<MaterialAnalysis,
     };
     let g = predict_grids(&surface, lo_hi(&speed), lo_hi(&ratio), 61, 65);
     let grids = [g[0].clone(), g[1].clone()];
-    let window =
-        favourable_window(&grids[0], &grids[1], &study.requirements).map_err(|e| e.to_string())?;
+    let window = favourable_window(&grids[0], &grids[1], &study.requirements)?;
     Ok(MaterialAnalysis {
         points: pts,
         surface,
@@ -284,7 +283,7 @@ impl MaterialAnalysis {
     }
 
     /// Mean and sd contour maps side by side, the window shaded, the design points marked.
-    fn plot(&self, material: &str, path: &Path) -> anyhow::Result<()> {
+    fn plot(&self, material: &str, path: &Path) -> crate::Result<()> {
         let design: Vec<(f64, f64)> = self.points.iter().map(|p| (p.0, p.1)).collect();
         let t_mean = format!("{material}: mean mass flow");
         let t_sd = format!("{material}: sd of mass flow");

@@ -5,7 +5,6 @@
 
 use crate::events::{Controls, Event, ScenarioInfo};
 use crate::feeder::Scenario;
-use crate::feeder::ScenarioError;
 use crate::feeder::run;
 use crate::results::{ScenarioSummary, SummaryFile};
 use crate::study::{Outputs, Study};
@@ -33,49 +32,6 @@ pub fn split_threads(total: usize, n: usize) -> (usize, usize) {
     let total = total.max(1);
     let concurrent = n.clamp(1, total);
     (concurrent, (total / concurrent).max(1))
-}
-
-/// Why a study could not be run (a scenario that fails is reported as an event instead).
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// The fidelity preset is not known.
-    #[error(transparent)]
-    Fidelity(#[from] crate::study::StudyError),
-    /// The machine could not be built.
-    #[error(transparent)]
-    Machine(#[from] crate::machines::MachineError),
-    /// The output directory could not be made.
-    #[error("{path}: {source}")]
-    Io {
-        /// The directory.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// The study-level tables and plots could not be written.
-    #[error("{path}: study outputs: {message}")]
-    Outputs {
-        /// The study directory.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
-    /// A scenario index beyond the study's scenarios.
-    #[error("scenario index {index} is out of range: the study has {count} scenarios (0-{last})", last = count.saturating_sub(1))]
-    Index {
-        /// The index asked for.
-        index: usize,
-        /// How many scenarios the study has.
-        count: usize,
-    },
-    /// A scheduler command failed or said something that could not be read.
-    #[error("`{command}`: {message}")]
-    Scheduler {
-        /// The command line.
-        command: String,
-        /// What went wrong (its stderr, or why its output is not understood).
-        message: String,
-    },
 }
 
 /// One scenario to run: the scenario, its directory, the machine it runs in and that
@@ -138,7 +94,7 @@ pub fn run_scenarios(
                             results.lock().expect("results lock")[i] =
                                 crate::results::finished(dir);
                         }
-                        Err(ScenarioError::Cancelled(_)) => {}
+                        Err(crate::Error::Cancelled(_)) => {}
                         Err(e) => {
                             let _ = events.send(Event::ScenarioFailed {
                                 index: i,
@@ -161,13 +117,13 @@ struct Prepared {
 }
 
 /// Prepares `study` with `threads` per scenario and makes its output directory.
-fn prepare(study: &Study, threads: usize, out_dir: &Path) -> Result<Prepared, RunError> {
+fn prepare(study: &Study, threads: usize, out_dir: &Path) -> crate::Result<Prepared> {
     let scenarios = study.scenarios(threads);
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
     let engine = crate::results::engine_fingerprint(&asm);
-    std::fs::create_dir_all(out_dir).map_err(|source| RunError::Io {
+    std::fs::create_dir_all(out_dir).map_err(|source| crate::Error::Io {
         path: out_dir.to_path_buf(),
-        source,
+        message: source.to_string(),
     })?;
     Ok(Prepared {
         scenarios,
@@ -195,10 +151,10 @@ fn write_study(
     study: &Study,
     out_dir: &Path,
     results: &[Option<SummaryFile>],
-) -> Result<Vec<String>, RunError> {
-    crate::report::write_study(study, out_dir, results).map_err(|e| RunError::Outputs {
+) -> crate::Result<Vec<String>> {
+    crate::report::write_study(study, out_dir, results).map_err(|e| crate::Error::Io {
         path: out_dir.to_path_buf(),
-        message: e.to_string(),
+        message: format!("study outputs: {e}"),
     })
 }
 
@@ -218,7 +174,7 @@ pub fn run_study(
     opts: &RunOptions,
     events: Sender<Event>,
     controls: Arc<Controls>,
-) -> Result<bool, RunError> {
+) -> crate::Result<bool> {
     let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
     let total = total_threads(opts.jobs);
     let n = study.scenarios(1).len();
@@ -252,7 +208,7 @@ pub fn run_study(
 }
 
 /// `study` with the fidelity preset `fidelity` in place of its own, if given.
-pub fn study_with_fidelity(study: &Study, fidelity: Option<&str>) -> Result<Study, RunError> {
+pub fn study_with_fidelity(study: &Study, fidelity: Option<&str>) -> crate::Result<Study> {
     Ok(match fidelity {
         Some(p) => study.clone().with_fidelity(p)?,
         None => study.clone(),
@@ -270,11 +226,11 @@ pub fn run_one(
     index: usize,
     events: &Sender<Event>,
     controls: &Controls,
-) -> Result<Option<SummaryFile>, RunError> {
+) -> crate::Result<Option<SummaryFile>> {
     let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
     let count = study.scenarios(1).len();
     if index >= count {
-        return Err(RunError::Index { index, count });
+        return Err(crate::Error::Index { index, count });
     }
     let prepared = prepare(&study, total_threads(opts.jobs), &opts.out_dir)?;
     let mut jobs = jobs_of(&prepared, &study, &opts.out_dir);
@@ -297,7 +253,7 @@ pub struct Collected {
 /// Gathers the results of `study` in `opts.out_dir`, however its scenarios were run, and when
 /// every scenario is done writes the study-level tables, analysis and plots as [`run_study`]
 /// does at its end; a result of another engine or another scenario counts as missing.
-pub fn collect(study: &Study, opts: &RunOptions) -> Result<Collected, RunError> {
+pub fn collect(study: &Study, opts: &RunOptions) -> crate::Result<Collected> {
     let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
     let results = collect_results(&study, opts)?;
     let missing: Vec<String> = study
@@ -325,7 +281,7 @@ pub fn collect(study: &Study, opts: &RunOptions) -> Result<Collected, RunError> 
 pub fn collect_results(
     study: &Study,
     opts: &RunOptions,
-) -> Result<Vec<Option<SummaryFile>>, RunError> {
+) -> crate::Result<Vec<Option<SummaryFile>>> {
     let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)?;
     let engine = crate::results::engine_fingerprint(&asm);
     Ok(study
@@ -349,7 +305,7 @@ pub fn run_studies(
     jobs: usize,
     events: &Sender<Event>,
     controls: &Controls,
-) -> Result<Vec<bool>, RunError> {
+) -> crate::Result<Vec<bool>> {
     let total = total_threads(jobs);
     let (_, per) = split_threads(total, runs.len());
     let mut prepared = Vec::with_capacity(runs.len());

@@ -13,9 +13,10 @@
 //! output (`JOBID_INDEX.out`). Each running scenario writes `progress.json` into its own
 //! directory, which is what the submitting command shows.
 
+use crate::Error;
 use crate::events::{Controls, Event};
 use crate::results::files;
-use crate::runner::{self, RunError, RunOptions};
+use crate::runner::{self, RunOptions};
 use crate::study::Study;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -101,21 +102,18 @@ fn host() -> String {
 /// it (resumed from its checkpoint, or reused when finished), its progress written to
 /// [`PROGRESS_FILE`] and its events to stderr (the task's output file). True when the
 /// scenario has its result.
-pub fn task(study: &Study, opts: &RunOptions, index: usize) -> Result<bool, RunError> {
+pub fn task(study: &Study, opts: &RunOptions, index: usize) -> crate::Result<bool> {
     let s = runner::study_with_fidelity(study, opts.fidelity.as_deref())?;
     let name = s
         .scenarios(1)
         .get(index)
         .map(|x| x.name.clone())
-        .ok_or(RunError::Index {
+        .ok_or(Error::Index {
             index,
             count: s.scenarios(1).len(),
         })?;
     let dir = opts.out_dir.join(&name);
-    std::fs::create_dir_all(&dir).map_err(|source| RunError::Io {
-        path: dir.clone(),
-        source,
-    })?;
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
     let (tx, rx) = std::sync::mpsc::channel();
     let printer = std::thread::spawn({
         let (dir, name) = (dir.clone(), name.clone());
@@ -182,15 +180,15 @@ fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
     }
 }
 
-/// Runs `cmd`, returning its stdout, or a [`RunError::Scheduler`] with its stderr.
-fn output(cmd: &mut Command) -> Result<String, RunError> {
+/// Runs `cmd`, returning its stdout, or a [`Error::Scheduler`] with its stderr.
+fn output(cmd: &mut Command) -> crate::Result<String> {
     let line = format!("{cmd:?}").replace('"', "");
-    let o = cmd.output().map_err(|e| RunError::Scheduler {
+    let o = cmd.output().map_err(|e| Error::Scheduler {
         command: line.clone(),
         message: format!("{e} (is Slurm's client installed and on PATH?)"),
     })?;
     if !o.status.success() {
-        return Err(RunError::Scheduler {
+        return Err(Error::Scheduler {
             command: line,
             message: String::from_utf8_lossy(&o.stderr).trim().to_string(),
         });
@@ -198,19 +196,13 @@ fn output(cmd: &mut Command) -> Result<String, RunError> {
     Ok(String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |e| Error::io(path, e)
 }
 
 /// Writes `bytes` to `path` atomically.
-fn write(path: &Path, bytes: &[u8]) -> Result<(), RunError> {
-    feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| RunError::Io {
-        path: path.to_path_buf(),
-        source: std::io::Error::other(e.to_string()),
-    })
+fn write(path: &Path, bytes: &[u8]) -> crate::Result<()> {
+    feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| Error::io(path, e))
 }
 
 /// A shell word: `s` in single quotes.
@@ -219,11 +211,7 @@ fn quote(s: &str) -> String {
 }
 
 /// Writes the submission's study copy and task script into `OUT/slurm/`; returns the script.
-pub fn write_submission(
-    study_text: &str,
-    opts: &RunOptions,
-    exe: &Path,
-) -> Result<PathBuf, RunError> {
+pub fn write_submission(study_text: &str, opts: &RunOptions, exe: &Path) -> crate::Result<PathBuf> {
     let d = opts.out_dir.join(SLURM_DIR);
     std::fs::create_dir_all(&d).map_err(io_err(&d))?;
     let d = d.canonicalize().map_err(io_err(&d))?;
@@ -254,7 +242,7 @@ pub fn write_submission(
 }
 
 /// The study and fidelity a submission in `out` was made with (for `studies collect`).
-pub fn submitted_study(out: &Path) -> Result<(String, Option<String>), RunError> {
+pub fn submitted_study(out: &Path) -> crate::Result<(String, Option<String>)> {
     let d = out.join(SLURM_DIR);
     let p = d.join(STUDY_FILE);
     let text = std::fs::read_to_string(&p).map_err(io_err(&p))?;
@@ -294,7 +282,7 @@ fn sbatch(
     name: &str,
     indices: &[usize],
     o: &SlurmOptions,
-) -> Result<String, RunError> {
+) -> crate::Result<String> {
     let d = out.join(SLURM_DIR);
     let mut cmd = Command::new("sbatch");
     cmd.arg("--parsable")
@@ -313,7 +301,7 @@ fn sbatch(
     // `--parsable` prints `JOBID` or `JOBID;CLUSTER`.
     let id = text.trim().split(';').next().unwrap_or("").to_string();
     if id.is_empty() || !id.bytes().all(|b| b.is_ascii_digit()) {
-        return Err(RunError::Scheduler {
+        return Err(Error::Scheduler {
             command: "sbatch --parsable".into(),
             message: format!("expected a job id, got `{}`", text.trim()),
         });
@@ -344,7 +332,7 @@ fn submitted_jobs(out: &Path) -> Vec<(String, Vec<usize>)> {
 
 /// The array tasks of `jobs` that the scheduler still holds (queued, running, completing,
 /// requeued or suspended), keyed by (job, index), with their state.
-pub fn active_tasks(jobs: &[String]) -> Result<BTreeMap<(String, usize), String>, RunError> {
+pub fn active_tasks(jobs: &[String]) -> crate::Result<BTreeMap<(String, usize), String>> {
     let mut active = BTreeMap::new();
     if jobs.is_empty() {
         return Ok(active);
@@ -355,7 +343,7 @@ pub fn active_tasks(jobs: &[String]) -> Result<BTreeMap<(String, usize), String>
     let text = match output(&mut cmd) {
         Ok(t) => t,
         // Jobs the controller has forgotten are simply no longer active.
-        Err(RunError::Scheduler { message, .. }) if message.contains("Invalid job id") => {
+        Err(Error::Scheduler { message, .. }) if message.contains("Invalid job id") => {
             String::new()
         }
         Err(e) => return Err(e),
@@ -456,7 +444,7 @@ pub fn submit_and_wait(
     o: &SlurmOptions,
     wait: bool,
     report: &mut dyn FnMut(Report),
-) -> Result<Option<runner::Collected>, RunError> {
+) -> crate::Result<Option<runner::Collected>> {
     let exe = std::env::current_exe().map_err(io_err(Path::new("studies")))?;
     let script = write_submission(study_text, opts, &exe)?;
     let out = opts.out_dir.as_path();

@@ -17,23 +17,24 @@
 //! combined in design order.
 
 pub mod design;
+mod execute;
 pub mod file;
 pub mod fit;
+pub mod measured;
 pub mod optimize;
 pub mod report;
 pub mod surrogate;
 
-pub use file::{MeasuredRow, Registry, parse_calibration, parse_measured};
+pub use execute::Log;
+pub use file::{Registry, parse_calibration};
+pub use measured::{MeasuredRow, parse_measured};
 
 use crate::feeder::{Fidelity, Powder};
-use crate::instruments::{Instrument, InstrumentError, Observables, Specimen};
-use crate::study::StudyError;
+use crate::instruments::{Instrument, Observables, Specimen};
 use crate::study::checks::Ctx;
+use execute::{Task, execute, mean_of};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 /// One material parameter to fit, over `min..max` (log-uniform when `log`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -164,47 +165,11 @@ pub struct Calibration {
     pub confidence: f64,
 }
 
-/// Why a calibration failed.
-#[derive(Debug, thiserror::Error)]
-pub enum CalibrateError {
-    /// The calibration file or a measured CSV is wrong.
-    #[error("{0}")]
-    File(#[from] StudyError),
-    /// A run failed.
-    #[error("{dir}: {source}")]
-    Run {
-        /// The run's directory.
-        dir: PathBuf,
-        /// The cause.
-        source: Box<InstrumentError>,
-    },
-    /// A record could not be written or read.
-    #[error("{path}: {message}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        message: String,
-    },
-    /// The fit could not be made (too few points, no variation).
-    #[error("fit: {0}")]
-    Fit(String),
-    /// A figure could not be drawn.
-    #[error("{0}")]
-    Plot(#[from] crate::plot::PlotError),
-}
-
 /// Loads the calibration file at `path` (its measured CSVs relative to its directory).
-pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> Result<Calibration, StudyError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| StudyError {
-        file: file.clone(),
-        line: 0,
-        column: 0,
-        message: format!("cannot read the calibration file: {e}"),
-    })?;
+pub fn load_calibration(path: &Path, registry: &Registry<'_>) -> crate::Result<Calibration> {
+    let text = crate::study::checks::read_text(path, "calibration file")?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    parse_calibration(&text, &file, dir, registry)
+    parse_calibration(&text, &path.display().to_string(), dir, registry)
 }
 
 impl Calibration {
@@ -219,7 +184,7 @@ impl Calibration {
 
     /// The starting material with the parameters at `values` (the wall's surface energy
     /// follows the particles' unless the file or a parameter sets it, as in study files).
-    pub fn powder_at(&self, values: &[f64]) -> Result<Powder, StudyError> {
+    pub fn powder_at(&self, values: &[f64]) -> crate::Result<Powder> {
         let mut keys = self.material_keys.clone();
         for (p, v) in self.parameters.iter().zip(values) {
             keys.insert(p.key.clone(), toml::Value::Float(*v));
@@ -246,166 +211,6 @@ pub struct RunOptions {
     pub out: PathBuf,
     /// Worker threads in total (0 = all cores).
     pub jobs: usize,
-}
-
-/// One instrument run to do.
-struct Task<'a> {
-    dir: PathBuf,
-    test: &'a Test,
-    specimen: Specimen,
-}
-
-/// The record of a run: what made it and its observables.
-#[derive(serde::Serialize, serde::Deserialize)]
-struct Record {
-    key: String,
-    observables: Observables,
-}
-
-fn record_key(test: &Test, s: &Specimen) -> String {
-    // The material's name (the calibration's) does not change a run: calibrations that share
-    // a design at the same conditions share its runs.
-    let mut powder = s.powder.clone();
-    powder.name.clear();
-    serde_json::json!({
-        "instrument": test.conditions,
-        "powder": powder,
-        "particles": s.particles,
-        "seed": s.seed,
-        "engine": crate::results::engine_key(),
-    })
-    .to_string()
-}
-
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CalibrateError {
-    CalibrateError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    }
-}
-
-/// The stored observables of a run at `dir` if they were made by this test and specimen.
-fn stored(dir: &Path, key: &str) -> Option<Observables> {
-    let text = std::fs::read_to_string(dir.join("observables.json")).ok()?;
-    let r: Record = serde_json::from_str(&text).ok()?;
-    (r.key == key).then_some(r.observables)
-}
-
-/// Progress lines of a calibration (one per finished run, and a run's own progress at most
-/// every 10 s).
-pub type Log<'a> = dyn Fn(&str) + Sync + 'a;
-
-/// Runs `tasks` (skipping finished ones) on `jobs` threads; returns their observables in
-/// task order, read back from their records so a fresh and a resumed run agree exactly.
-fn execute(
-    tasks: &[Task<'_>],
-    jobs: usize,
-    what: &str,
-    log: &Log<'_>,
-) -> Result<Vec<Observables>, CalibrateError> {
-    let jobs = if jobs == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        jobs
-    };
-    let keys: Vec<String> = tasks
-        .iter()
-        .map(|t| record_key(t.test, &t.specimen))
-        .collect();
-    let todo: Vec<usize> = (0..tasks.len())
-        .filter(|&i| stored(&tasks[i].dir, &keys[i]).is_none())
-        .collect();
-    let reused = tasks.len() - todo.len();
-    log(&format!(
-        "{what}: {} runs, {reused} already done, {} to run",
-        tasks.len(),
-        todo.len()
-    ));
-    if !todo.is_empty() {
-        let concurrency = jobs.min(todo.len()).max(1);
-        let threads_each = (jobs / concurrency).max(1);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(concurrency)
-            .build()
-            .map_err(|e| CalibrateError::Fit(format!("thread pool: {e}")))?;
-        let done = AtomicUsize::new(0);
-        let start = Instant::now();
-        let first_error: Mutex<Option<CalibrateError>> = Mutex::new(None);
-        pool.install(|| {
-            use rayon::prelude::*;
-            todo.par_iter().for_each(|&i| {
-                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
-                    return;
-                }
-                let t = &tasks[i];
-                let mut specimen = t.specimen.clone();
-                specimen.threads = threads_each;
-                let t0 = Instant::now();
-                let mut last = Instant::now();
-                let label = t.dir.display().to_string();
-                let mut progress = |f: f64| {
-                    if last.elapsed().as_secs_f64() >= 10.0 {
-                        last = Instant::now();
-                        log(&format!("  {label}: {:.0} %", 100.0 * f));
-                    }
-                };
-                let result = std::fs::create_dir_all(&t.dir)
-                    .map_err(|e| io_err(&t.dir, e))
-                    .and_then(|()| {
-                        t.test
-                            .instrument
-                            .measure(&specimen, &t.dir, &mut progress)
-                            .map_err(|source| CalibrateError::Run {
-                                dir: t.dir.clone(),
-                                source: Box::new(source),
-                            })
-                    })
-                    .and_then(|observables| {
-                        let r = Record {
-                            key: keys[i].clone(),
-                            observables,
-                        };
-                        let path = t.dir.join("observables.json");
-                        let text =
-                            serde_json::to_string_pretty(&r).map_err(|e| io_err(&path, e))?;
-                        feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
-                            .map_err(|e| io_err(&path, e))
-                    });
-                match result {
-                    Ok(()) => {
-                        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-                        let elapsed = start.elapsed().as_secs_f64();
-                        let eta = elapsed / k as f64 * (todo.len() - k) as f64;
-                        log(&format!(
-                            "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
-                            todo.len(),
-                            t0.elapsed().as_secs_f64()
-                        ));
-                    }
-                    Err(e) => {
-                        if let Ok(mut slot) = first_error.lock() {
-                            slot.get_or_insert(e);
-                        }
-                    }
-                }
-            });
-        });
-        if let Some(e) = first_error.into_inner().ok().flatten() {
-            return Err(e);
-        }
-    }
-    tasks
-        .iter()
-        .zip(&keys)
-        .map(|(t, k)| {
-            stored(&t.dir, k).ok_or_else(|| {
-                io_err(
-                    &t.dir.join("observables.json"),
-                    "the run's record is missing or was made by another input",
-                )
-            })
-        })
-        .collect()
 }
 
 /// One design point: where, and the mean of each test's observables over the seeds.
@@ -443,7 +248,7 @@ fn run_points(
     first: usize,
     what: &str,
     log: &Log<'_>,
-) -> Result<Vec<PointResult>, CalibrateError> {
+) -> crate::Result<Vec<PointResult>> {
     let mut tasks = Vec::new();
     let mut powders = Vec::new();
     for u in points {
@@ -459,7 +264,8 @@ fn run_points(
                         .join(format!("{:03}", first + k))
                         .join(&test.name)
                         .join(format!("seed-{seed}")),
-                    test,
+                    instrument: test.instrument.as_ref(),
+                    conditions: &test.conditions,
                     specimen: Specimen {
                         powder: powder.clone(),
                         particles: cal.fidelity.clone(),
@@ -492,27 +298,6 @@ fn run_points(
         .collect())
 }
 
-/// The mean and sample standard deviation of each observable over `runs`.
-fn mean_of(runs: &[&Observables]) -> (Observables, Observables) {
-    let mut mean = Observables::new();
-    let mut sd = Observables::new();
-    if let Some(first) = runs.first() {
-        for k in first.keys() {
-            let v: Vec<f64> = runs.iter().filter_map(|r| r.get(k).copied()).collect();
-            let n = v.len() as f64;
-            let m = v.iter().sum::<f64>() / n;
-            let s = if v.len() > 1 {
-                (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-            } else {
-                f64::NAN
-            };
-            mean.insert(k.clone(), m);
-            sd.insert(k.clone(), s);
-        }
-    }
-    (mean, sd)
-}
-
 /// The fit of one round: the surrogates, the targets and the valley.
 pub struct RoundFit {
     /// Per fitted observable (in target order), its surrogate.
@@ -530,7 +315,7 @@ fn run_references(
     cal: &Calibration,
     opts: &RunOptions,
     log: &Log<'_>,
-) -> Result<ReferenceStats, CalibrateError> {
+) -> crate::Result<ReferenceStats> {
     let mut tasks = Vec::new();
     for test in &cal.tests {
         if let Target::Reference { name, .. } = &test.target {
@@ -543,7 +328,8 @@ fn run_references(
                         .join(name)
                         .join(&test.name)
                         .join(format!("seed-{seed}")),
-                    test,
+                    instrument: test.instrument.as_ref(),
+                    conditions: &test.conditions,
                     specimen: Specimen {
                         powder: r.powder.clone(),
                         particles: r.fidelity.clone(),
@@ -580,7 +366,7 @@ fn fit_round(
     cal: &Calibration,
     points: &[PointResult],
     refs: &ReferenceStats,
-) -> Result<RoundFit, CalibrateError> {
+) -> crate::Result<RoundFit> {
     let x: Vec<Vec<f64>> = points.iter().map(|p| p.u.clone()).collect();
     let mut surrogates = Vec::new();
     let mut targets = Vec::new();
@@ -596,7 +382,7 @@ fn fit_round(
                 })
                 .collect();
             let gp = surrogate::Gp::fit(&x, &y).ok_or_else(|| {
-                CalibrateError::Fit(format!(
+                crate::Error::Fit(format!(
                     "{}/{obs}: the design's values cannot be fitted (missing or not finite)",
                     test.name
                 ))
@@ -608,7 +394,7 @@ fn fit_round(
                 }
                 Target::Reference { .. } => {
                     let (m, s, n) = refs[&test.name].get(&obs).copied().ok_or_else(|| {
-                        CalibrateError::Fit(format!(
+                        crate::Error::Fit(format!(
                             "{}: the reference runs did not return `{obs}`",
                             test.name
                         ))
@@ -670,7 +456,7 @@ pub struct Outcome {
 }
 
 /// Runs the calibration: references, design rounds, fit, verification and outputs.
-pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> Result<Outcome, CalibrateError> {
+pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result<Outcome> {
     let p = cal.parameters.len();
     let refs = run_references(cal, opts, log)?;
     let design_seed = cal.seeds[0];
@@ -706,7 +492,8 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> Result<Outcom
                         .join("verify")
                         .join(&test.name)
                         .join(format!("seed-{seed}")),
-                    test,
+                    instrument: test.instrument.as_ref(),
+                    conditions: &test.conditions,
                     specimen: Specimen {
                         powder: best_powder.clone(),
                         particles: cal.fidelity.clone(),
