@@ -144,37 +144,16 @@ pub fn simulation(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
 pub fn primed(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     let mut m = build(s, asm)?;
     let mut st = State::new(m.target, m.factory.rng_state());
-    let n = Steps::of(&s.fidelity);
-    let step_err = |sim: &Simulation, phase: Phase, e| stopped(&s.name, sim, phase, e);
-    loop {
-        insert(s, &mut m, &mut st)?;
-        if st.inserted >= st.target {
-            break;
-        }
-        m.sim
-            .run(n.insert)
-            .map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
-    }
-    // Settling in the chunks [`super::run()`] takes, ending at the same check.
-    let mut done = 0;
-    loop {
-        let chunk = (n.settle - done).min(n.sample);
-        m.sim
-            .run(chunk)
-            .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
-        done += chunk;
-        let ke = kinetic_energy_per_mgd(&m.sim, s.fidelity.particle_diameter_m);
-        if ke < SETTLED_KE_PER_MGD || done >= n.settle {
-            break;
-        }
-    }
+    fill(s, &mut m, &mut st)?;
+    settle(s, &mut m)?;
     start_feed(s, asm, &mut m, &mut st);
     if s.fidelity.prime_max_s > 0.0 {
+        let n = Steps::of(&s.fidelity);
         let mut done = 0;
         while m.sim.sink_log().len() == st.sink_seen && done < n.prime_max {
             m.sim
                 .run(n.sample)
-                .map_err(|e| step_err(&m.sim, Phase::Prime, e))?;
+                .map_err(|e| stopped(&s.name, &m.sim, Phase::Prime, e))?;
             done += n.sample;
         }
     }
@@ -187,6 +166,38 @@ pub fn past_startup(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     sim.run(Steps::of(&s.fidelity).startup)
         .map_err(|e| stopped(&s.name, &sim, Phase::Feed, e))?;
     Ok(sim)
+}
+
+/// Inserts scenario `s`'s particles as [`super::run()`] does, stepping between insertions.
+fn fill(s: &Scenario, m: &mut ScenarioSim, st: &mut State) -> crate::Result<()> {
+    let n = Steps::of(&s.fidelity);
+    loop {
+        insert(s, m, st)?;
+        if st.inserted >= st.target {
+            return Ok(());
+        }
+        m.sim
+            .run(n.insert)
+            .map_err(|e| stopped(&s.name, &m.sim, Phase::Fill, e))?;
+    }
+}
+
+/// Settles the bed in the chunks [`super::run()`] takes, ending at the same check; returns
+/// the steps taken.
+fn settle(s: &Scenario, m: &mut ScenarioSim) -> crate::Result<u64> {
+    let n = Steps::of(&s.fidelity);
+    let mut done = 0;
+    loop {
+        let chunk = (n.settle - done).min(n.sample);
+        m.sim
+            .run(chunk)
+            .map_err(|e| stopped(&s.name, &m.sim, Phase::Settle, e))?;
+        done += chunk;
+        let ke = kinetic_energy_per_mgd(&m.sim, s.fidelity.particle_diameter_m);
+        if ke < SETTLED_KE_PER_MGD || done >= n.settle {
+            return Ok(done);
+        }
+    }
 }
 
 /// The engine's refusal of a step of scenario `name` in `phase`, at the simulation's time.
@@ -321,39 +332,18 @@ pub struct Probe {
 pub fn probe(s: &Scenario, asm: &Assembly, bed_steps: u64) -> crate::Result<Probe> {
     let mut m = build(s, asm)?;
     let mut st = State::new(m.target, m.factory.rng_state());
-    let n = Steps::of(&s.fidelity);
-    let step_err = |sim: &Simulation, phase: Phase, e| stopped(&s.name, sim, phase, e);
     let t = std::time::Instant::now();
-    loop {
-        insert(s, &mut m, &mut st)?;
-        if st.inserted >= st.target {
-            break;
-        }
-        m.sim
-            .run(n.insert)
-            .map_err(|e| step_err(&m.sim, Phase::Fill, e))?;
-    }
+    fill(s, &mut m, &mut st)?;
     let fill_seconds = t.elapsed().as_secs_f64();
     let fill_steps = m.sim.step_count();
     let t = std::time::Instant::now();
-    let mut settle_steps = 0;
-    loop {
-        let chunk = (n.settle - settle_steps).min(n.sample);
-        m.sim
-            .run(chunk)
-            .map_err(|e| step_err(&m.sim, Phase::Settle, e))?;
-        settle_steps += chunk;
-        let ke = kinetic_energy_per_mgd(&m.sim, s.fidelity.particle_diameter_m);
-        if ke < SETTLED_KE_PER_MGD || settle_steps >= n.settle {
-            break;
-        }
-    }
+    let settle_steps = settle(s, &mut m)?;
     let settle_seconds = t.elapsed().as_secs_f64();
     start_feed(s, asm, &mut m, &mut st);
     let t = std::time::Instant::now();
     m.sim
         .run(bed_steps)
-        .map_err(|e| step_err(&m.sim, Phase::Feed, e))?;
+        .map_err(|e| stopped(&s.name, &m.sim, Phase::Feed, e))?;
     let stats = m.sim.stats();
     Ok(Probe {
         particles: stats.particles,
