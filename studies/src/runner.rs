@@ -59,54 +59,68 @@ pub fn run_scenarios(
     events: &Sender<Event>,
     controls: &Controls,
 ) -> Vec<Option<SummaryFile>> {
+    in_parallel(jobs.len(), concurrent, |i| {
+        let job = &jobs[i];
+        let (s, dir) = (&job.scenario, &job.dir);
+        if let Some(done) = crate::results::finished(dir)
+            && same_scenario(&done.scenario, s)
+            && done.engine == job.engine
+        {
+            let _ = events.send(Event::ScenarioFinished {
+                index: i,
+                summary: done.summary.clone(),
+                resumed: true,
+            });
+            return Some(done);
+        }
+        match run::run(s, job.asm, dir, i, events, controls, job.outputs) {
+            Ok(summary) => {
+                let _ = events.send(Event::ScenarioFinished {
+                    index: i,
+                    summary: summary.clone(),
+                    resumed: false,
+                });
+                crate::results::finished(dir)
+            }
+            Err(crate::Error::Cancelled(_)) => None,
+            Err(e) => {
+                let _ = events.send(Event::ScenarioFailed {
+                    index: i,
+                    message: e.to_string(),
+                });
+                None
+            }
+        }
+    })
+}
+
+/// The work pool every kind of run goes through (feeder scenarios, instrument seeds,
+/// calibration runs): tasks `0..n` taken in order by `workers` threads, each as soon as a
+/// thread is free, and their results in task order. A task's result does not depend on which
+/// thread ran it or when, so neither does the returned list.
+pub fn in_parallel<T: Send>(n: usize, workers: usize, task: impl Fn(usize) -> T + Sync) -> Vec<T> {
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<SummaryFile>>> = Mutex::new(vec![None; jobs.len()]);
+    let results: Mutex<Vec<Option<T>>> = Mutex::new((0..n).map(|_| None).collect());
     std::thread::scope(|scope| {
-        for _ in 0..concurrent.max(1) {
-            let events = events.clone();
-            let (next, results) = (&next, &results);
-            scope.spawn(move || {
+        for _ in 0..workers.clamp(1, n.max(1)) {
+            scope.spawn(|| {
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(job) = jobs.get(i) else {
+                    if i >= n {
                         break;
-                    };
-                    let (s, dir) = (&job.scenario, &job.dir);
-                    if let Some(done) = crate::results::finished(dir)
-                        && same_scenario(&done.scenario, s)
-                        && done.engine == job.engine
-                    {
-                        let _ = events.send(Event::ScenarioFinished {
-                            index: i,
-                            summary: done.summary.clone(),
-                            resumed: true,
-                        });
-                        results.lock().expect("results lock")[i] = Some(done);
-                        continue;
                     }
-                    match run::run(s, job.asm, dir, i, &events, controls, job.outputs) {
-                        Ok(summary) => {
-                            let _ = events.send(Event::ScenarioFinished {
-                                index: i,
-                                summary: summary.clone(),
-                                resumed: false,
-                            });
-                            results.lock().expect("results lock")[i] =
-                                crate::results::finished(dir);
-                        }
-                        Err(crate::Error::Cancelled(_)) => {}
-                        Err(e) => {
-                            let _ = events.send(Event::ScenarioFailed {
-                                index: i,
-                                message: e.to_string(),
-                            });
-                        }
-                    }
+                    let r = task(i);
+                    results.lock().expect("no task panics holding the lock")[i] = Some(r);
                 }
             });
         }
     });
-    results.into_inner().expect("results lock")
+    results
+        .into_inner()
+        .expect("no task panics holding the lock")
+        .into_iter()
+        .map(|r| r.expect("every task ran"))
+        .collect()
 }
 
 /// A study made ready to run: its scenarios at a thread count, its machine and fingerprint.

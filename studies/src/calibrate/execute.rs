@@ -84,70 +84,64 @@ pub(super) fn execute(
     if !todo.is_empty() {
         let concurrency = jobs.min(todo.len()).max(1);
         let threads_each = (jobs / concurrency).max(1);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(concurrency)
-            .build()
-            .map_err(|e| crate::Error::Fit(format!("thread pool: {e}")))?;
         let done = AtomicUsize::new(0);
         let start = Instant::now();
         let first_error: Mutex<Option<crate::Error>> = Mutex::new(None);
-        pool.install(|| {
-            use rayon::prelude::*;
-            todo.par_iter().for_each(|&i| {
-                if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
-                    return;
+        crate::runner::in_parallel(todo.len(), concurrency, |j| {
+            let i = todo[j];
+            if first_error.lock().map(|e| e.is_some()).unwrap_or(true) {
+                return;
+            }
+            let t = &tasks[i];
+            let mut specimen = t.specimen.clone();
+            specimen.threads = threads_each;
+            let t0 = Instant::now();
+            let mut last = Instant::now();
+            let label = t.dir.display().to_string();
+            let mut progress = |f: f64| {
+                if last.elapsed().as_secs_f64() >= 10.0 {
+                    last = Instant::now();
+                    log(&format!("  {label}: {:.0} %", 100.0 * f));
                 }
-                let t = &tasks[i];
-                let mut specimen = t.specimen.clone();
-                specimen.threads = threads_each;
-                let t0 = Instant::now();
-                let mut last = Instant::now();
-                let label = t.dir.display().to_string();
-                let mut progress = |f: f64| {
-                    if last.elapsed().as_secs_f64() >= 10.0 {
-                        last = Instant::now();
-                        log(&format!("  {label}: {:.0} %", 100.0 * f));
-                    }
-                };
-                let result = std::fs::create_dir_all(&t.dir)
-                    .map_err(|e| crate::Error::io(&t.dir, e))
-                    .and_then(|()| {
-                        t.instrument
-                            .measure(&specimen, &t.dir, &mut progress)
-                            .map_err(|source| crate::Error::Run {
-                                dir: t.dir.clone(),
-                                source: Box::new(source),
-                            })
-                    })
-                    .and_then(|observables| {
-                        let r = Record {
-                            key: keys[i].clone(),
-                            observables,
-                        };
-                        let path = t.dir.join("observables.json");
-                        let text = serde_json::to_string_pretty(&r)
-                            .map_err(|e| crate::Error::io(&path, e))?;
-                        feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
-                            .map_err(|e| crate::Error::io(&path, e))
-                    });
-                match result {
-                    Ok(()) => {
-                        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
-                        let elapsed = start.elapsed().as_secs_f64();
-                        let eta = elapsed / k as f64 * (todo.len() - k) as f64;
-                        log(&format!(
-                            "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
-                            todo.len(),
-                            t0.elapsed().as_secs_f64()
-                        ));
-                    }
-                    Err(e) => {
-                        if let Ok(mut slot) = first_error.lock() {
-                            slot.get_or_insert(e);
-                        }
+            };
+            let result = std::fs::create_dir_all(&t.dir)
+                .map_err(|e| crate::Error::io(&t.dir, e))
+                .and_then(|()| {
+                    t.instrument
+                        .measure(&specimen, &t.dir, &mut progress)
+                        .map_err(|source| crate::Error::Run {
+                            dir: t.dir.clone(),
+                            source: Box::new(source),
+                        })
+                })
+                .and_then(|observables| {
+                    let r = Record {
+                        key: keys[i].clone(),
+                        observables,
+                    };
+                    let path = t.dir.join("observables.json");
+                    let text =
+                        serde_json::to_string_pretty(&r).map_err(|e| crate::Error::io(&path, e))?;
+                    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
+                        .map_err(|e| crate::Error::io(&path, e))
+                });
+            match result {
+                Ok(()) => {
+                    let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    let elapsed = start.elapsed().as_secs_f64();
+                    let eta = elapsed / k as f64 * (todo.len() - k) as f64;
+                    log(&format!(
+                        "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
+                        todo.len(),
+                        t0.elapsed().as_secs_f64()
+                    ));
+                }
+                Err(e) => {
+                    if let Ok(mut slot) = first_error.lock() {
+                        slot.get_or_insert(e);
                     }
                 }
-            });
+            }
         });
         if let Some(e) = first_error.into_inner().ok().flatten() {
             return Err(e);

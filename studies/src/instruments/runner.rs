@@ -7,8 +7,6 @@ use super::Observables;
 use super::study::InstrumentStudy;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// The file that marks a seed finished.
@@ -107,37 +105,18 @@ pub fn run(
     let n = study.seeds.len();
     let workers = jobs.min(n).max(1);
     let threads = (jobs / workers).max(1);
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<crate::Result<SeedResult>>>> =
-        Mutex::new((0..n).map(|_| None).collect());
-    std::thread::scope(|sc| {
-        for _ in 0..workers {
-            sc.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= n {
-                        break;
-                    }
-                    let seed = study.seeds[k];
-                    let r = run_seed(study, out, seed, threads, on);
-                    match &r {
-                        Ok(s) => on(Event::Finished(s.clone())),
-                        Err(m) => on(Event::Failed {
-                            seed,
-                            message: m.to_string(),
-                        }),
-                    }
-                    results.lock().expect("no panic holds the lock")[k] = Some(r);
-                }
-            });
+    crate::runner::in_parallel(n, workers, |k| {
+        let seed = study.seeds[k];
+        let r = run_seed(study, out, seed, threads, on);
+        match &r {
+            Ok(s) => on(Event::Finished(s.clone())),
+            Err(m) => on(Event::Failed {
+                seed,
+                message: m.to_string(),
+            }),
         }
-    });
-    results
-        .into_inner()
-        .expect("no panic holds the lock")
-        .into_iter()
-        .map(|r| r.expect("every seed ran"))
-        .collect()
+        r
+    })
 }
 
 fn run_seed(
