@@ -5,8 +5,14 @@
 //! reported as ratio ranges at each grid speed. When no node qualifies, the nodes with the
 //! smallest violation (kg/h by which the requirements are missed, summed over the three
 //! limits) are given instead, one per speed, best first.
+//!
+//! A design point is judged on its replicates ([`Requirements::judge`]): "in" when the whole
+//! confidence interval of its mean flow lies inside the flow limits and the upper end of its
+//! sd's interval is within the allowed sd; "out" when the flow interval lies wholly outside
+//! the limits or the lower end of the sd's interval is above the allowed sd; "uncertain"
+//! otherwise. With one replicate there is no interval and the run's values decide in or out.
 
-use super::Grid;
+use super::{Grid, MeanInterval};
 
 /// Flow requirements of the favourable window (a study's `[requirements]`; all kg/h); the
 /// seed's case and the default: 25-30 kg/h, sd at most 2 kg/h.
@@ -37,6 +43,55 @@ impl Requirements {
         (self.flow_min_kg_h - mean).max(0.0)
             + (mean - self.flow_max_kg_h).max(0.0)
             + (sd - self.sd_max_kg_h).max(0.0)
+    }
+}
+
+/// Where a design point stands against the requirements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// Inside the window (with replicates: the whole interval).
+    In,
+    /// Outside it (with replicates: the interval wholly outside).
+    Out,
+    /// The interval straddles a limit: more replicates would tell.
+    Uncertain,
+}
+
+impl Verdict {
+    /// `in`, `out` or `uncertain`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Verdict::In => "in",
+            Verdict::Out => "out",
+            Verdict::Uncertain => "uncertain",
+        }
+    }
+}
+
+impl Requirements {
+    /// The verdict on a design point from the estimates of its mean flow and its flow sd
+    /// (module doc). Without an interval (one replicate) the point's values decide as
+    /// [`Requirements::violation`] does; an undefined mean or sd is out, as a NaN prediction
+    /// is.
+    pub fn judge(&self, mean: &MeanInterval, sd: &MeanInterval) -> Verdict {
+        if !(mean.mean.is_finite() && sd.mean.is_finite()) {
+            return Verdict::Out;
+        }
+        if !(mean.has_interval() && sd.has_interval()) {
+            return if self.violation(mean.mean, sd.mean) == 0.0 {
+                Verdict::In
+            } else {
+                Verdict::Out
+            };
+        }
+        let (lo, hi) = (self.flow_min_kg_h, self.flow_max_kg_h);
+        if mean.lo() >= lo && mean.hi() <= hi && sd.hi() <= self.sd_max_kg_h {
+            Verdict::In
+        } else if mean.hi() < lo || mean.lo() > hi || sd.lo() > self.sd_max_kg_h {
+            Verdict::Out
+        } else {
+            Verdict::Uncertain
+        }
     }
 }
 
@@ -265,6 +320,42 @@ mod tests {
         assert_eq!(text.matches(" rpm, ratio ").count(), NEAREST_SHOWN);
         assert!(text.contains("(6 more screw speeds"), "{text}");
         assert!(text.contains("no operating point meets the requirements"));
+    }
+
+    /// An estimate with the given mean and half-width (NaN: one replicate).
+    fn est(mean: f64, half_width: f64) -> MeanInterval {
+        MeanInterval {
+            n: if half_width.is_nan() { 1 } else { 3 },
+            mean,
+            sd: half_width,
+            half_width,
+        }
+    }
+
+    #[test]
+    fn points_are_judged_on_their_intervals() {
+        let r = SEED_CASE;
+        let judge = |m: f64, hm: f64, s: f64, hs: f64| r.judge(&est(m, hm), &est(s, hs));
+        // 25-30 kg/h, sd ≤ 2. Inside with room: 26-28, sd 0.5-1.5.
+        assert_eq!(judge(27.0, 1.0, 1.0, 0.5), Verdict::In);
+        // The flow interval on the limits themselves still counts as inside.
+        assert_eq!(judge(27.5, 2.5, 1.0, 1.0), Verdict::In);
+        // The flow interval straddles the lower limit (24-26), or the sd's the upper (1.5-2.5).
+        assert_eq!(judge(25.0, 1.0, 1.0, 0.5), Verdict::Uncertain);
+        assert_eq!(judge(27.0, 1.0, 2.0, 0.5), Verdict::Uncertain);
+        // Wholly outside: flow 31-33, flow 20-24, or sd 2.1-2.9.
+        assert_eq!(judge(32.0, 1.0, 1.0, 0.5), Verdict::Out);
+        assert_eq!(judge(22.0, 2.0, 1.0, 0.5), Verdict::Out);
+        assert_eq!(judge(27.0, 1.0, 2.5, 0.4), Verdict::Out);
+        // A flow interval wider than the window itself (23-32) is never in.
+        assert_eq!(judge(27.5, 4.5, 1.0, 0.5), Verdict::Uncertain);
+        // One replicate: the run's values decide, as before.
+        assert_eq!(judge(25.0, f64::NAN, 2.0, f64::NAN), Verdict::In);
+        assert_eq!(judge(24.9, f64::NAN, 1.0, f64::NAN), Verdict::Out);
+        assert_eq!(judge(27.0, f64::NAN, 2.1, f64::NAN), Verdict::Out);
+        // Nothing measured: out.
+        assert_eq!(judge(f64::NAN, f64::NAN, 1.0, 0.5), Verdict::Out);
+        assert_eq!(Verdict::Uncertain.label(), "uncertain");
     }
 
     #[test]

@@ -180,6 +180,48 @@ fn number(v: &toml::Value) -> Option<f64> {
     }
 }
 
+/// Most replicates `[study] replicates` may ask for.
+pub const MAX_REPLICATES: i64 = 100;
+
+/// The replicate seeds of `[study]`: the listed `seeds`, or `1..=replicates`, or `[1]` when
+/// neither is given; both at once, an empty list or a count outside 1-[`MAX_REPLICATES`] is
+/// an error.
+pub(crate) fn seeds(
+    ctx: &Ctx,
+    seeds: Option<&[u64]>,
+    replicates: Option<i64>,
+) -> crate::Result<Vec<u64>> {
+    match (seeds, replicates) {
+        (Some(_), Some(_)) => Err(ctx.err(
+            "study",
+            "replicates",
+            "[study] give either seeds or replicates, not both (replicates = N stands for \
+             seeds = [1, ..., N])"
+                .into(),
+        )),
+        (Some([]), None) => Err(ctx.err(
+            "study",
+            "seeds",
+            "[study] seeds must list at least one seed".into(),
+        )),
+        (Some(s), None) => Ok(s.to_vec()),
+        (None, Some(n)) => {
+            if !(1..=MAX_REPLICATES).contains(&n) {
+                return Err(ctx.err(
+                    "study",
+                    "replicates",
+                    format!(
+                        "[study] replicates = {n} is out of range (allowed: 1 to \
+                         {MAX_REPLICATES})"
+                    ),
+                ));
+            }
+            Ok((1..=n as u64).collect())
+        }
+        (None, None) => Ok(vec![1]),
+    }
+}
+
 /// Fidelity keys a study may override, with their allowed ranges and units.
 pub const FIDELITY_KEYS: &KeyTable = &[
     ("particle_diameter_m", 0.2e-3, 6.0e-3, "m"),

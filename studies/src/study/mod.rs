@@ -68,13 +68,7 @@ pub fn parse_study(text: &str, file: &str) -> crate::Result<Study> {
     let ctx = Ctx { text, file };
     // 1. The schema: tables, keys and types.
     let raw: FileStudy = ctx.parse()?;
-    if raw.study.seeds.is_empty() {
-        return Err(ctx.err(
-            "study",
-            "seeds",
-            "[study] seeds must list at least one seed".into(),
-        ));
-    }
+    let seeds = checks::seeds(&ctx, raw.study.seeds.as_deref(), raw.study.replicates)?;
     // 2. The design's points, each in range.
     let points = design_points(&ctx, &raw.design)?;
     // 3. The materials the points name.
@@ -93,7 +87,7 @@ pub fn parse_study(text: &str, file: &str) -> crate::Result<Study> {
         fidelity,
         materials,
         points,
-        seeds: raw.study.seeds,
+        seeds,
         requirements: raw.requirements,
         outputs: raw.outputs,
         fidelity_overrides: raw.fidelity,
@@ -255,19 +249,31 @@ impl Study {
         fills
     }
 
+    /// Replicates of every design point: one per seed.
+    pub fn replicates(&self) -> usize {
+        self.seeds.len()
+    }
+
     /// Default output directory: `results/<study name>`.
     pub fn default_out(&self) -> PathBuf {
         PathBuf::from("results").join(file_name(&self.name))
     }
 }
 
-/// `s243_r15_poor_rep0`, or `s243_r15_poor_f3_rep0` when the design sets the fill level.
+/// `s243_r15_poor_rep0`, or `s243_r15_poor_f3_rep0` when the design sets the fill level: the
+/// point's name ([`point_name`]) and the replicate.
 pub fn scenario_name(p: &Point, rep: usize) -> String {
+    format!("{}_rep{rep}", point_name(p))
+}
+
+/// `s243_r15_poor`, or `s243_r15_poor_f3` when the design sets the fill level: the name of a
+/// design point, which its replicates' scenario names extend with `_rep<k>`.
+pub fn point_name(p: &Point) -> String {
     let fill = p
         .fill_pct
         .map_or(String::new(), |f| format!("_f{}", num_label(f)));
     format!(
-        "s{}_r{}_{}{fill}_rep{rep}",
+        "s{}_r{}_{}{fill}",
         num_label(p.screw_rpm),
         num_label(p.ratio),
         file_name(&p.material)
@@ -399,6 +405,36 @@ feed_s = 0.5
             .located()
             .cloned()
             .unwrap()
+    }
+
+    #[test]
+    fn replicates_stand_for_seeds_one_to_n_and_are_checked() {
+        let with = |line: &str| GOOD.replace("seeds = [1, 2]", line);
+        let s = parse_study(&with("replicates = 3"), "r.toml").unwrap();
+        assert_eq!(s.seeds, [1, 2, 3]);
+        assert_eq!(s.replicates(), 3);
+        // Same scenarios as the long form.
+        let long = parse_study(&with("seeds = [1, 2, 3]"), "r.toml").unwrap();
+        assert_eq!(s.scenarios(1), long.scenarios(1));
+        // Neither key: one replicate, seed 1.
+        assert_eq!(parse_study(&with(""), "r.toml").unwrap().seeds, [1]);
+        // The error names the key's line (4) and column, and the allowed range.
+        for bad in ["replicates = 0", "replicates = 101", "replicates = -2"] {
+            let e = err(&with(bad));
+            assert_eq!((e.line, e.column), (4, 1), "{e}");
+            assert!(e.message.contains("out of range (allowed: 1 to 100)"), "{e}");
+        }
+        let e = err(&with("seeds = [1, 2]\nreplicates = 2"));
+        assert_eq!((e.line, e.column), (5, 1), "{e}");
+        assert!(e.message.contains("either seeds or replicates"), "{e}");
+        let e = err(&with("replicates = 2.5"));
+        assert_eq!(e.line, 4, "{e}");
+        assert!(e.message.contains("invalid type"), "{e}");
+        let e = err(&with("seeds = []"));
+        assert!(e.message.contains("at least one seed"), "{e}");
+        // The point name is the scenario name without its replicate.
+        assert_eq!(point_name(&s.points[0]), "s96_r15_poor");
+        assert_eq!(s.scenarios(1)[0].name, "s96_r15_poor_rep0");
     }
 
     #[test]

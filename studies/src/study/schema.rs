@@ -34,12 +34,12 @@ pub(crate) struct FileHeader {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    #[serde(default = "default_seeds")]
-    pub seeds: Vec<u64>,
-}
-
-fn default_seeds() -> Vec<u64> {
-    vec![1]
+    /// The replicate seeds as listed; `None` when not given.
+    #[serde(default)]
+    pub seeds: Option<Vec<u64>>,
+    /// The short form of `seeds = [1, ..., N]`.
+    #[serde(default)]
+    pub replicates: Option<i64>,
 }
 
 /// `[design]`: factor levels of a full-factorial design, or explicit points.
