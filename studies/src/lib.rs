@@ -19,6 +19,7 @@ pub mod measurements;
 pub mod plan;
 pub mod plot;
 pub mod plugins;
+pub mod points;
 pub mod report;
 pub mod results;
 pub mod runner;

@@ -35,6 +35,9 @@ pub mod files {
     pub const END: &str = "end";
     /// The study's summary table (CSV), one row per finished scenario.
     pub const SUMMARY_CSV: &str = "summary.csv";
+    /// The study's design points (CSV), one row per point with a finished replicate: the
+    /// mean, sd and confidence interval of each observable over its replicates.
+    pub const POINTS_CSV: &str = "points.csv";
     /// The study's report (Markdown).
     pub const REPORT: &str = "report.md";
 

@@ -7,7 +7,9 @@
 //! Mathematical Functions", §26.7): for `T` with ν degrees of freedom,
 //! `P(|T| > t) = I_x(ν/2, 1/2)` with `x = ν / (ν + t²)`, so the upper quantile of
 //! probability `p > 1/2` is `t = √(ν (1 - x) / x)` with `x = I⁻¹_{2(1-p)}(ν/2, 1/2)`;
-//! statrs' `StudentsT::inverse_cdf` evaluates exactly this.
+//! statrs' `StudentsT::inverse_cdf` evaluates exactly this. Its inverse incomplete beta loses
+//! digits beyond about 10⁵ degrees of freedom, far above the 99 of the most replicates a study
+//! may have.
 
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
@@ -99,14 +101,24 @@ mod tests {
             (120.0, 1.980),
         ] {
             let t = t_quantile(0.975, dof);
-            assert!((t - table).abs() < 5e-4, "t(0.975, {dof}) = {t}, table {table}");
+            assert!(
+                (t - table).abs() < 5e-4,
+                "t(0.975, {dof}) = {t}, table {table}"
+            );
         }
         // ν = 1 is Cauchy: t = tan(π (p - 1/2)) exactly.
         let exact = (std::f64::consts::PI * 0.475).tan();
         assert!((t_quantile(0.975, 1.0) - exact).abs() < 1e-9 * exact);
-        // Symmetric, and the normal 1.95996 in the limit.
         assert!((t_quantile(0.025, 4.0) + t_quantile(0.975, 4.0)).abs() < 1e-9);
-        assert!((t_quantile(0.975, 1e7) - 1.959964).abs() < 1e-5);
+        // Symmetric.
+        assert!((t_quantile(0.025, 4.0) + t_quantile(0.975, 4.0)).abs() < 1e-9);
+        // Large ν: the expansion about the normal quantile z (Abramowitz and Stegun 26.7.5),
+        // t = z + (z³ + z) / 4ν + (5z⁵ + 16z³ + 3z) / 96ν² + O(ν⁻³), at ν = 1000 good to 1e-8.
+        let (z, nu) = (1.959_963_984_540_054_f64, 1000.0);
+        let expansion = z
+            + (z.powi(3) + z) / (4.0 * nu)
+            + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * nu * nu);
+        assert!((t_quantile(0.975, nu) - expansion).abs() < 1e-7);
         assert!(t_quantile(0.975, 0.0).is_nan());
     }
 

@@ -127,8 +127,7 @@ pub fn lack_of_fit(a: &DMatrix<f64>, y: &[f64], point: &[usize]) -> Result<LackO
     let (dof_pe, dof_lof) = (n - m, m - p);
     let f = (ss_lack_of_fit / dof_lof as f64) / (ss_pure_error / dof_pe as f64);
     let p_value = if f.is_finite() {
-        FisherSnedecor::new(dof_lof as f64, dof_pe as f64)
-            .map_or(f64::NAN, |d| d.sf(f.max(0.0)))
+        FisherSnedecor::new(dof_lof as f64, dof_pe as f64).map_or(f64::NAN, |d| d.sf(f.max(0.0)))
     } else {
         // No scatter between replicates: any misfit is infinitely significant, none is not.
         if ss_lack_of_fit > 0.0 { 0.0 } else { f64::NAN }
@@ -147,11 +146,7 @@ pub fn lack_of_fit(a: &DMatrix<f64>, y: &[f64], point: &[usize]) -> Result<LackO
 /// five terms of [`super::TERM_NAMES`], fitted by least squares as in
 /// [`super::factor_p_values`]) on runs at (`speed`, `ratio`); runs at equal factors are
 /// replicates.
-pub fn quadratic_lack_of_fit(
-    speed: &[f64],
-    ratio: &[f64],
-    y: &[f64],
-) -> Result<LackOfFit, NoTest> {
+pub fn quadratic_lack_of_fit(speed: &[f64], ratio: &[f64], y: &[f64]) -> Result<LackOfFit, NoTest> {
     let n = speed.len();
     if ratio.len() != n {
         return Err(NoTest::Fit(format!("{n} speeds, {} ratios", ratio.len())));
@@ -240,15 +235,11 @@ mod tests {
                 .collect();
             quadratic_lack_of_fit(&s, &r, &y2).unwrap()
         };
-        let (mut lo, mut hi) = (0.0, 1.0);
+        let (mut lo, mut hi) = (0.0, 10.0);
         assert!(f_of(hi).f > 3.16);
         for _ in 0..100 {
             let c = 0.5 * (lo + hi);
-            if f_of(c).f < 3.16 {
-                lo = c
-            } else {
-                hi = c
-            }
+            if f_of(c).f < 3.16 { lo = c } else { hi = c }
         }
         let t = f_of(lo);
         assert!((t.f - 3.16).abs() < 1e-6, "{t:?}");
@@ -265,7 +256,9 @@ mod tests {
             Err(NoTest::NoReplicates)
         );
         // Four points replicated, six parameters: no dof for lack of fit.
-        let pick: Vec<usize> = (0..27).filter(|k| [0, 2, 6, 8].contains(&(k % 9))).collect();
+        let pick: Vec<usize> = (0..27)
+            .filter(|k| [0, 2, 6, 8].contains(&(k % 9)))
+            .collect();
         let g = |v: &[f64]| pick.iter().map(|&k| v[k]).collect::<Vec<_>>();
         let e = quadratic_lack_of_fit(&g(&s), &g(&r), &g(&y)).unwrap_err();
         assert_eq!(
@@ -275,6 +268,9 @@ mod tests {
                 parameters: 6
             }
         );
-        assert!(e.to_string().contains("no degrees of freedom for lack of fit"));
+        assert!(
+            e.to_string()
+                .contains("no degrees of freedom for lack of fit")
+        );
     }
 }

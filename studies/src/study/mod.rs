@@ -422,7 +422,10 @@ feed_s = 0.5
         for bad in ["replicates = 0", "replicates = 101", "replicates = -2"] {
             let e = err(&with(bad));
             assert_eq!((e.line, e.column), (4, 1), "{e}");
-            assert!(e.message.contains("out of range (allowed: 1 to 100)"), "{e}");
+            assert!(
+                e.message.contains("out of range (allowed: 1 to 100)"),
+                "{e}"
+            );
         }
         let e = err(&with("seeds = [1, 2]\nreplicates = 2"));
         assert_eq!((e.line, e.column), (5, 1), "{e}");
