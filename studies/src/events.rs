@@ -21,8 +21,11 @@ pub struct ScenarioInfo {
     pub screw_rpm: f64,
     /// Screw:agitator speed ratio.
     pub ratio: f64,
-    /// Replicate number.
+    /// Replicate number (0-based).
     pub replicate: u32,
+    /// The design point's name (`s243_r15_poor`): the same for every replicate of a point.
+    #[serde(default)]
+    pub point: String,
     /// Simulated time the scenario will run to (s), settling included.
     pub end_time: f64,
 }

@@ -205,6 +205,7 @@ pub fn run_study(
             screw_rpm: s.screw_rpm,
             ratio: s.ratio,
             replicate: study.seeds.iter().position(|&x| x == s.seed).unwrap_or(0) as u32,
+            point: crate::study::point_name(&study.points[index % study.points.len()]),
             end_time: crate::feeder::scenario::expected_end_time(&s.fidelity),
         })
         .collect();

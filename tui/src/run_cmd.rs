@@ -1,5 +1,6 @@
-//! `studies run`: a study headless, with one progress line per scenario on stderr and the
-//! results table at the end; the exit code says whether every scenario finished. A file with
+//! `studies run`: a study headless, with one progress line per scenario on stderr (and, when
+//! the last replicate of a design point ends, the point's mean flow with its confidence
+//! interval and the replicates' range) and the results table at the end; the exit code says whether every scenario finished. A file with
 //! an `[instrument]` table is an instrument study (`studies/INSTRUMENTS.md`), run seed by seed
 //! with the table of its observables at the end.
 
@@ -144,6 +145,23 @@ pub fn run(
     let mut done = 0usize;
     let mut last_line = vec![Instant::now(); n];
     let mut rows = Vec::new();
+    // Per design point: its replicates that have ended, and the mean flows of those that
+    // finished; when the last ends, the point's spread is printed.
+    let mut ended: std::collections::BTreeMap<String, (usize, Vec<f64>)> = Default::default();
+    let mut point_ended = |infos: &[ScenarioInfo], index: usize, flow: Option<f64>| {
+        let point = &infos[index].point;
+        let total = infos.iter().filter(|i| i.point == *point).count();
+        let e = ended.entry(point.clone()).or_default();
+        e.0 += 1;
+        e.1.extend(flow);
+        if total > 1 && e.0 == total {
+            if e.1.is_empty() {
+                eprintln!("point {point}: no replicate finished");
+            } else {
+                eprintln!("point {point}: {}", feedtwin_studies::points::spread(&e.1));
+            }
+        }
+    };
     for ev in rx {
         // Progress is printed at most every 10 s per scenario.
         if let Some(p) = ev.progress() {
@@ -206,6 +224,7 @@ pub fn run(
                     summary.threads,
                     if summary.threads == 1 { "" } else { "s" },
                 );
+                point_ended(&infos, index, Some(summary.mean_flow_kg_h));
                 rows.push((index, summary));
             }
             Event::ScenarioFailed { index, message } => {
@@ -216,6 +235,7 @@ pub fn run(
                     infos.len(),
                     infos[index].name
                 );
+                point_ended(&infos, index, None);
             }
             Event::ScenarioCancelled { index } => {
                 eprintln!("{}: cancelled", infos[index].name);

@@ -188,8 +188,9 @@ impl Study {
         Ok(self)
     }
 
-    /// The study's scenarios, in order: every design point for every seed; `threads` is the
-    /// thread count each scenario gets.
+    /// The study's scenarios, in order: every design point for every seed, so scenario `i` is
+    /// replicate `i / points.len()` of point `i % points.len()`; `threads` is the thread count
+    /// each scenario gets.
     pub fn scenarios(&self, threads: usize) -> Vec<Scenario> {
         let mut out = Vec::new();
         for (rep, &seed) in self.seeds.iter().enumerate() {

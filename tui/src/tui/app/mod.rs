@@ -16,8 +16,9 @@ pub mod table;
 #[cfg(test)]
 pub(crate) mod tests;
 
+pub use feedtwin_studies::analysis::Verdict;
 pub use measured::Measured;
-pub use scenario::{Requirements, Scenario, Series, State, favourable};
+pub use scenario::{Requirements, Scenario, Series, State};
 pub use table::{Column, Sort};
 
 use feedtwin_studies::compare::Comparison;

@@ -1,5 +1,6 @@
 //! One scenario as the UI knows it: where it is in its life, its live samples with their
-//! running statistics, and the favourable window its results are judged against.
+//! running statistics, and the favourable window its results are judged against
+//! ([`Requirements::judge`], on its design point's replicates).
 
 use feedtwin_studies::events::ScenarioInfo;
 use feedtwin_studies::results::ScenarioSummary;
@@ -159,8 +160,3 @@ impl Scenario {
 /// The favourable operating window: the study's own requirements (defaults 25-30 kg/h,
 /// sd ≤ 2 kg/h).
 pub use feedtwin_studies::study::Requirements;
-
-/// True when a (mean, sd) pair lies in the window of `r`.
-pub fn favourable(r: &Requirements, mean: f64, sd: f64) -> bool {
-    mean >= r.flow_min_kg_h && mean <= r.flow_max_kg_h && sd <= r.sd_max_kg_h
-}

@@ -1,6 +1,10 @@
-//! The results table: its columns, their sort keys and the order of its rows.
+//! The results table: its columns, their sort keys and the order of its rows. Without
+//! replicates a row is a finished scenario; with replicates it is a design point with at
+//! least one finished replicate, its values the means over the finished ones ([`PointStats`]).
 
-use super::{App, Scenario};
+use super::{App, Requirements};
+use feedtwin_studies::analysis::{MeanInterval, Verdict};
+use feedtwin_studies::points::{METRICS, estimates};
 use feedtwin_studies::results::ScenarioSummary;
 
 /// A column of the results table.
@@ -75,32 +79,72 @@ impl Column {
         Column::ALL.iter().position(|c| *c == self).unwrap_or(0)
     }
 
-    /// The numeric sort key (text columns sort by [`Column::text_key`]).
-    fn number(self, s: &Scenario) -> f64 {
-        let r = s.summary.as_ref();
-        let g = |f: fn(&ScenarioSummary) -> f64| r.map_or(f64::NAN, f);
+    /// The metric of [`METRICS`] the column shows, if it shows one.
+    pub fn metric(self) -> Option<&'static str> {
+        Some(match self {
+            Column::Mean => "mean_flow_kg_h",
+            Column::Sd => "sd_flow_kg_h",
+            Column::FeedFactorMedium => "feed_factor_medium_g_rev",
+            Column::FeedFactorLow => "feed_factor_low_g_rev",
+            Column::DominantFreq => "dominant_freq_hz",
+            Column::Bypass => "bypass_top_share",
+            Column::ForceDiff => "force_diff_rel",
+            _ => return None,
+        })
+    }
+
+    /// The numeric sort key of row `i` (text columns sort by [`Column::text_key`]).
+    fn number(self, app: &App, i: usize) -> f64 {
+        let s = &app.scenarios[i];
+        let stats = app.point_stats(i);
         match self {
             Column::Name | Column::Material => f64::NAN,
             Column::Rpm => s.info.screw_rpm,
             Column::Ratio => s.info.ratio,
+            Column::Replicate if app.replicated() => stats.map_or(f64::NAN, |p| p.done as f64),
             Column::Replicate => f64::from(s.info.replicate),
-            Column::Mean => g(|r| r.mean_flow_kg_h),
-            Column::Sd => g(|r| r.sd_flow_kg_h),
-            Column::FeedFactorMedium => g(|r| r.feed_factor_medium_g_rev),
-            Column::FeedFactorLow => g(|r| r.feed_factor_low_g_rev),
-            Column::DominantFreq => g(|r| r.dominant_freq_hz),
-            Column::Bypass => g(|r| r.bypass_top_share),
-            Column::ForceDiff => g(|r| r.force_diff_rel),
-            Column::Wall => g(|r| r.wall_seconds),
+            Column::Wall => stats.map_or(f64::NAN, |p| p.wall_s),
+            c => {
+                let m = c.metric().expect("every other column shows a metric");
+                stats.map_or(f64::NAN, |p| p.get(m).mean)
+            }
         }
     }
 
-    fn text_key(self, s: &Scenario) -> Option<&str> {
+    fn text_key(self, app: &App, i: usize) -> Option<&str> {
+        let s = &app.scenarios[i];
         match self {
-            Column::Name => Some(&s.info.name),
+            Column::Name => Some(app.row_name(i)),
             Column::Material => Some(&s.info.material),
             _ => None,
         }
+    }
+}
+
+/// A row's values: the estimates over the finished replicates of its design point (the one
+/// scenario without replicates).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointStats {
+    /// Per metric of [`METRICS`].
+    pub metrics: Vec<MeanInterval>,
+    /// Finished replicates.
+    pub done: usize,
+    /// Replicates of the point.
+    pub total: usize,
+    /// Mean wall-clock seconds of the finished replicates.
+    pub wall_s: f64,
+}
+
+impl PointStats {
+    /// The estimate of metric `name` of [`METRICS`].
+    pub fn get(&self, name: &str) -> MeanInterval {
+        let k = METRICS.iter().position(|m| *m == name).unwrap_or(0);
+        self.metrics[k]
+    }
+
+    /// The row against the favourable window: in, out, or (with replicates) uncertain.
+    pub fn verdict(&self, r: &Requirements) -> Verdict {
+        r.judge(&self.get("mean_flow_kg_h"), &self.get("sd_flow_kg_h"))
     }
 }
 
@@ -114,18 +158,69 @@ pub struct Sort {
 }
 
 impl App {
-    /// Indices of the finished scenarios in the results table's order.
+    /// True when some design point has more than one replicate.
+    pub fn replicated(&self) -> bool {
+        self.scenarios.iter().any(|s| s.info.replicate > 0)
+    }
+
+    /// The scenarios of the design point of scenario `i`, in study order (`i` alone without
+    /// replicates).
+    pub fn point_members(&self, i: usize) -> Vec<usize> {
+        let key = &self.scenarios[i].info.point;
+        if key.is_empty() || !self.replicated() {
+            return vec![i];
+        }
+        (0..self.scenarios.len())
+            .filter(|&j| self.scenarios[j].info.point == *key)
+            .collect()
+    }
+
+    /// The values of row `i`: over the finished replicates of its point; `None` when none has
+    /// finished.
+    pub fn point_stats(&self, i: usize) -> Option<PointStats> {
+        let members = self.point_members(i);
+        let done: Vec<&ScenarioSummary> = members
+            .iter()
+            .filter_map(|&j| self.scenarios[j].summary.as_ref())
+            .collect();
+        if done.is_empty() {
+            return None;
+        }
+        Some(PointStats {
+            metrics: estimates(&done),
+            done: done.len(),
+            total: members.len(),
+            wall_s: done.iter().map(|s| s.wall_seconds).sum::<f64>() / done.len() as f64,
+        })
+    }
+
+    /// The name row `i` shows: the scenario's, or its design point's with replicates.
+    pub fn row_name(&self, i: usize) -> &str {
+        let info = &self.scenarios[i].info;
+        if self.replicated() && !info.point.is_empty() {
+            &info.point
+        } else {
+            &info.name
+        }
+    }
+
+    /// The rows of the results table in its order, each by a scenario index: the finished
+    /// scenarios, or with replicates the first scenario of every design point with a finished
+    /// replicate.
     pub fn result_rows(&self) -> Vec<usize> {
-        let mut rows: Vec<usize> = (0..self.scenarios.len())
-            .filter(|&i| self.scenarios[i].summary.is_some())
+        let rows: Vec<usize> = (0..self.scenarios.len())
+            .filter(|&i| {
+                let members = self.point_members(i);
+                members[0] == i && members.iter().any(|&j| self.scenarios[j].summary.is_some())
+            })
             .collect();
         let Sort { column, ascending } = self.sort;
-        rows.sort_by(|&a, &b| {
-            let (sa, sb) = (&self.scenarios[a], &self.scenarios[b]);
-            let ord = match (column.text_key(sa), column.text_key(sb)) {
-                (Some(x), Some(y)) => x.cmp(y),
+        let mut keyed: Vec<(usize, f64)> =
+            rows.iter().map(|&i| (i, column.number(self, i))).collect();
+        keyed.sort_by(|&(a, x), &(b, y)| {
+            let ord = match (column.text_key(self, a), column.text_key(self, b)) {
+                (Some(p), Some(q)) => p.cmp(q),
                 _ => {
-                    let (x, y) = (column.number(sa), column.number(sb));
                     // NOTE: NaN (e.g. a fill level never reached) sorts last in both directions.
                     match (x.is_nan(), y.is_nan()) {
                         (true, true) => std::cmp::Ordering::Equal,
@@ -138,6 +233,6 @@ impl App {
             let ord = if ascending { ord } else { ord.reverse() };
             ord.then(a.cmp(&b))
         });
-        rows
+        keyed.into_iter().map(|(i, _)| i).collect()
     }
 }

@@ -13,19 +13,49 @@ pub(crate) fn study(n: usize) -> Event {
         name: "quick".into(),
         out_dir: "out/quick".into(),
         scenarios: (0..n)
-            .map(|i| ScenarioInfo {
-                index: i,
-                name: format!(
+            .map(|i| {
+                let name = format!(
                     "s{}_r{}_{}",
                     100 * (1 + i % 3),
                     1 + (i / 3) % 3,
                     mats[(i / 9) % 3]
-                ),
-                material: mats[(i / 9) % 3].into(),
-                screw_rpm: 100.0 * (1 + i % 3) as f64,
-                ratio: (1 + (i / 3) % 3) as f64,
-                replicate: 0,
-                end_time: 2.0,
+                );
+                ScenarioInfo {
+                    index: i,
+                    point: name.clone(),
+                    name,
+                    material: mats[(i / 9) % 3].into(),
+                    screw_rpm: 100.0 * (1 + i % 3) as f64,
+                    ratio: (1 + (i / 3) % 3) as f64,
+                    replicate: 0,
+                    end_time: 2.0,
+                }
+            })
+            .collect(),
+    }
+}
+
+/// `points` design points of [`study`]'s layout, each `reps` times: scenario i is replicate
+/// i / points of point i % points, named `<point>_rep<k>`.
+pub(crate) fn replicated_study(points: usize, reps: usize) -> Event {
+    let Event::StudyStarted {
+        name,
+        out_dir,
+        scenarios,
+    } = study(points)
+    else {
+        unreachable!("study() starts a study")
+    };
+    Event::StudyStarted {
+        name,
+        out_dir,
+        scenarios: (0..points * reps)
+            .map(|i| {
+                let mut info = scenarios[i % points].clone();
+                info.index = i;
+                info.replicate = (i / points) as u32;
+                info.name = format!("{}_rep{}", info.point, info.replicate);
+                info
             })
             .collect(),
     }
@@ -401,11 +431,54 @@ fn material_cycles_in_heat_map() {
 }
 
 #[test]
-fn favourable_window() {
-    let r = Requirements::default();
-    assert!(favourable(&r, 25.0, 2.0));
-    assert!(favourable(&r, 30.0, 0.0));
-    assert!(!favourable(&r, 24.9, 1.0));
-    assert!(!favourable(&r, 27.0, 2.1));
-    assert!(!favourable(&r, f64::NAN, 1.0));
+fn replicates_make_one_row_per_design_point() {
+    // Two points, three replicates: scenarios 0, 2, 4 are point s100_r1_good, 1, 3, 5 s200_r1_good.
+    let mut app = App::new(Requirements::default());
+    app.update(Msg::Sim(replicated_study(2, 3)));
+    assert!(app.replicated());
+    assert_eq!(app.point_members(4), vec![0, 2, 4]);
+    assert_eq!(app.result_rows(), Vec::<usize>::new());
+    // A late replicate alone makes its point a row, under its first scenario.
+    finish(&mut app, 4, 26.0, 1.0);
+    assert_eq!(app.result_rows(), vec![0]);
+    assert_eq!(app.row_name(0), "s100_r1_good");
+    finish(&mut app, 0, 27.0, 1.0);
+    finish(&mut app, 2, 28.0, 1.0);
+    // 26, 27, 28: mean 27, sd 1, half-width t_{0.975,2} / √3 = 2.484.
+    let p = app.point_stats(0).unwrap();
+    let m = p.get("mean_flow_kg_h");
+    assert_eq!((p.done, p.total, m.mean, m.sd), (3, 3, 27.0, 1.0));
+    assert!((m.half_width - 4.302_652_73 / 3f64.sqrt()).abs() < 1e-6);
+    // 24.5-29.5 crosses the lower limit 25: uncertain.
+    assert_eq!(p.verdict(&app.requirements), Verdict::Uncertain);
+    // The second point: 27.4 ± 0.25 with sd 1 in every replicate: in.
+    for (i, q) in [(1, 27.3), (3, 27.4), (5, 27.5)] {
+        finish(&mut app, i, q, 1.0);
+    }
+    assert_eq!(
+        app.point_stats(1).unwrap().verdict(&app.requirements),
+        Verdict::In
+    );
+    // Rows sort by the points' means.
+    app.update(key(KeyCode::Char('2')));
+    while app.sort.column != Column::Mean {
+        app.update(key(KeyCode::Right));
+    }
+    assert_eq!(app.result_rows(), vec![0, 1]);
+    app.update(key(KeyCode::Char('s')));
+    assert_eq!(app.result_rows(), vec![1, 0]);
+    // Without replicates every finished scenario is a row, judged on its own values.
+    let mut one = started(2);
+    finish(&mut one, 1, 27.0, 1.0);
+    assert!(!one.replicated());
+    assert_eq!(one.result_rows(), vec![1]);
+    assert_eq!(
+        one.point_stats(1).unwrap().verdict(&one.requirements),
+        Verdict::In
+    );
+    finish(&mut one, 0, 27.0, 2.1);
+    assert_eq!(
+        one.point_stats(0).unwrap().verdict(&one.requirements),
+        Verdict::Out
+    );
 }

@@ -1,18 +1,24 @@
 //! Per-material heat maps of the mean flow and its sd over screw speed (columns) x speed ratio
-//! (rows), from the finished scenarios (replicates averaged). Cells inside the favourable window
-//! (the study's flow and sd requirements) are marked ✓; cells not finished yet show `·`.
+//! (rows), from the finished scenarios (the mean over a point's finished replicates). Cells
+//! inside the favourable window (the study's flow and sd requirements; with replicates the
+//! whole confidence interval, `Requirements::judge`) are marked ✓, uncertain ones (an
+//! interval across a limit) `?`; cells not finished yet show `·`.
 
-use super::super::app::{App, Requirements, favourable};
+use super::super::app::{App, Verdict};
 use super::num;
+use feedtwin_studies::results::ScenarioSummary;
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style, Stylize};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Paragraph, Widget};
 
-/// One cell: replicate-averaged mean and sd, and how many replicates finished of how many.
+/// One cell: replicate-averaged mean and sd, how many replicates finished of how many, and
+/// the cell against the window.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cell {
+    /// In, out, or uncertain over the finished replicates.
+    pub verdict: Verdict,
     /// Mean flow (kg/h), averaged over finished replicates.
     pub mean: f64,
     /// Flow sd (kg/h), averaged over finished replicates.
@@ -46,7 +52,8 @@ pub fn grid(app: &App, material: &str) -> Grid {
     let of = || app.scenarios.iter().filter(|s| s.info.material == material);
     let rpms = levels(of().map(|s| s.info.screw_rpm));
     let ratios = levels(of().map(|s| s.info.ratio));
-    let mut cells = vec![vec![None::<Cell>; rpms.len()]; ratios.len()];
+    // Per cell its scenarios' summaries (None: not finished).
+    let mut runs = vec![vec![None::<Vec<Option<&ScenarioSummary>>>; rpms.len()]; ratios.len()];
     for s in of() {
         let (Some(c), Some(r)) = (
             rpms.iter().position(|&x| x == s.info.screw_rpm),
@@ -54,21 +61,31 @@ pub fn grid(app: &App, material: &str) -> Grid {
         ) else {
             continue;
         };
-        let cell = cells[r][c].get_or_insert(Cell {
-            mean: 0.0,
-            sd: 0.0,
-            done: 0,
-            total: 0,
-        });
-        cell.total += 1;
-        if let Some(sum) = &s.summary {
-            // running average over the finished replicates
-            cell.done += 1;
-            let k = cell.done as f64;
-            cell.mean += (sum.mean_flow_kg_h - cell.mean) / k;
-            cell.sd += (sum.sd_flow_kg_h - cell.sd) / k;
-        }
+        let cell = runs[r][c].get_or_insert_with(Vec::new);
+        cell.push(s.summary.as_ref());
     }
+    let cells = runs
+        .into_iter()
+        .map(|row| {
+            row.into_iter()
+                .map(|cell| {
+                    cell.map(|all| {
+                        let done: Vec<&ScenarioSummary> = all.iter().flatten().copied().collect();
+                        // METRICS begins with the mean flow and its sd.
+                        let e = feedtwin_studies::points::estimates(&done);
+                        let (mean, sd) = (e[0], e[1]);
+                        Cell {
+                            verdict: app.requirements.judge(&mean, &sd),
+                            mean: mean.mean,
+                            sd: sd.mean,
+                            done: done.len(),
+                            total: all.len(),
+                        }
+                    })
+                })
+                .collect()
+        })
+        .collect();
     Grid {
         rpms,
         ratios,
@@ -112,8 +129,8 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     };
     let means = finite(&g, |c| c.mean);
     let sds = finite(&g, |c| c.sd);
-    map(&g, "mean flow (kg/h)", means, req, false, halves[0], buf);
-    map(&g, "flow sd (kg/h)", sds, req, true, halves[1], buf);
+    map(&g, "mean flow (kg/h)", means, false, halves[0], buf);
+    map(&g, "flow sd (kg/h)", sds, true, halves[1], buf);
 }
 
 fn finite(g: &Grid, f: fn(&Cell) -> f64) -> (f64, f64) {
@@ -124,15 +141,7 @@ fn finite(g: &Grid, f: fn(&Cell) -> f64) -> (f64, f64) {
     r
 }
 
-fn map(
-    g: &Grid,
-    title: &str,
-    (lo, hi): (f64, f64),
-    req: Requirements,
-    sd: bool,
-    area: Rect,
-    buf: &mut Buffer,
-) {
+fn map(g: &Grid, title: &str, (lo, hi): (f64, f64), sd: bool, area: Rect, buf: &mut Buffer) {
     if area.height < 3 || g.rpms.is_empty() {
         return;
     }
@@ -196,7 +205,7 @@ fn map(
                 width: cell_w.saturating_sub(1),
                 height: cell_h,
             };
-            draw_cell(cell.as_ref(), (lo, hi), req, sd, rect, buf);
+            draw_cell(cell.as_ref(), (lo, hi), sd, rect, buf);
         }
     }
     let legend_y = y0 + 1 + g.ratios.len() as u16 * cell_h;
@@ -207,7 +216,7 @@ fn map(
         let mut l = vec![Span::raw(num(lo, 1) + " ").dim()];
         l.extend(scale);
         l.push(Span::raw(" ".to_string() + &num(hi, 1)).dim());
-        l.push(Span::raw("   · = not finished").dim());
+        l.push(Span::raw("   ? = uncertain · = not finished").dim());
         Line::from(l).render(
             Rect {
                 y: legend_y,
@@ -219,14 +228,7 @@ fn map(
     }
 }
 
-fn draw_cell(
-    cell: Option<&Cell>,
-    (lo, hi): (f64, f64),
-    req: Requirements,
-    sd: bool,
-    rect: Rect,
-    buf: &mut Buffer,
-) {
+fn draw_cell(cell: Option<&Cell>, (lo, hi): (f64, f64), sd: bool, rect: Rect, buf: &mut Buffer) {
     let Some(cell) = cell.filter(|c| c.done > 0) else {
         let text = if cell.is_some() { "·" } else { "" };
         Paragraph::new(Line::from(text).centered()).dim().render(
@@ -244,10 +246,12 @@ fn draw_cell(
     let bg = ramp(t, sd);
     let style = Style::new().bg(bg).fg(text_on(bg));
     buf.set_style(rect, style);
-    let ok = favourable(&req, cell.mean, cell.sd);
+    let ok = cell.verdict == Verdict::In;
     let mut text = num(v, 1);
-    if ok {
-        text = format!("✓{text}");
+    match cell.verdict {
+        Verdict::In => text = format!("✓{text}"),
+        Verdict::Uncertain => text = format!("?{text}"),
+        Verdict::Out => {}
     }
     if cell.done < cell.total {
         // NOTE: some replicates still running: the value may move, say so.
@@ -355,8 +359,35 @@ mod tests {
         assert_eq!(g.ratios, vec![1.0, 2.0, 3.0]);
         let c = g.cells[0][1].unwrap();
         assert_eq!((c.mean, c.sd, c.done, c.total), (28.0, 1.0, 2, 2));
+        // 27.5 and 28.5: 28 ± 6.35, across the 30 kg/h limit.
+        assert_eq!(c.verdict, Verdict::Uncertain);
         let c = g.cells[2][2].unwrap();
         assert_eq!((c.done, c.total), (0, 1));
+    }
+
+    #[test]
+    fn a_cell_whose_interval_crosses_a_limit_is_uncertain() {
+        use super::super::super::app::tests::replicated_study;
+        let mut app = App::new(Requirements::default());
+        app.update(Msg::Sim(replicated_study(2, 2)));
+        // Point 0: 26 and 28 (27 ± 12.7, across both limits); point 1: 27.0 twice (in).
+        for (index, q) in [(0, 26.0), (2, 28.0), (1, 27.0), (3, 27.0)] {
+            app.update(Msg::Sim(Event::ScenarioFinished {
+                index,
+                summary: summary(q, 1.0),
+                resumed: false,
+            }));
+        }
+        let g = grid(&app, "good");
+        let c = g.cells[0][0].unwrap();
+        assert_eq!(
+            (c.mean, c.done, c.total, c.verdict),
+            (27.0, 2, 2, Verdict::Uncertain)
+        );
+        assert_eq!(g.cells[0][1].unwrap().verdict, Verdict::In);
+        app.update(key(KeyCode::Char('3')));
+        let t = text(&draw(&app, 80, 24));
+        assert!(t.contains("?27.0") && t.contains("✓27.0"), "{t}");
     }
 
     #[test]

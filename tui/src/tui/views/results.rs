@@ -1,8 +1,13 @@
 //! The results table: one row per finished scenario, filling in as they finish, sorted by the
-//! chosen column (marked ▲/▼ in the header). Rows inside the favourable window are marked ✓.
+//! chosen column (marked ▲/▼ in the header). With replicates a row is a design point: its
+//! values are the means over its finished replicates, the mean flow and sd with the
+//! half-width of their 95 % confidence interval, and `rep` counts the finished replicates.
+//! Rows inside the favourable window are marked ✓, uncertain ones (an interval across a
+//! limit) ?.
 
-use super::super::app::{App, Column, Scenario, favourable};
+use super::super::app::{App, Column, Verdict};
 use super::num;
+use feedtwin_studies::points::pm;
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Rect};
 use ratatui::style::{Color, Modifier, Style, Stylize};
@@ -13,15 +18,22 @@ use ratatui::widgets::{Block, Cell, Paragraph, Row, StatefulWidget, Table, Table
 pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
     let rows = app.result_rows();
     let req = app.requirements;
+    let counts = if app.replicated() {
+        let points = (0..app.scenarios.len())
+            .filter(|&i| app.point_members(i)[0] == i)
+            .count();
+        format!(
+            "({} of {points} points, mean ± 95 % CI over replicates) · ✓ in, ? uncertain",
+            rows.len()
+        )
+    } else {
+        format!("({} of {}) · ✓", rows.len(), app.scenarios.len())
+    };
     let block = Block::bordered().title(Line::from(vec![
         Span::raw(" Results ").bold(),
         Span::raw(format!(
-            "({} of {}) · ✓ = {}–{} kg/h, sd ≤ {} ",
-            rows.len(),
-            app.scenarios.len(),
-            req.flow_min_kg_h,
-            req.flow_max_kg_h,
-            req.sd_max_kg_h
+            "{counts} = {}–{} kg/h, sd ≤ {} ",
+            req.flow_min_kg_h, req.flow_max_kg_h, req.sd_max_kg_h
         )),
     ]));
     if rows.is_empty() {
@@ -49,10 +61,7 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         Cell::from(Text::from(lines)).style(style)
     }))
     .height(2);
-    let body = rows.iter().map(|&i| {
-        let s = &app.scenarios[i];
-        Row::new(cells(s, app, &cols))
-    });
+    let body = rows.iter().map(|&i| Row::new(cells(i, app, &cols)));
     let widths = cols.iter().map(|&c| Constraint::Length(width(c, app)));
     let selected = rows.iter().position(|&i| i == app.selected);
     let mut state = TableState::default().with_selected(selected);
@@ -99,10 +108,8 @@ fn width(c: Column, app: &App) -> u16 {
     let (name, unit) = c.header();
     let head = (name.chars().count() + 1).max(unit.chars().count());
     let data = match c {
-        Column::Name => app
-            .scenarios
-            .iter()
-            .map(|s| s.info.name.chars().count() + 2)
+        Column::Name => (0..app.scenarios.len())
+            .map(|i| app.row_name(i).chars().count() + 2)
             .max()
             .unwrap_or(8),
         Column::Material => app
@@ -111,35 +118,45 @@ fn width(c: Column, app: &App) -> u16 {
             .map(|s| s.info.material.chars().count())
             .max()
             .unwrap_or(4),
+        // `27.00 ± 0.35`
+        Column::Mean | Column::Sd if app.replicated() => 12,
         _ => 5,
     };
     head.max(data) as u16
 }
 
-fn cells<'a>(s: &'a Scenario, app: &App, cols: &[Column]) -> Vec<Cell<'a>> {
-    let r = s.summary.as_ref().expect("result rows have summaries");
-    let ok = favourable(&app.requirements, r.mean_flow_kg_h, r.sd_flow_kg_h);
-    let mark = if ok {
-        Span::raw("✓ ").fg(Color::Green)
-    } else {
-        Span::raw("  ")
+fn cells<'a>(i: usize, app: &'a App, cols: &[Column]) -> Vec<Cell<'a>> {
+    let s = &app.scenarios[i];
+    let p = app
+        .point_stats(i)
+        .expect("result rows have a finished replicate");
+    let mark = match p.verdict(&app.requirements) {
+        Verdict::In => Span::raw("✓ ").fg(Color::Green),
+        Verdict::Uncertain => Span::raw("? ").fg(Color::Yellow),
+        Verdict::Out => Span::raw("  "),
     };
     let right = |v: String| Cell::from(Line::from(v).right_aligned());
+    let value = |c: Column, prec: usize| {
+        let e = p.get(c.metric().expect("a metric column"));
+        if app.replicated() && matches!(c, Column::Mean | Column::Sd) {
+            pm(&e, prec, 1.0)
+        } else {
+            num(e.mean, prec)
+        }
+    };
     cols.iter()
-        .map(|c| match c {
-            Column::Name => Cell::from(Line::from(vec![mark.clone(), Span::raw(&s.info.name)])),
+        .map(|&c| match c {
+            Column::Name => Cell::from(Line::from(vec![mark.clone(), Span::raw(app.row_name(i))])),
             Column::Material => Cell::from(s.info.material.as_str()),
             Column::Rpm => right(num(s.info.screw_rpm, 0)),
             Column::Ratio => right(num(s.info.ratio, 2)),
+            Column::Replicate if app.replicated() => right(format!("{}/{}", p.done, p.total)),
             Column::Replicate => right(s.info.replicate.to_string()),
-            Column::Mean => right(num(r.mean_flow_kg_h, 2)),
-            Column::Sd => right(num(r.sd_flow_kg_h, 2)),
-            Column::FeedFactorMedium => right(num(r.feed_factor_medium_g_rev, 3)),
-            Column::FeedFactorLow => right(num(r.feed_factor_low_g_rev, 3)),
-            Column::DominantFreq => right(num(r.dominant_freq_hz, 2)),
-            Column::Bypass => right(num(r.bypass_top_share, 3)),
-            Column::ForceDiff => right(num(r.force_diff_rel, 3)),
-            Column::Wall => right(num(r.wall_seconds, 1)),
+            Column::Mean | Column::Sd => right(value(c, 2)),
+            Column::FeedFactorMedium | Column::FeedFactorLow | Column::Bypass => right(value(c, 3)),
+            Column::DominantFreq => right(value(c, 2)),
+            Column::ForceDiff => right(value(c, 3)),
+            Column::Wall => right(num(p.wall_s, 1)),
         })
         .collect()
 }
@@ -188,6 +205,53 @@ mod tests {
         assert!(!row.contains('✓'), "{row}");
         let (cx, cy) = find(&b, "✓ s200").unwrap();
         assert_eq!(b[(cx, cy)].fg, Color::Green);
+    }
+
+    #[test]
+    fn replicated_points_show_their_mean_and_interval() {
+        use super::super::super::app::tests::replicated_study;
+        use super::super::super::app::{App, Requirements};
+        let mut app = App::new(Requirements::default());
+        app.update(Msg::Sim(replicated_study(2, 3)));
+        // Point s100_r1_good: 26, 27, 28 (27.00 ± 2.48, across the 25 kg/h limit); point
+        // s200_r1_good: one of three replicates so far.
+        for (index, q) in [(0, 26.0), (2, 27.0), (4, 28.0), (1, 27.0)] {
+            app.update(Msg::Sim(Event::ScenarioFinished {
+                index,
+                summary: summary(q, 1.0),
+                resumed: false,
+            }));
+        }
+        app.update(key(KeyCode::Char('2')));
+        let b = draw(&app, 140, 24);
+        let t = text(&b);
+        assert!(
+            t.contains("(2 of 2 points, mean ± 95 % CI over replicates)"),
+            "{t}"
+        );
+        let row = lines(&b)
+            .into_iter()
+            .find(|l| l.contains("s100_r1_good"))
+            .unwrap();
+        assert!(
+            row.contains("? s100_r1_good") && !row.contains("_rep"),
+            "{row}"
+        );
+        assert!(row.contains("27.00 ± 2.48") && row.contains("3/3"), "{row}");
+        // sd 1.0 in each replicate: a zero-width interval.
+        assert!(row.contains("1.00 ± 0.00"), "{row}");
+        let (x, y) = find(&b, "? s100").unwrap();
+        assert_eq!(b[(x, y)].fg, Color::Yellow);
+        // One replicate: its value without an interval, judged on its own.
+        let row = lines(&b)
+            .into_iter()
+            .find(|l| l.contains("s200_r1_good"))
+            .unwrap();
+        assert!(
+            row.contains("✓ s200_r1_good") && row.contains("1/3"),
+            "{row}"
+        );
+        assert!(row.contains("27.00") && !row.contains("27.00 ±"), "{row}");
     }
 
     #[test]
