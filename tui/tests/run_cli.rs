@@ -1,7 +1,9 @@
 //! `studies run` through the binary: a tiny study end to end (files, table, exit code), a
 //! study file error reported before anything runs, and `kill -9` in the middle of a study:
 //! nothing finished is lost, no partial file is read as a result, and the rerun resumes the
-//! interrupted scenario from its checkpoint to the result of an uninterrupted run.
+//! interrupted scenario from its checkpoint to the result of an uninterrupted run; then
+//! `replicates = 2` over a finished run adds only the second replicate and reports the
+//! point's interval.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -193,5 +195,85 @@ fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
     ] {
         assert!(s.join(file).exists(), "{file}");
     }
+    // Without replicates points.csv has one row per point and no interval.
+    let points = std::fs::read_to_string(out.join("points.csv")).unwrap();
+    let row: Vec<&str> = points.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(
+        row[..7],
+        ["s243_r3_free", "free", "243", "3", "0.3", "1", "1"]
+    );
+    assert_eq!(
+        row[8..11],
+        ["", "", ""],
+        "no interval of one replicate: {points}"
+    );
+    replicates_reuse_the_finished_run(&d, &whole);
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `replicates = 2` over the point `whole` holds one run of (seed 1): the finished replicate
+/// is taken as it is, only the second (seed 2) runs, the point's spread is printed when it
+/// ends, and `points.csv` holds the mean and interval of the two (t_{0.975,1} = 12.7062047,
+/// Montgomery, Design and Analysis of Experiments, Appendix Table II, to its 3 decimals).
+fn replicates_reuse_the_finished_run(d: &Path, whole: &Path) {
+    let two = d.join("cli-two.toml");
+    let text = STUDY
+        .replace("ratio = [3, 35]", "ratio = [35]")
+        .replace("name = \"cli\"", "name = \"cli\"\nreplicates = 2");
+    std::fs::write(&two, text).unwrap();
+    let o = studies()
+        .arg("run")
+        .arg(&two)
+        .args(["--jobs", "1", "--out"])
+        .arg(whole)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("s243_r35_free_rep0: already done"), "{err}");
+    assert!(err.contains("s243_r35_free_rep1: done,"), "{err}");
+    let flow = |rep: &str| -> f64 {
+        let p = whole
+            .join(format!("s243_r35_free_{rep}"))
+            .join("summary.json");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        assert_eq!(v["scenario"]["seed"], if rep == "rep0" { 1 } else { 2 });
+        v["summary"]["mean_flow_kg_h"].as_f64().unwrap()
+    };
+    let (a, b) = (flow("rep0"), flow("rep1"));
+    // n = 2: sd = |a - b| / √2, so the half-width t sd / √2 is t |a - b| / 2.
+    let (mean, hw) = ((a + b) / 2.0, 12.706_204_7 * (a - b).abs() / 2.0);
+    let line = format!(
+        "point s243_r35_free: mean flow {mean:.2} ± {hw:.2} kg/h (95 % CI) over 2 replicates, \
+         replicates {:.2}-{:.2} kg/h",
+        a.min(b),
+        a.max(b)
+    );
+    assert!(err.contains(&line), "{line} in:\n{err}");
+    let points = std::fs::read_to_string(whole.join("points.csv")).unwrap();
+    assert_eq!(points.lines().count(), 2, "{points}");
+    let row: Vec<&str> = points.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(
+        row[..7],
+        ["s243_r35_free", "free", "243", "35", "0.3", "2", "1 2"]
+    );
+    let col = |k: usize| row[k].parse::<f64>().unwrap();
+    assert!(
+        (col(7) - mean).abs() < 1e-9 * mean.abs().max(1.0),
+        "{points}"
+    );
+    assert!(
+        (col(9) - (mean - hw)).abs() < 1e-6 * hw.max(1.0),
+        "{points}"
+    );
+    assert!(
+        (col(10) - (mean + hw)).abs() < 1e-6 * hw.max(1.0),
+        "{points}"
+    );
+    let report = std::fs::read_to_string(whole.join("report.md")).unwrap();
+    assert!(
+        report.contains("| s243_r35_free | free | 243 | 35 | 0.3 | 2/2 | 1 2 |"),
+        "{report}"
+    );
 }
