@@ -204,7 +204,7 @@ pub fn run_study(
             material: study.group_of(s),
             screw_rpm: s.screw_rpm,
             ratio: s.ratio,
-            replicate: study.seeds.iter().position(|&x| x == s.seed).unwrap_or(0) as u32,
+            replicate: (index / study.points.len()) as u32,
             point: crate::study::point_name(&study.points[index % study.points.len()]),
             end_time: crate::feeder::scenario::expected_end_time(&s.fidelity),
         })

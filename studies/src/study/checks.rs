@@ -184,8 +184,8 @@ fn number(v: &toml::Value) -> Option<f64> {
 pub const MAX_REPLICATES: i64 = 100;
 
 /// The replicate seeds of `[study]`: the listed `seeds`, or `1..=replicates`, or `[1]` when
-/// neither is given; both at once, an empty list or a count outside 1-[`MAX_REPLICATES`] is
-/// an error.
+/// neither is given; both at once, an empty list, a repeated seed or a count outside
+/// 1-[`MAX_REPLICATES`] is an error.
 pub(crate) fn seeds(
     ctx: &Ctx,
     seeds: Option<&[u64]>,
@@ -204,7 +204,21 @@ pub(crate) fn seeds(
             "seeds",
             "[study] seeds must list at least one seed".into(),
         )),
-        (Some(s), None) => Ok(s.to_vec()),
+        (Some(s), None) => {
+            // A repeated seed repeats a run exactly: a replicate without scatter would
+            // shrink the confidence intervals and the pure error to nothing.
+            if let Some(k) = (1..s.len()).find(|&k| s[..k].contains(&s[k])) {
+                return Err(ctx.err(
+                    "study",
+                    "seeds",
+                    format!(
+                        "[study] seeds lists {} twice; each replicate needs its own seed",
+                        s[k]
+                    ),
+                ));
+            }
+            Ok(s.to_vec())
+        }
         (None, Some(n)) => {
             if !(1..=MAX_REPLICATES).contains(&n) {
                 return Err(ctx.err(

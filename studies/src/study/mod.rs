@@ -436,6 +436,9 @@ feed_s = 0.5
         assert!(e.message.contains("invalid type"), "{e}");
         let e = err(&with("seeds = []"));
         assert!(e.message.contains("at least one seed"), "{e}");
+        let e = err(&with("seeds = [3, 5, 3]"));
+        assert_eq!(e.line, 4, "{e}");
+        assert!(e.message.contains("lists 3 twice"), "{e}");
         // The point name is the scenario name without its replicate.
         assert_eq!(point_name(&s.points[0]), "s96_r15_poor");
         assert_eq!(s.scenarios(1)[0].name, "s96_r15_poor_rep0");
