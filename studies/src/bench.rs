@@ -407,8 +407,9 @@ pub fn sheared_box_ab(
 
 /// The feeder case's study: the 243 rpm, ratio-3 scenario of the embedded quick study
 /// (`examples/quick.toml`, which `studies run` runs without a file), frozen here so the
-/// benchmark stays comparable when that study changes: about 3000 coarse spheres of the
-/// cohesive `poor` powder at the quick preset over a 30 mm barrel.
+/// benchmark stays comparable when that study or the presets change: about 3000 coarse
+/// spheres of the cohesive `poor` powder at the quick preset over a 30 mm barrel, with the
+/// Bond-number cohesion rule (k = 2) its first figures were measured with.
 pub const FEEDER_STUDY: &str = r#"
 [study]
 name = "bench-feeder"
@@ -424,6 +425,7 @@ set = { barrel_length_mm = 30 }
 
 [fidelity]
 preset = "quick"
+cohesion_exponent = 2
 checkpoint_s = 0
 "#;
 

@@ -7,9 +7,10 @@ use crate::study::checks::did_you_mean;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// The mock bulk test. Its cohesion enters through the Bond-number-invariant surface energy
-/// γ · cohesion_scale / (d / 1 mm)² (equal to γ under the default rule k = 2), so a reference
-/// at a finer size and the fit size agree at the same γ, as the rule intends for real beds:
+/// The mock bulk test. Its cohesion enters through the surface energy that keeps the bed's
+/// cohesive strength, γ · cohesion_scale / (d / 1 mm) (equal to γ under the presets' rule
+/// k = 1), so a reference at a finer size and the fit size agree at the same γ, as the rule
+/// intends for real beds:
 ///
 /// angle_deg = 25 + 40 μr + 20 √γ, energy_mj = 10 + 30 γ − 8 μr + 4 μr², each plus normal
 /// noise of sd `noise` seeded by the specimen.
@@ -42,7 +43,7 @@ impl Instrument for Mock {
     ) -> crate::Result<Observables> {
         self.calls.fetch_add(1, Ordering::SeqCst);
         let d = s.particles.particle_diameter_m / Fidelity::REFERENCE_DIAMETER_M;
-        let gamma = s.powder.particle.surface_energy_j_m2 * s.particles.cohesion_scale() / (d * d);
+        let gamma = s.powder.particle.surface_energy_j_m2 * s.particles.cohesion_scale() / d;
         let mu_r = s.powder.particle.rolling_friction;
         let mut rng = feedtwin_core::rng::SplitMix64::new(
             s.seed ^ gamma.to_bits() ^ mu_r.to_bits().rotate_left(17),

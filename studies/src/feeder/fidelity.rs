@@ -2,12 +2,15 @@
 //! scenario's physics stays credible at the cost its purpose allows.
 //!
 //! Coarse-graining rule (stated once, used everywhere): particles are scaled up from the seed's
-//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)^k. The default k = 2
-//! keeps the granular Bond number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) of the reference
-//! powder (F_pull-off = 1.5 π γ R*, seed Eq. 9). k = 1 keeps instead the bed's cohesive
-//! strength, about F_pull-off / d² ∝ γ / d, against the body-force stress ρ g H of a hopper whose
-//! size H does not change with d, which is what decides arching over the screws
-//! (`cohesion_exponent` in a study's `[fidelity]`). Young's modulus is lowered to lengthen the contact
+//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)^k. The default k = 1
+//! keeps the bed's cohesive strength, about F_pull-off / d² ∝ γ / d (F_pull-off = 1.5 π γ R*,
+//! seed Eq. 9), against the body-force stress ρ g H of a hopper whose size H does not change
+//! with d, which is what decides arching over the screws. k = 2 keeps instead the granular Bond
+//! number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) (`cohesion_exponent` in a study's
+//! `[fidelity]`). The default is the rule the scale evidence supports
+//! (`examples/scale/README.md`): on the FT4-like rheometer, 3 mm particles at the quick and
+//! standard presets' stiffness give the flow energy of a 1.5 mm reference at the paper
+//! stiffness within 0.3 % under k = 1 (one seed sd 3.4 %), where k = 2 is 27 % too high. Young's modulus is lowered to lengthen the contact
 //! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
@@ -26,8 +29,7 @@
 //! by volume a free-flowing powder needs about 2.5 %. A cohesive powder packs loosely and
 //! reaches the blades at 1 %, but only under the bulk-strength rule k = 1: at k = 2 a third of
 //! the quick bed of the `poor` powder reaches the trough and the rest hangs on the sloped
-//! walls, so the quick study (`examples/quick.toml`) sets k = 1 (`studies/STUDY.md` has the
-//! measured beds).
+//! walls (`studies/STUDY.md` has the measured beds).
 
 use serde::{Deserialize, Serialize};
 
@@ -85,15 +87,20 @@ pub struct Fidelity {
     pub bands: u32,
     /// Largest particle count a scenario may create (a guard against a mistyped fill level).
     pub max_particles: usize,
-    /// Exponent k of the cohesion coarse-graining rule γ = γ_ref (d / d_ref)^k: 2 keeps the
-    /// Bond number, 1 the bed's cohesive strength (module docs).
+    /// Exponent k of the cohesion coarse-graining rule γ = γ_ref (d / d_ref)^k: 1 (the
+    /// presets') keeps the bed's cohesive strength, 2 the Bond number (module docs). A stored
+    /// fidelity without the key was made when the Bond rule was the only one, and reads as 2.
     #[serde(default = "bond_exponent")]
     pub cohesion_exponent: f64,
 }
 
+/// The Bond-number rule, k = 2: what a stored fidelity without the key was made with.
 fn bond_exponent() -> f64 {
     2.0
 }
+
+/// The bulk-strength rule, k = 1: the presets' rule (module docs).
+const BULK_STRENGTH_EXPONENT: f64 = 1.0;
 
 /// Names of the presets.
 pub const PRESETS: &[&str] = &["quick", "standard", "paper"];
@@ -102,8 +109,8 @@ impl Fidelity {
     /// The preset `name`.
     pub fn preset(name: &str) -> Option<Fidelity> {
         Some(match name {
-            // Minutes on 2 cores, for CI and demos: 3 mm spheres (9× the seed's cohesion by the
-            // Bond rule), soft (contact time about 20 steps at 1 m/s), a shallow bed over the
+            // Minutes on 2 cores, for CI and demos: 3 mm spheres (3× the seed's surface energy
+            // by the bulk-strength rule), soft (contact time about 20 steps at 1 m/s), a shallow bed over the
             // screws, 1.5 s from primed screws. Trends with screw speed and emptying are
             // resolved; absolute feed factors are coarse.
             "quick" => Fidelity {
@@ -123,7 +130,7 @@ impl Fidelity {
                 vtk_s: 0.0,
                 bands: 4,
                 max_particles: 20_000,
-                cohesion_exponent: bond_exponent(),
+                cohesion_exponent: BULK_STRENGTH_EXPONENT,
             },
             // Tens of minutes a scenario on 2 cores: the quick particle size and stiffness, but
             // bi-spheres (shape and interlocking) and a bed deep enough to cover the screws and
@@ -147,7 +154,7 @@ impl Fidelity {
                 vtk_s: 1.0,
                 bands: 5,
                 max_particles: 100_000,
-                cohesion_exponent: bond_exponent(),
+                cohesion_exponent: BULK_STRENGTH_EXPONENT,
             },
             // The seed's: 1 mm bi-spheres, 1.5e-6 s, 60 s from medium fill; for clusters.
             "paper" => Fidelity {
@@ -167,7 +174,7 @@ impl Fidelity {
                 vtk_s: 0.5,
                 bands: 6,
                 max_particles: 20_000_000,
-                cohesion_exponent: bond_exponent(),
+                cohesion_exponent: BULK_STRENGTH_EXPONENT,
             },
             _ => return None,
         })
@@ -285,17 +292,24 @@ mod tests {
     }
 
     #[test]
-    fn cohesion_scale_keeps_the_bond_number_or_the_bulk_strength() {
+    fn cohesion_scale_keeps_the_bulk_strength_or_the_bond_number() {
         let mut f = Fidelity::preset("quick").unwrap();
-        // 3 mm against 1 mm: 9× keeps Bo ∝ γ / d².
-        assert!((f.cohesion_scale() - 9.0).abs() < 1e-12);
-        // k = 1: 3× keeps the strength γ / d.
-        f.cohesion_exponent = 1.0;
+        // 3 mm against 1 mm, the presets' k = 1: 3× keeps the strength γ / d.
         assert!((f.cohesion_scale() - 3.0).abs() < 1e-12);
-        // A stored fidelity from before the key existed reads as the Bond rule.
+        // k = 2: 9× keeps Bo ∝ γ / d².
+        f.cohesion_exponent = 2.0;
+        assert!((f.cohesion_scale() - 9.0).abs() < 1e-12);
+        // A stored fidelity from before the key existed was made with the Bond rule.
         let mut v = serde_json::to_value(Fidelity::preset("quick").unwrap()).unwrap();
         v.as_object_mut().unwrap().remove("cohesion_exponent");
         let old: Fidelity = serde_json::from_value(v).unwrap();
-        assert_eq!(old, Fidelity::preset("quick").unwrap());
+        assert_eq!(old.cohesion_exponent, 2.0);
+        assert_eq!(
+            Fidelity {
+                cohesion_exponent: 1.0,
+                ..old
+            },
+            Fidelity::preset("quick").unwrap()
+        );
     }
 }

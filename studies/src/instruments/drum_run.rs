@@ -433,6 +433,8 @@ mod tests {
         let mut particles = Fidelity::preset("quick").unwrap();
         particles.particle_diameter_m = 4e-3;
         particles.dt_s = 3.3e-5;
+        // The Bond rule, so that the 1 mm surface energy below is 16× at 4 mm.
+        particles.cohesion_exponent = 2.0;
         let mut powder = Powder::median(name, gamma);
         powder.particle.rolling_friction = rolling;
         powder.wall.surface_energy_j_m2 = 0.0;

@@ -496,8 +496,8 @@ feed_s = 0.5
     #[test]
     fn the_example_studies_parse() {
         let q = default_study();
-        // The quick preset with the bulk-strength cohesion rule (examples/quick.toml).
-        assert_eq!(q.fidelity.name, "quick+custom");
+        // The quick preset as it is, with its bulk-strength cohesion rule (examples/quick.toml).
+        assert_eq!(q.fidelity.name, "quick");
         assert_eq!(q.fidelity.cohesion_exponent, 1.0);
         let ff = parse_study(
             include_str!("../../../examples/full-factorial.toml"),
