@@ -7,7 +7,8 @@
 //! a timed probe of the first scenario to run: its real fill and settling, then
 //! [`PROBE_STEPS`] steps of the settled bed with the screws turning
 //! ([`crate::feeder::probe`]), as many copies at once as the pool runs scenarios at once. A run's cost is its fill and settling (the probe's, scaled by
-//! the particle count) plus its expected priming and its feeding at the bed's throughput. A
+//! the particle count) plus its expected priming ([`expected_prime_s`]: from the barrel
+//! length, the pitch and the screw speed) and its feeding at the bed's throughput. A
 //! finished scenario costs nothing: the run reuses it.
 
 use crate::Error;
@@ -90,12 +91,46 @@ struct Rates {
     bytes_per_particle: f64,
 }
 
-/// The steps of scenario `s` after its settling: the expected priming
-/// ([`crate::feeder::expected_end_time`]'s) and the feeding.
-fn steps_after_settle(s: &Scenario) -> u64 {
+/// Screw revolutions before the first exit that no barrel length removes: the powder's way
+/// from the hopper into the barrel's first flights and the filling of the channels under
+/// the hopper (the intercept of [`expected_prime_s`]'s line).
+const PRIME_ENTRY_REV: f64 = 1.5;
+
+/// Axial advance of the powder front per revolution over the screw pitch while it fills the
+/// barrel (the slope of [`expected_prime_s`]'s line): below 1, since the front slips on the
+/// flights and fills the stagnant layer under the flight tips as it goes.
+const PRIME_ADVANCE_PER_PITCH: f64 = 0.6;
+
+/// The priming scenario `s` is expected to take in machine `asm` (s), at most its longest.
+///
+/// A screw feeder primes in about N = 1.5 + L / (0.6 p) revolutions, L the barrel length and
+/// p the pitch: the line through the priming the project's runs measured (engine trajectory
+/// versions 4-5, 3 mm particles, the Brabender's 20 mm pitch): 3.6-4.3 revolutions over a
+/// 30 mm barrel at 96 and 243 rpm (`examples/quick.toml`, cohesive and free), 9.9 over the
+/// 100 mm barrel at 243 rpm (`examples/paracetamol.toml`). A machine without a barrel and
+/// pitch (a vessel with no screws) is taken to prime in half a second.
+fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
     let f = &s.fidelity;
-    let prime = if f.prime_max_s > 0.0 {
-        steps_of(0.5f64.min(f.prime_max_s), f.dt_s)
+    if f.prime_max_s <= 0.0 {
+        return 0.0;
+    }
+    let d = &asm.dims;
+    let t = match (d.try_get("barrel_length_mm"), d.try_get("screw_pitch_mm")) {
+        (Some(l), Some(p)) if p > 0.0 && s.screw_rpm > 0.0 => {
+            let rev = PRIME_ENTRY_REV + l / (PRIME_ADVANCE_PER_PITCH * p);
+            rev * 60.0 / s.screw_rpm
+        }
+        _ => 0.5,
+    };
+    t.min(f.prime_max_s)
+}
+
+/// The steps of scenario `s` after its settling: its priming (`prime_s`, in s) and the
+/// feeding.
+fn steps_after_settle(s: &Scenario, prime_s: f64) -> u64 {
+    let f = &s.fidelity;
+    let prime = if prime_s > 0.0 {
+        steps_of(prime_s, f.dt_s)
     } else {
         0
     };
@@ -103,14 +138,20 @@ fn steps_after_settle(s: &Scenario) -> u64 {
 }
 
 /// Rates from a finished scenario: its whole run's particle-steps over its wall time, with
-/// its settling as it was, the fill counted in with it.
-fn stored_rates(done: &SummaryFile) -> Rates {
+/// its settling and priming as they were (the priming as `asm` predicts it when the result
+/// does not hold the measured one), the fill counted in with it.
+fn stored_rates(done: &SummaryFile, asm: &feedtwin_geometry::Assembly) -> Rates {
     let s = &done.scenario;
     let m = &done.summary;
     let per = 1.0 / m.particle_steps_per_s.max(1e-30);
     let n = m.particles.max(1) as f64;
     let settle_steps = steps_of(done.settling.settle_s, s.fidelity.dt_s);
-    let after = steps_after_settle(s) as f64;
+    let prime = if done.settling.prime_s > 0.0 {
+        done.settling.prime_s
+    } else {
+        expected_prime_s(s, asm)
+    };
+    let after = steps_after_settle(s, prime) as f64;
     let before = (m.wall_seconds * m.particle_steps_per_s / n - after).max(0.0);
     Rates {
         fill_s_per_particle: before * per,
@@ -207,7 +248,7 @@ pub fn plan(
         .rfind(|d| d.scenario.fidelity == study.fidelity);
     let (rates, source) = match same_kind {
         Some(d) => (
-            Some(stored_rates(d)),
+            Some(stored_rates(d, &asm)),
             format!(
                 "the stored throughput of {} ({:.2e} particle-steps/s on {} thread{})",
                 d.scenario.name,
@@ -277,7 +318,7 @@ pub fn plan(
                 ),
                 None => (steps_of(0.3, f.dt_s), Steps::of(f).settle),
             };
-            let after = steps_after_settle(s);
+            let after = steps_after_settle(s, expected_prime_s(s, &asm));
             let particle_steps = 0.5 * nf * fill_steps as f64 + nf * (settle_steps + after) as f64;
             let (wall, memory) = match &rates {
                 Some(r) => (
@@ -422,6 +463,42 @@ pub fn duration(s: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The priming estimate against the primings measured on the examples (engine trajectory
+    /// version 5 for the quick study, `studies run` 2026-12-20: 2.4-2.7 s at 96 rpm and
+    /// 0.9-1.0 s at 243 rpm over its 30 mm barrel; version 4 for the paracetamol study,
+    /// examples/README.md: 2.45 s at 243 rpm over the 100 mm barrel), within 10 %.
+    #[test]
+    fn the_priming_estimate_follows_barrel_pitch_and_speed() {
+        for (text, file, measured) in [
+            (
+                include_str!("../../examples/quick.toml"),
+                "quick.toml",
+                [(96.0, 2.4, 2.7), (243.0, 0.9, 1.0)].as_slice(),
+            ),
+            (
+                include_str!("../../examples/paracetamol.toml"),
+                "paracetamol.toml",
+                [(243.0, 2.45, 2.45)].as_slice(),
+            ),
+        ] {
+            let study = crate::study::parse_study(text, file).unwrap();
+            let asm = crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m)
+                .unwrap();
+            for &(rpm, lo, hi) in measured {
+                let s = study
+                    .scenarios(1)
+                    .into_iter()
+                    .find(|s| s.screw_rpm == rpm)
+                    .unwrap();
+                let t = expected_prime_s(&s, &asm);
+                assert!(
+                    t > 0.9 * lo && t < 1.1 * hi,
+                    "{file} at {rpm} rpm: {t} s against {lo}-{hi} s"
+                );
+            }
+        }
+    }
 
     #[test]
     fn the_pool_takes_scenarios_in_order_on_the_first_free_worker() {

@@ -202,6 +202,10 @@ pub struct Settling {
     pub ke_per_mgd: f64,
     /// Whether the criterion was met within the fidelity's longest settle (`settle_s`).
     pub settled: bool,
+    /// Priming time from the screws' start to the first exit, or to the longest priming when
+    /// none left (s); 0 when the scenario does not prime.
+    #[serde(default)]
+    pub prime_s: f64,
 }
 
 /// The result file of a finished scenario.

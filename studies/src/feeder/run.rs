@@ -251,6 +251,7 @@ impl<'a> Run<'a> {
             settle_s: self.st.phase_steps as f64 * f.dt_s,
             ke_per_mgd: ke,
             settled,
+            prime_s: 0.0,
         };
         setup::start_feed(self.s, self.asm, &mut self.m, &mut self.st);
         self.snapshot(files::SETTLED, 0.0)?;
@@ -277,6 +278,7 @@ impl<'a> Run<'a> {
             }
             st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
             st.sink_seen = log.len();
+            st.settling.prime_s = st.phase_steps as f64 * f.dt_s;
             st.feed_start_s = self.m.sim.time();
             st.phase = Phase::Feed;
             st.phase_steps = 0;

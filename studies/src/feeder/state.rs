@@ -92,7 +92,7 @@ impl State {
     }
 }
 
-const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN4";
+const CHECKPOINT_MAGIC: &[u8; 8] = b"FTWNSCN5";
 /// The magic's first bytes, shared by every version of the format: a checkpoint of another
 /// version is stale, not corrupt.
 const CHECKPOINT_FAMILY: &[u8; 7] = b"FTWNSCN";
