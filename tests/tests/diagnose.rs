@@ -150,7 +150,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
     assert!(!d.misfit, "{}", d.message);
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
-    assert_eq!(d.verdict, "explained");
+    assert_eq!(d.verdict, "no-misfit");
 }
 
 /// Rolling resistance over flooded screws: it loosens the packing in the flights, so the

@@ -98,9 +98,24 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         &work.join("diagnosis.json"),
         serde_json::to_string_pretty(&d)?.as_bytes(),
     )?;
+    // What was found is printed before anything is applied, so that `--json` always gives the
+    // diagnosis, also when there is nothing to apply.
+    if json {
+        println!("{}", serde_json::to_string_pretty(&d)?);
+    } else {
+        println!("where the baseline fails:");
+        for w in &d.where_it_fails {
+            println!("  - {w}");
+        }
+        print!("{}", diagnose::table(&d));
+    }
     if let Some(out) = apply {
         let Some(name) = &d.flagged else {
-            bail!("--apply: {}; no study file written", d.message);
+            bail!(
+                "--apply: nothing to apply (verdict `{}`: {}); no study file written",
+                d.verdict,
+                d.message
+            );
         };
         let e = effect_named(name, &plugin_effects)?;
         let strength = d.ranking[0].strength;
@@ -114,15 +129,6 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         feedtwin_studies::study::parse_study(&amended, &out.display().to_string())?;
         feedtwin_core::io::atomic::write_atomic(out, amended.as_bytes())?;
         eprintln!("wrote {}", out.display());
-    }
-    if json {
-        println!("{}", serde_json::to_string_pretty(&d)?);
-    } else {
-        println!("where the baseline fails:");
-        for w in &d.where_it_fails {
-            println!("  - {w}");
-        }
-        print!("{}", diagnose::table(&d));
     }
     Ok(())
 }

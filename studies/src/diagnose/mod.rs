@@ -98,7 +98,8 @@ pub struct DiagnoseOptions {
 /// The diagnosis (`diagnosis.json`, `--json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Diagnosis {
-    /// `explained` (an effect explains the misfit, or there is no misfit) or `unexplained`.
+    /// `explained` (an effect explains the misfit), `unexplained` (none does) or `no-misfit`
+    /// (the baseline matches the measurement within its uncertainty; nothing to explain).
     pub verdict: String,
     /// The named effect, if any.
     pub flagged: Option<String>,

@@ -107,7 +107,7 @@ fn no_misfit_flags_nothing_and_an_unrelated_residual_is_unexplained() {
     let (mut r, misfit, z2) = attribute(&small, &probes);
     assert!(!misfit);
     let (v, f, m) = verdict(&mut r, misfit, z2);
-    assert_eq!((v.as_str(), f), ("explained", None));
+    assert_eq!((v.as_str(), f), ("no-misfit", None));
     assert!(m.contains("no effect is flagged"), "{m}");
     // A residual the signature could only reduce with a negative γ: clamped at 0.
     let e0 = [-0.3, 0.0, 0.0];

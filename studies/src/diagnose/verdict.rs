@@ -99,7 +99,7 @@ pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option
     }
     if !misfit {
         return (
-            "explained".into(),
+            "no-misfit".into(),
             None,
             format!(
                 "the baseline matches the measurement within its uncertainty (rms z = {:.2}); no effect is flagged",
