@@ -43,7 +43,7 @@ pub fn metric_values(s: &ScenarioSummary) -> [f64; 14] {
         s.back_front_drawdown,
         s.force_left_n,
         s.force_right_n,
-        s.force_diff_rel,
+        s.force_diff_rel(),
     ]
 }
 

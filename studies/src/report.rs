@@ -53,7 +53,7 @@ fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
         s.back_front_drawdown,
         s.force_left_n,
         s.force_right_n,
-        s.force_diff_rel,
+        s.force_diff_rel(),
         s.mass_in_kg,
         s.mass_out_kg,
         s.particles as f64,
@@ -133,7 +133,7 @@ pub fn write_study(
             m.feed_factor_low_g_rev,
             m.dominant_freq_hz,
             m.blade_freq_hz,
-            100.0 * m.force_diff_rel
+            100.0 * m.force_diff_rel()
         ));
     }
     let mut outputs = Vec::new();

@@ -142,9 +142,6 @@ pub struct ScenarioSummary {
     /// The same in the right corner region (N).
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_right_n: f64,
-    /// (left − right) / mean of both, in (−2, 2); NaN when a corner is empty.
-    #[serde(deserialize_with = "f64_or_nan")]
-    pub force_diff_rel: f64,
     /// Mass inserted (kg).
     #[serde(deserialize_with = "f64_or_nan")]
     pub mass_in_kg: f64,
@@ -167,6 +164,22 @@ pub struct ScenarioSummary {
     /// Worker threads the scenario ran on.
     #[serde(default)]
     pub threads: usize,
+}
+
+impl ScenarioSummary {
+    /// The left corner's normal force relative to the right's, (F_left − F_right) / F_right,
+    /// as the seed states its corner differences ("20 % higher in the left bottom corner than
+    /// in the right", Naranjo Gómez et al. 2024); NaN when a corner is empty (no compressed
+    /// particle in it: there is no accumulation to compare). Computed from the stored forces,
+    /// so a result of any version reads the same.
+    pub fn force_diff_rel(&self) -> f64 {
+        let (l, r) = (self.force_left_n, self.force_right_n);
+        if l > 0.0 && r > 0.0 {
+            (l - r) / r
+        } else {
+            f64::NAN
+        }
+    }
 }
 
 fn nan() -> f64 {

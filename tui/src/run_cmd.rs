@@ -33,7 +33,7 @@ pub fn print_table(rows: &[(&str, f64, f64, &ScenarioSummary)]) {
             s.mean_flow_kg_h,
             s.sd_flow_kg_h,
             s.feed_factor_medium_g_rev,
-            100.0 * s.force_diff_rel
+            100.0 * s.force_diff_rel()
         );
     }
 }

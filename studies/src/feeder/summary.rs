@@ -143,15 +143,6 @@ pub(crate) fn summarize(
         back_front_drawdown: if front > 0.0 { back / front } else { f64::NAN },
         force_left_n: fl,
         force_right_n: fr,
-        // Against the mean of both sides, not one side: the seed's percentages are the same
-        // when the sides are close, and a nearly empty corner cannot inflate the difference.
-        // An empty corner (no compressed particle in it) has no accumulation to compare:
-        // undefined rather than ±200 %.
-        force_diff_rel: if fl > 0.0 && fr > 0.0 {
-            (fl - fr) / (0.5 * (fl + fr))
-        } else {
-            f64::NAN
-        },
         mass_in_kg: st.mass_in_kg,
         mass_out_kg: st.prime_out_kg + st.scale.total(),
         particles: st.inserted,

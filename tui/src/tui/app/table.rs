@@ -32,7 +32,7 @@ pub enum Column {
     DominantFreq,
     /// Bypass (top share).
     Bypass,
-    /// Relative force difference left/right.
+    /// Relative force difference of the corners, (left − right) / right.
     ForceDiff,
     /// Wall-clock seconds.
     Wall,
@@ -70,7 +70,7 @@ impl Column {
             Column::FeedFactorLow => ("FF low", "g/rev"),
             Column::DominantFreq => ("f dom", "Hz"),
             Column::Bypass => ("bypass", "top"),
-            Column::ForceDiff => ("ΔF", "(L-R)/avg"),
+            Column::ForceDiff => ("ΔF", "(L-R)/R"),
             Column::Wall => ("wall", "s"),
         }
     }

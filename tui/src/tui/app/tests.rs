@@ -76,7 +76,6 @@ pub(crate) fn summary(mean: f64, sd: f64) -> ScenarioSummary {
         back_front_drawdown: 1.1,
         force_left_n: 0.02,
         force_right_n: 0.018,
-        force_diff_rel: 0.11,
         mass_in_kg: 1.0,
         mass_out_kg: 0.8,
         particles: 5000,

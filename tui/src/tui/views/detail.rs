@@ -287,7 +287,7 @@ fn force_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
             Span::raw(format!("right {:>9} N ", num(r.force_right_n, 4))).dim(),
             Span::raw(bar(r.force_right_n)).fg(Color::Magenta),
         ]),
-        kv("(L−R)/mean", signed_pct(r.force_diff_rel)),
+        kv("(L−R)/R", signed_pct(r.force_diff_rel())),
         kv(
             "mass in/out kg",
             format!("{} / {}", num(r.mass_in_kg, 3), num(r.mass_out_kg, 3)),
@@ -400,7 +400,7 @@ mod tests {
         assert!(t.contains("back/front draw  1.100"), "{t}");
         assert!(t.contains("left     0.0200 N █"), "{t}");
         assert!(t.contains("right    0.0180 N █"), "{t}");
-        assert!(t.contains("(L−R)/mean       +11.0 %"), "{t}");
+        assert!(t.contains("(L−R)/R          +11.1 %"), "{t}");
         assert!(t.contains("mass in/out kg   1.000 / 0.800"), "{t}");
         assert!(t.contains("particle-steps/s 1.00M"), "{t}");
         // no samples were sent for this scenario
