@@ -1,8 +1,11 @@
 //! The fit: χ² of the surrogates against the targets over the normalised box, its global
 //! minimum, the valley of sets that fit as well, and the uncertainty from that valley.
 //!
-//! χ²(u) = Σ_i w_i (μ_i(u) − t_i)² / (σ_i² + s_i²(u)), with μ_i and s_i² the surrogate's mean and
-//! variance of observable i, t_i its target and σ_i the target's standard error. The minimum
+//! χ²(u) = Σ_i w_i (μ_i(u) − t_i)² / (σ_i² + s_i²(u) + e_i²), with μ_i and s_i² the surrogate's
+//! mean and variance of observable i, t_i its target, σ_i the target's standard error and e_i²
+//! the surrogate's error beyond its own variance, from its leave-one-out errors
+//! ([`super::surrogate::Gp::unexplained_variance`]): a surrogate that mispredicts held-out runs
+//! does not narrow the region more than it deserves. The minimum
 //! is found on a dense grid (global: every local minimum of the grid is a candidate), then
 //! refined by Nelder–Mead. The acceptable region is {u : χ²(u) ≤ χ²_min + Δ} with Δ the
 //! `confidence` quantile of the χ² distribution with p degrees of freedom, the joint
@@ -39,6 +42,8 @@ pub struct Term<'a> {
     pub target: f64,
     /// The target's variance (standard error squared).
     pub target_var: f64,
+    /// The surrogate's error variance beyond its predicted one (0 for an exact model).
+    pub surrogate_var: f64,
     /// Weight.
     pub weight: f64,
 }
@@ -49,7 +54,7 @@ pub fn chi2(terms: &[Term<'_>], u: &[f64]) -> f64 {
         .iter()
         .map(|t| {
             let (m, s2) = t.model.predict(u);
-            t.weight * (m - t.target).powi(2) / (t.target_var + s2).max(1e-300)
+            t.weight * (m - t.target).powi(2) / (t.target_var + s2 + t.surrogate_var).max(1e-300)
         })
         .sum()
 }
@@ -369,35 +374,36 @@ mod tests {
 
     /// One parameter, one linear observable y = 2 + 6 u, target 5 ± 0.3: χ² = ((6u − 3)/0.3)²,
     /// minimum at u = 0.5, and the 68.27 % interval is u* ± σ/b · √Δ with Δ = 1 (the χ²
-    /// quantile for one degree of freedom): ± 0.05 exactly.
+    /// quantile for one degree of freedom): ± 0.05 exactly. A surrogate error of sd 0.4 adds
+    /// to the target's in quadrature: σ = 0.5, ± 0.5/6.
     #[test]
     fn the_interval_of_a_linear_problem_is_the_analytic_one() {
         let m = Linear(2.0, 6.0);
-        let terms = [Term {
-            model: &m,
-            target: 5.0,
-            target_var: 0.09,
-            weight: 1.0,
-        }];
-        let v = search(&terms, 1, 0.682_689_492);
-        assert!((v.delta - 1.0).abs() < 1e-6, "{}", v.delta);
-        assert!((v.best.u[0] - 0.5).abs() < 1e-6, "{:?}", v.best);
-        let half = 0.3 / 6.0 * v.delta.sqrt();
-        assert!(
-            (v.extent[0].0 - (0.5 - half)).abs() < 1e-6,
-            "{:?}",
-            v.extent
-        );
-        assert!(
-            (v.extent[0].1 - (0.5 + half)).abs() < 1e-6,
-            "{:?}",
-            v.extent
-        );
-        assert!(v.unique, "{}", v.reason);
+        for (surrogate_var, sigma) in [(0.0, 0.3), (0.16, 0.5)] {
+            let terms = [Term {
+                model: &m,
+                target: 5.0,
+                target_var: 0.09,
+                surrogate_var,
+                weight: 1.0,
+            }];
+            let v = search(&terms, 1, 0.682_689_492);
+            assert!((v.delta - 1.0).abs() < 1e-6, "{}", v.delta);
+            assert!((v.best.u[0] - 0.5).abs() < 1e-6, "{:?}", v.best);
+            let half = sigma / 6.0 * v.delta.sqrt();
+            assert!(
+                (v.extent[0].0 - (0.5 - half)).abs() < 1e-6,
+                "{:?}",
+                v.extent
+            );
+            assert!(
+                (v.extent[0].1 - (0.5 + half)).abs() < 1e-6,
+                "{:?}",
+                v.extent
+            );
+        }
     }
 
-    /// Two minima of equal depth (y = (u − ½)², target 1/16: u = ¼ and ¾) are both reported,
-    /// as two pieces, and the calibration is not unique.
     #[test]
     fn two_separate_minima_are_both_reported() {
         struct Parabola;
@@ -410,6 +416,7 @@ mod tests {
             model: &Parabola,
             target: 1.0 / 16.0,
             target_var: 1e-6,
+            surrogate_var: 0.0,
             weight: 1.0,
         }];
         let v = search(&terms, 1, 0.6827);

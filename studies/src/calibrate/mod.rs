@@ -430,6 +430,7 @@ fn fit_round(
             model: g,
             target: t.value,
             target_var: t.sigma * t.sigma,
+            surrogate_var: g.unexplained_variance(),
             weight: t.weight,
         })
         .collect();

@@ -117,6 +117,7 @@ fn observable_rows(out: &Outcome) -> Vec<serde_json::Value> {
                 "surrogate_sd_at_best": s2.sqrt(),
                 "model_at_best": verified,
                 "surrogate_loo_rms": rms,
+                "surrogate_error_sd": g.unexplained_variance().sqrt(),
                 "run_scatter_sd": g.noise_variance().sqrt(),
             })
         })
@@ -251,13 +252,14 @@ fn markdown(
     }
     let _ = writeln!(
         s,
-        "## Target against model\n\n| test | observable | target | σ | surrogate at best | model at best | surrogate LOO RMS |\n|---|---|---|---|---|---|---|"
+        "## Target against model\n\n| test | observable | target | σ | surrogate at best | model at best | surrogate LOO RMS | surrogate error |\n|---|---|---|---|---|---|---|---|"
     );
+    let mut overconfident = Vec::new();
     for r in rows {
         let f = |k: &str| r[k].as_f64().map_or("–".to_string(), |x| format!("{x:.4}"));
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} ± {} | {} | {} |",
+            "| {} | {} | {} | {} | {} ± {} | {} | {} | {} |",
             r["test"].as_str().unwrap_or(""),
             r["observable"].as_str().unwrap_or(""),
             f("target"),
@@ -266,6 +268,30 @@ fn markdown(
             f("surrogate_sd_at_best"),
             f("model_at_best"),
             f("surrogate_loo_rms"),
+            f("surrogate_error_sd"),
+        );
+        let (e, sigma) = (r["surrogate_error_sd"].as_f64(), r["sigma"].as_f64());
+        if let (Some(e), Some(sigma)) = (e, sigma)
+            && e > sigma
+        {
+            overconfident.push(format!(
+                "{}/{} (error {}, σ {})",
+                r["test"].as_str().unwrap_or(""),
+                r["observable"].as_str().unwrap_or(""),
+                sig(e),
+                sig(sigma)
+            ));
+        }
+    }
+    if !overconfident.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n**The surrogate, not the target, limits:** {}. Its leave-one-out predictions miss \
+             held-out runs by more than the target's σ (the runs' scatter taken for signal, or \
+             too few design points), so its term in χ² is weighted by σ² plus that error², and \
+             the region above is wider than the target alone would make it. More design points, \
+             or more seeds per point, would narrow it.",
+            overconfident.join("; ")
         );
     }
     let _ = writeln!(

@@ -162,6 +162,23 @@ impl Gp {
         self.noise_var * self.scale * self.scale
     }
 
+    /// The surrogate's error beyond what it predicts (variance, in the observable's units):
+    /// the mean over the design of the leave-one-out squared error less the leave-one-out
+    /// predicted variance, at least zero. The standardised leave-one-out errors of a valid
+    /// emulator have unit variance (Bastos & O'Hagan 2009, Technometrics 51, 425–438), so
+    /// this is about zero for one; a surrogate that took the runs' scatter for signal (a small
+    /// learned noise, wiggles through the points) has about that scatter's variance.
+    pub fn unexplained_variance(&self) -> f64 {
+        let loo = self.leave_one_out();
+        let n = loo.len().max(1) as f64;
+        let excess: f64 = loo
+            .iter()
+            .zip(self.y.iter())
+            .map(|(&(mu, var), &yn)| (self.mean + self.scale * yn - mu).powi(2) - var)
+            .sum();
+        (excess / n).max(0.0)
+    }
+
     /// Leave-one-out predicted mean and variance at every design point (Rasmussen & Williams
     /// 2006, Eq. 5.12; the variance includes the noise).
     pub fn leave_one_out(&self) -> Vec<(f64, f64)> {
@@ -233,5 +250,10 @@ mod tests {
         let gp = Gp::fit(&x, &y).unwrap();
         let nv = gp.noise_variance();
         assert!(nv > 0.125 && nv < 0.5, "noise variance {nv}");
+        // Its leave-one-out errors are what it predicts: little unexplained variance left
+        // (under a fifth of the noise's; the estimate's own sampling spread over 40 points
+        // is about a quarter of it).
+        let ev = gp.unexplained_variance();
+        assert!(ev < 0.05, "unexplained variance {ev}");
     }
 }
