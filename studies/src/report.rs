@@ -13,22 +13,9 @@ use crate::results::{SummaryFile, files};
 use crate::study::Study;
 use std::path::Path;
 
-/// Columns of `summary.csv` after the factors, with their units in the names.
-pub const COLUMNS: &[&str] = &[
-    "mean_flow_kg_h",
-    "sd_flow_kg_h",
-    "feed_factor_medium_g_rev",
-    "feed_factor_low_g_rev",
-    "dominant_freq_hz",
-    "dominant_amplitude_kg_h",
-    "blade_freq_hz",
-    "bypass_top_share",
-    "stagnant_left",
-    "stagnant_right",
-    "back_front_drawdown",
-    "force_left_n",
-    "force_right_n",
-    "force_diff_rel",
+/// Columns of `summary.csv` after the observables ([`crate::points::METRICS`]): the run's
+/// mass balance and cost.
+const COSTS: [&str; 7] = [
     "mass_in_kg",
     "mass_out_kg",
     "particles",
@@ -38,22 +25,15 @@ pub const COLUMNS: &[&str] = &[
     "threads",
 ];
 
+/// Columns of `summary.csv` after the factors, with their units in the names.
+pub fn columns() -> impl Iterator<Item = &'static str> {
+    crate::points::METRICS.into_iter().chain(COSTS)
+}
+
+/// The values of [`columns`] in one scenario's summary.
 fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
-    vec![
-        s.mean_flow_kg_h,
-        s.sd_flow_kg_h,
-        s.feed_factor_medium_g_rev,
-        s.feed_factor_low_g_rev,
-        s.dominant_freq_hz,
-        s.dominant_amplitude_kg_h,
-        s.blade_freq_hz,
-        s.bypass_top_share,
-        s.stagnant_left,
-        s.stagnant_right,
-        s.back_front_drawdown,
-        s.force_left_n,
-        s.force_right_n,
-        s.force_diff_rel(),
+    let mut v = crate::points::metric_values(s).to_vec();
+    v.extend([
         s.mass_in_kg,
         s.mass_out_kg,
         s.particles as f64,
@@ -61,7 +41,8 @@ fn values(s: &crate::results::ScenarioSummary) -> Vec<f64> {
         s.particle_steps_per_s,
         s.feed_particle_steps_per_s,
         s.threads as f64,
-    ]
+    ]);
+    v
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> crate::Error {
@@ -76,7 +57,7 @@ pub fn write_study(
     results: &[Option<SummaryFile>],
 ) -> crate::Result<Vec<String>> {
     let mut csv = String::from("scenario,material,screw_rpm,ratio,fill_pct,seed");
-    for c in COLUMNS {
+    for c in columns() {
         csv.push(',');
         csv.push_str(c);
     }
