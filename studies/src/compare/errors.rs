@@ -26,8 +26,23 @@ pub struct ObservableMisfit {
     /// weights are fixed by the measured data and stay the same from one iteration to the next.
     #[serde(default)]
     pub measured_uncertainty: f64,
-    /// |error| > 2 × uncertainty.
+    /// |error| > `threshold` × uncertainty.
     pub significant: bool,
+    /// Standard error of the model mean (relative, as `error`), from the replicates of the
+    /// matched design point; `None` with one replicate, whose scatter is the floor's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_se: Option<f64>,
+    /// Sample sd of the replicates' errors (the model's run-to-run scatter); `None` with one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_sd: Option<f64>,
+    /// The |z| beyond which this misfit is significant: 2, or with replicates Student's t at
+    /// the same level for the uncertainty's degrees of freedom ([`super::replicates`]).
+    #[serde(default = "two")]
+    pub threshold: f64,
+}
+
+fn two() -> f64 {
+    2.0
 }
 
 /// The comparison of one condition.
@@ -37,6 +52,13 @@ pub struct ConditionComparison {
     pub name: String,
     /// Matched scenario directory name.
     pub scenario: String,
+    /// The replicates of its design point the model values are the mean of (directory
+    /// names; the matched one among them).
+    #[serde(default)]
+    pub replicates: Vec<String>,
+    /// Their seeds, in the same order: which realisations of the chaotic flow were compared.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
     /// Conditions.
     pub conditions: Conditions,
     /// Measured observables.
@@ -117,6 +139,9 @@ fn obs_err(
         uncertainty,
         measured_uncertainty: rel(u_meas).hypot(floor),
         significant: error.abs() > 2.0 * uncertainty,
+        model_se: None,
+        model_sd: None,
+        threshold: 2.0,
     })
 }
 
@@ -237,6 +262,9 @@ mod tests {
                 uncertainty: u,
                 measured_uncertainty: u,
                 significant: true,
+                model_se: None,
+                model_sd: None,
+                threshold: 2.0,
             })
             .collect();
         assert!((weighted_rms(two.iter()) - 0.111_249).abs() < 1e-5);

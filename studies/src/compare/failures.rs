@@ -27,12 +27,13 @@ pub fn where_it_fails(
         .collect();
     if ff.len() >= 2 {
         // A trend is a change of the error between the first and the last fill segment
-        // beyond twice the uncertainty of that difference. The range of all segments would
+        // beyond twice the uncertainty of that difference (with replicates, the segments'
+        // larger significance threshold in place of 2). The range of all segments would
         // pass 2 mean uncertainties by chance one time in three with three segments.
         let (first, last) = (ff[0], ff[ff.len() - 1]);
         let change = (last.error - first.error).abs();
         let u = first.uncertainty.hypot(last.uncertainty);
-        if change > 2.0 * u {
+        if change > first.threshold.max(last.threshold) * u {
             out.push((change, format!(
                 "{name}: trend with fill: the feed factor changes by {:+.3} g/rev per % fill in the measurement and {:+.3} in the model; the error is largest at fill {}",
                 meas.feed_factor_trend,
@@ -116,6 +117,9 @@ mod tests {
                     uncertainty: u,
                     measured_uncertainty: u,
                     significant: error.abs() > 2.0 * u,
+                    model_se: None,
+                    model_sd: None,
+                    threshold: 2.0,
                 })
                 .collect()
         };

@@ -13,11 +13,24 @@ pub(super) struct Matched {
     /// Blades of its machine's agitator, from the blade-passing frequency it reported (None
     /// without an agitator).
     pub blades: Option<u32>,
+    /// Every finished replicate of its design point (the scenarios whose names differ from
+    /// its only in `_rep<k>`, each with its own seed), (name, directory, seed), ordered by
+    /// seed; the matched scenario is one of them.
+    pub replicates: Vec<(String, PathBuf, u64)>,
+}
+
+/// A scenario name without its `_rep<k>`: the design point's name ([`crate::study::point_name`]).
+pub(super) fn point_of(name: &str) -> &str {
+    match name.rsplit_once("_rep") {
+        Some((point, k)) if !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()) => point,
+        _ => name,
+    }
 }
 
 /// Finds the scenario of `results` that matches a condition: the same screw rpm, ratio and
 /// material and, among those (a design that varies the fill level), the initial fill nearest
-/// the measured one, by ratio, because fill levels span decades.
+/// the measured one, by ratio, because fill levels span decades. The replicates of that
+/// scenario's design point come with it.
 pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matched> {
     let mut dirs: Vec<_> = std::fs::read_dir(results)
         .ok()?
@@ -26,10 +39,12 @@ pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matche
     dirs.sort();
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
     let mut best: Option<(f64, Matched)> = None;
+    let mut all = Vec::new();
     for d in dirs {
         let Some(f) = crate::results::finished(&d) else {
             continue;
         };
+        all.push((f.scenario.name.clone(), d.clone(), f.scenario.seed));
         let s = &f.scenario;
         if !(close(s.screw_rpm, c.screw_rpm)
             && close(s.ratio, c.ratio)
@@ -48,17 +63,36 @@ pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matche
                     name,
                     dir: d,
                     blades,
+                    replicates: Vec::new(),
                 },
             ));
         }
     }
-    best.map(|(_, m)| m)
+    let (_, mut m) = best?;
+    let point = point_of(&m.name).to_string();
+    let mut reps: Vec<(String, PathBuf, u64)> = all
+        .into_iter()
+        .filter(|(name, ..)| point_of(name) == point)
+        .collect();
+    reps.sort_by_key(|r| r.2);
+    // Two stored runs of one seed are one replicate.
+    reps.dedup_by_key(|r| r.2);
+    m.replicates = reps;
+    Some(m)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::compare::tests_support::cond;
+
+    #[test]
+    fn the_point_of_a_scenario_is_its_name_without_the_replicate() {
+        assert_eq!(point_of("s243_r10_lactose_rep0"), "s243_r10_lactose");
+        assert_eq!(point_of("s243_r10_lactose_f0p6_rep12"), "s243_r10_lactose_f0p6");
+        assert_eq!(point_of("s243_r10_lactose_rep"), "s243_r10_lactose_rep");
+        assert_eq!(point_of("plain"), "plain");
+    }
 
     #[test]
     fn a_condition_matches_the_scenario_of_the_nearest_fill_level() {
@@ -114,6 +148,10 @@ mod tests {
             ..cond()
         };
         assert!(matching_scenario(&root, &other).is_none());
+        // One replicate per point here; the matched scenario is its own.
+        let m = matching_scenario(&root, &c).unwrap();
+        assert_eq!(m.replicates.len(), 1);
+        assert_eq!(m.replicates[0].0, m.name);
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

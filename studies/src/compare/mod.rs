@@ -9,9 +9,11 @@
 //! variability and cyclic amplitude to the measured mean flow (so a few kg/h of pulsation on a
 //! large flow counts little), tracer in fraction units. Each error carries an uncertainty: the
 //! load-cell noise propagated through the same reduction, the flow's own intermittency (two
-//! realisations of the same powder never discharge identically over a short span), and a
-//! model-scatter floor, so a difference is called significant only beyond twice its
-//! uncertainty. `overall_error` is the root mean square of all errors weighted by the inverse
+//! realisations of the same powder never discharge identically over a short span), and the
+//! model's scatter: measured by the replicates of the matched design point when the results
+//! hold several (the model value is then their mean, [`replicate_errors`]), else a fixed
+//! model-scatter floor. A difference is called significant only beyond twice its uncertainty
+//! (with replicates, Student's t at that level for the degrees of freedom of the estimate). `overall_error` is the root mean square of all errors weighted by the inverse
 //! variance of their measured side ([`weighted_rms`]); `rms_error` is the unweighted one.
 
 mod errors;
@@ -19,6 +21,7 @@ mod failures;
 mod matching;
 mod observables;
 mod plots;
+mod replicates;
 mod series;
 #[cfg(test)]
 mod tests_support;
@@ -29,6 +32,7 @@ pub use observables::{
     CompareOptions, FILL_SEGMENTS, MODEL_SCATTER, Observables, observables, windowed_flow,
 };
 pub use plots::write_outputs;
+pub use replicates::{mean_observables, replicate_errors, welch_dof, z_threshold};
 pub use series::{overlap, resample};
 
 use crate::measurements::{Conditions, MassSeries, Measurement};
@@ -53,13 +57,23 @@ pub fn compare(
             ratio: c.ratio,
             material: c.material.clone(),
         })?;
-        let (scenario, dir) = (matched.name, matched.dir);
-        let series = read_model_series(&dir)?;
-        let model = resample(&series, &m.series.time_s);
-        if model.time_s.len() < 8 {
+        // Every replicate of the matched design point, each over the measured samples all
+        // of them cover.
+        let mut series = Vec::new();
+        for (_, dir, _) in &matched.replicates {
+            series.push(read_model_series(dir)?);
+        }
+        let keep = series
+            .iter()
+            .map(|s| overlap(s, &m.series.time_s))
+            .reduce(|a, b| a.start.max(b.start)..a.end.min(b.end).max(a.start.max(b.start)))
+            .unwrap_or(0..0);
+        let times = &m.series.time_s[keep.clone()];
+        let models: Vec<MassSeries> = series.iter().map(|s| resample(s, times)).collect();
+        if models.iter().any(|s| s.time_s.len() < 8) {
             return Err(crate::Error::TooShort {
                 csv: m.csv.clone(),
-                dir,
+                dir: matched.dir.clone(),
             });
         }
         // Each record at its own machine's blade-passing frequency: the model's from its
@@ -72,20 +86,24 @@ pub fn compare(
             agitator_blades: c.agitator_blades.or(matched.blades),
             ..c.clone()
         };
-        // Both records over the same samples: the measured span the model covers.
-        let keep = overlap(&series, &m.series.time_s);
         let ms = MassSeries {
-            time_s: m.series.time_s[keep.clone()].to_vec(),
+            time_s: times.to_vec(),
             delivered_kg: m.series.delivered_kg[keep.clone()].to_vec(),
             tracer: m.series.tracer.as_ref().map(|tr| tr[keep.clone()].to_vec()),
         };
         let mo = observables(&ms, &measured_cond, m.noise_sd_kg, opts);
-        let md = observables(&model, &model_cond, 0.0, opts);
-        let errs = errors(&mo, &md, opts.model_scatter);
+        let reps: Vec<Observables> = models
+            .iter()
+            .map(|s| observables(s, &model_cond, 0.0, opts))
+            .collect();
+        let md = mean_observables(&reps);
+        let errs = replicate_errors(&mo, &reps, opts.model_scatter);
         let words = where_it_fails(&m.name, &mo, &md, &errs);
         conditions.push(ConditionComparison {
             name: m.name.clone(),
-            scenario,
+            scenario: matched.name,
+            replicates: matched.replicates.iter().map(|r| r.0.clone()).collect(),
+            seeds: matched.replicates.iter().map(|r| r.2).collect(),
             conditions: c.clone(),
             error: weighted_rms(errs.iter()),
             measured: mo,
@@ -100,7 +118,7 @@ pub fn compare(
         .flat_map(|c| c.where_it_fails.clone())
         .collect();
     if words.is_empty() {
-        words.push("nowhere beyond the uncertainties: every observable agrees within twice its uncertainty".into());
+        words.push("nowhere beyond the uncertainties: every observable agrees within twice its uncertainty (with replicates, within Student's t at that level)".into());
     }
     Ok(Comparison {
         overall_error: weighted_rms(all.iter().copied()),
@@ -140,8 +158,18 @@ pub fn compare_and_record(
 pub fn table(cmp: &Comparison) -> String {
     let mut s = String::new();
     for c in &cmp.conditions {
+        let reps = if c.replicates.len() > 1 {
+            let seeds: Vec<String> = c.seeds.iter().map(u64::to_string).collect();
+            format!(
+                ", model = mean of {} replicates, seeds {}",
+                c.replicates.len(),
+                seeds.join(" ")
+            )
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "condition {} (scenario {}): error {:.3}\n",
+            "condition {} (scenario {}{reps}): error {:.3}\n",
             c.name, c.scenario, c.error
         ));
         s.push_str(&format!(

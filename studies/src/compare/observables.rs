@@ -6,9 +6,10 @@ use super::series::TIME_SLACK_S;
 use crate::measurements::{Conditions, MassSeries};
 use serde::{Deserialize, Serialize};
 
-/// Relative run-to-run scatter assumed for a coarse DEM run (NOTE: a stated assumption, not
-/// measured per study: replicates with other seeds would measure it; 3 % of the level is the
-/// scatter of mean flows we see between quick-preset replicates).
+/// Relative run-to-run scatter assumed for a coarse DEM run when the results hold one
+/// replicate of the matched point (NOTE: a stated assumption; with several replicates the
+/// comparison measures the scatter instead, `super::replicates`; 3 % of the level is the
+/// scatter of mean flows between quick-preset replicates).
 pub const MODEL_SCATTER: f64 = 0.03;
 /// Segments of the record in which the feed factor is evaluated against fill level.
 pub const FILL_SEGMENTS: usize = 3;

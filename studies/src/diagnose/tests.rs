@@ -35,6 +35,9 @@ fn cmp(errors: &[f64]) -> Comparison {
             uncertainty: 0.02,
             measured_uncertainty: 0.02,
             significant: e.abs() > 0.04,
+            model_se: None,
+            model_sd: None,
+            threshold: 2.0,
         })
         .collect();
     Comparison {
@@ -44,6 +47,8 @@ fn cmp(errors: &[f64]) -> Comparison {
         conditions: vec![ConditionComparison {
             name: "a".into(),
             scenario: "s".into(),
+            replicates: vec!["s".into()],
+            seeds: vec![1],
             conditions: crate::measurements::Conditions {
                 screw_rpm: 1.0,
                 ratio: 1.0,
