@@ -1,7 +1,9 @@
 //! Measured-looking data from the engine: the study's model plus one hidden effect of a chosen
 //! strength is run, and its catch-scale record is resampled at a balance's interval (0.1-1 s)
 //! with load-cell noise and a slow drift, all drawn from a seed, then written as a measured
-//! data set (`studies/MEASUREMENTS.md`) with the truth in `hidden.json` beside it.
+//! data set (`studies/MEASUREMENTS.md`) with the truth in `hidden.json` beside it. The engine
+//! run has its own seed ([`default_engine_seed`] unless given), so the measured record is a
+//! realisation of the flow that no run of the study repeats, as a real measurement is.
 //!
 //! The generator is what the diagnosis is tested against: the tests hide each candidate
 //! effect, a control with none, and an effect outside the candidate list (`density`).
@@ -46,6 +48,10 @@ pub struct Hidden {
     pub strength: f64,
     /// The seed of the artefacts (and of a random draw of the effect).
     pub seed: u64,
+    /// The seed of the engine run the record was made from; `None` in a set made before it was
+    /// recorded, which used the study's own seed (its first).
+    #[serde(default)]
+    pub engine_seed: Option<u64>,
     /// The artefacts.
     pub artefacts: Artefacts,
     /// Study it was made from.
@@ -113,22 +119,52 @@ pub fn artefacts(time: &[f64], mass: &[f64], art: &Artefacts, seed: u64) -> (Vec
     (ts, ms)
 }
 
-/// Runs `study` with `hidden` applied (or none) into `out/engine` and writes one measured run
-/// per scenario into `out`; returns the CSV files written.
+/// The seeds of a synthesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Seeds {
+    /// Of the artefacts (and of a random draw of the effect).
+    pub artefacts: u64,
+    /// Of the engine run; `None` for [`default_engine_seed`].
+    pub engine: Option<u64>,
+}
+
+impl Seeds {
+    /// Artefacts from `seed`, the engine run with the default engine seed.
+    pub fn artefacts(seed: u64) -> Self {
+        Self {
+            artefacts: seed,
+            engine: None,
+        }
+    }
+}
+
+/// The engine seed a synthesis uses unless told: the study's largest seed + 1000, so that the
+/// measured record is another realisation of the chaotic flow than any run of the study (or
+/// of a diagnosis of it with up to 100 replicates from its first seed), never a copy of one.
+pub fn default_engine_seed(study: &Study) -> u64 {
+    study.seeds.iter().copied().max().unwrap_or(1) + 1000
+}
+
+/// Runs `study` with `hidden` applied (or none), as one run of the engine seed of `seeds`,
+/// into `out/engine` and writes one measured run per scenario into `out`; returns the CSV
+/// files written.
 pub fn synthesize(
     study_text: &str,
     study_file: &str,
     hidden: Option<(&Effect, f64)>,
-    seed: u64,
+    seeds: Seeds,
     art: &Artefacts,
     jobs: usize,
     out: &Path,
 ) -> crate::Result<Vec<PathBuf>> {
     let base = crate::study::parse_study(study_text, study_file)?;
-    let study: Study = match hidden {
+    let engine_seed = seeds.engine.unwrap_or_else(|| default_engine_seed(&base));
+    let seed = seeds.artefacts;
+    let mut study: Study = match hidden {
         Some((e, s)) => e.apply(study_text, study_file, &base, s)?,
         None => base,
     };
+    study.seeds = vec![engine_seed];
     let engine = out.join("engine");
     let ok = crate::diagnose::run_quiet(&study, &engine, jobs)?;
     if !ok {
@@ -181,6 +217,7 @@ pub fn synthesize(
         effect: hidden.map_or("none".into(), |h| h.0.name()),
         strength: hidden.map_or(0.0, |h| h.1),
         seed,
+        engine_seed: Some(engine_seed),
         artefacts: *art,
         study: study_file.into(),
     };
@@ -247,6 +284,22 @@ mod tests {
         };
         let (_, d) = artefacts(&t, &m, &art, 5);
         assert!(d.iter().zip(&ts).all(|(x, t)| (x - 0.01 * t).abs() <= 1e-3));
+    }
+
+    #[test]
+    fn the_default_engine_seed_is_none_of_the_study_s() {
+        let mut study = crate::study::default_study();
+        study.seeds = vec![3, 17, 5];
+        assert_eq!(default_engine_seed(&study), 1017);
+        // Nor any seed of a diagnosis with the most replicates from the study's first seed.
+        let diag = crate::diagnose::with_replicates(study.clone(), 100);
+        assert!(!diag.seeds.contains(&default_engine_seed(&study)));
+        assert!(!study.seeds.contains(&default_engine_seed(&study)));
+        // A hidden.json without the field is one made with the study's own seed.
+        let old = r#"{"effect":"none","strength":0.0,"seed":5,"artefacts":{"sample_s":0.1,
+            "noise_sd_kg":2e-5,"drift_kg":5e-5},"study":"b.toml"}"#;
+        let h: Hidden = serde_json::from_str(old).unwrap();
+        assert_eq!(h.engine_seed, None);
     }
 
     #[test]

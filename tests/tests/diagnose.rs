@@ -62,22 +62,43 @@ impl Case {
             plugin_effects,
             progress: true,
             refine: REFINE,
+            replicates: 1,
         }
     }
 
-    fn synth(&self, name: &str, hidden: Option<(&Effect, f64)>, seed: u64) -> PathBuf {
+    /// Synthesizes a measured set from one engine run of `engine_seed`.
+    fn synth_seeded(
+        &self,
+        name: &str,
+        hidden: Option<(&Effect, f64)>,
+        seed: u64,
+        engine_seed: u64,
+    ) -> PathBuf {
         let out = self.root().join(name);
         synthesize::synthesize(
             self.text,
             self.file,
             hidden,
-            seed,
+            synthesize::Seeds {
+                artefacts: seed,
+                engine: Some(engine_seed),
+            },
             &Default::default(),
             2,
             &out,
         )
         .unwrap();
         out
+    }
+
+    /// Synthesizes a measured set from an engine run of the baseline's own seed (its first).
+    /// These sets' runs then differ from the model's only by the hidden effect; the CI
+    /// control's is a copy of the baseline run, which tests the artefacts alone and costs no
+    /// engine run. The chaos between realisations is tested by
+    /// `a_control_of_another_engine_seed_flags_nothing`.
+    fn synth(&self, name: &str, hidden: Option<(&Effect, f64)>, seed: u64) -> PathBuf {
+        let base = feedtwin_studies::study::parse_study(self.text, self.file).unwrap();
+        self.synth_seeded(name, hidden, seed, base.seeds[0])
     }
 
     /// Synthesizes data with `effect` hidden at a strength drawn in its range by `seed`;

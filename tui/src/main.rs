@@ -102,6 +102,10 @@ enum Command {
         /// Seed of the artefacts (and of a `random` effect).
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Seed of the engine run the record is made from (default: the study's largest seed
+        /// + 1000, so the record repeats no run of the study).
+        #[arg(long)]
+        engine_seed: Option<u64>,
         /// Output directory.
         #[arg(long)]
         out: std::path::PathBuf,
@@ -282,11 +286,23 @@ fn main() -> Result<()> {
             study,
             hidden,
             seed,
+            engine_seed,
             out,
             sample,
             jobs,
             plugins,
-        } => measure_cmd::synthesize_cmd(&study, &hidden, seed, &out, sample, jobs, &plugins),
+        } => measure_cmd::synthesize_cmd(
+            &study,
+            &hidden,
+            feedtwin_studies::synthesize::Seeds {
+                artefacts: seed,
+                engine: engine_seed,
+            },
+            &out,
+            sample,
+            jobs,
+            &plugins,
+        ),
         Command::Run(RunArgs { study: a, exec }) => run_cmd::run(
             a.file.as_deref(),
             a.out,

@@ -64,6 +64,12 @@ pub struct DiagnoseArgs {
     /// strength (one engine run each). 0 keeps the one-probe linear fit.
     #[arg(long, default_value_t = 1)]
     pub refine: usize,
+    /// Replicates of every baseline, sensitivity and verification run (seeds s, s + 1, ...
+    /// from the study's first seed s), run in parallel; with 2 or more the model's value is
+    /// their mean and its measured scatter enters every uncertainty, and each replicate costs
+    /// one more engine run per run (studies/MEASUREMENTS.md).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=100))]
+    pub replicates: u16,
 }
 
 /// `studies diagnose`.
@@ -82,10 +88,13 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         plugin_effects: plugin_effects.clone(),
         progress: true,
         refine: a.refine,
+        replicates: usize::from(a.replicates),
     };
     eprintln!(
-        "diagnose: baseline and sensitivity runs in {} (finished runs are reused)",
-        work.display()
+        "diagnose: baseline and sensitivity runs in {}, {} replicate{} each (finished runs are reused)",
+        work.display(),
+        a.replicates,
+        if a.replicates == 1 { "" } else { "s" }
     );
     let (d, cmp0) = diagnose::diagnose(&m, &text, &file, &opts)?;
     let h = history::record(
@@ -137,7 +146,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
 pub fn synthesize_cmd(
     study: &Path,
     hidden: &str,
-    seed: u64,
+    seeds: synthesize::Seeds,
     out: &Path,
     sample_s: f64,
     jobs: usize,
@@ -145,6 +154,13 @@ pub fn synthesize_cmd(
 ) -> Result<()> {
     let plugin_effects = plugin_effects(plugins)?;
     let (text, file) = crate::study_file::read(study)?;
+    let seed = seeds.artefacts;
+    let engine_seed = match seeds.engine {
+        Some(s) => s,
+        None => {
+            synthesize::default_engine_seed(&feedtwin_studies::study::parse_study(&text, &file)?)
+        }
+    };
     let (effect, strength) = if hidden == "none" {
         (None, 0.0)
     } else if hidden == "random" {
@@ -179,7 +195,10 @@ pub fn synthesize_cmd(
         &text,
         &file,
         effect.as_ref().map(|e| (e, strength)),
-        seed,
+        synthesize::Seeds {
+            artefacts: seed,
+            engine: Some(engine_seed),
+        },
         &art,
         jobs,
         out,
@@ -188,7 +207,7 @@ pub fn synthesize_cmd(
         println!("wrote {}", f.display());
     }
     println!(
-        "hidden: {} = {strength} (seed {seed}); the truth is in {}",
+        "hidden: {} = {strength} (artefact seed {seed}, engine seed {engine_seed}); the truth is in {}",
         effect.map_or("none".into(), |e| e.name()),
         out.join("hidden.json").display()
     );

@@ -89,7 +89,10 @@ mod tests {
     #[test]
     fn the_point_of_a_scenario_is_its_name_without_the_replicate() {
         assert_eq!(point_of("s243_r10_lactose_rep0"), "s243_r10_lactose");
-        assert_eq!(point_of("s243_r10_lactose_f0p6_rep12"), "s243_r10_lactose_f0p6");
+        assert_eq!(
+            point_of("s243_r10_lactose_f0p6_rep12"),
+            "s243_r10_lactose_f0p6"
+        );
         assert_eq!(point_of("s243_r10_lactose_rep"), "s243_r10_lactose_rep");
         assert_eq!(point_of("plain"), "plain");
     }

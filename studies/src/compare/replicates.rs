@@ -132,7 +132,10 @@ pub fn mean_observables(reps: &[Observables]) -> Observables {
     m.feed_factor_trend = avg(&|o| o.feed_factor_trend);
     m.blade_amplitude_kg_h = avg(&|o| o.blade_amplitude_kg_h);
     m.blade_amplitude_se_kg_h = avg(&|o| o.blade_amplitude_se_kg_h);
-    if reps.iter().all(|o| o.feed_factor.len() == m.feed_factor.len()) {
+    if reps
+        .iter()
+        .all(|o| o.feed_factor.len() == m.feed_factor.len())
+    {
         for (k, f) in m.feed_factor.iter_mut().enumerate() {
             *f = (
                 avg(&|o| o.feed_factor[k].0),

@@ -1,7 +1,9 @@
 //! The linear attribution of a residual to candidate effects: each candidate's signature
 //! (the change of the error vector per unit strength), the one-parameter weighted
 //! least-squares fit along it, and the chord-Newton refinement from a run at the fitted
-//! strength.
+//! strength. The fitted strength's standard error carries the measurement's uncertainty and,
+//! when the runs have replicates, the model's scatter of every run it rests on
+//! ([`propagated_sigma`]).
 
 use super::{EXPLAINED_MIN, MISFIT_Z2, TARGETED_CHI2};
 use crate::compare::Comparison;
@@ -67,6 +69,86 @@ fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
     (v, e, w)
 }
 
+/// The standard error of the model mean of each observable of `names` in `cmp` (relative, from
+/// its replicates), in the order of `names`; `None` when any is unknown (one replicate, or an
+/// observable `cmp` lacks): the replicates' scatter is then the floor's, already in the
+/// uncertainties.
+fn model_ses(names: &[(String, f64, f64)], cmp: &Comparison) -> Option<Vec<f64>> {
+    let have: Vec<(String, Option<f64>)> = cmp
+        .conditions
+        .iter()
+        .flat_map(|c| {
+            c.errors
+                .iter()
+                .map(move |e| (format!("{}/{}", c.name, e.observable), e.model_se))
+        })
+        .collect();
+    names
+        .iter()
+        .map(|(n, ..)| have.iter().find(|h| &h.0 == n).and_then(|h| h.1))
+        .collect()
+}
+
+/// The model's standard errors of the runs a fitted strength rests on (relative, per
+/// observable of the baseline's error vector): the run whose residual is fitted, the baseline
+/// and the probe the signature is the chord of. In [`attribute`] the fitted run is the
+/// baseline (`run: None`).
+pub struct RunErrors<'a> {
+    /// The fitted run's, when it is not the baseline.
+    pub run: Option<&'a [f64]>,
+    /// The baseline's.
+    pub base: &'a [f64],
+    /// The probe's.
+    pub probe: &'a [f64],
+}
+
+/// The standard error of a strength θ + Δ fitted along the chord signature
+/// `s = (x_p − x_0) / dt` to the residual `e = x_r − x_m` with weights `w`, Δ = −Σ w s e / Σ w s²
+/// (first-order propagation, Bevington and Robinson 2003, *Data Reduction and Error Analysis*,
+/// §3.2): with S = Σ w s², ∂Δ/∂e_k = −a_k and ∂Δ/∂s_k = −b_k dt, where a_k = w_k s_k / S and
+/// b_k = w_k (e_k + 2 s_k Δ) / (S dt). The measured value x_m enters e only (it cancels in
+/// the signature): a_k; the fitted run x_r: −a_k; the baseline x_0: b_k; the probe x_p: −b_k,
+/// and when the fitted run is the baseline, b_k − a_k. `um2` is the variance of each error
+/// that is not the fitted run's model mean (its measured side). For one observable this is
+/// the variance of a linear interpolation, (u_m² + σ_0² (1 − Δ/dt)² + σ_p² (Δ/dt)²) / s².
+pub fn propagated_sigma(
+    w: &[f64],
+    s: &[f64],
+    e: &[f64],
+    um2: &[f64],
+    dt: f64,
+    se: &RunErrors,
+) -> f64 {
+    let big_s: f64 = s.iter().zip(w).map(|(s, w)| w * s * s).sum();
+    let d = -s
+        .iter()
+        .zip(w)
+        .zip(e)
+        .map(|((s, w), e)| w * s * e)
+        .sum::<f64>()
+        / big_s;
+    let mut var = 0.0;
+    for k in 0..e.len() {
+        let a = w[k] * s[k] / big_s;
+        let b = w[k] * (e[k] + 2.0 * s[k] * d) / (big_s * dt);
+        var += a * a * um2[k];
+        var += match se.run {
+            None => (b - a).powi(2) * se.base[k].powi(2),
+            Some(r) => a * a * r[k].powi(2) + b * b * se.base[k].powi(2),
+        };
+        var += b * b * se.probe[k].powi(2);
+    }
+    var.sqrt()
+}
+
+/// The variance of each error of `v` that is not its run's model mean: u² − σ_model².
+fn measured_var(v: &[(String, f64, f64)], model_se: &[f64]) -> Vec<f64> {
+    v.iter()
+        .zip(model_se)
+        .map(|(x, m)| (x.2 * x.2 - m * m).max(0.0))
+        .collect()
+}
+
 /// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
 /// observables missing in either run get 0, so they are left out of the fit.
 fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
@@ -116,6 +198,32 @@ pub fn refine(
         .collect();
     let (d, sws) = fit(&e1, &w, &s);
     let mut next = (r.strength + d).clamp(range.0, range.1);
+    let dt = r.probe_strength - r.baseline_strength;
+    // The run's own uncertainties where it has every observable of the baseline.
+    let at_v: Option<Vec<(String, f64, f64)>> = v0
+        .iter()
+        .map(|(n, ..)| v1.iter().find(|x| &x.0 == n).cloned())
+        .collect();
+    let replicated = match (
+        model_ses(&v0, at),
+        model_ses(&v0, base),
+        model_ses(&v0, probe),
+        at_v,
+    ) {
+        (Some(run), Some(b), Some(p), Some(at_v)) => Some(propagated_sigma(
+            &w,
+            &s,
+            &e1,
+            &measured_var(&at_v, &run),
+            dt,
+            &RunErrors {
+                run: Some(&run),
+                base: &b,
+                probe: &p,
+            },
+        )),
+        _ => None,
+    };
     let chi0 = chi2(&e0, &w, &s, 0.0);
     // The run's own χ² (what the effect at that strength really removes), and the linear
     // prediction for the corrected strength only for its uncertainty.
@@ -123,7 +231,7 @@ pub fn refine(
     let c = chi2(&e1, &w, &s, next - r.strength);
     let n = e0.len().max(1);
     let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
-    let sigma = birge / sws.sqrt();
+    let sigma = replicated.map_or(birge / sws.sqrt(), |p| birge * p);
     // A correction smaller than the strength's standard error is the scatter between runs,
     // not information: the run's strength stands (converged).
     if (next - r.strength).abs() < sigma {
@@ -196,6 +304,7 @@ pub fn attribute(
     let chi0 = chi2(&e0, &w, &vec![0.0; e0.len()], 0.0);
     // The omnibus test; the targeted one is added once the candidates are fitted.
     let misfit = chi0 / n as f64 > MISFIT_Z2;
+    let se0 = model_ses(&v0, base);
     let mut out = Vec::new();
     for (effect, t0, tp, cmp) in probes {
         let s = signature(&v0, &cmp.error_vector(), tp - t0);
@@ -210,7 +319,25 @@ pub fn attribute(
             0.0
         };
         let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
-        let sigma = birge / sws.sqrt();
+        // With replicates in both runs the model's scatter is known: the baseline's and the
+        // probe's standard errors are propagated through the fit with the measurement's;
+        // with one replicate the floor in the weights stands for it.
+        let replicated = match (&se0, model_ses(&v0, cmp)) {
+            (Some(b), Some(p)) => Some(propagated_sigma(
+                &w,
+                &s,
+                &e0,
+                &measured_var(&v0, b),
+                tp - t0,
+                &RunErrors {
+                    run: None,
+                    base: b,
+                    probe: &p,
+                },
+            )),
+            _ => None,
+        };
+        let sigma = replicated.map_or(birge / sws.sqrt(), |p| birge * p);
         let pred: Vec<f64> = e0.iter().zip(&s).map(|(e, s)| e + s * d).collect();
         let predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
         let lo_p = t0.min(*tp);

@@ -41,6 +41,13 @@
 //! ([`refine`], a chord-Newton step; Dennis & Schnabel 1996, *Numerical Methods for
 //! Unconstrained Optimization and Nonlinear Equations*, §5.4), and rounds 2..N refine the
 //! named effect alone. The explained share then comes from the real run.
+//!
+//! With `--replicates R` every run is R runs of different seeds ([`with_replicates`]), all
+//! through the study runner at once. The comparisons then take the model's value as the
+//! replicates' mean with its measured scatter ([`crate::compare`]), and the standard error of
+//! a fitted strength propagates the standard errors of the baseline's, the probe's and the
+//! verification run's means through the fit with the measurement's uncertainty
+//! ([`fit::propagated_sigma`]) in place of √(1 / Σ w s²), still Birge-ratio scaled.
 
 mod fit;
 mod runs;
@@ -49,7 +56,7 @@ mod tests;
 mod verdict;
 
 use crate::effects::Effect;
-pub use fit::{Ranked, Refinement, attribute, refine};
+pub use fit::{Ranked, Refinement, RunErrors, attribute, propagated_sigma, refine};
 pub use runs::{run_many, run_quiet};
 pub use verdict::{ambiguous, choose_verified, verdict};
 
@@ -93,6 +100,19 @@ pub struct DiagnoseOptions {
     /// at its fitted strength and names the best real run ([`choose_verified`]); rounds 2..N
     /// refine the named effect ([`refine`]); 0 keeps the one-probe linear fit.
     pub refine: usize,
+    /// Replicates of every run (baseline, sensitivity, verification): each is its study with
+    /// the seeds of [`with_replicates`]; 0 counts as 1. With two or more the comparisons
+    /// measure the model's scatter and the fitted strengths' standard errors include it.
+    pub replicates: usize,
+}
+
+/// `study` with `r` replicate seeds: its first seed s and s + 1, ..., s + r − 1 (one run, the
+/// study's first seed, for `r` ≤ 1). The replicate with the first seed is the run a
+/// diagnosis with fewer replicates made, so more replicates reuse it.
+pub fn with_replicates(mut study: Study, r: usize) -> Study {
+    let s0 = study.seeds.first().copied().unwrap_or(1);
+    study.seeds = (0..r.max(1) as u64).map(|k| s0 + k).collect();
+    study
 }
 
 /// The diagnosis (`diagnosis.json`, `--json`).
@@ -138,7 +158,8 @@ pub fn diagnose(
     opts: &DiagnoseOptions,
 ) -> crate::Result<(Diagnosis, Comparison)> {
     let base = parse_study(study_text, study_file)?;
-    let mut runs = vec![(base.clone(), opts.work_dir.join("baseline"))];
+    let reps = |st: Study| with_replicates(st, opts.replicates);
+    let mut runs = vec![(reps(base.clone()), opts.work_dir.join("baseline"))];
     let mut probes = Vec::new();
     let scale = base.fidelity.cohesion_scale();
     for e in Effect::candidates()
@@ -149,7 +170,7 @@ pub fn diagnose(
         let t0 = e.strength_in(&base);
         let (_, hi) = e.range();
         let tp = (t0 + e.probe_step()).min(hi);
-        let s = e.apply(study_text, study_file, &base, tp)?;
+        let s = reps(e.apply(study_text, study_file, &base, tp)?);
         runs.push((s, probe_dir(&opts.work_dir, &e, tp)));
         probes.push((e, t0, tp));
     }
@@ -179,7 +200,7 @@ pub fn diagnose(
             .iter()
             .map(|&k| {
                 let (e, ..) = effect_of(&ranking[k]);
-                let st = e.apply(study_text, study_file, &base, ranking[k].strength)?;
+                let st = reps(e.apply(study_text, study_file, &base, ranking[k].strength)?);
                 Ok((st, probe_dir(&opts.work_dir, e, ranking[k].strength)))
             })
             .collect::<crate::Result<_>>()?;
@@ -195,7 +216,7 @@ pub fn diagnose(
             let (e, _, _, probe) = effect_of(b);
             for _ in 1..opts.refine {
                 let dir = probe_dir(&opts.work_dir, e, b.strength);
-                let st = e.apply(study_text, study_file, &base, b.strength)?;
+                let st = reps(e.apply(study_text, study_file, &base, b.strength)?);
                 run_many(&[(st, dir.clone())], opts.jobs, opts.progress)?;
                 let at = compare::compare(measured, &dir, &opts.compare)?;
                 refine(b, &cmp0, probe, &at, e.range());

@@ -243,3 +243,115 @@ fn verification_runs_decide_between_collinear_candidates() {
     assert!(m.starts_with("no candidate explains the misfit"), "{m}");
     assert!(m.contains("Δχ² = 5.00") && m.contains("by rolling"), "{m}");
 }
+
+/// A one-observable comparison: error `e` of uncertainty `u` whose model mean has the standard
+/// error `se` (None: one replicate).
+fn one(e: f64, u: f64, se: Option<f64>) -> Comparison {
+    let mut c = cmp(&[e]);
+    let m = &mut c.conditions[0].errors[0];
+    m.uncertainty = u;
+    m.model_se = se;
+    c
+}
+
+/// One observable, baseline error e₀ = 0.2 of uncertainty u = 0.05 of which the model mean's
+/// standard error is σ₀ = 0.04 (so the measured part is u_m = 0.03), a probe at θₚ = 0.2 with
+/// error 0.1 (signature s = −0.5 per unit) and σₚ = 0.02. The fit is Δθ = −e₀/s = 0.4, twice
+/// the probe step dt = 0.2: θ̂ = θ₀ + dt · e₀ / (e₀ − eₚ), a linear extrapolation of the two
+/// runs, whose variance is
+/// (u_m² + σ₀² (1 − Δθ/dt)² + σₚ² (Δθ/dt)²) / s² = (0.0009 + 0.0016 + 4 · 0.0004) / 0.25
+/// = 0.0164. Without replicates the standard error is u / |s| = 0.1.
+#[test]
+fn the_fitted_strength_carries_the_model_scatter_of_both_runs() {
+    let probes = |se: Option<f64>| vec![(Effect::Cohesion, 0.0, 0.2, one(0.1, 0.05, se))];
+    let (r, ..) = attribute(&one(0.2, 0.05, Some(0.04)), &probes(Some(0.02)));
+    assert!((r[0].strength - 0.4).abs() < 1e-12, "{:?}", r[0]);
+    assert!(
+        (r[0].uncertainty - 0.0164f64.sqrt()).abs() < 1e-12,
+        "{:?}",
+        r[0]
+    );
+    // Either run with one replicate: its scatter is unknown, the floor in u stands for it.
+    let (r, ..) = attribute(&one(0.2, 0.05, Some(0.04)), &probes(None));
+    assert!((r[0].uncertainty - 0.1).abs() < 1e-12, "{:?}", r[0]);
+    let (r, ..) = attribute(&one(0.2, 0.05, None), &probes(Some(0.02)));
+    assert!((r[0].uncertainty - 0.1).abs() < 1e-12, "{:?}", r[0]);
+    // Noise-free model means: only the measured part u_m = 0.03 is left, 0.03 / 0.5.
+    let (r, ..) = attribute(&one(0.2, 0.03, Some(0.0)), &probes(Some(0.0)));
+    assert!((r[0].uncertainty - 0.06).abs() < 1e-12, "{:?}", r[0]);
+}
+
+/// The propagation against finite differences of the fit itself, on three observables with
+/// a separate fitted run (the verification run of [`refine`]): Δθ(x_m, x_r, x_0, x_p) with
+/// e = x_r − x_m and s = (x_p − x_0)/dt, each input moved by ±h.
+#[test]
+fn the_propagated_error_matches_the_fit_s_numerical_derivatives() {
+    let w = [
+        1.0 / 0.02f64.powi(2),
+        1.0 / 0.05f64.powi(2),
+        1.0 / 0.03f64.powi(2),
+    ];
+    let (xm, xr, x0, xp) = (
+        [1.0, 0.5, 0.2],
+        [1.2, 0.45, 0.3],
+        [1.25, 0.4, 0.28],
+        [1.05, 0.47, 0.22],
+    );
+    let (um, sr, s0, sp) = (
+        [0.01, 0.03, 0.02],
+        [0.02, 0.01, 0.015],
+        [0.01, 0.02, 0.01],
+        [0.03, 0.01, 0.02],
+    );
+    let dt = 0.2;
+    let delta = |xm: &[f64; 3], xr: &[f64; 3], x0: &[f64; 3], xp: &[f64; 3]| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for k in 0..3 {
+            let (e, s) = (xr[k] - xm[k], (xp[k] - x0[k]) / dt);
+            num += w[k] * s * e;
+            den += w[k] * s * s;
+        }
+        -num / den
+    };
+    let h = 1e-6;
+    let mut var = 0.0;
+    for k in 0..3 {
+        for (which, sigma) in [(0, um[k]), (1, sr[k]), (2, s0[k]), (3, sp[k])] {
+            let mut v = [xm, xr, x0, xp];
+            v[which][k] += h;
+            let up = delta(&v[0], &v[1], &v[2], &v[3]);
+            v[which][k] -= 2.0 * h;
+            let down = delta(&v[0], &v[1], &v[2], &v[3]);
+            var += ((up - down) / (2.0 * h) * sigma).powi(2);
+        }
+    }
+    let e: Vec<f64> = (0..3).map(|k| xr[k] - xm[k]).collect();
+    let s: Vec<f64> = (0..3).map(|k| (xp[k] - x0[k]) / dt).collect();
+    let um2: Vec<f64> = um.iter().map(|u| u * u).collect();
+    let got = propagated_sigma(
+        &w,
+        &s,
+        &e,
+        &um2,
+        dt,
+        &RunErrors {
+            run: Some(&sr),
+            base: &s0,
+            probe: &sp,
+        },
+    );
+    assert!(
+        (got - var.sqrt()).abs() < 1e-6 * var.sqrt(),
+        "{got} against {}",
+        var.sqrt()
+    );
+}
+
+#[test]
+fn replicates_extend_the_study_s_first_seed() {
+    let mut st = crate::study::default_study();
+    st.seeds = vec![7, 3];
+    assert_eq!(with_replicates(st.clone(), 1).seeds, [7]);
+    assert_eq!(with_replicates(st.clone(), 0).seeds, [7]);
+    assert_eq!(with_replicates(st, 3).seeds, [7, 8, 9]);
+}
