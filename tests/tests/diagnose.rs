@@ -8,7 +8,9 @@
 //! rolling resistance becomes identifiable. Run directories live under CARGO_TARGET_TMPDIR and
 //! are reused by a rerun, and the control reuses the diagnosis' baseline run, so the CI test
 //! makes seven engine runs (synthesis, baseline, three probes, one refinement, the amended
-//! model).
+//! model). The CI sets are made from the baseline's own engine seed; the ignored
+//! `a_control_of_another_engine_seed_flags_nothing` makes its control from another, against
+//! replicated runs.
 
 use feedtwin_studies::compare::{self, CompareOptions};
 use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis};
@@ -171,6 +173,59 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
     assert!(!d.misfit, "{}", d.message);
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
+    assert_eq!(d.verdict, "no-misfit");
+}
+
+/// Replicates of every run in the ignored control: enough to measure the model's scatter.
+const CONTROL_REPLICATES: usize = 3;
+
+/// A control that is not a copy of a model run: the baseline itself, synthesized from an
+/// engine run of another seed (the default, the study's largest seed + 1000), against a
+/// diagnosis whose every run is [`CONTROL_REPLICATES`] replicates, so the comparison knows the
+/// model's scatter. Two realisations of the same physics differ by the chaos of the flow, and
+/// that is no misfit. Its runs go to their own directory, so that their replicates never join
+/// the CI case's single runs.
+#[test]
+#[ignore = "not run yet"]
+fn a_control_of_another_engine_seed_flags_nothing() {
+    let case = &SHALLOW;
+    let root = case.root().with_file_name("diagnose-loop-control");
+    let out = root.join("measured-control");
+    synthesize::synthesize(
+        case.text,
+        case.file,
+        None,
+        synthesize::Seeds::artefacts(5),
+        &Default::default(),
+        2,
+        &out,
+    )
+    .unwrap();
+    let hidden: synthesize::Hidden =
+        serde_json::from_str(&std::fs::read_to_string(out.join("hidden.json")).unwrap()).unwrap();
+    let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
+    assert_eq!(
+        hidden.engine_seed,
+        Some(synthesize::default_engine_seed(&base))
+    );
+    let opts = DiagnoseOptions {
+        work_dir: root.join("work"),
+        replicates: CONTROL_REPLICATES,
+        ..case.opts()
+    };
+    assert!(!(1..=CONTROL_REPLICATES as u64).any(|s| hidden.engine_seed == Some(s)));
+    let d = case.diagnose(&out, &opts);
+    let m = measurements::load_dir(&out).unwrap();
+    let cmp = compare::compare(
+        &m,
+        &opts.work_dir.join("baseline"),
+        &CompareOptions::default(),
+    )
+    .unwrap();
+    eprintln!("{}", compare::table(&cmp));
+    assert_eq!(cmp.conditions[0].seeds, [1, 2, 3]);
+    assert!(!d.misfit, "{}", diagnose::table(&d));
+    assert_eq!(d.flagged, None);
     assert_eq!(d.verdict, "no-misfit");
 }
 

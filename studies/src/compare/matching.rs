@@ -14,8 +14,9 @@ pub(super) struct Matched {
     /// without an agitator).
     pub blades: Option<u32>,
     /// Every finished replicate of its design point (the scenarios whose names differ from
-    /// its only in `_rep<k>`, each with its own seed), (name, directory, seed), ordered by
-    /// seed; the matched scenario is one of them.
+    /// its only in `_rep<k>` and that differ from it in nothing else but the seed, run by the
+    /// same engine and machine), (name, directory, seed), ordered by seed; the matched scenario
+    /// is one of them. A leftover run of another model in the directory is not one.
     pub replicates: Vec<(String, PathBuf, u64)>,
 }
 
@@ -44,7 +45,7 @@ pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matche
         let Some(f) = crate::results::finished(&d) else {
             continue;
         };
-        all.push((f.scenario.name.clone(), d.clone(), f.scenario.seed));
+        all.push((f.scenario.clone(), f.engine.clone(), d.clone()));
         let s = &f.scenario;
         if !(close(s.screw_rpm, c.screw_rpm)
             && close(s.ratio, c.ratio)
@@ -69,10 +70,20 @@ pub(super) fn matching_scenario(results: &Path, c: &Conditions) -> Option<Matche
         }
     }
     let (_, mut m) = best?;
-    let point = point_of(&m.name).to_string();
+    let (me, engine) = all
+        .iter()
+        .find(|(s, ..)| s.name == m.name)
+        .map(|(s, e, _)| (s.clone(), e.clone()))?;
+    let same = |s: &crate::feeder::Scenario| {
+        let mut s = s.clone();
+        (s.seed, s.threads) = (me.seed, me.threads);
+        s.name = me.name.clone();
+        s == me
+    };
     let mut reps: Vec<(String, PathBuf, u64)> = all
         .into_iter()
-        .filter(|(name, ..)| point_of(name) == point)
+        .filter(|(s, e, _)| point_of(&s.name) == point_of(&me.name) && same(s) && *e == engine)
+        .map(|(s, _, d)| (s.name, d, s.seed))
         .collect();
     reps.sort_by_key(|r| r.2);
     // Two stored runs of one seed are one replicate.
@@ -95,6 +106,63 @@ mod tests {
         );
         assert_eq!(point_of("s243_r10_lactose_rep"), "s243_r10_lactose_rep");
         assert_eq!(point_of("plain"), "plain");
+    }
+
+    /// Writes a finished `summary.json` of `s` under `root/<name>`.
+    fn store(root: &Path, s: crate::feeder::Scenario, engine: &str) {
+        let dir = root.join(&s.name);
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = crate::results::SummaryFile {
+            scenario: s,
+            summary: Default::default(),
+            balance: Default::default(),
+            settling: Default::default(),
+            engine: engine.into(),
+        };
+        let path = dir.join(crate::results::files::SUMMARY);
+        std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
+    }
+
+    /// Four replicates of the quick study's first point: seeds 1-3 of one model, and a fourth
+    /// left over from a run of another feed time; a run of another engine is not one either.
+    #[test]
+    fn the_replicates_of_the_matched_point_are_its_runs_with_other_seeds_only() {
+        let text = crate::study::DEFAULT_STUDY.replace("seeds = [1]", "replicates = 4");
+        let study = crate::study::parse_study(&text, "quick.toml").unwrap();
+        let root = std::env::temp_dir().join(format!("feedtwin-reps-{}", std::process::id()));
+        let first: Vec<_> = study
+            .scenarios(1)
+            .into_iter()
+            .filter(|s| s.name.starts_with("s96_r3_poor_rep"))
+            .collect();
+        assert_eq!(first.len(), 4);
+        for (k, mut s) in first.into_iter().enumerate() {
+            if k == 3 {
+                s.fidelity.feed_s += 1.0;
+            }
+            store(&root, s, "engine-a");
+        }
+        let mut other = study.scenarios(1)[0].clone();
+        other.name = "s96_r3_poor_rep7".into();
+        other.seed = 77;
+        store(&root, other, "engine-b");
+        let c = Conditions {
+            screw_rpm: 96.0,
+            ratio: 3.0,
+            material: "poor".into(),
+            initial_fill_pct: 1.0,
+            ..cond()
+        };
+        let m = matching_scenario(&root, &c).unwrap();
+        let seeds: Vec<u64> = m.replicates.iter().map(|r| r.2).collect();
+        let names: Vec<&str> = m.replicates.iter().map(|r| r.0.as_str()).collect();
+        assert_eq!(m.name, "s96_r3_poor_rep0");
+        assert_eq!(seeds, [1, 2, 3]);
+        assert_eq!(
+            names,
+            ["s96_r3_poor_rep0", "s96_r3_poor_rep1", "s96_r3_poor_rep2"]
+        );
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]

@@ -28,13 +28,21 @@ use crate::analysis::{mean, sd, t_quantile};
 /// replicate's misfit is significant (|z| > 2), kept with replicates.
 const TWO_SIGMA: f64 = 0.977_249_868_051_820_8;
 
+/// Degrees of freedom above which the t quantile is taken from its expansion about the
+/// normal's: statrs' inverse incomplete beta loses digits far above this.
+const LARGE_DOF: f64 = 1e4;
+
 /// The z beyond which a misfit of `dof` degrees of freedom is significant: Student's t at the
-/// normal's 2σ level, 2 for infinite `dof`.
+/// normal's 2σ level, 2 for infinite `dof`. Above [`LARGE_DOF`] the expansion
+/// t = z + (z³ + z)/4ν + (5z⁵ + 16z³ + 3z)/96ν² (Abramowitz and Stegun 1964, 26.7.5) at z = 2,
+/// good there to 1e-11.
 pub fn z_threshold(dof: f64) -> f64 {
-    if dof.is_finite() && dof > 0.0 {
-        t_quantile(TWO_SIGMA, dof)
-    } else {
+    if !(dof > 0.0) || dof.is_infinite() {
         2.0
+    } else if dof > LARGE_DOF {
+        2.0 + 10.0 / (4.0 * dof) + 294.0 / (96.0 * dof * dof)
+    } else {
+        t_quantile(TWO_SIGMA, dof)
     }
 }
 
@@ -222,8 +230,16 @@ mod tests {
         assert!(m.threshold < 2.01 && m.significant);
         // The z threshold tends to 2 with the degrees of freedom.
         assert_eq!(z_threshold(f64::INFINITY), 2.0);
-        assert!((z_threshold(1e6) - 2.0).abs() < 1e-4);
-        assert!(z_threshold(2.0) > 3.0);
+        assert!((z_threshold(1e6) - 2.0).abs() < 1e-5);
+        // The two branches meet at LARGE_DOF.
+        let below = t_quantile(TWO_SIGMA, LARGE_DOF);
+        assert!(
+            (z_threshold(LARGE_DOF * (1.0 + 1e-12)) - below).abs() < 1e-8,
+            "{below}"
+        );
+        // ν = 3: t_{0.97725, 3} = 3.307 (the 2σ point of t, e.g. in the GUM, JCGM 100:2008,
+        // Table G.2, k for p = 95.45 %, given to two decimals there: 3.31).
+        assert!((z_threshold(3.0) - 3.31).abs() < 0.005);
     }
 
     #[test]
