@@ -37,7 +37,7 @@ const LARGE_DOF: f64 = 1e4;
 /// t = z + (z³ + z)/4ν + (5z⁵ + 16z³ + 3z)/96ν² (Abramowitz and Stegun 1964, 26.7.5) at z = 2,
 /// good there to 1e-11.
 pub fn z_threshold(dof: f64) -> f64 {
-    if !(dof > 0.0) || dof.is_infinite() {
+    if dof.is_nan() || dof <= 0.0 || dof.is_infinite() {
         2.0
     } else if dof > LARGE_DOF {
         2.0 + 10.0 / (4.0 * dof) + 294.0 / (96.0 * dof * dof)
