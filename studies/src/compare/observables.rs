@@ -22,7 +22,8 @@ pub struct CompareOptions {
     pub startup_s: f64,
     /// Shortest window of the mass-flow difference (s); at least two sample steps are used.
     pub flow_window_s: f64,
-    /// Model scatter floor (relative).
+    /// Model scatter floor (relative), used when the results hold one replicate of the matched
+    /// point; the floor also bounds the weights of `overall_error` from below.
     pub model_scatter: f64,
 }
 

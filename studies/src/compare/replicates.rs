@@ -204,6 +204,9 @@ mod tests {
         assert!((m.measured_uncertainty - 0.01f64.hypot(0.03)).abs() < 1e-12);
         assert!((welch_dof(&[(0.05, 2.0), (0.05 / 3f64.sqrt(), 2.0)]) - 3.2).abs() < 1e-12);
         assert!((m.threshold - t_quantile(TWO_SIGMA, 3.2)).abs() < 1e-12);
+        // 3.188 42: the root of F(t) = Φ(2) with F from a trapezoid integral of Student's
+        // density at ν = 3.2 (2 · 10⁵ steps, bisection), computed independently of statrs.
+        assert!((m.threshold - 3.188_42).abs() < 1e-4, "{}", m.threshold);
         // z = 0.10 / 0.0577 = 1.73: not significant; the 3 % floor alone (one replicate,
         // 44 against 40, u = √(0.01² + 0.0075² + 0.03²)) called the 10 % offset significant.
         assert!(!m.significant);
