@@ -19,7 +19,8 @@
 //! Student's t), with ν from the Welch-Satterthwaite formula `ν = u⁴ / Σ cᵢ⁴/νᵢ` over the two
 //! parts cᵢ (Satterthwaite 1946, *Biometrics Bulletin* 2, 110; Welch 1947, *Biometrika* 34,
 //! 28): n − 1 for σ/√n and for σ when it sets the measured side, infinite for u_m. With one
-//! replicate the floor of [`super::MODEL_SCATTER`] stands in for σ and the threshold is 2.
+//! replicate the floor of [`super::MODEL_SCATTER`] stands in for σ and the threshold is 2; so
+//! it does for an observable whose replicates agree exactly (σ = 0: they measure no scatter).
 
 use super::{ObservableMisfit, Observables, errors};
 use crate::analysis::{mean, sd, t_quantile};
@@ -78,6 +79,7 @@ pub fn replicate_errors(
             // Floor-free misfits per replicate: their `measured_uncertainty` is then u_m alone.
             let each: Vec<Vec<ObservableMisfit>> =
                 reps.iter().map(|r| errors(meas, r, 0.0)).collect();
+            let floored = errors(meas, &reps[0], floor);
             each[0]
                 .iter()
                 .filter_map(|first| {
@@ -85,7 +87,17 @@ pub fn replicate_errors(
                         .iter()
                         .filter_map(|v| v.iter().find(|e| e.observable == first.observable))
                         .collect();
-                    (same.len() == reps.len()).then(|| combine(&same, floor))
+                    if same.len() < reps.len() {
+                        return None;
+                    }
+                    // Replicates that agree exactly (an observable the seed does not
+                    // change) measure no scatter: the floor stands for it, as with one.
+                    combine(&same, floor).or_else(|| {
+                        floored
+                            .iter()
+                            .find(|e| e.observable == first.observable)
+                            .cloned()
+                    })
                 })
                 .collect()
         }
@@ -93,13 +105,17 @@ pub fn replicate_errors(
 }
 
 /// One observable's misfit over its replicates' misfits (all against the same measured value
-/// and reference, so their errors differ only by the model's values).
-fn combine(same: &[&ObservableMisfit], floor: f64) -> ObservableMisfit {
+/// and reference, so their errors differ only by the model's values); `None` when they do not
+/// scatter.
+fn combine(same: &[&ObservableMisfit], floor: f64) -> Option<ObservableMisfit> {
     let n = same.len();
     let errs: Vec<f64> = same.iter().map(|e| e.error).collect();
     let models: Vec<f64> = same.iter().map(|e| e.model).collect();
     let error = mean(&errs).unwrap_or(f64::NAN);
     let sigma = sd(&errs).unwrap_or(f64::NAN);
+    if !(sigma > 0.0) {
+        return None;
+    }
     let u_m = same[0].measured_uncertainty;
     let se = sigma / (n as f64).sqrt();
     let nu = (n - 1) as f64;
@@ -111,7 +127,7 @@ fn combine(same: &[&ObservableMisfit], floor: f64) -> ObservableMisfit {
     let uncertainty = measured_side.0.hypot(se);
     let dof = welch_dof(&[measured_side, (se, nu)]);
     let threshold = z_threshold(dof);
-    ObservableMisfit {
+    Some(ObservableMisfit {
         observable: same[0].observable.clone(),
         measured: same[0].measured,
         model: mean(&models).unwrap_or(f64::NAN),
@@ -123,7 +139,7 @@ fn combine(same: &[&ObservableMisfit], floor: f64) -> ObservableMisfit {
         model_se: Some(se),
         model_sd: Some(sigma),
         threshold,
-    }
+    })
 }
 
 /// The replicates' observables averaged field by field (what `comparison.json` shows as the
@@ -243,6 +259,82 @@ mod tests {
         // ν = 3: t_{0.97725, 3} = 3.307 (the 2σ point of t, e.g. in the GUM, JCGM 100:2008,
         // Table G.2, k for p = 95.45 %, given to two decimals there: 3.31).
         assert!((z_threshold(3.0) - 3.31).abs() < 0.005);
+    }
+
+    /// `compare` end to end on a results directory: a measured record of a steady 40 kg/h
+    /// against three stored replicates of steady 44, 42 and 46 kg/h (the numbers of
+    /// [`replicates_give_the_mean_and_the_spread_of_the_prediction_interval`]); with the first
+    /// replicate alone the 3 % floor makes its 10 % offset a failure.
+    #[test]
+    fn compare_takes_the_model_from_the_stored_replicates() {
+        use crate::compare::{CompareOptions, compare};
+        let text = crate::study::DEFAULT_STUDY.replace("seeds = [1]", "replicates = 3");
+        let study = crate::study::parse_study(&text, "quick.toml").unwrap();
+        let root = std::env::temp_dir().join(format!("feedtwin-cmp-reps-{}", std::process::id()));
+        let reps: Vec<_> = study
+            .scenarios(1)
+            .into_iter()
+            .filter(|s| s.name.starts_with("s96_r3_poor_rep"))
+            .collect();
+        let store = |s: &crate::feeder::Scenario, q: f64| {
+            let dir = root.join(&s.name);
+            std::fs::create_dir_all(&dir).unwrap();
+            let mut ts = String::from("time_s,catch_mass_kg,tracer_fraction\n");
+            for k in 0..=2000 {
+                let t = 0.01 * k as f64;
+                ts.push_str(&format!("{t},{},0\n", q * t / 3600.0));
+            }
+            std::fs::write(dir.join(crate::results::files::TIMESERIES), ts).unwrap();
+            let f = crate::results::SummaryFile {
+                scenario: s.clone(),
+                summary: Default::default(),
+                balance: Default::default(),
+                settling: Default::default(),
+                engine: "e".into(),
+            };
+            let json = serde_json::to_string(&f).unwrap();
+            std::fs::write(dir.join(crate::results::files::SUMMARY), json).unwrap();
+        };
+        let measured = crate::measurements::Measurement {
+            name: "m".into(),
+            csv: root.join("m.csv"),
+            conditions: crate::measurements::Conditions {
+                screw_rpm: 96.0,
+                ratio: 3.0,
+                material: "poor".into(),
+                initial_fill_pct: 1.0,
+                ..crate::compare::tests_support::cond()
+            },
+            series: crate::compare::tests_support::record(40.0, 0.0),
+            noise_sd_kg: 0.0,
+        };
+        let opts = CompareOptions::default();
+        store(&reps[0], 44.0);
+        let one = compare(std::slice::from_ref(&measured), &root, &opts).unwrap();
+        let m1 = mean_flow(&one.conditions[0].errors).clone();
+        assert!((m1.error - 0.1).abs() < 1e-6 && m1.significant, "{m1:?}");
+        assert!(
+            one.where_it_fails[0].contains("offset"),
+            "{:?}",
+            one.where_it_fails
+        );
+        store(&reps[1], 42.0);
+        store(&reps[2], 46.0);
+        let three = compare(std::slice::from_ref(&measured), &root, &opts).unwrap();
+        let c = &three.conditions[0];
+        assert_eq!(c.seeds, [1, 2, 3]);
+        assert_eq!(c.replicates.len(), 3);
+        let m = mean_flow(&c.errors);
+        assert!((m.model - 44.0).abs() < 1e-6, "{m:?}");
+        assert!((m.model_sd.unwrap() - 0.05).abs() < 1e-6, "{m:?}");
+        assert!(!m.significant, "{m:?}");
+        assert!(
+            three.where_it_fails[0].starts_with("nowhere beyond the uncertainties"),
+            "{:?}",
+            three.where_it_fails
+        );
+        assert!(crate::compare::table(&three).contains("mean of 3 replicates, seeds 1 2 3"));
+        std::fs::remove_dir_all(&root).unwrap();
     }
 
     #[test]
