@@ -186,7 +186,7 @@ const CONTROL_REPLICATES: usize = 3;
 /// that is no misfit. Its runs go to their own directory, so that their replicates never join
 /// the CI case's single runs.
 #[test]
-#[ignore = "not run yet"]
+#[ignore = "13 engine runs of 1872 particles, 16 minutes on 2 busy cores (passed 2026-12-21, engine trajectory v5: the control from engine seed 1001 against 3 replicates of seeds 1-3; mean flow 71.18 kg/h measured against a model mean of 67.25, error -0.055 ± 0.044, no observable beyond its threshold, baseline rms z 0.62, verdict no-misfit, nothing flagged)"]
 fn a_control_of_another_engine_seed_flags_nothing() {
     let case = &SHALLOW;
     let root = case.root().with_file_name("diagnose-loop-control");
