@@ -113,7 +113,7 @@ fn combine(same: &[&ObservableMisfit], floor: f64) -> Option<ObservableMisfit> {
     let models: Vec<f64> = same.iter().map(|e| e.model).collect();
     let error = mean(&errs).unwrap_or(f64::NAN);
     let sigma = sd(&errs).unwrap_or(f64::NAN);
-    if !(sigma > 0.0) {
+    if sigma.is_nan() || sigma <= 0.0 {
         return None;
     }
     let u_m = same[0].measured_uncertainty;
