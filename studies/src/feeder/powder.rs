@@ -127,14 +127,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn table_scales_cohesion_by_the_bond_rule() {
-        let f = Fidelity::preset("quick").unwrap();
+    fn table_scales_cohesion_by_the_presets_rule() {
+        let mut f = Fidelity::preset("quick").unwrap();
         let p = Powder::median("poor", 0.25);
         let t = p.table(&f).unwrap();
         assert_eq!(t.len(), 2);
-        // 3 mm: 9 × 0.25 J/m² between particles, 9 × 0.125 against walls.
+        // 3 mm under the bulk-strength rule k = 1: 3 × 0.25 J/m² between particles, 3 × 0.125
+        // against walls.
+        assert!((t.interaction(0, 0).surface_energy - 0.75).abs() < 1e-12);
+        assert!((t.interaction(0, 1).surface_energy - 0.375).abs() < 1e-12);
+        assert!(p.law(&t, &f).is_ok());
+        // Under the Bond rule k = 2: 9 × and 9 ×.
+        f.cohesion_exponent = 2.0;
+        let t = p.table(&f).unwrap();
         assert!((t.interaction(0, 0).surface_energy - 2.25).abs() < 1e-12);
         assert!((t.interaction(0, 1).surface_energy - 1.125).abs() < 1e-12);
-        assert!(p.law(&t, &f).is_ok());
     }
 }
