@@ -91,24 +91,20 @@ struct Rates {
     bytes_per_particle: f64,
 }
 
-/// Screw revolutions before the first exit that no barrel length removes: the powder's way
-/// from the hopper into the barrel's first flights and the filling of the channels under
-/// the hopper (the intercept of [`expected_prime_s`]'s line).
-const PRIME_ENTRY_REV: f64 = 1.5;
-
-/// Axial advance of the powder front per revolution over the screw pitch while it fills the
-/// barrel (the slope of [`expected_prime_s`]'s line): below 1, since the front slips on the
-/// flights and fills the stagnant layer under the flight tips as it goes.
-const PRIME_ADVANCE_PER_PITCH: f64 = 0.6;
+/// Axial advance of the powder front per screw revolution, over the pitch, while it fills
+/// the barrel ([`expected_prime_s`]): well below 1, since the front slips on the flights and
+/// fills the stagnant layer under the flight tips as it goes.
+const PRIME_ADVANCE_PER_PITCH: f64 = 0.38;
 
 /// The priming scenario `s` is expected to take in machine `asm` (s), at most its longest.
 ///
-/// A screw feeder primes in about N = 1.5 + L / (0.6 p) revolutions, L the barrel length and
-/// p the pitch: the line through the priming the project's runs measured (engine trajectory
-/// versions 4-5, 3 mm particles, the Brabender's 20 mm pitch): 3.6-4.3 revolutions over a
-/// 30 mm barrel at 96 and 243 rpm (`examples/quick.toml`, cohesive and free), 9.9 over the
-/// 100 mm barrel at 243 rpm (`examples/paracetamol.toml`). A machine without a barrel and
-/// pitch (a vessel with no screws) is taken to prime in half a second.
+/// A screw feeder primes in about N = L / (0.38 p) revolutions, L the barrel length and p the
+/// pitch: the line through the origin and the primings measured with engine trajectory
+/// version 5 (3 mm particles, the Brabender's 20 mm pitch, gaps at moving parts of 1.1
+/// particle diameters): 3.6-4.3 revolutions over the 30 mm barrel of `examples/quick.toml`
+/// at 96 and 243 rpm, 13.1-13.2 over the 100 mm barrel at 243 rpm
+/// (`examples/paracetamol.toml`, 3.2-3.3 s). A machine without a barrel and pitch (a vessel
+/// with no screws) is taken to prime in half a second.
 fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
     let f = &s.fidelity;
     if f.prime_max_s <= 0.0 {
@@ -117,7 +113,7 @@ fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
     let d = &asm.dims;
     let t = match (d.try_get("barrel_length_mm"), d.try_get("screw_pitch_mm")) {
         (Some(l), Some(p)) if p > 0.0 && s.screw_rpm > 0.0 => {
-            let rev = PRIME_ENTRY_REV + l / (PRIME_ADVANCE_PER_PITCH * p);
+            let rev = l / (PRIME_ADVANCE_PER_PITCH * p);
             rev * 60.0 / s.screw_rpm
         }
         _ => 0.5,
@@ -464,10 +460,10 @@ pub fn duration(s: f64) -> String {
 mod tests {
     use super::*;
 
-    /// The priming estimate against the primings measured on the examples (engine trajectory
-    /// version 5 for the quick study, `studies run` 2026-12-20: 2.4-2.7 s at 96 rpm and
-    /// 0.9-1.0 s at 243 rpm over its 30 mm barrel; version 4 for the paracetamol study,
-    /// examples/README.md: 2.45 s at 243 rpm over the 100 mm barrel), within 10 %.
+    /// The priming estimate against the primings measured on the examples with engine
+    /// trajectory version 5 (`studies run`: the quick study 2026-12-20, 2.4-2.7 s at 96 rpm and
+    /// 0.9-1.0 s at 243 rpm over its 30 mm barrel; the paracetamol study with the presets'
+    /// cohesion rule 2026-12-21, 3.24-3.25 s at 243 rpm over the 100 mm barrel), within 10 %.
     #[test]
     fn the_priming_estimate_follows_barrel_pitch_and_speed() {
         for (text, file, measured) in [
@@ -479,7 +475,7 @@ mod tests {
             (
                 include_str!("../../examples/paracetamol.toml"),
                 "paracetamol.toml",
-                [(243.0, 2.45, 2.45)].as_slice(),
+                [(243.0, 3.24, 3.25)].as_slice(),
             ),
         ] {
             let study = crate::study::parse_study(text, file).unwrap();
