@@ -79,6 +79,20 @@ pub struct PointSummary {
 }
 
 impl PointSummary {
+    /// Its name, material, screw speed, ratio, fill level and seeds (space-separated), as
+    /// text, in the order of `points.csv` and the report's table.
+    fn factors(&self) -> [String; 6] {
+        let seeds: Vec<String> = self.seeds.iter().map(u64::to_string).collect();
+        [
+            self.name.clone(),
+            self.material.clone(),
+            self.screw_rpm.to_string(),
+            self.ratio.to_string(),
+            self.fill_pct.to_string(),
+            seeds.join(" "),
+        ]
+    }
+
     /// The estimate of metric `name` of [`METRICS`].
     pub fn metric(&self, name: &str) -> MeanInterval {
         let k = METRICS
@@ -162,16 +176,10 @@ pub fn csv(points: &[PointSummary]) -> String {
     }
     t.push('\n');
     for p in points {
-        let seeds: Vec<String> = p.seeds.iter().map(u64::to_string).collect();
+        let [name, material, rpm, ratio, fill, seeds] = p.factors();
         t.push_str(&format!(
-            "{},{},{},{},{},{},{}",
-            p.name,
-            p.material,
-            p.screw_rpm,
-            p.ratio,
-            p.fill_pct,
-            p.seeds.len(),
-            seeds.join(" ")
+            "{name},{material},{rpm},{ratio},{fill},{},{seeds}",
+            p.seeds.len()
         ));
         for e in &p.metrics {
             for v in [e.mean, e.sd, e.lo(), e.hi()] {
@@ -234,17 +242,11 @@ pub fn markdown(points: &[PointSummary], r: &Requirements) -> String {
     md.push_str("| point | material | screw rpm | ratio | fill % | n | seeds | mean kg/h | sd kg/h | FF medium g/rev | FF low g/rev | f dom Hz | L/R force diff % | window |\n");
     md.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for p in points {
-        let seeds: Vec<String> = p.seeds.iter().map(u64::to_string).collect();
+        let [name, material, rpm, ratio, fill, seeds] = p.factors();
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            p.name,
-            p.material,
-            p.screw_rpm,
-            p.ratio,
-            p.fill_pct,
+            "| {name} | {material} | {rpm} | {ratio} | {fill} | {}/{} | {seeds} | {} | {} | {} | {} | {} | {} | {} |\n",
             p.seeds.len(),
             p.replicates,
-            seeds.join(" "),
             pm(&p.metric("mean_flow_kg_h"), 2, 1.0),
             pm(&p.metric("sd_flow_kg_h"), 2, 1.0),
             pm(&p.metric("feed_factor_medium_g_rev"), 3, 1.0),
