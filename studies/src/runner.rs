@@ -206,7 +206,7 @@ pub fn run_study(
             ratio: s.ratio,
             replicate: (index / study.points.len()) as u32,
             point: crate::study::point_name(&study.points[index % study.points.len()]),
-            end_time: crate::feeder::scenario::expected_end_time(&s.fidelity),
+            end_time: crate::feeder::scenario::expected_end_time(s, &prepared.asm),
         })
         .collect();
     let _ = events.send(Event::StudyStarted {

@@ -348,7 +348,7 @@ impl<'a> Run<'a> {
         let elapsed = c.start.elapsed().as_secs_f64();
         // Priming lasts until the first exit, which the estimate can only guess; once feeding
         // has begun the end is known.
-        let estimate = super::scenario::expected_end_time(f);
+        let estimate = super::scenario::expected_end_time(self.s, self.asm);
         let end = match st.phase {
             Phase::Feed => st.feed_start_s + f.feed_s,
             Phase::Prime => estimate.max(t + f.feed_s),

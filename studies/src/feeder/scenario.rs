@@ -83,13 +83,40 @@ impl Steps {
     }
 }
 
-/// The simulated time a scenario is expected to end at (s), for progress gauges: filling takes
-/// about a fall through the hopper (0.3 s) and priming, when on, about half a second.
-pub fn expected_end_time(f: &Fidelity) -> f64 {
-    let prime = if f.prime_max_s > 0.0 {
-        0.5f64.min(f.prime_max_s)
-    } else {
-        0.0
+/// Axial advance of the powder front per screw revolution, over the pitch, while it fills
+/// the barrel ([`expected_prime_s`]): well below 1, since the front slips on the flights and
+/// fills the stagnant layer under the flight tips as it goes.
+const PRIME_ADVANCE_PER_PITCH: f64 = 0.38;
+
+/// The priming scenario `s` is expected to take in machine `asm` (s), at most its longest.
+///
+/// A screw feeder primes in about N = L / (0.38 p) revolutions, L the barrel length and p the
+/// pitch: the line through the origin and the primings measured with engine trajectory
+/// version 5 (3 mm particles, the Brabender's 20 mm pitch, gaps at moving parts of 1.1
+/// particle diameters): 3.6-4.3 revolutions over the 30 mm barrel of `examples/quick.toml`
+/// at 96 and 243 rpm, 13.1-13.2 over the 100 mm barrel at 243 rpm
+/// (`examples/paracetamol.toml`, 3.2-3.3 s). A machine without a barrel and pitch (a vessel
+/// with no screws) is taken to prime in half a second.
+pub fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
+    let f = &s.fidelity;
+    if f.prime_max_s <= 0.0 {
+        return 0.0;
+    }
+    let d = &asm.dims;
+    let t = match (d.try_get("barrel_length_mm"), d.try_get("screw_pitch_mm")) {
+        (Some(l), Some(p)) if p > 0.0 && s.screw_rpm > 0.0 => {
+            let rev = l / (PRIME_ADVANCE_PER_PITCH * p);
+            rev * 60.0 / s.screw_rpm
+        }
+        _ => 0.5,
     };
-    0.3 + f.settle_s + prime + f.feed_s
+    t.min(f.prime_max_s)
+}
+
+/// The simulated time scenario `s` is expected to end at in machine `asm` (s), for progress
+/// gauges: filling takes about a fall through the hopper (0.3 s), settling its longest, and
+/// priming what [`expected_prime_s`] expects.
+pub fn expected_end_time(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
+    let f = &s.fidelity;
+    0.3 + f.settle_s + expected_prime_s(s, asm) + f.feed_s
 }
