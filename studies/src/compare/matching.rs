@@ -108,20 +108,7 @@ mod tests {
         assert_eq!(point_of("plain"), "plain");
     }
 
-    /// Writes a finished `summary.json` of `s` under `root/<name>`.
-    fn store(root: &Path, s: crate::feeder::Scenario, engine: &str) {
-        let dir = root.join(&s.name);
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = crate::results::SummaryFile {
-            scenario: s,
-            summary: Default::default(),
-            balance: Default::default(),
-            settling: Default::default(),
-            engine: engine.into(),
-        };
-        let path = dir.join(crate::results::files::SUMMARY);
-        std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
-    }
+    use crate::compare::tests_support::store_summary as store;
 
     /// Four replicates of the quick study's first point: seeds 1-3 of one model, and a fourth
     /// left over from a run of another feed time; a run of another engine is not one either.

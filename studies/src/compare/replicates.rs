@@ -285,15 +285,7 @@ mod tests {
                 ts.push_str(&format!("{t},{},0\n", q * t / 3600.0));
             }
             std::fs::write(dir.join(crate::results::files::TIMESERIES), ts).unwrap();
-            let f = crate::results::SummaryFile {
-                scenario: s.clone(),
-                summary: Default::default(),
-                balance: Default::default(),
-                settling: Default::default(),
-                engine: "e".into(),
-            };
-            let json = serde_json::to_string(&f).unwrap();
-            std::fs::write(dir.join(crate::results::files::SUMMARY), json).unwrap();
+            crate::compare::tests_support::store_summary(&root, s.clone(), "e");
         };
         let measured = crate::measurements::Measurement {
             name: "m".into(),

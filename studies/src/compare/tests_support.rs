@@ -33,3 +33,19 @@ pub(crate) fn record(q: f64, a: f64) -> MassSeries {
         tracer: None,
     }
 }
+
+/// Writes a finished `summary.json` of `s` (default observables) under `root/<name>`, as made
+/// by engine `engine`.
+pub(crate) fn store_summary(root: &std::path::Path, s: crate::feeder::Scenario, engine: &str) {
+    let dir = root.join(&s.name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = crate::results::SummaryFile {
+        scenario: s,
+        summary: Default::default(),
+        balance: Default::default(),
+        settling: Default::default(),
+        engine: engine.into(),
+    };
+    let path = dir.join(crate::results::files::SUMMARY);
+    std::fs::write(path, serde_json::to_string(&f).unwrap()).unwrap();
+}
