@@ -335,17 +335,19 @@ impl<'a> Run<'a> {
 
     /// Stage 6: a progress event, at most every [`PROGRESS_EVERY_S`].
     fn progress(&mut self) {
-        let c = &mut self.clock;
-        if c.last_progress.elapsed().as_secs_f64() <= PROGRESS_EVERY_S {
+        if self.clock.last_progress.elapsed().as_secs_f64() <= PROGRESS_EVERY_S {
             return;
         }
+        // The wall time of every run of this scenario, the earlier ones before a resume
+        // included, against the simulated time they made: a resumed run starts at t > 0.
+        let elapsed = self.wall_seconds();
+        let c = &mut self.clock;
         let np = self.chunk_particles;
         let rate = np * c.steps_since as f64 / c.rate_start.elapsed().as_secs_f64().max(1e-9);
         c.steps_since = 0;
         c.rate_start = Instant::now();
         let (f, st) = (&self.s.fidelity, &self.st);
         let t = self.m.sim.time();
-        let elapsed = c.start.elapsed().as_secs_f64();
         // Priming lasts until the first exit, which the estimate can only guess; once feeding
         // has begun the end is known.
         let estimate = super::scenario::expected_end_time(self.s, self.asm);
