@@ -28,7 +28,7 @@ struct Cli {
 #[derive(clap::Args)]
 struct StudyArgs {
     /// The study file (TOML, see studies/STUDY.md), or the name of an example shipped with
-    /// studies (quick, full-factorial, paracetamol, tiny, discharge, drum, drum-cohesive) when
+    /// studies (quick, full-factorial, paracetamol, tiny, discharge, drum, drum-cohesive, lactose-flow) when
     /// no such file is here; the embedded quick study if omitted.
     file: Option<std::path::PathBuf>,
     /// Output directory (default: results/<study name>).

@@ -34,6 +34,10 @@ pub const EXAMPLES: &[(&str, &str)] = &[
         "drum-cohesive.toml",
         include_str!("../../examples/drum-cohesive.toml"),
     ),
+    (
+        "lactose-flow.toml",
+        include_str!("../../examples/lactose-flow.toml"),
+    ),
 ];
 
 /// The example `studies init` writes without a name.
