@@ -194,7 +194,22 @@ pub fn run_study(
     let n = study.scenarios(1).len();
     let (concurrent, threads) = split_threads(total, n);
     let prepared = prepare(&study, threads, &opts.out_dir)?;
-    let infos: Vec<ScenarioInfo> = prepared
+    let _ = events.send(Event::StudyStarted {
+        name: study.name.clone(),
+        out_dir: opts.out_dir.display().to_string(),
+        scenarios: infos_of(&study, &prepared),
+    });
+    let jobs = jobs_of(&prepared, &study, &opts.out_dir);
+    let results = run_scenarios(&jobs, concurrent, &events, &controls);
+    let ok = results.iter().all(Option::is_some);
+    let outputs = write_study(&study, &opts.out_dir, &results)?;
+    let _ = events.send(Event::StudyFinished { ok, outputs });
+    Ok(ok)
+}
+
+/// What a front end is told of each scenario of a prepared study.
+fn infos_of(study: &Study, prepared: &Prepared) -> Vec<ScenarioInfo> {
+    prepared
         .scenarios
         .iter()
         .enumerate()
@@ -208,18 +223,19 @@ pub fn run_study(
             point: crate::study::point_name(&study.points[index % study.points.len()]),
             end_time: crate::feeder::scenario::expected_end_time(s, &prepared.asm),
         })
-        .collect();
-    let _ = events.send(Event::StudyStarted {
+        .collect()
+}
+
+/// The [`Event::StudyStarted`] of `study` run with `opts`, for an executor that does not run
+/// the scenarios through [`run_study`] (the Slurm executor's front ends).
+pub fn study_started(study: &Study, opts: &RunOptions) -> crate::Result<Event> {
+    let study = study_with_fidelity(study, opts.fidelity.as_deref())?;
+    let prepared = prepare(&study, total_threads(opts.jobs), &opts.out_dir)?;
+    Ok(Event::StudyStarted {
         name: study.name.clone(),
         out_dir: opts.out_dir.display().to_string(),
-        scenarios: infos,
-    });
-    let jobs = jobs_of(&prepared, &study, &opts.out_dir);
-    let results = run_scenarios(&jobs, concurrent, &events, &controls);
-    let ok = results.iter().all(Option::is_some);
-    let outputs = write_study(&study, &opts.out_dir, &results)?;
-    let _ = events.send(Event::StudyFinished { ok, outputs });
-    Ok(ok)
+        scenarios: infos_of(&study, &prepared),
+    })
 }
 
 /// `study` with the fidelity preset `fidelity` in place of its own, if given.

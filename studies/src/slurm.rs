@@ -22,6 +22,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// The directory of a submission's own files, inside the study's output directory.
@@ -76,6 +78,9 @@ pub struct ProgressFile {
     pub particles: usize,
     /// Estimated wall seconds left.
     pub eta_s: f64,
+    /// Recent throughput (particle-steps per wall-clock second).
+    #[serde(default)]
+    pub particle_steps_per_s: f64,
     /// The failure, when failed.
     pub message: String,
 }
@@ -85,14 +90,16 @@ pub fn read_progress(dir: &Path) -> Option<ProgressFile> {
     serde_json::from_str(&std::fs::read_to_string(dir.join(PROGRESS_FILE)).ok()?).ok()
 }
 
-fn write_progress(dir: &Path, p: &ProgressFile) {
+/// Writes `p` into `dir`'s progress file, atomically; a failed write is ignored.
+pub fn write_progress(dir: &Path, p: &ProgressFile) {
     // Progress is advisory: a failed write costs a stale line in a front end, not a result.
     if let Ok(text) = serde_json::to_string(p) {
         let _ = feedtwin_core::io::atomic::write_atomic(&dir.join(PROGRESS_FILE), text.as_bytes());
     }
 }
 
-fn host() -> String {
+/// This machine's host name, for progress files.
+pub fn host() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|h| h.trim().to_string())
         .unwrap_or_default()
@@ -143,10 +150,12 @@ fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
                 particles,
                 eta_s,
                 end_time,
+                particle_steps_per_s,
                 ..
             } => {
                 (p.sim_time, p.phase, p.particles) = (sim_time, phase, particles);
                 (p.eta_s, p.end_time) = (eta_s, end_time);
+                p.particle_steps_per_s = particle_steps_per_s;
                 if last.elapsed() >= Duration::from_secs(1) {
                     write_progress(dir, &p);
                     last = Instant::now();
@@ -206,7 +215,7 @@ fn write(path: &Path, bytes: &[u8]) -> crate::Result<()> {
 }
 
 /// A shell word: `s` in single quotes.
-fn quote(s: &str) -> String {
+pub fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
@@ -275,15 +284,16 @@ pub fn array_spec(indices: &[usize], max_parallel: usize) -> String {
     s
 }
 
-/// Submits the array tasks `indices` of `script`; returns the array job's id.
+/// Submits the array tasks `indices` of `script`, their output files beside `jobs` (the list
+/// of submitted array jobs, which gains a line); returns the array job's id.
 fn sbatch(
     script: &Path,
-    out: &Path,
+    jobs: &Path,
     name: &str,
     indices: &[usize],
     o: &SlurmOptions,
 ) -> crate::Result<String> {
-    let d = out.join(SLURM_DIR);
+    let d = jobs.parent().unwrap_or(Path::new("."));
     let mut cmd = Command::new("sbatch");
     cmd.arg("--parsable")
         .arg(format!("--array={}", array_spec(indices, o.max_parallel)))
@@ -311,16 +321,15 @@ fn sbatch(
         .map(usize::to_string)
         .collect::<Vec<_>>()
         .join(",");
-    let jobs = d.join(JOBS_FILE);
-    let mut all = std::fs::read_to_string(&jobs).unwrap_or_default();
+    let mut all = std::fs::read_to_string(jobs).unwrap_or_default();
     all.push_str(&format!("{id} {list}\n"));
-    write(&jobs, all.as_bytes())?;
+    write(jobs, all.as_bytes())?;
     Ok(id)
 }
 
-/// The array jobs submitted into `out` before, each with its indices.
-fn submitted_jobs(out: &Path) -> Vec<(String, Vec<usize>)> {
-    let text = std::fs::read_to_string(out.join(SLURM_DIR).join(JOBS_FILE)).unwrap_or_default();
+/// The array jobs listed in `jobs` (submitted before), each with its indices.
+fn submitted_jobs(jobs: &Path) -> Vec<(String, Vec<usize>)> {
+    let text = std::fs::read_to_string(jobs).unwrap_or_default();
     text.lines()
         .filter_map(|l| {
             let (id, list) = l.split_once(' ')?;
@@ -431,49 +440,61 @@ pub enum Report<'a> {
     Progress(&'a str, &'a ProgressFile),
 }
 
-/// Submits the scenarios of `study` in `opts.out_dir` that are not done (reattaching to tasks
-/// of an earlier submission that are still queued or running), then, when `wait`, follows them
-/// to their ends, resubmitting a task that ended without a result (killed, pre-empted, out of
-/// time; not one whose scenario stopped with an error) up to `o.max_attempts` submissions, and
-/// collects the study. Returns the collected study when it
-/// waited.
-pub fn submit_and_wait(
-    study: &Study,
-    study_text: &str,
-    opts: &RunOptions,
+/// A job array to run to its end: the task script (run with `SLURM_ARRAY_TASK_ID` set to a
+/// task's index), the list of its submitted array jobs, and how to tell a task's outcome from
+/// the files it writes.
+pub struct Array<'a> {
+    /// The task script.
+    pub script: &'a Path,
+    /// The list of submitted array jobs (`JOBID INDEX,INDEX,...` a line); the tasks' output
+    /// files go beside it.
+    pub jobs: &'a Path,
+    /// The array job's name (after `feedtwin-`).
+    pub name: &'a str,
+    /// Per index, what the reports call it.
+    pub labels: &'a [String],
+    /// The indices to run: those without a result.
+    pub todo: &'a [usize],
+    /// Whether task `index` has its result.
+    pub done: &'a dyn Fn(usize) -> bool,
+    /// Task `index`'s last progress (a task that stopped with an error of its own has
+    /// state `failed`).
+    pub progress: &'a dyn Fn(usize) -> Option<ProgressFile>,
+}
+
+/// Runs `a.todo` as array tasks of `a.script` (reattaching to tasks of an earlier submission
+/// listed in `a.jobs` that are still queued or running), then, when `wait`, follows them to
+/// their ends, resubmitting a task that ended without a result (killed, pre-empted, out of
+/// time; not one that stopped with an error of its own) up to `o.max_attempts` submissions.
+pub fn run_array(
+    a: &Array<'_>,
     o: &SlurmOptions,
     wait: bool,
     report: &mut dyn FnMut(Report),
-) -> crate::Result<Option<runner::Collected>> {
-    let exe = std::env::current_exe().map_err(io_err(Path::new("studies")))?;
-    let script = write_submission(study_text, opts, &exe)?;
-    let out = opts.out_dir.as_path();
-    let before = runner::collect(study, opts)?;
-    let names: Vec<String> = runner::study_with_fidelity(study, opts.fidelity.as_deref())?
-        .scenarios(1)
-        .into_iter()
-        .map(|s| s.name)
-        .collect();
-    // Scenario index -> (its current task's job, attempts so far).
+) -> crate::Result<()> {
+    // Index -> (its current task's job, attempts so far).
     let mut flight: BTreeMap<usize, (String, u32)> = BTreeMap::new();
-    let earlier: Vec<String> = submitted_jobs(out).into_iter().map(|j| j.0).collect();
+    let earlier: Vec<String> = submitted_jobs(a.jobs).into_iter().map(|j| j.0).collect();
     for (job, idx) in active_tasks(&earlier)?.into_keys() {
-        if before.results.get(idx).is_some_and(Option::is_none) {
+        if a.todo.contains(&idx) {
             flight.insert(idx, (job, 1));
         }
     }
-    let todo: Vec<usize> = (0..names.len())
-        .filter(|i| before.results[*i].is_none() && !flight.contains_key(i))
+    let todo: Vec<usize> = a
+        .todo
+        .iter()
+        .copied()
+        .filter(|i| !flight.contains_key(i))
         .collect();
     if !todo.is_empty() {
-        let id = sbatch(&script, out, &study.name, &todo, o)?;
+        let id = sbatch(a.script, a.jobs, a.name, &todo, o)?;
         report(Report::Submitted(&id, &todo));
         for &i in &todo {
             flight.insert(i, (id.clone(), 1));
         }
     }
     if !wait {
-        return Ok(None);
+        return Ok(());
     }
     let log = jobcomp_log();
     let mut shown = Instant::now();
@@ -499,22 +520,21 @@ pub fn submit_and_wait(
             if active.contains_key(&(job.clone(), idx)) {
                 continue;
             }
-            let dir = out.join(&names[idx]);
-            if dir.join(files::SUMMARY).exists() {
-                report(Report::Done(idx, &names[idx]));
+            if (a.done)(idx) {
+                report(Report::Done(idx, &a.labels[idx]));
                 again.push((idx, None));
                 continue;
             }
-            // A scenario that stopped with an error of its own would stop the same way again
+            // A task that stopped with an error of its own would stop the same way again
             // (same input, same bits); only a task that was ended from outside is resubmitted.
-            let failed = read_progress(&dir).filter(|p| p.state == "failed");
+            let failed = (a.progress)(idx).filter(|p| p.state == "failed");
             let next = (*attempts < o.max_attempts && failed.is_none()).then_some(*attempts + 1);
             let mut how = ended_as(log.as_deref(), job, idx).unwrap_or_else(|| "unknown".into());
             if let Some(p) = failed {
                 how.push_str(&format!(": {}", p.message));
             }
             report(Report::Ended {
-                name: &names[idx],
+                name: &a.labels[idx],
                 task: format!("{job}_{idx}"),
                 how,
                 next,
@@ -529,7 +549,7 @@ pub fn submit_and_wait(
         let id = if resubmit.is_empty() {
             None
         } else {
-            Some(sbatch(&script, out, &study.name, &resubmit, o)?)
+            Some(sbatch(a.script, a.jobs, a.name, &resubmit, o)?)
         };
         if let Some(id) = &id {
             report(Report::Submitted(id, &resubmit));
@@ -547,15 +567,215 @@ pub fn submit_and_wait(
         if shown.elapsed() >= Duration::from_secs(10) {
             shown = Instant::now();
             for &idx in flight.keys() {
-                if let Some(p) = read_progress(&out.join(&names[idx]))
+                if let Some(p) = (a.progress)(idx)
                     && p.state == "running"
                 {
-                    report(Report::Progress(&names[idx], &p));
+                    report(Report::Progress(&a.labels[idx], &p));
                 }
             }
         }
     }
+    Ok(())
+}
+
+/// Submits the scenarios of `study` in `opts.out_dir` that are not done (reattaching to tasks
+/// of an earlier submission that are still queued or running), then, when `wait`, follows them
+/// to their ends as [`run_array`] does and collects the study. Returns the collected study
+/// when it waited.
+pub fn submit_and_wait(
+    study: &Study,
+    study_text: &str,
+    opts: &RunOptions,
+    o: &SlurmOptions,
+    wait: bool,
+    report: &mut dyn FnMut(Report),
+) -> crate::Result<Option<runner::Collected>> {
+    let exe = std::env::current_exe().map_err(io_err(Path::new("studies")))?;
+    let script = write_submission(study_text, opts, &exe)?;
+    let out = opts.out_dir.as_path();
+    let before = runner::collect(study, opts)?;
+    let names = scenario_names(study, opts)?;
+    let todo: Vec<usize> = (0..names.len())
+        .filter(|i| before.results[*i].is_none())
+        .collect();
+    let jobs = out.join(SLURM_DIR).join(JOBS_FILE);
+    run_array(
+        &Array {
+            script: &script,
+            jobs: &jobs,
+            name: &study.name,
+            labels: &names,
+            todo: &todo,
+            done: &|i| out.join(&names[i]).join(files::SUMMARY).exists(),
+            progress: &|i| read_progress(&out.join(&names[i])),
+        },
+        o,
+        wait,
+        report,
+    )?;
+    if !wait {
+        return Ok(None);
+    }
     runner::collect(study, opts).map(Some)
+}
+
+/// Runs `study` as [`submit_and_wait`] does and tells `events` what the local runner would
+/// ([`runner::run_study`]'s events, for the terminal UI): the study, the scenarios already
+/// done, each running scenario's progress read from its progress file about once a second,
+/// each one's end as its task ends, and the study's end with the files collected. True when
+/// every scenario finished.
+pub fn run_study_on_slurm(
+    study: &Study,
+    study_text: &str,
+    opts: &RunOptions,
+    o: &SlurmOptions,
+    events: Sender<Event>,
+) -> crate::Result<bool> {
+    let _ = events.send(runner::study_started(study, opts)?);
+    let names = scenario_names(study, opts)?;
+    let out = opts.out_dir.clone();
+    // Per scenario: whether its end was told. Held while an event about it is sent, so no
+    // progress follows its end.
+    let ended = Arc::new(Mutex::new(vec![false; names.len()]));
+    for (i, r) in runner::collect_results(study, opts)?.into_iter().enumerate() {
+        if let Some(r) = r {
+            ended.lock().map(|mut e| e[i] = true).ok();
+            let _ = events.send(Event::ScenarioFinished {
+                index: i,
+                summary: r.summary,
+                resumed: true,
+            });
+        }
+    }
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let poller = std::thread::spawn({
+        let (events, ended, stop, names, out) = (
+            events.clone(),
+            ended.clone(),
+            stop.clone(),
+            names.clone(),
+            out.clone(),
+        );
+        move || {
+            let mut started = vec![false; names.len()];
+            let mut last: Vec<Option<ProgressFile>> = vec![None; names.len()];
+            while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                for (i, name) in names.iter().enumerate() {
+                    let Some(p) = read_progress(&out.join(name)).filter(|p| p.state == "running")
+                    else {
+                        continue;
+                    };
+                    let Ok(ended) = ended.lock() else { return };
+                    if ended[i] || last[i].as_ref() == Some(&p) {
+                        continue;
+                    }
+                    if !started[i] {
+                        started[i] = true;
+                        let _ = events.send(Event::ScenarioStarted {
+                            index: i,
+                            from_time: p.sim_time,
+                        });
+                    }
+                    let _ = events.send(Event::Progress {
+                        index: i,
+                        sim_time: p.sim_time,
+                        phase: p.phase.clone(),
+                        particles: p.particles,
+                        particle_steps_per_s: p.particle_steps_per_s,
+                        eta_s: p.eta_s,
+                        end_time: p.end_time,
+                    });
+                    last[i] = Some(p);
+                }
+                std::thread::sleep(Duration::from_millis(500));
+            }
+        }
+    });
+    let mut report = |r: Report| {
+        let tell = |i: usize, e: Event| {
+            if let Ok(mut ended) = ended.lock() {
+                ended[i] = true;
+                let _ = events.send(e);
+            }
+        };
+        match r {
+            Report::Submitted(id, idx) => {
+                let _ = events.send(Event::Log(format!(
+                    "submitted array job {id}: scenarios {}",
+                    array_spec(idx, 0)
+                )));
+            }
+            Report::Done(i, name) => match crate::results::finished(&out.join(name)) {
+                Some(r) => tell(
+                    i,
+                    Event::ScenarioFinished {
+                        index: i,
+                        summary: r.summary,
+                        resumed: false,
+                    },
+                ),
+                None => tell(
+                    i,
+                    Event::ScenarioFailed {
+                        index: i,
+                        message: format!("{name}: its summary cannot be read"),
+                    },
+                ),
+            },
+            Report::Ended {
+                name,
+                task,
+                how,
+                next: Some(n),
+            } => {
+                let _ = events.send(Event::Log(format!(
+                    "{name}: task {task} ended without a result ({how}); resubmitted (attempt {n})"
+                )));
+            }
+            Report::Ended {
+                name,
+                task,
+                how,
+                next: None,
+            } => {
+                if let Some(i) = names.iter().position(|n| n == name) {
+                    tell(
+                        i,
+                        Event::ScenarioFailed {
+                            index: i,
+                            message: format!(
+                                "task {task} ended without a result ({how}); see {}",
+                                out.join(SLURM_DIR).join(format!("{task}.out")).display()
+                            ),
+                        },
+                    );
+                }
+            }
+            Report::Progress(..) => {}
+        }
+    };
+    let result = submit_and_wait(study, study_text, opts, o, true, &mut report);
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let _ = poller.join();
+    let c = result?.expect("submit_and_wait returns the study when it waits");
+    let ok = c.missing.is_empty();
+    let _ = events.send(Event::StudyFinished {
+        ok,
+        outputs: c.outputs,
+    });
+    Ok(ok)
+}
+
+/// The names of the scenarios of `study` run with `opts`, in index order (each the name of
+/// its directory under `opts.out_dir`).
+pub fn scenario_names(study: &Study, opts: &RunOptions) -> crate::Result<Vec<String>> {
+    Ok(
+        runner::study_with_fidelity(study, opts.fidelity.as_deref())?
+            .scenarios(1)
+            .into_iter()
+            .map(|s| s.name)
+            .collect(),
+    )
 }
 
 #[cfg(test)]

@@ -88,7 +88,11 @@ fn calibrate(name: &str, text: &str) -> ((f64, f64), (f64, f64)) {
     std::fs::write(&path, text).unwrap();
     let cal = calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
     let out: PathBuf = dir.join("out");
-    let o = calibrate::run(&cal, &RunOptions { out, jobs: 2 }, &|line| {
+    let o = calibrate::run(&cal, &RunOptions {
+            out,
+            jobs: 2,
+            slurm: None,
+        }, &|line| {
         eprintln!("{line}")
     })
     .unwrap();
@@ -156,4 +160,113 @@ fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
         HIDDEN.1,
         100.0 * em
     );
+}
+
+/// The settled bed's calibration file: the surface energy alone (log γ over 0.05 to 0.5 J/m²
+/// at 1 mm, 0.15 to 1.5 J/m² on the 3 mm spheres under the presets' k = 1 rule; μr = 0.2 in
+/// the material and the hidden powder alike) from the blade rheometer's `bed_solid_fraction`
+/// on a 15 mm bed, against the hidden powder run on the same bed seed as the design points.
+fn settled_bed_file(hidden: f64) -> String {
+    let tag = format!("{:.0}", 1e3 * hidden);
+    format!(
+        r#"[calibration]
+name = "settled-bed-{tag}"
+description = "surface energy from the rheometer's conditioned bed on a hidden powder"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hm_jkr+cdt"
+rolling_friction = 0.2
+
+[parameters.surface_energy_j_m2]
+min = 0.05
+max = 0.5
+log = true
+
+[instrument.blade]
+kind = "rheometer"
+vessel_diameter_mm = 25
+bed_height_mm = 15
+end_height_mm = 14.5
+start_clearance_mm = 0
+helix_angle_deg = -30
+settle_ke_ratio = 1e-2
+
+[[test]]
+instrument = "blade"
+reference = "hidden-{tag}"
+observables = ["bed_solid_fraction"]
+
+[reference.hidden-{tag}]
+seeds = [1]
+[reference.hidden-{tag}.material]
+surface_energy_j_m2 = {hidden}
+
+[design]
+points = 8
+
+[surrogate]
+confidence = 0.95
+"#
+    )
+}
+
+/// The surface energy alone from the rheometer's settled bed (the FT4's conditioned bulk
+/// density), for two hidden values, one in each half of the box: the hidden value inside the
+/// calibration's stated 95 % interval, the best set within 10 % of it (the issue's acceptance
+/// for a recovery), and the calibration unique.
+///
+/// The hidden powder is poured on the design points' bed seed (common random numbers): the
+/// rheometer pours a cohesive bed without cohesion and then makes it cohesive, so on one seed
+/// every powder starts from the same arrangement and the solid fraction after settling is a
+/// smooth, monotone function of γ, while between seeds the arrangement moves it by about a
+/// third of its whole change over the box (figures in `studies/CALIBRATE.md`, "Recovery with
+/// real instruments"). The target's standard error is then the one-run scatter the surrogate
+/// learns (a single reference seed), so the stated interval is the calibration's own.
+/// The flow energy is not fitted: its scatter between runs is too large at this size (same
+/// section). The two calibrations share their design runs (same conditions, same output
+/// directory).
+#[test]
+fn recovers_a_hidden_surface_energy_from_the_settled_bed() {
+    let dir = std::env::temp_dir().join("feedtwin-calibrate-instruments-settled-bed");
+    std::fs::create_dir_all(&dir).unwrap();
+    for hidden in [0.1, 0.3] {
+        let path = dir.join(format!("calibration-{hidden}.toml"));
+        std::fs::write(&path, settled_bed_file(hidden)).unwrap();
+        let cal =
+            calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
+        let o = calibrate::run(
+            &cal,
+            &RunOptions {
+                out: dir.join("out"),
+                jobs: 2,
+                slurm: None,
+            },
+            &|line| eprintln!("{line}"),
+        )
+        .unwrap();
+        let e = &report::estimates(&cal, &o)[0];
+        let t = &o.fit.targets[0];
+        eprintln!(
+            "hidden γ = {hidden}: recovered {:.5} (95 %: {:.5} to {:.5}); target {} ± {}; {}",
+            e.best, e.low, e.high, t.value, t.sigma, o.fit.valley.reason
+        );
+        assert!(
+            e.low <= hidden && hidden <= e.high,
+            "hidden γ = {hidden} outside the stated 95 % interval {} to {}",
+            e.low,
+            e.high
+        );
+        let rel = (e.best - hidden).abs() / hidden;
+        assert!(
+            rel < 0.10,
+            "γ = {} against {hidden}: {:.1} % off",
+            e.best,
+            100.0 * rel
+        );
+        assert!(o.fit.valley.unique, "{}", o.fit.valley.reason);
+    }
 }

@@ -1,10 +1,13 @@
 //! `studies calibrate`: fits material parameters to bulk tests (studies/CALIBRATE.md), with one
 //! progress line per finished run on stderr and the best set, its uncertainty and whether it is
-//! unique on stdout; a rerun reuses every finished run.
+//! unique on stdout; a rerun reuses every finished run. With `--executor slurm` each batch of
+//! runs is a Slurm job array whose tasks are the hidden `studies calibrate-task`.
 
-use anyhow::Result;
+use crate::slurm_cmd::{Executor, ExecutorArgs};
+use anyhow::{Context, Result, bail};
+use feedtwin_studies::calibrate::on_slurm::SlurmRun;
 use feedtwin_studies::calibrate::{self, RunOptions, report};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The arguments of `studies calibrate`.
 #[derive(clap::Args)]
@@ -20,6 +23,8 @@ pub struct CalibrateArgs {
     /// Worker threads in total, split between and within runs (0 = all cores).
     #[arg(long, default_value_t = 0)]
     pub jobs: usize,
+    #[command(flatten)]
+    pub exec: ExecutorArgs,
 }
 
 /// Runs the calibration.
@@ -35,11 +40,34 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
         cal.seeds.len(),
         out.display()
     );
+    let slurm = match a.exec.executor {
+        Executor::Local => None,
+        Executor::Slurm => {
+            if a.exec.no_wait {
+                bail!(
+                    "--no-wait: a calibration's rounds follow from the runs before them, so \
+                     `studies calibrate --executor slurm` waits for each batch"
+                );
+            }
+            Some(SlurmRun {
+                options: a.exec.slurm_options(),
+                file: a
+                    .file
+                    .canonicalize()
+                    .with_context(|| format!("cannot resolve {}", a.file.display()))?,
+                exe: std::env::current_exe().context("cannot find the studies binary")?,
+            })
+        }
+    };
     let o = calibrate::run(
         &cal,
         &RunOptions {
             out: out.clone(),
-            jobs: a.jobs,
+            jobs: match slurm {
+                Some(_) => a.exec.cpus_per_task as usize,
+                None => a.jobs,
+            },
+            slurm,
         },
         &|line| eprintln!("{line}"),
     )?;
@@ -67,6 +95,15 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
     if let Some(path) = &a.apply {
         report::apply(&cal, &o, path)?;
         eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// `studies calibrate-task`: one run of a calibration's batch, as a Slurm array task runs it.
+pub fn task(file: &Path, out: &Path, batch: &str, index: usize, jobs: usize) -> Result<()> {
+    let cal = calibrate::load_calibration(file, &feedtwin_studies::instruments::build)?;
+    if !calibrate::on_slurm::task(&cal, out, batch, index, jobs)? {
+        bail!("run {index} of {batch} has no result");
     }
     Ok(())
 }

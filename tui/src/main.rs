@@ -176,6 +176,25 @@ enum Command {
         #[arg(long, value_parser = ["quick", "standard", "paper"])]
         fidelity: Option<String>,
     },
+    /// One run of a calibration's batch, by index: what each Slurm array task of
+    /// `studies calibrate --executor slurm` runs.
+    #[command(hide = true)]
+    CalibrateTask {
+        /// The calibration file.
+        file: std::path::PathBuf,
+        /// The calibration's output directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// The batch (`reference`, `round-1`, `round-2`, `verify`).
+        #[arg(long)]
+        batch: String,
+        /// The run's index in the batch (0-based).
+        #[arg(long)]
+        index: usize,
+        /// Threads of the run.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+    },
     /// Run a study under a live terminal UI: progress gauges, mass-flow sparklines, results
     /// table, heat maps and a detail view per scenario.
     ///
@@ -184,8 +203,12 @@ enum Command {
     /// scenarios are cancelled and keep their checkpoints). With `--measured DIR` the finished
     /// study is compared with the measurements and view 5 shows the error of every iteration.
     ///
+    /// With `--executor slurm` the scenarios run as a Slurm job array, as with `studies run`,
+    /// and the UI follows their progress files; p and c do not reach Slurm tasks, and tasks
+    /// left running when the UI quits keep running (the same command reattaches).
+    ///
     /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
-    Tui(StudyArgs),
+    Tui(RunArgs),
     /// Run the analytical physics checks of docs/VERIFICATION.md and print a table.
     ///
     /// Example: `studies verify` or `studies verify --only chung-ooi-1`
@@ -324,13 +347,34 @@ fn main() -> Result<()> {
             jobs,
             fidelity,
         } => slurm_cmd::task(&file, out, index, jobs, fidelity),
-        Command::Tui(a) => tui::run(tui::Options {
-            file: a.file,
-            out: a.out,
-            jobs: a.jobs,
-            fidelity: a.fidelity,
-            measured: a.measured,
-        }),
+        Command::CalibrateTask {
+            file,
+            out,
+            batch,
+            index,
+            jobs,
+        } => calibrate_cmd::task(&file, &out, &batch, index, jobs),
+        Command::Tui(RunArgs { study: a, exec }) => {
+            let slurm = match exec.executor {
+                slurm_cmd::Executor::Local => None,
+                slurm_cmd::Executor::Slurm if exec.no_wait => bail!(
+                    "--no-wait: the terminal UI follows the study; submit without waiting with \
+                     `studies run --executor slurm --no-wait`"
+                ),
+                slurm_cmd::Executor::Slurm => Some(exec.slurm_options()),
+            };
+            tui::run(tui::Options {
+                file: a.file,
+                out: a.out,
+                jobs: match slurm {
+                    Some(_) => exec.cpus_per_task as usize,
+                    None => a.jobs,
+                },
+                fidelity: a.fidelity,
+                measured: a.measured,
+                slurm,
+            })
+        }
         Command::Init {
             example,
             out,

@@ -18,7 +18,8 @@ pub enum Executor {
     Slurm,
 }
 
-/// The arguments of `studies run` that choose and configure the executor.
+/// The arguments of `studies run`, `studies calibrate` and `studies tui` that choose and
+/// configure the executor.
 #[derive(clap::Args, Debug)]
 pub struct ExecutorArgs {
     /// Where the scenarios run: this machine's pool, or a Slurm job array (one task per
@@ -54,6 +55,21 @@ pub struct ExecutorArgs {
     pub poll: f64,
 }
 
+impl ExecutorArgs {
+    /// The Slurm submission these arguments ask for.
+    pub fn slurm_options(&self) -> SlurmOptions {
+        SlurmOptions {
+            partition: self.partition.clone(),
+            time: self.time.clone(),
+            cpus_per_task: self.cpus_per_task as usize,
+            max_parallel: self.max_parallel,
+            sbatch_args: self.sbatch_args.clone(),
+            max_attempts: self.max_attempts,
+            poll_s: self.poll,
+        }
+    }
+}
+
 /// `studies run --executor slurm`.
 pub fn run(
     study: &Study,
@@ -67,15 +83,7 @@ pub fn run(
         jobs: a.cpus_per_task as usize,
         fidelity,
     };
-    let o = SlurmOptions {
-        partition: a.partition.clone(),
-        time: a.time.clone(),
-        cpus_per_task: a.cpus_per_task as usize,
-        max_parallel: a.max_parallel,
-        sbatch_args: a.sbatch_args.clone(),
-        max_attempts: a.max_attempts,
-        poll_s: a.poll,
-    };
+    let o = a.slurm_options();
     let start = Instant::now();
     let mut on = |r: Report| match r {
         Report::Submitted(id, idx) => eprintln!(

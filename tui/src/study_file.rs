@@ -99,11 +99,17 @@ pub fn read(arg: &Path) -> Result<(String, String)> {
 
 /// The study `arg` names, loaded and checked (see [`read`]).
 pub fn load(arg: &Path) -> Result<Study> {
+    Ok(load_with_text(arg)?.0)
+}
+
+/// The study `arg` names, loaded and checked, with its text (what a Slurm task rereads).
+pub fn load_with_text(arg: &Path) -> Result<(Study, String)> {
     let (text, file) = read(arg)?;
     if feedtwin_studies::instruments::study::is_instrument_study(&text) {
         bail!("{file}: an instrument study; run it with `studies run {file}`");
     }
-    Ok(parse_study(&text, &file)?)
+    let study = parse_study(&text, &file)?;
+    Ok((study, text))
 }
 
 /// `studies init`: writes the shipped example `name` (default [`DEFAULT_EXAMPLE`]) to `out`

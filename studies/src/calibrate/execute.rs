@@ -1,8 +1,9 @@
 //! The instrument runs of a calibration: each run's record keyed by what made it (the
 //! instrument's table, the material, the particles, the seed and the engine), so a finished
 //! run is reused and an interrupted calibration resumes; the runs go in parallel within a
-//! thread budget, and their observables are read back from the records in task order, so a
-//! fresh and a resumed calibration agree exactly.
+//! thread budget, or as a Slurm job array ([`super::on_slurm`]), and their observables are
+//! read back from the records in task order, so a fresh, a resumed and a cluster's
+//! calibration agree exactly.
 
 use crate::instruments::{Instrument, Observables, Specimen};
 use std::path::{Path, PathBuf};
@@ -20,6 +21,27 @@ pub(super) struct Task<'a> {
     pub conditions: &'a str,
     /// The material, particles and seed.
     pub specimen: Specimen,
+    /// The test it runs (its name).
+    pub test: &'a str,
+    /// Where its material comes from, which an array task rebuilds it from.
+    pub origin: Origin,
+}
+
+/// Where a run's material comes from: the calibration's material at parameter values (as
+/// their bits, so that a task rebuilds exactly the same material), or a reference's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub(super) enum Origin {
+    /// [`super::Calibration::powder_at`] these values (`f64::to_bits`).
+    Point(Vec<u64>),
+    /// The reference material of this name, at its fidelity.
+    Reference(String),
+}
+
+impl Origin {
+    /// The origin of a material at parameter values `values`.
+    pub fn point(values: &[f64]) -> Self {
+        Origin::Point(values.iter().map(|v| v.to_bits()).collect())
+    }
 }
 
 /// The record of a run: what made it and its observables.
@@ -29,7 +51,7 @@ struct Record {
     observables: Observables,
 }
 
-fn record_key(conditions: &str, s: &Specimen) -> String {
+pub(super) fn record_key(conditions: &str, s: &Specimen) -> String {
     // The material's name (the calibration's) does not change a run: calibrations that share
     // a design at the same conditions share its runs.
     let mut powder = s.powder.clone();
@@ -45,7 +67,7 @@ fn record_key(conditions: &str, s: &Specimen) -> String {
 }
 
 /// The stored observables of a run at `dir` if they were made by this test and specimen.
-fn stored(dir: &Path, key: &str) -> Option<Observables> {
+pub(super) fn stored(dir: &Path, key: &str) -> Option<Observables> {
     let text = std::fs::read_to_string(dir.join("observables.json")).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
     (r.key == key).then_some(r.observables)
@@ -55,18 +77,48 @@ fn stored(dir: &Path, key: &str) -> Option<Observables> {
 /// every 10 s).
 pub type Log<'a> = dyn Fn(&str) + Sync + 'a;
 
-/// Runs `tasks` (skipping finished ones) on `jobs` threads; returns their observables in
-/// task order, read back from their records so a fresh and a resumed run agree exactly.
+/// Runs `task` with `threads` threads and writes its record (keyed `key`) atomically;
+/// `progress` hears the run's fraction done.
+pub(super) fn run_task(
+    t: &Task<'_>,
+    key: &str,
+    threads: usize,
+    progress: &mut dyn FnMut(f64),
+) -> crate::Result<()> {
+    let mut specimen = t.specimen.clone();
+    specimen.threads = threads;
+    std::fs::create_dir_all(&t.dir).map_err(|e| crate::Error::io(&t.dir, e))?;
+    let observables = t
+        .instrument
+        .measure(&specimen, &t.dir, progress)
+        .map_err(|source| crate::Error::Run {
+            dir: t.dir.clone(),
+            source: Box::new(source),
+        })?;
+    let r = Record {
+        key: key.to_string(),
+        observables,
+    };
+    let path = t.dir.join("observables.json");
+    let text = serde_json::to_string_pretty(&r).map_err(|e| crate::Error::io(&path, e))?;
+    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
+        .map_err(|e| crate::Error::io(&path, e))
+}
+
+/// Runs `tasks` (skipping finished ones) on `opts.jobs` threads, or as the Slurm array
+/// `batch` when `opts.slurm` is given; returns their observables in task order, read back
+/// from their records so a fresh and a resumed run agree exactly.
 pub(super) fn execute(
     tasks: &[Task<'_>],
-    jobs: usize,
+    opts: &super::RunOptions,
+    batch: &str,
     what: &str,
     log: &Log<'_>,
 ) -> crate::Result<Vec<Observables>> {
-    let jobs = if jobs == 0 {
+    let jobs = if opts.jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
-        jobs
+        opts.jobs
     };
     let keys: Vec<String> = tasks
         .iter()
@@ -81,7 +133,9 @@ pub(super) fn execute(
         tasks.len(),
         todo.len()
     ));
-    if !todo.is_empty() {
+    if let (Some(s), false) = (&opts.slurm, todo.is_empty()) {
+        super::on_slurm::submit(tasks, &keys, &todo, s, &opts.out, batch, log)?;
+    } else if !todo.is_empty() {
         let concurrency = jobs.min(todo.len()).max(1);
         let threads_each = (jobs / concurrency).max(1);
         let done = AtomicUsize::new(0);
@@ -93,8 +147,6 @@ pub(super) fn execute(
                 return;
             }
             let t = &tasks[i];
-            let mut specimen = t.specimen.clone();
-            specimen.threads = threads_each;
             let t0 = Instant::now();
             let mut last = Instant::now();
             let label = t.dir.display().to_string();
@@ -104,28 +156,7 @@ pub(super) fn execute(
                     log(&format!("  {label}: {:.0} %", 100.0 * f));
                 }
             };
-            let result = std::fs::create_dir_all(&t.dir)
-                .map_err(|e| crate::Error::io(&t.dir, e))
-                .and_then(|()| {
-                    t.instrument
-                        .measure(&specimen, &t.dir, &mut progress)
-                        .map_err(|source| crate::Error::Run {
-                            dir: t.dir.clone(),
-                            source: Box::new(source),
-                        })
-                })
-                .and_then(|observables| {
-                    let r = Record {
-                        key: keys[i].clone(),
-                        observables,
-                    };
-                    let path = t.dir.join("observables.json");
-                    let text =
-                        serde_json::to_string_pretty(&r).map_err(|e| crate::Error::io(&path, e))?;
-                    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes())
-                        .map_err(|e| crate::Error::io(&path, e))
-                });
-            match result {
+            match run_task(t, &keys[i], threads_each, &mut progress) {
                 Ok(()) => {
                     let k = done.fetch_add(1, Ordering::SeqCst) + 1;
                     let elapsed = start.elapsed().as_secs_f64();

@@ -21,6 +21,7 @@ mod execute;
 pub mod file;
 pub mod fit;
 pub mod measured;
+pub mod on_slurm;
 pub mod optimize;
 pub mod report;
 pub mod surrogate;
@@ -32,7 +33,7 @@ pub use measured::{MeasuredRow, parse_measured};
 use crate::feeder::{Fidelity, Powder};
 use crate::instruments::{Instrument, Observables, Specimen};
 use crate::study::checks::Ctx;
-use execute::{Task, execute, mean_of};
+use execute::{Origin, Task, execute, mean_of};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -209,8 +210,10 @@ impl Calibration {
 pub struct RunOptions {
     /// Output directory.
     pub out: PathBuf,
-    /// Worker threads in total (0 = all cores).
+    /// Worker threads in total (0 = all cores); on Slurm, the threads of each run.
     pub jobs: usize,
+    /// Run the instruments as Slurm job arrays instead of on this machine.
+    pub slurm: Option<on_slurm::SlurmRun>,
 }
 
 /// One design point: where, and the mean of each test's observables over the seeds.
@@ -254,7 +257,7 @@ fn run_points(
     for u in points {
         powders.push(cal.powder_at(&cal.values(u))?);
     }
-    for (k, powder) in powders.iter().enumerate() {
+    for (k, (powder, u)) in powders.iter().zip(points).enumerate() {
         for test in &cal.tests {
             for &seed in &cal.seeds {
                 tasks.push(Task {
@@ -272,11 +275,13 @@ fn run_points(
                         seed,
                         threads: 1,
                     },
+                    test: &test.name,
+                    origin: Origin::point(&cal.values(u)),
                 });
             }
         }
     }
-    let obs = execute(&tasks, opts.jobs, what, log)?;
+    let obs = execute(&tasks, opts, &what.replace(' ', "-"), what, log)?;
     let per_point = cal.tests.len() * cal.seeds.len();
     Ok(points
         .iter()
@@ -336,6 +341,8 @@ fn run_references(
                         seed,
                         threads: 1,
                     },
+                    test: &test.name,
+                    origin: Origin::Reference(name.clone()),
                 });
             }
         }
@@ -344,7 +351,7 @@ fn run_references(
     if tasks.is_empty() {
         return Ok(stats);
     }
-    let obs = execute(&tasks, opts.jobs, "reference", log)?;
+    let obs = execute(&tasks, opts, "reference", "reference", log)?;
     let mut at = 0;
     for test in &cal.tests {
         if let Target::Reference { name, .. } = &test.target {
@@ -501,10 +508,18 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result
                         seed,
                         threads: 1,
                     },
+                    test: &test.name,
+                    origin: Origin::point(&best_values),
                 });
             }
         }
-        let obs = execute(&tasks, opts.jobs, "verification at the best set", log)?;
+        let obs = execute(
+            &tasks,
+            opts,
+            "verify",
+            "verification at the best set",
+            log,
+        )?;
         let n = cal.seeds.len();
         Some(
             cal.tests

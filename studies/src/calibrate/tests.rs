@@ -166,6 +166,7 @@ fn calibrate(
         &RunOptions {
             out: out.to_path_buf(),
             jobs,
+            slurm: None,
         },
         &|_| {},
     )

@@ -2,6 +2,11 @@
 //! thread and sends its events over a channel; a second thread reads keys; both arrive on one
 //! channel as [`app::Msg`], which the UI thread applies to its [`app::App`] and redraws (at
 //! most ~30 frames a second, and only after a change). The UI never waits on a simulation.
+//!
+//! With `--executor slurm` the runner thread submits the study as a Slurm job array and turns
+//! what it follows (the tasks' ends, the scenarios' progress files) into the same events
+//! ([`feedtwin_studies::slurm::run_study_on_slurm`]); pause and cancel do not reach Slurm
+//! tasks, and tasks left running when the UI quits keep running (the same command reattaches).
 
 pub mod app;
 pub mod terminal;
@@ -11,7 +16,8 @@ use anyhow::{Context, Result, anyhow};
 use app::{Action, App, Msg};
 use feedtwin_studies::events::{Controls, Event};
 use feedtwin_studies::runner::{RunOptions, run_study};
-use feedtwin_studies::study::{Study, default_study};
+use feedtwin_studies::slurm::SlurmOptions;
+use feedtwin_studies::study::{DEFAULT_STUDY, Study, default_study};
 use ratatui::crossterm::event::{self, Event as TermEvent};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -38,15 +44,18 @@ pub struct Options {
     pub fidelity: Option<String>,
     /// Measured set to compare the finished study with.
     pub measured: Option<PathBuf>,
+    /// Run the scenarios as a Slurm job array with these options instead of on this machine
+    /// (then `jobs` is each task's threads).
+    pub slurm: Option<SlurmOptions>,
 }
 
 /// Runs the study in `opts` under the terminal UI until the user quits.
 pub fn run(opts: Options) -> Result<()> {
     // NOTE: everything that can fail on the user's input fails here, before the terminal
     // switches to the alternate screen, so the message stays readable.
-    let study: Study = match &opts.file {
-        Some(p) => crate::study_file::load(p)?,
-        None => default_study(),
+    let (study, text): (Study, String) = match &opts.file {
+        Some(p) => crate::study_file::load_with_text(p)?,
+        None => (default_study(), DEFAULT_STUDY.to_string()),
     };
     if let Some(f) = &opts.fidelity {
         study.clone().with_fidelity(f).map_err(|e| anyhow!("{e}"))?;
@@ -71,6 +80,7 @@ pub fn run(opts: Options) -> Result<()> {
         study,
         run_opts,
         opts.measured.clone(),
+        opts.slurm.clone().map(|o| (o, text)),
         controls.clone(),
         tx.clone(),
     )?;
@@ -91,6 +101,11 @@ pub fn run(opts: Options) -> Result<()> {
             out_dir.display()
         ),
         Some(Err(e)) => return Err(anyhow!("the runner stopped: {e}")),
+        None if opts.slurm.is_some() => println!(
+            "left before the study ended; its Slurm tasks keep running (`squeue --me`) and write \
+             into {}; the same command reattaches to them",
+            out_dir.display()
+        ),
         None => println!(
             "left before the runner stopped; checkpoints so far are in {} (run again to resume)",
             out_dir.display()
@@ -99,13 +114,15 @@ pub fn run(opts: Options) -> Result<()> {
     Ok(())
 }
 
-/// Starts `run_study` on its own thread, with a forwarder that turns its events into
-/// [`Msg::Sim`] and, after the last one, compares a finished study with `measured` (sending
-/// [`Msg::Compared`]) and sends [`Msg::RunnerDone`].
+/// Starts `run_study` (or, given `slurm`'s options and the study's text, the Slurm executor)
+/// on its own thread, with a forwarder that turns its events into [`Msg::Sim`] and, after the
+/// last one, compares a finished study with `measured` (sending [`Msg::Compared`]) and sends
+/// [`Msg::RunnerDone`].
 fn spawn_runner(
     study: Study,
     opts: RunOptions,
     measured: Option<PathBuf>,
+    slurm: Option<(SlurmOptions, String)>,
     controls: Arc<Controls>,
     tx: Sender<Msg>,
 ) -> Result<()> {
@@ -113,7 +130,15 @@ fn spawn_runner(
     let opts_out = opts.out_dir.clone();
     let runner = thread::Builder::new()
         .name("study-runner".into())
-        .spawn(move || run_study(&study, &opts, ev_tx, controls).map_err(|e| format!("{e:#}")))?;
+        .spawn(move || {
+            match &slurm {
+                Some((o, text)) => {
+                    feedtwin_studies::slurm::run_study_on_slurm(&study, text, &opts, o, ev_tx)
+                }
+                None => run_study(&study, &opts, ev_tx, controls),
+            }
+            .map_err(|e| format!("{e:#}"))
+        })?;
     thread::Builder::new()
         .name("study-events".into())
         .spawn(move || {
