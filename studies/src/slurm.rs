@@ -637,7 +637,10 @@ pub fn run_study_on_slurm(
     // Per scenario: whether its end was told. Held while an event about it is sent, so no
     // progress follows its end.
     let ended = Arc::new(Mutex::new(vec![false; names.len()]));
-    for (i, r) in runner::collect_results(study, opts)?.into_iter().enumerate() {
+    for (i, r) in runner::collect_results(study, opts)?
+        .into_iter()
+        .enumerate()
+    {
         if let Some(r) = r {
             ended.lock().map(|mut e| e[i] = true).ok();
             let _ = events.send(Event::ScenarioFinished {

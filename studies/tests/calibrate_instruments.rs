@@ -88,13 +88,15 @@ fn calibrate(name: &str, text: &str) -> ((f64, f64), (f64, f64)) {
     std::fs::write(&path, text).unwrap();
     let cal = calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
     let out: PathBuf = dir.join("out");
-    let o = calibrate::run(&cal, &RunOptions {
+    let o = calibrate::run(
+        &cal,
+        &RunOptions {
             out,
             jobs: 2,
             slurm: None,
-        }, &|line| {
-        eprintln!("{line}")
-    })
+        },
+        &|line| eprintln!("{line}"),
+    )
     .unwrap();
     let e = report::estimates(&cal, &o);
     let g = e.iter().find(|e| e.key == "surface_energy_j_m2").unwrap();
@@ -162,12 +164,18 @@ fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
     );
 }
 
+/// The run-to-run scatter of the settled bed's solid fraction on one bed seed: the rms
+/// residual of a cubic in ln γ through 15 runs of seed 1 between γ = 0.058 and 0.43 J/m²
+/// (4.7e-5; 4.9e-5 and 3.7e-5 for degrees 4 and 5), measured 2026-12-21
+/// (`studies/CALIBRATE.md`, "Recovery with real instruments").
+const SETTLED_BED_SD: f64 = 4.7e-5;
+
 /// The settled bed's calibration file: the surface energy alone (log γ over 0.05 to 0.5 J/m²
 /// at 1 mm, 0.15 to 1.5 J/m² on the 3 mm spheres under the presets' k = 1 rule; μr = 0.2 in
 /// the material and the hidden powder alike) from the blade rheometer's `bed_solid_fraction`
-/// on a 15 mm bed, against the hidden powder run on the same bed seed as the design points.
-fn settled_bed_file(hidden: f64) -> String {
-    let tag = format!("{:.0}", 1e3 * hidden);
+/// on a 15 mm bed (302 spheres) with a 0.5 mm traverse. `target` is the test's target keys
+/// and any table they need.
+fn settled_bed_file(tag: &str, target: &str) -> String {
     format!(
         r#"[calibration]
 name = "settled-bed-{tag}"
@@ -195,21 +203,15 @@ start_clearance_mm = 0
 helix_angle_deg = -30
 settle_ke_ratio = 1e-2
 
-[[test]]
-instrument = "blade"
-reference = "hidden-{tag}"
-observables = ["bed_solid_fraction"]
-
-[reference.hidden-{tag}]
-seeds = [1]
-[reference.hidden-{tag}.material]
-surface_energy_j_m2 = {hidden}
-
 [design]
 points = 8
 
 [surrogate]
 confidence = 0.95
+
+[[test]]
+instrument = "blade"
+{target}
 "#
     )
 }
@@ -221,21 +223,25 @@ confidence = 0.95
 ///
 /// The hidden powder is poured on the design points' bed seed (common random numbers): the
 /// rheometer pours a cohesive bed without cohesion and then makes it cohesive, so on one seed
-/// every powder starts from the same arrangement and the solid fraction after settling is a
-/// smooth, monotone function of γ, while between seeds the arrangement moves it by about a
-/// third of its whole change over the box (figures in `studies/CALIBRATE.md`, "Recovery with
-/// real instruments"). The target's standard error is then the one-run scatter the surrogate
-/// learns (a single reference seed), so the stated interval is the calibration's own.
-/// The flow energy is not fitted: its scatter between runs is too large at this size (same
-/// section). The two calibrations share their design runs (same conditions, same output
-/// directory).
+/// every powder starts from the same arrangement and the solid fraction after settling follows
+/// a smooth, monotone curve in γ up to a run-to-run scatter of about 5e-5, while between
+/// seeds the arrangement moves it by 0.002 to 0.005, as much as its whole change over the box
+/// (figures in `studies/CALIBRATE.md`, "Recovery with real instruments"). The synthetic
+/// measurement is the hidden powder's run (a `[reference]` on seed 1) written as a measured
+/// CSV with that scatter, [`SETTLED_BED_SD`], as its standard error: the surrogate, fitted to
+/// eight runs, takes their scatter for signal (it learns a noise of about 1e-8), so a single
+/// reference run's standard error taken from it states an interval some hundred times too
+/// narrow (measured: 0.10008 to 0.10013 about a best of 0.10010 for the hidden 0.1). The
+/// flow energy is not fitted: on one seed its traverse still scatters it by about 4 mJ
+/// against a change of 23 mJ per e-fold of γ. The calibrations share their design runs
+/// (same conditions, same output directory).
 #[test]
 fn recovers_a_hidden_surface_energy_from_the_settled_bed() {
     let dir = std::env::temp_dir().join("feedtwin-calibrate-instruments-settled-bed");
     std::fs::create_dir_all(&dir).unwrap();
-    for hidden in [0.1, 0.3] {
-        let path = dir.join(format!("calibration-{hidden}.toml"));
-        std::fs::write(&path, settled_bed_file(hidden)).unwrap();
+    let run = |text: &str, name: &str| {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
         let cal =
             calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
         let o = calibrate::run(
@@ -248,11 +254,41 @@ fn recovers_a_hidden_surface_energy_from_the_settled_bed() {
             &|line| eprintln!("{line}"),
         )
         .unwrap();
-        let e = &report::estimates(&cal, &o)[0];
-        let t = &o.fit.targets[0];
+        let e = report::estimates(&cal, &o).remove(0);
+        (o, e)
+    };
+    for hidden in [0.1, 0.3] {
+        let tag = format!("{:.0}", 1e3 * hidden);
+        // The hidden powder's run on seed 1, as the target of a calibration of its own.
+        let (o, _) = run(
+            &settled_bed_file(
+                &tag,
+                &format!(
+                    "reference = \"hidden-{tag}\"\nobservables = [\"bed_solid_fraction\"]\n\n\
+                     [reference.hidden-{tag}]\nseeds = [1]\n\
+                     [reference.hidden-{tag}.material]\nsurface_energy_j_m2 = {hidden}\n"
+                ),
+            ),
+            &format!("reference-{tag}"),
+        );
+        let measured = o.fit.targets[0].value;
+        std::fs::write(
+            dir.join(format!("hidden-{tag}.csv")),
+            format!("observable,value,sd\nbed_solid_fraction,{measured:?},{SETTLED_BED_SD:?}\n"),
+        )
+        .unwrap();
+        let (o, e) = run(
+            &settled_bed_file(&tag, &format!("measured = \"hidden-{tag}.csv\"")),
+            &format!("measured-{tag}"),
+        );
         eprintln!(
-            "hidden γ = {hidden}: recovered {:.5} (95 %: {:.5} to {:.5}); target {} ± {}; {}",
-            e.best, e.low, e.high, t.value, t.sigma, o.fit.valley.reason
+            "hidden γ = {hidden}: recovered {:.5} (95 %: {:.5} to {:.5}); target {measured} ± \
+             {SETTLED_BED_SD}; surrogate error {:.2e}; {}",
+            e.best,
+            e.low,
+            e.high,
+            o.fit.surrogates[0].unexplained_variance().sqrt(),
+            o.fit.valley.reason
         );
         assert!(
             e.low <= hidden && hidden <= e.high,

@@ -143,7 +143,11 @@ fn a_calibration_on_slurm_equals_the_local_one_bit_for_bit() {
         assert_eq!(jobs.lines().count(), 1, "{batch}: one submission: {jobs}");
     }
     let runs = records(&cluster);
-    assert_eq!(runs.len(), 5, "reference, three points, verification: {runs:?}");
+    assert_eq!(
+        runs.len(),
+        5,
+        "reference, three points, verification: {runs:?}"
+    );
     // Each run was a task of this binary: its progress file says so.
     for (rel, _) in &runs {
         let p = cluster.join(rel).with_file_name("progress.json");

@@ -513,13 +513,7 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result
                 });
             }
         }
-        let obs = execute(
-            &tasks,
-            opts,
-            "verify",
-            "verification at the best set",
-            log,
-        )?;
+        let obs = execute(&tasks, opts, "verify", "verification at the best set", log)?;
         let n = cal.seeds.len();
         Some(
             cal.tests

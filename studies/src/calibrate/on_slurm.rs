@@ -10,7 +10,8 @@
 //! A batch's files live in `OUT/slurm/`: `BATCH.json` (the manifest: every run of the batch in
 //! task order, its directory below `OUT`, test, seed and where its material comes from),
 //! `BATCH.sh` (the task script), `BATCH.jobs` (the submitted array jobs) and each task's
-//! output `JOBID_INDEX.out`. A running task writes `progress.json` into its run's directory.
+//! output `JOBID_INDEX.out`. A running task writes `progress.json` into its run's directory
+//! (its fraction done as `sim_time` of an `end_time` of 1).
 
 use super::execute::{self, Log, Origin, Task};
 use super::{Calibration, Target};
@@ -216,9 +217,10 @@ pub fn task(
             (cal.powder_at(&values)?, cal.fidelity.clone())
         }
         Origin::Reference(name) => {
-            let r = cal.references.get(name).ok_or_else(|| {
-                bad(format!("the calibration has no reference `{name}`"))
-            })?;
+            let r = cal
+                .references
+                .get(name)
+                .ok_or_else(|| bad(format!("the calibration has no reference `{name}`")))?;
             if !matches!(&test.target, Target::Reference { name: n, .. } if n == name) {
                 return Err(bad(format!(
                     "test `{}` is not fitted to the reference `{name}`",

@@ -163,20 +163,50 @@ impl Gp {
     }
 
     /// The surrogate's error beyond what it predicts (variance, in the observable's units):
-    /// the mean over the design of the leave-one-out squared error less the leave-one-out
-    /// predicted variance, at least zero. The standardised leave-one-out errors of a valid
-    /// emulator have unit variance (Bastos & O'Hagan 2009, Technometrics 51, 425–438), so
-    /// this is about zero for one; a surrogate that took the runs' scatter for signal (a small
-    /// learned noise, wiggles through the points) has about that scatter's variance.
+    /// the e² ≥ 0 that gives the standardised leave-one-out errors r_i / √(v_i + e²) unit
+    /// mean square, zero when they have it already. The standardised leave-one-out errors of
+    /// a valid emulator have unit variance (Bastos & O'Hagan 2009, Technometrics 51, 425–438),
+    /// so this is about zero for one; a surrogate that took the runs' scatter for signal (a
+    /// small learned noise, wiggles through the points) has about that scatter's variance.
+    /// Standardising each error by its own predicted variance keeps the points whose
+    /// variance is large (the design's corners, extrapolated) from hiding the errors of those
+    /// whose variance is small.
     pub fn unexplained_variance(&self) -> f64 {
         let loo = self.leave_one_out();
-        let n = loo.len().max(1) as f64;
-        let excess: f64 = loo
+        let terms: Vec<(f64, f64)> = loo
             .iter()
             .zip(self.y.iter())
-            .map(|(&(mu, var), &yn)| (self.mean + self.scale * yn - mu).powi(2) - var)
-            .sum();
-        (excess / n).max(0.0)
+            .map(|(&(mu, var), &yn)| ((self.mean + self.scale * yn - mu).powi(2), var.max(0.0)))
+            .collect();
+        if terms.is_empty() {
+            return 0.0;
+        }
+        let n = terms.len() as f64;
+        let msz = |e2: f64| {
+            terms
+                .iter()
+                .map(|&(r2, v)| {
+                    if v + e2 > 0.0 {
+                        r2 / (v + e2)
+                    } else if r2 > 0.0 {
+                        f64::INFINITY
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+                / n
+        };
+        if msz(0.0) <= 1.0 {
+            return 0.0;
+        }
+        // The mean square falls as e² grows, and at e² = mean r² it is at most 1.
+        let (mut lo, mut hi) = (0.0, terms.iter().map(|t| t.0).sum::<f64>() / n);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if msz(mid) > 1.0 { lo = mid } else { hi = mid }
+        }
+        hi
     }
 
     /// Leave-one-out predicted mean and variance at every design point (Rasmussen & Williams

@@ -88,7 +88,13 @@ pub fn run(opts: Options) -> Result<()> {
     let mut guard = terminal::Guard::enter().context("cannot set up the terminal")?;
     let stop_input = Arc::new(AtomicBool::new(false));
     let input = spawn_input(tx, stop_input.clone())?;
-    let result = event_loop(&mut guard.term, &mut app, &rx, &controls);
+    let result = event_loop(
+        &mut guard.term,
+        &mut app,
+        &rx,
+        &controls,
+        opts.slurm.is_some(),
+    );
     stop_input.store(true, Ordering::SeqCst);
     drop(guard);
     let _ = input.join();
@@ -200,12 +206,14 @@ fn spawn_input(tx: Sender<Msg>, stop: Arc<AtomicBool>) -> Result<thread::JoinHan
         })?)
 }
 
-/// Applies messages and redraws until an [`Action::Exit`].
+/// Applies messages and redraws until an [`Action::Exit`]; with `on_slurm` (nothing here to
+/// pause or cancel) quitting leaves at once.
 fn event_loop(
     term: &mut terminal::Term,
     app: &mut App,
     rx: &mpsc::Receiver<Msg>,
     controls: &Controls,
+    on_slurm: bool,
 ) -> Result<()> {
     let size = term.size()?;
     app.update(Msg::Resize(size.width, size.height));
@@ -230,6 +238,8 @@ fn event_loop(
         while let Some(msg) = next {
             dirty = true;
             match app.update(msg) {
+                Some(Action::Control { .. }) if on_slurm => {}
+                Some(Action::CancelAll) if on_slurm => return Ok(()),
                 Some(Action::Control { index, cmd }) => controls.set(index, cmd),
                 Some(Action::CancelAll) => controls.cancel_all(),
                 Some(Action::Exit) => return Ok(()),

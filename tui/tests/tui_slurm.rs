@@ -1,0 +1,207 @@
+//! `studies tui --executor slurm` in a real terminal on a real Slurm: tmux runs the built
+//! binary on a two-scenario study submitted as a job array; the screen must show a scenario
+//! running (its state and phase, read from the task's progress file) before both are done and
+//! the study is written; quitting restores the shell, the submission's files are those of
+//! `studies run --executor slurm` (one array job, both scenarios), and `studies run` of the
+//! same study finds both done.
+//!
+//! It needs tmux and a running Slurm (`.ci/run` installs tmux and starts a single-node Slurm;
+//! by hand `.ci/slurm.sh start` and `eval "$(.ci/slurm.sh env)"`) and fails without them;
+//! `FEEDTWIN_SKIP_SLURM=1` or `FEEDTWIN_SKIP_TMUX=1` skips it on purpose.
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::thread::sleep;
+use std::time::{Duration, Instant};
+
+const SKIP: [&str; 2] = ["FEEDTWIN_SKIP_SLURM", "FEEDTWIN_SKIP_TMUX"];
+
+const STUDY: &str = r#"
+[study]
+name = "tui-slurm"
+[design]
+kind = "full-factorial"
+screw_rpm = [243]
+ratio = [3, 35]
+material = ["free"]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = 0.3
+settle_s = 0.05
+feed_s = 0.15
+startup_s = 0.05
+checkpoint_s = 0.05
+"#;
+
+const NAMES: [&str; 2] = ["s243_r3_free_rep0", "s243_r35_free_rep0"];
+
+/// A tmux server of its own (its own socket), killed when dropped.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn cmd(&self, args: &[&str]) -> std::process::Output {
+        Command::new("tmux")
+            .arg("-L")
+            .arg(&self.socket)
+            .args(args)
+            .output()
+            .expect("run tmux")
+    }
+
+    fn capture(&self) -> String {
+        String::from_utf8_lossy(&self.cmd(&["capture-pane", "-p", "-t", "e2e"]).stdout).into_owned()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", "e2e"];
+        args.extend_from_slice(keys);
+        assert!(self.cmd(&args).status.success(), "tmux send-keys {keys:?}");
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.cmd(&["kill-server"]);
+    }
+}
+
+#[test]
+fn tui_follows_a_study_running_on_slurm() {
+    for v in SKIP {
+        if std::env::var(v).is_ok_and(|v| !v.is_empty() && v != "0") {
+            println!("SKIPPED tui_slurm: {v} is set");
+            return;
+        }
+    }
+    assert!(
+        Command::new("tmux").arg("-V").output().is_ok(),
+        "tmux is not installed: install it (.ci/run does) or set FEEDTWIN_SKIP_TMUX=1"
+    );
+    assert!(
+        Command::new("sinfo")
+            .arg("-h")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success()),
+        "no Slurm controller answers: start one with `.ci/slurm.sh start` and \
+         `eval \"$(.ci/slurm.sh env)\"`, or set FEEDTWIN_SKIP_SLURM=1"
+    );
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_studies"));
+    let scratch = std::env::temp_dir().join(format!("feedtwin-tui-slurm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).unwrap();
+    let file = scratch.join("study.toml");
+    std::fs::write(&file, STUDY).unwrap();
+    let out = scratch.join("out");
+
+    let tmux = Tmux {
+        socket: format!("feedtwin-tui-slurm-{}", std::process::id()),
+    };
+    // The tasks' clients and the UI's need the same Slurm: pass SLURM_CONF through.
+    let conf = std::env::var("SLURM_CONF").unwrap_or_default();
+    let started = tmux.cmd(&[
+        "new-session",
+        "-d",
+        "-s",
+        "e2e",
+        "-x",
+        "110",
+        "-y",
+        "30",
+        &format!("env PS1='E2E-PROMPT$ ' SLURM_CONF='{conf}' bash --norc --noprofile"),
+    ]);
+    assert!(started.status.success(), "tmux new-session: {started:?}");
+    let command = format!(
+        "'{}' tui '{}' --out '{}' --executor slurm --cpus-per-task 1 --poll 0.3",
+        bin.display(),
+        file.display(),
+        out.display()
+    );
+    tmux.keys(&[&command, "Enter"]);
+
+    let t0 = Instant::now();
+    let mut saw_running = None;
+    let screen = loop {
+        let s = tmux.capture();
+        assert!(
+            !s.contains("runner error") && !s.contains(" failed ") && !s.contains("Error:"),
+            "{s}"
+        );
+        // A scenario row with its state and the phase its task reported.
+        if saw_running.is_none()
+            && s.lines().any(|l| {
+                l.contains("_rep0")
+                    && l.contains("running")
+                    && ["fill", "settle", "prime", "start", "feed"]
+                        .iter()
+                        .any(|p| l.contains(p))
+            })
+        {
+            saw_running = Some(s.clone());
+        }
+        if s.contains("2/2 done") && s.contains("every scenario finished; wrote") {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "timed out waiting for the study; screen:\n{s}"
+        );
+        sleep(Duration::from_millis(200));
+    };
+    println!("running:\n{}", saw_running.as_deref().unwrap_or("-"));
+    println!("done:\n{screen}");
+    assert!(
+        saw_running.is_some(),
+        "no scenario was ever shown running with its phase"
+    );
+    assert!(screen.contains("submitted array job"), "{screen}");
+    let rows = screen
+        .lines()
+        .filter(|l| l.contains("_rep0") && l.contains("done") && l.contains("100%"))
+        .count();
+    assert!(rows >= 2, "two rows done at 100 %:\n{screen}");
+
+    tmux.keys(&["q"]);
+    let t = Instant::now();
+    loop {
+        let s = tmux.capture();
+        if s.contains("study finished; results in") && s.trim_end().ends_with("E2E-PROMPT$") {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "after quitting:\n{s}"
+        );
+        sleep(Duration::from_millis(200));
+    }
+
+    // The submission's files, as `studies run --executor slurm` writes them: one array job of
+    // both scenarios.
+    let jobs = std::fs::read_to_string(out.join("slurm/jobs.txt")).unwrap();
+    assert_eq!(jobs.lines().count(), 1, "{jobs}");
+    assert!(jobs.trim_end().ends_with(" 0,1"), "{jobs}");
+    let csv = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    let rerun = Command::new(&bin)
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&rerun.stderr);
+    assert!(rerun.status.success(), "{err}");
+    assert_eq!(err.matches("already done,").count(), 2, "{err}");
+    for name in NAMES {
+        assert!(out.join(name).join("summary.json").is_file(), "{name}");
+    }
+    println!("tui_slurm: {:.1} s", t0.elapsed().as_secs_f64());
+    let _ = std::fs::remove_dir_all(&scratch);
+}
