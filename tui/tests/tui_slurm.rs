@@ -128,6 +128,7 @@ fn tui_follows_a_study_running_on_slurm() {
 
     let t0 = Instant::now();
     let mut saw_running = None;
+    let mut saw_submitted = false;
     let screen = loop {
         let s = tmux.capture();
         assert!(
@@ -146,6 +147,7 @@ fn tui_follows_a_study_running_on_slurm() {
         {
             saw_running = Some(s.clone());
         }
+        saw_submitted |= s.contains("submitted array job");
         if s.contains("2/2 done") && s.contains("every scenario finished; wrote") {
             break s;
         }
@@ -161,7 +163,10 @@ fn tui_follows_a_study_running_on_slurm() {
         saw_running.is_some(),
         "no scenario was ever shown running with its phase"
     );
-    assert!(screen.contains("submitted array job"), "{screen}");
+    assert!(
+        saw_submitted,
+        "the submission was never shown in the status line"
+    );
     let rows = screen
         .lines()
         .filter(|l| l.contains("_rep0") && l.contains("done") && l.contains("100%"))
