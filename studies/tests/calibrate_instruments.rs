@@ -16,6 +16,14 @@
 //! too noisy for 10 %: the flow energy scatters by 3.2 mJ between neighbouring design points
 //! against a change of 1.6 to 2.3 mJ over the whole box, so both tests are ignored with their
 //! measured outcomes (figures and what a passing calibration needs in `studies/CALIBRATE.md`).
+//!
+//! A third test fits one parameter, γ with μr fixed at its hidden value, to the settled bed's
+//! solid fraction of a 15 mm bed, with the hidden powder poured on the design's bed seed and
+//! the measured scatter of one run on that seed as the target's standard error, small enough
+//! for CI (about 30 s); it recovers γ within 3 % but its stated 95 % interval misses one of
+//! the two hidden values, so it is ignored too (its doc and `studies/CALIBRATE.md`, "The
+//! surface energy from the settled bed"). No design of this instrument found here recovers
+//! a hidden value honestly at a cost CI can carry.
 //! Run records go under the system's temporary directory
 //! (`feedtwin-calibrate-instruments-<test>/`), keyed by their input, so a rerun reuses them.
 
@@ -88,9 +96,15 @@ fn calibrate(name: &str, text: &str) -> ((f64, f64), (f64, f64)) {
     std::fs::write(&path, text).unwrap();
     let cal = calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
     let out: PathBuf = dir.join("out");
-    let o = calibrate::run(&cal, &RunOptions { out, jobs: 2 }, &|line| {
-        eprintln!("{line}")
-    })
+    let o = calibrate::run(
+        &cal,
+        &RunOptions {
+            out,
+            jobs: 2,
+            slurm: None,
+        },
+        &|line| eprintln!("{line}"),
+    )
     .unwrap();
     let e = report::estimates(&cal, &o);
     let g = e.iter().find(|e| e.key == "surface_energy_j_m2").unwrap();
@@ -156,4 +170,152 @@ fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
         HIDDEN.1,
         100.0 * em
     );
+}
+
+/// The run-to-run scatter of the settled bed's solid fraction on one bed seed: the rms
+/// residual of a cubic in ln γ through 15 runs of seed 1 between γ = 0.058 and 0.43 J/m²
+/// (4.7e-5; 4.9e-5 and 3.7e-5 for degrees 4 and 5), measured 2026-12-21
+/// (`studies/CALIBRATE.md`, "Recovery with real instruments").
+const SETTLED_BED_SD: f64 = 4.7e-5;
+
+/// The settled bed's calibration file: the surface energy alone (log γ over 0.05 to 0.5 J/m²
+/// at 1 mm, 0.15 to 1.5 J/m² on the 3 mm spheres under the presets' k = 1 rule; μr = 0.2 in
+/// the material and the hidden powder alike) from the blade rheometer's `bed_solid_fraction`
+/// on a 15 mm bed (302 spheres) with a 0.5 mm traverse. `target` is the test's target keys
+/// and any table they need.
+fn settled_bed_file(tag: &str, target: &str) -> String {
+    format!(
+        r#"[calibration]
+name = "settled-bed-{tag}"
+description = "surface energy from the rheometer's conditioned bed on a hidden powder"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hm_jkr+cdt"
+rolling_friction = 0.2
+
+[parameters.surface_energy_j_m2]
+min = 0.05
+max = 0.5
+log = true
+
+[instrument.blade]
+kind = "rheometer"
+vessel_diameter_mm = 25
+bed_height_mm = 15
+end_height_mm = 14.5
+start_clearance_mm = 0
+helix_angle_deg = -30
+settle_ke_ratio = 1e-2
+
+[design]
+points = 8
+
+[surrogate]
+confidence = 0.95
+
+[[test]]
+instrument = "blade"
+{target}
+"#
+    )
+}
+
+/// The surface energy alone from the rheometer's settled bed (the FT4's conditioned bulk
+/// density), for two hidden values, one in each half of the box: the hidden value inside the
+/// calibration's stated 95 % interval, the best set within 10 % of it (the issue's acceptance
+/// for a recovery), and the calibration unique.
+///
+/// The hidden powder is poured on the design points' bed seed (common random numbers): the
+/// rheometer pours a cohesive bed without cohesion and then makes it cohesive, so on one seed
+/// every powder starts from the same arrangement and the solid fraction after settling follows
+/// a smooth, monotone curve in γ up to a run-to-run scatter of about 5e-5, while between
+/// seeds the arrangement moves it by 0.002 to 0.005, as much as its whole change over the box
+/// (figures in `studies/CALIBRATE.md`, "Recovery with real instruments"). The synthetic
+/// measurement is the hidden powder's run (a `[reference]` on seed 1) written as a measured
+/// CSV with that scatter, [`SETTLED_BED_SD`], as its standard error: the surrogate, fitted to
+/// eight runs, takes their scatter for signal (it learns a noise of about 1e-8), so a single
+/// reference run's standard error taken from it states an interval some hundred times too
+/// narrow (measured: 0.10008 to 0.10013 about a best of 0.10010 for the hidden 0.1). The
+/// flow energy is not fitted: on one seed its traverse still scatters it by about 4 mJ
+/// against a change of 23 mJ per e-fold of γ. The calibrations share their design runs
+/// (same conditions, same output directory).
+#[test]
+#[ignore = "measured 2026-12-21: fails; hidden γ = 0.1: 0.10010 (+0.1 %), 95 % interval 0.09348 \
+            to 0.10663, passes; hidden γ = 0.3: 0.29100 (−3.0 %, within 10 %) but the 95 % \
+            interval 0.28548 to 0.29651 misses it, since the scatter on one seed near γ = 0.3 \
+            (residuals up to 1.1e-4) exceeds the 4.7e-5 stated; 14 runs, 3-20 s each, on 2 cores \
+            shared with other builds"]
+fn recovers_a_hidden_surface_energy_from_the_settled_bed() {
+    let dir = std::env::temp_dir().join("feedtwin-calibrate-instruments-settled-bed");
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |text: &str, name: &str| {
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let cal =
+            calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
+        let o = calibrate::run(
+            &cal,
+            &RunOptions {
+                out: dir.join("out"),
+                jobs: 2,
+                slurm: None,
+            },
+            &|line| eprintln!("{line}"),
+        )
+        .unwrap();
+        let e = report::estimates(&cal, &o).remove(0);
+        (o, e)
+    };
+    for hidden in [0.1, 0.3] {
+        let tag = format!("{:.0}", 1e3 * hidden);
+        // The hidden powder's run on seed 1, as the target of a calibration of its own.
+        let (o, _) = run(
+            &settled_bed_file(
+                &tag,
+                &format!(
+                    "reference = \"hidden-{tag}\"\nobservables = [\"bed_solid_fraction\"]\n\n\
+                     [reference.hidden-{tag}]\nseeds = [1]\n\
+                     [reference.hidden-{tag}.material]\nsurface_energy_j_m2 = {hidden}\n"
+                ),
+            ),
+            &format!("reference-{tag}"),
+        );
+        let measured = o.fit.targets[0].value;
+        std::fs::write(
+            dir.join(format!("hidden-{tag}.csv")),
+            format!("observable,value,sd\nbed_solid_fraction,{measured:?},{SETTLED_BED_SD:?}\n"),
+        )
+        .unwrap();
+        let (o, e) = run(
+            &settled_bed_file(&tag, &format!("measured = \"hidden-{tag}.csv\"")),
+            &format!("measured-{tag}"),
+        );
+        eprintln!(
+            "hidden γ = {hidden}: recovered {:.5} (95 %: {:.5} to {:.5}); target {measured} ± \
+             {SETTLED_BED_SD}; surrogate error {:.2e}; {}",
+            e.best,
+            e.low,
+            e.high,
+            o.fit.surrogates[0].unexplained_variance().sqrt(),
+            o.fit.valley.reason
+        );
+        assert!(
+            e.low <= hidden && hidden <= e.high,
+            "hidden γ = {hidden} outside the stated 95 % interval {} to {}",
+            e.low,
+            e.high
+        );
+        let rel = (e.best - hidden).abs() / hidden;
+        assert!(
+            rel < 0.10,
+            "γ = {} against {hidden}: {:.1} % off",
+            e.best,
+            100.0 * rel
+        );
+        assert!(o.fit.valley.unique, "{}", o.fit.valley.reason);
+    }
 }
