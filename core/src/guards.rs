@@ -9,7 +9,7 @@
 use crate::Aabb;
 use crate::error::Error;
 use crate::particles::ParticleStore;
-use feedtwin_contact_sdk::vec3;
+use feedtwin_contact_sdk::vec3::{self, Vec3};
 use feedtwin_contact_sdk::{MaterialTable, Species};
 use rayon::prelude::*;
 
@@ -115,27 +115,54 @@ pub(crate) fn domain(st: &ParticleStore, d: Aabb, at: At) -> Result<(), Error> {
     }
 }
 
+/// The two largest of two pairs of the two largest values: exact, so a reduction gives the
+/// same pair whatever its order.
+#[inline]
+fn top2(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    if a.0 >= b.0 {
+        (a.0, a.1.max(b.0))
+    } else {
+        (b.0, b.1.max(a.0))
+    }
+}
+
+/// What the position scan finds over some rows: whether one is outside the domain (or not
+/// finite), and the two largest squared displacements since the last build.
+pub(crate) type Scan = (bool, (f64, f64));
+
+/// The scan of no row.
+pub(crate) const SCAN_NONE: Scan = (false, (0.0, 0.0));
+
+/// The scan of one row at `x` (built at `xb`; `a` its alive flag).
+#[inline(always)]
+pub(crate) fn scan_row(x: Vec3, xb: Vec3, a: u8, d: &Aabb) -> Scan {
+    if a == 0 {
+        return SCAN_NONE;
+    }
+    (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0))
+}
+
+/// Joins the scans of two sets of rows.
+#[inline]
+pub(crate) fn join_scans(a: Scan, b: Scan) -> Scan {
+    (a.0 | b.0, top2(a.1, b.1))
+}
+
 /// One pass over the particles: the first one outside the domain (an error) and the two
 /// largest displacements since the last build (m).
 pub(crate) fn scan_positions(st: &ParticleStore, d: Aabb, at: At) -> Result<(f64, f64), Error> {
-    let top2 = |a: (f64, f64), b: (f64, f64)| {
-        if a.0 >= b.0 {
-            (a.0, a.1.max(b.0))
-        } else {
-            (b.0, b.1.max(a.0))
-        }
-    };
-    let (outside, (m1, m2)) =
+    let s =
         st.x.par_iter()
             .zip(st.x_build.par_iter().zip(st.alive.par_iter()))
             .with_min_len(2048)
-            .map(|(&x, (&xb, &a))| {
-                if a == 0 {
-                    return (false, (0.0, 0.0));
-                }
-                (!d.contains(x), (vec3::norm2(vec3::sub(x, xb)), 0.0))
-            })
-            .reduce(|| (false, (0.0, 0.0)), |a, b| (a.0 | b.0, top2(a.1, b.1)));
+            .map(|(&x, (&xb, &a))| scan_row(x, xb, a, &d))
+            .reduce(|| SCAN_NONE, join_scans);
+    scanned(st, d, at, s)
+}
+
+/// The result of [`scan_positions`] from the scan `s` of every row.
+pub(crate) fn scanned(st: &ParticleStore, d: Aabb, at: At, s: Scan) -> Result<(f64, f64), Error> {
+    let (outside, (m1, m2)) = s;
     if outside {
         // NOTE: NaN fails `contains` too; `domain` names the cause.
         domain(st, d, at)?;
@@ -146,19 +173,34 @@ pub(crate) fn scan_positions(st: &ParticleStore, d: Aabb, at: At) -> Result<(f64
 /// The first alive particle with a non-finite state or moving more than `lim` of its radius
 /// in one step `dt`.
 pub(crate) fn state(st: &ParticleStore, dt: f64, lim: f64, at: At) -> Result<(), Error> {
-    // Fast path: one pass over zipped columns; `!(a <= b)` is also true for NaN.
-    let lim2 = lim * lim / (dt * dt);
+    let lim2 = speed_limit2(dt, lim);
     let any_bad =
         st.v.par_iter()
             .zip(st.x.par_iter())
             .zip(st.radius.par_iter().zip(st.alive.par_iter()))
             .with_min_len(2048)
-            .any(|((v, x), (&r, &a))| {
-                a != 0 && !(vec3::norm2(*v) <= lim2 * r * r && (x[0] + x[1] + x[2]).is_finite())
-            });
+            .any(|((&v, &x), (&r, &a))| row_bad(v, x, r, a, lim2));
     if !any_bad {
         return Ok(());
     }
+    name_bad(st, dt, lim, at)
+}
+
+/// The bound of [`row_bad`] on |v|² / R² for a step `dt` and a limit `lim` of |v| dt / R.
+#[inline]
+pub(crate) fn speed_limit2(dt: f64, lim: f64) -> f64 {
+    lim * lim / (dt * dt)
+}
+
+/// The fast test of [`state`] for one row: alive and not finite, or faster than `lim2`
+/// ([`speed_limit2`]) allows; `!(a <= b)` is also true for NaN.
+#[inline(always)]
+pub(crate) fn row_bad(v: Vec3, x: Vec3, r: f64, a: u8, lim2: f64) -> bool {
+    a != 0 && !(vec3::norm2(v) <= lim2 * r * r && (x[0] + x[1] + x[2]).is_finite())
+}
+
+/// The error of [`state`] once its fast test has found a row: the first such row, named.
+pub(crate) fn name_bad(st: &ParticleStore, dt: f64, lim: f64, at: At) -> Result<(), Error> {
     let bad = (0..st.len()).into_par_iter().find_first(|&k| {
         if st.alive[k] == 0 {
             return false;

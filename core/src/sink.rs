@@ -57,18 +57,19 @@ pub struct SinkRecord {
 
 /// Takes every alive particle whose centre lies in one of `sinks` (the first that holds it),
 /// with all the members of its clump, and logs each sphere at `time`. Taken rows stay in the
-/// store, dead, until the next rebuild compacts them away.
+/// store, dead, until the next rebuild compacts them away. Returns how many spheres it took.
 pub(crate) fn apply(
     sinks: &[Sink],
     store: &mut ParticleStore,
     clumps: &mut ClumpSet,
     time: f64,
     log: &mut Vec<SinkRecord>,
-) {
+) -> usize {
     if sinks.is_empty() {
-        return;
+        return 0;
     }
     let mut taken = Vec::new();
+    let before = log.len();
     for k in 0..store.len() {
         if store.alive[k] == 0 {
             continue;
@@ -100,4 +101,5 @@ pub(crate) fn apply(
             });
         }
     }
+    log.len() - before
 }

@@ -8,7 +8,7 @@ use crate::contacts::walls::stage::{wall_forces, wall_geometry};
 use crate::contacts::{self, PairBuffer};
 use crate::error::Error;
 use crate::guards::{self, At, Limits};
-use crate::integrate::{first_half, second_half};
+use crate::integrate::{first_half, first_half_scanned, second_half, second_half_checked};
 use crate::neighbors::{CellGrid, NeighborList};
 use crate::particles::ParticleStore;
 use crate::sink::{self, Sink, SinkRecord};
@@ -298,6 +298,10 @@ impl Simulation {
     ///    fixed order ([`crate::contacts`]), clump totals;
     /// 6. second half kick;
     /// 7. guards: non-finite and runaway states.
+    ///
+    /// Without clumps the scan of stage 4 runs inside stage 1 and the fast test of stage 7
+    /// inside stage 6, row by row, with the same tests and exact reductions, so the step is
+    /// the same bit for bit (the scan is redone in its place when a sink has taken a row).
     pub fn step(&mut self) -> Result<(), Error> {
         self.with_pool(|s| s.step_inner())
     }
@@ -327,9 +331,15 @@ impl Simulation {
         self.prime()?;
         let dt = self.dt;
         self.timing.start();
-        // 1. half kick + drift.
-        first_half(&mut self.store, dt);
-        self.clumps.first_half(&mut self.store, dt);
+        // 1. half kick + drift; without clumps, with the scan of stage 4 done on the way.
+        let fused = self.clumps.clumps.is_empty();
+        let scan = if fused {
+            Some(first_half_scanned(&mut self.store, dt, &self.domain))
+        } else {
+            first_half(&mut self.store, dt);
+            self.clumps.first_half(&mut self.store, dt);
+            None
+        };
         // 2. bodies and time.
         for b in &mut self.bodies {
             match b.motion {
@@ -345,7 +355,7 @@ impl Simulation {
         self.time = self.step as f64 * dt;
         self.timing.lap(Phase::FirstHalf);
         // 3. sinks.
-        sink::apply(
+        let taken = sink::apply(
             &self.sinks,
             &mut self.store,
             &mut self.clumps,
@@ -353,8 +363,12 @@ impl Simulation {
             &mut self.sink_log,
         );
         self.timing.lap(Phase::Sinks);
-        // 4. domain and rebuild.
-        let (mut d1, d2) = guards::scan_positions(&self.store, self.domain, self.at())?;
+        // 4. domain and rebuild. The scan of the first half skips no row a sink has taken
+        // since, so it stands only when none was taken.
+        let (mut d1, d2) = match scan {
+            Some(s) if taken == 0 => guards::scanned(&self.store, self.domain, self.at(), s)?,
+            _ => guards::scan_positions(&self.store, self.domain, self.at())?,
+        };
         self.timing.lap(Phase::Scan);
         // A pair's gap shrinks by at most the two particles' displacements, so the list holds
         // while the two largest sum to less than the skin; walls refresh their own rows.
@@ -370,12 +384,26 @@ impl Simulation {
         self.timing.lap(Phase::WallRefresh);
         // 5. forces.
         self.compute_forces();
-        // 6. second half kick.
-        second_half(&mut self.store, dt);
-        self.clumps.second_half(&mut self.store, dt);
+        // 6. second half kick; without clumps, with the fast test of stage 7 on the way.
+        let lim = self.limits.runaway_fraction;
+        let bad = if fused {
+            Some(second_half_checked(
+                &mut self.store,
+                dt,
+                guards::speed_limit2(dt, lim),
+            ))
+        } else {
+            second_half(&mut self.store, dt);
+            self.clumps.second_half(&mut self.store, dt);
+            None
+        };
         self.timing.lap(Phase::SecondHalf);
         // 7. guards.
-        let r = guards::state(&self.store, dt, self.limits.runaway_fraction, self.at());
+        let r = match bad {
+            Some(false) => Ok(()),
+            Some(true) => guards::name_bad(&self.store, dt, lim, self.at()),
+            None => guards::state(&self.store, dt, lim, self.at()),
+        };
         self.timing.lap(Phase::Guards);
         r
     }
