@@ -6,11 +6,13 @@ use std::time::Instant;
 /// The stages of [`crate::Simulation::step`] that are timed apart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
-    /// Half kick and drift of spheres and clumps.
+    /// Half kick and drift of spheres and clumps; without clumps also the domain test and
+    /// displacements of [`Phase::Scan`], done in the same pass.
     FirstHalf,
     /// Sinks.
     Sinks,
-    /// Domain test and largest displacements.
+    /// Domain test and largest displacements, when not done in the first half (with clumps,
+    /// or when a sink took a row this step).
     Scan,
     /// Neighbour-list rebuild (with sorting).
     Rebuild,
@@ -28,9 +30,10 @@ pub enum Phase {
     Merge,
     /// Clump totals.
     Clumps,
-    /// Second half kick.
+    /// Second half kick; without clumps also the fast test of [`Phase::Guards`].
     SecondHalf,
-    /// Non-finite and runaway guards.
+    /// Non-finite and runaway guards (without clumps only naming the row the second half
+    /// found).
     Guards,
 }
 
