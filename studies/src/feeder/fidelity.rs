@@ -132,11 +132,12 @@ impl Fidelity {
                 max_particles: 20_000,
                 cohesion_exponent: BULK_STRENGTH_EXPONENT,
             },
-            // Tens of minutes a scenario on 2 cores: the quick particle size and stiffness, but
-            // bi-spheres (shape and interlocking) and a bed deep enough to cover the screws and
-            // the corner regions (about 3 cm over the screw axes), so the screws are fed by the
-            // hopper as in the experiments and the medium-fill feed factor and the corner forces
-            // mean something. 3 s from primed screws, the first second excluded.
+            // About 8e9 particle-steps a scenario (paracetamol): the quick particle size and
+            // stiffness, but bi-spheres (shape and interlocking) and a bed deep enough to cover
+            // the screws, the corner regions and the agitator (the paracetamol bed's top settles
+            // about 95 mm over the screw axes), so the screws are fed by the hopper as in the
+            // experiments and the medium-fill feed factor and the corner forces mean something.
+            // 3 s from primed screws, the first second excluded.
             "standard" => Fidelity {
                 name: "standard".into(),
                 particle_diameter_m: 3.0e-3,
