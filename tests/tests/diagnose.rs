@@ -13,6 +13,7 @@
 //! replicated runs.
 
 use feedtwin_studies::compare::{self, CompareOptions};
+use feedtwin_studies::diagnose::refine::Z95;
 use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis};
 use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{measurements, synthesize};
@@ -43,8 +44,8 @@ const TWO_FILLS: Case = Case {
     dir: "diagnose-loop-two-fills",
 };
 
-/// Refinement rounds of the named effect, as `studies diagnose` runs by default.
-const REFINE: usize = 1;
+/// Refinement runs per candidate, as `studies diagnose` runs by default.
+const REFINE: usize = 4;
 
 impl Case {
     fn root(&self) -> PathBuf {
@@ -126,7 +127,8 @@ impl Case {
         let study = e
             .apply(self.text, self.file, &base, d.ranking[0].strength)
             .unwrap();
-        let dir = self.root().join(format!("amended-{}", e.name()));
+        // The diagnosis' own run when the strength is one it ran (a converged refinement).
+        let dir = diagnose::probe_dir(&self.opts().work_dir, e, d.ranking[0].strength);
         assert!(diagnose::run_quiet(&study, &dir, 2).unwrap());
         let m = measurements::load_dir(measured).unwrap();
         let after = compare::compare(&m, &dir, &CompareOptions::default()).unwrap();
@@ -158,6 +160,13 @@ fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
         100.0 * fall
     );
     assert!(fall >= 0.7, "error fell only {:.0} %", 100.0 * fall);
+    let r = &d.ranking[0];
+    assert!(
+        (r.strength - strength).abs() <= Z95 * r.uncertainty,
+        "hidden {strength} outside the 95 % interval {} ± {}",
+        r.strength,
+        Z95 * r.uncertainty
+    );
 }
 
 #[test]
@@ -174,6 +183,42 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
     assert_eq!(d.verdict, "no-misfit");
+}
+
+/// A hidden cohesion well below the probe step (γ = 0.05 J/m² against the step's 0.2), on a
+/// measured set made with an engine seed of its own (the default, not the model's): the
+/// linear fit along the chord overestimates a saturating effect, and the refinement on real
+/// runs must bring the fitted strength's 95 % interval over the hidden one and name cohesion.
+/// It shares the CI case's baseline and sensitivity runs.
+#[test]
+#[ignore = "not yet measured"]
+fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
+    let case = &SHALLOW;
+    let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
+    let hidden = 0.05;
+    let measured = case.synth_seeded(
+        "measured-cohesion-weak",
+        Some((&Effect::Cohesion, hidden)),
+        21,
+        synthesize::default_engine_seed(&base),
+    );
+    let d = case.diagnose(&measured, &case.opts());
+    assert_eq!(d.flagged.as_deref(), Some("cohesion"), "{}", diagnose::table(&d));
+    let r = &d.ranking[0];
+    eprintln!(
+        "cohesion: hidden {hidden}, fitted {:.4} ± {:.4} (95 % ±{:.4}) over {} runs, explained {:.1} %",
+        r.strength,
+        r.uncertainty,
+        Z95 * r.uncertainty,
+        r.refinements.len(),
+        100.0 * r.explained
+    );
+    assert!(
+        (r.strength - hidden).abs() <= Z95 * r.uncertainty,
+        "hidden {hidden} outside {} ± {}",
+        r.strength,
+        Z95 * r.uncertainty
+    );
 }
 
 /// Replicates of every run in the ignored control: enough to measure the model's scatter.

@@ -59,10 +59,10 @@ pub struct DiagnoseArgs {
     /// every material's law.
     #[arg(long = "plugin")]
     pub plugins: Vec<String>,
-    /// Verification and refinement rounds: round 1 runs every plausible candidate at its fitted
-    /// strength and names the one whose run removes the most misfit; rounds 2..N refine its
-    /// strength (one engine run each). 0 keeps the one-probe linear fit.
-    #[arg(long, default_value_t = 1)]
+    /// Refinement runs per candidate: every plausible candidate is refined to its own best
+    /// strength by at most N runs (fewer when it converges or cannot win), and the one whose
+    /// best run removes the most misfit is named. 0 keeps the one-probe linear fit.
+    #[arg(long, default_value_t = 4)]
     pub refine: usize,
     /// Replicates of every baseline, sensitivity and verification run (seeds s, s + 1, ...
     /// from the study's first seed s), run in parallel; with 2 or more the model's value is

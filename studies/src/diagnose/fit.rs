@@ -1,7 +1,7 @@
 //! The linear attribution of a residual to candidate effects: each candidate's signature
 //! (the change of the error vector per unit strength), the one-parameter weighted
-//! least-squares fit along it, and the chord-Newton refinement from a run at the fitted
-//! strength. The fitted strength's standard error carries the measurement's uncertainty and,
+//! least-squares fit along it (refined by real runs in [`super::refine`]). The fitted
+//! strength's standard error carries the measurement's uncertainty and,
 //! when the runs have replicates, the model's scatter of every run it rests on
 //! ([`propagated_sigma`]).
 
@@ -38,12 +38,17 @@ pub struct Ranked {
     pub flagged: bool,
     /// Why it is or is not named.
     pub note: String,
-    /// Refinement rounds, in order: the strength a run was made at and what it gave.
+    /// Refinement runs, in order: the strength a run was made at and what it gave
+    /// ([`super::refine::refine`]).
     #[serde(default)]
     pub refinements: Vec<Refinement>,
+    /// The first refinement run removed far less χ² than the linear fit predicted there
+    /// ([`super::refine::NONLINEAR_SHARE`]).
+    #[serde(default)]
+    pub nonlinear: bool,
 }
 
-/// One refinement round of the named effect ([`refine`]).
+/// One refinement run of a candidate ([`super::refine::refine`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Refinement {
     /// Strength of the run.
@@ -54,7 +59,7 @@ pub struct Refinement {
     pub rms_z: f64,
     /// χ² it removes from the baseline's (on the baseline's observables and weights).
     pub chi2_drop: f64,
-    /// The corrected strength.
+    /// The fitted strength after this run.
     pub next_strength: f64,
 }
 
@@ -62,7 +67,7 @@ pub struct Refinement {
 type ErrorVector = Vec<(String, f64, f64)>;
 
 /// A comparison's error vector, its errors and their weights 1/u².
-fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
+pub(super) fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
     let v = cmp.error_vector();
     let e = v.iter().map(|x| x.1).collect();
     let w = v.iter().map(|x| 1.0 / x.2.max(1e-9).powi(2)).collect();
@@ -73,7 +78,7 @@ fn residual(cmp: &Comparison) -> (ErrorVector, Vec<f64>, Vec<f64>) {
 /// its replicates), in the order of `names`; `None` when any is unknown (one replicate, or an
 /// observable `cmp` lacks): the replicates' scatter is then the floor's, already in the
 /// uncertainties.
-fn model_ses(names: &[(String, f64, f64)], cmp: &Comparison) -> Option<Vec<f64>> {
+pub(super) fn model_ses(names: &[(String, f64, f64)], cmp: &Comparison) -> Option<Vec<f64>> {
     let have: Vec<(String, Option<f64>)> = cmp
         .conditions
         .iter()
@@ -151,7 +156,7 @@ fn measured_var(v: &[(String, f64, f64)], model_se: &[f64]) -> Vec<f64> {
 
 /// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
 /// observables missing in either run get 0, so they are left out of the fit.
-fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
+pub(super) fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
     base.iter()
         .map(|(name, e, _)| {
             other
@@ -160,119 +165,6 @@ fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64)
                 .map_or(0.0, |p| (p.1 - e) / dt)
         })
         .collect()
-}
-
-/// One refinement round of `r` (the named effect): `at` is the comparison of a run at
-/// `r.strength`, `probe` the candidate's sensitivity comparison and `base` the baseline's.
-/// The residual left at the fitted strength is removed along the chord signature from the
-/// baseline to the probe (a chord-Newton step): a later run more than a probe step away
-/// would not give a better local slope, since the scatter between two runs of the same
-/// physics dominates a difference over a short interval. A saturating effect, whose chord
-/// is steeper than its slope at the fit, is approached from one side without overshoot.
-/// Updates the strength and its uncertainty, and sets the explained share and Δχ² to what the
-/// run really gave (not the linear prediction).
-pub fn refine(
-    r: &mut Ranked,
-    base: &Comparison,
-    probe: &Comparison,
-    at: &Comparison,
-    range: (f64, f64),
-) {
-    let (v0, e0, w) = residual(base);
-    let s = signature(
-        &v0,
-        &probe.error_vector(),
-        r.probe_strength - r.baseline_strength,
-    );
-    // The run's errors on the baseline's observables (missing ones keep the prediction).
-    let v1 = at.error_vector();
-    let d0 = r.strength - r.baseline_strength;
-    let e1: Vec<f64> = v0
-        .iter()
-        .enumerate()
-        .map(|(k, (name, _, _))| {
-            v1.iter()
-                .find(|x| &x.0 == name)
-                .map_or(e0[k] + s[k] * d0, |p| p.1)
-        })
-        .collect();
-    let (d, sws) = fit(&e1, &w, &s);
-    let mut next = (r.strength + d).clamp(range.0, range.1);
-    let dt = r.probe_strength - r.baseline_strength;
-    // The run's own uncertainties where it has every observable of the baseline.
-    let at_v: Option<Vec<(String, f64, f64)>> = v0
-        .iter()
-        .map(|(n, ..)| v1.iter().find(|x| &x.0 == n).cloned())
-        .collect();
-    let replicated = match (
-        model_ses(&v0, at),
-        model_ses(&v0, base),
-        model_ses(&v0, probe),
-        at_v,
-    ) {
-        (Some(run), Some(b), Some(p), Some(at_v)) => Some(propagated_sigma(
-            &w,
-            &s,
-            &e1,
-            &measured_var(&at_v, &run),
-            dt,
-            &RunErrors {
-                run: Some(&run),
-                base: &b,
-                probe: &p,
-            },
-        )),
-        _ => None,
-    };
-    let chi0 = chi2(&e0, &w, &s, 0.0);
-    // The run's own χ² (what the effect at that strength really removes), and the linear
-    // prediction for the corrected strength only for its uncertainty.
-    let c_run = chi2(&e1, &w, &s, 0.0);
-    let c = chi2(&e1, &w, &s, next - r.strength);
-    let n = e0.len().max(1);
-    let birge = (c / (n.saturating_sub(1).max(1)) as f64).sqrt().max(1.0);
-    let sigma = replicated.map_or(birge / sws.sqrt(), |p| birge * p);
-    // A correction smaller than the strength's standard error is the scatter between runs,
-    // not information: the run's strength stands (converged).
-    if (next - r.strength).abs() < sigma {
-        next = r.strength;
-    }
-    let d = next - r.strength;
-    r.refinements.push(Refinement {
-        strength: r.strength,
-        overall_error: at.overall_error,
-        rms_z: at.rms_z,
-        chi2_drop: chi0 - c_run,
-        next_strength: next,
-    });
-    r.strength = next;
-    r.uncertainty = sigma;
-    r.explained = if chi0 > 0.0 {
-        (1.0 - c_run / chi0).max(0.0)
-    } else {
-        0.0
-    };
-    let pred: Vec<f64> = e1.iter().zip(&s).map(|(e, s)| e + s * d).collect();
-    r.predicted_error = (pred.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
-    r.chi2_drop = chi0 - c_run;
-    let (lo, hi) = (
-        r.baseline_strength.min(r.probe_strength),
-        r.baseline_strength.max(r.probe_strength),
-    );
-    r.extrapolated = next < lo - 1e-12 || next > hi + 1e-12;
-    let last = r.refinements.last().expect("pushed above");
-    let then = if next == last.strength {
-        "within its standard error of the measurement, kept".to_string()
-    } else {
-        format!("corrected to {next:.4}")
-    };
-    r.note = format!(
-        "a run at {:.4} explains {:.0} % (Δχ² {:.1}, error {:.3}); {then}",
-        last.strength,
-        100.0 * r.explained,
-        last.chi2_drop,
-        at.overall_error,
-    );
 }
 
 /// Fits one signature to the residual: (Δθ unclamped, χ² for a given Δθ closure inputs).
@@ -285,7 +177,8 @@ fn fit(e0: &[f64], w: &[f64], s: &[f64]) -> (f64, f64) {
     (-swe / sws, sws)
 }
 
-fn chi2(e0: &[f64], w: &[f64], s: &[f64], d: f64) -> f64 {
+/// χ² of the errors `e0` moved by `d` along `s`.
+pub(super) fn chi2(e0: &[f64], w: &[f64], s: &[f64], d: f64) -> f64 {
     e0.iter()
         .zip(w)
         .zip(s)
@@ -356,6 +249,7 @@ pub fn attribute(
             flagged: false,
             note: String::new(),
             refinements: Vec::new(),
+            nonlinear: false,
         });
     }
     out.sort_by(|a, b| b.explained.total_cmp(&a.explained));

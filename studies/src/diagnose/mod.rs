@@ -33,14 +33,17 @@
 //!
 //! The one-probe fit is linear. Two things can fool it: candidates whose signatures are nearly
 //! collinear (cohesion, wall friction and rolling resistance all lower the flow), and effects
-//! that saturate (cohesion does), which it overestimates. With `--refine N` (one by default)
-//! every candidate that passed the gates is therefore run at its fitted strength, and the one
-//! whose real run removes the most χ² is named if that Δχ² is at least [`TARGETED_CHI2`]
-//! ([`choose_verified`]); otherwise no candidate explains the misfit. Each such run also
-//! corrects the strength along the same chord signature, θₖ₊₁ = θₖ − Σ w s e(θₖ) / Σ w s²
-//! ([`refine`], a chord-Newton step; Dennis & Schnabel 1996, *Numerical Methods for
-//! Unconstrained Optimization and Nonlinear Equations*, §5.4), and rounds 2..N refine the
-//! named effect alone. The explained share then comes from the real run.
+//! that saturate (cohesion does), which it overestimates. With `--refine N` (three by
+//! default) every candidate that passed the gates is therefore refined to its own best
+//! strength by up to N real runs ([`refine`]: a Brent-style root search on the runs'
+//! projected residual, in log strength, with a second run near the root where the first
+//! showed the response is not linear), the candidates' runs of one round side by side; the
+//! candidate whose best run removes the most χ² is named if that Δχ² is at least
+//! [`TARGETED_CHI2`] ([`choose_verified`]); otherwise no candidate explains the misfit. A
+//! candidate whose predicted best falls more than [`AMBIGUOUS_CHI2`] short of another's
+//! achieved Δχ² stops early. The explained share is that of the best real run, and the
+//! stated standard error includes the measured noise, the model's scatter and the
+//! linearisation ([`refine`]); the 95 % interval is ±[`refine::Z95`] of it.
 //!
 //! With `--replicates R` every run is R runs of different seeds ([`with_replicates`]), all
 //! through the study runner at once. The comparisons then take the model's value as the
@@ -50,13 +53,15 @@
 //! ([`fit::propagated_sigma`]) in place of √(1 / Σ w s²), still Birge-ratio scaled.
 
 mod fit;
+pub mod refine;
 mod runs;
 #[cfg(test)]
 mod tests;
 mod verdict;
 
 use crate::effects::Effect;
-pub use fit::{Ranked, Refinement, RunErrors, attribute, propagated_sigma, refine};
+pub use fit::{Ranked, Refinement, RunErrors, attribute, propagated_sigma};
+pub use refine::{Step, refine, round_sig};
 pub use runs::{run_many, run_quiet};
 pub use verdict::{ambiguous, choose_verified, verdict};
 
@@ -96,9 +101,9 @@ pub struct DiagnoseOptions {
     pub plugin_effects: Vec<Effect>,
     /// One line on stderr per finished run.
     pub progress: bool,
-    /// Verification and refinement rounds: round 1 runs every candidate that passed the gates
-    /// at its fitted strength and names the best real run ([`choose_verified`]); rounds 2..N
-    /// refine the named effect ([`refine`]); 0 keeps the one-probe linear fit.
+    /// Refinement runs per candidate: every candidate that passed the gates is refined to its
+    /// own best strength by at most this many runs ([`refine`]) and the best real run is named
+    /// ([`choose_verified`]); 0 keeps the one-probe linear fit.
     pub refine: usize,
     /// Replicates of every run (baseline, sensitivity, verification): each is its study with
     /// the seeds of [`with_replicates`]; 0 counts as 1. With two or more the comparisons
@@ -189,38 +194,69 @@ pub fn diagnose(
                 .find(|c| c.0.name() == r.effect)
                 .expect("a ranked effect was probed")
         };
-        // Round 1: a run of every candidate that passed the linear gates, at its fitted
-        // strength; the one whose real run removes the most χ² is named, if that is
-        // significant. Nearly collinear signatures (cohesion, wall friction and rolling all
-        // lower the flow) are told apart here, not by the linear fit.
+        // Every candidate that passed the linear gates is refined on its own real runs, the
+        // runs of one round side by side. Nearly collinear signatures (cohesion, wall friction
+        // and rolling all lower the flow) are told apart here, not by the linear fit.
         let gated: Vec<usize> = (0..ranking.len())
             .filter(|&k| passes_gates(&ranking[k]))
             .collect();
-        let runs: Vec<(Study, PathBuf)> = gated
+        let mut made: Vec<Vec<(f64, Comparison)>> = vec![Vec::new(); gated.len()];
+        let mut next: Vec<Option<f64>> = gated
             .iter()
-            .map(|&k| {
-                let (e, ..) = effect_of(&ranking[k]);
-                let st = reps(e.apply(study_text, study_file, &base, ranking[k].strength)?);
-                Ok((st, probe_dir(&opts.work_dir, e, ranking[k].strength)))
-            })
-            .collect::<crate::Result<_>>()?;
-        run_many(&runs, opts.jobs, opts.progress)?;
-        for (&k, (_, dir)) in gated.iter().zip(&runs) {
-            let (e, _, _, probe) = effect_of(&ranking[k]);
-            let at = compare::compare(measured, dir, &opts.compare)?;
-            refine(&mut ranking[k], &cmp0, probe, &at, e.range());
+            .map(|&k| Some(round_sig(ranking[k].strength)))
+            .collect();
+        for _ in 0..opts.refine {
+            let todo: Vec<(usize, f64)> = next
+                .iter()
+                .enumerate()
+                .filter_map(|(i, t)| t.map(|t| (i, t)))
+                .collect();
+            if todo.is_empty() {
+                break;
+            }
+            let runs: Vec<(Study, PathBuf)> = todo
+                .iter()
+                .map(|&(i, t)| {
+                    let (e, ..) = effect_of(&ranking[gated[i]]);
+                    let st = reps(e.apply(study_text, study_file, &base, t)?);
+                    Ok((st, probe_dir(&opts.work_dir, e, t)))
+                })
+                .collect::<crate::Result<_>>()?;
+            run_many(&runs, opts.jobs, opts.progress)?;
+            let mut predicted = vec![f64::INFINITY; gated.len()];
+            for (&(i, t), (_, dir)) in todo.iter().zip(&runs) {
+                let (e, _, _, probe) = effect_of(&ranking[gated[i]]);
+                made[i].push((t, compare::compare(measured, dir, &opts.compare)?));
+                let step = refine(
+                    &mut ranking[gated[i]],
+                    &cmp0,
+                    probe,
+                    &made[i],
+                    e.range(),
+                    opts.refine,
+                );
+                next[i] = step.next;
+                predicted[i] = step.predicted_drop;
+            }
+            // A candidate whose predicted best cannot come near another's achieved Δχ²
+            // cannot win: its further runs would decide nothing.
+            let achieved = gated
+                .iter()
+                .map(|&k| ranking[k].chi2_drop)
+                .fold(f64::NEG_INFINITY, f64::max);
+            for (i, n) in next.iter_mut().enumerate() {
+                if n.is_some() && predicted[i] < achieved - AMBIGUOUS_CHI2 {
+                    *n = None;
+                    let r = &mut ranking[gated[i]];
+                    r.note.push_str(&format!(
+                        "; stopped: its predicted best Δχ² {:.1} is below another candidate's {achieved:.1}",
+                        predicted[i]
+                    ));
+                }
+            }
         }
         (verdict, flagged, message) = choose_verified(&mut ranking, z2);
-        if let Some(b) = ranking.first_mut().filter(|b| b.flagged) {
-            // Further rounds refine the named effect alone.
-            let (e, _, _, probe) = effect_of(b);
-            for _ in 1..opts.refine {
-                let dir = probe_dir(&opts.work_dir, e, b.strength);
-                let st = reps(e.apply(study_text, study_file, &base, b.strength)?);
-                run_many(&[(st, dir.clone())], opts.jobs, opts.progress)?;
-                let at = compare::compare(measured, &dir, &opts.compare)?;
-                refine(b, &cmp0, probe, &at, e.range());
-            }
+        if let Some(b) = ranking.first().filter(|b| b.flagged) {
             message = named(b);
         }
         alternatives = ambiguous(&ranking);

@@ -3,6 +3,7 @@
 use super::*;
 use crate::compare::{ConditionComparison, ObservableMisfit, Observables};
 use crate::effects::Effect;
+use refine::Z95;
 
 fn obs() -> Observables {
     Observables {
@@ -149,45 +150,107 @@ fn a_residual_along_one_signature_is_found_below_the_omnibus_threshold() {
     assert_eq!(verdict(&mut r, misfit, z2).1, None);
 }
 
-/// A saturating effect: errors(θ) = a (1 − e^(−θ/τ)) − a (1 − e^(−θ*/τ)) with τ = 0.1 and
-/// the hidden θ* = 0.15. The one-probe chord (0 → 0.2) overestimates θ*; chord-Newton
-/// rounds, each from a "run" at the current fit, approach it from above without overshoot.
-#[test]
-fn refinement_rounds_approach_a_saturating_effect_from_one_side() {
+/// The errors of a saturating effect at strength θ against data made at θ*:
+/// a (g(θ) − g(θ*)) with g(θ) = 1 − e^(−θ/τ), a = [−0.5, 0.2, 0.1], each observable
+/// moved by `noise` (the model's scatter of that run) and with the model mean's standard
+/// error `se` recorded.
+fn saturating(t: f64, hidden: f64, tau: f64, noise: &[f64], se: Option<f64>) -> Comparison {
     let a = [-0.5, 0.2, 0.1];
-    let g = |t: f64| 1.0 - (-t / 0.1f64).exp();
-    let run = |t: f64| cmp(&a.iter().map(|x| x * (g(t) - g(0.15))).collect::<Vec<_>>());
-    let base = run(0.0);
-    let probe = run(0.2);
-    let (mut r, misfit, z2) = attribute(&base, &[(Effect::Cohesion, 0.0, 0.2, probe.clone())]);
-    verdict(&mut r, misfit, z2);
-    let r = &mut r[0];
-    assert!(r.flagged);
-    // Chord slope (g(0.2) − g(0)) / 0.2 = 4.32 against the root's g(0.15) = 0.777: θ₁ = 0.180.
-    let first = r.strength;
-    assert!((first - g(0.15) / (g(0.2) / 0.2)).abs() < 1e-9, "{first}");
-    let mut last = first;
-    for _ in 0..4 {
-        let at = run(r.strength);
-        refine(r, &base, &probe, &at, Effect::Cohesion.range());
-        assert!(
-            r.strength <= last && r.strength > 0.15,
-            "{:?}",
-            r.refinements
-        );
-        last = r.strength;
+    let g = |t: f64| 1.0 - (-t / tau).exp();
+    let mut c = cmp(&a
+        .iter()
+        .zip(noise)
+        .map(|(x, n)| x * (g(t) - g(hidden)) + n)
+        .collect::<Vec<_>>());
+    for e in &mut c.conditions[0].errors {
+        e.model_se = se;
+        if let Some(se) = se {
+            e.uncertainty = (0.02f64.powi(2) + se * se).sqrt();
+        }
     }
-    assert_eq!(r.refinements.len(), 4);
-    assert_eq!(r.refinements[0].strength, first);
-    // θ₁ = 0.180 was 0.030 above θ*; the rounds move it down until the step is below the
-    // strength's standard error, then keep it.
-    assert!(r.refinements[0].next_strength < first - r.uncertainty);
-    assert!(last - 0.15 < 0.6 * (first - 0.15), "{last}");
-    let done = r.refinements.last().unwrap();
-    assert_eq!(done.next_strength, done.strength, "{:?}", r.refinements);
-    assert!(r.note.starts_with("a run at"), "{}", r.note);
-    // The explained share is the last run's: it removed most of the baseline's χ².
-    assert!(r.explained > 0.9 && r.explained < 1.0, "{}", r.explained);
+    c
+}
+
+/// Refines the one candidate of `base` and `probe` with runs made by `run`, at most `limit`;
+/// returns it and the number of runs.
+fn refined(
+    base: &Comparison,
+    probe: &Comparison,
+    limit: usize,
+    mut run: impl FnMut(f64) -> Comparison,
+) -> (Ranked, usize) {
+    let (mut r, misfit, z2) = attribute(base, &[(Effect::Cohesion, 0.0, 0.2, probe.clone())]);
+    verdict(&mut r, misfit, z2);
+    let mut r = r.remove(0);
+    let mut made = Vec::new();
+    let mut next = Some(round_sig(r.strength));
+    while let Some(t) = next {
+        made.push((t, run(t)));
+        next = refine(&mut r, base, probe, &made, Effect::Cohesion.range(), limit).next;
+    }
+    (r, made.len())
+}
+
+/// A hidden strength well below the probe step of a saturating effect (θ* = 0.04 against
+/// θₚ = 0.2, τ = 0.05): the chord slope (g(0.2) − g(0)) / 0.2 = 4.91 against g(θ*) = 0.551
+/// puts the linear estimate at 0.112, 2.8 θ*, where the run removes far less χ² than the
+/// chord predicts (the failing case). The refinement notices the non-linearity,
+/// finds θ* from the runs (five of them: 0.112, 0.069, 0.0259, 0.0341, 0.0403), and its 95 %
+/// interval holds it.
+#[test]
+fn refinement_finds_a_saturating_effect_well_below_the_probe_step() {
+    let hidden = 0.04;
+    let z = [0.0; 3];
+    let base = saturating(0.0, hidden, 0.05, &z, None);
+    let probe = saturating(0.2, hidden, 0.05, &z, None);
+    let (r, runs) = refined(&base, &probe, 6, |t| saturating(t, hidden, 0.05, &z, None));
+    let first = r.refinements[0].strength;
+    assert!((first - 0.112).abs() < 0.001, "{first}");
+    assert!(r.nonlinear, "{:?}", r.refinements);
+    assert!(runs <= 5, "{runs} runs: {:?}", r.refinements);
+    assert!(r.note.contains("converged"), "{}", r.note);
+    assert!(
+        (r.strength - hidden).abs() <= Z95 * r.uncertainty,
+        "{} ± {} against {hidden}",
+        r.strength,
+        r.uncertainty
+    );
+    // Noise-free runs: the fit is close, and the stated error is the measured noise along the
+    // signature (u = 0.02) over the local slope, not the chord's.
+    assert!((r.strength - hidden).abs() < 0.004, "{}", r.strength);
+    assert!(r.uncertainty < 0.01, "{}", r.uncertainty);
+    assert!(r.explained > 0.99, "{}", r.explained);
+}
+
+/// The stated 95 % interval over noisy runs: every run (baseline, probe, refinements) carries
+/// a model scatter of sd 0.02 per observable, which its replicates measured (model_se 0.02),
+/// the effect saturates with τ = 0.1, and the hidden strength is drawn over 0.03..0.2. The interval must hold θ* in at least
+/// 90 % of 200 draws (its nominal coverage is 95 %; 90 % is the acceptance of the
+/// hidden-effect cases).
+#[test]
+fn the_stated_interval_holds_the_hidden_strength_over_noisy_runs() {
+    let mut rng = crate::synthesize::Rng::new(7);
+    let (mut hit, n, mut missed) = (0, 200, Vec::new());
+    for _ in 0..n {
+        let hidden = 0.03 + 0.17 * rng.uniform();
+        let noisy = |t: f64, rng: &mut crate::synthesize::Rng| {
+            let noise: Vec<f64> = (0..3).map(|_| 0.02 * rng.normal()).collect();
+            saturating(t, hidden, 0.1, &noise, Some(0.02))
+        };
+        let base = noisy(0.0, &mut rng);
+        let probe = noisy(0.2, &mut rng);
+        let (r, runs) = refined(&base, &probe, 6, |t| noisy(t, &mut rng));
+        if (r.strength - hidden).abs() <= Z95 * r.uncertainty {
+            hit += 1;
+        } else {
+            missed.push(format!(
+                "{hidden:.4}: {:.4} ± {:.4} in {runs} runs",
+                r.strength, r.uncertainty
+            ));
+        }
+    }
+    let coverage = f64::from(hit) / f64::from(n);
+    assert!(coverage >= 0.9, "coverage {coverage}: {missed:#?}");
 }
 
 /// Three candidates pass the linear gates; the verification runs decide: the one whose run
@@ -218,6 +281,7 @@ fn verification_runs_decide_between_collinear_candidates() {
             })
             .into_iter()
             .collect(),
+        nonlinear: false,
     };
     let mut r = vec![
         ranked("cohesion", 0.95, Some(-11.0)),

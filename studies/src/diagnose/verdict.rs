@@ -2,6 +2,7 @@
 //! sentences that say so.
 
 use super::fit::Ranked;
+use super::refine::Z95;
 use super::{AMBIGUOUS_CHI2, EXPLAINED_MIN, STRENGTH_Z, TARGETED_CHI2};
 
 /// The linear fit's gates for naming a candidate: it explains enough of the residual, at a
@@ -11,8 +12,8 @@ pub(super) fn passes_gates(r: &Ranked) -> bool {
         && (r.strength - r.baseline_strength).abs() / r.uncertainty >= STRENGTH_Z
 }
 
-/// After a run of each gated candidate at its fitted strength ([`refine`] round 1): puts the
-/// verified candidates first, by the χ² their runs removed, and names the best if that is
+/// After the refinement runs of each gated candidate ([`super::refine::refine`]): puts the
+/// verified candidates first, by the χ² their best runs removed, and names the best if that is
 /// significant (Δχ² ≥ [`TARGETED_CHI2`]); otherwise no candidate explains the misfit.
 pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<String>, String) {
     ranking.sort_by(|a, b| {
@@ -61,16 +62,19 @@ fn name(b: &mut Ranked) -> (String, Option<String>, String) {
 pub(super) fn named(b: &Ranked) -> String {
     let rounds = match b.refinements.len() {
         0 => String::new(),
-        1 => "; checked by a run at the fitted strength".into(),
-        n => format!("; checked and refined over {n} runs"),
+        1 => "; refined by a run at the fitted strength".into(),
+        n => format!("; refined over {n} runs"),
     };
+    let h = Z95 * b.uncertainty;
     format!(
-        "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (baseline {}{rounds})",
+        "the model is missing `{}`: it explains {:.0} % of the residual at strength {:.4} ± {:.4} {} (95 % interval {:.4} to {:.4}; baseline {}{rounds})",
         b.effect,
         100.0 * b.explained,
         b.strength,
         b.uncertainty,
         b.unit,
+        b.strength - h,
+        b.strength + h,
         b.baseline_strength
     )
 }
