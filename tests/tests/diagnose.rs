@@ -6,9 +6,12 @@
 //! starved screws, 1.4 s of feeding), used in CI, and `flooded.toml` beside it (a bed five
 //! times deeper, flooded screws), where the packing of the bed sets the feed factor and
 //! rolling resistance becomes identifiable. Run directories live under CARGO_TARGET_TMPDIR and
-//! are reused by a rerun, and the control reuses the diagnosis' baseline run, so the CI test
-//! makes seven engine runs (synthesis, baseline, three probes, one refinement, the amended
-//! model). The CI sets are made from the baseline's own engine seed; the ignored
+//! are reused by a rerun, the control reuses the diagnosis' baseline run, and the amended
+//! model is the diagnosis' own run at the converged strength, so the CI test makes the
+//! synthesis, the baseline, three probes and the refinement runs (each plausible candidate
+//! refined to its own best strength, at most [`REFINE`] runs each, fewer when it converges or
+//! cannot win). Every case asserts that the hidden strength lies within the stated 95 %
+//! interval. The CI sets are made from the baseline's own engine seed; the ignored
 //! `a_control_of_another_engine_seed_flags_nothing` makes its control from another, against
 //! replicated runs.
 
@@ -203,7 +206,12 @@ fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
         synthesize::default_engine_seed(&base),
     );
     let d = case.diagnose(&measured, &case.opts());
-    assert_eq!(d.flagged.as_deref(), Some("cohesion"), "{}", diagnose::table(&d));
+    assert_eq!(
+        d.flagged.as_deref(),
+        Some("cohesion"),
+        "{}",
+        diagnose::table(&d)
+    );
     let r = &d.ranking[0];
     eprintln!(
         "cohesion: hidden {hidden}, fitted {:.4} ± {:.4} (95 % ±{:.4}) over {} runs, explained {:.1} %",

@@ -156,7 +156,11 @@ fn measured_var(v: &[(String, f64, f64)], model_se: &[f64]) -> Vec<f64> {
 
 /// d(error)/d(strength) per observable of `base` from a run `dt` away with errors `other`;
 /// observables missing in either run get 0, so they are left out of the fit.
-pub(super) fn signature(base: &[(String, f64, f64)], other: &[(String, f64, f64)], dt: f64) -> Vec<f64> {
+pub(super) fn signature(
+    base: &[(String, f64, f64)],
+    other: &[(String, f64, f64)],
+    dt: f64,
+) -> Vec<f64> {
     base.iter()
         .map(|(name, e, _)| {
             other

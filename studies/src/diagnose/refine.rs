@@ -104,7 +104,12 @@ pub fn refine(
     let chi0 = chi2(&e0, &w, &s, 0.0);
     let proj = |e: &[f64]| {
         if big_s > 0.0 {
-            s.iter().zip(&w).zip(e).map(|((s, w), e)| w * s * e).sum::<f64>() / big_s
+            s.iter()
+                .zip(&w)
+                .zip(e)
+                .map(|((s, w), e)| w * s * e)
+                .sum::<f64>()
+                / big_s
         } else {
             0.0
         }
@@ -166,14 +171,21 @@ pub fn refine(
     // strength: a wide bracket's chord says nothing of the slope at the root, and where the
     // response is flat the data cannot fix the strength, which only a local slope shows.
     let mut near: Vec<usize> = (0..pts.len()).collect();
-    near.sort_by(|&i, &j| (pts[i].t - est.t).abs().total_cmp(&(pts[j].t - est.t).abs()));
+    near.sort_by(|&i, &j| {
+        let d = |k: usize| (pts[k].t - est.t).abs();
+        d(i).total_cmp(&d(j)).then(pts[i].t.total_cmp(&pts[j].t))
+    });
     near.dedup_by(|i, j| pts[*i].t == pts[*j].t);
     let (pa, pb) = (&pts[near[0]], &pts[near[1]]);
     let log = pa.t > 0.0 && pb.t > 0.0;
     let x = |t: f64| if log { t.ln() } else { t };
     let (xa, xb) = (x(pa.t), x(pb.t));
     let dg = pb.g - pa.g;
-    let slope = if log { dg / (xb - xa) / est.t.max(1e-300) } else { dg / (pb.t - pa.t) };
+    let slope = if log {
+        dg / (xb - xa) / est.t.max(1e-300)
+    } else {
+        dg / (pb.t - pa.t)
+    };
     let sigma_m = var_of(&um2).sqrt() / slope.abs().max(1e-12);
     let sigma_model = match (&pa.se, &pb.se) {
         (Some(sa), Some(sb)) if dg.abs() > 0.0 => {
