@@ -288,7 +288,7 @@ fn a_control_of_another_engine_seed_flags_nothing() {
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -306,7 +306,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
@@ -328,7 +328,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -338,7 +338,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 5 minutes on 2 cores (passes with engine v4: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.12; fitted 0.0741 ± 0.0074, 98 % explained, error falls 1.2526 -> 0.1639, 87 %; unweighted 1.1951 -> 0.1226; v3 gave 0.0726 ± 0.0070, v2 0.0720 ± 0.0053)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; five more engine runs, 5 minutes on 2 cores (passes with engine v4: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.12; fitted 0.0741 ± 0.0074, 98 % explained, error falls 1.2526 -> 0.1639, 87 %; unweighted 1.1951 -> 0.1226; v3 gave 0.0726 ± 0.0070, v2 0.0720 ± 0.0053)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -347,7 +347,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
