@@ -41,7 +41,7 @@
 //! candidate whose best run removes the most χ² is named if that Δχ² is at least
 //! [`TARGETED_CHI2`] ([`choose_verified`]); otherwise no candidate explains the misfit. A
 //! candidate whose predicted best falls more than [`AMBIGUOUS_CHI2`] short of another's
-//! achieved Δχ² stops early. The explained share is that of the best real run, and the
+//! achieved Δχ² stops early (one whose response is not linear only after its second run). The explained share is that of the best real run, and the
 //! stated standard error includes the measured noise, the model's scatter and the
 //! linearisation ([`refine`]); the 95 % interval is ±[`refine::Z95`] of it.
 //!
@@ -234,6 +234,7 @@ pub fn diagnose(
                     &made[i],
                     e.range(),
                     opts.refine,
+                    opts.compare.model_scatter,
                 );
                 next[i] = step.next;
                 predicted[i] = step.predicted_drop;
@@ -244,8 +245,12 @@ pub fn diagnose(
                 .iter()
                 .map(|&k| ranking[k].chi2_drop)
                 .fold(f64::NEG_INFINITY, f64::max);
+            // One whose response is not linear is judged only after its second run: its
+            // interpolated prediction rests on a slope not yet trusted.
             for (i, n) in next.iter_mut().enumerate() {
-                if n.is_some() && predicted[i] < achieved - AMBIGUOUS_CHI2 {
+                let r = &ranking[gated[i]];
+                let untrusted = r.nonlinear && r.refinements.len() < 2;
+                if n.is_some() && !untrusted && predicted[i] < achieved - AMBIGUOUS_CHI2 {
                     *n = None;
                     let r = &mut ranking[gated[i]];
                     r.note.push_str(&format!(

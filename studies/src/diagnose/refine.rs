@@ -30,8 +30,9 @@
 //! - the measured noise along the signature, √(Σ a² u_m²) / |g′| with a = w s / Σ w s² and
 //!   g′ the local slope between the two runs nearest the estimate (first-order propagation, Bevington & Robinson 2003,
 //!   *Data Reduction and Error Analysis*, §3.2); with one replicate u_m is the whole
-//!   uncertainty (its floor stands for the model's scatter);
-//! - with replicates, the model's scatter of those two runs, as if the root were
+//!   uncertainty less the model's scatter (its replicates', or the floor);
+//! - the model's scatter of those two runs (from their replicates, or the comparison's floor
+//!   for a run of one replicate, whose chaos is otherwise unmeasured), as if the root were
 //!   interpolated between them:
 //!   θ̂ = x_a + t (x_b − x_a), t = g_a / (g_a − g_b), so
 //!   σ² = (x_b − x_a)² (g_b² σ_a² + g_a² σ_b²) / (g_a − g_b)⁴ (times θ̂² in log strength),
@@ -87,7 +88,9 @@ struct Point {
 /// Updates `r` from the runs of it so far (`runs`, in the order they were made, each its
 /// strength and comparison; the last is the newest) and says what to run next. `base` and
 /// `probe` are the baseline's and the sensitivity run's comparisons; `range` the allowed
-/// strengths; `limit` the most runs of this candidate.
+/// strengths; `limit` the most runs of this candidate; `floor` the model's relative scatter
+/// of a run with one replicate (the comparison's floor, [`crate::compare::CompareOptions`]),
+/// which stands for the unmeasured scatter of each such run.
 pub fn refine(
     r: &mut Ranked,
     base: &Comparison,
@@ -95,6 +98,7 @@ pub fn refine(
     runs: &[(f64, Comparison)],
     range: (f64, f64),
     limit: usize,
+    floor: f64,
 ) -> Step {
     let (v0, e0, w) = residual(base);
     let dt = r.probe_strength - r.baseline_strength;
@@ -127,11 +131,11 @@ pub fn refine(
             .collect()
     };
     let point = |t: f64, e: Vec<f64>, se: Option<Vec<f64>>| Point {
+        se: se.or_else(|| (floor > 0.0).then(|| vec![floor; e.len()])),
         t,
         g: proj(&e),
         chi2: chi2(&e, &w, &s, 0.0),
         e,
-        se,
     };
     let mut pts = vec![
         point(r.baseline_strength, e0.clone(), model_ses(&v0, base)),

@@ -186,7 +186,16 @@ fn refined(
     let mut next = Some(round_sig(r.strength));
     while let Some(t) = next {
         made.push((t, run(t)));
-        next = refine(&mut r, base, probe, &made, Effect::Cohesion.range(), limit).next;
+        next = refine(
+            &mut r,
+            base,
+            probe,
+            &made,
+            Effect::Cohesion.range(),
+            limit,
+            0.0,
+        )
+        .next;
     }
     (r, made.len())
 }
