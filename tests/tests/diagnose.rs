@@ -194,7 +194,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// runs must bring the fitted strength's 95 % interval over the hidden one and name cohesion.
 /// It shares the CI case's baseline and sensitivity runs.
 #[test]
-#[ignore = "seven more engine runs, about 9 minutes on 2 busy cores; FAILS 2026-12-21 (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
+#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores; FAILS 2026-12-21 (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
 fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
     let case = &SHALLOW;
     let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
