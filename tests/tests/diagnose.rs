@@ -6,13 +6,17 @@
 //! starved screws, 1.4 s of feeding), used in CI, and `flooded.toml` beside it (a bed five
 //! times deeper, flooded screws), where the packing of the bed sets the feed factor and
 //! rolling resistance becomes identifiable. Run directories live under CARGO_TARGET_TMPDIR and
-//! are reused by a rerun, and the control reuses the diagnosis' baseline run, so the CI test
-//! makes seven engine runs (synthesis, baseline, three probes, one refinement, the amended
-//! model). The CI sets are made from the baseline's own engine seed; the ignored
+//! are reused by a rerun, the control reuses the diagnosis' baseline run, and the amended
+//! model is the diagnosis' own run at the converged strength, so the CI test makes the
+//! synthesis, the baseline, three probes and the refinement runs (each plausible candidate
+//! refined to its own best strength, at most [`REFINE`] runs each, fewer when it converges or
+//! cannot win). Every case asserts that the hidden strength lies within the stated 95 %
+//! interval. The CI sets are made from the baseline's own engine seed; the ignored
 //! `a_control_of_another_engine_seed_flags_nothing` makes its control from another, against
 //! replicated runs.
 
 use feedtwin_studies::compare::{self, CompareOptions};
+use feedtwin_studies::diagnose::refine::Z95;
 use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis};
 use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{measurements, synthesize};
@@ -43,8 +47,8 @@ const TWO_FILLS: Case = Case {
     dir: "diagnose-loop-two-fills",
 };
 
-/// Refinement rounds of the named effect, as `studies diagnose` runs by default.
-const REFINE: usize = 1;
+/// Refinement runs per candidate, as `studies diagnose` runs by default.
+const REFINE: usize = 4;
 
 impl Case {
     fn root(&self) -> PathBuf {
@@ -126,7 +130,8 @@ impl Case {
         let study = e
             .apply(self.text, self.file, &base, d.ranking[0].strength)
             .unwrap();
-        let dir = self.root().join(format!("amended-{}", e.name()));
+        // The diagnosis' own run when the strength is one it ran (a converged refinement).
+        let dir = diagnose::probe_dir(&self.opts().work_dir, e, d.ranking[0].strength);
         assert!(diagnose::run_quiet(&study, &dir, 2).unwrap());
         let m = measurements::load_dir(measured).unwrap();
         let after = compare::compare(&m, &dir, &CompareOptions::default()).unwrap();
@@ -158,6 +163,13 @@ fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
         100.0 * fall
     );
     assert!(fall >= 0.7, "error fell only {:.0} %", 100.0 * fall);
+    let r = &d.ranking[0];
+    assert!(
+        (r.strength - strength).abs() <= Z95 * r.uncertainty,
+        "hidden {strength} outside the 95 % interval {} ± {}",
+        r.strength,
+        Z95 * r.uncertainty
+    );
 }
 
 #[test]
@@ -174,6 +186,47 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
     assert_eq!(d.flagged, None);
     assert!(d.ranking.iter().all(|r| !r.flagged));
     assert_eq!(d.verdict, "no-misfit");
+}
+
+/// A hidden cohesion well below the probe step (γ = 0.05 J/m² against the step's 0.2), on a
+/// measured set made with an engine seed of its own (the default, not the model's): the
+/// linear fit along the chord overestimates a saturating effect, and the refinement on real
+/// runs must bring the fitted strength's 95 % interval over the hidden one and name cohesion.
+/// It shares the CI case's baseline and sensitivity runs.
+#[test]
+#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores; FAILS 2026-12-21 (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
+fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
+    let case = &SHALLOW;
+    let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
+    let hidden = 0.05;
+    let measured = case.synth_seeded(
+        "measured-cohesion-weak",
+        Some((&Effect::Cohesion, hidden)),
+        21,
+        synthesize::default_engine_seed(&base),
+    );
+    let d = case.diagnose(&measured, &case.opts());
+    assert_eq!(
+        d.flagged.as_deref(),
+        Some("cohesion"),
+        "{}",
+        diagnose::table(&d)
+    );
+    let r = &d.ranking[0];
+    eprintln!(
+        "cohesion: hidden {hidden}, fitted {:.4} ± {:.4} (95 % ±{:.4}) over {} runs, explained {:.1} %",
+        r.strength,
+        r.uncertainty,
+        Z95 * r.uncertainty,
+        r.refinements.len(),
+        100.0 * r.explained
+    );
+    assert!(
+        (r.strength - hidden).abs() <= Z95 * r.uncertainty,
+        "hidden {hidden} outside {} ± {}",
+        r.strength,
+        Z95 * r.uncertainty
+    );
 }
 
 /// Replicates of every run in the ignored control: enough to measure the model's scatter.
@@ -235,7 +288,7 @@ fn a_control_of_another_engine_seed_flags_nothing() {
 /// diagnosis may name either, but it must not hide that: rolling is named or listed among the
 /// alternatives the data cannot tell apart.
 #[test]
-#[ignore = "eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
@@ -253,7 +306,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
@@ -275,7 +328,7 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
 }
 
 #[test]
-#[ignore = "four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
 fn hidden_wall_friction_is_ranked_first() {
     let case = &SHALLOW;
     full_loop(case, Effect::WallFriction, 13, &case.opts());
@@ -285,7 +338,7 @@ fn hidden_wall_friction_is_ranked_first() {
 /// surface tension in N/m, given at the 1 mm reference size and coarse-grained as the JKR
 /// surface energy is) hidden in the data, with the plugin among the candidates.
 #[test]
-#[ignore = "five more engine runs, 5 minutes on 2 cores (passes with engine v4: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.12; fitted 0.0741 ± 0.0074, 98 % explained, error falls 1.2526 -> 0.1639, 87 %; unweighted 1.1951 -> 0.1226; v3 gave 0.0726 ± 0.0070, v2 0.0720 ± 0.0053)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; five more engine runs, 5 minutes on 2 cores (passes with engine v4: capillary 0.0726 N/m hidden, coarse-grained like JKR γ, baseline rms z 4.12; fitted 0.0741 ± 0.0074, 98 % explained, error falls 1.2526 -> 0.1639, 87 %; unweighted 1.1951 -> 0.1226; v3 gave 0.0726 ± 0.0070, v2 0.0720 ± 0.0053)"]
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
@@ -294,7 +347,7 @@ fn a_hidden_plugin_effect_is_ranked_first() {
 }
 
 #[test]
-#[ignore = "one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
 fn a_changed_density_is_unexplained() {
     let case = &SHALLOW;
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
