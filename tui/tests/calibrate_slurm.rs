@@ -10,8 +10,12 @@
 //! `FEEDTWIN_SKIP_SLURM=1` skips it on purpose.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Output;
 use std::time::Instant;
+
+mod common;
+
+use common::studies;
 
 const SKIP: &str = "FEEDTWIN_SKIP_SLURM";
 
@@ -56,17 +60,6 @@ surface_energy_j_m2 = 0.2
 points = 3
 "#;
 
-fn studies() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_studies"))
-}
-
-fn ok(cmd: &mut Command) -> bool {
-    cmd.stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
 fn calibrate(file: &Path, out: &Path, extra: &[&str]) -> Output {
     let o = studies()
         .arg("calibrate")
@@ -107,15 +100,10 @@ fn records(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 #[test]
 fn a_calibration_on_slurm_equals_the_local_one_bit_for_bit() {
-    if std::env::var(SKIP).is_ok_and(|v| !v.is_empty() && v != "0") {
-        println!("SKIPPED calibrate_slurm: {SKIP} is set");
+    if common::skipped(SKIP, "calibrate_slurm") {
         return;
     }
-    assert!(
-        ok(Command::new("sinfo").arg("-h")),
-        "no Slurm controller answers: start one with `.ci/slurm.sh start` and \
-         `eval \"$(.ci/slurm.sh env)\"`, or set {SKIP}=1 to skip this test"
-    );
+    common::require_slurm();
     let t0 = Instant::now();
     let d = std::env::temp_dir().join(format!("feedtwin-calibrate-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

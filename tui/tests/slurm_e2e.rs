@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{ok, studies};
+
 const SKIP: &str = "FEEDTWIN_SKIP_SLURM";
 
 const STUDY: &str = r#"
@@ -45,17 +49,6 @@ const COST: [&str; 3] = [
     "particle_steps_per_s",
     "feed_particle_steps_per_s",
 ];
-
-fn studies() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_studies"))
-}
-
-fn ok(cmd: &mut Command) -> bool {
-    cmd.stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
 
 /// summary.csv without its cost columns.
 fn results_of(csv: &Path) -> Vec<String> {
@@ -90,8 +83,7 @@ fn summary_json(dir: &Path) -> serde_json::Value {
 
 #[test]
 fn a_killed_task_is_resubmitted_resumes_and_matches_the_local_pool() {
-    if std::env::var(SKIP).is_ok_and(|v| !v.is_empty() && v != "0") {
-        println!("SKIPPED slurm_e2e: {SKIP} is set");
+    if common::skipped(SKIP, "slurm_e2e") {
         return;
     }
     assert!(
@@ -99,11 +91,7 @@ fn a_killed_task_is_resubmitted_resumes_and_matches_the_local_pool() {
         "sbatch is not installed: `.ci/slurm.sh start` installs and starts a single-node Slurm \
          (.ci/run does), or set {SKIP}=1 to skip this test"
     );
-    assert!(
-        ok(Command::new("sinfo").arg("-h")),
-        "no Slurm controller answers: start one with `.ci/slurm.sh start` and \
-         `eval \"$(.ci/slurm.sh env)\"`, or set {SKIP}=1 to skip this test"
-    );
+    common::require_slurm();
     let t0 = Instant::now();
     let d: PathBuf = std::env::temp_dir().join(format!("feedtwin-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

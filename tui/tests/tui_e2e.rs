@@ -10,79 +10,21 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::thread::sleep;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod common;
+
+use common::Tmux;
 
 /// The variable that skips this test when set (to anything but empty or `0`).
 const SKIP: &str = "FEEDTWIN_SKIP_TMUX";
 
-/// A tmux server of our own (its own socket), killed when dropped.
-struct Tmux {
-    socket: String,
-}
-
-impl Tmux {
-    fn cmd(&self, args: &[&str]) -> std::process::Output {
-        Command::new("tmux")
-            .arg("-L")
-            .arg(&self.socket)
-            .args(args)
-            .output()
-            .expect("run tmux")
-    }
-
-    fn capture(&self) -> String {
-        String::from_utf8_lossy(&self.cmd(&["capture-pane", "-p", "-t", "e2e"]).stdout).into_owned()
-    }
-
-    fn keys(&self, keys: &[&str]) {
-        let mut args = vec!["send-keys", "-t", "e2e"];
-        args.extend_from_slice(keys);
-        assert!(self.cmd(&args).status.success(), "tmux send-keys {keys:?}");
-    }
-
-    /// Captures the pane until `ok` holds (returns the screen) or `timeout` passes (panics
-    /// with the last screen); panics at once when `bad` holds.
-    fn wait_for(
-        &self,
-        what: &str,
-        timeout: Duration,
-        ok: impl Fn(&str) -> bool,
-        bad: impl Fn(&str) -> bool,
-    ) -> String {
-        let t = Instant::now();
-        loop {
-            let screen = self.capture();
-            if ok(&screen) {
-                return screen;
-            }
-            assert!(!bad(&screen), "while waiting for {what}:\n{screen}");
-            assert!(
-                t.elapsed() < timeout,
-                "timed out after {:.0} s waiting for {what}; screen:\n{screen}",
-                timeout.as_secs_f64()
-            );
-            sleep(Duration::from_millis(300));
-        }
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        let _ = self.cmd(&["kill-server"]);
-    }
-}
-
 #[test]
 fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
-    if std::env::var(SKIP).is_ok_and(|v| !v.is_empty() && v != "0") {
-        println!("SKIPPED tui_e2e: {SKIP} is set");
+    if common::skipped(SKIP, "tui_e2e") {
         return;
     }
-    assert!(
-        Command::new("tmux").arg("-V").output().is_ok(),
-        "tmux is not installed: install it (.ci/run does) or set {SKIP}=1 to skip this test"
-    );
+    common::require_tmux();
     let bin = Path::new(env!("CARGO_BIN_EXE_studies"));
     let scratch =
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tui_e2e_{}", std::process::id()));

@@ -10,9 +10,13 @@
 //! `FEEDTWIN_SKIP_SLURM=1` or `FEEDTWIN_SKIP_TMUX=1` skips it on purpose.
 
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::thread::sleep;
 use std::time::{Duration, Instant};
+
+mod common;
+
+use common::Tmux;
 
 const SKIP: [&str; 2] = ["FEEDTWIN_SKIP_SLURM", "FEEDTWIN_SKIP_TMUX"];
 
@@ -39,60 +43,13 @@ checkpoint_s = 0.05
 
 const NAMES: [&str; 2] = ["s243_r3_free_rep0", "s243_r35_free_rep0"];
 
-/// A tmux server of its own (its own socket), killed when dropped.
-struct Tmux {
-    socket: String,
-}
-
-impl Tmux {
-    fn cmd(&self, args: &[&str]) -> std::process::Output {
-        Command::new("tmux")
-            .arg("-L")
-            .arg(&self.socket)
-            .args(args)
-            .output()
-            .expect("run tmux")
-    }
-
-    fn capture(&self) -> String {
-        String::from_utf8_lossy(&self.cmd(&["capture-pane", "-p", "-t", "e2e"]).stdout).into_owned()
-    }
-
-    fn keys(&self, keys: &[&str]) {
-        let mut args = vec!["send-keys", "-t", "e2e"];
-        args.extend_from_slice(keys);
-        assert!(self.cmd(&args).status.success(), "tmux send-keys {keys:?}");
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        let _ = self.cmd(&["kill-server"]);
-    }
-}
-
 #[test]
 fn tui_follows_a_study_running_on_slurm() {
-    for v in SKIP {
-        if std::env::var(v).is_ok_and(|v| !v.is_empty() && v != "0") {
-            println!("SKIPPED tui_slurm: {v} is set");
-            return;
-        }
+    if SKIP.iter().any(|v| common::skipped(v, "tui_slurm")) {
+        return;
     }
-    assert!(
-        Command::new("tmux").arg("-V").output().is_ok(),
-        "tmux is not installed: install it (.ci/run does) or set FEEDTWIN_SKIP_TMUX=1"
-    );
-    assert!(
-        Command::new("sinfo")
-            .arg("-h")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success()),
-        "no Slurm controller answers: start one with `.ci/slurm.sh start` and \
-         `eval \"$(.ci/slurm.sh env)\"`, or set FEEDTWIN_SKIP_SLURM=1"
-    );
+    common::require_tmux();
+    common::require_slurm();
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_studies"));
     let scratch = std::env::temp_dir().join(format!("feedtwin-tui-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&scratch);
