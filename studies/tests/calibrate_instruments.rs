@@ -1,7 +1,8 @@
 //! Calibrations with real instruments: synthetic bulk data made by the FT4-like blade
-//! rheometer on a powder with hidden surface energy γ and rolling friction μr, and the
-//! calibration of both from a wrong start through the same path as `studies calibrate` (a
-//! calibration file read by `load_calibration`, the instrument registry, `calibrate::run`).
+//! rheometer (and, in one test, a rotating drum) on a powder with hidden surface energy γ and
+//! rolling friction μr, and the calibration of both from a wrong start through the same path
+//! as `studies calibrate` (a calibration file read by `load_calibration`, the instrument
+//! registry, `calibrate::run`).
 //!
 //! The hidden powder is a `[reference.hidden]` of the calibration file: the target is the
 //! mean of the rheometer run on it over three seeds that the design points do not use, its
@@ -22,8 +23,19 @@
 //! the measured scatter of one run on that seed as the target's standard error, small enough
 //! for CI (about 30 s); it recovers γ within 3 % but its stated 95 % interval misses one of
 //! the two hidden values, so it is ignored too (its doc and `studies/CALIBRATE.md`, "The
-//! surface energy from the settled bed"). No design of this instrument found here recovers
-//! a hidden value honestly at a cost CI can carry.
+//! surface energy from the settled bed").
+//!
+//! A fourth test, [`one_seed_resolves_the_rolling_friction`], measures why two parameters do
+//! not follow: the instruments pour the powder without cohesion and then make it cohesive,
+//! so on one seed every γ starts from the same arrangement, but the rolling friction takes
+//! part in every collision of the pour and each μr pours a different one. Over a
+//! one-parameter design of μr on one seed, one run of the settled bed fixes μr to 0.035 and
+//! one run of a drum shrunk to a CI size (232 spheres) to 0.054, where a recovery within 10 %
+//! needs 0.006; it is ignored with that outcome. No calibration of both γ and μr from these
+//! instruments found here recovers them within 10 % at a cost CI can carry; the CI test of a
+//! two-parameter recovery is the analytic instrument's in `studies/src/calibrate/tests.rs`
+//! (figures in `studies/CALIBRATE.md`, "Recovery with real instruments").
+//!
 //! Run records go under the system's temporary directory
 //! (`feedtwin-calibrate-instruments-<test>/`), keyed by their input, so a rerun reuses them.
 
@@ -318,4 +330,159 @@ fn recovers_a_hidden_surface_energy_from_the_settled_bed() {
         );
         assert!(o.fit.valley.unique, "{}", o.fit.valley.reason);
     }
+}
+
+/// The rolling friction's box of [`one_seed_resolves_the_rolling_friction`] and the hidden
+/// value a recovery is judged at (its centre).
+const ROLLING_BOX: (f64, f64, f64) = (0.05, 0.2, 0.125);
+
+/// A calibration of the rolling friction alone over [`ROLLING_BOX`] (γ = 0.005 J/m² at 1 mm,
+/// 0.015 J/m² on the 3 mm spheres, granular Bond number about 0.25) against the instrument
+/// `instrument` (a `[instrument.NAME]` table named `test`) on the hidden powder poured on the
+/// design's seed, as in [`recovers_a_hidden_surface_energy_from_the_settled_bed`].
+fn rolling_friction_file(test: &str, instrument: &str, observable: &str, points: usize) -> String {
+    let (lo, hi, hidden) = ROLLING_BOX;
+    format!(
+        r#"[calibration]
+name = "rolling-friction-{test}"
+description = "rolling friction alone on one seed"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hm_jkr+cdt"
+surface_energy_j_m2 = 0.005
+
+[parameters.rolling_friction]
+min = {lo}
+max = {hi}
+
+{instrument}
+[[test]]
+instrument = "{test}"
+reference = "hidden"
+observables = ["{observable}"]
+
+[reference.hidden]
+seeds = [1]
+[reference.hidden.material]
+rolling_friction = {hidden}
+
+[design]
+points = {points}
+verify = false
+
+[surrogate]
+confidence = 0.95
+"#
+    )
+}
+
+/// Whether one seed resolves the rolling friction μr finely enough for a recovery within
+/// 10 %: each instrument run over a one-parameter design of μr on seed 1 (γ fixed), a
+/// least-squares line through its observable against μr, and the rms residual about it over
+/// the slope, the sd of one run in units of μr. With the hidden powder poured on the same seed
+/// the target is one such run, so a recovery within 10 % at two standard errors needs that
+/// sd at most 5 % of the hidden value (0.00625 at μr = 0.125); the test asks it of at least
+/// one of the observables. The instruments are the settled bed of
+/// [`recovers_a_hidden_surface_energy_from_the_settled_bed`] (its solid fraction is smooth in
+/// γ on one seed, scatter 4.7e-5) and a rotating drum shrunk to a CI size: 40 mm across,
+/// 9 mm (three diameters) between the side walls, 232 spheres, 30 rpm, a quarter revolution
+/// of transient and half a revolution recorded at 40 frames a second. Both pour the powder
+/// with its own friction (without cohesion), so μr, unlike γ, changes every collision of the
+/// pour and the arrangement it leaves. Also printed: what the one-parameter calibration
+/// recovers, or why it cannot be fitted (a flowing angle the regime does not give is NaN).
+#[test]
+#[ignore = "measured 2026-12-21: fails; the sd of one run in μr is 0.035 for the settled bed's \
+            solid fraction (scatter 0.0086 about a slope of -0.244 per unit μr) and 0.054 for \
+            the drum's flowing angle (7.5° about +140°, slumping in 5 of 6 runs), against \
+            0.00625 needed; 18 runs in 88 s on 2 cores shared with other builds"]
+fn one_seed_resolves_the_rolling_friction() {
+    let dir = std::env::temp_dir().join("feedtwin-calibrate-instruments-rolling-friction");
+    std::fs::create_dir_all(&dir).unwrap();
+    let drum = "[instrument.drum]\nkind = \"drum\"\ndrum_diameter_mm = 40\ndrum_length_mm = 9\n\
+                rpm = 30\ntransient_rev = 0.25\nrecord_rev = 0.5\nframe_interval_s = 0.025\n\
+                settle_ke = 1e-2\n";
+    let blade = "[instrument.blade]\nkind = \"rheometer\"\nvessel_diameter_mm = 25\n\
+                 bed_height_mm = 15\nend_height_mm = 14.5\nstart_clearance_mm = 0\n\
+                 helix_angle_deg = -30\nsettle_ke_ratio = 1e-2\n";
+    let need = 0.05 * ROLLING_BOX.2;
+    let mut resolved = Vec::new();
+    for (test, instrument, observable, points) in [
+        ("blade", blade, "bed_solid_fraction", 10),
+        ("drum", drum, "flowing_angle_deg@30rpm", 6),
+    ] {
+        let path = dir.join(format!("{test}.toml"));
+        std::fs::write(
+            &path,
+            rolling_friction_file(test, instrument, observable, points),
+        )
+        .unwrap();
+        let cal =
+            calibrate::load_calibration(&path, &feedtwin_studies::instruments::build).unwrap();
+        let out = dir.join(format!("out-{test}"));
+        let opts = RunOptions {
+            out: out.clone(),
+            jobs: 2,
+            slurm: None,
+        };
+        let t0 = std::time::Instant::now();
+        match calibrate::run(&cal, &opts, &|line| eprintln!("{line}")) {
+            Ok(o) => {
+                let e = report::estimates(&cal, &o).remove(0);
+                eprintln!(
+                    "{test}: recovered μr = {:.4} (95 %: {:.4} to {:.4}) for the hidden {}; {}",
+                    e.best, e.low, e.high, ROLLING_BOX.2, o.fit.valley.reason
+                );
+            }
+            Err(e) => eprintln!("{test}: the calibration cannot be fitted: {e}"),
+        }
+        eprintln!("{test}: {:.0} s", t0.elapsed().as_secs_f64());
+        // The design's runs, read back from their records (`studies/CALIBRATE.md`, "Outputs").
+        let design = calibrate::design::maximin_lhs(points, 1, 1);
+        let mut xy: Vec<(f64, f64)> = design
+            .iter()
+            .enumerate()
+            .map(|(i, u)| {
+                let rec = out
+                    .join("points")
+                    .join(format!("{i:03}"))
+                    .join(test)
+                    .join("seed-1/observables.json");
+                let j: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(&rec).unwrap()).unwrap();
+                let y = j["observables"][observable].as_f64().unwrap_or(f64::NAN);
+                (cal.values(u)[0], y)
+            })
+            .collect();
+        xy.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (x, y) in &xy {
+            eprintln!("{test}: μr = {x:.4}: {observable} = {y:.5}");
+        }
+        let n = xy.len() as f64;
+        let (mx, my) = (
+            xy.iter().map(|p| p.0).sum::<f64>() / n,
+            xy.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let slope = xy.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+            / xy.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+        let sd = (xy
+            .iter()
+            .map(|p| (p.1 - my - slope * (p.0 - mx)).powi(2))
+            .sum::<f64>()
+            / (n - 2.0))
+            .sqrt();
+        let in_mu = sd / slope.abs();
+        eprintln!(
+            "{test}: {observable}: mean {my:.5}, slope {slope:.5} per unit μr, scatter {sd:.5}, \
+             sd of one run {in_mu:.4} in μr (needed: {need:.5})"
+        );
+        resolved.push((observable, in_mu));
+    }
+    assert!(
+        resolved.iter().any(|(_, s)| *s <= need),
+        "no observable resolves μr to {need} on one seed: {resolved:?}"
+    );
 }

@@ -48,7 +48,17 @@ impl Origin {
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Record {
     key: String,
+    /// JSON has no NaN: an observable a run does not give (NaN, such as a drum's flowing
+    /// angle in block rotation) is written as `null` and read back as NaN.
+    #[serde(deserialize_with = "nan_as_null")]
     observables: Observables,
+}
+
+fn nan_as_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Observables, D::Error> {
+    let m: std::collections::BTreeMap<String, Option<f64>> = serde::Deserialize::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+        .collect())
 }
 
 pub(super) fn record_key(conditions: &str, s: &Specimen) -> String {
@@ -211,4 +221,29 @@ pub(super) fn mean_of(runs: &[&Observables]) -> (Observables, Observables) {
         }
     }
     (mean, sd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run whose observables include a NaN (written as `null`) is read back, NaN and all,
+    /// rather than taken for a missing record and run again.
+    #[test]
+    fn a_record_with_a_nan_observable_is_read_back() {
+        let dir = std::env::temp_dir().join(format!("feedtwin-record-nan-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let r = Record {
+            key: "k".into(),
+            observables: Observables::from([("angle".into(), f64::NAN), ("n".into(), 2.5)]),
+        };
+        let text = serde_json::to_string_pretty(&r).unwrap();
+        assert!(text.contains("null"), "{text}");
+        std::fs::write(dir.join("observables.json"), text).unwrap();
+        let back = stored(&dir, "k").expect("the record is read back");
+        assert!(back["angle"].is_nan());
+        assert_eq!(back["n"], 2.5);
+        assert!(stored(&dir, "other").is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
