@@ -26,9 +26,9 @@
 //! surface energy from the settled bed").
 //!
 //! A fourth test, [`one_seed_resolves_the_rolling_friction`], measures why two parameters do
-//! not follow: the instruments pour the powder without cohesion and then make it cohesive,
-//! so on one seed every γ starts from the same arrangement, but the rolling friction takes
-//! part in every collision of the pour and each μr pours a different one. Over a
+//! not follow: the rheometer and the drum pour the powder without cohesion and then make it
+//! cohesive, so on one seed every γ starts from the same arrangement, but the rolling
+//! friction takes part in every collision of the pour and each μr pours a different one. Over a
 //! one-parameter design of μr on one seed, one run of the settled bed fixes μr to 0.035 and
 //! one run of a drum shrunk to a CI size (232 spheres) to 0.054, where a recovery within 10 %
 //! needs 0.006; it is ignored with that outcome. No calibration of both γ and μr from these
