@@ -1,9 +1,13 @@
 //! `studies tui --executor slurm` in a real terminal on a real Slurm: tmux runs the built
 //! binary on a two-scenario study submitted as a job array; the screen must show a scenario
 //! running (its state and phase, read from the task's progress file) before both are done and
-//! the study is written; quitting restores the shell, the submission's files are those of
-//! `studies run --executor slurm` (one array job, both scenarios), and `studies run` of the
-//! same study finds both done.
+//! the study is written, refuse `p` on it with a line saying so and never show it paused, and
+//! draw each scenario's mass-flow sparkline from the samples its task wrote (its mean, and as
+//! its last flow that of its time series; the samples file equal to the time series' columns);
+//! quitting restores the shell, the submission's files are those of `studies run --executor
+//! slurm` (one array job, both scenarios), and `studies run` of the same study finds both done.
+//! A second study of one scenario is cancelled with `c` while it runs: its task must end
+//! without being resubmitted, the UI show it cancelled, and its checkpoint stay.
 //!
 //! It needs tmux and a running Slurm (`.ci/run` installs tmux and starts a single-node Slurm;
 //! by hand `.ci/slurm.sh start` and `eval "$(.ci/slurm.sh env)"`) and fails without them;
@@ -86,11 +90,17 @@ fn tui_follows_a_study_running_on_slurm() {
     let t0 = Instant::now();
     let mut saw_running = None;
     let mut saw_submitted = false;
+    let mut refused = None;
     let screen = loop {
         let s = tmux.capture();
         assert!(
             !s.contains("runner error") && !s.contains(" failed ") && !s.contains("Error:"),
             "{s}"
+        );
+        assert!(
+            !s.lines()
+                .any(|l| l.contains("_rep0") && l.contains("paused") && !l.contains("cannot")),
+            "nothing pauses a Slurm task:\n{s}"
         );
         // A scenario row with its state and the phase its task reported.
         if saw_running.is_none()
@@ -103,6 +113,11 @@ fn tui_follows_a_study_running_on_slurm() {
             })
         {
             saw_running = Some(s.clone());
+            // The selected (first) scenario runs: `p` is refused, with what can be done.
+            tmux.keys(&["p"]);
+        }
+        if refused.is_none() && s.contains("cannot be paused from the TUI") {
+            refused = Some(s.clone());
         }
         saw_submitted |= s.contains("submitted array job");
         if s.contains("2/2 done") && s.contains("every scenario finished; wrote") {
@@ -129,6 +144,48 @@ fn tui_follows_a_study_running_on_slurm() {
         .filter(|l| l.contains("_rep0") && l.contains("done") && l.contains("100%"))
         .count();
     assert!(rows >= 2, "two rows done at 100 %:\n{screen}");
+    let refused = refused.expect("`p` on a running Slurm scenario said nothing");
+    assert!(
+        refused.contains("c cancels"),
+        "the refusal names what can be done:\n{refused}"
+    );
+
+    // Each task's samples file holds its run's samples as its time series does, and the
+    // sparklines were drawn from them: each scenario's slot shows its mean so far and, as
+    // `now`, its time series' last mass flow.
+    for name in NAMES {
+        let dir = out.join(name);
+        let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+        let want: Vec<String> = ts
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                [f[0], f[2], f[3], f[4]].join(",")
+            })
+            .collect();
+        assert!(!want.is_empty(), "{name}: a time series");
+        let live = std::fs::read_to_string(dir.join("samples.live")).unwrap();
+        let mut lines = live.lines();
+        assert!(lines.next().unwrap().starts_with("# "), "{live}");
+        assert_eq!(lines.collect::<Vec<_>>(), want, "{name}: samples.live");
+        let last: f64 = want
+            .last()
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .parse()
+            .unwrap();
+        let slot = screen
+            .lines()
+            .find(|l| l.contains(&format!("{name} done mean ")))
+            .unwrap_or_else(|| panic!("{name}: no sparkline title:\n{screen}"));
+        assert!(
+            !slot.contains("mean –") && slot.contains(&format!("now {last:.2}")),
+            "{name}: mean and last flow {last:.2}: {slot}"
+        );
+    }
 
     tmux.keys(&["q"]);
     let t = Instant::now();
@@ -165,5 +222,118 @@ fn tui_follows_a_study_running_on_slurm() {
         assert!(out.join(name).join("summary.json").is_file(), "{name}");
     }
     println!("tui_slurm: {:.1} s", t0.elapsed().as_secs_f64());
+    let _ = std::fs::remove_dir_all(&scratch);
+}
+
+/// One scenario, cancelled with `c` while its task runs.
+const CANCELLED: &str = r#"
+[study]
+name = "tui-slurm-cancel"
+[design]
+kind = "full-factorial"
+screw_rpm = [243]
+ratio = [35]
+material = ["free"]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = 0.3
+settle_s = 0.05
+feed_s = 0.15
+startup_s = 0.05
+checkpoint_s = 0.05
+"#;
+
+#[test]
+fn cancel_ends_a_slurm_task_without_resubmitting_it() {
+    if SKIP.iter().any(|v| common::skipped(v, "tui_slurm")) {
+        return;
+    }
+    common::require_tmux();
+    common::require_slurm();
+    let t0 = Instant::now();
+    let bin = PathBuf::from(env!("CARGO_BIN_EXE_studies"));
+    let scratch =
+        std::env::temp_dir().join(format!("feedtwin-tui-slurm-cancel-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&scratch);
+    std::fs::create_dir_all(&scratch).unwrap();
+    let file = scratch.join("study.toml");
+    std::fs::write(&file, CANCELLED).unwrap();
+    let out = scratch.join("out");
+    let tmux = Tmux {
+        socket: format!("feedtwin-tui-slurm-cancel-{}", std::process::id()),
+    };
+    let conf = std::env::var("SLURM_CONF").unwrap_or_default();
+    let started = tmux.cmd(&[
+        "new-session",
+        "-d",
+        "-s",
+        "e2e",
+        "-x",
+        "110",
+        "-y",
+        "30",
+        &format!("env PS1='E2E-PROMPT$ ' SLURM_CONF='{conf}' bash --norc --noprofile"),
+    ]);
+    assert!(started.status.success(), "tmux new-session: {started:?}");
+    tmux.keys(&[
+        &format!(
+            "'{}' tui '{}' --out '{}' --executor slurm --cpus-per-task 1 --poll 0.3",
+            bin.display(),
+            file.display(),
+            out.display()
+        ),
+        "Enter",
+    ]);
+    let name = "s243_r35_free_rep0";
+    let bad =
+        |s: &str| s.contains("runner error") || s.contains("Error:") || s.contains("1/1 done");
+    tmux.wait_for(
+        "the scenario running",
+        Duration::from_secs(120),
+        |s| s.lines().any(|l| l.contains(name) && l.contains("running")),
+        bad,
+    );
+    tmux.keys(&["c"]);
+    let screen = tmux.wait_for(
+        "the scenario cancelled and the study ended",
+        Duration::from_secs(60),
+        |s| s.contains("1 failed/cancelled") && s.contains("some scenarios did not finish"),
+        |s| bad(s) || s.contains("resubmitted"),
+    );
+    println!("cancelled:\n{screen}");
+    assert!(
+        screen
+            .lines()
+            .any(|l| l.contains(name) && l.contains("cancelled")),
+        "{screen}"
+    );
+    // One submission, its task gone from the queue, no result; the scenario's directory (and
+    // a checkpoint, if it had reached one) stays for a rerun.
+    let jobs = std::fs::read_to_string(out.join("slurm/jobs.txt")).unwrap();
+    assert_eq!(jobs.lines().count(), 1, "not resubmitted: {jobs}");
+    let job = jobs.split(' ').next().unwrap();
+    let q = Command::new("squeue")
+        .args(["-h", "-r", "-j", job])
+        .output()
+        .unwrap();
+    let queued = String::from_utf8_lossy(&q.stdout);
+    assert!(
+        queued.trim().is_empty() || !q.status.success(),
+        "the task still queued: {queued}"
+    );
+    assert!(!out.join(name).join("summary.json").exists());
+    assert!(out.join(name).join("progress.json").exists());
+    tmux.keys(&["q"]);
+    tmux.wait_for(
+        "the shell",
+        Duration::from_secs(20),
+        |s| s.contains("study incomplete") && s.trim_end().ends_with("E2E-PROMPT$"),
+        |_| false,
+    );
+    println!("tui_slurm cancel: {:.1} s", t0.elapsed().as_secs_f64());
     let _ = std::fs::remove_dir_all(&scratch);
 }

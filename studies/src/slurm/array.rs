@@ -216,6 +216,20 @@ pub fn run_array(
     wait: bool,
     report: &mut dyn FnMut(Report),
 ) -> crate::Result<()> {
+    run_array_with_cancel(a, o, wait, report, &|_| false)
+}
+
+/// [`run_array`], where `cancel(index)` turning true ends index's task (`scancel
+/// JOBID_INDEX`, queued or running; its checkpoint is kept) and keeps it from being
+/// resubmitted: it ends with [`Report::Ended`] and no next attempt, or [`Report::Done`] when
+/// its result came first.
+pub fn run_array_with_cancel(
+    a: &Array<'_>,
+    o: &SlurmOptions,
+    wait: bool,
+    report: &mut dyn FnMut(Report),
+    cancel: &dyn Fn(usize) -> bool,
+) -> crate::Result<()> {
     // Index -> (its current task's job, attempts so far).
     let mut flight: BTreeMap<usize, (String, u32)> = BTreeMap::new();
     let earlier: Vec<String> = submitted_jobs(a.jobs).into_iter().map(|j| j.0).collect();
@@ -243,8 +257,16 @@ pub fn run_array(
     let log = jobcomp_log();
     let mut shown = Instant::now();
     let mut silent = 0;
+    // The indices whose task was cancelled.
+    let mut cancelled = BTreeSet::new();
     while !flight.is_empty() {
         std::thread::sleep(Duration::from_secs_f64(o.poll_s.max(0.1)));
+        for (&idx, (job, _)) in &flight {
+            if cancel(idx) && cancelled.insert(idx) {
+                // A task that has just ended makes scancel fail; its end is seen below either way.
+                let _ = output(Command::new("scancel").arg(format!("{job}_{idx}")));
+            }
+        }
         let jobs: BTreeSet<String> = flight.values().map(|f| f.0.clone()).collect();
         // A controller that does not answer for a while (a restart, a busy moment) is waited
         // for; one that stays silent for [`SILENT_POLLS`] looks in a row ends the wait.
@@ -272,7 +294,9 @@ pub fn run_array(
             // A task that stopped with an error of its own would stop the same way again
             // (same input, same bits); only a task that was ended from outside is resubmitted.
             let failed = (a.progress)(idx).filter(|p| p.state == "failed");
-            let next = (*attempts < o.max_attempts && failed.is_none()).then_some(*attempts + 1);
+            let next =
+                (*attempts < o.max_attempts && failed.is_none() && !cancelled.contains(&idx))
+                    .then_some(*attempts + 1);
             let mut how = ended_as(log.as_deref(), job, idx).unwrap_or_else(|| "unknown".into());
             if let Some(p) = failed {
                 how.push_str(&format!(": {}", p.message));

@@ -11,10 +11,11 @@
 //! list of submitted array jobs (`jobs.txt`, one `JOBID INDEX,INDEX,...` a line, which a later
 //! `studies run --executor slurm` reattaches to instead of submitting twice) and each task's
 //! output (`JOBID_INDEX.out`). Each running scenario writes `progress.json` into its own
-//! directory, which is what the submitting command shows.
+//! directory, which is what the submitting command shows, and its samples as they come
+//! (`samples.live`, [`live`]), which is what the terminal UI draws.
 
 use crate::Error;
-use crate::events::{Controls, Event};
+use crate::events::{Command as Control, Controls, Event};
 use crate::results::files;
 use crate::runner::{self, RunOptions};
 use crate::study::Study;
@@ -27,7 +28,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 mod array;
+mod live;
 pub use array::*;
+pub use live::*;
 
 /// The directory of a submission's own files, inside the study's output directory.
 pub const SLURM_DIR: &str = "slurm";
@@ -135,7 +138,7 @@ pub fn task(study: &Study, opts: &RunOptions, index: usize) -> crate::Result<boo
     Ok(result?.is_some())
 }
 
-/// Prints a task's events and keeps its progress file current.
+/// Prints a task's events and keeps its progress file and its samples file current.
 fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
     let mut p = ProgressFile {
         pid: std::process::id(),
@@ -145,8 +148,20 @@ fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
     };
     write_progress(dir, &p);
     let mut last = Instant::now();
+    let mut samples: Option<SampleWriter> = None;
     for ev in rx {
         match ev {
+            Event::Sample {
+                time,
+                mass_flow_kg_h,
+                fill_pct,
+                feed_factor_g_rev,
+                ..
+            } => {
+                if let Some(w) = &mut samples {
+                    w.push([time, mass_flow_kg_h, fill_pct, feed_factor_g_rev]);
+                }
+            }
             Event::Progress {
                 sim_time,
                 phase,
@@ -164,10 +179,14 @@ fn follow(rx: std::sync::mpsc::Receiver<Event>, dir: &Path, name: &str) {
                     last = Instant::now();
                 }
             }
-            Event::ScenarioStarted { from_time, .. } if from_time > 0.0 => {
-                eprintln!("{name}: resuming from t = {from_time:.3} s");
+            Event::ScenarioStarted { from_time, .. } => {
+                samples = Some(SampleWriter::start(dir, &p.host, p.pid, from_time));
+                if from_time > 0.0 {
+                    eprintln!("{name}: resuming from t = {from_time:.3} s");
+                } else {
+                    eprintln!("{name}: started");
+                }
             }
-            Event::ScenarioStarted { .. } => eprintln!("{name}: started"),
             Event::ScenarioFinished {
                 summary, resumed, ..
             } => {
@@ -276,6 +295,20 @@ pub fn submit_and_wait(
     wait: bool,
     report: &mut dyn FnMut(Report),
 ) -> crate::Result<Option<runner::Collected>> {
+    submit_and_follow(study, study_text, opts, o, wait, report, &|_| false)
+}
+
+/// [`submit_and_wait`], ending the task of a scenario `cancel` names
+/// ([`run_array_with_cancel`]).
+fn submit_and_follow(
+    study: &Study,
+    study_text: &str,
+    opts: &RunOptions,
+    o: &SlurmOptions,
+    wait: bool,
+    report: &mut dyn FnMut(Report),
+    cancel: &dyn Fn(usize) -> bool,
+) -> crate::Result<Option<runner::Collected>> {
     let exe = std::env::current_exe().map_err(io_err(Path::new("studies")))?;
     let script = write_submission(study_text, opts, &exe)?;
     let out = opts.out_dir.as_path();
@@ -285,7 +318,7 @@ pub fn submit_and_wait(
         .filter(|i| before.results[*i].is_none())
         .collect();
     let jobs = out.join(SLURM_DIR).join(JOBS_FILE);
-    run_array(
+    run_array_with_cancel(
         &Array {
             script: &script,
             jobs: &jobs,
@@ -298,6 +331,7 @@ pub fn submit_and_wait(
         o,
         wait,
         report,
+        cancel,
     )?;
     if !wait {
         return Ok(None);
@@ -307,28 +341,32 @@ pub fn submit_and_wait(
 
 /// Runs `study` as [`submit_and_wait`] does and tells `events` what the local runner would
 /// ([`runner::run_study`]'s events, for the terminal UI): the study, the scenarios already
-/// done, each running scenario's progress read from its progress file about once a second,
-/// each one's end as its task ends, and the study's end with the files collected. True when
-/// every scenario finished.
+/// done, each running scenario's progress read from its progress file and its samples from its
+/// samples file about twice a second (a resubmitted task's as a fresh start), each one's end
+/// as its task ends, and the study's end with the files collected. A scenario whose command
+/// in `controls` turns to [`Control::Cancel`] has its task ended (`scancel`, its checkpoint
+/// kept, not resubmitted) and is told cancelled; pausing has no Slurm counterpart here and is
+/// not read. True when every scenario finished.
 pub fn run_study_on_slurm(
     study: &Study,
     study_text: &str,
     opts: &RunOptions,
     o: &SlurmOptions,
     events: Sender<Event>,
+    controls: &Controls,
 ) -> crate::Result<bool> {
     let _ = events.send(runner::study_started(study, opts)?);
     let names = scenario_names(study, opts)?;
     let out = opts.out_dir.clone();
-    // Per scenario: whether its end was told. Held while an event about it is sent, so no
-    // progress follows its end.
-    let ended = Arc::new(Mutex::new(vec![false; names.len()]));
+    // Per scenario: whether its end was told, and how far its samples were read. Held while
+    // an event about it is sent, so no progress or sample follows its end.
+    let followed = Arc::new(Mutex::new(vec![Followed::default(); names.len()]));
     for (i, r) in runner::collect_results(study, opts)?
         .into_iter()
         .enumerate()
     {
         if let Some(r) = r {
-            ended.lock().map(|mut e| e[i] = true).ok();
+            followed.lock().map(|mut f| f[i].ended = true).ok();
             let _ = events.send(Event::ScenarioFinished {
                 index: i,
                 summary: r.summary,
@@ -338,52 +376,61 @@ pub fn run_study_on_slurm(
     }
     let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
     let poller = std::thread::spawn({
-        let (events, ended, stop, names, out) = (
+        let (events, followed, stop, names, out) = (
             events.clone(),
-            ended.clone(),
+            followed.clone(),
             stop.clone(),
             names.clone(),
             out.clone(),
         );
         move || {
-            let mut started = vec![false; names.len()];
             let mut last: Vec<Option<ProgressFile>> = vec![None; names.len()];
             while !stop.load(std::sync::atomic::Ordering::SeqCst) {
                 for (i, name) in names.iter().enumerate() {
-                    let Some(p) = read_progress(&out.join(name)).filter(|p| p.state == "running")
-                    else {
-                        continue;
-                    };
-                    let Ok(ended) = ended.lock() else { return };
-                    if ended[i] || last[i].as_ref() == Some(&p) {
+                    let dir = out.join(name);
+                    let Ok(mut all) = followed.lock() else { return };
+                    let f = &mut all[i];
+                    if f.ended {
                         continue;
                     }
-                    if !started[i] {
-                        started[i] = true;
-                        let _ = events.send(Event::ScenarioStarted {
+                    if let Some(p) = read_progress(&dir).filter(|p| p.state == "running")
+                        && last[i].as_ref() != Some(&p)
+                    {
+                        if !f.started {
+                            f.started = true;
+                            let _ = events.send(Event::ScenarioStarted {
+                                index: i,
+                                from_time: p.sim_time,
+                            });
+                        }
+                        let _ = events.send(Event::Progress {
                             index: i,
-                            from_time: p.sim_time,
+                            sim_time: p.sim_time,
+                            phase: p.phase.clone(),
+                            particles: p.particles,
+                            particle_steps_per_s: p.particle_steps_per_s,
+                            eta_s: p.eta_s,
+                            end_time: p.end_time,
                         });
+                        last[i] = Some(p);
                     }
-                    let _ = events.send(Event::Progress {
-                        index: i,
-                        sim_time: p.sim_time,
-                        phase: p.phase.clone(),
-                        particles: p.particles,
-                        particle_steps_per_s: p.particle_steps_per_s,
-                        eta_s: p.eta_s,
-                        end_time: p.end_time,
-                    });
-                    last[i] = Some(p);
+                    if f.started {
+                        f.send_samples(i, &dir, &events);
+                    }
                 }
                 std::thread::sleep(Duration::from_millis(500));
             }
         }
     });
     let mut report = |r: Report| {
+        // A scenario's last samples before its end, then its end.
         let tell = |i: usize, e: Event| {
-            if let Ok(mut ended) = ended.lock() {
-                ended[i] = true;
+            if let Ok(mut all) = followed.lock() {
+                let f = &mut all[i];
+                if !f.ended {
+                    f.send_samples(i, &out.join(&names[i]), &events);
+                }
+                f.ended = true;
                 let _ = events.send(e);
             }
         };
@@ -428,6 +475,10 @@ pub fn run_study_on_slurm(
                 next: None,
             } => {
                 if let Some(i) = names.iter().position(|n| n == name) {
+                    if controls.get(i) == Control::Cancel {
+                        tell(i, Event::ScenarioCancelled { index: i });
+                        return;
+                    }
                     tell(
                         i,
                         Event::ScenarioFailed {
@@ -443,7 +494,8 @@ pub fn run_study_on_slurm(
             Report::Progress(..) => {}
         }
     };
-    let result = submit_and_wait(study, study_text, opts, o, true, &mut report);
+    let cancel = |i: usize| controls.get(i) == Control::Cancel;
+    let result = submit_and_follow(study, study_text, opts, o, true, &mut report, &cancel);
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let _ = poller.join();
     let c = result?.expect("submit_and_wait returns the study when it waits");
@@ -453,6 +505,30 @@ pub fn run_study_on_slurm(
         outputs: c.outputs,
     });
     Ok(ok)
+}
+
+/// What [`run_study_on_slurm`] told a front end about one scenario.
+#[derive(Debug, Clone, Default)]
+struct Followed {
+    /// Its start was told.
+    started: bool,
+    /// Its end was told: nothing more is.
+    ended: bool,
+    /// How far its samples were read.
+    samples: LiveSamples,
+}
+
+impl Followed {
+    /// Sends scenario `index`'s samples written into `dir` since the last look, with a fresh
+    /// start first when a new attempt replaced the one read before.
+    fn send_samples(&mut self, index: usize, dir: &Path, events: &Sender<Event>) {
+        let seen = self.samples != LiveSamples::default();
+        if let Some(fresh) = self.samples.poll(dir) {
+            for e in LiveSamples::events(index, fresh, seen) {
+                let _ = events.send(e);
+            }
+        }
+    }
 }
 
 /// The names of the scenarios of `study` run with `opts`, in index order (each the name of

@@ -4,9 +4,11 @@
 //! most ~30 frames a second, and only after a change). The UI never waits on a simulation.
 //!
 //! With `--executor slurm` the runner thread submits the study as a Slurm job array and turns
-//! what it follows (the tasks' ends, the scenarios' progress files) into the same events
-//! ([`feedtwin_studies::slurm::run_study_on_slurm`]); pause and cancel do not reach Slurm
-//! tasks, and tasks left running when the UI quits keep running (the same command reattaches).
+//! what it follows (the tasks' ends, the scenarios' progress
+//! and samples files) into the same events ([`feedtwin_studies::slurm::run_study_on_slurm`]);
+//! cancelling a scenario ends its task (`scancel`, checkpoint kept), pausing one is refused
+//! with a line saying so, and tasks left running when the UI quits keep running (the same
+//! command reattaches).
 
 pub mod app;
 pub mod terminal;
@@ -64,6 +66,9 @@ pub fn run(opts: Options) -> Result<()> {
     let n = study.scenarios(1).len();
     let controls = Arc::new(Controls::new(n));
     let mut app = App::new(study.requirements);
+    if opts.slurm.is_some() {
+        app = app.on_slurm();
+    }
     if let Some(m) = &opts.measured {
         feedtwin_studies::measurements::load_dir(m)?;
         let h = feedtwin_studies::history::read(&feedtwin_studies::history::path(m));
@@ -138,9 +143,9 @@ fn spawn_runner(
         .name("study-runner".into())
         .spawn(move || {
             match &slurm {
-                Some((o, text)) => {
-                    feedtwin_studies::slurm::run_study_on_slurm(&study, text, &opts, o, ev_tx)
-                }
+                Some((o, text)) => feedtwin_studies::slurm::run_study_on_slurm(
+                    &study, text, &opts, o, ev_tx, &controls,
+                ),
                 None => run_study(&study, &opts, ev_tx, controls),
             }
             .map_err(|e| format!("{e:#}"))
@@ -206,8 +211,8 @@ fn spawn_input(tx: Sender<Msg>, stop: Arc<AtomicBool>) -> Result<thread::JoinHan
         })?)
 }
 
-/// Applies messages and redraws until an [`Action::Exit`]; with `on_slurm` (nothing here to
-/// pause or cancel) quitting leaves at once.
+/// Applies messages and redraws until an [`Action::Exit`]; with `on_slurm` quitting leaves at
+/// once (the tasks keep running, the same command reattaches).
 fn event_loop(
     term: &mut terminal::Term,
     app: &mut App,
@@ -238,7 +243,6 @@ fn event_loop(
         while let Some(msg) = next {
             dirty = true;
             match app.update(msg) {
-                Some(Action::Control { .. }) if on_slurm => {}
                 Some(Action::CancelAll) if on_slurm => return Ok(()),
                 Some(Action::Control { index, cmd }) => controls.set(index, cmd),
                 Some(Action::CancelAll) => controls.cancel_all(),

@@ -2,6 +2,10 @@
 //! the material, pausing, cancelling and quitting.
 
 use super::{Action, App, Column, State, View};
+
+/// Why `p` does nothing on a Slurm scenario, and what does instead.
+pub const SLURM_NO_PAUSE: &str = "a scenario on Slurm cannot be paused from the TUI; c cancels \
+     it (scancel of its task, checkpoint kept; the same command resumes it)";
 use feedtwin_studies::events::Command;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
@@ -57,6 +61,13 @@ impl App {
 
     fn toggle_pause(&mut self) -> Option<Action> {
         let s = self.scenarios.get_mut(self.selected)?;
+        if self.on_slurm && !s.state.is_final() {
+            // NOTE: a Slurm task holds its node while it runs; suspending it from here would
+            // keep the allocation idle, and nothing would resume it after the UI quits.
+            let line = format!("{}: {SLURM_NO_PAUSE}", s.info.name);
+            self.push_log(line);
+            return None;
+        }
         let cmd = match s.state {
             State::Running => {
                 s.state = State::Paused;

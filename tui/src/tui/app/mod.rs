@@ -10,6 +10,7 @@
 
 mod events;
 mod keys;
+pub use keys::SLURM_NO_PAUSE;
 pub mod measured;
 pub mod scenario;
 pub mod table;
@@ -134,6 +135,9 @@ pub struct App {
     pub size: (u16, u16),
     /// The measured set, when one was given.
     pub measured: Option<Measured>,
+    /// The scenarios run as Slurm array tasks: they cannot be paused, cancelling ends their
+    /// task.
+    pub on_slurm: bool,
 }
 
 impl App {
@@ -157,12 +161,19 @@ impl App {
             quitting: false,
             size: (0, 0),
             measured: None,
+            on_slurm: false,
         }
     }
 
     /// The same UI comparing the finished study with a measured set.
     pub fn with_measured(mut self, m: Measured) -> Self {
         self.measured = Some(m);
+        self
+    }
+
+    /// The same UI for scenarios running as Slurm array tasks.
+    pub fn on_slurm(mut self) -> Self {
+        self.on_slurm = true;
         self
     }
 

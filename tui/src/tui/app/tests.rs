@@ -291,6 +291,45 @@ fn pause_resume_cancel_send_controls() {
 }
 
 #[test]
+fn a_slurm_scenario_refuses_pause_and_cancels_its_task() {
+    let mut app = started(2).on_slurm();
+    app.update(Msg::Sim(Event::ScenarioStarted {
+        index: 0,
+        from_time: 0.0,
+    }));
+    for k in ['p', ' '] {
+        assert_eq!(app.update(key(KeyCode::Char(k))), None, "{k}: no command");
+        assert_eq!(app.scenarios[0].state, State::Running, "{k}: still running");
+        let last = app.log.back().unwrap();
+        assert!(
+            last.starts_with("s100_r1_good: ") && last.ends_with(SLURM_NO_PAUSE),
+            "{last}"
+        );
+    }
+    // a queued one is refused the same way, and is not marked paused when it starts
+    app.selected = 1;
+    assert_eq!(app.update(key(KeyCode::Char('p'))), None);
+    app.update(Msg::Sim(Event::ScenarioStarted {
+        index: 1,
+        from_time: 0.0,
+    }));
+    assert_eq!(app.scenarios[1].state, State::Running);
+    assert_eq!(
+        app.update(key(KeyCode::Char('c'))),
+        Some(Action::Control {
+            index: 1,
+            cmd: Command::Cancel
+        })
+    );
+    assert!(app.scenarios[1].cancel_requested);
+    // a finished one says nothing
+    app.update(Msg::Sim(Event::ScenarioCancelled { index: 1 }));
+    let lines = app.log.len();
+    assert_eq!(app.update(key(KeyCode::Char('p'))), None);
+    assert_eq!(app.log.len(), lines);
+}
+
+#[test]
 fn quit_cancels_then_exits_when_runner_returns() {
     let mut app = started(2);
     app.update(Msg::Sim(Event::ScenarioStarted {

@@ -91,13 +91,14 @@ fn status_line(app: &App, area: Rect, buf: &mut Buffer) {
 
 fn help_line(app: &App, area: Rect, buf: &mut Buffer) {
     let mut keys: Vec<(&str, &str)> = vec![("q", "quit"), ("1-5/Tab", "view")];
+    // NOTE: a Slurm task cannot be paused from here (the `p` key says so); `c` ends its task.
+    let (pause, cancel) = if app.on_slurm {
+        (("p", "no pause on Slurm"), ("c", "cancel (scancel)"))
+    } else {
+        (("p", "pause/resume"), ("c", "cancel"))
+    };
     match app.view {
-        View::Overview => keys.extend([
-            ("↑↓", "select"),
-            ("Enter", "detail"),
-            ("p", "pause/resume"),
-            ("c", "cancel"),
-        ]),
+        View::Overview => keys.extend([("↑↓", "select"), ("Enter", "detail"), pause, cancel]),
         View::Results => keys.extend([
             ("↑↓", "select"),
             ("←→", "sort by"),
@@ -105,12 +106,7 @@ fn help_line(app: &App, area: Rect, buf: &mut Buffer) {
             ("Enter", "detail"),
         ]),
         View::HeatMap => keys.extend([("←→/m", "material")]),
-        View::Detail => keys.extend([
-            ("↑↓", "scenario"),
-            ("p", "pause/resume"),
-            ("c", "cancel"),
-            ("Esc", "back"),
-        ]),
+        View::Detail => keys.extend([("↑↓", "scenario"), pause, cancel, ("Esc", "back")]),
         View::Measured => {}
     }
     let mut spans = Vec::new();
@@ -286,6 +282,26 @@ pub(crate) mod tests {
         app.update(key(KeyCode::Char('q')));
         let b = draw(&app, 80, 24);
         assert!(lines(&b)[22].contains("Cancelling running scenarios"));
+    }
+
+    #[test]
+    fn the_help_on_slurm_names_no_pause_and_a_task_cancel() {
+        let mut app = busy_app(3, 10).on_slurm();
+        for view in ['1', '4'] {
+            app.update(key(KeyCode::Char(view)));
+            let help = lines(&draw(&app, 110, 24))[23].clone();
+            assert!(
+                help.contains(" p  no pause on Slurm") && help.contains(" c  cancel (scancel)"),
+                "{view}: {help}"
+            );
+            assert!(!help.contains("pause/resume"), "{view}: {help}");
+        }
+        app.update(key(KeyCode::Char('p')));
+        let status = lines(&draw(&app, 110, 24))[22].clone();
+        assert!(
+            status.contains("cannot be paused from the TUI; c cancels"),
+            "{status}"
+        );
     }
 
     #[test]
