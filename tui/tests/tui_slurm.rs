@@ -99,7 +99,7 @@ fn tui_follows_a_study_running_on_slurm() {
         );
         assert!(
             !s.lines()
-                .any(|l| l.contains("_rep0") && l.contains("paused") && !l.contains("cannot")),
+                .any(|l| l.contains("_rep0") && l.contains("paused")),
             "nothing pauses a Slurm task:\n{s}"
         );
         // A scenario row with its state and the phase its task reported.
@@ -116,7 +116,7 @@ fn tui_follows_a_study_running_on_slurm() {
             // The selected (first) scenario runs: `p` is refused, with what can be done.
             tmux.keys(&["p"]);
         }
-        if refused.is_none() && s.contains("cannot be paused from the TUI") {
+        if refused.is_none() && s.contains("cannot pause a Slurm scenario from the TUI") {
             refused = Some(s.clone());
         }
         saw_submitted |= s.contains("submitted array job");
@@ -146,7 +146,7 @@ fn tui_follows_a_study_running_on_slurm() {
     assert!(rows >= 2, "two rows done at 100 %:\n{screen}");
     let refused = refused.expect("`p` on a running Slurm scenario said nothing");
     assert!(
-        refused.contains("c cancels"),
+        refused.contains("; c cancels it"),
         "the refusal names what can be done:\n{refused}"
     );
 

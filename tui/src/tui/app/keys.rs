@@ -2,12 +2,12 @@
 //! the material, pausing, cancelling and quitting.
 
 use super::{Action, App, Column, State, View};
-
-/// Why `p` does nothing on a Slurm scenario, and what does instead.
-pub const SLURM_NO_PAUSE: &str = "a scenario on Slurm cannot be paused from the TUI; c cancels \
-     it (scancel of its task, checkpoint kept; the same command resumes it)";
 use feedtwin_studies::events::Command;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+/// Why `p` does nothing on a Slurm scenario, and what does instead.
+pub const SLURM_NO_PAUSE: &str = "cannot pause a Slurm scenario from the TUI; c cancels it \
+     (scancel of its task; its checkpoint is kept and the same command resumes it)";
 
 impl App {
     pub(super) fn key(&mut self, k: KeyEvent) -> Option<Action> {
@@ -64,8 +64,7 @@ impl App {
         if self.on_slurm && !s.state.is_final() {
             // NOTE: a Slurm task holds its node while it runs; suspending it from here would
             // keep the allocation idle, and nothing would resume it after the UI quits.
-            let line = format!("{}: {SLURM_NO_PAUSE}", s.info.name);
-            self.push_log(line);
+            self.push_log(SLURM_NO_PAUSE.into());
             return None;
         }
         let cmd = match s.state {

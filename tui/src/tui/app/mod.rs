@@ -10,7 +10,6 @@
 
 mod events;
 mod keys;
-pub use keys::SLURM_NO_PAUSE;
 pub mod measured;
 pub mod scenario;
 pub mod table;

@@ -1,5 +1,6 @@
 //! State transitions of [`App::update`], and the fixtures the view tests share.
 
+use super::keys::SLURM_NO_PAUSE;
 use super::*;
 use feedtwin_studies::events::ScenarioInfo;
 use feedtwin_studies::results::ScenarioSummary;
@@ -300,11 +301,7 @@ fn a_slurm_scenario_refuses_pause_and_cancels_its_task() {
     for k in ['p', ' '] {
         assert_eq!(app.update(key(KeyCode::Char(k))), None, "{k}: no command");
         assert_eq!(app.scenarios[0].state, State::Running, "{k}: still running");
-        let last = app.log.back().unwrap();
-        assert!(
-            last.starts_with("s100_r1_good: ") && last.ends_with(SLURM_NO_PAUSE),
-            "{last}"
-        );
+        assert_eq!(app.log.back().map(String::as_str), Some(SLURM_NO_PAUSE));
     }
     // a queued one is refused the same way, and is not marked paused when it starts
     app.selected = 1;

@@ -299,7 +299,7 @@ pub(crate) mod tests {
         app.update(key(KeyCode::Char('p')));
         let status = lines(&draw(&app, 110, 24))[22].clone();
         assert!(
-            status.contains("cannot be paused from the TUI; c cancels"),
+            status.contains("cannot pause a Slurm scenario from the TUI; c cancels it"),
             "{status}"
         );
     }
