@@ -2,8 +2,9 @@
 //! binary on a two-scenario study submitted as a job array; the screen must show a scenario
 //! running (its state and phase, read from the task's progress file) before both are done and
 //! the study is written, refuse `p` on it with a line saying so and never show it paused, and
-//! draw each scenario's mass-flow sparkline from the samples its task wrote (its mean, and as
-//! its last flow that of its time series; the samples file equal to the time series' columns);
+//! draw each scenario's mass-flow sparkline from the samples its task writes, while it runs
+//! (a mean so far) and once done (its last flow that of its time series; the samples file
+//! equal to the time series' columns);
 //! quitting restores the shell, the submission's files are those of `studies run --executor
 //! slurm` (one array job, both scenarios), and `studies run` of the same study finds both done.
 //! A second study of one scenario is cancelled with `c` while it runs: its task must end
@@ -91,6 +92,7 @@ fn tui_follows_a_study_running_on_slurm() {
     let mut saw_running = None;
     let mut saw_submitted = false;
     let mut refused = None;
+    let mut saw_flowing = None;
     let screen = loop {
         let s = tmux.capture();
         assert!(
@@ -115,6 +117,13 @@ fn tui_follows_a_study_running_on_slurm() {
             saw_running = Some(s.clone());
             // The selected (first) scenario runs: `p` is refused, with what can be done.
             tmux.keys(&["p"]);
+        }
+        // A running scenario's sparkline title with the mean of the samples so far.
+        if saw_flowing.is_none()
+            && s.lines()
+                .any(|l| l.contains("_rep0 running mean ") && !l.contains("running mean –"))
+        {
+            saw_flowing = Some(s.clone());
         }
         if refused.is_none() && s.contains("cannot pause a Slurm scenario from the TUI") {
             refused = Some(s.clone());
@@ -144,6 +153,11 @@ fn tui_follows_a_study_running_on_slurm() {
         .filter(|l| l.contains("_rep0") && l.contains("done") && l.contains("100%"))
         .count();
     assert!(rows >= 2, "two rows done at 100 %:\n{screen}");
+    println!("flowing:\n{}", saw_flowing.as_deref().unwrap_or("-"));
+    assert!(
+        saw_flowing.is_some(),
+        "no running scenario's sparkline ever showed its samples"
+    );
     let refused = refused.expect("`p` on a running Slurm scenario said nothing");
     assert!(
         refused.contains("; c cancels it"),
