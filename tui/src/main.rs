@@ -204,8 +204,10 @@ enum Command {
     /// study is compared with the measurements and view 5 shows the error of every iteration.
     ///
     /// With `--executor slurm` the scenarios run as a Slurm job array, as with `studies run`,
-    /// and the UI follows their progress files; p and c do not reach Slurm tasks, and tasks
-    /// left running when the UI quits keep running (the same command reattaches).
+    /// and the UI follows their progress and samples files; c cancels a scenario by ending
+    /// its task (scancel; its checkpoint is kept, it is not resubmitted), p is refused (a
+    /// Slurm scenario cannot be paused from the UI), and tasks left running when the UI quits
+    /// keep running (the same command reattaches).
     ///
     /// Example: `studies tui examples/quick.toml --jobs 2 --out results/quick`
     Tui(RunArgs),
