@@ -171,7 +171,45 @@ pub fn synthesize(
         return Err(crate::Error::NotFinished(engine));
     }
     let mut files = Vec::new();
-    for (i, s) in study.scenarios(1).iter().enumerate() {
+    for (name, cond, t, m) in records(&study, &engine, art, seed)? {
+        measurements::write(out, &name, &cond, &t, &m, None)?;
+        files.push(out.join(format!("{name}.csv")));
+    }
+    let truth = Hidden {
+        effect: hidden.map_or("none".into(), |h| h.0.name()),
+        strength: hidden.map_or(0.0, |h| h.1),
+        seed,
+        engine_seed: Some(engine_seed),
+        artefacts: *art,
+        study: study_file.into(),
+    };
+    let path = out.join("hidden.json");
+    let write = |e: &dyn std::fmt::Display| crate::Error::Io {
+        path: path.clone(),
+        message: e.to_string(),
+    };
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| write(&e))?;
+    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| write(&e))?;
+    Ok(files)
+}
+
+/// One record of [`records`]: the scenario's name, its conditions, time (s) and catch mass (kg).
+pub type Record = (String, Conditions, Vec<f64>, Vec<f64>);
+
+/// The catch-scale record of every scenario of `study` (one per scenario of its first seed),
+/// finished in `engine`: the model's delivered mass resampled at `art.sample_s` with the
+/// artefacts of `art` drawn from `seed` (none when its noise and drift are 0), under the
+/// conditions a measurement of it states.
+pub fn records(
+    study: &Study,
+    engine: &Path,
+    art: &Artefacts,
+    seed: u64,
+) -> crate::Result<Vec<Record>> {
+    let mut out = Vec::new();
+    let mut first = study.clone();
+    first.seeds.truncate(1);
+    for (i, s) in first.scenarios(1).iter().enumerate() {
         let dir = engine.join(&s.name);
         let ts = crate::results::read_model_series(&dir)?;
         let fill = read_fill(&dir)?;
@@ -209,26 +247,9 @@ pub fn synthesize(
                 .map(|&(_, b)| b.round() as u32),
             notes: "synthesized by `studies synthesize` (see hidden.json)".into(),
         };
-        let name = s.name.clone();
-        measurements::write(out, &name, &cond, &t, &m, None)?;
-        files.push(out.join(format!("{name}.csv")));
+        out.push((s.name.clone(), cond, t, m));
     }
-    let truth = Hidden {
-        effect: hidden.map_or("none".into(), |h| h.0.name()),
-        strength: hidden.map_or(0.0, |h| h.1),
-        seed,
-        engine_seed: Some(engine_seed),
-        artefacts: *art,
-        study: study_file.into(),
-    };
-    let path = out.join("hidden.json");
-    let write = |e: &dyn std::fmt::Display| crate::Error::Io {
-        path: path.clone(),
-        message: e.to_string(),
-    };
-    let text = serde_json::to_string_pretty(&truth).map_err(|e| write(&e))?;
-    feedtwin_core::io::atomic::write_atomic(&path, text.as_bytes()).map_err(|e| write(&e))?;
-    Ok(files)
+    Ok(out)
 }
 
 fn read_fill(dir: &Path) -> crate::Result<Vec<f64>> {

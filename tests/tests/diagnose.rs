@@ -69,6 +69,7 @@ impl Case {
             progress: true,
             refine: REFINE,
             replicates: 1,
+            propose: true,
         }
     }
 
@@ -152,6 +153,8 @@ fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
         diagnose::table(&d)
     );
     assert_eq!(d.flagged.as_deref(), Some(effect.name().as_str()));
+    // Named, not tied: no proposal, so none of its runs.
+    assert!(d.proposal.is_none());
     let (before, after) = case.apply_and_compare(&measured, &d, &effect);
     let fall = 1.0 - after / before;
     eprintln!(
@@ -191,10 +194,13 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// A hidden cohesion well below the probe step (γ = 0.05 J/m² against the step's 0.2), on a
 /// measured set made with an engine seed of its own (the default, not the model's): the
 /// linear fit along the chord overestimates a saturating effect, and the refinement on real
-/// runs must bring the fitted strength's 95 % interval over the hidden one and name cohesion.
-/// It shares the CI case's baseline and sensitivity runs.
+/// runs must bring the fitted strength's 95 % interval over the hidden one. At this one
+/// operating point wall friction's runs explain the record nearly as well, so the diagnosis
+/// must either name cohesion, or call the two unidentifiable and propose a measurement at a
+/// point where a record would set them apart (Δχ² ≥ 2), with the study of that point and of
+/// the next diagnosis written. It shares the CI case's baseline and sensitivity runs.
 #[test]
-#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores; FAILS 2026-12-21 (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
+#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores, and six for the proposal; FAILS 2026-12-21 before the proposal (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
 fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
     let case = &SHALLOW;
     let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
@@ -206,20 +212,19 @@ fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
         synthesize::default_engine_seed(&base),
     );
     let d = case.diagnose(&measured, &case.opts());
-    assert_eq!(
-        d.flagged.as_deref(),
-        Some("cohesion"),
-        "{}",
-        diagnose::table(&d)
-    );
-    let r = &d.ranking[0];
+    let r = d
+        .ranking
+        .iter()
+        .find(|r| r.effect == "cohesion")
+        .expect("cohesion is ranked");
     eprintln!(
-        "cohesion: hidden {hidden}, fitted {:.4} ± {:.4} (95 % ±{:.4}) over {} runs, explained {:.1} %",
+        "cohesion: hidden {hidden}, fitted {:.4} ± {:.4} (95 % ±{:.4}) over {} runs, explained {:.1} %; verdict {}",
         r.strength,
         r.uncertainty,
         Z95 * r.uncertainty,
         r.refinements.len(),
-        100.0 * r.explained
+        100.0 * r.explained,
+        d.verdict
     );
     assert!(
         (r.strength - hidden).abs() <= Z95 * r.uncertainty,
@@ -227,6 +232,37 @@ fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
         r.strength,
         Z95 * r.uncertainty
     );
+    match d.verdict.as_str() {
+        "explained" => assert_eq!(
+            d.flagged.as_deref(),
+            Some("cohesion"),
+            "{}",
+            diagnose::table(&d)
+        ),
+        "unidentifiable" => {
+            assert_eq!(d.flagged, None);
+            let mut tied = d.alternatives.clone();
+            tied.push(d.ranking[0].effect.clone());
+            assert!(
+                tied.iter().any(|t| t == "cohesion") && tied.iter().any(|t| t == "wall_friction"),
+                "{}",
+                diagnose::table(&d)
+            );
+            let p = d.proposal.as_ref().expect("a proposal");
+            let best = &p.points[0];
+            assert!(
+                p.separates && best.separation >= diagnose::AMBIGUOUS_CHI2,
+                "{}",
+                diagnose::table(&d)
+            );
+            // The next diagnosis' study: the design's point and the proposed one.
+            let next = feedtwin_studies::study::load_study(Path::new(&p.study_file)).unwrap();
+            assert_eq!(next.points.len(), 2);
+            assert_eq!(next.points[1], best.point);
+            assert!(p.commands.iter().any(|c| c.contains(&p.study_file)));
+        }
+        v => panic!("verdict {v}: {}", diagnose::table(&d)),
+    }
 }
 
 /// Replicates of every run in the ignored control: enough to measure the model's scatter.
@@ -285,18 +321,21 @@ fn a_control_of_another_engine_seed_flags_nothing() {
 /// Rolling resistance over flooded screws: it loosens the packing in the flights, so the
 /// feed factor falls (μr 0.5 against 0 at 243 rpm: 96.3 against 107.6 kg/h in one run each).
 /// At this one fill level raising the wall friction leaves nearly the same misfit, so the
-/// diagnosis may name either, but it must not hide that: rolling is named or listed among the
-/// alternatives the data cannot tell apart.
+/// diagnosis may name rolling or call the two unidentifiable, but it must not name wall
+/// friction: rolling is named, or the verdict is `unidentifiable` with rolling among the
+/// tied candidates.
 #[test]
-#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling is named with wall friction as its alternative)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs and ties are unidentifiable (2026-12-21), which adds up to three runs per candidate and the proposal's runs; eight engine runs of 9200 particles, 10 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; runs at the fitted μr 0.374 and wall μs 0.278 remove Δχ² 20.5 and 20.2, so rolling was named with wall friction as its alternative)"]
 fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
     let case = &FLOODED;
     let (measured, _) = case.hide(&Effect::Rolling, 12);
     let d = case.diagnose(&measured, &case.opts());
     assert!(d.misfit, "{}", d.message);
     let rolling = Effect::Rolling.name();
+    let tied = d.verdict == "unidentifiable"
+        && (d.ranking[0].effect == rolling || d.alternatives.contains(&rolling));
     assert!(
-        d.flagged.as_deref() == Some(rolling.as_str()) || d.alternatives.contains(&rolling),
+        d.flagged.as_deref() == Some(rolling.as_str()) || tied,
         "{}",
         diagnose::table(&d)
     );

@@ -3,9 +3,10 @@
 
 use anyhow::{Context, Result, bail};
 use feedtwin_studies::compare::{self, CompareOptions};
-use feedtwin_studies::diagnose::{self, DiagnoseOptions};
+use feedtwin_studies::diagnose::{self, DiagnoseOptions, Diagnosis};
 use feedtwin_studies::effects::Effect;
 use feedtwin_studies::{history, measurements, synthesize};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// `studies compare`: writes comparison.json and overlays into `out` (default
@@ -70,17 +71,24 @@ pub struct DiagnoseArgs {
     /// one more engine run per run (studies/MEASUREMENTS.md).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=100))]
     pub replicates: u16,
+    /// When candidates explain the misfit alike (verdict `unidentifiable`), do not run them at
+    /// the three candidate operating points that the proposal of a separating measurement
+    /// rests on (one run per tied candidate and point).
+    #[arg(long)]
+    pub no_propose: bool,
 }
 
 /// `studies diagnose`.
 pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
-    let (measured, study, jobs, json) = (&a.measured, &a.study, a.jobs, a.json);
-    let (work, apply, plugins) = (a.work.clone(), &a.apply, &a.plugins);
-    let plugin_effects = plugin_effects(plugins)?;
+    let (measured, study, jobs) = (&a.measured, &a.study, a.jobs);
+    let plugin_effects = plugin_effects(&a.plugins)?;
     let m = measurements::load_dir(measured)?;
     let (text, file) = crate::study_file::read(study)?;
     let base = feedtwin_studies::study::parse_study(&text, &file)?;
-    let work = work.unwrap_or_else(|| PathBuf::from("results").join("diagnose").join(&base.name));
+    let work = a
+        .work
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join("diagnose").join(&base.name));
     let opts = DiagnoseOptions {
         work_dir: work.clone(),
         jobs,
@@ -89,6 +97,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         progress: true,
         refine: a.refine,
         replicates: usize::from(a.replicates),
+        propose: !a.no_propose,
     };
     eprintln!(
         "diagnose: baseline and sensitivity runs in {}, {} replicate{} each (finished runs are reused)",
@@ -97,28 +106,41 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         if a.replicates == 1 { "" } else { "s" }
     );
     let (d, cmp0) = diagnose::diagnose(&m, &text, &file, &opts)?;
-    let h = history::record(
+    history::record(
         &history::path(measured),
         &work.join("baseline").display().to_string(),
         cmp0.overall_error,
     )?;
-    let _ = h;
     feedtwin_core::io::atomic::write_atomic(
         &work.join("diagnosis.json"),
         serde_json::to_string_pretty(&d)?.as_bytes(),
     )?;
-    // What was found is printed before anything is applied, so that `--json` always gives the
-    // diagnosis, also when there is nothing to apply.
-    if json {
-        println!("{}", serde_json::to_string_pretty(&d)?);
+    report(&d, &text, &base, a, &plugin_effects, &mut std::io::stdout())
+}
+
+/// Prints the diagnosis (as JSON with `--json`), then writes the study amended with the
+/// flagged effect for `--apply`. What was found is printed before anything is applied, so
+/// that `--json` always gives the diagnosis, also when there is nothing to apply (then the
+/// error says so and no file is written).
+fn report(
+    d: &Diagnosis,
+    text: &str,
+    base: &feedtwin_studies::study::Study,
+    a: &DiagnoseArgs,
+    plugin_effects: &[Effect],
+    out: &mut dyn Write,
+) -> Result<()> {
+    if a.json {
+        writeln!(out, "{}", serde_json::to_string_pretty(d)?)?;
     } else {
-        println!("where the baseline fails:");
+        writeln!(out, "where the baseline fails:")?;
         for w in &d.where_it_fails {
-            println!("  - {w}");
+            writeln!(out, "  - {w}")?;
         }
-        print!("{}", diagnose::table(&d));
+        write!(out, "{}", diagnose::table(d))?;
     }
-    if let Some(out) = apply {
+    out.flush()?;
+    if let Some(path) = &a.apply {
         let Some(name) = &d.flagged else {
             bail!(
                 "--apply: nothing to apply (verdict `{}`: {}); no study file written",
@@ -126,18 +148,18 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
                 d.message
             );
         };
-        let e = effect_named(name, &plugin_effects)?;
+        let e = effect_named(name, plugin_effects)?;
         let strength = d.ranking[0].strength;
         let mut amended = format!(
             "# Amended by `studies diagnose --apply`: {name} = {strength:.5} {} (explains {:.0} % of the residual against {}).\n",
             e.unit(),
             100.0 * d.ranking[0].explained,
-            measured.display()
+            a.measured.display()
         );
-        amended.push_str(&e.amend(&text, &base, strength)?);
-        feedtwin_studies::study::parse_study(&amended, &out.display().to_string())?;
-        feedtwin_core::io::atomic::write_atomic(out, amended.as_bytes())?;
-        eprintln!("wrote {}", out.display());
+        amended.push_str(&e.amend(text, base, strength)?);
+        feedtwin_studies::study::parse_study(&amended, &path.display().to_string())?;
+        feedtwin_core::io::atomic::write_atomic(path, amended.as_bytes())?;
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -241,4 +263,77 @@ fn effect_named(name: &str, plugins: &[Effect]) -> Result<Effect> {
                 known.join(", ")
             )
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        a: DiagnoseArgs,
+    }
+
+    /// A diagnosis that names nothing (`unidentifiable`, two candidates tied).
+    fn tied() -> Diagnosis {
+        Diagnosis {
+            verdict: "unidentifiable".into(),
+            flagged: None,
+            alternatives: vec!["cohesion".into()],
+            ranking: vec![],
+            baseline_error: 0.5,
+            baseline_rms_error: 0.6,
+            baseline_rms_z: 3.0,
+            misfit: true,
+            message: "these data cannot tell `wall_friction` from `cohesion`".into(),
+            where_it_fails: vec![],
+            proposal: None,
+        }
+    }
+
+    /// `--json --apply` on a diagnosis with nothing to apply: the JSON is written in full
+    /// first, with its verdict, then the command fails saying so, and no study file is
+    /// written.
+    #[test]
+    fn json_is_written_also_when_apply_has_nothing_to_apply() {
+        let dir = std::env::temp_dir().join(format!("feedtwin-report-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out_file = dir.join("amended.toml");
+        let _ = std::fs::remove_file(&out_file);
+        let text = feedtwin_studies::study::DEFAULT_STUDY;
+        let base = feedtwin_studies::study::default_study();
+        let cli = Cli::parse_from([
+            "diagnose",
+            "--measured",
+            "m",
+            "--study",
+            "s.toml",
+            "--json",
+            "--apply",
+            out_file.to_str().unwrap(),
+        ]);
+        let mut out = Vec::new();
+        let err = report(&tied(), text, &base, &cli.a, &[], &mut out).unwrap_err();
+        assert!(err.to_string().contains("nothing to apply"), "{err}");
+        assert!(
+            err.to_string().contains("verdict `unidentifiable`"),
+            "{err}"
+        );
+        let back: Diagnosis = serde_json::from_slice(&out).unwrap();
+        assert_eq!(back.verdict, "unidentifiable");
+        assert_eq!(back, tied());
+        assert!(!out_file.exists());
+        // Without --json the table says the same.
+        let cli = Cli::parse_from(["diagnose", "--measured", "m", "--study", "s.toml"]);
+        let mut out = Vec::new();
+        report(&tied(), text, &base, &cli.a, &[], &mut out).unwrap();
+        let s = String::from_utf8(out).unwrap();
+        assert!(
+            s.contains("verdict: unidentifiable - these data cannot tell"),
+            "{s}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

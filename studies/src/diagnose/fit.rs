@@ -34,6 +34,11 @@ pub struct Ranked {
     /// χ² the fit removes (χ²₀ − χ²), the likelihood-ratio statistic of this candidate.
     #[serde(default)]
     pub chi2_drop: f64,
+    /// Standard deviation of the χ² of its best refinement run between realisations of the
+    /// model (from the run's model scatter, [`super::refine::chi2_sd`]); 0 before a
+    /// refinement run.
+    #[serde(default)]
+    pub chi2_sd: f64,
     /// Named as the missing effect.
     pub flagged: bool,
     /// Why it is or is not named.
@@ -250,6 +255,7 @@ pub fn attribute(
             extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
             predicted_error,
             chi2_drop: chi0 - c,
+            chi2_sd: 0.0,
             flagged: false,
             note: String::new(),
             refinements: Vec::new(),

@@ -45,6 +45,22 @@
 //! stated standard error includes the measured noise, the model's scatter and the
 //! linearisation ([`refine`]); the 95 % interval is ±[`refine::Z95`] of it.
 //!
+//! When the data cannot tell, no effect is named: when another verified candidate's best run
+//! removes χ² within [`margin`] of the best one's (Δχ² [`AMBIGUOUS_CHI2`], or [`TIE_Z`]
+//! standard deviations of the two runs' χ² scatter between realisations of the model when
+//! that is larger), the verdict is `unidentifiable`, and with [`DiagnoseOptions::propose`]
+//! the tied candidates are run at their fitted strengths at three other operating points (the
+//! design's first point with its fill doubled, its screw speed halved, its ratio halved), and
+//! the point and observable where their predictions differ most relative to the noise of a
+//! record there are proposed, with the study files and command lines that make the
+//! measurement and diagnose again ([`propose`]). A tie costs those runs (one per candidate
+//! and point); a named effect costs none of them. Where nothing is significant (`no-misfit`,
+//! as hidden rolling resistance over starved screws leaves it) nothing is proposed: with no
+//! fitted strengths there is no pair of predictions to separate, and a proposal would have to
+//! run every candidate at a guessed strength and the baseline at every point (twelve runs
+//! for three candidates, more than the diagnosis itself) on every control, whose data match
+//! the model as they should.
+//!
 //! With `--replicates R` every run is R runs of different seeds ([`with_replicates`]), all
 //! through the study runner at once. The comparisons then take the model's value as the
 //! replicates' mean with its measured scatter ([`crate::compare`]), and the standard error of
@@ -53,6 +69,7 @@
 //! ([`fit::propagated_sigma`]) in place of √(1 / Σ w s²), still Birge-ratio scaled.
 
 mod fit;
+pub mod propose;
 pub mod refine;
 mod runs;
 #[cfg(test)]
@@ -61,9 +78,10 @@ mod verdict;
 
 use crate::effects::Effect;
 pub use fit::{Ranked, Refinement, RunErrors, attribute, propagated_sigma};
+pub use propose::{Proposal, proposal_table};
 pub use refine::{Step, refine, round_sig};
 pub use runs::{run_many, run_quiet};
-pub use verdict::{ambiguous, choose_verified, verdict};
+pub use verdict::{ambiguous, choose_verified, margin, unidentifiable, verdict};
 
 use crate::compare::{self, CompareOptions, Comparison};
 use crate::effects::fmt_value;
@@ -80,8 +98,12 @@ pub const TARGETED_CHI2: f64 = 9.0;
 /// Verified candidates whose runs remove within this much χ² of the best one's are reported
 /// as alternatives the data cannot tell apart (same number of parameters, so Δχ² is ΔAIC;
 /// Burnham & Anderson 2002, *Model Selection and Multimodel Inference*, §2.6: below 2 both
-/// models have substantial support).
+/// models have substantial support), or within [`TIE_Z`] standard deviations of the scatter of
+/// their runs' χ² when that is larger ([`margin`]).
 pub const AMBIGUOUS_CHI2: f64 = 2.0;
+/// Standard deviations of the difference of two runs' χ² (between realisations of the model)
+/// within which their candidates count as tied: the 2σ of every other significance here.
+pub const TIE_Z: f64 = 2.0;
 /// Smallest share of the residual χ² an effect must remove to be named.
 pub const EXPLAINED_MIN: f64 = 0.6;
 /// Smallest |Δθ| / σ_θ for a named effect.
@@ -109,6 +131,9 @@ pub struct DiagnoseOptions {
     /// the seeds of [`with_replicates`]; 0 counts as 1. With two or more the comparisons
     /// measure the model's scatter and the fitted strengths' standard errors include it.
     pub replicates: usize,
+    /// When the verdict is `unidentifiable`, run the tied candidates at a few other operating
+    /// points and propose the measurement that would separate them ([`propose`]).
+    pub propose: bool,
 }
 
 /// `study` with `r` replicate seeds: its first seed s and s + 1, ..., s + r − 1 (one run, the
@@ -123,13 +148,16 @@ pub fn with_replicates(mut study: Study, r: usize) -> Study {
 /// The diagnosis (`diagnosis.json`, `--json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Diagnosis {
-    /// `explained` (an effect explains the misfit), `unexplained` (none does) or `no-misfit`
-    /// (the baseline matches the measurement within its uncertainty; nothing to explain).
+    /// `explained` (an effect explains the misfit), `unexplained` (none does), `unidentifiable`
+    /// (two or more candidates' runs explain it alike, [`margin`]: none is named, and
+    /// `proposal` says which measurement would tell them apart) or `no-misfit` (the baseline
+    /// matches the measurement within its uncertainty; nothing to explain).
     pub verdict: String,
     /// The named effect, if any.
     pub flagged: Option<String>,
-    /// Other candidates whose verification runs explain the misfit as well as the named one's
-    /// (within [`AMBIGUOUS_CHI2`]): these data cannot tell them apart.
+    /// Other candidates whose verification runs explain the misfit as well as the best one's,
+    /// `ranking[0]` (within [`margin`]): these data cannot tell them apart, and the verdict is
+    /// `unidentifiable`.
     #[serde(default)]
     pub alternatives: Vec<String>,
     /// Candidates, best first.
@@ -147,6 +175,10 @@ pub struct Diagnosis {
     pub message: String,
     /// Where the baseline fails, from the comparison.
     pub where_it_fails: Vec<String>,
+    /// With `unidentifiable`: the operating points where the tied candidates were run, ranked
+    /// by how far a record there would set them apart, and the commands that make it.
+    #[serde(default)]
+    pub proposal: Option<Proposal>,
 }
 
 /// Work directory name of a sensitivity run.
@@ -188,6 +220,7 @@ pub fn diagnose(
     let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
     let (mut verdict, mut flagged, mut message) = verdict(&mut ranking, misfit, z2);
     let mut alternatives = Vec::new();
+    let mut proposal = None;
     if misfit && opts.refine > 0 && ranking.iter().any(passes_gates) {
         let effect_of = |r: &Ranked| {
             cmps.iter()
@@ -266,21 +299,33 @@ pub fn diagnose(
         }
         alternatives = ambiguous(&ranking);
         if !alternatives.is_empty() {
-            // What more data would separate them depends on what was measured.
-            let advice = if measured.len() < 2 {
-                "one operating point cannot tell them apart, a second (another fill level or screw speed) would"
-            } else {
-                "these records cannot tell them apart; a condition where they act differently, or longer records or replicates of the noisiest, would"
-            };
-            message = format!(
-                "{message}; {} explain{} it as well (Δχ² within {AMBIGUOUS_CHI2}): {advice}",
-                alternatives
+            (verdict, flagged, message) = unidentifiable(&mut ranking, &alternatives);
+            if opts.propose {
+                let tied: Vec<(Effect, f64)> = ranking
                     .iter()
-                    .map(|a| format!("`{a}`"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-                if alternatives.len() == 1 { "s" } else { "" }
-            );
+                    .filter(|r| r.effect == ranking[0].effect || alternatives.contains(&r.effect))
+                    .map(|r| (effect_of(r).0.clone(), round_sig(r.strength)))
+                    .collect();
+                let setting = propose::Setting {
+                    measured,
+                    text: study_text,
+                    base: &base,
+                    opts,
+                };
+                let p = propose::propose(&setting, &tied)?;
+                message.push_str(&match p.points.first() {
+                    Some(b) if p.separates => format!(
+                        "; a record at {} would set them apart by Δχ² {:.1} (most in {}, z {:.1}): see the proposal",
+                        b.change, b.separation, b.observable, b.z
+                    ),
+                    Some(b) => format!(
+                        "; none of the proposed points would set them apart (best: {}, Δχ² {:.2} < {AMBIGUOUS_CHI2}): longer records or replicates would",
+                        b.change, b.separation
+                    ),
+                    None => "; no proposed point could be run".into(),
+                });
+                proposal = Some(p);
+            }
         }
     }
     Ok((
@@ -295,6 +340,7 @@ pub fn diagnose(
             misfit,
             message,
             where_it_fails: cmp0.where_it_fails.clone(),
+            proposal,
         },
         cmp0,
     ))
@@ -328,5 +374,8 @@ pub fn table(d: &Diagnosis) -> String {
         ));
     }
     s.push_str(&format!("verdict: {} - {}\n", d.verdict, d.message));
+    if let Some(p) = &d.proposal {
+        s.push_str(&proposal_table(p));
+    }
     s
 }

@@ -41,6 +41,10 @@
 //!   (what the curvature between the runs could move the root), and the step from the
 //!   estimate to the run whose strength is kept.
 //!
+//! The χ² of the best run scatters between realisations of the model: its standard deviation
+//! ([`chi2_sd`], from the run's model scatter: its replicates', or the floor) widens the margin
+//! within which two candidates' best runs count as tied ([`super::verdict::margin`]).
+//!
 //! A candidate is refined until the next step is within the scatter's part of this standard
 //! error of its last run (converged: the run's strength stands, and a run of the amended model is that run), or its
 //! run limit is reached, or its predicted best cannot come within [`super::AMBIGUOUS_CHI2`]
@@ -234,6 +238,7 @@ pub fn refine(
     r.strength = strength;
     r.uncertainty = sigma;
     r.chi2_drop = chi0 - best.chi2;
+    r.chi2_sd = best.se.as_ref().map_or(0.0, |se| chi2_sd(&best.e, &w, se));
     r.explained = if chi0 > 0.0 {
         (1.0 - best.chi2 / chi0).max(0.0)
     } else {
@@ -271,6 +276,20 @@ pub fn refine(
         next: (!stop).then_some(next),
         predicted_drop: (chi0 - c_pred).max(r.chi2_drop),
     }
+}
+
+/// The standard deviation of a run's χ² = Σ w e² between realisations of the model, when its
+/// errors `e` scatter by the model's standard errors `se` (relative, per observable) about
+/// their mean: var(Σ w (ē + δ)²) = Σ w² (4 ē² σ² + 2 σ⁴) for independent normal δ of sd σ
+/// (the variance of a non-central quadratic form; Mathai & Provost 1992, *Quadratic Forms in
+/// Random Variables*, ch. 3), with the run's errors standing for their mean.
+pub fn chi2_sd(e: &[f64], w: &[f64], se: &[f64]) -> f64 {
+    e.iter()
+        .zip(w)
+        .zip(se)
+        .map(|((e, w), s)| w * w * (4.0 * e * e * s * s + 2.0 * s.powi(4)))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// The root estimate of [`refine`]: the strength, the linearisation's uncertainty, and

@@ -278,6 +278,7 @@ fn verification_runs_decide_between_collinear_candidates() {
         extrapolated: false,
         predicted_error: 0.0,
         chi2_drop: drop.unwrap_or(20.0),
+        chi2_sd: 0.0,
         flagged: effect == "cohesion",
         note: String::new(),
         refinements: drop
@@ -427,4 +428,225 @@ fn replicates_extend_the_study_s_first_seed() {
     assert_eq!(with_replicates(st.clone(), 1).seeds, [7]);
     assert_eq!(with_replicates(st.clone(), 0).seeds, [7]);
     assert_eq!(with_replicates(st, 3).seeds, [7, 8, 9]);
+}
+
+/// The error vectors of the two comparisons of a pair of candidates at one point, from their
+/// predicted changes (relative, per observable `o0`, `o1`, ...) and the noise of a record
+/// there: b's run against a's record gives the error Δb − Δa, and the reverse Δa − Δb.
+fn pair(da: &[f64], db: &[f64], noise: &[f64]) -> Vec<(String, f64)> {
+    let v = |x: &[f64], y: &[f64]| -> Vec<(String, f64, f64)> {
+        x.iter()
+            .zip(y)
+            .zip(noise)
+            .enumerate()
+            .map(|(k, ((x, y), u))| (format!("o{k}"), y - x, *u))
+            .collect()
+    };
+    propose::pair_separation(&v(da, db), &v(db, da))
+}
+
+fn separation_at(change: &str, pairs: &[Vec<(String, f64)>]) -> propose::PointSeparation {
+    let (separation, z) = propose::point_score(pairs);
+    let (observable, zmax) = propose::chi2_of(&z).1.unwrap();
+    propose::PointSeparation {
+        point: crate::study::Point {
+            screw_rpm: 243.0,
+            ratio: 10.0,
+            material: "m".into(),
+            fill_pct: None,
+        },
+        change: change.into(),
+        particles: 1000,
+        separation,
+        observable,
+        z: zmax,
+        observables: z,
+        study_file: String::new(),
+    }
+}
+
+/// Two candidates that both lower the flow: at the fill point their predicted changes differ
+/// in the feed factor (o1) by 0.10 against a noise of 0.02 (z 5), elsewhere they are nearly
+/// the same. The fill point ranks first, with Δχ² = 25 + 0.25 + 0 and o1 as its observable.
+#[test]
+fn the_point_where_the_candidates_differ_most_against_the_noise_ranks_first() {
+    let noise = [0.02, 0.02, 0.05];
+    let fill = pair(&[-0.30, -0.20, 0.0], &[-0.31, -0.30, 0.0], &noise);
+    let speed = pair(&[-0.30, -0.25, 0.1], &[-0.32, -0.26, 0.05], &noise);
+    let ratio = pair(&[-0.2, -0.2, 0.0], &[-0.2, -0.2, 0.0], &noise);
+    let mut pts = vec![
+        separation_at("speed", &[speed]),
+        separation_at("ratio", &[ratio]),
+        separation_at("fill", &[fill]),
+    ];
+    propose::rank(&mut pts);
+    let order: Vec<&str> = pts.iter().map(|p| p.change.as_str()).collect();
+    assert_eq!(order, ["fill", "speed", "ratio"]);
+    assert!((pts[0].separation - 25.25).abs() < 1e-9, "{:?}", pts[0]);
+    assert_eq!(pts[0].observable, "o1");
+    assert!((pts[0].z - 5.0).abs() < 1e-9);
+    // Speed: z 1, 0.5, 1: Δχ² 2.25; ratio: nothing.
+    assert!((pts[1].separation - 2.25).abs() < 1e-9, "{:?}", pts[1]);
+    assert_eq!(pts[2].separation, 0.0);
+}
+
+/// The smaller z of the two directions counts (a record from either candidate must show it);
+/// an observable one direction lacks or cannot weigh is left out.
+#[test]
+fn a_pair_s_separation_holds_whichever_candidate_is_true() {
+    let ab = vec![
+        ("o0".to_string(), 0.10, 0.02),
+        ("o1".to_string(), -0.06, 0.02),
+        ("o2".to_string(), 0.5, 0.0),
+    ];
+    let ba = vec![
+        ("o0".to_string(), -0.09, 0.03),
+        ("o2".to_string(), -0.5, 0.1),
+    ];
+    let z = propose::pair_separation(&ab, &ba);
+    assert_eq!(z.len(), 1, "{z:?}");
+    assert_eq!(z[0].0, "o0");
+    assert!((z[0].1 - 3.0).abs() < 1e-9, "min(5, 3): {z:?}");
+}
+
+/// With three tied candidates a point counts only as far as it separates the pair it sets
+/// apart least: here a and c differ (z 4) but a and b do not (z 0.5), so the point adds
+/// Δχ² 0.25, and that pair's observable is reported.
+#[test]
+fn with_three_tied_candidates_the_pair_set_apart_least_decides() {
+    let noise = [0.02, 0.02];
+    let (a, b, c) = ([-0.3, -0.2], [-0.3, -0.21], [-0.38, -0.2]);
+    let pairs = [
+        pair(&a, &b, &noise),
+        pair(&a, &c, &noise),
+        pair(&b, &c, &noise),
+    ];
+    let p = separation_at("fill", &pairs);
+    assert!((p.separation - 0.25).abs() < 1e-9, "{p:?}");
+    assert_eq!(p.observable, "o1");
+    assert!((pairs[1].iter().map(|x| x.1 * x.1).sum::<f64>() - 16.0).abs() < 1e-9);
+}
+
+/// The candidate points of a one-point study: its fill doubled, speed halved and ratio
+/// halved, each written as a study of that point alone that parses with the other tables
+/// unchanged; a point the design already has is left out.
+#[test]
+fn candidate_points_change_one_factor_of_the_design_s_first_point() {
+    let text = "[study]\nname = \"t\"\nseeds = [1]\n\n[design]\nkind = \"points\"\npoints = [{ screw_rpm = 243, ratio = 10, material = \"m\" }]\n\n[materials.m]\nrolling_friction = 0.0\n\n[fidelity]\npreset = \"quick\"\nfill_pct = 0.6\n";
+    let base = parse_study(text, "t.toml").unwrap();
+    let pts = propose::candidate_points(&base);
+    let got: Vec<(f64, f64, Option<f64>)> = pts
+        .iter()
+        .map(|(p, _)| (p.screw_rpm, p.ratio, p.fill_pct))
+        .collect();
+    assert_eq!(
+        got,
+        [
+            (243.0, 10.0, Some(1.2)),
+            (122.0, 10.0, None),
+            (243.0, 5.0, None)
+        ]
+    );
+    assert_eq!(pts[0].1, "fill level 0.6 -> 1.2 %");
+    let at = propose::with_points(text, std::slice::from_ref(&pts[0].0));
+    let st = parse_study(&at, "p.toml").unwrap();
+    assert_eq!(st.points, [pts[0].0.clone()]);
+    assert_eq!(st.materials, base.materials);
+    assert_eq!(st.scenarios(1)[0].fidelity.fill_pct, 1.2);
+    assert!(
+        at.contains("[materials.m]\nrolling_friction = 0.0\n"),
+        "{at}"
+    );
+    // The design plus the fill point: a two-point study; its candidate points skip the ones
+    // it already holds.
+    let both = propose::with_points(text, &[base.points[0].clone(), pts[0].0.clone()]);
+    let st2 = parse_study(&both, "b.toml").unwrap();
+    assert_eq!(st2.points.len(), 2);
+    let half = propose::with_points(text, &[base.points[0].clone(), pts[1].0.clone()]);
+    let st3 = parse_study(&half, "h.toml").unwrap();
+    let again: Vec<f64> = propose::candidate_points(&st3)
+        .iter()
+        .map(|(p, _)| p.screw_rpm)
+        .collect();
+    assert_eq!(again, [243.0, 243.0], "the halved speed is in the design");
+}
+
+/// The χ² of a run scatters with its model scatter: for errors e of weight w and model sd σ,
+/// var = Σ w² (4 e² σ² + 2 σ⁴); and the tie margin is the larger of Δχ² 2 and twice the sd
+/// of the difference of two runs' χ².
+#[test]
+fn the_tie_margin_widens_with_the_runs_chi2_scatter() {
+    // One observable: e = 0.1, u = 0.05 (w = 400), σ = 0.03: var = 400² (4·0.01·9e-4 + 2·8.1e-7).
+    let sd = refine::chi2_sd(&[0.1], &[400.0], &[0.03]);
+    let want = (160_000.0f64 * (4.0 * 0.01 * 9e-4 + 2.0 * 8.1e-7)).sqrt();
+    assert!((sd - want).abs() < 1e-9, "{sd} against {want}");
+    let r = |chi2_sd: f64| Ranked {
+        effect: "x".into(),
+        explained: 0.9,
+        strength: 0.1,
+        uncertainty: 0.01,
+        unit: "-".into(),
+        baseline_strength: 0.0,
+        probe_strength: 0.2,
+        extrapolated: false,
+        predicted_error: 0.0,
+        chi2_drop: 50.0,
+        chi2_sd,
+        flagged: false,
+        note: String::new(),
+        refinements: vec![],
+        nonlinear: false,
+    };
+    assert_eq!(margin(&r(0.0), &r(0.0)), AMBIGUOUS_CHI2);
+    assert!((margin(&r(3.0), &r(4.0)) - 10.0).abs() < 1e-12);
+}
+
+/// Two verified candidates whose best runs differ by less than the margin: the verdict is
+/// `unidentifiable`, nothing is flagged, and the message names both.
+#[test]
+fn candidates_tied_within_the_margin_are_unidentifiable() {
+    let ranked = |effect: &str, drop: f64, sd: f64| Ranked {
+        effect: effect.into(),
+        explained: 0.9,
+        strength: 0.3,
+        uncertainty: 0.05,
+        unit: "-".into(),
+        baseline_strength: 0.0,
+        probe_strength: 0.3,
+        extrapolated: false,
+        predicted_error: 0.0,
+        chi2_drop: drop,
+        chi2_sd: sd,
+        flagged: false,
+        note: String::new(),
+        refinements: vec![Refinement {
+            strength: 0.3,
+            overall_error: 0.1,
+            rms_z: 1.0,
+            chi2_drop: drop,
+            next_strength: 0.3,
+        }],
+        nonlinear: false,
+    };
+    // 90.7 against 84.1: apart by Δχ² 2 alone, tied when the runs' χ² scatter by 3 and 2.
+    let mut r = vec![
+        ranked("cohesion", 84.1, 0.0),
+        ranked("wall_friction", 90.7, 0.0),
+    ];
+    choose_verified(&mut r, 20.0);
+    assert!(ambiguous(&r).is_empty());
+    let mut r = vec![
+        ranked("cohesion", 84.1, 2.0),
+        ranked("wall_friction", 90.7, 3.0),
+    ];
+    choose_verified(&mut r, 20.0);
+    let tied = ambiguous(&r);
+    assert_eq!(tied, ["cohesion"]);
+    let (v, f, m) = unidentifiable(&mut r, &tied);
+    assert_eq!((v.as_str(), f), ("unidentifiable", None));
+    assert!(r.iter().all(|r| !r.flagged));
+    assert!(
+        m.contains("cannot tell `wall_friction`") && m.contains("from `cohesion`"),
+        "{m}"
+    );
 }

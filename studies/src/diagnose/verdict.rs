@@ -3,7 +3,7 @@
 
 use super::fit::Ranked;
 use super::refine::Z95;
-use super::{AMBIGUOUS_CHI2, EXPLAINED_MIN, STRENGTH_Z, TARGETED_CHI2};
+use super::{AMBIGUOUS_CHI2, EXPLAINED_MIN, STRENGTH_Z, TARGETED_CHI2, TIE_Z};
 
 /// The linear fit's gates for naming a candidate: it explains enough of the residual, at a
 /// strength far enough from the baseline's.
@@ -40,14 +40,23 @@ pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<Strin
     }
 }
 
-/// The verified candidates whose runs remove within [`AMBIGUOUS_CHI2`] of the named one's χ².
+/// The Δχ² within which the best runs of `a` and `b` count as tied: [`AMBIGUOUS_CHI2`], or
+/// [`TIE_Z`] standard deviations of the difference of their χ² between realisations of the
+/// model ([`super::refine::chi2_sd`]), whichever is larger. One run's χ² scatters by several
+/// units when its observables' model scatter is a fair part of their uncertainty, so a
+/// difference of a few units between two candidates' single runs can be the model's chaos.
+pub fn margin(a: &Ranked, b: &Ranked) -> f64 {
+    AMBIGUOUS_CHI2.max(TIE_Z * a.chi2_sd.hypot(b.chi2_sd))
+}
+
+/// The verified candidates whose runs remove within [`margin`] of the named one's χ².
 pub fn ambiguous(ranking: &[Ranked]) -> Vec<String> {
     let Some(b) = ranking.first().filter(|b| b.flagged) else {
         return Vec::new();
     };
     ranking[1..]
         .iter()
-        .filter(|r| !r.refinements.is_empty() && b.chi2_drop - r.chi2_drop < AMBIGUOUS_CHI2)
+        .filter(|r| !r.refinements.is_empty() && b.chi2_drop - r.chi2_drop < margin(b, r))
         .map(|r| r.effect.clone())
         .collect()
 }
@@ -127,4 +136,33 @@ pub fn verdict(ranking: &mut [Ranked], misfit: bool, z2: f64) -> (String, Option
             ),
         ),
     }
+}
+
+/// The verdict when the best verified candidate's run does no better than those of `tied`
+/// (within [`margin`]): no effect is named, since these data cannot say which it is.
+pub fn unidentifiable(ranking: &mut [Ranked], tied: &[String]) -> (String, Option<String>, String) {
+    for r in ranking.iter_mut() {
+        r.flagged = false;
+    }
+    let say = |r: &Ranked| {
+        format!(
+            "`{}` (best run Δχ² {:.1}, fitted {:.4} ± {:.4} {})",
+            r.effect, r.chi2_drop, r.strength, r.uncertainty, r.unit
+        )
+    };
+    let b = &ranking[0];
+    let others: Vec<&Ranked> = ranking
+        .iter()
+        .filter(|r| tied.contains(&r.effect))
+        .collect();
+    let m = others.iter().map(|r| margin(b, r)).fold(0.0, f64::max);
+    (
+        "unidentifiable".into(),
+        None,
+        format!(
+            "these data cannot tell {} from {}: their best runs remove χ² within {m:.1} of each other (the larger of Δχ² {AMBIGUOUS_CHI2} and {TIE_Z} standard deviations of the runs' χ² scatter), so no effect is named",
+            say(b),
+            others.iter().map(|r| say(r)).collect::<Vec<_>>().join(", ")
+        ),
+    )
 }
