@@ -345,7 +345,7 @@ fn hidden_rolling_over_flooded_screws_alone_is_named_or_left_ambiguous() {
 /// leaves no trace, over the flooded one it lowers the feed; wall friction would lower both,
 /// so the two records together should name rolling.
 #[test]
-#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
+#[ignore = "not re-run since every plausible candidate is refined on its own runs and ties within the runs' χ² scatter are unidentifiable (2026-12-21; Δχ² 23.2 against 21.1 below may now be one), which adds up to three runs per candidate; seven engine runs of 1800 + 9200 particles, 29 minutes on 2 cores (passed with engine v2, mesh screws: μr 0.497 hidden; rolling is named, 98 % explained, Δχ² 23.2, fitted 0.291 ± 0.060, with wall μs 0.234 as the alternative, Δχ² 21.1; the error falls 0.0679 -> 0.0122, 82 %; unweighted rms 0.0550 -> 0.0199, 64 %: the amended model is within its uncertainties everywhere, rms z 0.21, and what the unweighted figure keeps is the scatter of the starved record's feed factor over thirds of it)"]
 fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
     let case = &TWO_FILLS;
     full_loop(case, Effect::Rolling, 12, &case.opts());
