@@ -99,6 +99,32 @@ pub(super) fn model_ses(names: &[(String, f64, f64)], cmp: &Comparison) -> Optio
         .collect()
 }
 
+/// How far one realisation of the run compared in `cmp` scatters, per observable of `names`
+/// (relative, as the errors): the standard error of its replicates' mean where it has
+/// replicates; for one run, the model side of the comparison's uncertainty, its own record's
+/// intermittency and the floor `floor` (the uncertainty u of an error is
+/// √(u_m² + u_model² + floor²) and its measured part √(u_m² + floor²), so the model's share is
+/// √(u² − measured² + floor²), [`crate::compare::errors`]). An observable the run lacks gets
+/// the floor.
+pub(super) fn run_scatter(names: &[(String, f64, f64)], cmp: &Comparison, floor: f64) -> Vec<f64> {
+    names
+        .iter()
+        .map(|(n, ..)| {
+            cmp.conditions
+                .iter()
+                .flat_map(|c| c.errors.iter().map(move |e| (c, e)))
+                .find(|(c, e)| format!("{}/{}", c.name, e.observable) == *n)
+                .map_or(floor, |(_, e)| {
+                    e.model_se.unwrap_or_else(|| {
+                        (e.uncertainty.powi(2) - e.measured_uncertainty.powi(2) + floor * floor)
+                            .max(0.0)
+                            .sqrt()
+                    })
+                })
+        })
+        .collect()
+}
+
 /// The model's standard errors of the runs a fitted strength rests on (relative, per
 /// observable of the baseline's error vector): the run whose residual is fitted, the baseline
 /// and the probe the signature is the chord of. In [`attribute`] the fitted run is the

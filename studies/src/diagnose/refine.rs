@@ -42,15 +42,17 @@
 //!   estimate to the run whose strength is kept.
 //!
 //! The χ² of the best run scatters between realisations of the model: its standard deviation
-//! ([`chi2_sd`], from the run's model scatter: its replicates', or the floor) widens the margin
-//! within which two candidates' best runs count as tied ([`super::verdict::margin`]).
+//! ([`chi2_sd`], from the run's model scatter per observable, [`super::fit::run_scatter`]: the
+//! standard error of its replicates' mean, or for one run its own record's intermittency with
+//! the floor, as the comparison weighs it) widens the margin within which two candidates'
+//! best runs count as tied ([`super::verdict::margin`]).
 //!
 //! A candidate is refined until the next step is within the scatter's part of this standard
 //! error of its last run (converged: the run's strength stands, and a run of the amended model is that run), or its
 //! run limit is reached, or its predicted best cannot come within [`super::AMBIGUOUS_CHI2`]
 //! of another candidate's achieved Δχ² (it cannot win, and a run of it would decide nothing).
 
-use super::fit::{Ranked, Refinement, chi2, model_ses, residual, signature};
+use super::fit::{Ranked, Refinement, chi2, model_ses, residual, run_scatter, signature};
 use crate::compare::Comparison;
 
 /// The first run at the linear estimate removes less than this share of the predicted Δχ²:
@@ -238,7 +240,13 @@ pub fn refine(
     r.strength = strength;
     r.uncertainty = sigma;
     r.chi2_drop = chi0 - best.chi2;
-    r.chi2_sd = best.se.as_ref().map_or(0.0, |se| chi2_sd(&best.e, &w, se));
+    // The best run's own comparison says how far one realisation of it scatters.
+    let best_run = runs
+        .iter()
+        .zip(&pts[2..])
+        .find(|(_, p)| std::ptr::eq(*p, best))
+        .map(|(c, _)| &c.1);
+    r.chi2_sd = best_run.map_or(0.0, |c| chi2_sd(&best.e, &w, &run_scatter(&v0, c, floor)));
     r.explained = if chi0 > 0.0 {
         (1.0 - best.chi2 / chi0).max(0.0)
     } else {

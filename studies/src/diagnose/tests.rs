@@ -650,3 +650,20 @@ fn candidates_tied_within_the_margin_are_unidentifiable() {
         "{m}"
     );
 }
+
+/// One run's scatter per observable: its replicates' standard error where known, else the
+/// model side of its comparison's uncertainty, √(u² − u_measured² + floor²).
+#[test]
+fn a_single_run_scatters_by_the_model_side_of_its_uncertainty() {
+    let mut c = cmp(&[0.1, 0.2]);
+    c.conditions[0].errors[0].uncertainty = 0.05;
+    c.conditions[0].errors[0].measured_uncertainty = 0.04;
+    c.conditions[0].errors[1].model_se = Some(0.02);
+    let names = c.error_vector();
+    let mut with_missing = names.clone();
+    with_missing.push(("a/absent".into(), 0.0, 1.0));
+    let s = fit::run_scatter(&with_missing, &c, 0.03);
+    assert!((s[0] - 0.0018f64.sqrt()).abs() < 1e-12, "{s:?}");
+    assert_eq!(s[1], 0.02);
+    assert_eq!(s[2], 0.03);
+}
