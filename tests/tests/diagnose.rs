@@ -226,6 +226,17 @@ fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
         100.0 * r.explained,
         d.verdict
     );
+    if d.ranking.len() > 1 {
+        let (a, b) = (&d.ranking[0], &d.ranking[1]);
+        eprintln!(
+            "{} and {}: best runs Δχ² {:.2} and {:.2}, tie margin {:.2}",
+            a.effect,
+            b.effect,
+            a.chi2_drop,
+            b.chi2_drop,
+            diagnose::margin(a, b)
+        );
+    }
     assert!(
         (r.strength - hidden).abs() <= Z95 * r.uncertainty,
         "hidden {hidden} outside {} ± {}",

@@ -34,11 +34,10 @@ pub struct Ranked {
     /// χ² the fit removes (χ²₀ − χ²), the likelihood-ratio statistic of this candidate.
     #[serde(default)]
     pub chi2_drop: f64,
-    /// Standard deviation of the χ² of its best refinement run between realisations of the
-    /// model (from the run's model scatter, [`super::refine::chi2_sd`]); 0 before a
-    /// refinement run.
+    /// Its best refinement run on the baseline's observables, for the tie margin
+    /// ([`super::verdict::margin`]); `None` before a refinement run.
     #[serde(default)]
-    pub chi2_sd: f64,
+    pub best_run: Option<BestRun>,
     /// Named as the missing effect.
     pub flagged: bool,
     /// Why it is or is not named.
@@ -51,6 +50,21 @@ pub struct Ranked {
     /// ([`super::refine::NONLINEAR_SHARE`]).
     #[serde(default)]
     pub nonlinear: bool,
+}
+
+/// A candidate's best run, per observable of the baseline's error vector, in units of the
+/// observables' uncertainties u: what the χ² of two candidates' runs, and its scatter, are made
+/// of ([`super::verdict::margin`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestRun {
+    /// Its errors over u (its χ² is Σ z²).
+    pub z: Vec<f64>,
+    /// The share of u² that is the run's own scatter between realisations, σ² / u²
+    /// ([`run_scatter`]).
+    pub model_share: Vec<f64>,
+    /// The share of u² that is the measured record's noise and intermittency,
+    /// (u_measured² − floor²) / u².
+    pub measured_share: Vec<f64>,
 }
 
 /// One refinement run of a candidate ([`super::refine::refine`]).
@@ -281,7 +295,7 @@ pub fn attribute(
             extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
             predicted_error,
             chi2_drop: chi0 - c,
-            chi2_sd: 0.0,
+            best_run: None,
             flagged: false,
             note: String::new(),
             refinements: Vec::new(),

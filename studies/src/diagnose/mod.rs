@@ -47,8 +47,8 @@
 //!
 //! When the data cannot tell, no effect is named: when another verified candidate's best run
 //! removes χ² within [`margin`] of the best one's (Δχ² [`AMBIGUOUS_CHI2`], or [`TIE_Z`]
-//! standard deviations of the two runs' χ² scatter between realisations of the model when
-//! that is larger), the verdict is `unidentifiable`, and with [`DiagnoseOptions::propose`]
+//! standard deviations of the difference of the two runs' χ², from the record's noise and the
+//! runs' scatter between realisations of the model, when that is larger), the verdict is `unidentifiable`, and with [`DiagnoseOptions::propose`]
 //! the tied candidates are run at their fitted strengths at three other operating points (the
 //! design's first point with its fill doubled, its screw speed halved, its ratio halved), and
 //! the point and observable where their predictions differ most relative to the noise of a
@@ -98,8 +98,8 @@ pub const TARGETED_CHI2: f64 = 9.0;
 /// Verified candidates whose runs remove within this much χ² of the best one's are reported
 /// as alternatives the data cannot tell apart (same number of parameters, so Δχ² is ΔAIC;
 /// Burnham & Anderson 2002, *Model Selection and Multimodel Inference*, §2.6: below 2 both
-/// models have substantial support), or within [`TIE_Z`] standard deviations of the scatter of
-/// their runs' χ² when that is larger ([`margin`]).
+/// models have substantial support), or within [`TIE_Z`] standard deviations of the
+/// difference of their runs' χ² when that is larger ([`margin`]).
 pub const AMBIGUOUS_CHI2: f64 = 2.0;
 /// Standard deviations of the difference of two runs' χ² (between realisations of the model)
 /// within which their candidates count as tied: the 2σ of every other significance here.

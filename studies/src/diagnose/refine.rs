@@ -41,18 +41,19 @@
 //!   (what the curvature between the runs could move the root), and the step from the
 //!   estimate to the run whose strength is kept.
 //!
-//! The χ² of the best run scatters between realisations of the model: its standard deviation
-//! ([`chi2_sd`], from the run's model scatter per observable, [`super::fit::run_scatter`]: the
-//! standard error of its replicates' mean, or for one run its own record's intermittency with
-//! the floor, as the comparison weighs it) widens the margin within which two candidates'
-//! best runs count as tied ([`super::verdict::margin`]).
+//! The best run is kept per observable ([`BestRun`]): the difference of two candidates' best
+//! runs' χ² scatters with the measured record's noise and with each run's own scatter between
+//! realisations ([`super::fit::run_scatter`]: the standard error of its replicates' mean, or
+//! for one run its own record's intermittency with the floor, as the comparison weighs it);
+//! its standard deviation ([`chi2_difference_sd`]) sets the margin within which they count
+//! as tied ([`super::verdict::margin`]).
 //!
 //! A candidate is refined until the next step is within the scatter's part of this standard
 //! error of its last run (converged: the run's strength stands, and a run of the amended model is that run), or its
 //! run limit is reached, or its predicted best cannot come within [`super::AMBIGUOUS_CHI2`]
 //! of another candidate's achieved Δχ² (it cannot win, and a run of it would decide nothing).
 
-use super::fit::{Ranked, Refinement, chi2, model_ses, residual, run_scatter, signature};
+use super::fit::{BestRun, Ranked, Refinement, chi2, model_ses, residual, run_scatter, signature};
 use crate::compare::Comparison;
 
 /// The first run at the linear estimate removes less than this share of the predicted Δχ²:
@@ -246,7 +247,15 @@ pub fn refine(
         .zip(&pts[2..])
         .find(|(_, p)| std::ptr::eq(*p, best))
         .map(|(c, _)| &c.1);
-    r.chi2_sd = best_run.map_or(0.0, |c| chi2_sd(&best.e, &w, &run_scatter(&v0, c, floor)));
+    r.best_run = best_run.map(|c| {
+        let sigma = run_scatter(&v0, c, floor);
+        let measured = measured_var(base, &v0, floor);
+        BestRun {
+            z: best.e.iter().zip(&w).map(|(e, w)| e * w.sqrt()).collect(),
+            model_share: sigma.iter().zip(&w).map(|(s, w)| w * s * s).collect(),
+            measured_share: measured.iter().zip(&w).map(|(m, w)| w * m).collect(),
+        }
+    });
     r.explained = if chi0 > 0.0 {
         (1.0 - best.chi2 / chi0).max(0.0)
     } else {
@@ -286,18 +295,53 @@ pub fn refine(
     }
 }
 
-/// The standard deviation of a run's χ² = Σ w e² between realisations of the model, when its
-/// errors `e` scatter by the model's standard errors `se` (relative, per observable) about
-/// their mean: var(Σ w (ē + δ)²) = Σ w² (4 ē² σ² + 2 σ⁴) for independent normal δ of sd σ
-/// (the variance of a non-central quadratic form; Mathai & Provost 1992, *Quadratic Forms in
-/// Random Variables*, ch. 3), with the run's errors standing for their mean.
-pub fn chi2_sd(e: &[f64], w: &[f64], se: &[f64]) -> f64 {
-    e.iter()
-        .zip(w)
-        .zip(se)
-        .map(|((e, w), s)| w * w * (4.0 * e * e * s * s + 2.0 * s.powi(4)))
-        .sum::<f64>()
-        .sqrt()
+/// The measured record's variance of each error of `names` (relative): its part of the
+/// comparison's measured uncertainty, less the model-scatter floor counted in it.
+fn measured_var(base: &Comparison, names: &[(String, f64, f64)], floor: f64) -> Vec<f64> {
+    names
+        .iter()
+        .map(|(n, ..)| {
+            base.conditions
+                .iter()
+                .flat_map(|c| c.errors.iter().map(move |e| (c, e)))
+                .find(|(c, e)| format!("{}/{}", c.name, e.observable) == *n)
+                .map_or(0.0, |(_, e)| {
+                    (e.measured_uncertainty.powi(2) - floor * floor).max(0.0)
+                })
+        })
+        .collect()
+}
+
+/// The standard deviation of the difference of the χ² of two candidates' best runs, from the
+/// measured record's noise and each run's own scatter between realisations. With the runs'
+/// errors r = μ − m in units of u (z), the measured value m scattering by a share M of u²
+/// and each run's μ by a share C: the measurement enters the difference Σ (z_a² − z_b²)
+/// through z_a − z_b, with variance Σ 4 (z_a − z_b)² M, and each run's own scatter with
+/// Σ (4 z² C + 2 C²) (the variance of a non-central quadratic form in normal deviates; Mathai
+/// & Provost 1992, *Quadratic Forms in Random Variables*, ch. 3). This is the variance of the
+/// likelihood-ratio statistic of two non-nested models, whose size decides whether the data
+/// prefer one (Vuong 1989, *Econometrica* 57, 307-333), here with the noise known rather
+/// than estimated from the observations. A candidate without a best run adds nothing.
+pub fn chi2_difference_sd(a: Option<&BestRun>, b: Option<&BestRun>) -> f64 {
+    let own = |r: Option<&BestRun>| {
+        r.map_or(0.0, |r| {
+            r.z.iter()
+                .zip(&r.model_share)
+                .map(|(z, c)| 4.0 * z * z * c + 2.0 * c * c)
+                .sum::<f64>()
+        })
+    };
+    let shared = match (a, b) {
+        (Some(a), Some(b)) => {
+            a.z.iter()
+                .zip(&b.z)
+                .zip(&a.measured_share)
+                .map(|((za, zb), m)| 4.0 * (za - zb).powi(2) * m)
+                .sum::<f64>()
+        }
+        _ => 0.0,
+    };
+    (shared + own(a) + own(b)).sqrt()
 }
 
 /// The root estimate of [`refine`]: the strength, the linearisation's uncertainty, and

@@ -278,7 +278,7 @@ fn verification_runs_decide_between_collinear_candidates() {
         extrapolated: false,
         predicted_error: 0.0,
         chi2_drop: drop.unwrap_or(20.0),
-        chi2_sd: 0.0,
+        best_run: None,
         flagged: effect == "cohesion",
         note: String::new(),
         refinements: drop
@@ -571,16 +571,28 @@ fn candidate_points_change_one_factor_of_the_design_s_first_point() {
     assert_eq!(again, [243.0, 243.0], "the halved speed is in the design");
 }
 
-/// The χ² of a run scatters with its model scatter: for errors e of weight w and model sd σ,
-/// var = Σ w² (4 e² σ² + 2 σ⁴); and the tie margin is the larger of Δχ² 2 and twice the sd
-/// of the difference of two runs' χ².
+/// The difference of two runs' χ² scatters with the measurement through the difference of
+/// their errors, var 4 Σ (z_a − z_b)² M, and with each run's own scatter, var Σ (4 z² C +
+/// 2 C²); the tie margin is the larger of Δχ² 2 and twice its sd.
 #[test]
-fn the_tie_margin_widens_with_the_runs_chi2_scatter() {
-    // One observable: e = 0.1, u = 0.05 (w = 400), σ = 0.03: var = 400² (4·0.01·9e-4 + 2·8.1e-7).
-    let sd = refine::chi2_sd(&[0.1], &[400.0], &[0.03]);
-    let want = (160_000.0f64 * (4.0 * 0.01 * 9e-4 + 2.0 * 8.1e-7)).sqrt();
-    assert!((sd - want).abs() < 1e-9, "{sd} against {want}");
-    let r = |chi2_sd: f64| Ranked {
+fn the_tie_margin_widens_with_the_record_s_noise_and_the_runs_scatter() {
+    let run = |z: Vec<f64>, c: f64, m: f64| fit::BestRun {
+        model_share: vec![c; z.len()],
+        measured_share: vec![m; z.len()],
+        z,
+    };
+    // The same errors: the measurement cancels; each run adds 4·1·0.5 + 2·0.25 = 2.5 per
+    // observable, so var = 2 × 2 × 2.5 = 10.
+    let a = run(vec![1.0, -1.0], 0.5, 0.5);
+    let sd = refine::chi2_difference_sd(Some(&a), Some(&a));
+    assert!((sd - 10f64.sqrt()).abs() < 1e-12, "{sd}");
+    // Errors apart by 2 and 1 with no run scatter: var = 4 (4 + 1) · 0.5 = 10.
+    let (b, c) = (run(vec![2.0, 0.0], 0.0, 0.5), run(vec![0.0, 1.0], 0.0, 0.5));
+    let sd = refine::chi2_difference_sd(Some(&b), Some(&c));
+    assert!((sd - 10f64.sqrt()).abs() < 1e-12, "{sd}");
+    // Without a best run only the other's own scatter counts.
+    assert_eq!(refine::chi2_difference_sd(Some(&b), None), 0.0);
+    let r = |best_run: Option<fit::BestRun>| Ranked {
         effect: "x".into(),
         explained: 0.9,
         strength: 0.1,
@@ -591,21 +603,28 @@ fn the_tie_margin_widens_with_the_runs_chi2_scatter() {
         extrapolated: false,
         predicted_error: 0.0,
         chi2_drop: 50.0,
-        chi2_sd,
+        best_run,
         flagged: false,
         note: String::new(),
         refinements: vec![],
         nonlinear: false,
     };
-    assert_eq!(margin(&r(0.0), &r(0.0)), AMBIGUOUS_CHI2);
-    assert!((margin(&r(3.0), &r(4.0)) - 10.0).abs() < 1e-12);
+    assert_eq!(margin(&r(None), &r(None)), AMBIGUOUS_CHI2);
+    let m = margin(&r(Some(a.clone())), &r(Some(a)));
+    assert!((m - 2.0 * 10f64.sqrt()).abs() < 1e-12, "{m}");
+    // A small scatter leaves the Δχ² 2 floor.
+    let tiny = run(vec![0.1, 0.0], 0.01, 0.01);
+    assert_eq!(
+        margin(&r(Some(tiny.clone())), &r(Some(tiny))),
+        AMBIGUOUS_CHI2
+    );
 }
 
 /// Two verified candidates whose best runs differ by less than the margin: the verdict is
 /// `unidentifiable`, nothing is flagged, and the message names both.
 #[test]
 fn candidates_tied_within_the_margin_are_unidentifiable() {
-    let ranked = |effect: &str, drop: f64, sd: f64| Ranked {
+    let ranked = |effect: &str, drop: f64, z: Vec<f64>| Ranked {
         effect: effect.into(),
         explained: 0.9,
         strength: 0.3,
@@ -616,7 +635,11 @@ fn candidates_tied_within_the_margin_are_unidentifiable() {
         extrapolated: false,
         predicted_error: 0.0,
         chi2_drop: drop,
-        chi2_sd: sd,
+        best_run: Some(fit::BestRun {
+            model_share: vec![0.3; z.len()],
+            measured_share: vec![0.7; z.len()],
+            z,
+        }),
         flagged: false,
         note: String::new(),
         refinements: vec![Refinement {
@@ -628,16 +651,20 @@ fn candidates_tied_within_the_margin_are_unidentifiable() {
         }],
         nonlinear: false,
     };
-    // 90.7 against 84.1: apart by Δχ² 2 alone, tied when the runs' χ² scatter by 3 and 2.
+    // 90.7 against 84.1, best runs with nearly the same small errors: the margin is about 2
+    // (2.09: the runs' own scatter), and they are apart.
+    let small = || vec![0.05, -0.05, 0.0];
     let mut r = vec![
-        ranked("cohesion", 84.1, 0.0),
-        ranked("wall_friction", 90.7, 0.0),
+        ranked("cohesion", 84.1, small()),
+        ranked("wall_friction", 90.7, small()),
     ];
     choose_verified(&mut r, 20.0);
     assert!(ambiguous(&r).is_empty());
+    // The same difference where the runs' errors differ by 2 and 1.5 standard errors: the
+    // record's noise alone moves the difference by sd √(4 · 6.25 · 0.7) = 4.2, so they tie.
     let mut r = vec![
-        ranked("cohesion", 84.1, 2.0),
-        ranked("wall_friction", 90.7, 3.0),
+        ranked("cohesion", 84.1, vec![2.0, 0.5, 0.0]),
+        ranked("wall_friction", 90.7, vec![0.0, -1.0, 0.0]),
     ];
     choose_verified(&mut r, 20.0);
     let tied = ambiguous(&r);

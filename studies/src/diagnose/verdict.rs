@@ -41,12 +41,13 @@ pub fn choose_verified(ranking: &mut [Ranked], z2: f64) -> (String, Option<Strin
 }
 
 /// The Δχ² within which the best runs of `a` and `b` count as tied: [`AMBIGUOUS_CHI2`], or
-/// [`TIE_Z`] standard deviations of the difference of their χ² between realisations of the
-/// model ([`super::refine::chi2_sd`]), whichever is larger. One run's χ² scatters by several
-/// units when its observables' model scatter is a fair part of their uncertainty, so a
-/// difference of a few units between two candidates' single runs can be the model's chaos.
+/// [`TIE_Z`] standard deviations of the difference of their χ² (from the measured record's
+/// noise and each run's own scatter, [`super::refine::chi2_difference_sd`]), whichever is
+/// larger. Where two candidates predict nearly the same record, a difference of a few units
+/// between their runs' χ² is what the noise of one record and the chaos of one run each make.
 pub fn margin(a: &Ranked, b: &Ranked) -> f64 {
-    AMBIGUOUS_CHI2.max(TIE_Z * a.chi2_sd.hypot(b.chi2_sd))
+    AMBIGUOUS_CHI2
+        .max(TIE_Z * super::refine::chi2_difference_sd(a.best_run.as_ref(), b.best_run.as_ref()))
 }
 
 /// The verified candidates whose runs remove within [`margin`] of the named one's χ².
@@ -160,7 +161,7 @@ pub fn unidentifiable(ranking: &mut [Ranked], tied: &[String]) -> (String, Optio
         "unidentifiable".into(),
         None,
         format!(
-            "these data cannot tell {} from {}: their best runs remove χ² within {m:.1} of each other (the larger of Δχ² {AMBIGUOUS_CHI2} and {TIE_Z} standard deviations of the runs' χ² scatter), so no effect is named",
+            "these data cannot tell {} from {}: their best runs remove χ² within {m:.1} of each other (the larger of Δχ² {AMBIGUOUS_CHI2} and {TIE_Z} standard deviations of that difference from the record's noise and the runs' scatter), so no effect is named",
             say(b),
             others.iter().map(|r| say(r)).collect::<Vec<_>>().join(", ")
         ),
