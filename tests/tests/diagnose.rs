@@ -200,7 +200,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 /// point where a record would set them apart (Δχ² ≥ 2), with the study of that point and of
 /// the next diagnosis written. It shares the CI case's baseline and sensitivity runs.
 #[test]
-#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores, and six for the proposal; FAILS 2026-12-21 before the proposal (measured with the equivalent studies synthesize --hidden cohesion=0.05 --seed 21 and studies diagnose): cohesion is refined from its linear 0.103 (75 % explained, not linear) over a run at 0.0408 (90 %, Δχ² 84.1) to 0.0505 ± 0.0070, whose 95 % interval holds the hidden 0.05, but wall friction at μs 0.488 explains 97 % (Δχ² 90.7) and is named: at one operating point the two are nearly collinear"]
+#[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores, and six for the proposal, 13 minutes; passed 2026-12-21: cohesion refined over runs at 0.103 and 0.0408 to 0.0505 ± 0.0070 (hidden 0.05, 90 % explained, Δχ² 84.1), wall friction at μs 0.488 removes Δχ² 90.7, within the tie margin 9.3, so the verdict is unidentifiable; the proposal puts the screw speed halved to 122 rpm first (Δχ² 7.7 between them, mean flow z 2.7), the fill doubled to 1.2 % gives 1.1, the ratio halved to 5 gives 0.1"]
 fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
     let case = &SHALLOW;
     let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
