@@ -34,6 +34,10 @@ pub struct Ranked {
     /// χ² the fit removes (χ²₀ − χ²), the likelihood-ratio statistic of this candidate.
     #[serde(default)]
     pub chi2_drop: f64,
+    /// Its best refinement run on the baseline's observables, for the tie margin
+    /// ([`super::verdict::margin`]); `None` before a refinement run.
+    #[serde(default)]
+    pub best_run: Option<BestRun>,
     /// Named as the missing effect.
     pub flagged: bool,
     /// Why it is or is not named.
@@ -46,6 +50,21 @@ pub struct Ranked {
     /// ([`super::refine::NONLINEAR_SHARE`]).
     #[serde(default)]
     pub nonlinear: bool,
+}
+
+/// A candidate's best run, per observable of the baseline's error vector, in units of the
+/// observables' uncertainties u: what the χ² of two candidates' runs, and its scatter, are made
+/// of ([`super::verdict::margin`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestRun {
+    /// Its errors over u (its χ² is Σ z²).
+    pub z: Vec<f64>,
+    /// The share of u² that is the run's own scatter between realisations, σ² / u²
+    /// ([`run_scatter`]).
+    pub model_share: Vec<f64>,
+    /// The share of u² that is the measured record's noise and intermittency,
+    /// (u_measured² − floor²) / u².
+    pub measured_share: Vec<f64>,
 }
 
 /// One refinement run of a candidate ([`super::refine::refine`]).
@@ -91,6 +110,32 @@ pub(super) fn model_ses(names: &[(String, f64, f64)], cmp: &Comparison) -> Optio
     names
         .iter()
         .map(|(n, ..)| have.iter().find(|h| &h.0 == n).and_then(|h| h.1))
+        .collect()
+}
+
+/// How far one realisation of the run compared in `cmp` scatters, per observable of `names`
+/// (relative, as the errors): the standard error of its replicates' mean where it has
+/// replicates; for one run, the model side of the comparison's uncertainty, its own record's
+/// intermittency and the floor `floor` (the uncertainty u of an error is
+/// √(u_m² + u_model² + floor²) and its measured part √(u_m² + floor²), so the model's share is
+/// √(u² − measured² + floor²), [`crate::compare::errors`]). An observable the run lacks gets
+/// the floor.
+pub(super) fn run_scatter(names: &[(String, f64, f64)], cmp: &Comparison, floor: f64) -> Vec<f64> {
+    names
+        .iter()
+        .map(|(n, ..)| {
+            cmp.conditions
+                .iter()
+                .flat_map(|c| c.errors.iter().map(move |e| (c, e)))
+                .find(|(c, e)| format!("{}/{}", c.name, e.observable) == *n)
+                .map_or(floor, |(_, e)| {
+                    e.model_se.unwrap_or_else(|| {
+                        (e.uncertainty.powi(2) - e.measured_uncertainty.powi(2) + floor * floor)
+                            .max(0.0)
+                            .sqrt()
+                    })
+                })
+        })
         .collect()
 }
 
@@ -250,6 +295,7 @@ pub fn attribute(
             extrapolated: strength < lo_p - 1e-12 || strength > hi_p + 1e-12,
             predicted_error,
             chi2_drop: chi0 - c,
+            best_run: None,
             flagged: false,
             note: String::new(),
             refinements: Vec::new(),
