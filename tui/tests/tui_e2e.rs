@@ -1,9 +1,10 @@
-//! End-to-end test of `studies tui` in a real terminal: tmux runs the built binary on the
-//! shipped example `tiny.toml` from a scratch directory (so the name resolves to the example in
-//! the binary), the test reads the screen with `capture-pane` until the scenarios have finished,
+//! End-to-end test of `studies tui` in a real terminal: tmux runs the built binary on a study
+//! of two short scenarios (a shallow bed of the free powder, 0.3 s of feeding, some seconds
+//! each), the test reads the screen with `capture-pane` until the scenarios have finished,
 //! checks the gauges, sparklines and the results table, quits with `q` and checks that the shell
 //! got its screen back, that the result files are on disk, and that `studies run` of the same
-//! study finds them done.
+//! study finds them done. What the study simulates does not matter here, only that it runs
+//! live; `tui/tests/front_door.rs` resolves the shipped examples' names.
 //!
 //! It needs tmux (`.ci/run` installs it) and fails without it; `FEEDTWIN_SKIP_TMUX=1` skips it
 //! on purpose, and the test says so.
@@ -19,8 +20,30 @@ use common::Tmux;
 /// The variable that skips this test when set (to anything but empty or `0`).
 const SKIP: &str = "FEEDTWIN_SKIP_TMUX";
 
+/// Two scenarios of the quick preset on a small bed that feeds within a fraction of a second.
+const STUDY: &str = r#"
+[study]
+name = "e2e"
+[design]
+kind = "full-factorial"
+screw_rpm = [243]
+ratio = [3, 35]
+material = ["free"]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = 0.3
+settle_s = 0.1
+feed_s = 0.3
+startup_s = 0.05
+checkpoint_s = 0.1
+"#;
+
 #[test]
-fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
+fn tui_runs_a_study_in_tmux_and_restores_terminal() {
     if common::skipped(SKIP, "tui_e2e") {
         return;
     }
@@ -30,6 +53,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tui_e2e_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&scratch);
     std::fs::create_dir_all(&scratch).expect("scratch directory");
+    std::fs::write(scratch.join("e2e.toml"), STUDY).expect("study file");
     let out = scratch.join("out");
 
     let tmux = Tmux {
@@ -50,7 +74,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
     ]);
     assert!(started.status.success(), "tmux new-session: {started:?}");
     let command = format!(
-        "cd '{}' && '{}' tui tiny.toml --out '{}' --jobs 2",
+        "cd '{}' && '{}' tui e2e.toml --out '{}' --jobs 2",
         scratch.display(),
         bin.display(),
         out.display()
@@ -61,7 +85,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         |s: &str| s.contains(" failed ") || s.contains("runner error") || s.contains("Error:");
     // The header counts finished scenarios; the status line says when the study is written.
     let screen = tmux.wait_for(
-        "the tiny study to finish",
+        "the study to finish",
         Duration::from_secs(900),
         |s| s.contains("2/2 done") && s.contains("every scenario finished; wrote"),
         failed,
@@ -87,7 +111,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         screen.contains(" mean ") && screen.contains(" sd "),
         "mean and sd:\n{screen}"
     );
-    // The tiny study primes its screws, so its flow rises from zero: the bars have at least
+    // The study primes its screws, so its flow rises from zero: the bars have at least
     // two levels.
     let lines: Vec<&str> = screen.lines().collect();
     let title = lines
@@ -116,7 +140,7 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
     let rows: Vec<&str> = table.lines().filter(|l| l.contains("s243_r")).collect();
     assert_eq!(rows.len(), 2, "{table}");
     for r in &rows {
-        assert!(r.contains("poor") && r.contains("243"), "{r}");
+        assert!(r.contains("free") && r.contains("243"), "{r}");
         assert!(
             r.chars().filter(char::is_ascii_digit).count() > 6,
             "numbers in {r}"
@@ -141,10 +165,6 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         |_| false,
     );
     println!("after quitting:\n{after}");
-    assert!(
-        after.contains("tiny.toml: not a file here; using the example shipped with studies"),
-        "the shipped example named on stderr:\n{after}"
-    );
     assert!(!after.contains("Scenarios│"), "UI left on screen:\n{after}");
     let alt = tmux.cmd(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"]);
     assert_eq!(
@@ -162,15 +182,12 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
     );
 
     // the same result files as `studies run`: the study tables and each scenario's files
-    // NOTE: files are checked, not read back with `runner::read_results`: a summary with NaN
-    // metrics (a tiny run has no dominant frequency) is written with `null`s that serde then
-    // refuses as f64.
     for f in ["summary.csv", "report.md"] {
         assert!(out.join(f).is_file(), "{f} in {}", out.display());
     }
     let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary.csv");
     assert_eq!(csv.lines().count(), 3, "header and two rows:\n{csv}");
-    for name in ["s243_r3_poor_rep0", "s243_r35_poor_rep0"] {
+    for name in ["s243_r3_free_rep0", "s243_r35_free_rep0"] {
         assert!(csv.contains(name), "{name} in summary.csv:\n{csv}");
         for f in ["summary.json", "timeseries.csv"] {
             let p = out.join(name).join(f);
@@ -178,11 +195,10 @@ fn tui_runs_tiny_study_in_tmux_and_restores_terminal() {
         }
     }
 
-    // `studies run` of the same study, named by its repository path from elsewhere, finds
-    // both scenarios done and exits 0
+    // `studies run` of the same study finds both scenarios done and exits 0
     let rerun = Command::new(bin)
         .current_dir(&scratch)
-        .args(["run", "examples/tiny.toml", "--out"])
+        .args(["run", "e2e.toml", "--out"])
         .arg(&out)
         .output()
         .expect("run studies");

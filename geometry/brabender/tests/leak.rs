@@ -33,6 +33,8 @@ fn a_running_feeder_loses_particles_only_through_the_outlet() {
     let radius = 1.5e-3;
     let mut sim = SimulationBuilder::new(m, law, a.domain, 3e-5)
         .skin(0.5 * radius)
+        // Results do not depend on the thread count; two use both of CI's cores.
+        .threads(2)
         .build()
         .unwrap();
     let (rpm, ratio) = (243.0, 15.0);
