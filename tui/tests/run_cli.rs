@@ -6,39 +6,22 @@
 //! point's interval.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 
-const STUDY: &str = r#"
-[study]
-name = "cli"
-[design]
-kind = "full-factorial"
-screw_rpm = [243]
-ratio = [3, 35]
-material = ["free"]
-[geometry]
-name = "brabender"
-[geometry.set]
-barrel_length_mm = 30
-[fidelity]
-preset = "quick"
-fill_pct = 0.3
-settle_s = 0.1
-feed_s = 0.3
-startup_s = 0.05
-checkpoint_s = 0.05
-"#;
+mod common;
+
+use common::studies;
+
+/// Two scenarios of a few seconds each.
+fn study() -> String {
+    common::short_study("cli", "3, 35", 0.1, 0.3, 0.05)
+}
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("feedtwin-cli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-fn studies() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_studies"))
 }
 
 fn summaries(out: &Path) -> Vec<PathBuf> {
@@ -58,7 +41,7 @@ fn summaries(out: &Path) -> Vec<PathBuf> {
 fn a_bad_study_file_is_refused_before_anything_runs() {
     let d = dir("bad");
     let f = d.join("bad.toml");
-    std::fs::write(&f, STUDY.replace("feed_s = 0.3", "feed_sec = 0.3")).unwrap();
+    std::fs::write(&f, study().replace("feed_s = 0.3", "feed_sec = 0.3")).unwrap();
     let o = studies()
         .arg("run")
         .arg(&f)
@@ -86,12 +69,12 @@ fn resumed_from(stderr: &str, scenario: &str) -> Option<f64> {
 fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
     let d = dir("kill");
     let f = d.join("cli.toml");
-    std::fs::write(&f, STUDY).unwrap();
+    std::fs::write(&f, study()).unwrap();
     let out = d.join("out");
     // The second scenario alone, uninterrupted, beside the run that is killed: what the
     // resumed scenario must reproduce.
     let alone = d.join("cli-alone.toml");
-    std::fs::write(&alone, STUDY.replace("ratio = [3, 35]", "ratio = [35]")).unwrap();
+    std::fs::write(&alone, study().replace("ratio = [3, 35]", "ratio = [35]")).unwrap();
     let whole = d.join("whole");
     let mut reference = studies()
         .arg("run")
@@ -217,7 +200,7 @@ fn kill_9_loses_nothing_finished_and_the_rerun_resumes() {
 /// Montgomery, Design and Analysis of Experiments, Appendix Table II, to its 3 decimals).
 fn replicates_reuse_the_finished_run(d: &Path, whole: &Path) {
     let two = d.join("cli-two.toml");
-    let text = STUDY
+    let text = study()
         .replace("ratio = [3, 35]", "ratio = [35]")
         .replace("name = \"cli\"", "name = \"cli\"\nreplicates = 2");
     std::fs::write(&two, text).unwrap();

@@ -19,27 +19,6 @@ use common::{ok, studies};
 
 const SKIP: &str = "FEEDTWIN_SKIP_SLURM";
 
-const STUDY: &str = r#"
-[study]
-name = "slurm"
-[design]
-kind = "full-factorial"
-screw_rpm = [243]
-ratio = [3, 35]
-material = ["free"]
-[geometry]
-name = "brabender"
-[geometry.set]
-barrel_length_mm = 30
-[fidelity]
-preset = "quick"
-fill_pct = 0.3
-settle_s = 0.05
-feed_s = 0.15
-startup_s = 0.05
-checkpoint_s = 0.05
-"#;
-
 /// The scenario whose task is killed.
 const KILLED: &str = "s243_r35_free_rep0";
 const NAMES: [&str; 2] = ["s243_r3_free_rep0", KILLED];
@@ -97,7 +76,11 @@ fn a_killed_task_is_resubmitted_resumes_and_matches_the_local_pool() {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let file = d.join("slurm.toml");
-    std::fs::write(&file, STUDY).unwrap();
+    std::fs::write(
+        &file,
+        common::short_study("slurm", "3, 35", 0.05, 0.15, 0.05),
+    )
+    .unwrap();
     let (local, cluster) = (d.join("local"), d.join("cluster"));
 
     // The local pool's run, beside the cluster's: the reference.

@@ -20,28 +20,6 @@ use common::Tmux;
 /// The variable that skips this test when set (to anything but empty or `0`).
 const SKIP: &str = "FEEDTWIN_SKIP_TMUX";
 
-/// Two scenarios of the quick preset on a small bed that feeds within a fraction of a second.
-const STUDY: &str = r#"
-[study]
-name = "e2e"
-[design]
-kind = "full-factorial"
-screw_rpm = [243]
-ratio = [3, 35]
-material = ["free"]
-[geometry]
-name = "brabender"
-[geometry.set]
-barrel_length_mm = 30
-[fidelity]
-preset = "quick"
-fill_pct = 0.3
-settle_s = 0.1
-feed_s = 0.3
-startup_s = 0.05
-checkpoint_s = 0.1
-"#;
-
 #[test]
 fn tui_runs_a_study_in_tmux_and_restores_terminal() {
     if common::skipped(SKIP, "tui_e2e") {
@@ -53,7 +31,11 @@ fn tui_runs_a_study_in_tmux_and_restores_terminal() {
         PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tui_e2e_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&scratch);
     std::fs::create_dir_all(&scratch).expect("scratch directory");
-    std::fs::write(scratch.join("e2e.toml"), STUDY).expect("study file");
+    std::fs::write(
+        scratch.join("e2e.toml"),
+        common::short_study("e2e", "3, 35", 0.1, 0.3, 0.1),
+    )
+    .expect("study file");
     let out = scratch.join("out");
 
     let tmux = Tmux {

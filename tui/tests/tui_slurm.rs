@@ -25,27 +25,6 @@ use common::Tmux;
 
 const SKIP: [&str; 2] = ["FEEDTWIN_SKIP_SLURM", "FEEDTWIN_SKIP_TMUX"];
 
-const STUDY: &str = r#"
-[study]
-name = "tui-slurm"
-[design]
-kind = "full-factorial"
-screw_rpm = [243]
-ratio = [3, 35]
-material = ["free"]
-[geometry]
-name = "brabender"
-[geometry.set]
-barrel_length_mm = 30
-[fidelity]
-preset = "quick"
-fill_pct = 0.3
-settle_s = 0.05
-feed_s = 0.15
-startup_s = 0.05
-checkpoint_s = 0.05
-"#;
-
 const NAMES: [&str; 2] = ["s243_r3_free_rep0", "s243_r35_free_rep0"];
 
 #[test]
@@ -60,7 +39,11 @@ fn tui_follows_a_study_running_on_slurm() {
     let _ = std::fs::remove_dir_all(&scratch);
     std::fs::create_dir_all(&scratch).unwrap();
     let file = scratch.join("study.toml");
-    std::fs::write(&file, STUDY).unwrap();
+    std::fs::write(
+        &file,
+        common::short_study("tui-slurm", "3, 35", 0.05, 0.15, 0.05),
+    )
+    .unwrap();
     let out = scratch.join("out");
 
     let tmux = Tmux {
@@ -239,28 +222,6 @@ fn tui_follows_a_study_running_on_slurm() {
     let _ = std::fs::remove_dir_all(&scratch);
 }
 
-/// One scenario, cancelled with `c` while its task runs.
-const CANCELLED: &str = r#"
-[study]
-name = "tui-slurm-cancel"
-[design]
-kind = "full-factorial"
-screw_rpm = [243]
-ratio = [35]
-material = ["free"]
-[geometry]
-name = "brabender"
-[geometry.set]
-barrel_length_mm = 30
-[fidelity]
-preset = "quick"
-fill_pct = 0.3
-settle_s = 0.05
-feed_s = 0.15
-startup_s = 0.05
-checkpoint_s = 0.05
-"#;
-
 #[test]
 fn cancel_ends_a_slurm_task_without_resubmitting_it() {
     if SKIP.iter().any(|v| common::skipped(v, "tui_slurm")) {
@@ -275,7 +236,11 @@ fn cancel_ends_a_slurm_task_without_resubmitting_it() {
     let _ = std::fs::remove_dir_all(&scratch);
     std::fs::create_dir_all(&scratch).unwrap();
     let file = scratch.join("study.toml");
-    std::fs::write(&file, CANCELLED).unwrap();
+    std::fs::write(
+        &file,
+        common::short_study("tui-slurm-cancel", "35", 0.05, 0.15, 0.05),
+    )
+    .unwrap();
     let out = scratch.join("out");
     let tmux = Tmux {
         socket: format!("feedtwin-tui-slurm-cancel-{}", std::process::id()),

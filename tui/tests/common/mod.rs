@@ -1,11 +1,46 @@
-//! What the binary's end-to-end tests share: the `studies` command, a tmux server of a test's
-//! own, the switches that skip a test on purpose, and the check that a Slurm controller
-//! answers. Each test binary uses part of it.
+//! What the binary's end-to-end tests share: the `studies` command, a short study, a tmux
+//! server of a test's own, the switches that skip a test on purpose, and the check that a
+//! Slurm controller answers. Each test binary uses part of it.
 #![allow(dead_code)]
 
 use std::process::{Command, Output, Stdio};
 use std::thread::sleep;
 use std::time::{Duration, Instant};
+
+/// A study of the quick preset on a shallow bed (0.3 % fill) of the free powder at 243 rpm
+/// through the 30 mm barrel, a few seconds a scenario: what the binary's tests run when what
+/// matters is the command around it, not the powder. `ratios` is the list inside `ratio = [...]`;
+/// `feed_s` is on line 17 of the text.
+pub fn short_study(
+    name: &str,
+    ratios: &str,
+    settle_s: f64,
+    feed_s: f64,
+    checkpoint_s: f64,
+) -> String {
+    format!(
+        r#"
+[study]
+name = "{name}"
+[design]
+kind = "full-factorial"
+screw_rpm = [243]
+ratio = [{ratios}]
+material = ["free"]
+[geometry]
+name = "brabender"
+[geometry.set]
+barrel_length_mm = 30
+[fidelity]
+preset = "quick"
+fill_pct = 0.3
+settle_s = {settle_s}
+feed_s = {feed_s}
+startup_s = 0.05
+checkpoint_s = {checkpoint_s}
+"#
+    )
+}
 
 /// The binary under test.
 pub fn studies() -> Command {
