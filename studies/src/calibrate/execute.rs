@@ -50,15 +50,8 @@ struct Record {
     key: String,
     /// JSON has no NaN: an observable a run does not give (NaN, such as a drum's flowing
     /// angle in block rotation) is written as `null` and read back as NaN.
-    #[serde(deserialize_with = "nan_as_null")]
+    #[serde(deserialize_with = "crate::instruments::nan_as_null")]
     observables: Observables,
-}
-
-fn nan_as_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Observables, D::Error> {
-    let m: std::collections::BTreeMap<String, Option<f64>> = serde::Deserialize::deserialize(d)?;
-    Ok(m.into_iter()
-        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
-        .collect())
 }
 
 pub(super) fn record_key(conditions: &str, s: &Specimen) -> String {

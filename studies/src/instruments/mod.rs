@@ -54,6 +54,16 @@ pub(crate) fn without_cohesion(t: &mut feedtwin_contact_sdk::MaterialTable) -> c
 /// Named scalar observables of one test run (e.g. `flowing_angle_deg`), in name order.
 pub type Observables = BTreeMap<String, f64>;
 
+/// Reads observables written by `serde_json`, which has no NaN and writes an observable a run
+/// does not give (NaN, such as a drum's flowing angle in block rotation) as `null`: `null`
+/// reads back as NaN, so the record is not taken for a missing one and run again.
+pub(crate) fn nan_as_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Observables, D::Error> {
+    let m: BTreeMap<String, Option<f64>> = serde::Deserialize::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+        .collect())
+}
+
 /// A material at a particle resolution, and the seed of its random bed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Specimen {

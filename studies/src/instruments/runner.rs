@@ -63,6 +63,7 @@ struct ObservablesFile {
     digest: String,
     /// The engine's trajectory version and source hash.
     engine: String,
+    #[serde(deserialize_with = "super::nan_as_null")]
     observables: Observables,
     /// The same values as Rust's shortest round-trip text, read back bit for bit (a JSON
     /// number may be read back one unit in the last place off).
@@ -289,6 +290,31 @@ pub fn write_table(out: &Path, names: &[String], results: &[SeedResult]) -> crat
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A finished seed whose observables include a NaN (`null` in JSON) reads back with the NaN
+    /// and its other values bit for bit, so the seed is reused, not run again.
+    #[test]
+    fn a_seed_record_with_a_nan_observable_reads_back() {
+        let observables: Observables = [("angle".into(), f64::NAN), ("n".into(), 0.1 + 0.2)].into();
+        let f = ObservablesFile {
+            study: "s".into(),
+            kind: "drum".into(),
+            seed: 3,
+            digest: "d".into(),
+            engine: "e".into(),
+            exact: observables
+                .iter()
+                .map(|(k, v)| (k.clone(), format!("{v:?}")))
+                .collect(),
+            observables,
+        };
+        let text = serde_json::to_string_pretty(&f).unwrap();
+        assert!(text.contains("null"), "{text}");
+        let back: ObservablesFile = serde_json::from_str(&text).expect("the record reads back");
+        assert!(back.observables["angle"].is_nan());
+        assert!(back.exact["angle"].parse::<f64>().unwrap().is_nan());
+        assert_eq!(back.exact["n"].parse::<f64>().unwrap(), 0.1 + 0.2);
+    }
 
     #[test]
     fn mean_and_sample_sd() {
