@@ -38,23 +38,7 @@ fn tui_runs_a_study_in_tmux_and_restores_terminal() {
     .expect("study file");
     let out = scratch.join("out");
 
-    let tmux = Tmux {
-        socket: format!("feedtwin-e2e-{}", std::process::id()),
-    };
-    // NOTE: a plain shell with a known prompt, so "the terminal was restored" can be checked
-    // as "the prompt is back and no UI is on the screen".
-    let started = tmux.cmd(&[
-        "new-session",
-        "-d",
-        "-s",
-        "e2e",
-        "-x",
-        "100",
-        "-y",
-        "30",
-        "env PS1='E2E-PROMPT$ ' bash --norc --noprofile",
-    ]);
-    assert!(started.status.success(), "tmux new-session: {started:?}");
+    let tmux = Tmux::shell(format!("feedtwin-e2e-{}", std::process::id()), 100, "");
     let command = format!(
         "cd '{}' && '{}' tui e2e.toml --out '{}' --jobs 2",
         scratch.display(),

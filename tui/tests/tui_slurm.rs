@@ -46,23 +46,13 @@ fn tui_follows_a_study_running_on_slurm() {
     .unwrap();
     let out = scratch.join("out");
 
-    let tmux = Tmux {
-        socket: format!("feedtwin-tui-slurm-{}", std::process::id()),
-    };
     // The tasks' clients and the UI's need the same Slurm: pass SLURM_CONF through.
     let conf = std::env::var("SLURM_CONF").unwrap_or_default();
-    let started = tmux.cmd(&[
-        "new-session",
-        "-d",
-        "-s",
-        "e2e",
-        "-x",
-        "110",
-        "-y",
-        "30",
-        &format!("env PS1='E2E-PROMPT$ ' SLURM_CONF='{conf}' bash --norc --noprofile"),
-    ]);
-    assert!(started.status.success(), "tmux new-session: {started:?}");
+    let tmux = Tmux::shell(
+        format!("feedtwin-tui-slurm-{}", std::process::id()),
+        110,
+        &format!("SLURM_CONF='{conf}'"),
+    );
     let command = format!(
         "'{}' tui '{}' --out '{}' --executor slurm --cpus-per-task 1 --poll 0.3",
         bin.display(),
@@ -242,22 +232,12 @@ fn cancel_ends_a_slurm_task_without_resubmitting_it() {
     )
     .unwrap();
     let out = scratch.join("out");
-    let tmux = Tmux {
-        socket: format!("feedtwin-tui-slurm-cancel-{}", std::process::id()),
-    };
     let conf = std::env::var("SLURM_CONF").unwrap_or_default();
-    let started = tmux.cmd(&[
-        "new-session",
-        "-d",
-        "-s",
-        "e2e",
-        "-x",
-        "110",
-        "-y",
-        "30",
-        &format!("env PS1='E2E-PROMPT$ ' SLURM_CONF='{conf}' bash --norc --noprofile"),
-    ]);
-    assert!(started.status.success(), "tmux new-session: {started:?}");
+    let tmux = Tmux::shell(
+        format!("feedtwin-tui-slurm-cancel-{}", std::process::id()),
+        110,
+        &format!("SLURM_CONF='{conf}'"),
+    );
     tmux.keys(&[
         &format!(
             "'{}' tui '{}' --out '{}' --executor slurm --cpus-per-task 1 --poll 0.3",

@@ -89,6 +89,27 @@ pub struct Tmux {
 }
 
 impl Tmux {
+    /// Starts a server on `socket` with one session `e2e`, `width` × 30 cells, running a plain
+    /// bash whose prompt is `E2E-PROMPT$ ` (so "the terminal was restored" can be checked as
+    /// "the prompt is back and no UI is on the screen") with `env` (`NAME='value' ...`, may be
+    /// empty) in its environment.
+    pub fn shell(socket: String, width: u16, env: &str) -> Tmux {
+        let tmux = Tmux { socket };
+        let started = tmux.cmd(&[
+            "new-session",
+            "-d",
+            "-s",
+            "e2e",
+            "-x",
+            &width.to_string(),
+            "-y",
+            "30",
+            &format!("env PS1='E2E-PROMPT$ ' {env} bash --norc --noprofile"),
+        ]);
+        assert!(started.status.success(), "tmux new-session: {started:?}");
+        tmux
+    }
+
     /// Runs one tmux command on this server.
     pub fn cmd(&self, args: &[&str]) -> Output {
         Command::new("tmux")
