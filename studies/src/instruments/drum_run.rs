@@ -6,6 +6,7 @@
 //! [`super::drum_regime`]).
 
 use super::Specimen;
+use super::bytes::{Bytes, Reader};
 use super::drum::DrumTest;
 use super::drum_records::mkdir;
 use super::drum_regime::{self, FrameMotion, Moving, Regime, RegimeStats};
@@ -328,31 +329,184 @@ pub struct RunEnd {
     /// The engine at the end.
     pub sim: Simulation,
 }
+/// A run's checkpoint in its output directory: where the run stands and the engine's state.
+pub(crate) const CHECKPOINT: &str = "checkpoint.bin";
+
+/// Where a drum run stands once its bed is settled: the speeds done, the one under way and
+/// its record so far.
+#[derive(Debug, Clone, PartialEq)]
+struct Stand {
+    /// Time spent settling (s), both settlings of a cohesive powder.
+    settle_s: f64,
+    /// Simulated time of the cohesionless preparation (s).
+    prep_s: f64,
+    /// The records of the speeds done.
+    records: Vec<SpeedRecord>,
+    /// Whether the speed under way (the next after `records`) is set on the drum, and its
+    /// steps of transient done.
+    started: bool,
+    transient_done: u64,
+    /// Its record so far, and the engine time at the record's start.
+    record: SpeedRecord,
+    t0: f64,
+}
+
+fn write_line(w: &mut Bytes, l: &Option<Line>) {
+    match l {
+        None => w.u64(0),
+        Some(l) => {
+            w.u64(1);
+            for x in [l.centre.0, l.centre.1, l.dir.0, l.dir.1] {
+                w.f64(x);
+            }
+        }
+    }
+}
+
+fn read_line(r: &mut Reader) -> Option<Option<Line>> {
+    Some(match r.u64()? {
+        0 => None,
+        1 => Some(Line {
+            centre: (r.f64()?, r.f64()?),
+            dir: (r.f64()?, r.f64()?),
+        }),
+        _ => return None,
+    })
+}
+
+impl SpeedRecord {
+    fn empty(rpm: f64, n: usize) -> Self {
+        SpeedRecord {
+            rpm,
+            times: Vec::with_capacity(n),
+            frames: Vec::with_capacity(n),
+            fits: Vec::with_capacity(n),
+            motions: Vec::with_capacity(n),
+        }
+    }
+
+    fn write(&self, w: &mut Bytes) {
+        w.f64(self.rpm);
+        w.u64(self.times.len() as u64);
+        for j in 0..self.times.len() {
+            w.f64(self.times[j]);
+            w.u64(self.frames[j].points.len() as u64);
+            for &(x, z) in &self.frames[j].points {
+                w.f64(x);
+                w.f64(z);
+            }
+            write_line(w, &self.fits[j]);
+            let m = &self.motions[j];
+            for x in [m.flowing_share, m.rotation, m.airborne_share] {
+                w.f64(x);
+            }
+        }
+    }
+
+    fn read(r: &mut Reader) -> Option<Self> {
+        let rpm = r.f64()?;
+        let n = r.count(8 * 6)?;
+        let mut rec = SpeedRecord::empty(rpm, n);
+        for _ in 0..n {
+            rec.times.push(r.f64()?);
+            let k = r.count(16)?;
+            let points = (0..k)
+                .map(|_| Some((r.f64()?, r.f64()?)))
+                .collect::<Option<Vec<_>>>()?;
+            rec.frames.push(Interface { points });
+            rec.fits.push(read_line(r)?);
+            rec.motions.push(FrameMotion {
+                flowing_share: r.f64()?,
+                rotation: r.f64()?,
+                airborne_share: r.f64()?,
+            });
+        }
+        Some(rec)
+    }
+}
+
+impl Stand {
+    fn write(&self, w: &mut Bytes) {
+        w.f64(self.settle_s);
+        w.f64(self.prep_s);
+        w.u64(self.records.len() as u64);
+        for r in &self.records {
+            r.write(w);
+        }
+        w.u64(u64::from(self.started));
+        w.u64(self.transient_done);
+        self.record.write(w);
+        w.f64(self.t0);
+    }
+
+    fn read(r: &mut Reader) -> Option<Self> {
+        let settle_s = r.f64()?;
+        let prep_s = r.f64()?;
+        let n = r.count(16)?;
+        let records = (0..n)
+            .map(|_| SpeedRecord::read(r))
+            .collect::<Option<Vec<_>>>()?;
+        Some(Stand {
+            settle_s,
+            prep_s,
+            records,
+            started: match r.u64()? {
+                0 => false,
+                1 => true,
+                _ => return None,
+            },
+            transient_done: r.u64()?,
+            record: SpeedRecord::read(r)?,
+            t0: r.f64()?,
+        })
+    }
+}
+
+/// Writes the checkpoint atomically, in one file so that a run's stand never goes with
+/// another state's engine: the run's key, the stand, then the engine's checkpoint.
+fn write_checkpoint(path: &Path, key: &str, sim: &Simulation, at: &Stand) -> crate::Result<()> {
+    let mut w = Bytes::default();
+    w.str(key);
+    at.write(&mut w);
+    w.0.extend_from_slice(&sim.checkpoint_bytes());
+    Ok(feedtwin_core::io::atomic::write_atomic(path, &w.0)?)
+}
+
 impl DrumTest {
-    /// The procedure (module docs). Writes a VTK snapshot at each speed's last frame under
-    /// `out`.
-    pub fn run(
+    /// The key a checkpoint of this test on `s` carries: everything that makes the run, but
+    /// the thread count (results do not depend on it).
+    fn key(&self, s: &Specimen) -> String {
+        format!("{self:?}|{:?}|{:?}|{}", s.powder, s.particles, s.seed)
+    }
+
+    /// The engine and stand of a checkpoint made by this test on this specimen, or `None`
+    /// (no checkpoint, another run's, or one the engine refuses): the run starts over.
+    fn resume(&self, s: &Specimen, path: &Path) -> Option<(DrumSim, Stand)> {
+        let bytes = std::fs::read(path).ok()?;
+        let mut r = Reader::new(&bytes);
+        if r.str()? != self.key(s) {
+            return None;
+        }
+        let at = Stand::read(&mut r)?;
+        if at.records.len() >= self.rpm.len() {
+            return None;
+        }
+        let mut m = self.build(s, true).ok()?;
+        m.sim.restore_bytes(&bytes[r.at..]).ok()?;
+        Some((m, at))
+    }
+
+    /// Fills and settles the bed: the state the first speed starts from.
+    fn prepare(
         &self,
         s: &Specimen,
-        out: &Path,
+        limit: f64,
         progress: &mut dyn FnMut(f64),
-    ) -> crate::Result<RunEnd> {
+    ) -> crate::Result<(DrumSim, Stand)> {
         let mut m = self.build(s, true)?;
-        let dt = m.sim.dt();
-        let rev_s = |rpm: f64| 60.0 / rpm;
-        let total: f64 = self
-            .rpm
-            .iter()
-            .map(|&w| (self.transient_rev + self.record_rev) * rev_s(w))
-            .sum();
-        let f = &s.particles;
-        let mass = f.particle_volume_m3() * s.powder.density_kg_m3;
-        let limit = self.settle_ke * mass * 9.81 * f.particle_diameter_m;
-        let t = m.sim.materials();
-        let cohesive = super::is_cohesive(t);
         let mut settle_s = 0.0;
         let mut prep_s = 0.0;
-        if cohesive {
+        if super::is_cohesive(m.sim.materials()) {
             // Particles that stick on first contact would build a loose deposit that fills
             // the drum: the bed is poured and settled without cohesion, then re-made at rest
             // in the cohesive engine, where it settles again.
@@ -367,31 +521,88 @@ impl DrumTest {
         progress(0.05);
         m.sim.check_time_step()?;
         settle_s += settle(&mut m.sim, m.target, limit, self.settle_max_s)?;
+        let first = self.rpm[0];
+        let at = Stand {
+            settle_s,
+            prep_s,
+            records: Vec::new(),
+            started: false,
+            transient_done: 0,
+            record: SpeedRecord::empty(first, 0),
+            t0: 0.0,
+        };
+        Ok((m, at))
+    }
+
+    /// The procedure (module docs). Writes a VTK snapshot at each speed's last frame under
+    /// `out`, and a checkpoint there after the settling and every `frame_interval_s` of
+    /// rotation, from which a stopped run resumes bit for bit; the finished run removes it.
+    pub fn run(
+        &self,
+        s: &Specimen,
+        out: &Path,
+        progress: &mut dyn FnMut(f64),
+    ) -> crate::Result<RunEnd> {
+        mkdir(out)?;
+        let f = &s.particles;
+        let mass = f.particle_volume_m3() * s.powder.density_kg_m3;
+        let limit = self.settle_ke * mass * 9.81 * f.particle_diameter_m;
+        let ckpt = out.join(CHECKPOINT);
+        let key = self.key(s);
+        let (mut m, mut at) = match self.resume(s, &ckpt) {
+            Some(resumed) => resumed,
+            None => {
+                let prepared = self.prepare(s, limit, progress)?;
+                write_checkpoint(&ckpt, &key, &prepared.0.sim, &prepared.1)?;
+                prepared
+            }
+        };
         progress(0.1);
+        let dt = m.sim.dt();
+        let rev_s = |rpm: f64| 60.0 / rpm;
+        let total: f64 = self
+            .rpm
+            .iter()
+            .map(|&w| (self.transient_rev + self.record_rev) * rev_s(w))
+            .sum();
         let grid = self.grid(s);
         let u_star = drum_regime::FLOW_SPEED * (9.81 * f.particle_diameter_m).sqrt();
-        let mut done = 0.0;
-        let mut records = Vec::new();
-        mkdir(out)?;
-        for &rpm in &self.rpm {
+        let every = steps(self.frame_interval_s, dt);
+        for k in at.records.len()..self.rpm.len() {
+            let rpm = self.rpm[k];
             let omega = rpm * std::f64::consts::TAU / 60.0;
-            for &h in &m.bodies {
-                m.sim.set_body_speed(h, omega);
-            }
-            m.sim.run(steps(self.transient_rev * rev_s(rpm), dt))?;
-            done += self.transient_rev * rev_s(rpm);
-            progress(0.1 + 0.9 * done / total);
+            let transient = steps(self.transient_rev * rev_s(rpm), dt);
             let n = self.frames_at(rpm);
-            let every = steps(self.frame_interval_s, dt);
-            let t0 = m.sim.time();
-            let mut rec = SpeedRecord {
-                rpm,
-                times: Vec::with_capacity(n),
-                frames: Vec::with_capacity(n),
-                fits: Vec::with_capacity(n),
-                motions: Vec::with_capacity(n),
-            };
-            for j in 0..n {
+            let before: f64 = self.rpm[..k]
+                .iter()
+                .map(|&w| (self.transient_rev + self.record_rev) * rev_s(w))
+                .sum();
+            if !at.started {
+                // Setting the drum's speed forces a neighbour rebuild: it is done once, before
+                // the speed's first checkpoint, and a resumed run takes the motion from its
+                // checkpoint, so that it continues bit for bit.
+                for &h in &m.bodies {
+                    m.sim.set_body_speed(h, omega);
+                }
+                at.record = SpeedRecord::empty(rpm, n);
+                at.started = true;
+                write_checkpoint(&ckpt, &key, &m.sim, &at)?;
+            }
+            while at.transient_done < transient {
+                let chunk = every.min(transient - at.transient_done);
+                m.sim.run(chunk)?;
+                at.transient_done += chunk;
+                if at.transient_done == transient {
+                    at.t0 = m.sim.time();
+                }
+                write_checkpoint(&ckpt, &key, &m.sim, &at)?;
+                let t = before + at.transient_done as f64 * dt;
+                progress(0.1 + 0.9 * t / total);
+            }
+            if transient == 0 && at.record.times.is_empty() {
+                at.t0 = m.sim.time();
+            }
+            for j in at.record.times.len()..n {
                 if j > 0 {
                     m.sim.run(every)?;
                 }
@@ -399,22 +610,37 @@ impl DrumTest {
                 let iface = grid.interface(&field);
                 let dilute = |x: f64, z: f64| field.at(x, z) < 0.25 * field.bulk;
                 let motion = drum_regime::frame_motion(&moving(&m.sim), omega, u_star, dilute);
-                rec.times.push(m.sim.time() - t0);
+                let rec = &mut at.record;
+                rec.times.push(m.sim.time() - at.t0);
                 rec.fits.push(drum_surface::fit(&iface, self.fit_fraction));
                 rec.motions.push(motion);
                 rec.frames.push(iface);
+                if j + 1 < n {
+                    write_checkpoint(&ckpt, &key, &m.sim, &at)?;
+                }
+                let t = before
+                    + self.transient_rev * rev_s(rpm)
+                    + (j + 1) as f64 / n as f64 * self.record_rev * rev_s(rpm);
+                progress(0.1 + 0.9 * t / total);
             }
-            done += self.record_rev * rev_s(rpm);
-            progress(0.1 + 0.9 * done / total);
             let vtk = out.join(format!("drum_{rpm}rpm.vtk"));
             feedtwin_core::io::vtk::write_particles(&m.sim, &vtk)?;
-            records.push(rec);
+            let next = self.rpm.get(k + 1).copied().unwrap_or(rpm);
+            let done = std::mem::replace(&mut at.record, SpeedRecord::empty(next, 0));
+            at.records.push(done);
+            at.started = false;
+            at.transient_done = 0;
+            if k + 1 < self.rpm.len() {
+                write_checkpoint(&ckpt, &key, &m.sim, &at)?;
+            }
         }
+        // The run's records are complete: its checkpoint is no longer needed.
+        let _ = std::fs::remove_file(&ckpt);
         Ok(RunEnd {
-            records,
+            records: at.records,
             particles: m.target,
-            settle_s,
-            simulated_s: prep_s + m.sim.time(),
+            settle_s: at.settle_s,
+            simulated_s: at.prep_s + m.sim.time(),
             sim: m.sim,
         })
     }
@@ -607,6 +833,58 @@ mod tests {
             o.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect()
         };
         assert_eq!(bits(&o[0]), bits(&o[1]));
+    }
+
+    /// A run stopped in its record resumes from its last checkpoint (it reports no progress
+    /// of the fill and settle again) and ends with the observables and records of a run that
+    /// was never stopped, bit for bit, NaN included; the finished run leaves no checkpoint.
+    /// The specimen is cohesive, so the cohesionless pour and the transfer are part of what is
+    /// compared, and the test has two speeds, so that a resumed run carries a finished speed's
+    /// record and takes up the next.
+    #[test]
+    fn an_interrupted_run_resumes_to_the_same_result() {
+        let t = DrumTest {
+            rpm: vec![30.0, 45.0],
+            transient_rev: 0.05,
+            record_rev: 0.1,
+            ..quick_test()
+        };
+        let sp = specimen("cohesive", 0.02, COHESIVE_GAMMA, 1);
+        let whole_dir = out_dir("resume-whole");
+        let whole = t.measure(&sp, &whole_dir, &mut |_| {}).unwrap();
+        let dir = out_dir("resume-stopped");
+        let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            t.measure(&sp, &dir, &mut |p| {
+                if p > 0.7 && p < 0.95 {
+                    panic!("stopped in the second speed's record");
+                }
+            })
+        }));
+        assert!(stopped.is_err(), "the run was not stopped");
+        assert!(dir.join(CHECKPOINT).exists(), "no checkpoint was left");
+        let mut earliest = f64::INFINITY;
+        let resumed = t
+            .measure(&sp, &dir, &mut |p| earliest = earliest.min(p))
+            .unwrap();
+        assert!(
+            earliest >= 0.1,
+            "the resumed run prepared the bed again ({earliest})"
+        );
+        let bits = |o: &Observables| -> Vec<(String, u64)> {
+            o.iter().map(|(k, v)| (k.clone(), v.to_bits())).collect()
+        };
+        assert_eq!(bits(&resumed), bits(&whole));
+        for f in ["drum_interfaces.csv", "drum_observables.csv"] {
+            let read = |d: &Path| std::fs::read_to_string(d.join(f)).unwrap();
+            assert_eq!(read(&dir), read(&whole_dir), "{f}");
+        }
+        assert!(
+            !dir.join(CHECKPOINT).exists(),
+            "the finished run left its checkpoint"
+        );
+        for d in [dir, whole_dir] {
+            let _ = std::fs::remove_dir_all(d);
+        }
     }
 
     /// Rolling resistance raises the flowing angle of a rolling bed (Zhou et al. 2002,

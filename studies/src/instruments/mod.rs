@@ -13,6 +13,7 @@
 //! every seed. A kind is one arm of [`build`], which calibration files use too.
 
 pub mod bed;
+pub(crate) mod bytes;
 pub mod discharge;
 mod discharge_run;
 pub mod drum;

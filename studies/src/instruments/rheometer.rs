@@ -22,12 +22,13 @@
 //! edge above the floor. Records: `rheometer.csv` (h, T, F and the running energy, averaged
 //! over each `record_mm` of travel), written atomically when the run ends.
 
+use super::bytes::{Bytes, Reader};
 use super::{Instrument, Observables, Specimen};
 use crate::study::checks::{Ctx, KeyTable};
 use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
 use feedtwin_hoppers::rheometer as machine;
-use record::{Bytes, Reader, Record};
+use record::Record;
 use std::path::Path;
 
 mod record;
@@ -547,10 +548,7 @@ impl RheometerTest {
     /// `None` (no checkpoint, another run's, or one the engine refuses): the run starts over.
     fn resume(&self, sp: &Specimen, path: &Path, key: &str) -> Option<(Rig, Progress)> {
         let bytes = std::fs::read(path).ok()?;
-        let mut r = Reader {
-            bytes: &bytes,
-            at: 0,
-        };
+        let mut r = Reader::new(&bytes);
         if r.str()? != key {
             return None;
         }

@@ -3,8 +3,9 @@
 //! checkpointed with a state of a few numbers and resumed. The sums run in sample order, as
 //! [`super::flow_energy`] takes them, so the energy is the trapezoidal integral over every
 //! sampled step of the traverse. The state is written and read as little-endian bits
-//! ([`Bytes`], [`Reader`]), so a resumed record continues from exactly the numbers it had.
+//! ([`crate::instruments::bytes`]), so a resumed record continues from exactly the numbers it had.
 
+use crate::instruments::bytes::{Bytes, Reader};
 use std::fmt::Write as _;
 
 /// The record of a traverse so far.
@@ -173,47 +174,6 @@ impl Record {
     }
 }
 
-/// Little-endian bytes of a checkpoint being written.
-#[derive(Default)]
-pub(super) struct Bytes(pub(super) Vec<u8>);
-
-impl Bytes {
-    pub(super) fn u64(&mut self, x: u64) {
-        self.0.extend_from_slice(&x.to_le_bytes());
-    }
-    pub(super) fn f64(&mut self, x: f64) {
-        self.u64(x.to_bits());
-    }
-    pub(super) fn str(&mut self, s: &str) {
-        self.u64(s.len() as u64);
-        self.0.extend_from_slice(s.as_bytes());
-    }
-}
-
-/// A reader of [`Bytes`].
-pub(super) struct Reader<'a> {
-    pub(super) bytes: &'a [u8],
-    pub(super) at: usize,
-}
-
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Option<&[u8]> {
-        let s = self.bytes.get(self.at..self.at.checked_add(n)?)?;
-        self.at += n;
-        Some(s)
-    }
-    pub(super) fn u64(&mut self) -> Option<u64> {
-        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
-    }
-    pub(super) fn f64(&mut self) -> Option<f64> {
-        Some(f64::from_bits(self.u64()?))
-    }
-    pub(super) fn str(&mut self) -> Option<String> {
-        let n = usize::try_from(self.u64()?).ok()?;
-        String::from_utf8(self.take(n)?.to_vec()).ok()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -275,8 +235,7 @@ mod tests {
         }
         let mut w = Bytes::default();
         first.write(&mut w);
-        let mut resumed =
-            Record::read(&mut Reader { bytes: &w.0, at: 0 }).expect("the record reads back");
+        let mut resumed = Record::read(&mut Reader::new(&w.0)).expect("the record reads back");
         for &(h, t, f) in &samples[237..] {
             resumed.push(h, t, f);
         }
