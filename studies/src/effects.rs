@@ -218,8 +218,21 @@ impl Effect {
         base: &Study,
         strength: f64,
     ) -> crate::Result<Study> {
+        self.apply_with_text(text, file, base, strength)
+            .map(|(study, _)| study)
+    }
+
+    /// [`Effect::apply`], with the amended text the study was parsed from (what a Slurm task
+    /// parses again).
+    pub fn apply_with_text(
+        &self,
+        text: &str,
+        file: &str,
+        base: &Study,
+        strength: f64,
+    ) -> crate::Result<(Study, String)> {
         let amended = self.amend(text, base, strength)?;
-        parse_study(&amended, file)
+        Ok((parse_study(&amended, file)?, amended))
     }
 
     /// The study text with this effect at `strength` in every material of `base`.

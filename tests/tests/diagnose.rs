@@ -70,6 +70,7 @@ impl Case {
             refine: REFINE,
             replicates: 1,
             propose: true,
+            slurm: None,
         }
     }
 

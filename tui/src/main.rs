@@ -176,6 +176,19 @@ enum Command {
         #[arg(long, value_parser = ["quick", "standard", "paper"])]
         fidelity: Option<String>,
     },
+    /// One scenario of a batch of several studies, by index: what each Slurm array task of
+    /// `studies diagnose --executor slurm` runs.
+    #[command(hide = true)]
+    StudyTask {
+        /// The batch's manifest (`WORK/slurm/NAME.json`).
+        manifest: std::path::PathBuf,
+        /// The task's index in the batch (0-based).
+        #[arg(long)]
+        index: usize,
+        /// Threads of the scenario.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+    },
     /// One run of a calibration's batch, by index: what each Slurm array task of
     /// `studies calibrate --executor slurm` runs.
     #[command(hide = true)]
@@ -349,6 +362,11 @@ fn main() -> Result<()> {
             jobs,
             fidelity,
         } => slurm_cmd::task(&file, out, index, jobs, fidelity),
+        Command::StudyTask {
+            manifest,
+            index,
+            jobs,
+        } => slurm_cmd::study_task(&manifest, index, jobs),
         Command::CalibrateTask {
             file,
             out,

@@ -76,11 +76,28 @@ pub struct DiagnoseArgs {
     /// rests on (one run per tied candidate and point).
     #[arg(long)]
     pub no_propose: bool,
+    #[command(flatten)]
+    pub exec: crate::slurm_cmd::ExecutorArgs,
 }
 
 /// `studies diagnose`.
 pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
-    let (measured, study, jobs) = (&a.measured, &a.study, a.jobs);
+    let (measured, study) = (&a.measured, &a.study);
+    let slurm = match a.exec.executor {
+        crate::slurm_cmd::Executor::Local => None,
+        crate::slurm_cmd::Executor::Slurm if a.exec.no_wait => bail!(
+            "--no-wait: a diagnosis' rounds follow from the runs before them, so `studies \
+             diagnose --executor slurm` waits for each round"
+        ),
+        crate::slurm_cmd::Executor::Slurm => Some(feedtwin_studies::slurm::BatchSlurm {
+            options: a.exec.slurm_options(),
+            exe: std::env::current_exe().context("cannot find the studies binary")?,
+        }),
+    };
+    let jobs = match slurm {
+        Some(_) => a.exec.cpus_per_task as usize,
+        None => a.jobs,
+    };
     let plugin_effects = plugin_effects(&a.plugins)?;
     let m = measurements::load_dir(measured)?;
     let (text, file) = crate::study_file::read(study)?;
@@ -98,6 +115,7 @@ pub fn diagnose_cmd(a: &DiagnoseArgs) -> Result<()> {
         refine: a.refine,
         replicates: usize::from(a.replicates),
         propose: !a.no_propose,
+        slurm,
     };
     eprintln!(
         "diagnose: baseline and sensitivity runs in {}, {} replicate{} each (finished runs are reused)",

@@ -183,6 +183,18 @@ pub fn task(
     Ok(())
 }
 
+/// `studies study-task MANIFEST --index I`: one scenario of a batch of several studies (a
+/// diagnosis' round on Slurm, `feedtwin_studies::slurm::run_batch`).
+pub fn study_task(manifest: &Path, index: usize, jobs: usize) -> Result<()> {
+    if !slurm::study_task(manifest, index, jobs)? {
+        bail!(
+            "task {index} of {} has no result; its checkpoint is kept for the next attempt",
+            manifest.display()
+        );
+    }
+    Ok(())
+}
+
 /// `studies collect DIR`: the study outputs of a study directory when every scenario is done;
 /// the study is the one submitted into DIR, or `study` for a directory the local pool wrote.
 pub fn collect(dir: &Path, study: Option<&Path>, fidelity: Option<String>) -> Result<()> {

@@ -80,7 +80,7 @@ use crate::effects::Effect;
 pub use fit::{Ranked, Refinement, RunErrors, attribute, propagated_sigma};
 pub use propose::{Proposal, proposal_table};
 pub use refine::{Step, refine, round_sig};
-pub use runs::{run_many, run_quiet};
+pub use runs::{Run, run_local, run_quiet, run_round};
 pub use verdict::{ambiguous, choose_verified, margin, unidentifiable, verdict};
 
 use crate::compare::{self, CompareOptions, Comparison};
@@ -134,6 +134,9 @@ pub struct DiagnoseOptions {
     /// When the verdict is `unidentifiable`, run the tied candidates at a few other operating
     /// points and propose the measurement that would separate them ([`propose`]).
     pub propose: bool,
+    /// Run every round as a Slurm job array ([`crate::slurm::run_batch`], its files in
+    /// `WORK/slurm/`) instead of on this machine's pool.
+    pub slurm: Option<crate::slurm::BatchSlurm>,
 }
 
 /// `study` with `r` replicate seeds: its first seed s and s + 1, ..., s + r − 1 (one run, the
@@ -196,7 +199,16 @@ pub fn diagnose(
 ) -> crate::Result<(Diagnosis, Comparison)> {
     let base = parse_study(study_text, study_file)?;
     let reps = |st: Study| with_replicates(st, opts.replicates);
-    let mut runs = vec![(reps(base.clone()), opts.work_dir.join("baseline"))];
+    let run_of = |(st, text): (Study, String), dir: PathBuf| Run {
+        study: reps(st),
+        text,
+        file: study_file.to_string(),
+        dir,
+    };
+    let mut runs = vec![run_of(
+        (base.clone(), study_text.to_string()),
+        opts.work_dir.join("baseline"),
+    )];
     let mut probes = Vec::new();
     let scale = base.fidelity.cohesion_scale();
     for e in Effect::candidates()
@@ -207,15 +219,20 @@ pub fn diagnose(
         let t0 = e.strength_in(&base);
         let (_, hi) = e.range();
         let tp = (t0 + e.probe_step()).min(hi);
-        let s = reps(e.apply(study_text, study_file, &base, tp)?);
-        runs.push((s, probe_dir(&opts.work_dir, &e, tp)));
+        let s = e.apply_with_text(study_text, study_file, &base, tp)?;
+        runs.push(run_of(s, probe_dir(&opts.work_dir, &e, tp)));
         probes.push((e, t0, tp));
     }
-    run_many(&runs, opts.jobs, opts.progress)?;
-    let cmp0 = compare::compare(measured, &runs[0].1, &opts.compare)?;
+    run_round(&runs, opts, "probes")?;
+    let cmp0 = compare::compare(measured, &runs[0].dir, &opts.compare)?;
     let mut cmps = Vec::new();
-    for ((e, t0, tp), (_, dir)) in probes.into_iter().zip(runs.iter().skip(1)) {
-        cmps.push((e, t0, tp, compare::compare(measured, dir, &opts.compare)?));
+    for ((e, t0, tp), r) in probes.into_iter().zip(runs.iter().skip(1)) {
+        cmps.push((
+            e,
+            t0,
+            tp,
+            compare::compare(measured, &r.dir, &opts.compare)?,
+        ));
     }
     let (mut ranking, misfit, z2) = attribute(&cmp0, &cmps);
     let (mut verdict, mut flagged, mut message) = verdict(&mut ranking, misfit, z2);
@@ -238,7 +255,7 @@ pub fn diagnose(
             .iter()
             .map(|&k| Some(round_sig(ranking[k].strength)))
             .collect();
-        for _ in 0..opts.refine {
+        for round in 1..=opts.refine {
             let todo: Vec<(usize, f64)> = next
                 .iter()
                 .enumerate()
@@ -247,19 +264,19 @@ pub fn diagnose(
             if todo.is_empty() {
                 break;
             }
-            let runs: Vec<(Study, PathBuf)> = todo
+            let runs: Vec<Run> = todo
                 .iter()
                 .map(|&(i, t)| {
                     let (e, ..) = effect_of(&ranking[gated[i]]);
-                    let st = reps(e.apply(study_text, study_file, &base, t)?);
-                    Ok((st, probe_dir(&opts.work_dir, e, t)))
+                    let st = e.apply_with_text(study_text, study_file, &base, t)?;
+                    Ok(run_of(st, probe_dir(&opts.work_dir, e, t)))
                 })
                 .collect::<crate::Result<_>>()?;
-            run_many(&runs, opts.jobs, opts.progress)?;
+            run_round(&runs, opts, &format!("refine-{round}"))?;
             let mut predicted = vec![f64::INFINITY; gated.len()];
-            for (&(i, t), (_, dir)) in todo.iter().zip(&runs) {
+            for (&(i, t), r) in todo.iter().zip(&runs) {
                 let (e, _, _, probe) = effect_of(&ranking[gated[i]]);
-                made[i].push((t, compare::compare(measured, dir, &opts.compare)?));
+                made[i].push((t, compare::compare(measured, &r.dir, &opts.compare)?));
                 let step = refine(
                     &mut ranking[gated[i]],
                     &cmp0,

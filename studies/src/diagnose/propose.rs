@@ -313,7 +313,7 @@ pub(super) fn propose(s: &Setting, tied: &[(Effect, f64)]) -> crate::Result<Prop
     let mut left_out = Vec::new();
     // Per point: (point, change, particles, study file, runs of each candidate).
     let mut planned = Vec::new();
-    let mut runs: Vec<(Study, PathBuf)> = Vec::new();
+    let mut runs: Vec<super::Run> = Vec::new();
     for (p, change) in candidate_points(s.base) {
         let name = point_name(&p);
         let text = with_points(s.text, std::slice::from_ref(&p));
@@ -330,16 +330,21 @@ pub(super) fn propose(s: &Setting, tied: &[(Effect, f64)]) -> crate::Result<Prop
         write(&file, &text)?;
         let mut at = Vec::new();
         for (e, t) in tied {
-            let run = with_replicates(e.apply(&text, &file_s, &st, *t)?, s.opts.replicates);
+            let (run, amended) = e.apply_with_text(&text, &file_s, &st, *t)?;
             let d = dir
                 .join(&name)
                 .join(format!("{}_{}", e.name(), fmt_value(*t)));
             at.push(runs.len());
-            runs.push((run, d));
+            runs.push(super::Run {
+                study: with_replicates(run, s.opts.replicates),
+                text: amended,
+                file: file_s.clone(),
+                dir: d,
+            });
         }
         planned.push((p, change, n, file_s, at));
     }
-    super::run_many(&runs, s.opts.jobs, s.opts.progress)?;
+    super::run_round(&runs, s.opts, "propose")?;
     let sample_s = median(
         s.measured
             .iter()
@@ -351,10 +356,10 @@ pub(super) fn propose(s: &Setting, tied: &[(Effect, f64)]) -> crate::Result<Prop
     for (p, change, particles, study_file, at) in planned {
         let records: Vec<Vec<Measurement>> = at
             .iter()
-            .map(|&k| expected_records(&runs[k].0, &runs[k].1, sample_s, noise))
+            .map(|&k| expected_records(&runs[k].study, &runs[k].dir, sample_s, noise))
             .collect::<crate::Result<_>>()?;
         let vs = |a: usize, b: usize| -> crate::Result<Comparison> {
-            compare::compare(&records[a], &runs[at[b]].1, &s.opts.compare)
+            compare::compare(&records[a], &runs[at[b]].dir, &s.opts.compare)
         };
         let mut pairs = Vec::new();
         for a in 0..at.len() {

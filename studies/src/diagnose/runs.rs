@@ -1,6 +1,7 @@
 //! The engine runs a diagnosis makes: the baseline, one sensitivity run per candidate and
-//! the verification runs at fitted strengths, all as one list of scenarios through the study
-//! runner ([`crate::runner::run_studies`]).
+//! the verification runs at fitted strengths, each round as one list of scenarios through the
+//! study runner ([`crate::runner::run_studies`]) or, with a Slurm executor, as one job array
+//! ([`crate::slurm::run_batch`]).
 
 use crate::events::{Controls, Event};
 use crate::runner::{run_studies, scenario_counts};
@@ -9,10 +10,63 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 use std::time::Instant;
 
-/// Runs `study` into `dir` without a front end; true when every scenario finished. A scenario
-/// this engine finished before is reused (the runner skips it).
+/// Runs `study` into `dir` on this machine without a front end; true when every scenario
+/// finished. A scenario this engine finished before is reused (the runner skips it).
 pub fn run_quiet(study: &Study, dir: &Path, jobs: usize) -> crate::Result<bool> {
-    run_many(&[(study.clone(), dir.to_path_buf())], jobs, false).map(|()| true)
+    run_local(&[(study.clone(), dir.to_path_buf())], jobs, false).map(|()| true)
+}
+
+/// One engine run of a diagnosis: the study (its replicates' seeds set), the text it was
+/// parsed from and the name that text goes by, and its directory.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// The study as it runs.
+    pub study: Study,
+    /// Its text (a Slurm task parses it again and sets the study's seeds).
+    pub text: String,
+    /// The name of the text in errors.
+    pub file: String,
+    /// The output directory.
+    pub dir: PathBuf,
+}
+
+/// Runs a round of a diagnosis' runs: on this machine's pool within `opts.jobs`, or with
+/// `opts.slurm` as one Slurm job array named `batch` (files in `WORK/slurm/`); with
+/// `opts.progress`, a line on stderr per study ended (locally) or per submission and scenario
+/// done (on Slurm).
+pub fn run_round(runs: &[Run], opts: &super::DiagnoseOptions, batch: &str) -> crate::Result<()> {
+    match &opts.slurm {
+        None => {
+            let pairs: Vec<(Study, PathBuf)> = runs
+                .iter()
+                .map(|r| (r.study.clone(), r.dir.clone()))
+                .collect();
+            run_local(&pairs, opts.jobs, opts.progress)
+        }
+        Some(s) => {
+            let studies: Vec<crate::slurm::BatchStudy<'_>> = runs
+                .iter()
+                .map(|r| crate::slurm::BatchStudy {
+                    study: &r.study,
+                    text: &r.text,
+                    file: &r.file,
+                    dir: &r.dir,
+                })
+                .collect();
+            let progress = opts.progress;
+            crate::slurm::run_batch(
+                &studies,
+                s,
+                &opts.work_dir.join(crate::slurm::SLURM_DIR),
+                batch,
+                &mut |line| {
+                    if progress {
+                        eprintln!("{line}");
+                    }
+                },
+            )
+        }
+    }
 }
 
 /// What became of one study's scenarios, gathered from the runner's events.
@@ -28,9 +82,10 @@ struct Tally {
     started: Option<Instant>,
 }
 
-/// Runs several studies, their scenarios as one list through the runner; with `progress`,
-/// one line on stderr as each study ends (the runs take minutes and say nothing otherwise).
-pub fn run_many(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> crate::Result<()> {
+/// Runs several studies on this machine, their scenarios as one list through the runner; with
+/// `progress`, one line on stderr as each study ends (the runs take minutes and say nothing
+/// otherwise).
+pub fn run_local(runs: &[(Study, PathBuf)], jobs: usize, progress: bool) -> crate::Result<()> {
     let counts = scenario_counts(runs);
     let n: usize = counts.iter().sum();
     let (tx, rx) = std::sync::mpsc::channel();

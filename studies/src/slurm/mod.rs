@@ -28,8 +28,10 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 mod array;
+mod batch;
 mod live;
 pub use array::*;
+pub use batch::*;
 pub use live::*;
 
 /// The directory of a submission's own files, inside the study's output directory.
