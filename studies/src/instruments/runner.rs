@@ -1,6 +1,7 @@
 //! Runs an instrument study: one run per seed, each in `OUT/seed_<seed>/` with its records and
 //! `observables.json` (written last, atomically: it marks the seed finished, and a rerun with
-//! the same study text and engine reuses it), seeds in parallel on a thread budget, and the
+//! the same tables, the seed list, name and description aside, and engine reuses it), seeds in
+//! parallel on a thread budget, and the
 //! table of observables per seed with the mean ± sd over seeds (`OUT/observables.csv`).
 
 use super::Observables;
@@ -76,7 +77,7 @@ pub fn seed_dir(out: &Path, seed: u64) -> PathBuf {
 }
 
 /// The observables of a finished run of `study` at `seed` under `out`, if there is one of the
-/// same study text and engine.
+/// same tables ([`InstrumentStudy::digest`]) and engine.
 pub fn finished(study: &InstrumentStudy, out: &Path, seed: u64) -> Option<Observables> {
     let text = std::fs::read_to_string(seed_dir(out, seed).join(OBSERVABLES_FILE)).ok()?;
     let f: ObservablesFile = serde_json::from_str(&text).ok()?;

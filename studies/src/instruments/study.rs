@@ -44,7 +44,8 @@ pub struct InstrumentStudy {
     pub particles: Fidelity,
     /// The test at its conditions.
     pub instrument: Arc<dyn Instrument>,
-    /// A digest of the file's text: a finished seed is reused only for the same text.
+    /// A digest of what makes a seed's run ([`run_digest`]): a finished seed is reused only
+    /// when it is the same.
     pub digest: String,
 }
 
@@ -201,8 +202,22 @@ pub fn parse_instrument_study(text: &str, file: &str) -> crate::Result<Instrumen
         powder,
         particles,
         instrument,
-        digest: format!("{:016x}", feedtwin_core::fnv1a(text.bytes())),
+        digest: run_digest(&doc),
     })
+}
+
+/// A digest of what makes each seed's run: the file's tables without the study's name,
+/// description and seed list (and without its comments and layout), so that a seed added to
+/// `seeds`, or the study renamed, reuses the seeds run before.
+fn run_digest(doc: &toml::Table) -> String {
+    let mut d = doc.clone();
+    if let Some(toml::Value::Table(i)) = d.get_mut("instrument") {
+        for k in ["seeds", "name", "description"] {
+            i.remove(k);
+        }
+    }
+    let text = toml::to_string(&d).unwrap_or_default();
+    format!("{:016x}", feedtwin_core::fnv1a(text.bytes()))
 }
 
 /// `[name]` of `doc`, or an empty table.
@@ -283,4 +298,41 @@ fn material(ctx: &Ctx, t: &toml::Table) -> crate::Result<Powder> {
     let mut p = Powder::median(&name, gamma);
     materials::apply(ctx, "material", &mut p, &keys)?;
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DRUM: &str = r#"
+[instrument]
+kind = "drum"
+name = "d"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+base = "poor"
+surface_energy_j_m2 = 0.5
+
+[drum]
+rpm = [60]
+"#;
+
+    /// A seed added, the study renamed or a comment changed keeps the digest, so the seeds run
+    /// before are reused; a changed material value or condition changes it.
+    #[test]
+    fn the_digest_is_what_makes_a_seed_run() {
+        let d = |t: &str| parse_instrument_study(t, "t.toml").unwrap().digest;
+        let base = d(DRUM);
+        let more = DRUM
+            .replace("seeds = [1]", "seeds = [1, 2, 3]")
+            .replace("name = \"d\"", "name = \"e\"\ndescription = \"x\"")
+            .replace("[drum]", "# the speed\n[drum]");
+        assert_eq!(d(&more), base);
+        assert_ne!(d(&DRUM.replace("= 0.5", "= 0.25")), base);
+        assert_ne!(d(&DRUM.replace("[60]", "[30]")), base);
+    }
 }

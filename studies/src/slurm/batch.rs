@@ -69,14 +69,6 @@ fn write(path: &Path, bytes: &[u8]) -> crate::Result<()> {
     feedtwin_core::io::atomic::write_atomic(path, bytes).map_err(|e| Error::io(path, e))
 }
 
-/// A 64-bit FNV-1a digest of `bytes`, in hex: the batch's name tells one manifest from another.
-fn digest(bytes: &[u8]) -> String {
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    });
-    format!("{h:016x}")
-}
-
 /// Runs every scenario of `studies` without a result as one job array named after `name`
 /// (its files in `dir`), follows the tasks to their ends (resubmitting a task that ended
 /// without a result, up to `s.options.max_attempts` submissions), then collects each study
@@ -118,7 +110,8 @@ pub fn run_batch(
         }
     }
     let text = serde_json::to_string_pretty(&entries).map_err(|e| Error::io(&dir, e))?;
-    let batch = format!("{name}-{}", &digest(text.as_bytes())[..8]);
+    let digest = format!("{:016x}", feedtwin_core::fnv1a(text.bytes()));
+    let batch = format!("{name}-{}", &digest[..8]);
     let manifest = dir.join(format!("{batch}.json"));
     write(&manifest, text.as_bytes())?;
     let script = dir.join(format!("{batch}.sh"));
@@ -218,17 +211,4 @@ pub fn study_task(manifest: &Path, index: usize, jobs: usize) -> crate::Result<b
     let mut study = parse_study(&st, &e.file)?;
     study.seeds = e.seeds.clone();
     super::task(&study, &options(&e.out, jobs), e.index)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The digest is FNV-1a's: the published test vectors of the 64-bit hash
-    /// (Fowler, Noll & Vo; "" and "a").
-    #[test]
-    fn the_batch_digest_is_fnv1a() {
-        assert_eq!(digest(b""), "cbf29ce484222325");
-        assert_eq!(digest(b"a"), "af63dc4c8601ec8c");
-    }
 }
