@@ -853,19 +853,13 @@ mod tests {
         let whole_dir = out_dir("resume-whole");
         let whole = t.measure(&sp, &whole_dir, &mut |_| {}).unwrap();
         let dir = out_dir("resume-stopped");
-        let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            t.measure(&sp, &dir, &mut |p| {
-                if p > 0.7 && p < 0.95 {
-                    panic!("stopped in the second speed's record");
-                }
-            })
-        }));
-        assert!(stopped.is_err(), "the run was not stopped");
-        assert!(dir.join(CHECKPOINT).exists(), "no checkpoint was left");
-        let mut earliest = f64::INFINITY;
-        let resumed = t
-            .measure(&sp, &dir, &mut |p| earliest = earliest.min(p))
-            .unwrap();
+        let (resumed, earliest) = crate::instruments::test_support::stop_and_resume(
+            &t,
+            &sp,
+            &dir,
+            (0.7, 0.95),
+            CHECKPOINT,
+        );
         assert!(
             earliest >= 0.1,
             "the resumed run prepared the bed again ({earliest})"
@@ -878,10 +872,6 @@ mod tests {
             let read = |d: &Path| std::fs::read_to_string(d.join(f)).unwrap();
             assert_eq!(read(&dir), read(&whole_dir), "{f}");
         }
-        assert!(
-            !dir.join(CHECKPOINT).exists(),
-            "the finished run left its checkpoint"
-        );
         for d in [dir, whole_dir] {
             let _ = std::fs::remove_dir_all(d);
         }

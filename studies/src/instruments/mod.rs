@@ -167,3 +167,41 @@ pub(crate) fn parse_kind(
     };
     build(ctx, kind, keys, kind)
 }
+
+/// What the instruments' tests share.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::{Instrument, Observables, Specimen};
+    use std::path::Path;
+
+    /// Runs `t` on `sp` into `dir`, stopped (by a panic in its progress callback) at the first
+    /// progress report inside `stop`, checks that the stopped run left its checkpoint
+    /// `checkpoint` in `dir`, then runs it again; returns the resumed run's observables and
+    /// the earliest progress it reported (a run that resumed reports none of its preparation).
+    pub fn stop_and_resume(
+        t: &dyn Instrument,
+        sp: &Specimen,
+        dir: &Path,
+        stop: (f64, f64),
+        checkpoint: &str,
+    ) -> (Observables, f64) {
+        let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            t.measure(sp, dir, &mut |p| {
+                if p > stop.0 && p < stop.1 {
+                    panic!("stopped at {p}");
+                }
+            })
+        }));
+        assert!(stopped.is_err(), "the run was not stopped");
+        assert!(dir.join(checkpoint).exists(), "no checkpoint was left");
+        let mut earliest = f64::INFINITY;
+        let resumed = t
+            .measure(sp, dir, &mut |p| earliest = earliest.min(p))
+            .unwrap();
+        assert!(
+            !dir.join(checkpoint).exists(),
+            "the finished run left its checkpoint"
+        );
+        (resumed, earliest)
+    }
+}

@@ -257,19 +257,8 @@ fn an_interrupted_run_resumes_to_the_same_result() {
     let dir =
         std::env::temp_dir().join(format!("feedtwin-rheometer-resume-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        t.measure(&sp, &dir, &mut |p| {
-            if p > 0.6 && p < 0.95 {
-                panic!("stopped in the traverse");
-            }
-        })
-    }));
-    assert!(stopped.is_err(), "the run was not stopped");
-    assert!(dir.join(CHECKPOINT).exists(), "no checkpoint was left");
-    let mut earliest = f64::INFINITY;
-    let resumed = t
-        .measure(&sp, &dir, &mut |p| earliest = earliest.min(p))
-        .unwrap();
+    let (resumed, earliest) =
+        crate::instruments::test_support::stop_and_resume(&t, &sp, &dir, (0.6, 0.95), CHECKPOINT);
     let csv = std::fs::read_to_string(dir.join("rheometer.csv")).unwrap();
     assert!(
         earliest >= 0.5,
@@ -277,9 +266,5 @@ fn an_interrupted_run_resumes_to_the_same_result() {
     );
     assert_eq!(resumed, whole);
     assert_eq!(csv, csv_whole);
-    assert!(
-        !dir.join(CHECKPOINT).exists(),
-        "the finished run left its checkpoint"
-    );
     let _ = std::fs::remove_dir_all(&dir);
 }
