@@ -44,14 +44,37 @@ impl Origin {
     }
 }
 
-/// The record of a run: what made it and its observables.
+/// What a run gave: its observables, or why the instrument cannot measure this material at
+/// these conditions (a bed that does not settle, a step the engine refuses). Such a failure is
+/// a property of the material, as deterministic as the observables, so it is kept in the
+/// run's record like them: a resumed calibration does not run it again.
+pub(super) type Measured = std::result::Result<Observables, String>;
+
+/// The record of a run: what made it and its observables, or why it could not measure.
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Record {
     key: String,
     /// JSON has no NaN: an observable a run does not give (NaN, such as a drum's flowing
     /// angle in block rotation) is written as `null` and read back as NaN.
-    #[serde(deserialize_with = "crate::instruments::nan_as_null")]
+    #[serde(default, deserialize_with = "crate::instruments::nan_as_null")]
     observables: Observables,
+    /// Why the run could not measure, when it could not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    failed: Option<String>,
+}
+
+/// Whether a run's error says the material cannot be measured at these conditions (kept as
+/// the run's result) rather than that the run could not be done (a file, a cancellation, an
+/// input: the calibration stops).
+fn is_a_measurement(e: &crate::Error) -> bool {
+    use crate::Error as E;
+    match e {
+        E::Conditions(_) | E::Stopped { .. } | E::Setup { .. } => true,
+        E::Material(_) | E::PluginScaled { .. } => true,
+        E::Engine(core) => !matches!(core, feedtwin_core::Error::Checkpoint(_)),
+        E::Run { source, .. } => is_a_measurement(source),
+        _ => false,
+    }
 }
 
 pub(super) fn record_key(conditions: &str, s: &Specimen) -> String {
@@ -69,19 +92,23 @@ pub(super) fn record_key(conditions: &str, s: &Specimen) -> String {
     .to_string()
 }
 
-/// The stored observables of a run at `dir` if they were made by this test and specimen.
-pub(super) fn stored(dir: &Path, key: &str) -> Option<Observables> {
+/// The stored result of a run at `dir` if it was made by this test and specimen.
+pub(super) fn stored(dir: &Path, key: &str) -> Option<Measured> {
     let text = std::fs::read_to_string(dir.join("observables.json")).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
-    (r.key == key).then_some(r.observables)
+    (r.key == key).then_some(match r.failed {
+        Some(why) => Err(why),
+        None => Ok(r.observables),
+    })
 }
 
 /// Progress lines of a calibration (one per finished run, and a run's own progress at most
 /// every 10 s).
 pub type Log<'a> = dyn Fn(&str) + Sync + 'a;
 
-/// Runs `task` with `threads` threads and writes its record (keyed `key`) atomically;
-/// `progress` hears the run's fraction done.
+/// Runs `task` with `threads` threads and writes its record (keyed `key`) atomically, with
+/// its observables or, when the instrument cannot measure the material ([`is_a_measurement`]),
+/// why; `progress` hears the run's fraction done.
 pub(super) fn run_task(
     t: &Task<'_>,
     key: &str,
@@ -91,16 +118,23 @@ pub(super) fn run_task(
     let mut specimen = t.specimen.clone();
     specimen.threads = threads;
     std::fs::create_dir_all(&t.dir).map_err(|e| crate::Error::io(&t.dir, e))?;
-    let observables = t
-        .instrument
-        .measure(&specimen, &t.dir, progress)
-        .map_err(|source| crate::Error::Run {
-            dir: t.dir.clone(),
-            source: Box::new(source),
-        })?;
-    let r = Record {
-        key: key.to_string(),
-        observables,
+    let r = match t.instrument.measure(&specimen, &t.dir, progress) {
+        Ok(observables) => Record {
+            key: key.to_string(),
+            observables,
+            failed: None,
+        },
+        Err(e) if is_a_measurement(&e) => Record {
+            key: key.to_string(),
+            observables: Observables::new(),
+            failed: Some(e.to_string()),
+        },
+        Err(source) => {
+            return Err(crate::Error::Run {
+                dir: t.dir.clone(),
+                source: Box::new(source),
+            });
+        }
     };
     let path = t.dir.join("observables.json");
     let text = serde_json::to_string_pretty(&r).map_err(|e| crate::Error::io(&path, e))?;
@@ -109,15 +143,15 @@ pub(super) fn run_task(
 }
 
 /// Runs `tasks` (skipping finished ones) on `opts.jobs` threads, or as the Slurm array
-/// `batch` when `opts.slurm` is given; returns their observables in task order, read back
-/// from their records so a fresh and a resumed run agree exactly.
+/// `batch` when `opts.slurm` is given; returns their results in task order, read back from
+/// their records so a fresh and a resumed run agree exactly.
 pub(super) fn execute(
     tasks: &[Task<'_>],
     opts: &super::RunOptions,
     batch: &str,
     what: &str,
     log: &Log<'_>,
-) -> crate::Result<Vec<Observables>> {
+) -> crate::Result<Vec<Measured>> {
     let jobs = if opts.jobs == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -164,8 +198,12 @@ pub(super) fn execute(
                     let k = done.fetch_add(1, Ordering::SeqCst) + 1;
                     let elapsed = start.elapsed().as_secs_f64();
                     let eta = elapsed / k as f64 * (todo.len() - k) as f64;
+                    let how = match stored(&t.dir, &keys[i]) {
+                        Some(Err(why)) => format!("could not measure ({why})"),
+                        _ => "done".into(),
+                    };
                     log(&format!(
-                        "[{k}/{}] {label}: done in {:.1} s, ETA {eta:.0} s",
+                        "[{k}/{}] {label}: {how} in {:.1} s, ETA {eta:.0} s",
                         todo.len(),
                         t0.elapsed().as_secs_f64()
                     ));
@@ -193,6 +231,32 @@ pub(super) fn execute(
             })
         })
         .collect()
+}
+
+/// The observables of every run in `results`, or an error naming the runs that could not
+/// measure (`what`: the batch, such as the reference runs, whose every run is needed).
+pub(super) fn all_measured(
+    tasks: &[Task<'_>],
+    results: Vec<Measured>,
+    what: &str,
+) -> crate::Result<Vec<Observables>> {
+    let failed: Vec<String> = tasks
+        .iter()
+        .zip(&results)
+        .filter_map(|(t, r)| {
+            r.as_ref()
+                .err()
+                .map(|why| format!("{}: {why}", t.dir.display()))
+        })
+        .collect();
+    if !failed.is_empty() {
+        return Err(crate::Error::Fit(format!(
+            "{} of the {what} could not measure: {}",
+            failed.len(),
+            failed.join("; ")
+        )));
+    }
+    Ok(results.into_iter().filter_map(|r| r.ok()).collect())
 }
 
 /// The mean and sample standard deviation of each observable over `runs`.
@@ -229,11 +293,14 @@ mod tests {
         let r = Record {
             key: "k".into(),
             observables: Observables::from([("angle".into(), f64::NAN), ("n".into(), 2.5)]),
+            failed: None,
         };
         let text = serde_json::to_string_pretty(&r).unwrap();
         assert!(text.contains("null"), "{text}");
         std::fs::write(dir.join("observables.json"), text).unwrap();
-        let back = stored(&dir, "k").expect("the record is read back");
+        let back = stored(&dir, "k")
+            .expect("the record is read back")
+            .expect("a measured run");
         assert!(back["angle"].is_nan());
         assert_eq!(back["n"], 2.5);
         assert!(stored(&dir, "other").is_none());

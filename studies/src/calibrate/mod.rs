@@ -33,7 +33,7 @@ pub use measured::{MeasuredRow, parse_measured};
 use crate::feeder::{Fidelity, Powder};
 use crate::instruments::{Instrument, Observables, Specimen};
 use crate::study::checks::Ctx;
-use execute::{Origin, Task, execute, mean_of};
+use execute::{Origin, Task, all_measured, execute, mean_of};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -223,8 +223,21 @@ pub struct PointResult {
     pub u: Vec<f64>,
     /// Parameter values.
     pub values: Vec<f64>,
-    /// Per test, per observable, the mean over seeds.
+    /// Per test, per observable, the mean over seeds (empty when the point failed).
     pub observables: BTreeMap<String, Observables>,
+    /// Why the instruments could not measure the material here (the first run that could not,
+    /// by its directory), when they could not: such a point stays out of the fit and is
+    /// reported, since a material the test cannot be run on (a bed that never settles) says
+    /// nothing about the observables.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failed: Option<String>,
+}
+
+impl PointResult {
+    /// Whether the point was measured and enters the fit.
+    pub fn measured(&self) -> bool {
+        self.failed.is_none()
+    }
 }
 
 /// The target of one observable.
@@ -287,17 +300,32 @@ fn run_points(
         .iter()
         .enumerate()
         .map(|(k, u)| {
+            let at = k * per_point..(k + 1) * per_point;
+            let failed = tasks[at.clone()]
+                .iter()
+                .zip(&obs[at])
+                .find_map(|(t, r)| r.as_ref().err().map(|why| (t, why)))
+                .map(|(t, why)| format!("{}: {why}", t.dir.display()));
+            if let Some(f) = &failed {
+                log(&format!(
+                    "{what}: design point {:03} left out: {f}",
+                    first + k
+                ));
+            }
             let mut observables = BTreeMap::new();
             for (ti, test) in cal.tests.iter().enumerate() {
                 let runs: Vec<&Observables> = (0..cal.seeds.len())
-                    .map(|s| &obs[k * per_point + ti * cal.seeds.len() + s])
+                    .filter_map(|s| obs[k * per_point + ti * cal.seeds.len() + s].as_ref().ok())
                     .collect();
-                observables.insert(test.name.clone(), mean_of(&runs).0);
+                if failed.is_none() {
+                    observables.insert(test.name.clone(), mean_of(&runs).0);
+                }
             }
             PointResult {
                 u: u.clone(),
                 values: cal.values(u),
                 observables,
+                failed,
             }
         })
         .collect())
@@ -351,7 +379,11 @@ fn run_references(
     if tasks.is_empty() {
         return Ok(stats);
     }
-    let obs = execute(&tasks, opts, "reference", "reference", log)?;
+    let obs = all_measured(
+        &tasks,
+        execute(&tasks, opts, "reference", "reference", log)?,
+        "reference runs",
+    )?;
     let mut at = 0;
     for test in &cal.tests {
         if let Target::Reference { name, .. } = &test.target {
@@ -368,12 +400,21 @@ fn run_references(
     Ok(stats)
 }
 
-/// Fits the surrogates to `points` and searches χ² against the targets.
+/// Fits the surrogates to the measured `points` and searches χ² against the targets.
 fn fit_round(
     cal: &Calibration,
     points: &[PointResult],
     refs: &ReferenceStats,
 ) -> crate::Result<RoundFit> {
+    let points: Vec<&PointResult> = points.iter().filter(|p| p.measured()).collect();
+    let least = cal.parameters.len() + 2;
+    if points.len() < least {
+        return Err(crate::Error::Fit(format!(
+            "only {} design points could be measured, and a surrogate of {} parameters needs              at least {least}; the others are reported above (raise the instrument's limits,              such as settle_max_s, or narrow the parameter ranges)",
+            points.len(),
+            cal.parameters.len()
+        )));
+    }
     let x: Vec<Vec<f64>> = points.iter().map(|p| p.u.clone()).collect();
     let mut surrogates = Vec::new();
     let mut targets = Vec::new();
@@ -463,6 +504,13 @@ pub struct Outcome {
     pub files: Vec<PathBuf>,
 }
 
+impl Outcome {
+    /// The design points that were measured (those the fit uses), in run order.
+    pub fn measured(&self) -> impl Iterator<Item = &PointResult> {
+        self.points.iter().filter(|p| p.measured())
+    }
+}
+
 /// Runs the calibration: references, design rounds, fit, verification and outputs.
 pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result<Outcome> {
     let p = cal.parameters.len();
@@ -513,7 +561,11 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result
                 });
             }
         }
-        let obs = execute(&tasks, opts, "verify", "verification at the best set", log)?;
+        let obs = all_measured(
+            &tasks,
+            execute(&tasks, opts, "verify", "verification at the best set", log)?,
+            "verification runs at the best set",
+        )?;
         let n = cal.seeds.len();
         Some(
             cal.tests

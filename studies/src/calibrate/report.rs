@@ -95,8 +95,7 @@ fn observable_rows(out: &Outcome) -> Vec<serde_json::Value> {
                 .and_then(|o| o.get(&t.observable))
                 .copied();
             let ys: Vec<f64> = out
-                .points
-                .iter()
+                .measured()
                 .map(|p| p.observables[&t.test][&t.observable])
                 .collect();
             let loo = g.leave_one_out();
@@ -193,7 +192,10 @@ fn markdown(
         "From `{}`: {} design points ({} round{}), {} seed{} each, at particle diameter {} m \
          (fidelity `{}`, cohesion rule γ ∝ (d / 1 mm)^{}).\n",
         cal.source,
-        out.points.len(),
+        match out.points.len() - out.measured().count() {
+            0 => out.points.len().to_string(),
+            f => format!("{} ({f} of them could not be measured)", out.points.len()),
+        },
         cal.rounds,
         if cal.rounds == 1 { "" } else { "s" },
         cal.seeds.len(),
@@ -250,6 +252,34 @@ fn markdown(
         }
         s.push('\n');
     }
+    let failed: Vec<&super::PointResult> = out.points.iter().filter(|p| !p.measured()).collect();
+    if !failed.is_empty() {
+        let head: Vec<&str> = cal.parameters.iter().map(|p| p.key.as_str()).collect();
+        let _ = writeln!(
+            s,
+            "## Design points that could not be measured\n\n{} of {} design points are left out \
+             of the fit: an instrument could not be run on the material there, and the \
+             surrogates there extrapolate from the measured points. {}Raise the instrument's \
+             limits (such as `settle_max_s`) to measure that part of the box, or narrow the \
+             ranges.\n\n| {} | why |\n|{}---|",
+            failed.len(),
+            out.points.len(),
+            if nearest_is_failed(out) {
+                "**The best set is nearer to one of them than to any measured point: it is \
+                 not backed by runs.** "
+            } else {
+                ""
+            },
+            head.join(" | "),
+            "---|".repeat(head.len())
+        );
+        for p in failed {
+            let vals: Vec<String> = p.values.iter().map(|x| sig(*x)).collect();
+            let why = p.failed.as_deref().unwrap_or("").replace('|', "/");
+            let _ = writeln!(s, "| {} | {why} |", vals.join(" | "));
+        }
+        s.push('\n');
+    }
     let _ = writeln!(
         s,
         "## Target against model\n\n| test | observable | target | σ | surrogate at best | model at best | surrogate LOO RMS | surrogate error |\n|---|---|---|---|---|---|---|---|"
@@ -303,6 +333,22 @@ fn markdown(
     s
 }
 
+/// Whether the design point nearest to the best set (in normalised coordinates) is one that
+/// could not be measured.
+fn nearest_is_failed(out: &Outcome) -> bool {
+    let best = &out.fit.valley.best.u;
+    let dist = |p: &super::PointResult| {
+        p.u.iter()
+            .zip(best)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+    };
+    out.points
+        .iter()
+        .min_by(|a, b| dist(a).total_cmp(&dist(b)))
+        .is_some_and(|p| !p.measured())
+}
+
 /// The figure of target against model for fitted observable `i`.
 struct TargetFigure {
     title: String,
@@ -320,8 +366,7 @@ fn figure(out: &Outcome, i: usize) -> crate::Result<TargetFigure> {
     let g = &out.fit.surrogates[i];
     let best = &out.fit.valley.best.u;
     let x = out
-        .points
-        .iter()
+        .measured()
         .map(|p| {
             p.u.iter()
                 .zip(best)
@@ -331,8 +376,7 @@ fn figure(out: &Outcome, i: usize) -> crate::Result<TargetFigure> {
         })
         .collect();
     let model = out
-        .points
-        .iter()
+        .measured()
         .map(|p| p.observables[&t.test][&t.observable])
         .collect();
     let (m, s2) = g.predict(best);

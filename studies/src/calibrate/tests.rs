@@ -13,9 +13,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// intends for real beds:
 ///
 /// angle_deg = 25 + 40 μr + 20 √γ, energy_mj = 10 + 30 γ − 8 μr + 4 μr², each plus normal
-/// noise of sd `noise` seeded by the specimen.
+/// noise of sd `noise` seeded by the specimen. Above `fails_above` in γ its "bed does not
+/// settle": the run fails as a real instrument's does.
 struct Mock {
     noise: f64,
+    fails_above: f64,
     calls: Arc<AtomicUsize>,
 }
 
@@ -52,6 +54,12 @@ impl Instrument for Mock {
             let (a, b) = (rng.uniform().max(1e-300), rng.uniform());
             (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
         };
+        if gamma > self.fails_above {
+            return Err(crate::Error::Conditions(format!(
+                "the bed did not settle (γ {gamma:.3} above {})",
+                self.fails_above
+            )));
+        }
         let (a, e) = Self::exact(gamma, mu_r);
         progress(1.0);
         Ok(Observables::from([
@@ -69,16 +77,20 @@ fn registry(
         if kind != "mock" {
             return crate::instruments::build(ctx, kind, keys, table);
         }
-        let mut noise = 0.0;
+        let (mut noise, mut fails_above) = (0.0, f64::INFINITY);
         for (k, v) in keys {
-            if k != "noise" {
-                let hint = did_you_mean(k, ["noise", "kind"]);
-                return Err(ctx.err(table, k, format!("unknown key `{k}` in [{table}]{hint}")));
+            match k.as_str() {
+                "noise" => noise = v.as_float().unwrap_or(0.0),
+                "fails_above" => fails_above = v.as_float().unwrap_or(f64::INFINITY),
+                _ => {
+                    let hint = did_you_mean(k, ["noise", "fails_above", "kind"]);
+                    return Err(ctx.err(table, k, format!("unknown key `{k}` in [{table}]{hint}")));
+                }
             }
-            noise = v.as_float().unwrap_or(0.0);
         }
         Ok(Box::new(Mock {
             noise,
+            fails_above,
             calls: calls.clone(),
         }))
     }
@@ -128,7 +140,11 @@ fn temp(name: &str) -> PathBuf {
 /// Synthetic measured data: the mock at the hidden set, mean of 4 seeds, sd 0.1.
 fn write_target(dir: &Path, observables: &[&str]) {
     let calls = Arc::new(AtomicUsize::new(0));
-    let m = Mock { noise: 0.05, calls };
+    let m = Mock {
+        noise: 0.05,
+        fails_above: f64::INFINITY,
+        calls,
+    };
     let f = Fidelity::preset("quick").unwrap();
     let mut p = Powder::median("hidden", HIDDEN.0);
     p.particle.rolling_friction = HIDDEN.1;
@@ -322,6 +338,66 @@ fn a_rerun_resumes_without_measuring_and_results_do_not_depend_on_threads() {
     assert_eq!(o.points.len(), 45);
     // The first 30 are reused; the verification set moves, so it runs again.
     assert_eq!(calls.load(Ordering::SeqCst), before + 15 + 1);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Design points where the instrument cannot measure (γ above 0.3: the bed "does not
+/// settle") stay out of the fit and are reported with why; the calibration still recovers
+/// the hidden set from the rest, and a rerun does not measure them again.
+#[test]
+fn design_points_that_cannot_be_measured_are_left_out_and_reported() {
+    let dir = temp("failing");
+    write_target(&dir, &["angle_deg", "energy_mj"]);
+    let text = FILE.replace("noise = 0.05", "noise = 0.05\nfails_above = 0.3");
+    let calls = Arc::new(AtomicUsize::new(0));
+    let out = dir.join("out");
+    let (cal, o) = calibrate(&text, &dir, &out, 2, &calls);
+    let gamma = |p: &PointResult| p.values[1];
+    let failed: Vec<&PointResult> = o.points.iter().filter(|p| !p.measured()).collect();
+    assert!(!failed.is_empty(), "the design reaches γ = 0.5");
+    for p in &o.points {
+        assert_eq!(p.measured(), gamma(p) <= 0.3, "{p:?}");
+    }
+    for p in &failed {
+        let why = p.failed.as_deref().unwrap();
+        assert!(
+            why.contains("did not settle") && why.contains("seed-1"),
+            "{why}"
+        );
+        assert!(p.observables.is_empty());
+    }
+    let e = report::estimates(&cal, &o);
+    assert!(rel(e[1].best, HIDDEN.0) < 0.10, "{:?}", e[1]);
+    assert!(rel(e[0].best, HIDDEN.1) < 0.10, "{:?}", e[0]);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Design points that could not be measured")
+            && md.contains(&format!("{} of 30 design points", failed.len())),
+        "{md}"
+    );
+    let json = std::fs::read_to_string(out.join("calibration.json")).unwrap();
+    assert_eq!(json.matches("did not settle").count(), failed.len());
+    // The failures are results: a rerun measures nothing.
+    let before = calls.load(Ordering::SeqCst);
+    calibrate(&text, &dir, &out, 2, &calls);
+    assert_eq!(calls.load(Ordering::SeqCst), before);
+    // With every point failing the calibration says so instead of fitting nothing.
+    let none = FILE.replace("noise = 0.05", "noise = 0.05\nfails_above = 0.001");
+    let reg = registry(calls.clone());
+    let cal = parse_calibration(&none, "cal.toml", &dir, &reg).unwrap();
+    let opts = RunOptions {
+        out: dir.join("none"),
+        jobs: 2,
+        slurm: None,
+    };
+    let err = run(&cal, &opts, &|_| {})
+        .err()
+        .expect("no point can be measured");
+    assert!(
+        err.to_string()
+            .contains("only 0 design points could be measured"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
