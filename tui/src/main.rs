@@ -308,9 +308,28 @@ fn quiet_on_broken_pipe() {
     }));
 }
 
-fn main() -> Result<()> {
+/// Runs the command; an error is printed with its causes, one per line, and exit status 1.
+/// A user's mistake is not a crash: no backtrace, even when `RUST_BACKTRACE` is set (for the
+/// shell's other programs), which `Result`'s default report of `main` would print.
+fn main() -> std::process::ExitCode {
     quiet_on_broken_pipe();
-    let cli = Cli::parse();
+    match command(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {e}");
+            let causes: Vec<String> = e.chain().skip(1).map(|c| c.to_string()).collect();
+            if !causes.is_empty() {
+                eprintln!("\nCaused by:");
+                for (i, c) in causes.iter().enumerate() {
+                    eprintln!("    {i}: {c}");
+                }
+            }
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn command(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Compare {
             measured,
