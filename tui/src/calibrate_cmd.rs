@@ -89,6 +89,19 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
         if v.unique { "unique" } else { "NOT unique" },
         v.reason
     );
+    if let Some(c) = report::verification(&cal, &o) {
+        println!(
+            "verification at the best set: χ² = {:.2} ({} dof, 95 % limit {:.2}): {}",
+            c.chi2,
+            c.dof,
+            c.limit,
+            if c.confirmed {
+                "confirms the fit"
+            } else {
+                "does NOT confirm the fit (report.md, Verification)"
+            }
+        );
+    }
     for f in &o.files {
         eprintln!("wrote {}", f.display());
     }

@@ -48,6 +48,46 @@ pub fn estimates(cal: &Calibration, out: &Outcome) -> Vec<Estimate> {
         .collect()
 }
 
+/// The verification's test of the best set: the runs there against the targets.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Verification {
+    /// χ² of the verification runs' means against the targets, each term's variance the
+    /// target's σ² plus the runs' scatter about a seed mean (the surrogate's learned noise).
+    pub chi2: f64,
+    /// Degrees of freedom: fitted observables beyond the parameters, at least one.
+    pub dof: usize,
+    /// The 95 % quantile of χ² with `dof` degrees of freedom: what a model that fits the
+    /// targets at the best set stays below 19 times in 20.
+    pub limit: f64,
+    /// Whether the runs confirm the fit (`chi2` ≤ `limit`).
+    pub confirmed: bool,
+}
+
+/// The verification's test, when the calibration ran one. A surrogate can find a valley the
+/// model does not have (one fitted to scattered runs, or two tests the material cannot meet at
+/// once): the runs at the best set are the check that does not depend on it.
+pub fn verification(cal: &Calibration, out: &Outcome) -> Option<Verification> {
+    let v = out.verification.as_ref()?;
+    let mut chi2 = 0.0;
+    for (t, g) in out.fit.targets.iter().zip(&out.fit.surrogates) {
+        let got = v.get(&t.test)?.get(&t.observable).copied()?;
+        chi2 += t.weight * (got - t.value).powi(2) / (t.sigma * t.sigma + g.noise_variance());
+    }
+    let dof = out
+        .fit
+        .targets
+        .len()
+        .saturating_sub(cal.parameters.len())
+        .max(1);
+    let limit = super::fit::delta_chi2(dof, 0.95);
+    Some(Verification {
+        chi2,
+        dof,
+        limit,
+        confirmed: chi2 <= limit,
+    })
+}
+
 /// `x` to four significant digits (a surface energy of 0.001 and a density of 1540 alike).
 fn sig(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
@@ -150,6 +190,7 @@ pub fn write_outputs(cal: &Calibration, out: &Outcome, dir: &Path) -> crate::Res
         "local_minima": sets_json(cal, &v.minima),
         "acceptable_sets": sets_json(cal, &v.ends),
         "observables": rows,
+        "verification": verification(cal, out),
         "points": out.points,
         "material": out.best_powder,
     });
@@ -251,6 +292,28 @@ fn markdown(
             }
         }
         s.push('\n');
+    }
+    if let Some(c) = verification(cal, out) {
+        let _ = writeln!(
+            s,
+            "## Verification\n\nThe runs at the best set give χ² = {:.2} against the targets \
+             ({} degree{} of freedom, the 95 % limit {:.2}; each term over the target's σ² and \
+             the runs' scatter). {}\n",
+            c.chi2,
+            c.dof,
+            if c.dof == 1 { "" } else { "s" },
+            c.limit,
+            if c.confirmed {
+                "They confirm the fit."
+            } else {
+                "**They do not confirm the fit:** the model at the best set misses the targets \
+                 by more than their uncertainty and its runs' scatter allow, so the best set and \
+                 its ranges above are the surrogate's, not the model's. The tests may ask for \
+                 what no material in the box gives at once, or the surrogate may have too few \
+                 design points for the runs' scatter; compare the design points' own values \
+                 with the targets (`calibration.json`, `points`)."
+            }
+        );
     }
     let failed: Vec<&super::PointResult> = out.points.iter().filter(|p| !p.measured()).collect();
     if !failed.is_empty() {
@@ -538,6 +601,14 @@ pub fn material_table(cal: &Calibration, out: &Outcome) -> String {
             "NOT unique (see its report.md)"
         }
     );
+    if let Some(c) = verification(cal, out).filter(|c| !c.confirmed) {
+        let _ = writeln!(
+            s,
+            "# NOT confirmed: the runs at this set give χ² = {:.2} against the targets, above the \
+             95 % limit {:.2} (see its report.md).",
+            c.chi2, c.limit
+        );
+    }
     let _ = writeln!(
         s,
         "# Valid at particle_diameter_m = {} (fidelity `{}`) with the cohesion rule γ × (d / 1 mm)^{}:",

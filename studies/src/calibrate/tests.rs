@@ -233,6 +233,9 @@ fn recovers_hidden_gamma_and_rolling_friction_from_a_wrong_start() {
             t.value
         );
     }
+    let check = report::verification(&cal, &o).expect("a verification ran");
+    assert!(check.confirmed, "{check:?}");
+    assert_eq!(check.dof, 1);
     // The start was wrong: poor is γ = 0.25, μr = 0.1.
     assert_eq!(cal.start.particle.surface_energy_j_m2, 0.25);
     // Outputs exist; --apply's table is a material a study file accepts, equal to the best.
@@ -398,6 +401,28 @@ fn design_points_that_cannot_be_measured_are_left_out_and_reported() {
             .contains("only 0 design points could be measured"),
         "{err}"
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Targets no material in the box gives (an angle of 200° where the mock reaches at most
+/// 85°): the surrogate's best set sits on the edge, and the runs there do not confirm it,
+/// which the report and the material table say.
+#[test]
+fn a_verification_that_misses_the_targets_does_not_confirm_the_fit() {
+    let dir = temp("unconfirmed");
+    std::fs::write(
+        dir.join("target.csv"),
+        "observable,value,sd\nangle_deg,200,0.5\nenergy_mj,14,0.1\n",
+    )
+    .unwrap();
+    let calls = Arc::new(AtomicUsize::new(0));
+    let out = dir.join("out");
+    let (cal, o) = calibrate(FILE, &dir, &out, 2, &calls);
+    let check = report::verification(&cal, &o).expect("a verification ran");
+    assert!(!check.confirmed && check.chi2 > 1e3, "{check:?}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("They do not confirm the fit"), "{md}");
+    assert!(report::material_table(&cal, &o).contains("# NOT confirmed"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
