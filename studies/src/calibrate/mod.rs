@@ -313,11 +313,11 @@ fn run_points(
                 ));
             }
             let mut observables = BTreeMap::new();
-            for (ti, test) in cal.tests.iter().enumerate() {
-                let runs: Vec<&Observables> = (0..cal.seeds.len())
-                    .filter_map(|s| obs[k * per_point + ti * cal.seeds.len() + s].as_ref().ok())
-                    .collect();
-                if failed.is_none() {
+            if failed.is_none() {
+                for (ti, test) in cal.tests.iter().enumerate() {
+                    let runs: Vec<&Observables> = (0..cal.seeds.len())
+                        .filter_map(|s| obs[k * per_point + ti * cal.seeds.len() + s].as_ref().ok())
+                        .collect();
                     observables.insert(test.name.clone(), mean_of(&runs).0);
                 }
             }
@@ -410,7 +410,9 @@ fn fit_round(
     let least = cal.parameters.len() + 2;
     if points.len() < least {
         return Err(crate::Error::Fit(format!(
-            "only {} design points could be measured, and a surrogate of {} parameters needs              at least {least}; the others are reported above (raise the instrument's limits,              such as settle_max_s, or narrow the parameter ranges)",
+            "only {} design points could be measured, and a surrogate of {} parameters needs \
+             at least {least}; the others are reported above (raise the instrument's limits, \
+             such as settle_max_s, or narrow the parameter ranges)",
             points.len(),
             cal.parameters.len()
         )));
