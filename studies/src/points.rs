@@ -10,7 +10,7 @@ use crate::study::{Study, point_name};
 use std::path::{Path, PathBuf};
 
 /// The observables gathered per design point, as named in `summary.csv`.
-pub const METRICS: [&str; 14] = [
+pub const METRICS: [&str; 16] = [
     "mean_flow_kg_h",
     "sd_flow_kg_h",
     "feed_factor_medium_g_rev",
@@ -22,13 +22,15 @@ pub const METRICS: [&str; 14] = [
     "stagnant_left",
     "stagnant_right",
     "back_front_drawdown",
+    "back_drawdown",
+    "front_drawdown",
     "force_left_n",
     "force_right_n",
     "force_diff_rel",
 ];
 
 /// The values of [`METRICS`] in one scenario's summary.
-pub fn metric_values(s: &ScenarioSummary) -> [f64; 14] {
+pub fn metric_values(s: &ScenarioSummary) -> [f64; 16] {
     [
         s.mean_flow_kg_h,
         s.sd_flow_kg_h,
@@ -41,6 +43,8 @@ pub fn metric_values(s: &ScenarioSummary) -> [f64; 14] {
         s.stagnant_left,
         s.stagnant_right,
         s.back_front_drawdown,
+        s.back_drawdown,
+        s.front_drawdown,
         s.force_left_n,
         s.force_right_n,
         s.force_diff_rel(),
@@ -49,7 +53,7 @@ pub fn metric_values(s: &ScenarioSummary) -> [f64; 14] {
 
 /// The estimate of every metric of [`METRICS`] over the replicates' summaries, in that order.
 pub fn estimates(replicates: &[&ScenarioSummary]) -> Vec<MeanInterval> {
-    let values: Vec<[f64; 14]> = replicates.iter().map(|s| metric_values(s)).collect();
+    let values: Vec<[f64; 16]> = replicates.iter().map(|s| metric_values(s)).collect();
     (0..METRICS.len())
         .map(|k| MeanInterval::of(&values.iter().map(|v| v[k]).collect::<Vec<_>>()))
         .collect()

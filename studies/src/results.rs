@@ -133,9 +133,18 @@ pub struct ScenarioSummary {
     /// Share of the right bottom corner's particles that moved less than one diameter.
     #[serde(deserialize_with = "f64_or_nan")]
     pub stagnant_right: f64,
-    /// Back/front drawdown ratio (preferential extraction; > 1 means the back empties faster).
+    /// Back/front drawdown ratio (preferential extraction; > 1 means the back empties faster):
+    /// [`Self::back_drawdown`] over [`Self::front_drawdown`], NaN unless the front half lost
+    /// particles.
     #[serde(deserialize_with = "f64_or_nan")]
     pub back_front_drawdown: f64,
+    /// Share of the particles in the hopper's back half at feed start that are no longer there
+    /// at the end (1 − now / start; negative when the half gained particles).
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub back_drawdown: f64,
+    /// The same for the hopper's front half, the outlet's side.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub front_drawdown: f64,
     /// Time-averaged compressive normal force per particle in the left corner region (N, Eq. 15).
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_left_n: f64,
@@ -358,6 +367,20 @@ mod tests {
             serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert!(back.feed_factor_low_g_rev.is_nan());
         assert_eq!(back.mean_flow_kg_h, 12.5);
+    }
+
+    #[test]
+    fn a_summary_without_the_drawdown_fields_reads_them_as_not_measured() {
+        let mut v = serde_json::to_value(ScenarioSummary {
+            back_drawdown: 0.4,
+            front_drawdown: -0.1,
+            ..Default::default()
+        })
+        .unwrap();
+        let o = v.as_object_mut().unwrap();
+        assert!(o.remove("back_drawdown").is_some() && o.remove("front_drawdown").is_some());
+        let back: ScenarioSummary = serde_json::from_value(v).unwrap();
+        assert!(back.back_drawdown.is_nan() && back.front_drawdown.is_nan());
     }
 
     #[test]

@@ -141,6 +141,8 @@ pub(crate) fn summarize(
         stagnant_left: stagnant_share(&m.sim, &st.left_ids, f.particle_diameter_m),
         stagnant_right: stagnant_share(&m.sim, &st.right_ids, f.particle_diameter_m),
         back_front_drawdown: if front > 0.0 { back / front } else { f64::NAN },
+        back_drawdown: back,
+        front_drawdown: front,
         force_left_n: fl,
         force_right_n: fr,
         mass_in_kg: st.mass_in_kg,

@@ -75,6 +75,8 @@ pub(crate) fn summary(mean: f64, sd: f64) -> ScenarioSummary {
         stagnant_left: 0.3,
         stagnant_right: 0.2,
         back_front_drawdown: 1.1,
+        back_drawdown: 0.44,
+        front_drawdown: 0.4,
         force_left_n: 0.02,
         force_right_n: 0.018,
         mass_in_kg: 1.0,

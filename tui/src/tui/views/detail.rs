@@ -230,7 +230,10 @@ fn pattern_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
                 "stagnant L/R",
                 format!("{} / {}", num(r.stagnant_left, 3), num(r.stagnant_right, 3)),
             ));
-            lines.push(kv("back/front draw", num(r.back_front_drawdown, 3)));
+            lines.push(kv(
+                "drawdown bk/fr",
+                format!("{} / {}", num(r.back_drawdown, 3), num(r.front_drawdown, 3)),
+            ));
         }
         None => {
             lines.push(kv(
@@ -397,7 +400,7 @@ mod tests {
         assert!(t.contains("27.00 ± 1.20"), "{t}");
         assert!(t.contains("f dom/blade Hz   3.00 / 6.00"), "{t}");
         assert!(t.contains("bypass top share 0.120"), "{t}");
-        assert!(t.contains("back/front draw  1.100"), "{t}");
+        assert!(t.contains("drawdown bk/fr   0.440 / 0.400"), "{t}");
         assert!(t.contains("left     0.0200 N █"), "{t}");
         assert!(t.contains("right    0.0180 N █"), "{t}");
         assert!(t.contains("(L−R)/R          +11.1 %"), "{t}");
