@@ -183,6 +183,66 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
     assert_eq!(again.observables, one);
 }
 
+/// A slot bin (18 × 36 mm floor, 30 mm of 3 mm spheres without cohesion) with a slot narrower
+/// than a sphere and one five diameters wide. Through the narrow one nothing can pass, and no
+/// sphere is clear of its edges (the `arched` test's condition), so the flow's stop is told
+/// from a finished discharge by the column over the opening: the bed stands in it, `blocked`.
+/// Through the wide one the bed runs out to its stagnant zones beside the slot and the column
+/// is left empty: the flow stops too, but nothing blocks. Measured 2026-12-21: the narrow
+/// slot's column holds a solid fraction of 0.599 against the bed's 0.536, nothing discharged;
+/// the wide one discharged 92 % (rate 0.96 of Beverloo's slot form), its column empty.
+#[test]
+fn a_slot_narrower_than_a_sphere_blocks_and_a_wide_one_runs_out_empty() {
+    let file = |width: f64| {
+        format!(
+            r#"
+[instrument]
+kind = "discharge"
+name = "slot"
+seeds = [1]
+
+[fidelity]
+preset = "quick"
+
+[material]
+law = "hertz_mindlin+cdt"
+
+[discharge]
+machine = "slot-bin"
+fill_height_mm = 30
+plane_below_mm = 6
+discharge_max_s = 1.5
+
+[discharge.set]
+bin_length_mm = 18
+bin_width_mm = 36
+bin_height_mm = 80
+slot_length_mm = 17
+slot_width_mm = {width}
+open_time_s = 0.1
+"#
+        )
+    };
+    let run = |width: f64| {
+        let s = parse_instrument_study(&file(width), "slot.toml").unwrap();
+        let dir = tmp(&format!("slot-{width}"));
+        s.instrument
+            .measure(&s.specimen(1, 2), &dir, &mut |_| {})
+            .unwrap()
+    };
+    let narrow = run(2.5);
+    let solid = narrow["bulk_density_kg_m3"] / 1540.0;
+    assert_eq!(narrow["discharged_fraction"], 0.0, "{narrow:?}");
+    assert_eq!(narrow["arched"], 0.0, "{narrow:?}");
+    assert_eq!(narrow["blocked"], 1.0, "{narrow:?}");
+    assert!(narrow["column_fill"] >= 0.5 * solid, "{narrow:?}");
+    let wide = run(15.0);
+    assert!(wide["discharged_fraction"] > 0.3, "{wide:?}");
+    assert!(wide["discharge_time_s"] < 1.5, "the flow stopped: {wide:?}");
+    assert_eq!(wide["blocked"], 0.0, "{wide:?}");
+    assert!(wide["column_fill"] < 0.1 * solid, "{wide:?}");
+}
+
 /// A flat-bottomed cylindrical bin (60 mm, 20 d; its side wall an exact cylinder, the floor a
 /// mesh) with a central 21 mm orifice (7 d), 3 mm soft spheres (E = 2 MPa, μ = 0.5 against
 /// each other and 0.4 against the walls, no rolling resistance), from the settled bed of

@@ -132,6 +132,23 @@ impl Vessel {
         }
     }
 
+    /// True when the centre `p` lies over the opening in plan (inside the orifice's circle or
+    /// the slot's rectangle), whatever its height.
+    pub fn over_opening(&self, p: Vec3) -> bool {
+        match *self {
+            Vessel::Round { r0, .. } => p[0].hypot(p[1]) < r0,
+            Vessel::Slot { sl, sw, .. } => p[0].abs() < sl && p[1].abs() < sw,
+        }
+    }
+
+    /// The opening's area in plan (m²).
+    pub fn opening_area(&self) -> f64 {
+        match *self {
+            Vessel::Round { r0, .. } => PI * r0 * r0,
+            Vessel::Slot { sl, sw, .. } => 4.0 * sl * sw,
+        }
+    }
+
     /// The orifice diameter (round) or slot width (m).
     pub fn orifice_size(&self) -> f64 {
         match *self {

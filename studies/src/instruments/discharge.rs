@@ -3,8 +3,8 @@
 //! behind the closed gate until its kinetic energy is small, the gate opens, and the mass that
 //! crosses a plane below the orifice is recorded against time. Observables: the fitted
 //! discharge rate, the settled bulk density, Beverloo's rate and the ratio of the two, the
-//! discharged fraction and whether the flow arched; or, in the critical mode, the orifice size
-//! between one that arches and one that flows.
+//! discharged fraction and whether the flow arched or blocked; or, in the critical mode, the
+//! orifice size between one that blocks and one that flows.
 //!
 //! Beverloo, Leniger & van de Velde (1961), "The flow of granular solids through orifices",
 //! Chem. Eng. Sci. 15, 260–269, for a circular orifice: W = C ρ_b √g (D₀ − k d)^{5/2} with
@@ -53,6 +53,12 @@ const OTHER_KEYS: &[&str] = &["machine", "bed", "placement", "find_critical", "s
 
 /// Beverloo's C and k for a circular orifice (Beverloo et al. 1961).
 pub const BEVERLOO_ROUND: (f64, f64) = (0.58, 1.5);
+/// A stopped flow blocked the orifice when the column over the opening (two orifice sizes
+/// high) holds at least this share of the settled bed's solid fraction: a blocked bed stands
+/// in it at about its own packing, a finished discharge leaves at most a few spheres stuck
+/// to the edge.
+pub const BLOCKED_FILL: f64 = 0.5;
+
 /// C' and k of the slot form (Nedderman 1992, §10).
 pub const BEVERLOO_SLOT: (f64, f64) = (1.03, 1.5);
 
@@ -94,7 +100,7 @@ pub enum FitRange {
     },
 }
 
-/// The critical-orifice search: bisection between `min` (must arch) and `max` (must flow).
+/// The critical-orifice search: bisection between `min` (must block) and `max` (must flow).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Critical {
     /// Smallest orifice size (mm).
@@ -438,7 +444,7 @@ impl Instrument for DischargeTest {
     fn observable_names(&self) -> Vec<String> {
         let names: &[&str] = if self.critical.is_some() {
             &[
-                "critical_arched_mm",
+                "critical_blocked_mm",
                 "critical_flowed_mm",
                 "critical_orifice_mm",
                 "critical_probes",
@@ -447,7 +453,9 @@ impl Instrument for DischargeTest {
             &[
                 "arched",
                 "beverloo_rate_g_s",
+                "blocked",
                 "bulk_density_kg_m3",
+                "column_fill",
                 "discharge_rate_g_s",
                 "discharge_time_s",
                 "discharged_fraction",

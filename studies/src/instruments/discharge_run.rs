@@ -1,7 +1,7 @@
 //! The discharge's procedure (module docs of [`super::discharge`]): one run in a vessel at
 //! given dimensions (the bed generated or read, settled behind the closed gate, the gate
 //! opened, the crossings of the plane below the orifice recorded and fitted), and the
-//! bisection of the orifice size between one that arches and one that flows.
+//! bisection of the orifice size between one that blocks and one that flows.
 
 use super::bed::{self, Vessel};
 use super::discharge::*;
@@ -16,6 +16,7 @@ use std::path::Path;
 pub(super) struct Outcome {
     pub(super) observables: Observables,
     pub(super) arched: bool,
+    pub(super) blocked: bool,
 }
 
 impl DischargeTest {
@@ -157,7 +158,8 @@ impl DischargeTest {
             csv.push_str(&format!("{t:.6},{:.6}\n", m * 1e3));
         }
         write(out, "discharge.csv", csv.as_bytes())?;
-        let discharged: f64 = crossings.iter().map(|c| c.1).sum();
+        // A fold from +0, so that nothing discharged reads 0 rather than the empty sum's −0.
+        let discharged = crossings.iter().fold(0.0, |a, c| a + c.1);
         let (rate, fit_t0, fit_t1) = fit_rate(&series, self.fit).unwrap_or_else(|| {
             // Too few samples in range (a flow that stopped at once): the mean rate up to the
             // last crossing, or zero.
@@ -171,6 +173,23 @@ impl DischargeTest {
         let p = sim.particles();
         let arched = stopped
             && (0..p.len()).any(|i| p.alive[i] != 0 && vessel.over_orifice(p.x[i], p.radius[i]));
+        // The column over the opening up to two orifice sizes: a finished discharge leaves it
+        // empty (the stagnant zones lie beside the opening), a blocked orifice leaves the bed
+        // standing in it, also where no sphere is clear of the edge (an orifice narrower than
+        // two diameters, or spheres bridging it on the edges).
+        let size = vessel.orifice_size();
+        let held = (0..p.len())
+            .filter(|&i| {
+                p.alive[i] != 0
+                    && vessel.over_opening(p.x[i])
+                    && (0.0..=2.0 * size).contains(&p.x[i][2])
+            })
+            .fold(0.0, |a, i| {
+                a + 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3)
+            });
+        let column_fill = held / (vessel.opening_area() * 2.0 * size);
+        let solid = rho_b / s.powder.density_kg_m3;
+        let blocked = stopped && (arched || column_fill >= BLOCKED_FILL * solid);
         let (c, k) = (self.beverloo_c, self.beverloo_k);
         let w_b = match vessel {
             Vessel::Round { r0, .. } => beverloo_round(c, k, rho_b, g, 2.0 * r0, d),
@@ -186,6 +205,8 @@ impl DischargeTest {
         );
         o.insert("discharged_fraction".into(), discharged / bed_mass);
         o.insert("arched".into(), f64::from(u8::from(arched)));
+        o.insert("blocked".into(), f64::from(u8::from(blocked)));
+        o.insert("column_fill".into(), column_fill);
         o.insert("fit_start_s".into(), fit_t0);
         o.insert("fit_end_s".into(), fit_t1);
         o.insert("discharge_time_s".into(), end);
@@ -195,6 +216,7 @@ impl DischargeTest {
         Ok(Outcome {
             observables: o,
             arched,
+            blocked,
         })
     }
 
@@ -213,10 +235,10 @@ impl DischargeTest {
         let mut probe = |mm: f64, done: &mut f64| -> crate::Result<bool> {
             let dir = out.join(format!("probe_{mm:.3}mm"));
             let marker = dir.join("probe.json");
-            let arched = if let Some(a) = std::fs::read_to_string(&marker)
+            let blocked = if let Some(a) = std::fs::read_to_string(&marker)
                 .ok()
                 .and_then(|t| serde_json::from_str::<Observables>(&t).ok())
-                .and_then(|o| o.get("arched").copied())
+                .and_then(|o| o.get("blocked").copied())
             {
                 a > 0.5
             } else {
@@ -226,20 +248,20 @@ impl DischargeTest {
                 let o = self.run_once(&dims, s, &dir, &mut |x| progress((base + x) / steps))?;
                 let text = serde_json::to_string_pretty(&o.observables).expect("numbers");
                 write(&dir, "probe.json", text.as_bytes())?;
-                o.arched
+                o.blocked
             };
             *done += 1.0;
-            Ok(arched)
+            Ok(blocked)
         };
         let (mut lo, mut hi) = (cr.min_mm, cr.max_mm);
         if !probe(lo, &mut done)? {
             return Err(crate::Error::Conditions(format!(
-                "the smallest orifice {lo} mm (critical_min_mm) flows: lower it"
+                "the smallest orifice {lo} mm (critical_min_mm) does not block: lower it"
             )));
         }
         if probe(hi, &mut done)? {
             return Err(crate::Error::Conditions(format!(
-                "the largest orifice {hi} mm (critical_max_mm) arches: raise it"
+                "the largest orifice {hi} mm (critical_max_mm) blocks: raise it"
             )));
         }
         let mut probes = 2.0;
@@ -254,7 +276,7 @@ impl DischargeTest {
         }
         let mut o = Observables::new();
         o.insert("critical_orifice_mm".into(), 0.5 * (lo + hi));
-        o.insert("critical_arched_mm".into(), lo);
+        o.insert("critical_blocked_mm".into(), lo);
         o.insert("critical_flowed_mm".into(), hi);
         o.insert("critical_probes".into(), probes);
         Ok(o)
