@@ -8,7 +8,7 @@
 //! exactly the steps an uninterrupted one takes and gives bit-identical results.
 
 use super::outputs::{self, Outputs};
-use super::scenario::{Scenario, Steps};
+use super::scenario::{self, Scenario, Steps};
 use super::setup::{self, ScenarioSim};
 use super::state::{Phase, Restored, State, read_checkpoint, write_checkpoint};
 use super::summary;
@@ -263,11 +263,22 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Priming ends when the outlet delivers its first particle: the catch scale is tared
-    /// there, as in the experiments (tare, fill, prime, then measure).
+    /// Priming ends when the outlet delivers its first particle once the flights can have
+    /// carried powder through the barrel ([`scenario::earliest_prime_s`]): the catch scale is
+    /// tared there, as in the experiments (tare, fill, prime, then measure).
     fn primed(&mut self) -> crate::Result<()> {
+        let earliest = scenario::steps_of(
+            scenario::earliest_prime_s(self.s, self.asm),
+            self.s.fidelity.dt_s,
+        );
         let (st, f) = (&mut self.st, &self.s.fidelity);
         let log = self.m.sim.sink_log();
+        if st.phase_steps < earliest && st.phase_steps < self.n.prime_max {
+            // Strays: weighed with the priming, and not its end.
+            st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
+            st.sink_seen = log.len();
+            return Ok(());
+        }
         if log.len() > st.sink_seen || st.phase_steps >= self.n.prime_max {
             if log.len() == st.sink_seen {
                 let _ = self.events.send(Event::Log(format!(

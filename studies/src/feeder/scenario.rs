@@ -113,6 +113,26 @@ pub fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 
     t.min(f.prime_max_s)
 }
 
+/// The earliest the screws can deliver powder they carried through the barrel, in scenario `s`
+/// in machine `asm` (s): the barrel's length at the flights' advance of one pitch per
+/// revolution (the plug-flow bound; a front that slips on the flights is slower), at most the
+/// longest priming; 0 for a machine without a barrel and pitch. An exit before it is a sphere
+/// that rolled or was thrown through the gaps between the flights and the barrel, not the
+/// conveyed flow, so priming does not end on it.
+pub fn earliest_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
+    let f = &s.fidelity;
+    if f.prime_max_s <= 0.0 {
+        return 0.0;
+    }
+    let d = &asm.dims;
+    match (d.try_get("barrel_length_mm"), d.try_get("screw_pitch_mm")) {
+        (Some(l), Some(p)) if p > 0.0 && s.screw_rpm > 0.0 => {
+            (l / p * 60.0 / s.screw_rpm).min(f.prime_max_s)
+        }
+        _ => 0.0,
+    }
+}
+
 /// The simulated time scenario `s` is expected to end at in machine `asm` (s), for progress
 /// gauges: filling takes about a fall through the hopper (0.3 s), settling its longest, and
 /// priming what [`expected_prime_s`] expects.

@@ -149,8 +149,15 @@ pub fn primed(s: &Scenario, asm: &Assembly) -> crate::Result<Simulation> {
     start_feed(s, asm, &mut m, &mut st);
     if s.fidelity.prime_max_s > 0.0 {
         let n = Steps::of(&s.fidelity);
+        let earliest =
+            super::scenario::steps_of(super::scenario::earliest_prime_s(s, asm), s.fidelity.dt_s);
         let mut done = 0;
-        while m.sim.sink_log().len() == st.sink_seen && done < n.prime_max {
+        while done < n.prime_max {
+            if done < earliest {
+                st.sink_seen = m.sim.sink_log().len();
+            } else if m.sim.sink_log().len() > st.sink_seen {
+                break;
+            }
             m.sim
                 .run(n.sample)
                 .map_err(|e| stopped(&s.name, &m.sim, Phase::Prime, e))?;
