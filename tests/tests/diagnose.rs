@@ -3,7 +3,8 @@
 //! least 70 %, control data flag nothing, and an effect outside the candidates is unexplained.
 //!
 //! Two baselines: `examples/hidden-effect/baseline.toml` (about 1800 coarse particles over
-//! starved screws, 1.4 s of feeding), used in CI, and `flooded.toml` beside it (a bed five
+//! starved screws, 1.4 s of feeding), used in CI (the hidden cohesion with its control, and
+//! the hidden wall friction), and `flooded.toml` beside it (a bed five
 //! times deeper, flooded screws), where the packing of the bed sets the feed factor and
 //! rolling resistance becomes identifiable. Run directories live under CARGO_TARGET_TMPDIR and
 //! are reused by a rerun, the control reuses the diagnosis' baseline run, and the amended
@@ -34,6 +35,13 @@ const SHALLOW: Case = Case {
     file: "examples/hidden-effect/baseline.toml",
     dir: "diagnose-loop",
 };
+
+/// The shallow case with its runs to itself: its tests share the baseline and sensitivity
+/// runs in one directory, so they take turns (the first makes them, the rest reuse them).
+fn shallow() -> (&'static Case, std::sync::MutexGuard<'static, ()>) {
+    static RUNS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    (&SHALLOW, RUNS.lock().unwrap_or_else(|e| e.into_inner()))
+}
 
 const FLOODED: Case = Case {
     text: include_str!("../../examples/hidden-effect/flooded.toml"),
@@ -178,7 +186,7 @@ fn full_loop(case: &Case, effect: Effect, seed: u64, opts: &DiagnoseOptions) {
 
 #[test]
 fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_nothing() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     full_loop(case, Effect::Cohesion, 11, &case.opts());
     // Control: the baseline itself with measurement artefacts. Its engine run is the
     // diagnosis' baseline run, copied so the runner reuses it.
@@ -203,7 +211,7 @@ fn hidden_cohesion_is_found_added_and_the_error_falls_and_control_data_flag_noth
 #[test]
 #[ignore = "four more engine runs (the synthesis and three refinement runs), about 6 minutes on 2 busy cores, and six for the proposal, 13 minutes; passed 2026-12-21: cohesion refined over runs at 0.103 and 0.0408 to 0.0505 ± 0.0070 (hidden 0.05, 90 % explained, Δχ² 84.1), wall friction at μs 0.488 removes Δχ² 90.7, within the tie margin 9.3, so the verdict is unidentifiable; the proposal puts the screw speed halved to 122 rpm first (Δχ² 7.7 between them, mean flow z 2.7), the fill doubled to 1.2 % gives 1.1, the ratio halved to 5 gives 0.1"]
 fn a_weak_hidden_cohesion_is_refined_to_its_strength() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     let base = feedtwin_studies::study::parse_study(case.text, case.file).unwrap();
     let hidden = 0.05;
     let measured = case.synth_seeded(
@@ -289,7 +297,7 @@ const CONTROL_REPLICATES: usize = 3;
 #[test]
 #[ignore = "13 engine runs of 1872 particles, 16 minutes on 2 busy cores (passed 2026-12-21, engine trajectory v5: the control from engine seed 1001 against 3 replicates of seeds 1-3; mean flow 71.18 kg/h measured against a model mean of 67.25, error -0.055 ± 0.044, no observable beyond its threshold, baseline rms z 0.62, verdict no-misfit, nothing flagged)"]
 fn a_control_of_another_engine_seed_flags_nothing() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     let root = case.root().with_file_name("diagnose-loop-control");
     let out = root.join("measured-control");
     synthesize::synthesize(
@@ -368,7 +376,7 @@ fn hidden_rolling_is_told_from_wall_friction_by_two_fill_levels() {
 #[test]
 #[ignore = "one more engine run (passes with engine v4: μr 0.497 gives rms z 0.38, nothing is flagged; v3 gave 0.35, v2 0.44)"]
 fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     let (measured, _) = case.hide(&Effect::Rolling, 12);
     let d = case.diagnose(&measured, &case.opts());
     assert!(
@@ -378,10 +386,15 @@ fn hidden_rolling_over_starved_screws_names_no_wrong_effect() {
     );
 }
 
+/// A hidden wall friction drawn in its range (seed 13: μs 0.497 against the baseline's 0.1)
+/// is named, its 95 % interval covers the hidden value and the error falls. It shares the
+/// cohesion case's baseline and probes, so it adds the synthesis and the refinement runs.
+/// Measured 2026-12-21 (engine trajectory v5): fitted 0.4520 ± 0.0283 (95 %: 0.3965-0.5075),
+/// 99.9 % explained, the error falls 0.6985 -> 0.0231 (97 %), 425 s on 2 cores shared with
+/// three other runs.
 #[test]
-#[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; four more engine runs, 3 minutes on 2 cores (passes with engine v4: μs 0.497 hidden, fitted 0.471 ± 0.083, 97 % explained, error falls 0.2395 -> 0.0397, 83 %; unweighted 0.2955 -> 0.0533; v3 gave 0.496 ± 0.082, v2 0.510 ± 0.071)"]
 fn hidden_wall_friction_is_ranked_first() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     full_loop(case, Effect::WallFriction, 13, &case.opts());
 }
 
@@ -393,14 +406,14 @@ fn hidden_wall_friction_is_ranked_first() {
 fn a_hidden_plugin_effect_is_ranked_first() {
     let lib = feedtwin_tests::plugin_library("feedtwin_plugin_capillary");
     let e = Effect::from_plugin(&lib.display().to_string()).unwrap();
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     full_loop(case, e.clone(), 15, &case.opts_with(vec![e]));
 }
 
 #[test]
 #[ignore = "not re-run since every plausible candidate is refined on its own runs (2026-12-21), which adds up to three runs per candidate; one more engine run (passed with engine v2, mesh screws: density 2300 gave rms z 3.49 and a run at each fitted strength removed at most Δχ² 8.31 < 9; FAILS with v3 and v4, exact screws: the same hidden density leaves rms z 1.89 and 1.81, no significant misfit, so the verdict is that nothing is flagged, not unexplained; no wrong effect is named)"]
 fn a_changed_density_is_unexplained() {
-    let case = &SHALLOW;
+    let (case, _runs) = shallow();
     let measured = case.synth("measured-density", Some((&Effect::Density, 2300.0)), 14);
     let d = case.diagnose(&measured, &case.opts());
     assert!(d.misfit, "{}", d.message);
