@@ -10,9 +10,11 @@ use crate::study::{Study, point_name};
 use std::path::{Path, PathBuf};
 
 /// The observables gathered per design point, as named in `summary.csv`.
-pub const METRICS: [&str; 16] = [
+pub const METRICS: [&str; 18] = [
     "mean_flow_kg_h",
     "sd_flow_kg_h",
+    "late_flow_kg_h",
+    "flow_rise",
     "feed_factor_medium_g_rev",
     "feed_factor_low_g_rev",
     "dominant_freq_hz",
@@ -30,10 +32,12 @@ pub const METRICS: [&str; 16] = [
 ];
 
 /// The values of [`METRICS`] in one scenario's summary.
-pub fn metric_values(s: &ScenarioSummary) -> [f64; 16] {
+pub fn metric_values(s: &ScenarioSummary) -> [f64; 18] {
     [
         s.mean_flow_kg_h,
         s.sd_flow_kg_h,
+        s.late_flow_kg_h,
+        s.flow_rise,
         s.feed_factor_medium_g_rev,
         s.feed_factor_low_g_rev,
         s.dominant_freq_hz,
@@ -53,7 +57,7 @@ pub fn metric_values(s: &ScenarioSummary) -> [f64; 16] {
 
 /// The estimate of every metric of [`METRICS`] over the replicates' summaries, in that order.
 pub fn estimates(replicates: &[&ScenarioSummary]) -> Vec<MeanInterval> {
-    let values: Vec<[f64; 16]> = replicates.iter().map(|s| metric_values(s)).collect();
+    let values: Vec<[f64; 18]> = replicates.iter().map(|s| metric_values(s)).collect();
     (0..METRICS.len())
         .map(|k| MeanInterval::of(&values.iter().map(|v| v[k]).collect::<Vec<_>>()))
         .collect()
@@ -376,7 +380,10 @@ mod tests {
         );
         let lo: f64 = row[9].parse().unwrap();
         assert!((lo - (11.0 - q.half_width)).abs() < 1e-12);
-        let ff_low = 7 + 4 * 3;
+        let ff_low = 7 + 4 * METRICS
+            .iter()
+            .position(|m| *m == "feed_factor_low_g_rev")
+            .unwrap();
         let row1: Vec<&str> = lines[2].split(',').collect();
         assert_eq!(row1[ff_low..ff_low + 4], ["", "", "", ""]);
         // A missing replicate leaves n = 2 and its seed out.

@@ -145,6 +145,14 @@ pub struct ScenarioSummary {
     /// The same for the hopper's front half, the outlet's side.
     #[serde(default = "nan", deserialize_with = "f64_or_nan")]
     pub front_drawdown: f64,
+    /// Mass flow over the second half of the record after the start-up (kg/h): the steadier
+    /// end of a record that is still rising.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub late_flow_kg_h: f64,
+    /// (Second half's flow − first half's) / their mean: well above 0 when the record is
+    /// still in its start-up.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub flow_rise: f64,
     /// Time-averaged compressive normal force per particle in the left corner region (N, Eq. 15).
     #[serde(deserialize_with = "f64_or_nan")]
     pub force_left_n: f64,

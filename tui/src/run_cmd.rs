@@ -16,6 +16,10 @@ use feedtwin_studies::runner::{RunOptions, run_study};
 use feedtwin_studies::study::default_study;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// A finished scenario whose flow rose by more than this share between the halves of its
+/// record ([`ScenarioSummary::flow_rise`]) is reported as still in its start-up.
+const START_UP_RISE: f64 = 0.25;
 use std::time::Instant;
 
 /// The results table: per scenario (name, screw rpm, ratio, summary) one row.
@@ -224,6 +228,17 @@ pub fn run(
                     summary.threads,
                     if summary.threads == 1 { "" } else { "s" },
                 );
+                if summary.flow_rise > START_UP_RISE {
+                    // The first half's flow from the second's and the rise between them.
+                    let r = summary.flow_rise;
+                    let first = summary.late_flow_kg_h * (2.0 - r) / (2.0 + r);
+                    eprintln!(
+                        "      {}: the record's second half fed {:.2} kg/h against its first \
+                         half's {first:.2}: still in its start-up, so the mean is not the \
+                         steady flow (a longer feed_s gives it)",
+                        i.name, summary.late_flow_kg_h,
+                    );
+                }
                 point_ended(&infos, index, Some(summary.mean_flow_kg_h));
                 rows.push((index, summary));
             }

@@ -147,9 +147,70 @@ pub fn feed_factor_in_band(samples: &[Sample], startup_s: f64, band: (f64, f64))
     mean_sd(&v).0
 }
 
+/// The mass flow (kg/h) over the first and the second half of the record after `startup_s`,
+/// from the catch scale's mass at its first, middle and last samples: a record whose second
+/// half feeds much more than its first is still in its start-up (the barrel filling), and its
+/// mean is not the steady flow. NaN where the record has fewer than three samples.
+pub fn half_flows(samples: &[Sample], startup_s: f64) -> (f64, f64) {
+    let after: Vec<&Sample> = samples.iter().filter(|s| s.time_s >= startup_s).collect();
+    if after.len() < 3 {
+        return (f64::NAN, f64::NAN);
+    }
+    let (a, b) = (after[0], after[after.len() - 1]);
+    let mid = 0.5 * (a.time_s + b.time_s);
+    let c = after
+        .iter()
+        .min_by(|x, y| (x.time_s - mid).abs().total_cmp(&(y.time_s - mid).abs()))
+        .expect("three samples");
+    let rate = |p: &Sample, q: &Sample| {
+        (q.catch_mass_kg - p.catch_mass_kg) / (q.time_s - p.time_s) * 3600.0
+    };
+    (rate(a, c), rate(c, b))
+}
+
+/// The rise of the flow over a record, (second half − first half) / their mean
+/// ([`half_flows`]); NaN when neither half feeds.
+pub fn flow_rise(first: f64, second: f64) -> f64 {
+    let mean = 0.5 * (first + second);
+    if mean > 0.0 {
+        (second - first) / mean
+    } else {
+        f64::NAN
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A scale filling at 10 kg/h then at 30 kg/h: the halves' flows are those rates and the
+    /// rise is (30 − 10) / 20 = 1; a steady record has none.
+    #[test]
+    fn the_halves_of_a_ramping_record_feed_at_their_own_rates() {
+        let samples: Vec<Sample> = (0..=20)
+            .map(|k| {
+                let t = 0.05 * k as f64;
+                let m = if t <= 0.5 {
+                    10.0 * t
+                } else {
+                    5.0 + 30.0 * (t - 0.5)
+                } / 3600.0;
+                Sample {
+                    time_s: t,
+                    catch_mass_kg: m,
+                    ..Default::default()
+                }
+            })
+            .collect();
+        let (a, b) = half_flows(&samples, 0.0);
+        assert!(
+            (a - 10.0).abs() < 1e-9 && (b - 30.0).abs() < 1e-9,
+            "{a} {b}"
+        );
+        assert!((flow_rise(a, b) - 1.0).abs() < 1e-9);
+        assert!(flow_rise(0.0, 0.0).is_nan());
+        assert!(half_flows(&samples[..2], 0.0).0.is_nan());
+    }
 
     #[test]
     fn constant_stream_gives_its_rate_and_feed_factor() {

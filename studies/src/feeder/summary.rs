@@ -127,6 +127,7 @@ pub(crate) fn summarize(
             1.0 - now as f64 / start as f64
         }
     };
+    let (first_half, late) = observe::half_flows(&st.samples, f.startup_s);
     let back = drawdown(count_in(region::BACK), st.back0);
     let front = drawdown(count_in(region::FRONT), st.front0);
     ScenarioSummary {
@@ -143,6 +144,8 @@ pub(crate) fn summarize(
         back_front_drawdown: if front > 0.0 { back / front } else { f64::NAN },
         back_drawdown: back,
         front_drawdown: front,
+        late_flow_kg_h: late,
+        flow_rise: observe::flow_rise(first_half, late),
         force_left_n: fl,
         force_right_n: fr,
         mass_in_kg: st.mass_in_kg,

@@ -77,6 +77,8 @@ pub(crate) fn summary(mean: f64, sd: f64) -> ScenarioSummary {
         back_front_drawdown: 1.1,
         back_drawdown: 0.44,
         front_drawdown: 0.4,
+        late_flow_kg_h: 27.5,
+        flow_rise: 0.04,
         force_left_n: 0.02,
         force_right_n: 0.018,
         mass_in_kg: 1.0,

@@ -20,11 +20,11 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
             .render(area, buf);
         return;
     };
-    // NOTE: the metrics need 7 lines; the charts take whatever the terminal has beyond that.
+    // The metrics need 8 lines; the charts take whatever the terminal has beyond that.
     let [head, charts, metrics] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(6),
-        Constraint::Length(9),
+        Constraint::Length(10),
     ])
     .areas(area);
     heading(s, head, buf);
@@ -224,6 +224,18 @@ fn pattern_metrics(s: &Scenario, area: Rect, buf: &mut Buffer) {
                     num(r.blade_freq_hz, 2)
                 ),
             ));
+            lines.push(kv(
+                "late kg/h, rise",
+                format!(
+                    "{} / {}",
+                    num(r.late_flow_kg_h, 2),
+                    if r.flow_rise.is_finite() {
+                        format!("{:+.0} %", 100.0 * r.flow_rise)
+                    } else {
+                        "–".into()
+                    }
+                ),
+            ));
             lines.push(kv("amplitude kg/h", num(r.dominant_amplitude_kg_h, 2)));
             lines.push(kv("bypass top share", num(r.bypass_top_share, 3)));
             lines.push(kv(
@@ -400,6 +412,7 @@ mod tests {
         assert!(t.contains("27.00 ± 1.20"), "{t}");
         assert!(t.contains("f dom/blade Hz   3.00 / 6.00"), "{t}");
         assert!(t.contains("bypass top share 0.120"), "{t}");
+        assert!(t.contains("late kg/h, rise  27.50 / +4 %"), "{t}");
         assert!(t.contains("drawdown bk/fr   0.440 / 0.400"), "{t}");
         assert!(t.contains("left     0.0200 N █"), "{t}");
         assert!(t.contains("right    0.0180 N █"), "{t}");
