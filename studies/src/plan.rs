@@ -462,8 +462,10 @@ mod tests {
                     t > 0.9 * lo && t < 1.1 * hi,
                     "{file} at {rpm} rpm: {t} s against {lo}-{hi} s"
                 );
-                // No measured priming came before the plug-flow bound the run waits for.
-                let earliest = crate::feeder::scenario::earliest_prime_s(&s, &asm);
+                // No measured priming came before the plug-flow bound a study may wait for.
+                let mut one = s.clone();
+                one.fidelity.prime_min_barrels = 1.0;
+                let earliest = crate::feeder::scenario::earliest_prime_s(&one, &asm);
                 assert!(
                     earliest < lo && earliest < t,
                     "{file} at {rpm} rpm: {earliest} s"
@@ -472,9 +474,9 @@ mod tests {
         }
     }
 
-    /// The plug-flow bound of the priming: the barrel's length at one pitch per revolution
-    /// (100 mm at the Brabender's 20 mm pitch: 5 revolutions, 1.235 s at 243 rpm), capped by
-    /// the longest priming, and none for a machine without a barrel.
+    /// The plug-flow bound of the priming with `prime_min_barrels = 1`: the barrel's length at
+    /// one pitch per revolution (100 mm at the Brabender's 20 mm pitch: 5 revolutions, 1.235 s
+    /// at 243 rpm), capped by the longest priming; none by default or without priming.
     #[test]
     fn priming_cannot_end_before_the_flights_have_crossed_the_barrel() {
         let study = crate::study::parse_study(
@@ -486,6 +488,9 @@ mod tests {
             crate::machines::build(&study.geometry, study.fidelity.particle_diameter_m).unwrap();
         let mut s = study.scenarios(1).remove(0);
         s.screw_rpm = 243.0;
+        // Off by default: the first exit ends the priming.
+        assert_eq!(crate::feeder::scenario::earliest_prime_s(&s, &asm), 0.0);
+        s.fidelity.prime_min_barrels = 1.0;
         let t = crate::feeder::scenario::earliest_prime_s(&s, &asm);
         assert!((t - 5.0 * 60.0 / 243.0).abs() < 1e-12, "{t}");
         s.fidelity.prime_max_s = 1.0;

@@ -71,6 +71,12 @@ pub struct Fidelity {
     /// primed screws (as the experiments do); 0 measures from the start, the seed's DEM
     /// procedure.
     pub prime_max_s: f64,
+    /// Barrel lengths the flights must have advanced (one pitch per revolution) before an exit
+    /// ends the priming ([`crate::feeder::scenario::earliest_prime_s`]); 0 ends it at the
+    /// first exit. Absent from a stored fidelity, and not written when 0, so the fingerprints
+    /// of studies that do not set it are those they had without it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub prime_min_barrels: f64,
     /// Feeding time, screws and agitator running (s).
     pub feed_s: f64,
     /// Observable sampling interval (s).
@@ -92,6 +98,10 @@ pub struct Fidelity {
     /// fidelity without the key was made when the Bond rule was the only one, and reads as 2.
     #[serde(default = "bond_exponent")]
     pub cohesion_exponent: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The Bond-number rule, k = 2: what a stored fidelity without the key was made with.
@@ -122,6 +132,7 @@ impl Fidelity {
                 fill_pct: 1.0,
                 settle_s: 0.6,
                 prime_max_s: 8.0,
+                prime_min_barrels: 0.0,
                 feed_s: 1.5,
                 sample_s: 0.01,
                 flow_window_s: 0.25,
@@ -147,6 +158,7 @@ impl Fidelity {
                 fill_pct: 10.0,
                 settle_s: 1.0,
                 prime_max_s: 8.0,
+                prime_min_barrels: 0.0,
                 feed_s: 3.0,
                 sample_s: 0.01,
                 flow_window_s: 0.5,
@@ -167,6 +179,7 @@ impl Fidelity {
                 fill_pct: 50.0,
                 settle_s: 0.5,
                 prime_max_s: 0.0,
+                prime_min_barrels: 0.0,
                 feed_s: 60.0,
                 sample_s: 0.01,
                 flow_window_s: 0.5,

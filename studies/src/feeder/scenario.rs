@@ -113,21 +113,22 @@ pub fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 
     t.min(f.prime_max_s)
 }
 
-/// The earliest the screws can deliver powder they carried through the barrel, in scenario `s`
-/// in machine `asm` (s): the barrel's length at the flights' advance of one pitch per
-/// revolution (the plug-flow bound; a front that slips on the flights is slower), at most the
-/// longest priming; 0 for a machine without a barrel and pitch. An exit before it is a sphere
-/// that rolled or was thrown through the gaps between the flights and the barrel, not the
-/// conveyed flow, so priming does not end on it.
+/// The time the flights take to advance the barrel's length `prime_min_barrels` times at one
+/// pitch per revolution, in scenario `s` in machine `asm` (s): with 1, the earliest the screws
+/// can deliver powder they carried through the barrel (the plug-flow bound; a front that slips
+/// on the flights is slower), so an exit before it is a sphere that rolled or was thrown
+/// through the gaps between the flights and the barrel, and priming does not end on it. At
+/// most the longest priming; 0 without priming, with `prime_min_barrels` = 0 or for a
+/// machine without a barrel and pitch.
 pub fn earliest_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
     let f = &s.fidelity;
-    if f.prime_max_s <= 0.0 {
+    if f.prime_max_s <= 0.0 || f.prime_min_barrels <= 0.0 {
         return 0.0;
     }
     let d = &asm.dims;
     match (d.try_get("barrel_length_mm"), d.try_get("screw_pitch_mm")) {
         (Some(l), Some(p)) if p > 0.0 && s.screw_rpm > 0.0 => {
-            (l / p * 60.0 / s.screw_rpm).min(f.prime_max_s)
+            (f.prime_min_barrels * l / p * 60.0 / s.screw_rpm).min(f.prime_max_s)
         }
         _ => 0.0,
     }
