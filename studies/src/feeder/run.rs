@@ -263,9 +263,10 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// Priming ends when the outlet delivers its first particle once the flights can have
-    /// carried powder through the barrel ([`scenario::earliest_prime_s`]): the catch scale is
-    /// tared there, as in the experiments (tare, fill, prime, then measure).
+    /// Priming ends when the outlet delivers a particle once the flights have advanced the
+    /// fidelity's `prime_min_barrels` barrel lengths ([`scenario::earliest_prime_s`]; with 0,
+    /// at the first exit): the catch scale is tared there, as in the experiments (tare, fill,
+    /// prime, then measure).
     fn primed(&mut self) -> crate::Result<()> {
         let earliest = scenario::steps_of(
             scenario::earliest_prime_s(self.s, self.asm),
