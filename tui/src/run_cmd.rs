@@ -311,14 +311,18 @@ fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) ->
     let done = std::sync::atomic::AtomicUsize::new(0);
     let on = |ev: instrument_runner::Event| match ev {
         instrument_runner::Event::Started { seed } => {
-            last.lock().expect("lock").insert(seed, Instant::now());
+            last.lock().expect("lock").remove(&seed);
             eprintln!("seed {seed}: started");
         }
         instrument_runner::Event::Progress { seed, fraction } => {
+            // The first report of a run is shown at once (a resumed run says where it
+            // resumed), the others at most every 10 s.
             let mut l = last.lock().expect("lock");
-            let t = l.entry(seed).or_insert_with(Instant::now);
-            if t.elapsed().as_secs_f64() >= 10.0 {
-                *t = Instant::now();
+            let due = l
+                .get(&seed)
+                .is_none_or(|t| t.elapsed().as_secs_f64() >= 10.0);
+            if due {
+                l.insert(seed, Instant::now());
                 eprintln!(
                     "seed {seed}: {:.0} % ({:.0} s since the start)",
                     100.0 * fraction,

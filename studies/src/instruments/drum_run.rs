@@ -473,10 +473,9 @@ fn write_checkpoint(path: &Path, key: &str, sim: &Simulation, at: &Stand) -> cra
 }
 
 impl DrumTest {
-    /// The key a checkpoint of this test on `s` carries: everything that makes the run, but
-    /// the thread count (results do not depend on it).
+    /// The key a checkpoint of this test on `s` carries ([`Specimen::run_key`]).
     fn key(&self, s: &Specimen) -> String {
-        format!("{self:?}|{:?}|{:?}|{}", s.powder, s.particles, s.seed)
+        s.run_key(self)
     }
 
     /// The engine and stand of a checkpoint made by this test on this specimen, or `None`

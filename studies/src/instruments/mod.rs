@@ -80,6 +80,21 @@ pub struct Specimen {
     pub threads: usize,
 }
 
+impl Specimen {
+    /// What a checkpoint of `test` on this specimen carries to be resumed: the test, powder,
+    /// particles and seed as their `Debug` text, not the thread count (results do not depend
+    /// on it). The feeder's `prime_min_barrels`, which no instrument reads, is left out at its
+    /// default 0, as the study fingerprints leave it out, so that a checkpoint made before the
+    /// key existed resumes.
+    pub(crate) fn run_key(&self, test: &dyn std::fmt::Debug) -> String {
+        let mut particles = format!("{:?}", self.particles);
+        if self.particles.prime_min_barrels == 0.0 {
+            particles = particles.replace(", prime_min_barrels: 0.0", "");
+        }
+        format!("{test:?}|{:?}|{particles}|{}", self.powder, self.seed)
+    }
+}
+
 /// A bulk test at fixed conditions.
 pub trait Instrument: Send + Sync {
     /// The kind as written in a study file (`drum`, `rheometer`, `discharge`).
@@ -203,5 +218,40 @@ pub(crate) mod test_support {
             "the finished run left its checkpoint"
         );
         (resumed, earliest)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Specimen;
+    use crate::feeder::{Fidelity, Powder};
+
+    /// A run's key names its particles and seed but not the threads, and leaves the feeder's
+    /// `prime_min_barrels` out only at its default, so that a checkpoint made before the key
+    /// existed matches and one made with the key set does not match one without.
+    #[test]
+    fn a_run_key_leaves_out_the_threads_and_the_priming_wait_at_its_default() {
+        let sp = |threads, barrels| {
+            let mut particles = Fidelity::preset("quick").unwrap();
+            particles.prime_min_barrels = barrels;
+            Specimen {
+                powder: Powder::median("free", 0.0),
+                particles,
+                seed: 3,
+                threads,
+            }
+        };
+        let test = "T";
+        let base = sp(1, 0.0).run_key(&test);
+        assert_eq!(base, sp(2, 0.0).run_key(&test));
+        assert!(!base.contains("prime_min_barrels"), "{base}");
+        assert!(
+            base.contains("prime_max_s") && base.contains("feed_s"),
+            "{base}"
+        );
+        assert!(base.ends_with("|3"), "{base}");
+        let set = sp(1, 1.0).run_key(&test);
+        assert!(set.contains("prime_min_barrels: 1.0"), "{set}");
+        assert_ne!(base, set);
     }
 }

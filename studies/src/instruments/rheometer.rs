@@ -453,10 +453,7 @@ impl Instrument for RheometerTest {
             message: source.to_string(),
         })?;
         let ckpt = out.join(CHECKPOINT);
-        let key = format!(
-            "{self:?}|{:?}|{:?}|{}",
-            specimen.powder, specimen.particles, specimen.seed
-        );
+        let key = specimen.run_key(self);
         let (mut rig, mut at) = match self.resume(specimen, &ckpt, &key) {
             Some(resumed) => resumed,
             None => self.prepare(specimen, progress)?,
