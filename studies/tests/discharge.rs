@@ -3,8 +3,8 @@
 //! from a bed read from CSV against Beverloo's correlation.
 
 use feedtwin_studies::Located;
-use feedtwin_studies::instruments::runner;
 use feedtwin_studies::instruments::study::{load_instrument_study, parse_instrument_study};
+use feedtwin_studies::instruments::{plan, runner};
 use std::path::{Path, PathBuf};
 
 const SMALL: &str = r#"
@@ -166,8 +166,26 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
         one.keys().cloned().collect::<Vec<_>>(),
         s.instrument.observable_names()
     );
-    // The runner writes observables.json per seed; a rerun finds it.
+    // Before the run the plan knows the bed and the stages' limits but not the wall time
+    // unless it probes; the limits hold what the run took.
     let out = tmp("runner");
+    let before = plan::plan(&s, &out, 2, false, &mut |_| {}).unwrap();
+    assert!(before.total_wall_s.is_nan() && !before.seeds[0].done);
+    assert_eq!(before.cost.spheres as f64, one["particles"]);
+    let limit = |name: &str| {
+        let st = before.cost.stages.iter().find(|x| x.name == name).unwrap();
+        assert!(st.at_most, "{name}");
+        st.steps as f64 * before.cost.dt_s
+    };
+    assert!(limit("settle") >= one["settle_time_s"], "{one:?}");
+    assert!(limit("discharge") >= one["discharge_time_s"], "{one:?}");
+    let probed = plan::plan(&s, &out, 2, true, &mut |_| {}).unwrap();
+    assert!(
+        probed.total_wall_s > 0.0 && probed.memory_bytes > 0.0,
+        "{probed:?}"
+    );
+    assert!(probed.source.starts_with("a probe of"), "{}", probed.source);
+    // The runner writes observables.json per seed; a rerun finds it.
     let first = runner::run(&s, &out, 2, &|_| {});
     let first = first[0].as_ref().unwrap();
     assert!(!first.resumed);
@@ -181,6 +199,24 @@ fn a_discharge_is_the_same_on_one_and_two_threads_and_resumes() {
     let again = again[0].as_ref().unwrap();
     assert!(again.resumed);
     assert_eq!(again.observables, one);
+    // The finished seed's wall time is the throughput of the next plan on as many threads,
+    // and the seed itself costs nothing.
+    let after = plan::plan(&s, &out, 2, false, &mut |_| {}).unwrap();
+    assert!(
+        after.seeds[0].done && after.total_wall_s == 0.0,
+        "{after:?}"
+    );
+    let rate = first.wall_seconds / after.cost.particle_steps();
+    assert!(
+        (after.s_per_particle_step / rate - 1.0).abs() < 0.01,
+        "{} against {rate}",
+        after.s_per_particle_step
+    );
+    assert!(
+        after.source.starts_with("the finished seed 3"),
+        "{}",
+        after.source
+    );
 }
 
 /// A slot bin (18 × 36 mm floor, 30 mm of 3 mm spheres without cohesion) with a slot narrower

@@ -7,6 +7,7 @@
 use crate::slurm_cmd::{Executor, ExecutorArgs};
 use anyhow::{Result, bail};
 use feedtwin_studies::events::{Controls, Event, ScenarioInfo};
+use feedtwin_studies::instruments::plan as instrument_plan;
 use feedtwin_studies::instruments::runner as instrument_runner;
 use feedtwin_studies::instruments::study::{
     InstrumentStudy, is_instrument_study, parse_instrument_study,
@@ -68,7 +69,23 @@ pub fn plan(
     fidelity: Option<String>,
 ) -> Result<()> {
     let study = match file {
-        Some(p) => crate::study_file::load(p)?,
+        Some(p) => {
+            let (text, name) = crate::study_file::read(p)?;
+            if is_instrument_study(&text) {
+                if fidelity.is_some() {
+                    bail!(
+                        "{name}: --fidelity is for feeder studies; an instrument study sets its \
+                         particles in [fidelity] (studies/INSTRUMENTS.md)"
+                    );
+                }
+                let study = parse_instrument_study(&text, &name)?;
+                let out = out.unwrap_or_else(|| study.default_out());
+                let p = instrument_plan::plan(&study, &out, jobs, true, &mut |m| eprintln!("{m}"))?;
+                print!("{}", instrument_plan::table(&p));
+                return Ok(());
+            }
+            crate::study_file::load(p)?
+        }
         None => default_study(),
     };
     let opts = RunOptions {
@@ -306,6 +323,11 @@ fn run_instrument(study: &InstrumentStudy, out: Option<PathBuf>, jobs: usize) ->
         if n == 1 { "" } else { "s" },
         out_dir.display()
     );
+    // The plan first, from what `studies plan` measured or a finished seed (no probe here).
+    match instrument_plan::plan(study, &out_dir, jobs, false, &mut |_| {}) {
+        Ok(p) => eprint!("{}", instrument_plan::table(&p)),
+        Err(e) => eprintln!("plan: {e}"),
+    }
     let start = Instant::now();
     let last = std::sync::Mutex::new(std::collections::BTreeMap::<u64, Instant>::new());
     let done = std::sync::atomic::AtomicUsize::new(0);

@@ -174,3 +174,31 @@ fn init_writes_an_example_and_replaces_a_file_only_with_force() {
     assert!(!d.join("nosuch.toml").exists());
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// `studies plan` on a shipped instrument study: the stages of one seed's run with their
+/// limits, each seed's wall time from a probe it keeps, and nothing run; `--fidelity` is a
+/// feeder option and is refused.
+#[test]
+fn an_instrument_study_is_planned_before_it_runs() {
+    let d = scratch("plan-instrument");
+    let o = studies(&d, &["plan", "discharge.toml", "--out", "p", "--jobs", "1"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.contains("one seed's run: "), "{out}");
+    assert!(out.contains("settle") && out.contains("≤ "), "{out}");
+    assert!(out.contains("seed 1") && out.contains("seed 2"), "{out}");
+    assert!(
+        out.contains("total: at most") && out.contains("from a probe of"),
+        "{out}"
+    );
+    assert!(d.join("p").join("plan_probe.json").is_file());
+    assert!(!d.join("p").join("seed_1").exists(), "nothing ran");
+    let o = studies(&d, &["plan", "discharge.toml", "--fidelity", "quick"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--fidelity is for feeder studies"),
+        "{}",
+        stderr(&o)
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -37,6 +37,16 @@ impl Instrument for Mock {
     fn observable_names(&self) -> Vec<String> {
         vec!["angle_deg".into(), "energy_mj".into()]
     }
+    fn cost(&self, s: &Specimen) -> crate::Result<crate::instruments::RunCost> {
+        Ok(crate::instruments::RunCost {
+            spheres: 1,
+            dt_s: s.particles.dt_s,
+            stages: vec![crate::instruments::Stage::new("formula", 1, false)],
+        })
+    }
+    fn probe_bed(&self, _: &Specimen) -> crate::Result<feedtwin_core::Simulation> {
+        Err(crate::Error::Conditions("the mock has no engine".into()))
+    }
     fn measure(
         &self,
         s: &Specimen,

@@ -218,7 +218,7 @@ impl Vessel {
     }
 
     /// Half-extents in x and y.
-    fn half_extent(&self) -> (f64, f64) {
+    pub(crate) fn half_extent(&self) -> (f64, f64) {
         match *self {
             Vessel::Round { r, .. } => (r, r),
             Vessel::Slot { l, w, .. } => (l, w),

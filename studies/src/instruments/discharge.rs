@@ -469,6 +469,16 @@ impl Instrument for DischargeTest {
         names.iter().map(|s| s.to_string()).collect()
     }
 
+    fn cost(&self, specimen: &Specimen) -> crate::Result<super::RunCost> {
+        self.check_particles(&specimen.particles)?;
+        DischargeTest::cost(self, specimen)
+    }
+
+    fn probe_bed(&self, specimen: &Specimen) -> crate::Result<feedtwin_core::Simulation> {
+        self.check_particles(&specimen.particles)?;
+        DischargeTest::probe_bed(self, specimen)
+    }
+
     fn measure(
         &self,
         specimen: &Specimen,

@@ -262,6 +262,14 @@ impl Instrument for DrumTest {
         v
     }
 
+    fn cost(&self, specimen: &Specimen) -> crate::Result<super::RunCost> {
+        DrumTest::cost(self, specimen)
+    }
+
+    fn probe_bed(&self, specimen: &Specimen) -> crate::Result<feedtwin_core::Simulation> {
+        DrumTest::probe_bed(self, specimen)
+    }
+
     fn measure(
         &self,
         specimen: &Specimen,

@@ -5,12 +5,12 @@
 //! fraction, interface, fitted line and bed motion ([`super::drum_surface`],
 //! [`super::drum_regime`]).
 
-use super::Specimen;
 use super::bytes::{Bytes, Reader};
 use super::drum::DrumTest;
 use super::drum_records::mkdir;
 use super::drum_regime::{self, FrameMotion, Moving, Regime, RegimeStats};
 use super::drum_surface::{self, Interface, Line, Projected};
+use super::{RunCost, Specimen, Stage};
 use crate::feeder::ParticleShape;
 use feedtwin_contact_sdk::{Interaction, MaterialTable, Species};
 use feedtwin_core::{Aabb, BodyHandle, Factory, ParticleTemplate, Simulation, SimulationBuilder};
@@ -133,6 +133,60 @@ impl DrumTest {
     }
 }
 
+impl DrumTest {
+    /// What a run on `s` costs ([`super::Instrument::cost`]).
+    pub(crate) fn cost(&self, s: &Specimen) -> crate::Result<RunCost> {
+        let m = self.build(s, true)?;
+        let f = &s.particles;
+        let dt = f.dt_s;
+        let extent = match f.shape {
+            ParticleShape::Sphere => f.particle_diameter_m,
+            ParticleShape::Bisphere { spacing } => f.particle_diameter_m * (1.0 + spacing),
+        };
+        let (b, gap) = pour_box(0.5e-3 * self.drum_diameter_mm, 1e-3 * self.drum_length_mm);
+        let rounds = super::pour_s(m.target, extent, gap, b, FILL_ROUND_S) / FILL_ROUND_S;
+        let pour = rounds.round() as u64 * steps(FILL_ROUND_S, dt);
+        let settle = steps(self.settle_max_s, dt);
+        let mut stages = Vec::new();
+        if super::is_cohesive(m.sim.materials()) {
+            stages.push(Stage::new("pour, without cohesion", pour, false));
+            stages.push(Stage::new("settle, without cohesion", settle, true));
+        } else {
+            stages.push(Stage::new("pour", pour, false));
+        }
+        stages.push(Stage::new("settle", settle, true));
+        let every = steps(self.frame_interval_s, dt);
+        for &rpm in &self.rpm {
+            let transient = steps(self.transient_rev * 60.0 / rpm, dt);
+            let record = self.frames_at(rpm).saturating_sub(1) as u64 * every;
+            stages.push(Stage::new(format!("{rpm} rpm"), transient + record, false));
+        }
+        let spheres = match f.shape {
+            ParticleShape::Sphere => m.target,
+            ParticleShape::Bisphere { .. } => 2 * m.target,
+        };
+        Ok(RunCost {
+            spheres,
+            dt_s: dt,
+            stages,
+        })
+    }
+
+    /// The drum with a run's bed on the probe's lattice, of spheres whatever the run's shape
+    /// ([`super::Instrument::probe_bed`]).
+    pub(crate) fn probe_bed(&self, s: &Specimen) -> crate::Result<Simulation> {
+        let mut m = self.build(s, true)?;
+        let d = s.particles.particle_diameter_m;
+        let (r, l) = (0.5e-3 * self.drum_diameter_mm, 1e-3 * self.drum_length_mm);
+        let region = Aabb::new([-r, -0.5 * l, -r], [r, 0.5 * l, r]);
+        let clear = (r - 0.6 * d).powi(2);
+        let bed = super::probe_lattice(m.target, d, region, |p| p[0] * p[0] + p[2] * p[2] <= clear);
+        feedtwin_hoppers::bed::place(&mut m.sim, &bed, s.powder.density_kg_m3, 0)?;
+        m.sim.check_time_step()?;
+        Ok(m.sim)
+    }
+}
+
 /// The steps of `t` seconds at time step `dt`, at least one.
 fn steps(t: f64, dt: f64) -> u64 {
     ((t / dt).round() as u64).max(1)
@@ -145,18 +199,32 @@ const MAX_STALLS: u32 = 50;
 /// Interval of the settling criterion's checks (s).
 const SETTLE_CHECK_S: f64 = 0.01;
 
-/// Fills the drum to its target at seeded random positions, in rounds.
-fn fill(m: &mut DrumSim, seed: u64) -> crate::Result<()> {
+/// The pour's box in the drum (radius `r`, width `l`): the largest box centred in the
+/// cross-section leaves a margin to the shell for the particles' radius; the side walls bound
+/// it along the axis. And the gap between placed particles.
+fn pour_box(r: f64, l: f64) -> (Aabb, f64) {
+    let h = 0.7 * r;
+    (
+        Aabb::new([-h, -0.5 * l, -h], [h, 0.5 * l, h]),
+        0.02 * l.min(r),
+    )
+}
+
+/// The pour's placement of the drum's particles, by the seed.
+fn pour_factory(m: &DrumSim, seed: u64) -> Factory {
     let (r, l) = (
         0.5e-3 * m.asm.dims.get("drum_diameter_mm"),
         1e-3 * m.asm.dims.get("drum_length_mm"),
     );
-    // The largest box centred in the cross-section leaves a margin to the shell for the
-    // particles' radius; the side walls bound it along the axis.
-    let h = 0.7 * r;
-    let region = Aabb::new([-h, -0.5 * l, -h], [h, 0.5 * l, h]);
+    let (region, gap) = pour_box(r, l);
     let mut factory = Factory::new(region, m.template.clone(), 0, seed);
-    factory.gap = 0.02 * l.min(r);
+    factory.gap = gap;
+    factory
+}
+
+/// Fills the drum to its target at seeded random positions, in rounds.
+fn fill(m: &mut DrumSim, seed: u64) -> crate::Result<()> {
+    let mut factory = pour_factory(m, seed);
     let dt = m.sim.dt();
     m.sim.check_time_step()?;
     let mut inserted = 0;

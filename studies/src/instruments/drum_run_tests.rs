@@ -205,6 +205,29 @@ fn an_interrupted_run_resumes_to_the_same_result() {
     let sp = specimen("cohesive", 0.02, COHESIVE_GAMMA, 1);
     let whole_dir = out_dir("resume-whole");
     let whole = t.measure(&sp, &whole_dir, &mut |_| {}).unwrap();
+    // The plan's stages: the settlings within their limits, the turning exactly, and the
+    // pour (an estimate from free fall, which collisions slow) between its estimate and
+    // twice it. Measured 2026-12-21: 0.24 s poured against 0.14 s planned.
+    let cost = t.cost(&sp).unwrap();
+    let of = |which: &dyn Fn(&str) -> bool| {
+        cost.stages
+            .iter()
+            .filter(|s| which(&s.name))
+            .map(|s| s.steps as f64 * cost.dt_s)
+            .sum::<f64>()
+    };
+    assert!(
+        whole["settle_s"] <= of(&|n| n.starts_with("settle")),
+        "{whole:?}"
+    );
+    let turning = of(&|n| n.ends_with("rpm"));
+    let pour = of(&|n| n.starts_with("pour"));
+    let poured = whole["simulated_s"] - whole["settle_s"] - turning;
+    assert!(
+        poured >= pour - 1e-9 && poured <= 2.0 * pour,
+        "poured in {poured} s, planned {pour} s"
+    );
+    assert_eq!(cost.spheres as f64, whole["particles"]);
     let dir = out_dir("resume-stopped");
     let (resumed, earliest) =
         crate::instruments::test_support::stop_and_resume(&t, &sp, &dir, (0.7, 0.95), CHECKPOINT);

@@ -23,7 +23,7 @@
 //! over each `record_mm` of travel), written atomically when the run ends.
 
 use super::bytes::{Bytes, Reader};
-use super::{Instrument, Observables, Specimen};
+use super::{Instrument, Observables, RunCost, Specimen, Stage};
 use crate::study::checks::{Ctx, KeyTable};
 use feedtwin_core::{BodyHandle, Factory, Motion, Simulation, SimulationBuilder};
 use feedtwin_geometry::region;
@@ -272,14 +272,9 @@ impl RheometerTest {
         })
     }
 
-    /// Fills the rig's vessel with the bed's particle count, placed at random by the seed and
-    /// dropped from rest.
-    fn fill(&self, rig: &mut Rig, sp: &Specimen) -> crate::Result<()> {
-        let f = &sp.particles;
-        let r = 0.5 * f.particle_diameter_m;
-        let sim = &mut rig.sim;
-        let rho = sp.powder.density_kg_m3;
-        let template = f.particle_template(sim, rho);
+    /// The bed's particle count: the vessel's cross-section times the bed's height at the
+    /// particles' loose solid fraction, refused outside 1 to `max_particles`.
+    fn bed_count(&self, f: &crate::feeder::Fidelity) -> crate::Result<usize> {
         let rv = 0.5e-3 * self.vessel_diameter_mm;
         let bed = 1e-3 * self.bed_height_mm;
         let n = (std::f64::consts::PI * rv * rv * bed * f.solid_fraction() / f.particle_volume_m3())
@@ -294,17 +289,38 @@ impl RheometerTest {
                 f.max_particles
             )));
         }
-        let mut region = rig.fill_box;
-        // Placed from the floor up to well below the rim and dropped from rest, so no particle
-        // bounces out over the rim.
-        // The box lies inside the vessel with the particles' radius to spare at its corners.
+        Ok(n)
+    }
+
+    /// The box the pour places particles of radius `r` in, inside the machine's factory
+    /// region `fill_box`: from the floor up to well below the rim, so that particles dropped
+    /// from rest do not bounce out, and inside the vessel with the radius to spare at its
+    /// corners.
+    fn pour_box(&self, fill_box: feedtwin_core::Aabb, r: f64) -> feedtwin_core::Aabb {
+        let rv = 0.5e-3 * self.vessel_diameter_mm;
         let half = (rv - 1.05 * r) / std::f64::consts::SQRT_2;
-        region.min = [-half, -half, r];
-        region.max = [half, half, 0.7 * region.max[2]];
-        let mut factory = Factory::new(region, template, 0, sp.seed);
-        factory.gap = 0.05 * r;
+        feedtwin_core::Aabb::new([-half, -half, r], [half, half, 0.7 * fill_box.max[2]])
+    }
+
+    /// The pour's placement of particles of `sp` in the rig.
+    fn pour_factory(&self, rig: &mut Rig, sp: &Specimen) -> Factory {
+        let f = &sp.particles;
+        let r = 0.5 * f.particle_diameter_m;
+        let template = f.particle_template(&mut rig.sim, sp.powder.density_kg_m3);
+        let mut factory = Factory::new(self.pour_box(rig.fill_box, r), template, 0, sp.seed);
+        factory.gap = POUR_GAP * r;
+        factory
+    }
+
+    /// Fills the rig's vessel with the bed's particle count, placed at random by the seed and
+    /// dropped from rest.
+    fn fill(&self, rig: &mut Rig, sp: &Specimen) -> crate::Result<()> {
+        let f = &sp.particles;
+        let n = self.bed_count(f)?;
+        let mut factory = self.pour_factory(rig, sp);
+        let sim = &mut rig.sim;
         sim.check_time_step()?;
-        let chunk = (0.01 / f.dt_s).ceil() as u64;
+        let chunk = (POUR_ROUND_S / f.dt_s).ceil() as u64;
         let (mut made, mut stalls) = (0, 0);
         while made < n {
             let got = factory.insert(sim, n - made, |_| 0)?;
@@ -442,6 +458,64 @@ impl Instrument for RheometerTest {
         .to_vec()
     }
 
+    fn cost(&self, sp: &Specimen) -> crate::Result<RunCost> {
+        let f = &sp.particles;
+        let n = self.bed_count(f)?;
+        let asm = feedtwin_hoppers::build(machine::NAME, &self.dims()?)?;
+        let fill_box = asm
+            .region(region::FACTORY)
+            .ok_or_else(|| crate::Error::Conditions("the rheometer has no factory region".into()))?
+            .aabb;
+        let r = 0.5 * f.particle_diameter_m;
+        let b = self.pour_box(fill_box, r);
+        let rounds = super::pour_s(n, 2.0 * r, POUR_GAP * r, b, POUR_ROUND_S) / POUR_ROUND_S;
+        let pour = rounds.round() as u64 * (POUR_ROUND_S / f.dt_s).ceil() as u64;
+        let settle = (self.settle_max_s / f.dt_s).ceil() as u64;
+        let cohesive = super::is_cohesive(&sp.powder.table(f)?);
+        let mut stages = Vec::new();
+        if cohesive {
+            stages.push(Stage::new("pour, without cohesion", pour, false));
+            stages.push(Stage::new("settle, without cohesion", settle, true));
+        } else {
+            stages.push(Stage::new("pour", pour, false));
+        }
+        stages.push(Stage::new("settle", settle, true));
+        // The blade starts its clearance above the bed's top, which the pour's count puts at
+        // the bed's height.
+        let tip = 0.5e-3 * asm.dims.get("blade_diameter_mm");
+        let depth = 1e-3 * (self.bed_height_mm + self.start_clearance_mm - self.end_height_mm);
+        let travel = |alpha: f64| {
+            let (_, v) = machine::blade_path(tip, 1e-3 * self.tip_speed_mm_s, alpha.abs());
+            (depth / (v * f.dt_s)).round() as u64
+        };
+        if self.conditioning {
+            let there_and_back = 2 * travel(CONDITIONING_HELIX_DEG);
+            stages.push(Stage::new("conditioning", there_and_back, false));
+            stages.push(Stage::new("settle after conditioning", settle, true));
+        }
+        stages.push(Stage::new(
+            "test traverse",
+            travel(self.helix_angle_deg),
+            false,
+        ));
+        Ok(RunCost {
+            spheres: n,
+            dt_s: f.dt_s,
+            stages,
+        })
+    }
+
+    fn probe_bed(&self, sp: &Specimen) -> crate::Result<Simulation> {
+        let f = &sp.particles;
+        let n = self.bed_count(f)?;
+        let mut rig = self.engine(sp, true)?;
+        let d = f.particle_diameter_m;
+        let bed = super::probe_lattice(n, d, self.pour_box(rig.fill_box, 0.5 * d), |_| true);
+        feedtwin_hoppers::bed::place(&mut rig.sim, &bed, sp.powder.density_kg_m3, 0)?;
+        rig.sim.check_time_step()?;
+        Ok(rig.sim)
+    }
+
     fn measure(
         &self,
         specimen: &Specimen,
@@ -505,6 +579,11 @@ impl Instrument for RheometerTest {
 
 /// A run's checkpoint in its output directory: the traverse state and the engine's.
 const CHECKPOINT: &str = "checkpoint.bin";
+
+/// Simulated time between the pour's placement rounds (s).
+const POUR_ROUND_S: f64 = 0.01;
+/// The pour's gap between placed particles' surfaces, in radii.
+const POUR_GAP: f64 = 0.05;
 
 /// Where a run stands in its test traverse.
 #[derive(Debug)]

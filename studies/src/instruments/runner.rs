@@ -69,6 +69,21 @@ struct ObservablesFile {
     /// The same values as Rust's shortest round-trip text, read back bit for bit (a JSON
     /// number may be read back one unit in the last place off).
     exact: std::collections::BTreeMap<String, String>,
+    /// Wall seconds of a run from its start to its end on `threads` engine threads; absent
+    /// for a run resumed from a checkpoint (its time is only the rest's) and in older files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    wall_seconds: Option<f64>,
+    #[serde(default)]
+    threads: usize,
+}
+
+/// How a finished seed's run went, for the plan's throughput.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinishedRun {
+    /// Wall seconds from start to end (0 when it was resumed or not recorded).
+    pub wall_seconds: f64,
+    /// Engine threads it ran on (0 when not recorded).
+    pub threads: usize,
 }
 
 /// The directory of seed `seed`'s run.
@@ -89,6 +104,23 @@ pub fn finished(study: &InstrumentStudy, out: &Path, seed: u64) -> Option<Observ
         .map(|k| Some((k.clone(), f.exact.get(k)?.parse::<f64>().ok()?)))
         .collect()
 }
+
+/// The wall time and threads of a finished run of `study` at `seed` under `out` (as
+/// [`finished`] finds it).
+pub fn finished_run(study: &InstrumentStudy, out: &Path, seed: u64) -> Option<FinishedRun> {
+    let text = std::fs::read_to_string(seed_dir(out, seed).join(OBSERVABLES_FILE)).ok()?;
+    let f: ObservablesFile = serde_json::from_str(&text).ok()?;
+    if f.digest != study.digest || f.engine != crate::results::engine_key() || f.seed != seed {
+        return None;
+    }
+    Some(FinishedRun {
+        wall_seconds: f.wall_seconds.unwrap_or(0.0),
+        threads: f.threads,
+    })
+}
+
+/// The checkpoint file every instrument keeps in its run's directory while it runs.
+const CHECKPOINT: &str = "checkpoint.bin";
 
 /// Runs every seed of `study` under `out` on `jobs` threads in total (0 = all cores): as many
 /// seeds at once as the budget allows, the rest of the budget to each run's engine (which
@@ -139,6 +171,7 @@ fn run_seed(
     on(Event::Started { seed });
     let start = Instant::now();
     let dir = seed_dir(out, seed);
+    let resumed = dir.join(CHECKPOINT).exists();
     let specimen = study.specimen(seed, threads);
     let observables = study.instrument.measure(&specimen, &dir, &mut |fraction| {
         on(Event::Progress { seed, fraction })
@@ -154,6 +187,8 @@ fn run_seed(
             .iter()
             .map(|(k, v)| (k.clone(), format!("{v:?}")))
             .collect(),
+        wall_seconds: (!resumed).then(|| start.elapsed().as_secs_f64()),
+        threads,
     };
     let path = dir.join(OBSERVABLES_FILE);
     let text = serde_json::to_string_pretty(&file).map_err(|e| crate::Error::io(&path, e))?;
@@ -308,6 +343,8 @@ mod tests {
                 .map(|(k, v)| (k.clone(), format!("{v:?}")))
                 .collect(),
             observables,
+            wall_seconds: None,
+            threads: 1,
         };
         let text = serde_json::to_string_pretty(&f).unwrap();
         assert!(text.contains("null"), "{text}");
