@@ -27,6 +27,19 @@ pub struct CalibrateArgs {
     pub exec: ExecutorArgs,
 }
 
+/// `studies plan` of a calibration file: the cost of each batch, probed.
+pub fn plan(file: &Path, out: Option<PathBuf>, jobs: usize) -> Result<()> {
+    let cal = calibrate::load_calibration(file, &feedtwin_studies::instruments::build)?;
+    let opts = RunOptions {
+        out: out.unwrap_or_else(|| cal.default_out()),
+        jobs,
+        slurm: None,
+    };
+    let p = calibrate::plan::plan(&cal, &opts, true, &mut |m| eprintln!("{m}"))?;
+    print!("{}", calibrate::plan::table(&p));
+    Ok(())
+}
+
 /// Runs the calibration.
 pub fn run(a: &CalibrateArgs) -> Result<()> {
     let cal = calibrate::load_calibration(&a.file, &feedtwin_studies::instruments::build)?;
@@ -59,18 +72,21 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
             })
         }
     };
-    let o = calibrate::run(
-        &cal,
-        &RunOptions {
-            out: out.clone(),
-            jobs: match slurm {
-                Some(_) => a.exec.cpus_per_task as usize,
-                None => a.jobs,
-            },
-            slurm,
+    let opts = RunOptions {
+        out: out.clone(),
+        jobs: match slurm {
+            Some(_) => a.exec.cpus_per_task as usize,
+            None => a.jobs,
         },
-        &|line| eprintln!("{line}"),
-    )?;
+        slurm,
+    };
+    // The plan first, without probing (`studies plan` times the probes): runs, what is done
+    // and the particle-steps.
+    match calibrate::plan::plan(&cal, &opts, false, &mut |_| {}) {
+        Ok(p) => eprint!("{}", calibrate::plan::table(&p)),
+        Err(e) => eprintln!("plan: {e}"),
+    }
+    let o = calibrate::run(&cal, &opts, &|line| eprintln!("{line}"))?;
     let v = &o.fit.valley;
     println!(
         "best set (χ² = {:.3}; ranges: χ² ≤ χ²_min + {:.2}, {:.1} % joint confidence):",

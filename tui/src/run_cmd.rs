@@ -71,6 +71,15 @@ pub fn plan(
     let study = match file {
         Some(p) => {
             let (text, name) = crate::study_file::read(p)?;
+            if feedtwin_studies::calibrate::is_calibration(&text) {
+                if fidelity.is_some() {
+                    bail!(
+                        "{name}: --fidelity is for feeder studies; a calibration sets its \
+                         particles in [fidelity] (studies/CALIBRATE.md)"
+                    );
+                }
+                return crate::calibrate_cmd::plan(p, out, jobs);
+            }
             if is_instrument_study(&text) {
                 if fidelity.is_some() {
                     bail!(

@@ -176,10 +176,10 @@ fn init_writes_an_example_and_replaces_a_file_only_with_force() {
 }
 
 /// `studies plan` on a shipped instrument study: the stages of one seed's run with their
-/// limits, each seed's wall time from a probe it keeps, and nothing run; `--fidelity` is a
-/// feeder option and is refused.
+/// limits, each seed's wall time from a probe it keeps, and nothing run; on a calibration
+/// file, its batches with their runs; `--fidelity` is a feeder option and is refused.
 #[test]
-fn an_instrument_study_is_planned_before_it_runs() {
+fn an_instrument_study_or_a_calibration_is_planned_before_it_runs() {
     let d = scratch("plan-instrument");
     let o = studies(&d, &["plan", "discharge.toml", "--out", "p", "--jobs", "1"]);
     let out = String::from_utf8_lossy(&o.stdout);
@@ -193,6 +193,36 @@ fn an_instrument_study_is_planned_before_it_runs() {
     );
     assert!(d.join("p").join("plan_probe.json").is_file());
     assert!(!d.join("p").join("seed_1").exists(), "nothing ran");
+    // A calibration file: its batches, with the runs each makes.
+    let cal =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scale/calibrate-poor-3mm.toml");
+    let o = studies(
+        &d,
+        &["plan", cal.to_str().unwrap(), "--out", "c", "--jobs", "2"],
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let row = |name: &str| {
+        out.lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("no {name} in {out}"))
+            .split_whitespace()
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    // 6 design points × two seeds, and the two seeds of the verification.
+    assert_eq!(
+        row("round")[2..4],
+        ["12".to_string(), "0".to_string()],
+        "{out}"
+    );
+    assert_eq!(
+        row("verification")[1..3],
+        ["2".to_string(), "0".to_string()],
+        "{out}"
+    );
+    assert!(out.contains("total: at most"), "{out}");
+    assert!(!d.join("c").join("points").exists(), "nothing ran");
     let o = studies(&d, &["plan", "discharge.toml", "--fidelity", "quick"]);
     assert!(!o.status.success());
     assert!(

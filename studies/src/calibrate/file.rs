@@ -274,6 +274,13 @@ pub(crate) fn powder_of(
     Ok(p)
 }
 
+/// True when `text` is TOML with a `[calibration]` table (a calibration file; a study file
+/// has none).
+pub fn is_calibration(text: &str) -> bool {
+    text.parse::<toml::Table>()
+        .is_ok_and(|t| t.get("calibration").is_some_and(toml::Value::is_table))
+}
+
 /// Parses and checks calibration text; `file` names it in errors, `dir` is where its measured
 /// CSVs are looked up, `registry` builds the instruments.
 pub fn parse_calibration(

@@ -23,11 +23,12 @@ pub mod fit;
 pub mod measured;
 pub mod on_slurm;
 pub mod optimize;
+pub mod plan;
 pub mod report;
 pub mod surrogate;
 
 pub use execute::Log;
-pub use file::{Registry, parse_calibration};
+pub use file::{Registry, is_calibration, parse_calibration};
 pub use measured::{MeasuredRow, parse_measured};
 
 use crate::feeder::{Fidelity, Powder};
@@ -256,6 +257,61 @@ pub struct ObservableTarget {
     pub weight: f64,
 }
 
+/// The run of `test` on `powder` at `particles` and `seed` in `dir`, on one thread (the
+/// executor sets the threads).
+fn task<'a>(
+    test: &'a Test,
+    dir: PathBuf,
+    powder: &Powder,
+    particles: &Fidelity,
+    seed: u64,
+    origin: Origin,
+) -> Task<'a> {
+    Task {
+        dir,
+        instrument: test.instrument.as_ref(),
+        conditions: &test.conditions,
+        specimen: Specimen {
+            powder: powder.clone(),
+            particles: particles.clone(),
+            seed,
+            threads: 1,
+        },
+        test: &test.name,
+        origin,
+    }
+}
+
+/// The runs of the design points `points` (normalised), in point directories from `first`
+/// on: per point, per test, per seed.
+fn point_tasks<'a>(
+    cal: &'a Calibration,
+    opts: &RunOptions,
+    points: &[Vec<f64>],
+    first: usize,
+) -> crate::Result<Vec<Task<'a>>> {
+    let mut tasks = Vec::new();
+    let mut powders = Vec::new();
+    for u in points {
+        powders.push(cal.powder_at(&cal.values(u))?);
+    }
+    for (k, (powder, u)) in powders.iter().zip(points).enumerate() {
+        for test in &cal.tests {
+            for &seed in &cal.seeds {
+                let dir = opts
+                    .out
+                    .join("points")
+                    .join(format!("{:03}", first + k))
+                    .join(&test.name)
+                    .join(format!("seed-{seed}"));
+                let origin = Origin::point(&cal.values(u));
+                tasks.push(task(test, dir, powder, &cal.fidelity, seed, origin));
+            }
+        }
+    }
+    Ok(tasks)
+}
+
 /// Runs the specimens of `points` (normalised) as point directories from `first` on.
 fn run_points(
     cal: &Calibration,
@@ -265,35 +321,7 @@ fn run_points(
     what: &str,
     log: &Log<'_>,
 ) -> crate::Result<Vec<PointResult>> {
-    let mut tasks = Vec::new();
-    let mut powders = Vec::new();
-    for u in points {
-        powders.push(cal.powder_at(&cal.values(u))?);
-    }
-    for (k, (powder, u)) in powders.iter().zip(points).enumerate() {
-        for test in &cal.tests {
-            for &seed in &cal.seeds {
-                tasks.push(Task {
-                    dir: opts
-                        .out
-                        .join("points")
-                        .join(format!("{:03}", first + k))
-                        .join(&test.name)
-                        .join(format!("seed-{seed}")),
-                    instrument: test.instrument.as_ref(),
-                    conditions: &test.conditions,
-                    specimen: Specimen {
-                        powder: powder.clone(),
-                        particles: cal.fidelity.clone(),
-                        seed,
-                        threads: 1,
-                    },
-                    test: &test.name,
-                    origin: Origin::point(&cal.values(u)),
-                });
-            }
-        }
-    }
+    let tasks = point_tasks(cal, opts, points, first)?;
     let obs = execute(&tasks, opts, &what.replace(' ', "-"), what, log)?;
     let per_point = cal.tests.len() * cal.seeds.len();
     Ok(points
@@ -344,37 +372,33 @@ pub struct RoundFit {
 /// The reference runs: per test with a reference target, per observable, (mean, sd, n).
 type ReferenceStats = BTreeMap<String, BTreeMap<String, (f64, f64, usize)>>;
 
-fn run_references(
-    cal: &Calibration,
-    opts: &RunOptions,
-    log: &Log<'_>,
-) -> crate::Result<ReferenceStats> {
+/// The reference runs: per test with a reference target, per reference seed.
+fn reference_tasks<'a>(cal: &'a Calibration, opts: &RunOptions) -> Vec<Task<'a>> {
     let mut tasks = Vec::new();
     for test in &cal.tests {
         if let Target::Reference { name, .. } = &test.target {
             let r = &cal.references[name];
             for &seed in &r.seeds {
-                tasks.push(Task {
-                    dir: opts
-                        .out
-                        .join("reference")
-                        .join(name)
-                        .join(&test.name)
-                        .join(format!("seed-{seed}")),
-                    instrument: test.instrument.as_ref(),
-                    conditions: &test.conditions,
-                    specimen: Specimen {
-                        powder: r.powder.clone(),
-                        particles: r.fidelity.clone(),
-                        seed,
-                        threads: 1,
-                    },
-                    test: &test.name,
-                    origin: Origin::Reference(name.clone()),
-                });
+                let dir = opts
+                    .out
+                    .join("reference")
+                    .join(name)
+                    .join(&test.name)
+                    .join(format!("seed-{seed}"));
+                let origin = Origin::Reference(name.clone());
+                tasks.push(task(test, dir, &r.powder, &r.fidelity, seed, origin));
             }
         }
     }
+    tasks
+}
+
+fn run_references(
+    cal: &Calibration,
+    opts: &RunOptions,
+    log: &Log<'_>,
+) -> crate::Result<ReferenceStats> {
+    let tasks = reference_tasks(cal, opts);
     let mut stats = ReferenceStats::new();
     if tasks.is_empty() {
         return Ok(stats);
@@ -513,6 +537,34 @@ impl Outcome {
     }
 }
 
+/// The verification runs of the material `powder` at parameter values `values`: per test,
+/// per seed.
+fn verify_tasks<'a>(
+    cal: &'a Calibration,
+    opts: &RunOptions,
+    powder: &Powder,
+    values: &[f64],
+) -> Vec<Task<'a>> {
+    let mut tasks = Vec::new();
+    for test in &cal.tests {
+        for &seed in &cal.seeds {
+            let dir = opts
+                .out
+                .join("verify")
+                .join(&test.name)
+                .join(format!("seed-{seed}"));
+            let origin = Origin::point(values);
+            tasks.push(task(test, dir, powder, &cal.fidelity, seed, origin));
+        }
+    }
+    tasks
+}
+
+/// The second round's design size: half the first's, at least the parameters + 2.
+fn second_round_points(cal: &Calibration) -> usize {
+    cal.points.div_ceil(2).max(cal.parameters.len() + 2)
+}
+
 /// Runs the calibration: references, design rounds, fit, verification and outputs.
 pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result<Outcome> {
     let p = cal.parameters.len();
@@ -532,7 +584,7 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result
                 ((c - half).max(0.0), (c + half).min(1.0))
             })
             .unzip();
-        let n2 = cal.points.div_ceil(2).max(p + 2);
+        let n2 = second_round_points(cal);
         let u2 = design::maximin_lhs_in(n2, &lo, &hi, design_seed.wrapping_add(1));
         let more = run_points(cal, opts, &u2, points.len(), "round 2", log)?;
         points.extend(more);
@@ -541,28 +593,7 @@ pub fn run(cal: &Calibration, opts: &RunOptions, log: &Log<'_>) -> crate::Result
     let best_values = cal.values(&fit.valley.best.u);
     let best_powder = cal.powder_at(&best_values)?;
     let verification = if cal.verify {
-        let mut tasks = Vec::new();
-        for test in &cal.tests {
-            for &seed in &cal.seeds {
-                tasks.push(Task {
-                    dir: opts
-                        .out
-                        .join("verify")
-                        .join(&test.name)
-                        .join(format!("seed-{seed}")),
-                    instrument: test.instrument.as_ref(),
-                    conditions: &test.conditions,
-                    specimen: Specimen {
-                        powder: best_powder.clone(),
-                        particles: cal.fidelity.clone(),
-                        seed,
-                        threads: 1,
-                    },
-                    test: &test.name,
-                    origin: Origin::point(&best_values),
-                });
-            }
-        }
+        let tasks = verify_tasks(cal, opts, &best_powder, &best_values);
         let obs = all_measured(
             &tasks,
             execute(&tasks, opts, "verify", "verification at the best set", log)?,

@@ -326,9 +326,34 @@ fn a_rerun_resumes_without_measuring_and_results_do_not_depend_on_threads() {
     write_target(&dir, &["angle_deg", "energy_mj"]);
     let calls = Arc::new(AtomicUsize::new(0));
     let out = dir.join("out");
+    // The plan before, of each batch: runs, and those done.
+    let planned = |text: &str| -> Vec<(String, usize, usize)> {
+        let cal = parse_calibration(text, "cal.toml", &dir, &registry(calls.clone())).unwrap();
+        let opts = RunOptions {
+            out: out.clone(),
+            jobs: 2,
+            slurm: None,
+        };
+        let p = plan::plan(&cal, &opts, false, &mut |_| {}).unwrap();
+        assert!(p.total_wall_s.is_nan() || p.total_wall_s == 0.0, "{p:?}");
+        p.batches
+            .iter()
+            .filter(|b| b.runs > 0)
+            .map(|b| (b.name.clone(), b.runs, b.done))
+            .collect()
+    };
+    let batch = |n: &str, runs, done| (n.to_string(), runs, done);
+    assert_eq!(
+        planned(FILE),
+        [batch("round 1", 30, 0), batch("verification", 1, 0)]
+    );
     calibrate(FILE, &dir, &out, 2, &calls);
     // 30 design points and the verification run, one seed, one test.
     assert_eq!(calls.load(Ordering::SeqCst), 31);
+    assert_eq!(
+        planned(FILE),
+        [batch("round 1", 30, 30), batch("verification", 1, 1)]
+    );
     let first = std::fs::read(out.join("calibration.json")).unwrap();
     calibrate(FILE, &dir, &out, 1, &calls);
     assert_eq!(calls.load(Ordering::SeqCst), 31, "the rerun measured again");
@@ -341,11 +366,20 @@ fn a_rerun_resumes_without_measuring_and_results_do_not_depend_on_threads() {
     );
     // An interrupted run: one record gone, only it is measured again.
     std::fs::remove_file(out.join("points/007/tester/seed-1/observables.json")).unwrap();
+    assert_eq!(planned(FILE)[0], batch("round 1", 30, 29));
     let before = calls.load(Ordering::SeqCst);
     calibrate(FILE, &dir, &out, 2, &calls);
     assert_eq!(calls.load(Ordering::SeqCst), before + 1);
     // Two rounds: 15 more points near the first round's best set.
     let two = FILE.replace("points = 30", "points = 30\nrounds = 2");
+    assert_eq!(
+        planned(&two),
+        [
+            batch("round 1", 30, 30),
+            batch("round 2", 15, 0),
+            batch("verification", 1, 0)
+        ]
+    );
     let before = calls.load(Ordering::SeqCst);
     let (_, o) = calibrate(&two, &dir, &out, 2, &calls);
     assert_eq!(o.points.len(), 45);

@@ -165,9 +165,7 @@ pub fn plan(
     })
 }
 
-/// Times [`PROBE_STEPS`] steps of the probe bed of the study's first seed, `concurrent`
-/// copies side by side on `threads` threads each, so that the probe meets the contention for
-/// cores and memory the run will meet; their times are averaged.
+/// Times the probe bed of the study's first seed ([`time_probe`]).
 fn run_probe(
     study: &InstrumentStudy,
     (concurrent, threads): (usize, usize),
@@ -180,18 +178,59 @@ fn run_probe(
         sp.seed,
         if threads == 1 { "" } else { "s" }
     ));
-    let timed: Vec<crate::Result<(f64, usize, usize)>> = std::thread::scope(|scope| {
+    let p = time_probe(study.instrument.as_ref(), &sp, concurrent)?;
+    Ok(ProbeCache {
+        engine: String::new(),
+        run: String::new(),
+        concurrent,
+        threads,
+        s_per_particle_step: p.s_per_particle_step,
+        bytes_per_particle: p.bytes_per_particle,
+        source: format!(
+            "a probe of {} spheres ({:.2e} particle-steps/s)",
+            p.particles,
+            1.0 / p.s_per_particle_step
+        ),
+    })
+}
+
+/// What a probe measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProbeTiming {
+    /// Wall seconds of one particle-step.
+    pub s_per_particle_step: f64,
+    /// Spheres of the probe bed.
+    pub particles: usize,
+    /// Engine memory per sphere (bytes).
+    pub bytes_per_particle: f64,
+}
+
+/// Times [`PROBE_STEPS`] steps of `instrument`'s probe bed on `sp`
+/// ([`super::Instrument::probe_bed`]), `concurrent` copies side by side on `sp.threads` threads
+/// each, so that the probe meets the contention for cores and memory the runs will meet; their
+/// times are averaged.
+pub fn time_probe(
+    instrument: &dyn super::Instrument,
+    sp: &super::Specimen,
+    concurrent: usize,
+) -> crate::Result<ProbeTiming> {
+    let timed: Vec<crate::Result<ProbeTiming>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..concurrent.max(1))
             .map(|_| {
                 scope.spawn(|| {
-                    let mut sim = study.instrument.probe_bed(&sp)?;
+                    let mut sim = instrument.probe_bed(sp)?;
                     // The first step builds the neighbour list from nothing: untimed.
                     sim.step()?;
                     let t = std::time::Instant::now();
                     sim.run(PROBE_STEPS)?;
                     let s = t.elapsed().as_secs_f64();
                     let stats = sim.stats();
-                    Ok((s, stats.particles, stats.bytes))
+                    let n = stats.particles.max(1);
+                    Ok(ProbeTiming {
+                        s_per_particle_step: s / (n as f64 * PROBE_STEPS as f64),
+                        particles: stats.particles,
+                        bytes_per_particle: stats.bytes as f64 / n as f64,
+                    })
                 })
             })
             .collect();
@@ -201,26 +240,18 @@ fn run_probe(
             .collect()
     });
     let k = timed.len() as f64;
-    let (mut seconds, mut particles, mut bytes) = (0.0, 0, 0);
+    let mut mean = ProbeTiming {
+        s_per_particle_step: 0.0,
+        particles: 0,
+        bytes_per_particle: 0.0,
+    };
     for r in timed {
-        let (s, p, b) = r?;
-        seconds += s / k;
-        particles = p;
-        bytes = b;
+        let r = r?;
+        mean.s_per_particle_step += r.s_per_particle_step / k;
+        mean.particles = r.particles;
+        mean.bytes_per_particle = r.bytes_per_particle;
     }
-    let per = seconds / (particles.max(1) as f64 * PROBE_STEPS as f64);
-    Ok(ProbeCache {
-        engine: String::new(),
-        run: String::new(),
-        concurrent,
-        threads,
-        s_per_particle_step: per,
-        bytes_per_particle: bytes as f64 / particles.max(1) as f64,
-        source: format!(
-            "a probe of {particles} spheres ({:.2e} particle-steps/s)",
-            1.0 / per
-        ),
-    })
+    Ok(mean)
 }
 
 /// The plan as text: the stages of a seed's run, then a line per seed and the total.
