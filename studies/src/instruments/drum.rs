@@ -263,11 +263,11 @@ impl Instrument for DrumTest {
     }
 
     fn cost(&self, specimen: &Specimen) -> crate::Result<super::RunCost> {
-        DrumTest::cost(self, specimen)
+        self.run_cost(specimen)
     }
 
     fn probe_bed(&self, specimen: &Specimen) -> crate::Result<feedtwin_core::Simulation> {
-        DrumTest::probe_bed(self, specimen)
+        self.dense_bed(specimen)
     }
 
     fn measure(

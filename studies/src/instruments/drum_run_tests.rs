@@ -208,7 +208,7 @@ fn an_interrupted_run_resumes_to_the_same_result() {
     // The plan's stages: the settlings within their limits, the turning exactly, and the
     // pour (an estimate from free fall, which collisions slow) between its estimate and
     // twice it. Measured 2026-12-21: 0.24 s poured against 0.14 s planned.
-    let cost = t.cost(&sp).unwrap();
+    let cost = t.run_cost(&sp).unwrap();
     let of = |which: &dyn Fn(&str) -> bool| {
         cost.stages
             .iter()
