@@ -16,6 +16,7 @@
 //! (docs/VERIFICATION.md "Conventions (decided)").
 
 use feedtwin_contact_sdk::PairConstants;
+use feedtwin_contact_sdk::lanes::{self, LANES, Lanes};
 use feedtwin_contact_sdk::parts::DampingPart;
 
 /// 2 √(5/6).
@@ -29,6 +30,11 @@ impl DampingPart for Restitution {
     #[inline]
     fn coefficient(&self, p: &PairConstants, k: f64, m_eff: f64) -> f64 {
         -TWO_SQRT_FIVE_SIXTHS * p.beta * (k * m_eff).sqrt()
+    }
+
+    #[inline(always)]
+    fn coefficient_lanes(&self, p: &[&PairConstants; LANES], k: Lanes, m_eff: Lanes) -> Lanes {
+        lanes::splat(-TWO_SQRT_FIVE_SIXTHS) * lanes::field(p, |q| q.beta) * (k * m_eff).sqrt()
     }
 }
 

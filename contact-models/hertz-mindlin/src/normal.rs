@@ -18,7 +18,8 @@
 //! duration); EDEM Theory Reference Guide.
 
 use feedtwin_contact_sdk::PairConstants;
-use feedtwin_contact_sdk::parts::{NormalPart, NormalState};
+use feedtwin_contact_sdk::lanes::{self, LANES, Lanes};
+use feedtwin_contact_sdk::parts::{NormalLanes, NormalPart, NormalState};
 
 /// Hertz elastic normal force; active only while the surfaces overlap (δ > 0). No history.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -26,6 +27,21 @@ pub struct Hertz;
 
 /// 2.868 in tc = 2.868 (m*²/(R* E*² v))^{1/5} (Johnson 1985, Eq. 11.24 with 4/3 E* √R*).
 pub const HERTZ_TIME_FACTOR: f64 = 2.868;
+
+/// The Hertz state at overlap `delta` > 0.
+#[inline(always)]
+fn hertz_state(p: &PairConstants, delta: f64, r_eff: f64) -> NormalState {
+    let a = (r_eff * delta).sqrt();
+    // √R* δ^{3/2} = a δ: one square root instead of a powf.
+    let f = 4.0 / 3.0 * p.e_star * a * delta;
+    NormalState {
+        active: true,
+        f_elastic: f,
+        f_repulsive: f,
+        k_damping: 2.0 * p.e_star * a,
+        contact_radius: a,
+    }
+}
 
 impl NormalPart for Hertz {
     #[inline]
@@ -39,15 +55,33 @@ impl NormalPart for Hertz {
         if delta <= 0.0 {
             return NormalState::default();
         }
+        hertz_state(p, delta, r_eff)
+    }
+
+    /// The scalar evaluation lane by lane, the gap's early return as a selection.
+    #[inline(always)]
+    fn evaluate_lanes(
+        &self,
+        p: &[&PairConstants; LANES],
+        delta: Lanes,
+        r_eff: Lanes,
+        _history: &mut [f64],
+        _stride: usize,
+        _base: usize,
+    ) -> NormalLanes {
+        let on = !delta.simd_le(lanes::ZERO);
+        let e = lanes::field(p, |q| q.e_star);
+        // `hertz_state`, lane by lane.
         let a = (r_eff * delta).sqrt();
-        // √R* δ^{3/2} = a δ: one square root instead of a powf.
-        let f = 4.0 / 3.0 * p.e_star * a * delta;
-        NormalState {
-            active: true,
+        let f = lanes::splat(4.0 / 3.0) * e * a * delta;
+        let z = lanes::ZERO;
+        let f = lanes::select(on, f, z);
+        NormalLanes {
+            active: on,
             f_elastic: f,
             f_repulsive: f,
-            k_damping: 2.0 * p.e_star * a,
-            contact_radius: a,
+            k_damping: lanes::select(on, lanes::splat(2.0) * e * a, z),
+            contact_radius: lanes::select(on, a, z),
         }
     }
 

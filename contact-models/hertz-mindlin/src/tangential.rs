@@ -20,7 +20,10 @@
 //! (1992); EDEM Theory Reference Guide; LIGGGHTS `tangential_history` (history rotation).
 
 use feedtwin_contact_sdk::PairConstants;
-use feedtwin_contact_sdk::parts::{DampingPart, NormalState, TangentialInput, TangentialPart};
+use feedtwin_contact_sdk::lanes::{self, LANES, Lanes, Vec3Lanes};
+use feedtwin_contact_sdk::parts::{
+    DampingPart, NormalLanes, NormalState, TangentialInput, TangentialLanes, TangentialPart,
+};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 
 /// History slot of ξ_x (m); ξ_y and ξ_z follow.
@@ -50,6 +53,21 @@ impl TangentialPart for Mindlin {
     ) -> Vec3 {
         let st = 8.0 * p.g_star * state.contact_radius;
         spring_with_history(damping, p, st, input, xi)
+    }
+
+    #[inline(always)]
+    fn force_lanes<D: DampingPart>(
+        &self,
+        damping: &D,
+        p: &[&PairConstants; LANES],
+        state: &NormalLanes,
+        input: &TangentialLanes,
+        history: &mut [f64],
+        stride: usize,
+        base: usize,
+    ) -> Vec3Lanes {
+        let st = lanes::splat(8.0) * lanes::field(p, |q| q.g_star) * state.contact_radius;
+        spring_with_history_lanes(damping, p, st, input, history, stride, base)
     }
 }
 
@@ -111,6 +129,55 @@ pub fn spring_with_history<D: DampingPart>(
     history[XI_Y] = xi[1];
     history[XI_Z] = xi[2];
     ft
+}
+
+/// [`spring_with_history`] for four contacts side by side (`sdk::lanes`): every lane computes
+/// both sides of each branch and keeps the one the scalar code takes, so its force and ξ are
+/// the scalar ones bit for bit; lane `l`'s ξ is at `history[l * stride + base..]`.
+#[inline(always)]
+pub fn spring_with_history_lanes<D: DampingPart>(
+    damping: &D,
+    p: &[&PairConstants; LANES],
+    st: Lanes,
+    input: &TangentialLanes,
+    history: &mut [f64],
+    stride: usize,
+    base: usize,
+) -> Vec3Lanes {
+    let n = &input.normal;
+    let xi: Vec3Lanes = [
+        lanes::slot(history, stride, base, XI_X),
+        lanes::slot(history, stride, base, XI_Y),
+        lanes::slot(history, stride, base, XI_Z),
+    ];
+    let xi_n = lanes::dot(&xi, n);
+    let len2 = lanes::norm2(&xi);
+    let proj = lanes::axpy(&xi, -xi_n, n);
+    let proj2 = lanes::norm2(&proj);
+    let turned = lanes::select3(
+        proj2.simd_gt(lanes::splat(1e-12) * len2),
+        lanes::scale(&proj, (len2 / proj2).sqrt()),
+        lanes::ZERO3,
+    );
+    let xi = lanes::select3(xi_n.simd_ne(lanes::ZERO), turned, xi);
+    let xi = lanes::axpy(&xi, lanes::splat(input.dt), &input.v_t);
+    let ct = damping.coefficient_lanes(p, st, input.m_eff);
+    let trial = lanes::add(&lanes::scale(&xi, -st), &lanes::scale(&input.v_t, -ct));
+    let trial2 = lanes::norm2(&trial);
+    let f_limit = input.f_limit;
+    let slide = trial2.simd_gt(f_limit * f_limit);
+    let capped = lanes::scale(&trial, f_limit / trial2.sqrt());
+    let xi_slide = lanes::select3(
+        st.simd_gt(lanes::ZERO),
+        lanes::scale(&capped, lanes::splat(-1.0) / st),
+        lanes::ZERO3,
+    );
+    let xi_stick = lanes::select3(st.simd_le(lanes::ZERO), lanes::ZERO3, xi);
+    let xi = lanes::select3(slide, xi_slide, xi_stick);
+    for (c, x) in xi.into_iter().enumerate() {
+        lanes::set_slot(history, stride, base, XI_X + c, x);
+    }
+    lanes::select3(slide, capped, trial)
 }
 
 #[cfg(test)]

@@ -36,7 +36,8 @@
 //! Reference Guide (Hertz-Mindlin with JKR cohesion); docs/VERIFICATION.md "JKR (EDEM form)".
 
 use feedtwin_contact_sdk::PairConstants;
-use feedtwin_contact_sdk::parts::{NormalPart, NormalState};
+use feedtwin_contact_sdk::lanes::{self, LANES, Lanes};
+use feedtwin_contact_sdk::parts::{NormalLanes, NormalPart, NormalState};
 use feedtwin_hertz_mindlin::normal::hertz_contact_time;
 use std::f64::consts::{FRAC_1_SQRT_2, PI};
 
@@ -110,6 +111,38 @@ fn sqrt_contact_radius(r_eff: f64, k2: f64, delta: f64) -> f64 {
     if dg > 0.0 { s - g / dg } else { s }
 }
 
+/// Whether a contact at overlap `delta` with "formed" flag `formed` does not interact: a gap
+/// carries force only on a contact formed by touching, and only down to δc. The cubes are
+/// compared (δ ≤ δc ⇔ δ³ ≤ δc³), which avoids a cube root per contact.
+#[inline(always)]
+fn broken(p: &PairConstants, delta: f64, r_eff: f64, formed: f64) -> bool {
+    if delta < 0.0 {
+        let g = p.gamma_over_e;
+        let delta_c3 = -DELTA_C_FACTOR_CUBE * r_eff * g * g;
+        formed == 0.0 || delta * delta * delta <= delta_c3
+    } else {
+        false
+    }
+}
+
+/// The state of a contact at overlap `delta` with s = √a.
+#[inline(always)]
+fn state_at(p: &PairConstants, delta: f64, s: f64) -> NormalState {
+    let k = p.jkr_k;
+    let a = s * s;
+    // a³/R* = a (δ + k s) from δ = a²/R* − k s: no division by R*.
+    let f_repulsive = 4.0 / 3.0 * p.e_star * a * (delta + k * s);
+    // 4√(πγE*) a^{3/2} = 2E* k s³.
+    let f_adhesive = 2.0 * p.e_star * k * a * s;
+    NormalState {
+        active: true,
+        f_elastic: f_repulsive - f_adhesive,
+        f_repulsive,
+        k_damping: 2.0 * p.e_star * a,
+        contact_radius: a,
+    }
+}
+
 /// s = √a from last step's value by Newton's method on g(s) = s⁴ − kR* s − R*δ, which converges
 /// quadratically from a nearby root (the overlap changes little in one step); `None` when it
 /// has no start or does not settle in three steps, then the closed form is used. Newton costs a
@@ -160,38 +193,91 @@ impl NormalPart for Jkr {
         r_eff: f64,
         state: &mut [f64],
     ) -> NormalState {
-        if delta < 0.0 {
-            // Hysteresis: a gap only carries force on a contact formed by touching, and only
-            // down to δc. Compare cubes (δ ≤ δc ⇔ δ³ ≤ δc³) to avoid a cube root per contact.
-            let g = p.gamma_over_e;
-            let delta_c3 = -DELTA_C_FACTOR_CUBE * r_eff * g * g;
-            if state[FORMED] == 0.0 || delta * delta * delta <= delta_c3 {
-                state[FORMED] = 0.0;
-                state[SQRT_A] = 0.0;
-                return NormalState::default();
-            }
-        } else {
-            state[FORMED] = 1.0;
+        if broken(p, delta, r_eff, state[FORMED]) {
+            state[FORMED] = 0.0;
+            state[SQRT_A] = 0.0;
+            return NormalState::default();
         }
+        state[FORMED] = if delta < 0.0 { state[FORMED] } else { 1.0 };
         // NOTE: k and k² come precomputed per pair, so the kernel does no division or
         // square root by material properties.
-        let k = p.jkr_k;
-        let s = match sqrt_contact_radius_from(state[SQRT_A], k * r_eff, r_eff * delta) {
+        let s = match sqrt_contact_radius_from(state[SQRT_A], p.jkr_k * r_eff, r_eff * delta) {
             Some(s) => s,
             None => sqrt_contact_radius(r_eff, p.jkr_k2, delta),
         };
         state[SQRT_A] = s;
+        state_at(p, delta, s)
+    }
+
+    /// The scalar evaluation lane by lane, its Newton iterations side by side: a lane stops
+    /// where the scalar loop returns (converged, or off the stable branch), and the lanes the
+    /// loop leaves without a root take the closed form one by one, as the scalar code does.
+    #[inline(always)]
+    fn evaluate_lanes(
+        &self,
+        p: &[&PairConstants; LANES],
+        delta: Lanes,
+        r_eff: Lanes,
+        h: &mut [f64],
+        stride: usize,
+        base: usize,
+    ) -> NormalLanes {
+        let formed = lanes::slot(h, stride, base, FORMED);
+        let s0 = lanes::slot(h, stride, base, SQRT_A);
+        // `broken`, lane by lane.
+        let g = lanes::field(p, |q| q.gamma_over_e);
+        let delta_c3 = lanes::splat(-DELTA_C_FACTOR_CUBE) * r_eff * g * g;
+        let gap = delta.simd_lt(lanes::ZERO);
+        let off = gap & (formed.simd_eq(lanes::ZERO) | (delta * delta * delta).simd_le(delta_c3));
+        let k = lanes::field(p, |q| q.jkr_k);
+        let kr = k * r_eff;
+        let rd = r_eff * delta;
+        // The loop of `sqrt_contact_radius_from`: `run` while it iterates, `found` once it
+        // returns a root; a lane that returns `None` has neither.
+        let mut s = s0;
+        let mut run = !off & !s0.simd_le(lanes::ZERO);
+        let mut found = lanes::ZERO;
+        for _ in 0..3 {
+            let s2 = s * s;
+            let gs = s2 * s2 - kr * s - rd;
+            let dg = lanes::splat(4.0) * s2 * s - kr;
+            let step = run & !dg.simd_le(lanes::ZERO);
+            let ds = gs / dg;
+            let next = s - ds;
+            let conv = (lanes::splat(6.0) * s2 * ds * ds).simd_le(lanes::splat(1e-15) * dg * next);
+            s = lanes::select(step, next, s);
+            found |= step & conv;
+            run = step & !conv;
+            if !run.any() {
+                break;
+            }
+        }
+        let closed = !off & !found;
+        if closed.any() {
+            let (mut sa, r, d) = (s.to_array(), r_eff.to_array(), delta.to_array());
+            for l in 0..LANES {
+                if lanes::on(closed, l) {
+                    sa[l] = sqrt_contact_radius(r[l], p[l].jkr_k2, d[l]);
+                }
+            }
+            s = Lanes::new(sa);
+        }
+        let on = !off;
+        let e = lanes::field(p, |q| q.e_star);
+        // `state_at`, lane by lane.
         let a = s * s;
-        // a³/R* = a (δ + k s) from δ = a²/R* − k s: no division by R*.
-        let f_repulsive = 4.0 / 3.0 * p.e_star * a * (delta + k * s);
-        // 4√(πγE*) a^{3/2} = 2E* k s³.
-        let f_adhesive = 2.0 * p.e_star * k * a * s;
-        NormalState {
-            active: true,
-            f_elastic: f_repulsive - f_adhesive,
-            f_repulsive,
-            k_damping: 2.0 * p.e_star * a,
-            contact_radius: a,
+        let f_repulsive = lanes::splat(4.0 / 3.0) * e * a * (delta + k * s);
+        let f_adhesive = lanes::splat(2.0) * e * k * a * s;
+        let z = lanes::ZERO;
+        let flag = lanes::select(off, z, lanes::select(gap, formed, lanes::splat(1.0)));
+        lanes::set_slot(h, stride, base, FORMED, flag);
+        lanes::set_slot(h, stride, base, SQRT_A, lanes::select(on, s, z));
+        NormalLanes {
+            active: on,
+            f_elastic: lanes::select(on, f_repulsive - f_adhesive, z),
+            f_repulsive: lanes::select(on, f_repulsive, z),
+            k_damping: lanes::select(on, lanes::splat(2.0) * e * a, z),
+            contact_radius: lanes::select(on, a, z),
         }
     }
 

@@ -29,7 +29,8 @@
 //! "Conventions (decided)".
 
 use feedtwin_contact_sdk::PairConstants;
-use feedtwin_contact_sdk::parts::{RollingInput, RollingPart};
+use feedtwin_contact_sdk::lanes::{self, LANES, Mask, Vec3Lanes};
+use feedtwin_contact_sdk::parts::{RollingInput, RollingLanes, RollingPart};
 use feedtwin_contact_sdk::vec3::{self, Vec3};
 
 /// Below this relative angular speed (rad/s) the direction ω̂ is meaningless and the torque is
@@ -77,6 +78,36 @@ impl RollingPart for ConstantTorque {
         (
             vec3::scale(w, -input.arm_i * per_w),
             vec3::scale(w, input.arm_j * per_w),
+        )
+    }
+
+    /// The scalar torque lane by lane, its early return as a selection.
+    #[inline(always)]
+    fn torque_lanes(
+        &self,
+        p: &[&PairConstants; LANES],
+        _active: Mask,
+        input: &RollingLanes,
+        _history: &mut [f64],
+        _stride: usize,
+        _base: usize,
+    ) -> (Vec3Lanes, Vec3Lanes) {
+        let w = &input.w_rel;
+        let w2 = lanes::norm2(w);
+        let m = lanes::field(p, |q| q.mu_r) * input.f_normal;
+        let none = w2.simd_le(lanes::splat(W_REL_EPS * W_REL_EPS)) | m.simd_le(lanes::ZERO);
+        let w_norm = w2.sqrt();
+        let compliance = input.arm_i * input.inv_inertia_i + input.arm_j * input.inv_inertia_j;
+        let dt = lanes::splat(input.dt);
+        let dw_full = dt * m * compliance;
+        let per_w = lanes::select(
+            w_norm.simd_lt(dw_full),
+            lanes::splat(1.0) / (dt * compliance),
+            m / w_norm,
+        );
+        (
+            lanes::select3(none, lanes::ZERO3, lanes::scale(w, -input.arm_i * per_w)),
+            lanes::select3(none, lanes::ZERO3, lanes::scale(w, input.arm_j * per_w)),
         )
     }
 }

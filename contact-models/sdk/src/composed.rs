@@ -16,9 +16,11 @@
 
 use crate::ContactLaw;
 use crate::batch::{ContactBatch, ContactOutput};
+use crate::lanes::{self, LANES};
 use crate::material::{MaterialTable, PairConstants};
 use crate::parts::{
-    DampingPart, NormalPart, RollingInput, RollingPart, TangentialInput, TangentialPart,
+    DampingPart, NormalPart, RollingInput, RollingLanes, RollingPart, TangentialInput,
+    TangentialLanes, TangentialPart,
 };
 use crate::vec3::{self, Vec3};
 
@@ -195,6 +197,68 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> Composed<
                 .torque(p, &RollingInput::of(b, k, f_limit_basis, ns.k_damping), h_r);
         (vec3::axpy(ft, f_n, n), ti, tj, f_n, true)
     }
+
+    /// [`Self::one`] for contacts `k0..k0 + 4` of `b` side by side, their history records in
+    /// `h` (four strides); writes the outputs of those contacts. Each lane computes what
+    /// [`Self::one`] computes, in the same order, and an inactive lane ends as it does there:
+    /// zero outputs and its tangential and rolling records cleared.
+    #[inline(always)]
+    fn four(&self, b: &ContactBatch<'_>, k0: usize, h: &mut [f64], out: &mut ContactOutput<'_>) {
+        let pair = &b.pair[k0..k0 + LANES];
+        let p: [&PairConstants; LANES] = [0, 1, 2, 3].map(|l| &self.pairs[pair[l] as usize]);
+        let delta = lanes::gather(b.delta, k0);
+        let r_eff = lanes::gather(b.r_eff, k0);
+        let m_eff = lanes::gather(b.m_eff, k0);
+        let ns = self.normal.evaluate_lanes(&p, delta, r_eff, h, Self::H, 0);
+        let n = lanes::gather3(b.normal, k0);
+        let v = lanes::gather3(b.v_rel, k0);
+        let vn = lanes::dot(&v, &n);
+        let c_n = self.damping.coefficient_lanes(&p, ns.k_damping, m_eff);
+        let f_n = ns.f_elastic - c_n * vn;
+        let basis = {
+            let (fe, fr, r) = (
+                ns.f_elastic.to_array(),
+                ns.f_repulsive.to_array(),
+                r_eff.to_array(),
+            );
+            lanes::lanes(|l| self.limit.force(fe[l], fr[l], p[l].gamma, r[l]))
+        };
+        let v_t = lanes::axpy(&v, -vn, &n);
+        let input = TangentialLanes {
+            normal: n,
+            v_t,
+            m_eff,
+            f_limit: lanes::field(&p, |q| q.mu_s) * basis,
+            dt: b.dt,
+        };
+        let ft = self
+            .tangential
+            .force_lanes(&self.damping, &p, &ns, &input, h, Self::H, Self::H_N);
+        let rolling = RollingLanes::of(b, k0, basis, ns.k_damping);
+        let (ti, tj) =
+            self.rolling
+                .torque_lanes(&p, ns.active, &rolling, h, Self::H, Self::H_N + Self::H_T);
+        let f = lanes::split3(&lanes::axpy(&ft, f_n, &n));
+        let (ti, tj) = (lanes::split3(&ti), lanes::split3(&tj));
+        let f_n = f_n.to_array();
+        for l in 0..LANES {
+            let k = k0 + l;
+            if lanes::on(ns.active, l) {
+                out.force[k] = f[l];
+                out.torque_i[k] = ti[l];
+                out.torque_j[k] = tj[l];
+                out.f_normal[k] = f_n[l];
+                out.keep[k] = 1;
+            } else {
+                out.force[k] = vec3::ZERO;
+                out.torque_i[k] = vec3::ZERO;
+                out.torque_j[k] = vec3::ZERO;
+                out.f_normal[k] = 0.0;
+                out.keep[k] = 0;
+                h[l * Self::H + Self::H_N..(l + 1) * Self::H].fill(0.0);
+            }
+        }
+    }
 }
 
 impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> ContactLaw
@@ -243,7 +307,26 @@ impl<N: NormalPart, D: DampingPart, T: TangentialPart, R: RollingPart> ContactLa
         let f_normal = &mut out.f_normal[..n];
         let keep = &mut out.keep[..n];
         let history = &mut history[..n * stride];
-        for k in 0..n {
+        // Four at a time while four are left, then one by one: the same results either way.
+        let full = n / LANES * LANES;
+        {
+            let mut out = ContactOutput {
+                force: &mut *force,
+                torque_i: &mut *torque_i,
+                torque_j: &mut *torque_j,
+                f_normal: &mut *f_normal,
+                keep: &mut *keep,
+            };
+            for k0 in (0..full).step_by(LANES) {
+                self.four(
+                    &b,
+                    k0,
+                    &mut history[k0 * stride..(k0 + LANES) * stride],
+                    &mut out,
+                );
+            }
+        }
+        for k in full..n {
             let h = &mut history[k * stride..(k + 1) * stride];
             let (f, ti, tj, fn_, active) = self.one(&b, k, h);
             force[k] = f;

@@ -16,6 +16,7 @@ pub mod abi;
 pub mod batch;
 pub mod composed;
 pub mod export;
+pub mod lanes;
 pub mod material;
 pub mod parts;
 pub mod vec3;

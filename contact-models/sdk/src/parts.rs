@@ -7,6 +7,7 @@
 //! this module only fixes what each part receives and returns.
 
 use crate::batch::ContactBatch;
+use crate::lanes::{self, LANES, Lanes, Mask, Vec3Lanes};
 use crate::material::PairConstants;
 use crate::vec3::Vec3;
 
@@ -24,6 +25,47 @@ pub struct NormalState {
     pub k_damping: f64,
     /// Contact radius a (m), the basis of the Mindlin tangential stiffness St = 8G*a.
     pub contact_radius: f64,
+}
+
+/// [`NormalState`] of four contacts ([`crate::lanes`]); an inactive lane's fields are zero.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NormalLanes {
+    /// Whether each contact is active.
+    pub active: Mask,
+    /// Elastic (and adhesive) normal force (N).
+    pub f_elastic: Lanes,
+    /// Repulsive part of `f_elastic` (N).
+    pub f_repulsive: Lanes,
+    /// Stiffness used by the damping part (N/m).
+    pub k_damping: Lanes,
+    /// Contact radius (m).
+    pub contact_radius: Lanes,
+}
+
+impl NormalLanes {
+    /// Lane `l` as one contact's state.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> NormalState {
+        NormalState {
+            active: lanes::on(self.active, l),
+            f_elastic: self.f_elastic.as_array()[l],
+            f_repulsive: self.f_repulsive.as_array()[l],
+            k_damping: self.k_damping.as_array()[l],
+            contact_radius: self.contact_radius.as_array()[l],
+        }
+    }
+
+    /// Four states as lanes.
+    #[inline(always)]
+    pub fn of(s: &[NormalState; LANES]) -> Self {
+        Self {
+            active: lanes::mask(|l| s[l].active),
+            f_elastic: lanes::lanes(|l| s[l].f_elastic),
+            f_repulsive: lanes::lanes(|l| s[l].f_repulsive),
+            k_damping: lanes::lanes(|l| s[l].k_damping),
+            contact_radius: lanes::lanes(|l| s[l].contact_radius),
+        }
+    }
 }
 
 /// The normal elastic (and adhesive) force.
@@ -45,6 +87,25 @@ pub trait NormalPart: Send + Sync {
         r_eff: f64,
         history: &mut [f64],
     ) -> NormalState;
+    /// [`NormalPart::evaluate`] for four contacts, lane `l`'s history slots at
+    /// `history[l * stride + base..]`; bit for bit the scalar results. The default evaluates
+    /// lane by lane; a part overrides it with a lane-wise form ([`crate::lanes`]).
+    #[inline(always)]
+    fn evaluate_lanes(
+        &self,
+        p: &[&PairConstants; LANES],
+        delta: Lanes,
+        r_eff: Lanes,
+        history: &mut [f64],
+        stride: usize,
+        base: usize,
+    ) -> NormalLanes {
+        let (delta, r_eff) = (delta.to_array(), r_eff.to_array());
+        NormalLanes::of(&std::array::from_fn(|l| {
+            let h = lanes::record(history, stride, base, l, Self::HISTORY);
+            self.evaluate(p[l], delta[l], r_eff[l], h)
+        }))
+    }
     /// Contact duration estimate (s) for the time-step guard, if known.
     fn contact_time(&self, p: &PairConstants, r_eff: f64, m_eff: f64, speed: f64) -> Option<f64>;
 }
@@ -54,6 +115,12 @@ pub trait NormalPart: Send + Sync {
 pub trait DampingPart: Send + Sync {
     /// The damping coefficient.
     fn coefficient(&self, p: &PairConstants, k: f64, m_eff: f64) -> f64;
+    /// The coefficient of four contacts, lane by lane.
+    #[inline(always)]
+    fn coefficient_lanes(&self, p: &[&PairConstants; LANES], k: Lanes, m_eff: Lanes) -> Lanes {
+        let (k, m_eff) = (k.to_array(), m_eff.to_array());
+        lanes::lanes(|l| self.coefficient(p[l], k[l], m_eff[l]))
+    }
 }
 
 /// Inputs of the tangential part for one contact.
@@ -72,6 +139,35 @@ pub struct TangentialInput {
     pub dt: f64,
 }
 
+/// [`TangentialInput`] of four contacts.
+#[derive(Debug, Clone, Copy)]
+pub struct TangentialLanes {
+    /// Unit normal from j to i.
+    pub normal: Vec3Lanes,
+    /// Tangential relative velocity (m/s).
+    pub v_t: Vec3Lanes,
+    /// Effective mass (kg).
+    pub m_eff: Lanes,
+    /// Limit of the tangential force magnitude (N).
+    pub f_limit: Lanes,
+    /// Time step (s).
+    pub dt: f64,
+}
+
+impl TangentialLanes {
+    /// Lane `l` as one contact's input.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> TangentialInput {
+        TangentialInput {
+            normal: lanes::split3(&self.normal)[l],
+            v_t: lanes::split3(&self.v_t)[l],
+            m_eff: self.m_eff.as_array()[l],
+            f_limit: self.f_limit.as_array()[l],
+            dt: self.dt,
+        }
+    }
+}
+
 /// The tangential (friction) force, with history.
 pub trait TangentialPart: Send + Sync {
     /// History slots this part uses.
@@ -85,6 +181,93 @@ pub trait TangentialPart: Send + Sync {
         input: &TangentialInput,
         history: &mut [f64],
     ) -> Vec3;
+    /// [`TangentialPart::force`] for four contacts, lane `l`'s slots at
+    /// `history[l * stride + base..]`. The value and history of an inactive lane are
+    /// unspecified (the caller clears them); active lanes are bit for bit the scalar results.
+    /// The default evaluates the active lanes one by one.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn force_lanes<D: DampingPart>(
+        &self,
+        damping: &D,
+        p: &[&PairConstants; LANES],
+        normal: &NormalLanes,
+        input: &TangentialLanes,
+        history: &mut [f64],
+        stride: usize,
+        base: usize,
+    ) -> Vec3Lanes {
+        let mut out = [[0.0; 3]; LANES];
+        for (l, o) in out.iter_mut().enumerate() {
+            if lanes::on(normal.active, l) {
+                let h = lanes::record(history, stride, base, l, Self::HISTORY);
+                *o = self.force(damping, p[l], &normal.lane(l), &input.lane(l), h);
+            }
+        }
+        std::array::from_fn(|c| lanes::lanes(|l| out[l][c]))
+    }
+}
+
+/// [`RollingInput`] of four contacts.
+#[derive(Debug, Clone, Copy)]
+pub struct RollingLanes {
+    /// Unit normal from j to i.
+    pub normal: Vec3Lanes,
+    /// ω_i − ω_j (rad/s).
+    pub w_rel: Vec3Lanes,
+    /// Normal force the resistance scales with (N, ≥ 0).
+    pub f_normal: Lanes,
+    /// Current normal contact stiffness (N/m).
+    pub k_normal: Lanes,
+    /// Effective radius (m).
+    pub r_eff: Lanes,
+    /// Distance from the contact point to i's centre of mass (m).
+    pub arm_i: Lanes,
+    /// Distance from the contact point to j's centre of mass (m).
+    pub arm_j: Lanes,
+    /// 1/I of i (1/(kg m²)).
+    pub inv_inertia_i: Lanes,
+    /// 1/I of j (1/(kg m²)).
+    pub inv_inertia_j: Lanes,
+    /// Time step (s).
+    pub dt: f64,
+}
+
+impl RollingLanes {
+    /// The input of contacts `k0..k0 + 4` of `b`, with the normal forces `f_normal` and
+    /// stiffnesses `k_normal`.
+    #[inline(always)]
+    pub fn of(b: &ContactBatch<'_>, k0: usize, f_normal: Lanes, k_normal: Lanes) -> Self {
+        Self {
+            normal: lanes::gather3(b.normal, k0),
+            w_rel: lanes::gather3(b.w_rel, k0),
+            f_normal,
+            k_normal,
+            r_eff: lanes::gather(b.r_eff, k0),
+            arm_i: lanes::gather(b.arm_i, k0),
+            arm_j: lanes::gather(b.arm_j, k0),
+            inv_inertia_i: lanes::gather(b.inv_inertia_i, k0),
+            inv_inertia_j: lanes::gather(b.inv_inertia_j, k0),
+            dt: b.dt,
+        }
+    }
+
+    /// Lane `l` as one contact's input.
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> RollingInput {
+        RollingInput {
+            normal: lanes::split3(&self.normal)[l],
+            w_rel: lanes::split3(&self.w_rel)[l],
+            f_normal: self.f_normal.as_array()[l],
+            k_normal: self.k_normal.as_array()[l],
+            r_eff: self.r_eff.as_array()[l],
+            arm_i: self.arm_i.as_array()[l],
+            arm_j: self.arm_j.as_array()[l],
+            inv_inertia_i: self.inv_inertia_i.as_array()[l],
+            inv_inertia_j: self.inv_inertia_j.as_array()[l],
+            dt: self.dt,
+        }
+    }
 }
 
 /// Inputs of the rolling part for one contact.
@@ -140,6 +323,30 @@ pub trait RollingPart: Send + Sync {
     const HISTORY: usize;
     /// The torques on i and on j.
     fn torque(&self, p: &PairConstants, input: &RollingInput, history: &mut [f64]) -> (Vec3, Vec3);
+    /// [`RollingPart::torque`] for four contacts, as [`TangentialPart::force_lanes`]: only the
+    /// lanes `active` marks are specified. The default evaluates those one by one.
+    #[inline(always)]
+    fn torque_lanes(
+        &self,
+        p: &[&PairConstants; LANES],
+        active: Mask,
+        input: &RollingLanes,
+        history: &mut [f64],
+        stride: usize,
+        base: usize,
+    ) -> (Vec3Lanes, Vec3Lanes) {
+        let (mut ti, mut tj) = ([[0.0; 3]; LANES], [[0.0; 3]; LANES]);
+        for l in 0..LANES {
+            if lanes::on(active, l) {
+                let h = lanes::record(history, stride, base, l, Self::HISTORY);
+                (ti[l], tj[l]) = self.torque(p[l], &input.lane(l), h);
+            }
+        }
+        (
+            std::array::from_fn(|c| lanes::lanes(|l| ti[l][c])),
+            std::array::from_fn(|c| lanes::lanes(|l| tj[l][c])),
+        )
+    }
 }
 
 /// No rolling resistance.
