@@ -84,7 +84,14 @@ impl BenchResult {
     }
 }
 
-const BOX: [f64; 3] = [0.06, 0.06, 0.10];
+/// Lattice sites per side of the specified case (25 × 25 × 32 = 20,000 spheres).
+pub const SIDE: usize = 25;
+/// Lattice layers.
+const LAYERS: usize = 32;
+/// Lattice spacing (m).
+const SPACING: f64 = 2.4e-3;
+/// Lid height (m).
+const HEIGHT: f64 = 0.10;
 const RADIUS: f64 = 1.0e-3;
 const DENSITY: f64 = 1500.0;
 const DT: f64 = 1.0e-5;
@@ -93,24 +100,51 @@ const SKIN: f64 = 0.4e-3;
 /// The jittered lattice of `docs/BENCH_CASE.md` (same LCG, order and offsets as
 /// `bench/gen_lattice.py`).
 pub fn lattice() -> Vec<[f64; 3]> {
+    lattice_of(SIDE)
+}
+
+/// The lattice with `side` × `side` sites per layer (the case's 25, or a wider box of the same
+/// depth for [`side_for`]): the same generator, order and offsets, so `side = 25` is the case.
+pub fn lattice_of(side: usize) -> Vec<[f64; 3]> {
     let mut s: u64 = 12345;
     let mut u = || {
         s = (1664525 * s + 1013904223) % (1u64 << 32);
         s as f64 / (1u64 << 32) as f64
     };
-    let mut out = Vec::with_capacity(20_000);
-    for k in 0..32 {
-        for j in 0..25 {
-            for i in 0..25 {
-                let x = 1.2e-3 + 2.4e-3 * i as f64 + 0.15e-3 * (2.0 * u() - 1.0);
-                let y = 1.2e-3 + 2.4e-3 * j as f64 + 0.15e-3 * (2.0 * u() - 1.0);
-                let z = 1.2e-3 + 2.4e-3 * k as f64;
+    let mut out = Vec::with_capacity(side * side * LAYERS);
+    for k in 0..LAYERS {
+        for j in 0..side {
+            for i in 0..side {
+                let x = 1.2e-3 + SPACING * i as f64 + 0.15e-3 * (2.0 * u() - 1.0);
+                let y = 1.2e-3 + SPACING * j as f64 + 0.15e-3 * (2.0 * u() - 1.0);
+                let z = 1.2e-3 + SPACING * k as f64;
                 out.push([x, y, z]);
             }
         }
     }
     out
 }
+
+/// The box of a lattice `side` sites wide: side × 2.4 mm square (60 mm for the case), 0.10 m
+/// high.
+pub fn box_of(side: usize) -> [f64; 3] {
+    let w = SPACING * side as f64;
+    [w, w, HEIGHT]
+}
+
+/// Sites per side of the square lattice of 32 layers nearest to `particles` spheres: 25 for
+/// 20,000 (the case), 79 for 200,000 (199,712 spheres). The large box has the case's depth,
+/// law and shear, wider: its throughput per particle against the case's shows whether the
+/// engine is bound by the cache at that size.
+/// `None` outside [`PARTICLES_RANGE`].
+pub fn side_for(particles: usize) -> Option<usize> {
+    PARTICLES_RANGE
+        .contains(&particles)
+        .then(|| (particles as f64 / LAYERS as f64).sqrt().round() as usize)
+}
+
+/// The sphere counts [`side_for`] takes.
+pub const PARTICLES_RANGE: std::ops::RangeInclusive<usize> = 1_000..=4_000_000;
 
 /// The case's material table for variant `v`.
 pub fn materials(v: Variant) -> MaterialTable {
@@ -146,9 +180,20 @@ pub fn build(
     belt: f64,
     state: &[([f64; 3], [f64; 3], [f64; 3])],
 ) -> Simulation {
+    build_sized(v, SIDE, threads, belt, state)
+}
+
+/// [`build`] for the box of a lattice `side` sites wide ([`box_of`]).
+pub fn build_sized(
+    v: Variant,
+    side: usize,
+    threads: usize,
+    belt: f64,
+    state: &[([f64; 3], [f64; 3], [f64; 3])],
+) -> Simulation {
     let m = materials(v);
     let l = law(v, &m);
-    build_with(m, l, threads, belt, state)
+    build_in(box_of(side), m, l, threads, belt, state)
 }
 
 /// The closed box of [`build`] with any material table and law (for plugin laws and tests).
@@ -159,11 +204,26 @@ pub fn build_with(
     belt: f64,
     state: &[([f64; 3], [f64; 3], [f64; 3])],
 ) -> Simulation {
+    build_in(box_of(SIDE), m, l, threads, belt, state)
+}
+
+fn build_in(
+    walls_at: [f64; 3],
+    m: MaterialTable,
+    l: Arc<dyn ContactLaw>,
+    threads: usize,
+    belt: f64,
+    state: &[([f64; 3], [f64; 3], [f64; 3])],
+) -> Simulation {
     // The domain guard box is a little larger than the walls so overlapping particles are
     // inside it.
     let domain = Aabb::new(
         [-0.002; 3],
-        [BOX[0] + 0.002, BOX[1] + 0.002, BOX[2] + 0.002],
+        [
+            walls_at[0] + 0.002,
+            walls_at[1] + 0.002,
+            walls_at[2] + 0.002,
+        ],
     );
     let mut sim = SimulationBuilder::new(m, l, domain, DT)
         .skin(SKIN)
@@ -172,10 +232,10 @@ pub fn build_with(
         .expect("benchmark set-up is valid");
     let walls = [
         ("x0", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
-        ("x1", [BOX[0], 0.0, 0.0], [-1.0, 0.0, 0.0]),
+        ("x1", [walls_at[0], 0.0, 0.0], [-1.0, 0.0, 0.0]),
         ("y0", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
-        ("y1", [0.0, BOX[1], 0.0], [0.0, -1.0, 0.0]),
-        ("lid", [0.0, 0.0, BOX[2]], [0.0, 0.0, -1.0]),
+        ("y1", [0.0, walls_at[1], 0.0], [0.0, -1.0, 0.0]),
+        ("lid", [0.0, 0.0, walls_at[2]], [0.0, 0.0, -1.0]),
     ];
     for (name, p, n) in walls {
         sim.add_body(Body::new(
@@ -210,11 +270,15 @@ pub fn build_with(
     sim
 }
 
-fn cache_path(settle: u64) -> PathBuf {
+fn cache_path(settle: u64, side: usize) -> PathBuf {
     let dir = std::env::var_os("FEEDTWIN_BENCH_CACHE")
         .map(PathBuf::from)
         .unwrap_or_else(|| std::env::temp_dir().join("feedtwin-bench"));
-    dir.join(format!("sheared-box-settled-{settle}.bin"))
+    if side == SIDE {
+        dir.join(format!("sheared-box-settled-{settle}.bin"))
+    } else {
+        dir.join(format!("sheared-box-{side}x{side}-settled-{settle}.bin"))
+    }
 }
 
 /// The state of `sim` in particle-id order.
@@ -240,14 +304,14 @@ fn save(path: &PathBuf, s: &State) -> std::io::Result<()> {
     std::fs::rename(tmp, path)
 }
 
-fn load(path: &PathBuf) -> Option<State> {
+fn load(path: &PathBuf, n: usize) -> Option<State> {
     let b = std::fs::read(path).ok()?;
-    if b.len() != 20_000 * 72 {
+    if b.len() != n * 72 {
         return None;
     }
     let f = |k: usize| f64::from_le_bytes(b[8 * k..8 * k + 8].try_into().unwrap_or_default());
     Some(
-        (0..20_000)
+        (0..n)
             .map(|p| {
                 let o = p * 9;
                 (
@@ -266,16 +330,26 @@ pub type State = Vec<([f64; 3], [f64; 3], [f64; 3])>;
 /// The settled bed: from the cache when present, otherwise settled now (variant a, floor at
 /// rest, `settle` steps) and cached.
 pub fn settled(threads: usize, settle: u64, log: &mut dyn FnMut(&str)) -> Result<State, Error> {
-    let path = cache_path(settle);
-    if let Some(s) = load(&path) {
+    settled_sized(SIDE, threads, settle, log)
+}
+
+/// [`settled`] for the box of a lattice `side` sites wide, cached apart.
+pub fn settled_sized(
+    side: usize,
+    threads: usize,
+    settle: u64,
+    log: &mut dyn FnMut(&str),
+) -> Result<State, Error> {
+    let path = cache_path(settle, side);
+    if let Some(s) = load(&path, side * side * LAYERS) {
         log(&format!("settled bed from {}", path.display()));
         return Ok(s);
     }
-    let init: State = lattice()
+    let init: State = lattice_of(side)
         .into_iter()
         .map(|x| (x, [0.0; 3], [0.0; 3]))
         .collect();
-    let mut sim = build(Variant::A, threads, 0.0, &init);
+    let mut sim = build_sized(Variant::A, side, threads, 0.0, &init);
     log(&format!(
         "settling {} particles for {settle} steps (untimed, cached afterwards)",
         init.len()
@@ -330,8 +404,20 @@ pub fn sheared_box(
     steps: u64,
     log: &mut dyn FnMut(&str),
 ) -> Result<BenchResult, Error> {
-    let state = settled(threads, settle, log)?;
-    let mut sim = build(v, threads, 0.2, &state);
+    sheared_box_sized(v, SIDE, threads, settle, steps, log)
+}
+
+/// [`sheared_box`] in the box of a lattice `side` sites wide ([`side_for`]).
+pub fn sheared_box_sized(
+    v: Variant,
+    side: usize,
+    threads: usize,
+    settle: u64,
+    steps: u64,
+    log: &mut dyn FnMut(&str),
+) -> Result<BenchResult, Error> {
+    let state = settled_sized(side, threads, settle, log)?;
+    let mut sim = build_sized(v, side, threads, 0.2, &state);
     drop(state);
     time_steps(&mut sim, threads, steps)
 }
@@ -440,7 +526,7 @@ pub fn digest(sim: &Simulation) -> u64 {
 }
 
 fn feeder_cache_path() -> PathBuf {
-    cache_path(0).with_file_name(format!(
+    cache_path(0, SIDE).with_file_name(format!(
         "feeder-primed-{:016x}.bin",
         fnv1a(
             FEEDER_STUDY
@@ -561,4 +647,40 @@ fn time_steps(sim: &mut Simulation, threads: usize, steps: u64) -> Result<BenchR
         digest: digest(sim),
         phases,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_large_box_is_the_case_made_wider() {
+        assert_eq!(side_for(20_000), Some(SIDE));
+        assert_eq!(side_for(200_000), Some(79));
+        assert_eq!(side_for(999), None);
+        assert_eq!(side_for(4_000_001), None);
+        // The case's lattice: 20,000 sites in the 60 mm box, the first at (1.2, 1.2, 1.2) mm
+        // shifted by at most 0.15 mm in x and y (docs/BENCH_CASE.md).
+        let case = lattice();
+        assert_eq!(case.len(), 20_000);
+        assert_eq!(box_of(SIDE), [0.06, 0.06, 0.10]);
+        assert!((case[0][0] - 1.2e-3).abs() <= 0.15e-3 && case[0][2] == 1.2e-3);
+        let big = lattice_of(79);
+        assert_eq!(big.len(), 79 * 79 * 32);
+        let w = box_of(79);
+        // Every sphere inside the wider box with the case's 0.05 mm wall gap, none closer to
+        // another than the case's 0.1 mm gap (neighbours in a layer differ by at most
+        // 2.4 − 2 × 0.15 mm).
+        for p in &big {
+            for c in 0..3 {
+                assert!(
+                    p[c] - RADIUS >= 0.05e-3 - 1e-12 && p[c] + RADIUS <= w[c],
+                    "{p:?}"
+                );
+            }
+        }
+        // The first layer's first row of the wider box starts as the case's does: the same
+        // generator in the same order.
+        assert_eq!(big[0], case[0]);
+    }
 }

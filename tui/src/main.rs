@@ -257,6 +257,11 @@ enum Command {
         /// Settling steps of the sheared box before the timed phase (untimed).
         #[arg(long, default_value_t = 20000)]
         settle_steps: u64,
+        /// Spheres of the sheared box: the case's 20,000, or a box of the same depth made
+        /// wider to the square lattice of 32 layers nearest this count (200000 gives 79 × 79
+        /// × 32 = 199,712), settled and cached apart; 1000 to 4000000.
+        #[arg(long, default_value_t = 20000)]
+        particles: usize,
     },
     /// List contact-law plugins, check one, or time one against the compiled-in law.
     ///
@@ -436,7 +441,18 @@ fn command(cli: Cli) -> Result<()> {
             threads,
             steps,
             settle_steps,
+            particles,
         } => {
+            let Some(side) = feedtwin_studies::bench::side_for(particles) else {
+                anyhow::bail!(
+                    "--particles {particles}: allowed {} to {}",
+                    feedtwin_studies::bench::PARTICLES_RANGE.start(),
+                    feedtwin_studies::bench::PARTICLES_RANGE.end()
+                );
+            };
+            if case == "feeder" && particles != 20000 {
+                anyhow::bail!("--particles {particles}: only the sheared box takes a size");
+            }
             let r = if case == "feeder" {
                 let analytic = match variant.as_str() {
                     "a" | "analytic" => true,
@@ -452,9 +468,14 @@ fn command(cli: Cli) -> Result<()> {
                 let v = feedtwin_studies::bench::Variant::parse(&variant)
                     .map_err(anyhow::Error::msg)
                     .context("--variant")?;
-                feedtwin_studies::bench::sheared_box(v, threads, settle_steps, steps, &mut |m| {
-                    eprintln!("{m}")
-                })?
+                feedtwin_studies::bench::sheared_box_sized(
+                    v,
+                    side,
+                    threads,
+                    settle_steps,
+                    steps,
+                    &mut |m| eprintln!("{m}"),
+                )?
             };
             let total: f64 = r.phases.iter().map(|p| p.1).sum();
             eprintln!("stage           seconds   share");
