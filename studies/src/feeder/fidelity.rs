@@ -77,6 +77,13 @@ pub struct Fidelity {
     /// of studies that do not set it are those they had without it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub prime_min_barrels: f64,
+    /// Mass the outlet must have delivered over the last screw revolution (g, so a feed
+    /// factor in g/rev) before an exit ends the priming ([`crate::feeder::scenario::flowing`]):
+    /// a few spheres dribbling out ahead of the conveyed front are weighed with the priming,
+    /// and the catch scale is tared when the front arrives; 0 ends it at the first exit.
+    /// Absent from a stored fidelity and not written when 0, as `prime_min_barrels`.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub prime_min_g_rev: f64,
     /// Feeding time, screws and agitator running (s).
     pub feed_s: f64,
     /// Observable sampling interval (s).
@@ -133,6 +140,7 @@ impl Fidelity {
                 settle_s: 0.6,
                 prime_max_s: 8.0,
                 prime_min_barrels: 0.0,
+                prime_min_g_rev: 0.0,
                 feed_s: 1.5,
                 sample_s: 0.01,
                 flow_window_s: 0.25,
@@ -159,6 +167,7 @@ impl Fidelity {
                 settle_s: 1.0,
                 prime_max_s: 8.0,
                 prime_min_barrels: 0.0,
+                prime_min_g_rev: 0.0,
                 feed_s: 3.0,
                 sample_s: 0.01,
                 flow_window_s: 0.5,
@@ -180,6 +189,7 @@ impl Fidelity {
                 settle_s: 0.5,
                 prime_max_s: 0.0,
                 prime_min_barrels: 0.0,
+                prime_min_g_rev: 0.0,
                 feed_s: 60.0,
                 sample_s: 0.01,
                 flow_window_s: 0.5,

@@ -265,38 +265,46 @@ impl<'a> Run<'a> {
 
     /// Priming ends when the outlet delivers a particle once the flights have advanced the
     /// fidelity's `prime_min_barrels` barrel lengths ([`scenario::earliest_prime_s`]; with 0,
-    /// at the first exit): the catch scale is tared there, as in the experiments (tare, fill,
-    /// prime, then measure).
+    /// at the first exit) and, with `prime_min_g_rev`, once the last revolution's exits weigh
+    /// that much ([`scenario::flowing`]): the catch scale is tared there, as in the
+    /// experiments (tare, fill, prime, then measure).
     fn primed(&mut self) -> crate::Result<()> {
         let earliest = scenario::steps_of(
             scenario::earliest_prime_s(self.s, self.asm),
             self.s.fidelity.dt_s,
         );
+        let rev_s = if self.s.screw_rpm > 0.0 {
+            60.0 / self.s.screw_rpm
+        } else {
+            f64::INFINITY
+        };
         let (st, f) = (&mut self.st, &self.s.fidelity);
         let log = self.m.sim.sink_log();
-        if st.phase_steps < earliest && st.phase_steps < self.n.prime_max {
-            // Strays: weighed with the priming, and not its end.
+        let arrived = st.phase_steps >= earliest
+            && log.len() > st.sink_seen
+            && scenario::flowing(log, self.m.sim.time(), rev_s, f.prime_min_g_rev);
+        if !arrived && st.phase_steps < self.n.prime_max {
+            // Strays ahead of the conveyed front: weighed with the priming, and not its end.
             st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
             st.sink_seen = log.len();
             return Ok(());
         }
-        if log.len() > st.sink_seen || st.phase_steps >= self.n.prime_max {
-            if log.len() == st.sink_seen {
-                let _ = self.events.send(Event::Log(format!(
-                    "{}: no particle reached the outlet within prime_max_s = {} s; \
-                     measuring from here",
-                    self.s.name, f.prime_max_s
-                )));
-            }
-            st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
-            st.sink_seen = log.len();
-            st.settling.prime_s = st.phase_steps as f64 * f.dt_s;
-            st.feed_start_s = self.m.sim.time();
-            st.phase = Phase::Feed;
-            st.phase_steps = 0;
-            self.snapshot(files::FEED_START, 0.0)?;
+        if !arrived {
+            let _ = self.events.send(Event::Log(format!(
+                "{}: the outlet delivered no conveyed powder within prime_max_s = {} s \
+                 ({:.2} g before it); measuring from here",
+                self.s.name,
+                f.prime_max_s,
+                (st.prime_out_kg + log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>()) * 1e3
+            )));
         }
-        Ok(())
+        st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
+        st.sink_seen = log.len();
+        st.settling.prime_s = st.phase_steps as f64 * f.dt_s;
+        st.feed_start_s = self.m.sim.time();
+        st.phase = Phase::Feed;
+        st.phase_steps = 0;
+        self.snapshot(files::FEED_START, 0.0)
     }
 
     /// One sample while feeding, sent to the front ends, with a snapshot at the times `vtk_s`

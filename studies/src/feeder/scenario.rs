@@ -113,6 +113,25 @@ pub fn expected_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 
     t.min(f.prime_max_s)
 }
 
+/// Whether the outlet is delivering conveyed powder at time `now` (s): the exits of the last
+/// screw revolution (`rev_s`) weigh at least `min_g_rev` grams. A stray sphere ahead of the
+/// front weighs a few hundredths of a gram (3 mm paracetamol 0.018 g) where a primed
+/// Brabender delivers about a gram per revolution, so a threshold between them tells the
+/// front from the dribble; `min_g_rev` = 0 takes any exit. `log` is in time order.
+pub fn flowing(log: &[feedtwin_core::SinkRecord], now: f64, rev_s: f64, min_g_rev: f64) -> bool {
+    if min_g_rev <= 0.0 {
+        return true;
+    }
+    let grams: f64 = log
+        .iter()
+        .rev()
+        .take_while(|r| r.time > now - rev_s)
+        .map(|r| r.mass)
+        .sum::<f64>()
+        * 1e3;
+    grams >= min_g_rev
+}
+
 /// The time the flights take to advance the barrel's length `prime_min_barrels` times at one
 /// pitch per revolution, in scenario `s` in machine `asm` (s): with 1, the earliest the screws
 /// can deliver powder they carried through the barrel (the plug-flow bound; a front that slips
@@ -140,4 +159,38 @@ pub fn earliest_prime_s(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 
 pub fn expected_end_time(s: &Scenario, asm: &feedtwin_geometry::Assembly) -> f64 {
     let f = &s.fidelity;
     0.3 + f.settle_s + expected_prime_s(s, asm) + f.feed_s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::flowing;
+    use feedtwin_core::SinkRecord;
+
+    fn exit(time: f64, grams: f64) -> SinkRecord {
+        SinkRecord {
+            id: 0,
+            mass: grams * 1e-3,
+            time,
+            tag: 0,
+            sink: 0,
+        }
+    }
+
+    /// The priming's front test weighs only the last revolution: two 0.018 g strays (3 mm
+    /// paracetamol spheres) a revolution apart are not a front at 0.1 g/rev, six spheres
+    /// inside one revolution are, and they stop being one when that revolution has passed.
+    #[test]
+    fn a_front_is_the_last_revolutions_mass_not_any_exit() {
+        let rev = 60.0 / 243.0;
+        let strays = [exit(1.0, 0.018), exit(1.3, 0.018)];
+        assert!(flowing(&strays, 1.3, rev, 0.0), "0 takes any exit");
+        assert!(!flowing(&strays, 1.3, rev, 0.1));
+        let mut front = strays.to_vec();
+        front.extend((0..6).map(|i| exit(1.5 + 0.02 * i as f64, 0.018)));
+        assert!(flowing(&front, 1.6, rev, 0.1));
+        // Five of the six are inside one revolution of 1.6 s: 0.09 g.
+        assert!(!flowing(&front, 1.5 + rev + 0.001, rev, 0.1));
+        assert!(!flowing(&front, 1.6 + rev, rev, 0.1));
+        assert!(!flowing(&[], 1.0, rev, 0.1));
+    }
 }

@@ -84,13 +84,16 @@ pub struct Specimen {
 impl Specimen {
     /// What a checkpoint of `test` on this specimen carries to be resumed: the test, powder,
     /// particles and seed as their `Debug` text, not the thread count (results do not depend
-    /// on it). The feeder's `prime_min_barrels`, which no instrument reads, is left out at its
-    /// default 0, as the study fingerprints leave it out, so that a checkpoint made before the
+    /// on it). The feeder's `prime_min_barrels` and `prime_min_g_rev`, which no instrument
+    /// reads, are left out at their default 0, as the study fingerprints leave it out, so that a checkpoint made before the
     /// key existed resumes.
     pub(crate) fn run_key(&self, test: &dyn std::fmt::Debug) -> String {
         let mut particles = format!("{:?}", self.particles);
         if self.particles.prime_min_barrels == 0.0 {
             particles = particles.replace(", prime_min_barrels: 0.0", "");
+        }
+        if self.particles.prime_min_g_rev == 0.0 {
+            particles = particles.replace(", prime_min_g_rev: 0.0", "");
         }
         format!("{test:?}|{:?}|{particles}|{}", self.powder, self.seed)
     }
@@ -368,6 +371,7 @@ mod tests {
         let base = sp(1, 0.0).run_key(&test);
         assert_eq!(base, sp(2, 0.0).run_key(&test));
         assert!(!base.contains("prime_min_barrels"), "{base}");
+        assert!(!base.contains("prime_min_g_rev"), "{base}");
         assert!(
             base.contains("prime_max_s") && base.contains("feed_s"),
             "{base}"
