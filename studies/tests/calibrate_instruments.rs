@@ -42,6 +42,9 @@
 use feedtwin_studies::calibrate::{self, RunOptions, report};
 use std::path::PathBuf;
 
+// The files here pin the bulk-strength rule k = 1 (the presets' rule when these cases were
+// measured), so that the outcomes in the ignore reasons stay those of the same runs.
+
 /// The hidden set: γ (J/m² at 1 mm) and μr.
 const HIDDEN: (f64, f64) = (0.004, 0.2);
 
@@ -57,6 +60,7 @@ seeds = [1]
 
 [fidelity]
 preset = "quick"
+cohesion_exponent = 1
 
 [material]
 law = "hm_jkr+cdt"
@@ -142,7 +146,11 @@ fn calibrate(name: &str, text: &str) -> ((f64, f64), (f64, f64)) {
             (hidden 0.2, 75 % off), the acceptable region in 13 pieces spanning the box; \
             20 runs in 465 s on 2 cores shared with other builds"]
 fn recovers_hidden_gamma_and_rolling_friction_at_the_fit_size() {
-    let text = file("rheometer-same-size", 16, "preset = \"quick\"");
+    let text = file(
+        "rheometer-same-size",
+        16,
+        "preset = \"quick\"\ncohesion_exponent = 1",
+    );
     let ((g, eg), (m, em)) = calibrate("same-size", &text);
     assert!(
         eg < 0.10,
@@ -167,7 +175,7 @@ fn recovers_hidden_gamma_and_rolling_friction_from_a_finer_reference() {
     let text = file(
         "rheometer-finer-reference",
         16,
-        "preset = \"quick\"\nparticle_diameter_m = 2.0e-3\ndt_s = 1.7e-5",
+        "preset = \"quick\"\nparticle_diameter_m = 2.0e-3\ndt_s = 1.7e-5\ncohesion_exponent = 1",
     );
     let ((g, eg), (m, em)) = calibrate("finer-reference", &text);
     assert!(
@@ -204,6 +212,7 @@ seeds = [1]
 
 [fidelity]
 preset = "quick"
+cohesion_exponent = 1
 
 [material]
 law = "hm_jkr+cdt"
@@ -350,6 +359,7 @@ seeds = [1]
 
 [fidelity]
 preset = "quick"
+cohesion_exponent = 1
 
 [material]
 law = "hm_jkr+cdt"

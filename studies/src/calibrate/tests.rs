@@ -8,9 +8,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The mock bulk test. Its cohesion enters through the surface energy that keeps the bed's
-/// cohesive strength, γ · cohesion_scale / (d / 1 mm) (equal to γ under the presets' rule
-/// k = 1), so a reference at a finer size and the fit size agree at the same γ, as the rule
-/// intends for real beds:
+/// cohesive strength, γ · cohesion_scale / (d / 1 mm) (equal to γ under the bulk-strength rule
+/// k = 1, which the calibration files here set), so a reference at a finer size and the fit
+/// size agree at the same γ, as that rule intends for real beds:
 ///
 /// angle_deg = 25 + 40 μr + 20 √γ, energy_mj = 10 + 30 γ − 8 μr + 4 μr², each plus normal
 /// noise of sd `noise` seeded by the specimen. Above `fails_above` in γ its "bed does not
@@ -115,6 +115,7 @@ seeds = [1]
 
 [fidelity]
 preset = "quick"
+cohesion_exponent = 1
 
 [material]
 base = "poor"
@@ -155,7 +156,8 @@ fn write_target(dir: &Path, observables: &[&str]) {
         fails_above: f64::INFINITY,
         calls,
     };
-    let f = Fidelity::preset("quick").unwrap();
+    let mut f = Fidelity::preset("quick").unwrap();
+    f.cohesion_exponent = 1.0;
     let mut p = Powder::median("hidden", HIDDEN.0);
     p.particle.rolling_friction = HIDDEN.1;
     let runs: Vec<Observables> = (100..104)
@@ -302,7 +304,7 @@ fn recovers_the_reference_materials_parameters_from_a_finer_size() {
     let dir = temp("reference");
     let text = FILE.replace(
         "measured = \"target.csv\"",
-        "reference = \"fine\"\n\n[reference.fine]\nseeds = [11, 12, 13]\n\n[reference.fine.fidelity]\npreset = \"quick\"\nparticle_diameter_m = 1.5e-3\n\n[reference.fine.material]\nsurface_energy_j_m2 = 0.12\nrolling_friction = 0.3\n",
+        "reference = \"fine\"\n\n[reference.fine]\nseeds = [11, 12, 13]\n\n[reference.fine.fidelity]\npreset = \"quick\"\nparticle_diameter_m = 1.5e-3\ncohesion_exponent = 1\n\n[reference.fine.material]\nsurface_energy_j_m2 = 0.12\nrolling_friction = 0.3\n",
     );
     let calls = Arc::new(AtomicUsize::new(0));
     let (cal, o) = calibrate(&text, &dir, &dir.join("out"), 2, &calls);

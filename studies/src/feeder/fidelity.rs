@@ -2,15 +2,18 @@
 //! scenario's physics stays credible at the cost its purpose allows.
 //!
 //! Coarse-graining rule (stated once, used everywhere): particles are scaled up from the seed's
-//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)^k. The default k = 1
-//! keeps the bed's cohesive strength, about F_pull-off / d² ∝ γ / d (F_pull-off = 1.5 π γ R*,
-//! seed Eq. 9), against the body-force stress ρ g H of a hopper whose size H does not change
-//! with d, which is what decides arching over the screws. k = 2 keeps instead the granular Bond
+//! 1 mm reference, and the JKR surface energy is scaled by (d / d_ref)^k. The presets' k = 0.78
+//! is measured: on the FT4-like rheometer the 1 mm bed of the paracetamol-like powder at the
+//! paper stiffness (γ = 0.25 J/m²) has the flow energy that 3 mm spheres at the quick and
+//! standard presets' stiffness give at γ = 0.587 J/m² (68 %: 0.535-0.644), 3^0.777 times the
+//! 1 mm value (`examples/scale/README.md`). k = 1 would keep the bed's cohesive strength,
+//! about F_pull-off / d² ∝ γ / d (F_pull-off = 1.5 π γ R*, seed Eq. 9), against the body-force
+//! stress ρ g H of a hopper whose size H does not change with d; k = 2 the granular Bond
 //! number Bo = F_pull-off / (m g) ∝ γ / (ρ g d²) (`cohesion_exponent` in a study's
-//! `[fidelity]`). The default is the rule the scale evidence supports
-//! (`examples/scale/README.md`): on the FT4-like rheometer, 3 mm particles at the quick and
-//! standard presets' stiffness give the flow energy of a 1.5 mm reference at the paper
-//! stiffness within 0.3 % under k = 1 (one seed sd 3.4 %), where k = 2 is 27 % too high. Young's modulus is lowered to lengthen the contact
+//! `[fidelity]`). The rheometer refutes both at 3 mm: k = 1's 0.75 J/m² is about 3 standard
+//! errors above the calibration, and k = 2 is 27 % high in flow energy against a 1.5 mm
+//! reference. The exponent is one powder's: the intermediate powder's 1.5-3 mm step asks 0.54,
+//! so a study that can takes a calibrated material (`studies calibrate`). Young's modulus is lowered to lengthen the contact
 //! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
@@ -27,9 +30,9 @@
 //! point. The quick preset's 1 % fill is about 75 cm³ of bulk, less than the trough under the
 //! hopper holds up to the agitator's blades (155 cm³ with the 3.3 mm gaps of 3 mm particles):
 //! by volume a free-flowing powder needs about 2.5 %. A cohesive powder packs loosely and
-//! reaches the blades at 1 %, but only under the bulk-strength rule k = 1: at k = 2 a third of
-//! the quick bed of the `poor` powder reaches the trough and the rest hangs on the sloped
-//! walls (`studies/STUDY.md` has the measured beds).
+//! reached the blades at 1 % under the bulk-strength rule k = 1: at k = 2 a third of the quick
+//! bed of the `poor` powder reaches the trough and the rest hangs on the sloped walls
+//! (`studies/STUDY.md` has the measured beds).
 
 use serde::{Deserialize, Serialize};
 
@@ -100,8 +103,9 @@ pub struct Fidelity {
     pub bands: u32,
     /// Largest particle count a scenario may create (a guard against a mistyped fill level).
     pub max_particles: usize,
-    /// Exponent k of the cohesion coarse-graining rule γ = γ_ref (d / d_ref)^k: 1 (the
-    /// presets') keeps the bed's cohesive strength, 2 the Bond number (module docs). A stored
+    /// Exponent k of the cohesion coarse-graining rule γ = γ_ref (d / d_ref)^k: the presets'
+    /// 0.78 is measured on the rheometer, 1 keeps the bed's cohesive strength, 2 the Bond
+    /// number, 0 takes a material's γ as given at the study's size (module docs). A stored
     /// fidelity without the key was made when the Bond rule was the only one, and reads as 2.
     #[serde(default = "bond_exponent")]
     pub cohesion_exponent: f64,
@@ -116,8 +120,8 @@ fn bond_exponent() -> f64 {
     2.0
 }
 
-/// The bulk-strength rule, k = 1: the presets' rule (module docs).
-const BULK_STRENGTH_EXPONENT: f64 = 1.0;
+/// The presets' exponent, measured from 1 to 3 mm on the rheometer (module docs).
+const PRESET_EXPONENT: f64 = 0.78;
 
 /// Names of the presets.
 pub const PRESETS: &[&str] = &["quick", "standard", "paper"];
@@ -149,7 +153,7 @@ impl Fidelity {
                 vtk_s: 0.0,
                 bands: 4,
                 max_particles: 20_000,
-                cohesion_exponent: BULK_STRENGTH_EXPONENT,
+                cohesion_exponent: PRESET_EXPONENT,
             },
             // About 8e9 particle-steps a scenario (paracetamol): the quick particle size and
             // stiffness, but bi-spheres (shape and interlocking) and a bed deep enough to cover
@@ -176,7 +180,7 @@ impl Fidelity {
                 vtk_s: 1.0,
                 bands: 5,
                 max_particles: 100_000,
-                cohesion_exponent: BULK_STRENGTH_EXPONENT,
+                cohesion_exponent: PRESET_EXPONENT,
             },
             // The seed's: 1 mm bi-spheres, 1.5e-6 s, 60 s from medium fill; for clusters.
             "paper" => Fidelity {
@@ -198,7 +202,7 @@ impl Fidelity {
                 vtk_s: 0.5,
                 bands: 6,
                 max_particles: 20_000_000,
-                cohesion_exponent: BULK_STRENGTH_EXPONENT,
+                cohesion_exponent: PRESET_EXPONENT,
             },
             _ => return None,
         })
@@ -316,9 +320,14 @@ mod tests {
     }
 
     #[test]
-    fn cohesion_scale_keeps_the_bulk_strength_or_the_bond_number() {
+    fn cohesion_scale_is_the_measured_power_or_a_rule() {
         let mut f = Fidelity::preset("quick").unwrap();
-        // 3 mm against 1 mm, the presets' k = 1: 3× keeps the strength γ / d.
+        // 3 mm against 1 mm, the presets' k = 0.78: the 1 mm reference's 0.25 J/m² becomes
+        // 0.589 J/m², inside the 0.535-0.644 its calibration gives at 3 mm.
+        assert!((0.25 * f.cohesion_scale() - 0.589).abs() < 5e-4);
+        assert!((0.535..0.644).contains(&(0.25 * f.cohesion_scale())));
+        // k = 1: 3× keeps the strength γ / d.
+        f.cohesion_exponent = 1.0;
         assert!((f.cohesion_scale() - 3.0).abs() < 1e-12);
         // k = 2: 9× keeps Bo ∝ γ / d².
         f.cohesion_exponent = 2.0;
@@ -330,7 +339,7 @@ mod tests {
         assert_eq!(old.cohesion_exponent, 2.0);
         assert_eq!(
             Fidelity {
-                cohesion_exponent: 1.0,
+                cohesion_exponent: 0.78,
                 ..old
             },
             Fidelity::preset("quick").unwrap()

@@ -132,8 +132,15 @@ mod tests {
         let p = Powder::median("poor", 0.25);
         let t = p.table(&f).unwrap();
         assert_eq!(t.len(), 2);
-        // 3 mm under the bulk-strength rule k = 1: 3 × 0.25 J/m² between particles, 3 × 0.125
+        // 3 mm under the presets' k = 0.78: 3^0.78 × 0.25 J/m² between particles, half that
         // against walls.
+        let s = 3f64.powf(0.78);
+        assert!((t.interaction(0, 0).surface_energy - 0.25 * s).abs() < 1e-12);
+        assert!((t.interaction(0, 1).surface_energy - 0.125 * s).abs() < 1e-12);
+        // Under the bulk-strength rule k = 1: 3 × 0.25 J/m² between particles, 3 × 0.125
+        // against walls.
+        f.cohesion_exponent = 1.0;
+        let t = p.table(&f).unwrap();
         assert!((t.interaction(0, 0).surface_energy - 0.75).abs() < 1e-12);
         assert!((t.interaction(0, 1).surface_energy - 0.375).abs() < 1e-12);
         assert!(p.law(&t, &f).is_ok());

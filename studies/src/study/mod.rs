@@ -539,9 +539,12 @@ feed_s = 0.5
     #[test]
     fn the_example_studies_parse() {
         let q = default_study();
-        // The quick preset as it is, with its bulk-strength cohesion rule (examples/quick.toml).
-        assert_eq!(q.fidelity.name, "quick");
-        assert_eq!(q.fidelity.cohesion_exponent, 1.0);
+        // The quick preset with its measured cohesion exponent, a bed over the screws and the
+        // tare at the conveyed front (examples/quick.toml).
+        assert_eq!(q.fidelity.name, "quick+custom");
+        assert_eq!(q.fidelity.cohesion_exponent, 0.78);
+        assert_eq!(q.fidelity.fill_pct, 4.0);
+        assert_eq!(q.fidelity.prime_min_g_rev, 0.1);
         let ff = parse_study(
             include_str!("../../../examples/full-factorial.toml"),
             "full-factorial.toml",
