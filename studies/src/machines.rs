@@ -144,7 +144,48 @@ fn assemble(spec: &GeometrySpec, particle_m: Option<f64>) -> crate::Result<Assem
         // can wedge into a gap it does not fit through.
         opts.min_clearance_m = 0.5 * dp.min(1.0e-3);
     }
-    Ok(feedtwin_brabender::build(&d, &opts)?)
+    let asm = feedtwin_brabender::build(&d, &opts)?;
+    match particle_m {
+        Some(dp) if !spec.set.iter().any(|(k, _)| k == BLADE_WALL_GAP) => {
+            blades_clear_the_walls(asm, d, &opts, dp)
+        }
+        _ => Ok(asm),
+    }
+}
+
+/// The key of the blades' gap to the hopper walls.
+const BLADE_WALL_GAP: &str = "agitator_wall_gap_mm";
+
+/// `asm` with the agitator's blades at least [`CLEAR_SHARE`] particle diameters `dp` from the
+/// hopper. Their gap is set horizontally, and the hopper's walls slope, so the true clearance
+/// between a blade's edge and a wall is about 0.84 of it (2.78 mm for the 3.3 mm of 3 mm
+/// particles): a sphere a blade drives there is squeezed, and at 81 rpm (243 rpm, ratio 3)
+/// such spheres were flung 90 mm above the bed at 2.2 m/s. The gap is widened in proportion
+/// until the measured clearance is reached (the clearance is close to linear in it).
+fn blades_clear_the_walls(
+    mut asm: Assembly,
+    mut d: Dimensions,
+    opts: &feedtwin_brabender::Options,
+    dp: f64,
+) -> crate::Result<Assembly> {
+    let want = CLEAR_SHARE * dp;
+    for _ in 0..4 {
+        let gap = feedtwin_brabender::clearances(&asm)
+            .into_iter()
+            .filter(|c| {
+                (c.a == "hopper" && c.b == "agitator") || (c.a == "agitator" && c.b == "hopper")
+            })
+            .map(|c| c.gap_m)
+            .fold(f64::INFINITY, f64::min);
+        if !gap.is_finite() || gap >= want * (1.0 - 1e-6) {
+            break;
+        }
+        let now = d.get(BLADE_WALL_GAP);
+        // Rounded up to a hundredth of a millimetre, as a study would write it.
+        d.set(BLADE_WALL_GAP, (now * want / gap * 100.0).ceil() / 100.0)?;
+        asm = feedtwin_brabender::build(&d, opts)?;
+    }
+    Ok(asm)
 }
 
 /// Gaps at moving parts in particle diameters, when the study does not set them ([`build`]).
@@ -233,5 +274,30 @@ mod tests {
         assert_eq!(agitator_blades(&six), Some(6));
         let bin = build(&spec("cylindrical-bin", &[]), 3e-3).unwrap();
         assert_eq!(agitator_blades(&bin), None);
+    }
+
+    /// The blades clear the sloped hopper walls by 1.1 particle diameters in true distance,
+    /// not only in the horizontal gap the key sets (3.3 mm of which left 2.78 mm for 3 mm
+    /// spheres), in the whole and the simplified domain; a gap the study sets is kept.
+    #[test]
+    fn the_agitator_clears_the_hopper_by_the_particle_share() {
+        for simplified in [false, true] {
+            let mut sp = spec("brabender", &[]);
+            sp.simplified = simplified;
+            let asm = build(&sp, 3.0e-3).unwrap();
+            let gap = feedtwin_brabender::clearances(&asm)
+                .into_iter()
+                .filter(|c| c.a.contains("agitator") ^ c.b.contains("agitator"))
+                .filter(|c| c.a == "hopper" || c.b == "hopper")
+                .map(|c| c.gap_m)
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                gap >= CLEAR_SHARE * 3.0e-3 * (1.0 - 1e-6) && gap < 1.05 * CLEAR_SHARE * 3.0e-3,
+                "simplified {simplified}: {gap}"
+            );
+            assert!(asm.dims.get(BLADE_WALL_GAP) > CLEAR_SHARE * 3.0);
+        }
+        let set = build(&spec("brabender", &[(BLADE_WALL_GAP, 3.3)]), 3.0e-3).unwrap();
+        assert_eq!(set.dims.get(BLADE_WALL_GAP), 3.3);
     }
 }

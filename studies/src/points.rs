@@ -376,7 +376,7 @@ mod tests {
         let row: Vec<&str> = lines[1].split(',').collect();
         assert_eq!(
             row[..8],
-            ["s96_r3_poor", "poor", "96", "3", "1", "3", "1 2 3", "11"]
+            ["s96_r3_poor", "poor", "96", "3", "4", "3", "1 2 3", "11"]
         );
         let lo: f64 = row[9].parse().unwrap();
         assert!((lo - (11.0 - q.half_width)).abs() < 1e-12);
@@ -420,7 +420,7 @@ mod tests {
         let points = summarize(&study, &results);
         let md = markdown(&points, &Requirements::default());
         assert!(
-            md.contains("| s96_r3_poor | poor | 96 | 3 | 1 | 3/3 | 1 2 3 | 11.00 ± 6.57 |"),
+            md.contains("| s96_r3_poor | poor | 96 | 3 | 4 | 3/3 | 1 2 3 | 11.00 ± 6.57 |"),
             "{md}"
         );
         // 20 ± 0 kg/h is wholly below 25-30: out.
