@@ -292,7 +292,7 @@ mod tests {
                 .map(|c| c.gap_m)
                 .fold(f64::INFINITY, f64::min);
             assert!(
-                gap >= CLEAR_SHARE * 3.0e-3 * (1.0 - 1e-6) && gap < 1.05 * CLEAR_SHARE * 3.0e-3,
+                (CLEAR_SHARE * 3.0e-3 * (1.0 - 1e-6)..1.05 * CLEAR_SHARE * 3.0e-3).contains(&gap),
                 "simplified {simplified}: {gap}"
             );
             assert!(asm.dims.get(BLADE_WALL_GAP) > CLEAR_SHARE * 3.0);
