@@ -410,7 +410,10 @@ fn screws_convey_without_launching_particles() {
         0.6,
         0.3,
     )
-    .replace("preset = \"quick\"", "preset = \"quick\"\ncohesion_exponent = 1");
+    .replace(
+        "preset = \"quick\"",
+        "preset = \"quick\"\ncohesion_exponent = 1",
+    );
     let study = parse_study(&text, "test.toml").unwrap();
     let sc = study.scenarios(2).remove(0);
     let asm = feedtwin_studies::machines::build(&study.geometry, sc.fidelity.particle_diameter_m)
