@@ -82,11 +82,13 @@ fn a_diagnosis_on_slurm_equals_the_local_one() {
     let study = root.join("study.toml");
     std::fs::write(&study, short_study("diag-slurm", "3", 0.05, 0.8, 0.2)).unwrap();
     let measured = root.join("measured");
+    // 0.38 J/m² at 1 mm is 0.9 J/m² on the 3 mm spheres under the presets' k = 0.78: a hidden
+    // cohesion strong enough that the diagnosis refines its candidate.
     let o = studies()
         .arg("synthesize")
         .arg("--study")
         .arg(&study)
-        .args(["--hidden", "cohesion=0.3", "--jobs", "2", "--out"])
+        .args(["--hidden", "cohesion=0.38", "--jobs", "2", "--out"])
         .arg(&measured)
         .output()
         .unwrap();
