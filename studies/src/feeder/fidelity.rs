@@ -13,8 +13,9 @@
 //! `[fidelity]`). The rheometer refutes both at 3 mm: k = 1's 0.75 J/m² is about 3 standard
 //! errors above the calibration, and k = 2 is 27 % high in flow energy against a 1.5 mm
 //! reference. The exponent is one powder's: the intermediate powder's 1.5-3 mm step asks 0.54,
-//! so a study that can takes a calibrated material (`studies calibrate`). Young's modulus is lowered to lengthen the contact
-//! time (the usual soft-particle practice); it is kept high enough that the mean overlap under
+//! so a study that can takes a calibrated material (`studies calibrate`).
+//!
+//! Young's modulus is lowered to lengthen the contact time (the usual soft-particle practice); it is kept high enough that the mean overlap under
 //! 0.1 m of bed stays below 1.5 % of the diameter (the quick bed is a few cm deep, where it
 //! is about half that) (see [`Fidelity::overlap_check`]).
 //! Particles never exceed 0.6 × the screw flight depth, so they do not jam the flights, and the

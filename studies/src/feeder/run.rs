@@ -283,10 +283,11 @@ impl<'a> Run<'a> {
         let arrived = st.phase_steps >= earliest
             && log.len() > st.sink_seen
             && scenario::flowing(log, self.m.sim.time(), rev_s, f.prime_min_g_rev);
+        // Exits so far are weighed with the priming: strays ahead of the conveyed front, or
+        // the front's own first revolution, which ends it.
+        st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
+        st.sink_seen = log.len();
         if !arrived && st.phase_steps < self.n.prime_max {
-            // Strays ahead of the conveyed front: weighed with the priming, and not its end.
-            st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
-            st.sink_seen = log.len();
             return Ok(());
         }
         if !arrived {
@@ -295,11 +296,9 @@ impl<'a> Run<'a> {
                  ({:.2} g before it); measuring from here",
                 self.s.name,
                 f.prime_max_s,
-                (st.prime_out_kg + log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>()) * 1e3
+                st.prime_out_kg * 1e3
             )));
         }
-        st.prime_out_kg += log[st.sink_seen..].iter().map(|r| r.mass).sum::<f64>();
-        st.sink_seen = log.len();
         st.settling.prime_s = st.phase_steps as f64 * f.dt_s;
         st.feed_start_s = self.m.sim.time();
         st.phase = Phase::Feed;

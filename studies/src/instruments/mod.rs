@@ -85,8 +85,8 @@ impl Specimen {
     /// What a checkpoint of `test` on this specimen carries to be resumed: the test, powder,
     /// particles and seed as their `Debug` text, not the thread count (results do not depend
     /// on it). The feeder's `prime_min_barrels` and `prime_min_g_rev`, which no instrument
-    /// reads, are left out at their default 0, as the study fingerprints leave it out, so that a checkpoint made before the
-    /// key existed resumes.
+    /// reads, are left out at their default 0, as the study fingerprints leave them out, so
+    /// that a checkpoint made before the keys existed resumes.
     pub(crate) fn run_key(&self, test: &dyn std::fmt::Debug) -> String {
         let mut particles = format!("{:?}", self.particles);
         if self.particles.prime_min_barrels == 0.0 {
